@@ -1,0 +1,9 @@
+//! mrasweep: where does a sensorless induction-motor MRAS speed observer hold, and where does it break?
+//!
+//! Data flows one way: parameters → instance model → outcome → results and figures.
+
+pub mod io;
+pub mod model;
+pub mod params;
+pub mod report;
+pub mod sim;

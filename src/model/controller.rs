@@ -1,0 +1,179 @@
+//! The controller (METHOD.md §4): rotor-flux-oriented vector control, V/Hz, or voltage replay.
+//!
+//! Vector control: speed PI (clamping anti-windup) → `i_sT*` limited to `±i_t_max_a`;
+//! `i_sM* = ψ_r*/L_m` (+ the T_r-identification injection); M/T current PIs with decoupling
+//! feed-forward → voltage limited to `|u_s| ≤ u_dc/√3` (integrators frozen while limited).
+//!
+//! Gains (nominal parameters):
+//! - current PIs: `K_p = ω_c σL_s`, `K_i = ω_c R_σ`, `R_σ = R_s + (L_m/L_r)²·L_r/T̂_r0`: the PI zero
+//!   cancels the `σL_s s + R_σ` plant, leaving a first-order loop of bandwidth ω_c;
+//! - speed PI: on `J ω̇_m = k_t i_sT`, `k_t = 1.5 p (L_m/L_r) ψ_r*`, `K_p = 2ω_n J/k_t`, `K_i = ω_n² J/k_t`
+//!   (double pole at `−ω_n`).
+
+use super::real::{Real, Vec2, wrap_angle};
+use crate::params::{Config, ControlMode};
+
+/// A PI controller with an output limit and clamping anti-windup.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pi<T> {
+    pub kp: T,
+    pub ki: T,
+    pub integral: T,
+    pub limit: T,
+}
+
+impl<T: Real> Pi<T> {
+    /// Output for error `e`; the integral is not advanced while the output saturates in `e`'s direction.
+    #[inline(always)]
+    pub fn pi_step(&mut self, e: T, t_s: T) -> T {
+        let trial = self.integral + self.ki * e * t_s;
+        let out = self.kp * e + trial;
+        let saturating = (out > self.limit && e > T::zero()) || (out < -self.limit && e < T::zero());
+        if !saturating {
+            self.integral = trial;
+        }
+        (self.kp * e + self.integral).max(-self.limit).min(self.limit)
+    }
+}
+
+/// What the controller is told at each sample.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlInput<T> {
+    pub w_ref_rad_s: T,
+    /// Speed the loop is closed on (estimated or true, mechanical rad/s).
+    pub w_fb_rad_s: T,
+    pub i_s: Vec2<T>,
+    /// Field flux the controller orients on (Wb).
+    pub psi_field: Vec2<T>,
+    pub t_r_hat_s: T,
+    /// Sine of the injection phase at this sample.
+    pub inj_sin: T,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Controller<T> {
+    pub mode: ControlMode,
+    pub speed_pi: Pi<T>,
+    pub m_pi: Pi<T>,
+    pub t_pi: Pi<T>,
+    pub i_m_ref_a: T,
+    pub inj_amp_a: T,
+    pub psi_ref_wb: T,
+    pub flux_ready_wb: T,
+    pub sigma_l_s_h: T,
+    pub l_m_h: T,
+    pub l_m_over_l_r: T,
+    pub pole_pairs: T,
+    pub u_max_v: T,
+    pub vhz_v_per_hz: T,
+    pub vhz_boost_v: T,
+    /// V/Hz voltage angle, kept in [−π, π].
+    pub vhz_angle: T,
+    /// The M/T references of the last sample (for traces).
+    pub i_m_ref_last: T,
+    pub i_t_ref_last: T,
+    /// The unit phasor of the field axis used at the last sample.
+    pub field: Vec2<T>,
+}
+
+impl<T: Real> Controller<T> {
+    pub fn new(cfg: &Config) -> Self {
+        let n = &cfg.nominal;
+        let c = &cfg.controller;
+        let w_c = 2.0 * std::f64::consts::PI * c.current_bw_hz;
+        let sigma_l_s = n.sigma() * n.l_s_h;
+        let k_r = n.l_m_h / n.l_r_h;
+        let r_sigma = n.r_s_ohm + k_r * k_r * n.l_r_h / n.t_r_hat0_s;
+        let u_max = cfg.inverter.u_dc_v / 3f64.sqrt();
+        let k_t = 1.5 * cfg.machine.pole_pairs * k_r * c.psi_r_ref_wb;
+        let w_n = 2.0 * std::f64::consts::PI * c.speed_bw_hz;
+        let current_pi =
+            Pi { kp: T::lit(w_c * sigma_l_s), ki: T::lit(w_c * r_sigma), integral: T::zero(), limit: T::lit(u_max) };
+        Self {
+            mode: c.mode,
+            speed_pi: Pi {
+                kp: T::lit(2.0 * w_n * n.j_kgm2 / k_t),
+                ki: T::lit(w_n * w_n * n.j_kgm2 / k_t),
+                integral: T::zero(),
+                limit: T::lit(c.i_t_max_a),
+            },
+            m_pi: current_pi,
+            t_pi: current_pi,
+            i_m_ref_a: T::lit(c.psi_r_ref_wb / n.l_m_h),
+            inj_amp_a: T::lit(if cfg.trid.method == crate::params::TrIdMethod::Paper {
+                cfg.trid.inj_amp_a
+            } else {
+                0.0
+            }),
+            psi_ref_wb: T::lit(c.psi_r_ref_wb),
+            flux_ready_wb: T::lit(c.flux_ready_frac * c.psi_r_ref_wb),
+            sigma_l_s_h: T::lit(sigma_l_s),
+            l_m_h: T::lit(n.l_m_h),
+            l_m_over_l_r: T::lit(k_r),
+            pole_pairs: T::lit(cfg.machine.pole_pairs),
+            u_max_v: T::lit(u_max),
+            vhz_v_per_hz: T::lit(c.vhz_v_per_hz),
+            vhz_boost_v: T::lit(c.vhz_boost_v),
+            vhz_angle: T::zero(),
+            i_m_ref_last: T::zero(),
+            i_t_ref_last: T::zero(),
+            field: Vec2::new(T::one(), T::zero()),
+        }
+    }
+
+    /// Scales `u` into the inverter's hexagon-inscribed circle; returns (u, limited?).
+    #[inline(always)]
+    pub fn limit_voltage(&self, u: Vec2<T>) -> (Vec2<T>, bool) {
+        let m = u.norm();
+        if m > self.u_max_v { (u.scale(self.u_max_v / m), true) } else { (u, false) }
+    }
+
+    /// Rotor-flux-oriented vector control; returns the αβ voltage for this sample.
+    #[inline(always)]
+    pub fn vector_control(&mut self, inp: &ControlInput<T>, t_s: T) -> Vec2<T> {
+        let psi_mag = inp.psi_field.norm();
+        // No flux yet: orient on the α axis (the current model then builds its flux there).
+        self.field = if psi_mag > T::lit(1e-6) {
+            inp.psi_field.scale(T::one() / psi_mag)
+        } else {
+            Vec2::new(T::one(), T::zero())
+        };
+        let i_mt = inp.i_s.to_frame(self.field);
+        let i_m_ref = self.i_m_ref_a + self.inj_amp_a * inp.inj_sin;
+        let i_t_ref = if psi_mag >= self.flux_ready_wb {
+            self.speed_pi.pi_step(inp.w_ref_rad_s - inp.w_fb_rad_s, t_s)
+        } else {
+            T::zero()
+        };
+        // Field speed = rotor electrical speed + slip (L_m/T̂_r)·i_T/|ψ̂| (floored flux at start-up).
+        let slip = self.l_m_h * i_mt.b / (inp.t_r_hat_s * psi_mag.max(T::lit(0.1) * self.psi_ref_wb));
+        let w_field = self.pole_pairs * inp.w_fb_rad_s + slip;
+        // Proposed integrals; committed only if the voltage is not limited.
+        let (m_int, t_int) = (self.m_pi.integral, self.t_pi.integral);
+        let e_m = i_m_ref - i_mt.a;
+        let e_t = i_t_ref - i_mt.b;
+        let m_trial = m_int + self.m_pi.ki * e_m * t_s;
+        let t_trial = t_int + self.t_pi.ki * e_t * t_s;
+        let u_m = self.m_pi.kp * e_m + m_trial - w_field * self.sigma_l_s_h * i_mt.b;
+        let u_t = self.t_pi.kp * e_t + t_trial + w_field * (self.sigma_l_s_h * i_mt.a + self.l_m_over_l_r * psi_mag);
+        let (u, limited) = self.limit_voltage(Vec2::new(u_m, u_t).from_frame(self.field));
+        if !limited {
+            self.m_pi.integral = m_trial;
+            self.t_pi.integral = t_trial;
+        }
+        self.i_m_ref_last = i_m_ref;
+        self.i_t_ref_last = i_t_ref;
+        u
+    }
+
+    /// Open-loop V/Hz: electrical frequency `p·ω*`, amplitude `boost + slope·|f|`.
+    #[inline(always)]
+    pub fn vhz_control(&mut self, w_ref_rad_s: T, t_s: T) -> Vec2<T> {
+        let w_e = self.pole_pairs * w_ref_rad_s;
+        let f_hz = w_e.abs() / (T::PI() + T::PI());
+        let amp = self.vhz_boost_v + self.vhz_v_per_hz * f_hz;
+        let u = Vec2::new(amp * self.vhz_angle.cos(), amp * self.vhz_angle.sin());
+        self.vhz_angle = wrap_angle(self.vhz_angle + w_e * t_s);
+        self.limit_voltage(u).0
+    }
+}

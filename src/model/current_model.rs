@@ -1,0 +1,50 @@
+//! Adjustable model: the current model, eq (2), discretised exactly for inputs held over T_s.
+//!
+//! `dψ̂_r/dt = −ψ̂_r/T̂_r + p·ω̂_m·Jψ̂_r + (L_m/T̂_r)·i_s`. In complex form with `a = −1/T̂_r + j·ω̂_e`:
+//! `ψ_{k+1} = e^{aT_s}·ψ_k + T_s·φ₁(aT_s)·(L_m/T̂_r)·i`, `φ₁(x) = (e^x − 1)/x`.
+//! φ₁ is summed as a series for small |x| so that f32 (and WGSL) keep full precision.
+
+use super::real::{Real, Vec2};
+
+/// `φ₁(x) = (eˣ − 1)/x` for complex `x` (series for |x| < 0.25: error below 1e-9 relative).
+#[inline(always)]
+pub fn phi1<T: Real>(x: Vec2<T>) -> Vec2<T> {
+    if x.norm2() < T::lit(0.0625) {
+        // 1 + x/2! + x²/3! + … + x⁷/8!, Horner form
+        let mut acc = Vec2::new(T::one(), T::zero());
+        for n in (2..=8).rev() {
+            acc = Vec2::new(T::one(), T::zero()).add(acc.cmul(x).scale(T::one() / T::lit(n as f64)));
+        }
+        acc
+    } else {
+        let e = x.a.exp();
+        let em1 = Vec2::new(e * x.b.cos() - T::one(), e * x.b.sin());
+        // em1 / x
+        let d = x.norm2();
+        Vec2::new((em1.a * x.a + em1.b * x.b) / d, (em1.b * x.a - em1.a * x.b) / d)
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CurrentModel<T> {
+    pub l_m_h: T,
+    /// Rotor flux of the current model ψ̂_r (Wb).
+    pub psi_r: Vec2<T>,
+}
+
+impl<T: Real> CurrentModel<T> {
+    pub fn new(l_m_h: f64) -> Self {
+        Self { l_m_h: T::lit(l_m_h), psi_r: Vec2::zero() }
+    }
+
+    /// Advances by `t_s` with current `i`, electrical speed estimate `w_e_hat` (rad/s) and `t_r_hat` held.
+    #[inline(always)]
+    pub fn current_model_step(&mut self, i: Vec2<T>, w_e_hat: T, t_r_hat: T, t_s: T) -> Vec2<T> {
+        let x = Vec2::new(-t_s / t_r_hat, w_e_hat * t_s);
+        let decay = x.a.exp();
+        let e_at = Vec2::new(decay * x.b.cos(), decay * x.b.sin());
+        let drive = phi1(x).cmul(i).scale(t_s * self.l_m_h / t_r_hat);
+        self.psi_r = e_at.cmul(self.psi_r).add(drive);
+        self.psi_r
+    }
+}

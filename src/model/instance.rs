@@ -1,0 +1,298 @@
+//! One motor-plus-observer instance, stepped sample by sample.
+//!
+//! Order of one sample k (time `k·T_s`, never accumulated):
+//! 1. measure the current `i_k`;
+//! 2. observer: voltage model over sample k−1 (voltage applied then, currents at k−1 and k), current
+//!    model advanced over the same sample with the trapezoidal mean current and ω̂, T̂_r of k−1, then
+//!    the speed adaptation and the T_r identification;
+//! 3. metrics and divergence on the state at k;
+//! 4. controller → voltage `u_k`, measured for the observer's next sample;
+//! 5. plant RK4 over `[k, k+1]` with `u_k` and the load torque of sample k held.
+
+use super::controller::{ControlInput, Controller};
+use super::current_model::CurrentModel;
+use super::machine::{PlantParams, PlantState, plant_rk4_step, stator_flux, torque};
+use super::metrics::{MetricAcc, Outcome, Sample};
+use super::profile::Profile;
+use super::real::{Real, Vec2};
+use super::sensors::Sensors;
+use super::speed_mras::SpeedMras;
+use super::tr_id::TrId;
+use super::voltage_model::VoltageModel;
+use crate::params::{Config, ControlMode, FieldAngle, TrIdMethod};
+use serde::Serialize;
+
+/// A prescribed αβ voltage sequence for `replay` mode: (first sample it applies at, u_α, u_β).
+pub type Replay = Vec<(u32, f64, f64)>;
+
+/// A decimated trace row (f64 whatever the instance's float type).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct TraceRow {
+    pub t_s: f64,
+    pub w_ref_rad_s: f64,
+    pub w_m_rad_s: f64,
+    pub w_m_hat_rad_s: f64,
+    pub t_load_nm: f64,
+    pub t_e_nm: f64,
+    pub t_r_s: f64,
+    pub t_r_hat_s: f64,
+    pub psi_r_mag_wb: f64,
+    pub psi_v_mag_wb: f64,
+    pub psi_i_mag_wb: f64,
+    pub psi_r_alpha_wb: f64,
+    pub psi_r_beta_wb: f64,
+    pub psi_v_alpha_wb: f64,
+    pub psi_v_beta_wb: f64,
+    pub psi_i_alpha_wb: f64,
+    pub psi_i_beta_wb: f64,
+    pub psi_s_alpha_wb: f64,
+    pub psi_s_beta_wb: f64,
+    pub psi_s_vm_alpha_wb: f64,
+    pub psi_s_vm_beta_wb: f64,
+    pub i_alpha_a: f64,
+    pub i_beta_a: f64,
+    pub i_m_ref_a: f64,
+    pub i_t_ref_a: f64,
+    pub u_alpha_v: f64,
+    pub u_beta_v: f64,
+}
+
+pub struct Instance<T: Real> {
+    pub n_steps: u32,
+    pub k: u32,
+    pub t_s: T,
+    pub h_plant: T,
+    pub substeps: u32,
+    pub mode: ControlMode,
+    pub field_angle: FieldAngle,
+    pub plant: PlantParams<T>,
+    pub x: PlantState<T>,
+    /// The plant's state at the last sample taken (what traces show beside that sample's estimates).
+    pub x_sample: PlantState<T>,
+    pub sensors: Sensors<T>,
+    pub vm: VoltageModel<T>,
+    pub cm: CurrentModel<T>,
+    /// The controller's own current model in observer-only mode (fed the true speed and T̂_r0).
+    pub cm_ctl: CurrentModel<T>,
+    pub mras: SpeedMras<T>,
+    pub trid: TrId<T>,
+    pub ctl: Controller<T>,
+    pub speed_ref: Profile<T>,
+    pub load: Profile<T>,
+    pub metrics: MetricAcc<T>,
+    /// Injection phase increment per sample in units of 2^-32 turns (exact integer phase).
+    pub inj_phase_inc: u32,
+    pub t_r_hat0_s: T,
+    pub t_r_actual_s: f64,
+    pub u_applied: Vec2<T>,
+    pub u_meas_prev: Vec2<T>,
+    pub i_meas_prev: Vec2<T>,
+    pub i_meas: Vec2<T>,
+    pub t_load_nm: T,
+    pub w_ref: T,
+    pub replay: Replay,
+    pub replay_idx: usize,
+    pub done: bool,
+}
+
+/// Sine of the integer phase `k·inc` (2^-32 turns), in [−π, π) before the sine.
+#[inline(always)]
+pub fn phase_sin<T: Real>(k: u32, inc: u32) -> T {
+    let phase = k.wrapping_mul(inc) as i32;
+    (T::lit(phase as f64) * T::lit(std::f64::consts::PI / 2147483648.0)).sin()
+}
+
+impl<T: Real> Instance<T> {
+    pub fn new(cfg: &Config, replay: Replay) -> Self {
+        let t_s = cfg.sim.t_s_s;
+        let substeps = cfg.sim.plant_substeps.max(1);
+        let mut inst = Self {
+            n_steps: cfg.sim.n_steps() as u32,
+            k: 0,
+            t_s: T::lit(t_s),
+            h_plant: T::lit(t_s / substeps as f64),
+            substeps,
+            mode: cfg.controller.mode,
+            field_angle: cfg.controller.field_angle,
+            plant: PlantParams::new(&cfg.machine),
+            x: PlantState::default(),
+            x_sample: PlantState::default(),
+            sensors: Sensors::new(&cfg.sensors, cfg.sim.seed, cfg.sim.instance_id),
+            vm: VoltageModel::new(cfg),
+            cm: CurrentModel::new(cfg.nominal.l_m_h),
+            cm_ctl: CurrentModel::new(cfg.nominal.l_m_h),
+            mras: SpeedMras::new(cfg),
+            trid: TrId::new(cfg),
+            ctl: Controller::new(cfg),
+            speed_ref: Profile::new(cfg.scenario.speed_initial_rad_s, &cfg.scenario.speed_changes, t_s),
+            load: Profile::new(cfg.scenario.load_initial_nm, &cfg.scenario.load_changes, t_s),
+            metrics: MetricAcc::new(cfg),
+            inj_phase_inc: ((cfg.trid.inj_freq_hz * t_s).fract() * 4294967296.0).round() as u64 as u32,
+            t_r_hat0_s: T::lit(cfg.nominal.t_r_hat0_s),
+            t_r_actual_s: cfg.machine.t_r_s(),
+            u_applied: Vec2::zero(),
+            u_meas_prev: Vec2::zero(),
+            i_meas_prev: Vec2::zero(),
+            i_meas: Vec2::zero(),
+            t_load_nm: T::zero(),
+            w_ref: T::zero(),
+            replay,
+            replay_idx: 0,
+            done: false,
+        };
+        inst.i_meas_prev = inst.sensors.measure_current(inst.x.i_s, 0);
+        inst
+    }
+
+    /// Mechanical speed estimate ω̂_m (rad/s).
+    pub fn w_m_hat(&self) -> T {
+        self.mras.w_e_hat / self.plant.pole_pairs
+    }
+
+    /// Runs one sample. Returns false when the run has ended or diverged.
+    pub fn step(&mut self) -> bool {
+        if self.done || self.k >= self.n_steps {
+            self.done = true;
+            return false;
+        }
+        let k = self.k;
+        let t_s = self.t_s;
+        // 1. measure
+        self.i_meas = self.sensors.measure_current(self.x.i_s, k);
+        let inj_sin: T = phase_sin(k, self.inj_phase_inc);
+        // 2. observer
+        let w_e_hat_prev = self.mras.w_e_hat;
+        let t_r_hat_prev = self.trid.t_r_hat_s;
+        let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
+        let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas);
+        let psi_i = self.cm.current_model_step(i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
+        self.mras.speed_mras_step(psi_i, psi_v, t_s);
+        let field_obs = if psi_i.norm() > T::lit(1e-6) {
+            psi_i.scale(T::one() / psi_i.norm())
+        } else {
+            Vec2::new(T::one(), T::zero())
+        };
+        self.trid.tr_id_step(k, psi_v, psi_i, self.i_meas, field_obs, inj_sin, t_s);
+        let w_m_hat = self.w_m_hat();
+        // 3. metrics
+        self.w_ref = self.speed_ref.profile_value(k);
+        self.t_load_nm = self.load.profile_value(k);
+        let sample = Sample {
+            w_ref: self.w_ref,
+            w_m: self.x.w_m,
+            w_m_hat,
+            psi_plant: self.x.psi_r.norm(),
+            psi_v: psi_v.norm(),
+            psi_i: psi_i.norm(),
+            i_s: self.x.i_s.norm(),
+            finite: self.x.is_finite()
+                && psi_v.is_finite()
+                && psi_i.is_finite()
+                && w_m_hat.is_finite()
+                && self.trid.t_r_hat_s.is_finite(),
+        };
+        if !self.metrics.metrics_step(k, &sample) {
+            self.done = true;
+            return false;
+        }
+        // 4. controller
+        let u = match self.mode {
+            ControlMode::Sensorless | ControlMode::ObserverOnly => {
+                let sensorless = self.mode == ControlMode::Sensorless;
+                let (w_fb, t_r_ctl, psi_cm) = if sensorless {
+                    (w_m_hat, self.trid.t_r_hat_s, psi_i)
+                } else {
+                    let w_e = self.plant.pole_pairs * self.x.w_m;
+                    let psi = self.cm_ctl.current_model_step(i_mean, w_e, self.t_r_hat0_s, t_s);
+                    (self.x.w_m, self.t_r_hat0_s, psi)
+                };
+                let psi_field = if self.field_angle == FieldAngle::VoltageModel { psi_v } else { psi_cm };
+                let inj = if self.trid.method == TrIdMethod::Paper { inj_sin } else { T::zero() };
+                let inp = ControlInput {
+                    w_ref_rad_s: self.w_ref,
+                    w_fb_rad_s: w_fb,
+                    i_s: self.i_meas,
+                    psi_field,
+                    t_r_hat_s: t_r_ctl,
+                    inj_sin: inj,
+                };
+                self.ctl.vector_control(&inp, t_s)
+            }
+            ControlMode::Vhz => self.ctl.vhz_control(self.w_ref, t_s),
+            ControlMode::Replay => {
+                while self.replay_idx + 1 < self.replay.len() && self.replay[self.replay_idx + 1].0 <= k {
+                    self.replay_idx += 1;
+                }
+                match self.replay.get(self.replay_idx) {
+                    Some(&(k0, a, b)) if k0 <= k => self.ctl.limit_voltage(Vec2::new(T::lit(a), T::lit(b))).0,
+                    _ => Vec2::zero(),
+                }
+            }
+        };
+        self.u_applied = u;
+        self.u_meas_prev = self.sensors.measure_voltage(u, k);
+        self.i_meas_prev = self.i_meas;
+        // 5. plant
+        self.x_sample = self.x;
+        for _ in 0..self.substeps {
+            self.x = plant_rk4_step(&self.plant, &self.x, u, self.t_load_nm, self.h_plant);
+        }
+        self.k += 1;
+        true
+    }
+
+    /// The instance's state at the last completed sample, for a trace.
+    pub fn snapshot(&self) -> TraceRow {
+        let f = |x: T| x.as_f64();
+        let x = &self.x_sample;
+        let psi_s = stator_flux(&self.plant, x);
+        TraceRow {
+            t_s: self.k.saturating_sub(1) as f64 * self.t_s.as_f64(),
+            w_ref_rad_s: f(self.w_ref),
+            w_m_rad_s: f(x.w_m),
+            w_m_hat_rad_s: f(self.w_m_hat()),
+            t_load_nm: f(self.t_load_nm),
+            t_e_nm: f(torque(&self.plant, x)),
+            t_r_s: self.t_r_actual_s,
+            t_r_hat_s: f(self.trid.t_r_hat_s),
+            psi_r_mag_wb: f(x.psi_r.norm()),
+            psi_v_mag_wb: f(self.vm.psi_r.norm()),
+            psi_i_mag_wb: f(self.cm.psi_r.norm()),
+            psi_r_alpha_wb: f(x.psi_r.a),
+            psi_r_beta_wb: f(x.psi_r.b),
+            psi_v_alpha_wb: f(self.vm.psi_r.a),
+            psi_v_beta_wb: f(self.vm.psi_r.b),
+            psi_i_alpha_wb: f(self.cm.psi_r.a),
+            psi_i_beta_wb: f(self.cm.psi_r.b),
+            psi_s_alpha_wb: f(psi_s.a),
+            psi_s_beta_wb: f(psi_s.b),
+            psi_s_vm_alpha_wb: f(self.vm.psi_s.a),
+            psi_s_vm_beta_wb: f(self.vm.psi_s.b),
+            i_alpha_a: f(x.i_s.a),
+            i_beta_a: f(x.i_s.b),
+            i_m_ref_a: f(self.ctl.i_m_ref_last),
+            i_t_ref_a: f(self.ctl.i_t_ref_last),
+            u_alpha_v: f(self.u_applied.a),
+            u_beta_v: f(self.u_applied.b),
+        }
+    }
+
+    pub fn outcome(&self) -> Outcome {
+        self.metrics.outcome(self.t_s.as_f64(), self.t_r_actual_s, self.trid.t_r_hat_s.as_f64(), self.k as u64)
+    }
+}
+
+/// Runs one instance to the end; records a trace row every `trace_every` samples (0 = no trace).
+pub fn run_instance<T: Real>(cfg: &Config, replay: Replay, trace_every: u32) -> (Outcome, Vec<TraceRow>) {
+    let mut inst = Instance::<T>::new(cfg, replay);
+    let mut trace = Vec::new();
+    if let Some(rows) = inst.n_steps.checked_div(trace_every) {
+        trace.reserve(rows as usize + 2);
+    }
+    while inst.step() {
+        if trace_every > 0 && (inst.k - 1) % trace_every == 0 {
+            trace.push(inst.snapshot());
+        }
+    }
+    (inst.outcome(), trace)
+}

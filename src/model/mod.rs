@@ -1,0 +1,21 @@
+//! ONE instance: plant, sensors, controller, observer, scenario profiles and metrics (METHOD.md).
+//!
+//! Generic over the float type ([`Real`]): f64 is the reference, f32 the mirror of the WGSL shader.
+//! Nothing here knows about files, GPUs or plots.
+
+pub mod controller;
+pub mod current_model;
+pub mod instance;
+pub mod integrator;
+pub mod machine;
+pub mod metrics;
+pub mod profile;
+pub mod real;
+pub mod sensors;
+pub mod speed_mras;
+pub mod tr_id;
+pub mod voltage_model;
+
+pub use instance::{Instance, Replay, TraceRow, run_instance};
+pub use metrics::{Divergence, Outcome, WindowMetrics};
+pub use real::{Real, Vec2};

@@ -1,0 +1,56 @@
+//! Piecewise speed and load profiles: an initial value and changes (steps or linear ramps), each
+//! located by its sample index so the CPU and the GPU switch at the same sample.
+
+use super::real::Real;
+use crate::params::Change;
+use crate::params::validate::MAX_CHANGES;
+
+#[derive(Clone, Copy, Debug)]
+pub struct Profile<T> {
+    pub initial: T,
+    pub count: usize,
+    pub start_step: [u32; MAX_CHANGES],
+    pub ramp_steps: [u32; MAX_CHANGES],
+    pub from: [T; MAX_CHANGES],
+    pub to: [T; MAX_CHANGES],
+}
+
+impl<T: Real> Profile<T> {
+    pub fn new(initial: f64, changes: &[Change], t_s_s: f64) -> Self {
+        let mut p = Self {
+            initial: T::lit(initial),
+            count: changes.len().min(MAX_CHANGES),
+            start_step: [0; MAX_CHANGES],
+            ramp_steps: [0; MAX_CHANGES],
+            from: [T::zero(); MAX_CHANGES],
+            to: [T::zero(); MAX_CHANGES],
+        };
+        let mut prev = initial;
+        for (n, c) in changes.iter().take(MAX_CHANGES).enumerate() {
+            p.start_step[n] = (c.t_s / t_s_s).round() as u32;
+            p.ramp_steps[n] = (c.ramp_s / t_s_s).round() as u32;
+            p.from[n] = T::lit(prev);
+            p.to[n] = T::lit(c.to);
+            prev = c.to;
+        }
+        p
+    }
+
+    /// The profile's value at sample `k`.
+    #[inline(always)]
+    pub fn profile_value(&self, k: u32) -> T {
+        let mut v = self.initial;
+        for n in 0..self.count {
+            if k >= self.start_step[n] {
+                let into = k - self.start_step[n];
+                v = if into < self.ramp_steps[n] {
+                    let f = T::lit(into as f64) / T::lit(self.ramp_steps[n] as f64);
+                    self.from[n] + (self.to[n] - self.from[n]) * f
+                } else {
+                    self.to[n]
+                };
+            }
+        }
+        v
+    }
+}

@@ -1,0 +1,115 @@
+//! Rotor-time-constant identification (METHOD.md §3, eq (5)–(21)) and the coupled baseline.
+//!
+//! - `paper`: reference `|ψ_r|` from the voltage model, eq (6); adjustable `|ψ̂_r| = L_m i_sM/(T̂_r s + 1)`,
+//!   eq (8), discretised exactly, `i_sM` the measured current on the field axis; law (21)
+//!   `T̂_r = T̂_r0 + (K_p + K_i/s)·(1/|ψ_r| − 1/|ψ̂_r|)`. The excitation is a sinusoid added to i_sM*
+//!   (in the controller).
+//! - `paper_literal`: the same law with the sinusoid added to the reference magnitude |ψ_r| itself.
+//! - `coupled` (Table 2's "traditional method"): `1/T̂_r` adapted from the same current-model flux error
+//!   that drives the speed. With `e = ψ_v − ψ̂_i` the error dynamics carry `−(1/T_r − 1/T̂_r)(ψ̂_i − L_m i_s)`;
+//!   the Lyapunov function `|e|²/2 + (1/T_r − 1/T̂_r)²/(2γ)` then gives
+//!   `d(1/T̂_r)/dt = −γ·(ψ_v − ψ̂_i)·(ψ̂_i − L_m i_s)`, used as a PI on the dot product normalised by |ψ̂_i|².
+//!
+//! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
+//! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
+
+use super::real::{Real, Vec2};
+use crate::params::{Config, TrIdMethod};
+
+#[derive(Clone, Copy, Debug)]
+pub struct TrId<T> {
+    pub method: TrIdMethod,
+    pub kp: T,
+    pub ki: T,
+    pub l_m_h: T,
+    pub t_r_hat0_s: T,
+    pub t_r_min_s: T,
+    pub t_r_max_s: T,
+    pub freeze_flux_wb: T,
+    pub start_step: u32,
+    pub literal_amp_wb: T,
+    pub integral: T,
+    /// Current estimate T̂_r (s).
+    pub t_r_hat_s: T,
+    /// Field-frame magnitude model |ψ̂_r|, eq (8) (Wb).
+    pub psi_mag_hat_wb: T,
+}
+
+impl<T: Real> TrId<T> {
+    pub fn new(cfg: &Config) -> Self {
+        let t = &cfg.trid;
+        let (kp, ki) = match t.method {
+            TrIdMethod::Coupled => (t.coupled_kp, t.coupled_ki),
+            _ => (t.paper_kp, t.paper_ki),
+        };
+        Self {
+            method: t.method,
+            kp: T::lit(kp),
+            ki: T::lit(ki),
+            l_m_h: T::lit(cfg.nominal.l_m_h),
+            t_r_hat0_s: T::lit(cfg.nominal.t_r_hat0_s),
+            t_r_min_s: T::lit(t.t_r_min_s),
+            t_r_max_s: T::lit(t.t_r_max_s),
+            freeze_flux_wb: T::lit(t.freeze_flux_wb),
+            start_step: (t.start_s / cfg.sim.t_s_s).round() as u32,
+            literal_amp_wb: T::lit(t.literal_amp_wb),
+            integral: T::zero(),
+            t_r_hat_s: T::lit(cfg.nominal.t_r_hat0_s),
+            psi_mag_hat_wb: T::zero(),
+        }
+    }
+
+    /// One identification step at sample `k`. `field` is the unit phasor of the field axis, `inj` the
+    /// injection phasor's sine at this sample.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)] // the WGSL twin takes the same flat argument list
+    pub fn tr_id_step(
+        &mut self,
+        k: u32,
+        psi_v: Vec2<T>,
+        psi_i: Vec2<T>,
+        i_s: Vec2<T>,
+        field: Vec2<T>,
+        inj_sin: T,
+        t_s: T,
+    ) -> T {
+        // eq (8), exact for i_sM held over the sample
+        let i_sm = i_s.dot(field);
+        let decay = (-t_s / self.t_r_hat_s).exp();
+        self.psi_mag_hat_wb = decay * self.psi_mag_hat_wb + (T::one() - decay) * self.l_m_h * i_sm;
+        let active = k >= self.start_step;
+        match self.method {
+            TrIdMethod::Off => {}
+            TrIdMethod::Paper | TrIdMethod::PaperLiteral => {
+                let mut psi_ref = psi_v.norm();
+                if self.method == TrIdMethod::PaperLiteral {
+                    psi_ref = psi_ref + self.literal_amp_wb * inj_sin;
+                }
+                if active && psi_ref > self.freeze_flux_wb && self.psi_mag_hat_wb > self.freeze_flux_wb {
+                    let eps = T::one() / psi_ref - T::one() / self.psi_mag_hat_wb;
+                    self.integral = self.integral + self.ki * eps * t_s;
+                    // bound T̂_r and the integral with it (anti-windup)
+                    self.integral =
+                        self.integral.max(self.t_r_min_s - self.t_r_hat0_s).min(self.t_r_max_s - self.t_r_hat0_s);
+                    self.t_r_hat_s =
+                        (self.t_r_hat0_s + self.kp * eps + self.integral).max(self.t_r_min_s).min(self.t_r_max_s);
+                }
+            }
+            TrIdMethod::Coupled => {
+                let psi_i2 = psi_i.norm2();
+                let floor = self.freeze_flux_wb * self.freeze_flux_wb;
+                if active && psi_i2 > floor && psi_v.norm2() > floor {
+                    let err = psi_v.sub(psi_i).dot(psi_i.sub(i_s.scale(self.l_m_h))) / psi_i2;
+                    let rho0 = T::one() / self.t_r_hat0_s;
+                    let rho_min = T::one() / self.t_r_max_s;
+                    let rho_max = T::one() / self.t_r_min_s;
+                    self.integral = self.integral - self.ki * err * t_s;
+                    self.integral = self.integral.max(rho_min - rho0).min(rho_max - rho0);
+                    let rho = (rho0 - self.kp * err + self.integral).max(rho_min).min(rho_max);
+                    self.t_r_hat_s = T::one() / rho;
+                }
+            }
+        }
+        self.t_r_hat_s
+    }
+}

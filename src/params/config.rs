@@ -1,0 +1,398 @@
+//! The configuration of one instance: every parameter of METHOD.md with its unit in its name.
+//!
+//! Defaults are the seed machine (Table 1, corrected: inductances in H, pole pairs 2) and the project's
+//! assumptions for what the paper leaves out (METHOD.md §1). Parameter paths (`machine.r_s_ohm`) are the
+//! field paths of this struct; [`crate::params::spec`] lists them with units and ranges.
+
+use serde::{Deserialize, Serialize};
+
+/// Everything one instance needs.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub machine: Machine,
+    pub nominal: Nominal,
+    pub inverter: Inverter,
+    pub sim: Sim,
+    pub sensors: Sensors,
+    pub controller: Controller,
+    pub observer: Observer,
+    pub trid: TrId,
+    pub scenario: Scenario,
+    pub metrics: Metrics,
+}
+
+/// The plant: the true induction machine and its mechanics (METHOD.md §1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Machine {
+    pub r_s_ohm: f64,
+    pub r_r_ohm: f64,
+    pub l_s_h: f64,
+    pub l_r_h: f64,
+    pub l_m_h: f64,
+    /// Pole **pairs** (the paper's "4" is the pole count).
+    pub pole_pairs: f64,
+    pub j_kgm2: f64,
+    pub b_nms: f64,
+    /// Rated speed, used for divergence bounds and reporting (1400 r/min).
+    pub rated_speed_rad_s: f64,
+    /// Rated torque (370 W at 1400 r/min).
+    pub rated_torque_nm: f64,
+}
+
+/// The machine parameters the controller and observer believe (they may differ from the plant's).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Nominal {
+    pub r_s_ohm: f64,
+    pub l_s_h: f64,
+    pub l_r_h: f64,
+    pub l_m_h: f64,
+    /// The initial (and, with identification off, the fixed) rotor-time-constant estimate T̂_r0.
+    pub t_r_hat0_s: f64,
+    /// Inertia the speed-loop gains are designed for.
+    pub j_kgm2: f64,
+}
+
+/// Average-value inverter: the commanded vector is applied exactly, limited to `|u_s| ≤ u_dc/√3`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Inverter {
+    pub u_dc_v: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sim {
+    /// Run length.
+    pub t_end_s: f64,
+    /// Control and observer sample time T_s.
+    pub t_s_s: f64,
+    /// RK4 steps of the plant per sample (inputs held over the whole sample).
+    pub plant_substeps: u32,
+    /// Seed of the noise stream (with the instance id and the step it keys the generator).
+    pub seed: u32,
+    /// Instance id within a study (keys the noise stream).
+    pub instance_id: u32,
+}
+
+/// What the observer and controller measure (METHOD.md §2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sensors {
+    /// DC offset added to the measured u_α (the paper's 0.5 V "DC component").
+    pub u_offset_alpha_v: f64,
+    pub u_offset_beta_v: f64,
+    /// Per-phase offsets, applied before the Clarke transform (a common part cancels).
+    pub u_offset_a_v: f64,
+    pub u_offset_b_v: f64,
+    pub u_offset_c_v: f64,
+    /// Relative gain error of the voltage measurement (0.01 = reads 1 % high).
+    pub u_gain_error: f64,
+    /// Standard deviation of Gaussian noise on each measured voltage component.
+    pub u_noise_std_v: f64,
+    pub i_offset_alpha_a: f64,
+    pub i_offset_beta_a: f64,
+    pub i_gain_error: f64,
+    pub i_noise_std_a: f64,
+}
+
+/// Controller mode (METHOD.md §4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlMode {
+    /// Rotor-flux-oriented vector control closed on the estimated speed (the paper's mode).
+    Sensorless,
+    /// The same controller closed on the true speed, field angle from a current model fed the true
+    /// speed; the observer runs alongside and cannot disturb the plant.
+    ObserverOnly,
+    /// Open-loop V/Hz from the speed reference.
+    Vhz,
+    /// Replays a prescribed αβ voltage sequence (CSV).
+    Replay,
+}
+
+/// Which flux gives the controller its field angle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FieldAngle {
+    CurrentModel,
+    VoltageModel,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Controller {
+    pub mode: ControlMode,
+    pub field_angle: FieldAngle,
+    /// Rotor-flux reference ψ_r* (assumed: the paper names none).
+    pub psi_r_ref_wb: f64,
+    /// Current-loop bandwidth; PI gains `K_p = ω_c σL_s`, `K_i = ω_c R_σ` (pole–zero cancellation).
+    pub current_bw_hz: f64,
+    /// Speed-loop natural frequency; PI gains place a double pole at `−ω_n` on `J ω̇ = k_t i_T`.
+    pub speed_bw_hz: f64,
+    /// Limit of the torque-producing current reference |i_sT*|.
+    pub i_t_max_a: f64,
+    /// Torque current is held at zero until the estimated flux reaches this fraction of ψ_r*.
+    pub flux_ready_frac: f64,
+    /// V/Hz: voltage amplitude per electrical hertz, and the boost at zero frequency.
+    pub vhz_v_per_hz: f64,
+    pub vhz_boost_v: f64,
+    /// Replay: CSV with columns `t_s,u_alpha_v,u_beta_v`; the row in force at a sample is the last
+    /// one whose `t_s` is not later than the sample time.
+    pub replay_csv: String,
+}
+
+/// Voltage-model integrator (METHOD.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    Pure,
+    Lpf,
+    Neuron,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Observer {
+    pub integrator: IntegratorKind,
+    /// Corner of the `lpf` integrator `1/(s + ω_c)`.
+    pub lpf_corner_hz: f64,
+    /// Learning rate t1 of each neuron, eq (28).
+    pub neuron_t1: f64,
+    /// When > 0, the neurons' corner frequency; overrides `neuron_t1` (`t1 = (1 − e^{−ω_c T_s})/2`).
+    pub neuron_corner_hz: f64,
+    /// Double-pole location `a` of the linearised speed loop; gives K_p, K_i unless set explicitly.
+    pub speed_pole_rad_s: f64,
+    /// Explicit speed-adaptation gains (electrical rad/s per unit error); 0 = derive from the pole.
+    pub speed_kp: f64,
+    pub speed_ki: f64,
+    /// Divide e_1 by |ψ̂||ψ| so the gains do not depend on the flux level.
+    pub normalise: bool,
+}
+
+/// Rotor-time-constant identification variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrIdMethod {
+    /// T̂_r held at T̂_r0.
+    Off,
+    /// The paper's law (21) with the i_sM* injection reading.
+    Paper,
+    /// The paper's law (21), sinusoid added to the reference flux magnitude |ψ_r| (the literal reading).
+    PaperLiteral,
+    /// The classical parallel MRAS: speed and 1/T̂_r from the same current-model flux error.
+    Coupled,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrId {
+    pub method: TrIdMethod,
+    /// Law (21) gains: `T̂_r = T̂_r0 + (K_p + K_i/s)(1/|ψ_r| − 1/|ψ̂_r|)`, ε in 1/Wb.
+    pub paper_kp: f64,
+    pub paper_ki: f64,
+    /// Coupled law gains on the normalised dot product, in 1/s per unit and 1/s² per unit.
+    pub coupled_kp: f64,
+    pub coupled_ki: f64,
+    /// Amplitude and frequency of the sinusoid added to i_sM* (`paper`); 0 A = off.
+    pub inj_amp_a: f64,
+    pub inj_freq_hz: f64,
+    /// Amplitude of the sinusoid added to |ψ_r| (`paper_literal`), at `inj_freq_hz`.
+    pub literal_amp_wb: f64,
+    /// Identification frozen while either flux magnitude is below this.
+    pub freeze_flux_wb: f64,
+    /// Identification starts at this time (start-up excluded).
+    pub start_s: f64,
+    pub t_r_min_s: f64,
+    pub t_r_max_s: f64,
+}
+
+/// One change of a piecewise profile: from `t_s` the value ramps linearly to `to` over `ramp_s`
+/// (a step when `ramp_s = 0`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Change {
+    pub t_s: f64,
+    pub to: f64,
+    #[serde(default)]
+    pub ramp_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Mechanical speed reference at t = 0 and its changes.
+    pub speed_initial_rad_s: f64,
+    pub speed_changes: Vec<Change>,
+    /// Load torque at t = 0 and its changes.
+    pub load_initial_nm: f64,
+    pub load_changes: Vec<Change>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Metrics {
+    /// Length of each steady-state window: the last `ss_window_s` before each change and before the end.
+    pub ss_window_s: f64,
+    /// RMS and max errors are taken after this time (start-up excluded).
+    pub startup_s: f64,
+    /// Divergence bounds: |ω| > factor × rated speed, |ψ| > factor × ψ_r*, |i_s| > bound.
+    pub div_speed_factor: f64,
+    pub div_flux_factor: f64,
+    pub div_current_a: f64,
+}
+
+impl Default for Machine {
+    fn default() -> Self {
+        Self {
+            r_s_ohm: 4.37,
+            r_r_ohm: 3.56,
+            l_s_h: 0.319,
+            l_r_h: 0.319,
+            l_m_h: 0.297,
+            pole_pairs: 2.0,
+            j_kgm2: 0.005,
+            b_nms: 0.001,
+            rated_speed_rad_s: 1400.0 * std::f64::consts::PI / 30.0,
+            rated_torque_nm: 370.0 / (1400.0 * std::f64::consts::PI / 30.0),
+        }
+    }
+}
+
+impl Default for Nominal {
+    fn default() -> Self {
+        let m = Machine::default();
+        Self {
+            r_s_ohm: m.r_s_ohm,
+            l_s_h: m.l_s_h,
+            l_r_h: m.l_r_h,
+            l_m_h: m.l_m_h,
+            t_r_hat0_s: m.l_r_h / m.r_r_ohm,
+            j_kgm2: m.j_kgm2,
+        }
+    }
+}
+
+impl Default for Inverter {
+    fn default() -> Self {
+        Self { u_dc_v: 311.0 }
+    }
+}
+
+impl Default for Sim {
+    fn default() -> Self {
+        Self { t_end_s: 3.0, t_s_s: 100e-6, plant_substeps: 1, seed: 1, instance_id: 0 }
+    }
+}
+
+impl Default for Sensors {
+    fn default() -> Self {
+        Self {
+            u_offset_alpha_v: 0.0,
+            u_offset_beta_v: 0.0,
+            u_offset_a_v: 0.0,
+            u_offset_b_v: 0.0,
+            u_offset_c_v: 0.0,
+            u_gain_error: 0.0,
+            u_noise_std_v: 0.0,
+            i_offset_alpha_a: 0.0,
+            i_offset_beta_a: 0.0,
+            i_gain_error: 0.0,
+            i_noise_std_a: 0.0,
+        }
+    }
+}
+
+impl Default for Controller {
+    fn default() -> Self {
+        Self {
+            mode: ControlMode::Sensorless,
+            field_angle: FieldAngle::CurrentModel,
+            psi_r_ref_wb: 0.45,
+            current_bw_hz: 200.0,
+            speed_bw_hz: 5.0,
+            i_t_max_a: 6.0,
+            flux_ready_frac: 0.0,
+            vhz_v_per_hz: 172.0 * (2.0f64 / 3.0).sqrt() / 50.0,
+            vhz_boost_v: 5.0,
+            replay_csv: String::new(),
+        }
+    }
+}
+
+impl Default for Observer {
+    fn default() -> Self {
+        Self {
+            integrator: IntegratorKind::Neuron,
+            lpf_corner_hz: 5.0,
+            neuron_t1: 0.004,
+            neuron_corner_hz: 0.0,
+            speed_pole_rad_s: 200.0,
+            speed_kp: 0.0,
+            speed_ki: 0.0,
+            normalise: true,
+        }
+    }
+}
+
+impl Default for TrId {
+    fn default() -> Self {
+        Self {
+            method: TrIdMethod::Off,
+            paper_kp: 0.01,
+            paper_ki: 0.5,
+            coupled_kp: 0.0,
+            coupled_ki: 20.0,
+            inj_amp_a: 0.0,
+            inj_freq_hz: 20.0,
+            literal_amp_wb: 0.0,
+            freeze_flux_wb: 0.1,
+            start_s: 0.5,
+            t_r_min_s: 0.02,
+            t_r_max_s: 0.5,
+        }
+    }
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            speed_initial_rad_s: 80.0,
+            speed_changes: vec![Change { t_s: 1.0, to: 100.0, ramp_s: 0.0 }],
+            load_initial_nm: 0.0,
+            load_changes: vec![Change { t_s: 2.0, to: Machine::default().rated_torque_nm, ramp_s: 0.0 }],
+        }
+    }
+}
+
+impl Default for Metrics {
+    fn default() -> Self {
+        Self { ss_window_s: 0.3, startup_s: 0.5, div_speed_factor: 3.0, div_flux_factor: 3.0, div_current_a: 50.0 }
+    }
+}
+
+impl Machine {
+    /// Rotor time constant `T_r = L_r/R_r`.
+    pub fn t_r_s(&self) -> f64 {
+        self.l_r_h / self.r_r_ohm
+    }
+    /// Leakage coefficient `σ = 1 − L_m²/(L_s L_r)`.
+    pub fn sigma(&self) -> f64 {
+        1.0 - self.l_m_h * self.l_m_h / (self.l_s_h * self.l_r_h)
+    }
+}
+
+impl Nominal {
+    pub fn sigma(&self) -> f64 {
+        1.0 - self.l_m_h * self.l_m_h / (self.l_s_h * self.l_r_h)
+    }
+}
+
+impl Sim {
+    /// Number of samples in the run (the integer step counter's end; time is never accumulated).
+    pub fn n_steps(&self) -> u64 {
+        (self.t_end_s / self.t_s_s).round() as u64
+    }
+}

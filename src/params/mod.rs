@@ -1,0 +1,13 @@
+//! Parameters of one instance: the configuration, its catalogue, presets, loading and validation.
+
+pub mod config;
+pub mod error;
+pub mod load;
+pub mod presets;
+pub mod spec;
+pub mod validate;
+
+pub use config::*;
+pub use error::ConfigError;
+pub use load::load;
+pub use validate::validate;

@@ -1,0 +1,77 @@
+//! Named starting points: the paper's scenarios (METHOD.md §5).
+
+use super::config::{Change, Config, IntegratorKind, TrIdMethod};
+use super::error::ConfigError;
+
+pub const PRESETS: &[(&str, &str)] = &[
+    ("paper", "Sect. 3: 80 → 100 rad/s at 1 s, rated load at 2 s, 0.5 V offset, neuron integrator, T_r law (21)"),
+    ("experiment", "Sect. 4 simulated: 540 → 800 r/min ramp at 1.5 s, half-rated load at 3 s, sensor noise"),
+    ("table2", "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled and paper methods, T̂_r0 = 0.0896 s"),
+    ("default", "the seed machine with defaults only: neuron integrator, no offset, T_r identification off"),
+];
+
+/// The actual rotor time constants of the paper's Table 2 and the paper's printed estimates
+/// (traditional, proposed), for comparison only: nothing is tuned toward them.
+pub const TABLE2_PAPER: &[(f64, f64, f64)] =
+    &[(0.089, 0.071, 0.083), (0.094, 0.096, 0.095), (0.127, 0.103, 0.119), (0.156, 0.149, 0.153)];
+
+/// The paper's simulation (Sect. 3).
+pub fn paper() -> Config {
+    let mut c = Config::default();
+    c.sensors.u_offset_alpha_v = 0.5;
+    c.sensors.u_offset_beta_v = 0.5;
+    c.observer.integrator = IntegratorKind::Neuron;
+    c.trid.method = TrIdMethod::Paper;
+    c
+}
+
+/// The paper's experiment (Sect. 4), simulated. The paper gives 540 r/min and no magnitudes for the
+/// speed increase and load change; we choose 540 → 800 r/min over 0.5 s from 1.5 s and half-rated load
+/// from 3 s, with 1 V and 10 mA of sensor noise, as a DSP drive's converters would show.
+pub fn experiment() -> Config {
+    let mut c = paper();
+    let rpm = std::f64::consts::PI / 30.0;
+    c.sim.t_end_s = 4.5;
+    c.scenario.speed_initial_rad_s = 540.0 * rpm;
+    c.scenario.speed_changes = vec![Change { t_s: 1.5, to: 800.0 * rpm, ramp_s: 0.5 }];
+    c.scenario.load_initial_nm = 0.0;
+    c.scenario.load_changes = vec![Change { t_s: 3.0, to: 0.5 * c.machine.rated_torque_nm, ramp_s: 0.0 }];
+    c.sensors.u_noise_std_v = 1.0;
+    c.sensors.i_noise_std_a = 0.01;
+    c
+}
+
+/// One instance per (actual T_r, method) of Table 2. The paper's method needs excitation to see T_r
+/// in steady state, so these instances inject 0.1 A at 20 Hz into i_sM* (our reading of Sect. 1.2).
+pub fn table2() -> Vec<(String, Config)> {
+    let mut out = Vec::new();
+    for &(t_r, _, _) in TABLE2_PAPER {
+        for method in [TrIdMethod::Coupled, TrIdMethod::Paper] {
+            let mut c = paper();
+            c.machine.r_r_ohm = c.machine.l_r_h / t_r;
+            c.nominal.t_r_hat0_s = 0.0896;
+            c.trid.method = method;
+            c.trid.inj_amp_a = 0.1;
+            let name = match method {
+                TrIdMethod::Coupled => "coupled",
+                _ => "paper",
+            };
+            out.push((format!("tr{t_r:.3}_{name}"), c));
+        }
+    }
+    out
+}
+
+/// The instances a preset stands for, each with a label (one for single-instance presets).
+pub fn preset(name: &str) -> Result<Vec<(String, Config)>, ConfigError> {
+    match name {
+        "paper" => Ok(vec![("paper".into(), paper())]),
+        "experiment" => Ok(vec![("experiment".into(), experiment())]),
+        "table2" => Ok(table2()),
+        "default" => Ok(vec![("default".into(), Config::default())]),
+        _ => Err(ConfigError::UnknownPreset {
+            name: name.into(),
+            known: PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", "),
+        }),
+    }
+}

@@ -1,0 +1,169 @@
+//! The catalogue of settable parameters: path, unit, meaning and allowed range.
+//!
+//! `mrasweep params` prints it; [`crate::params::validate`] checks every value against it. A test
+//! checks that the catalogue and the fields of [`crate::params::Config`] are the same set.
+
+/// What values a parameter takes.
+#[derive(Clone, Copy, Debug)]
+pub enum Kind {
+    /// A number in `[min, max]`, or `(min, max]` when `min_open`; `integer` asks for a whole number.
+    Num {
+        min: f64,
+        max: f64,
+        min_open: bool,
+        integer: bool,
+    },
+    /// One of the listed names.
+    Enum(&'static [&'static str]),
+    Bool,
+    /// A file path (may be empty).
+    Path,
+    /// A list of profile changes `{ t_s, to, ramp_s }`, each field ranged as given.
+    Changes {
+        to_min: f64,
+        to_max: f64,
+    },
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Spec {
+    pub path: &'static str,
+    pub unit: &'static str,
+    pub kind: Kind,
+    pub help: &'static str,
+}
+
+impl Kind {
+    pub fn describe(&self) -> String {
+        match *self {
+            Kind::Num { min, max, min_open, integer } => {
+                let l = if min_open { "(" } else { "[" };
+                let w = if integer { " integer" } else { "" };
+                format!("{l}{min}, {max}]{w}")
+            }
+            Kind::Enum(names) => names.join(" | "),
+            Kind::Bool => "true | false".into(),
+            Kind::Path => "file path or \"\"".into(),
+            Kind::Changes { to_min, to_max } => {
+                format!("list of {{t_s ≥ 0, to in [{to_min}, {to_max}], ramp_s ≥ 0}}, times increasing")
+            }
+        }
+    }
+}
+
+const fn pos(max: f64) -> Kind {
+    Kind::Num { min: 0.0, max, min_open: true, integer: false }
+}
+const fn nonneg(max: f64) -> Kind {
+    Kind::Num { min: 0.0, max, min_open: false, integer: false }
+}
+const fn span(min: f64, max: f64) -> Kind {
+    Kind::Num { min, max, min_open: false, integer: false }
+}
+const fn int(min: f64, max: f64) -> Kind {
+    Kind::Num { min, max, min_open: false, integer: true }
+}
+
+const fn s(path: &'static str, unit: &'static str, kind: Kind, help: &'static str) -> Spec {
+    Spec { path, unit, kind, help }
+}
+
+pub const CONTROL_MODES: &[&str] = &["sensorless", "observer_only", "vhz", "replay"];
+pub const FIELD_ANGLES: &[&str] = &["current_model", "voltage_model"];
+pub const INTEGRATORS: &[&str] = &["pure", "lpf", "neuron"];
+pub const TRID_METHODS: &[&str] = &["off", "paper", "paper_literal", "coupled"];
+
+/// Every settable parameter, in the order `mrasweep params` lists them.
+pub const SPECS: &[Spec] = &[
+    s("machine.r_s_ohm", "Ω", pos(1e3), "plant stator resistance R_s"),
+    s("machine.r_r_ohm", "Ω", pos(1e3), "plant rotor resistance R_r (sets the actual T_r = L_r/R_r)"),
+    s("machine.l_s_h", "H", pos(10.0), "plant stator inductance L_s (henries: the paper's 'mH' is an erratum)"),
+    s("machine.l_r_h", "H", pos(10.0), "plant rotor inductance L_r"),
+    s("machine.l_m_h", "H", pos(10.0), "plant mutual inductance L_m (< L_s and < L_r)"),
+    s("machine.pole_pairs", "1", int(1.0, 32.0), "pole pairs p (the paper's '4' is the pole count)"),
+    s("machine.j_kgm2", "kg·m²", pos(1e3), "inertia of motor and coupled load"),
+    s("machine.b_nms", "N·m·s", nonneg(1e2), "viscous friction B"),
+    s("machine.rated_speed_rad_s", "rad/s (mech)", pos(1e4), "rated speed (divergence bound, reports)"),
+    s("machine.rated_torque_nm", "N·m", pos(1e5), "rated torque"),
+    s("nominal.r_s_ohm", "Ω", pos(1e3), "R_s the observer and controller believe"),
+    s("nominal.l_s_h", "H", pos(10.0), "L_s the observer and controller believe"),
+    s("nominal.l_r_h", "H", pos(10.0), "L_r the observer and controller believe"),
+    s("nominal.l_m_h", "H", pos(10.0), "L_m the observer and controller believe"),
+    s("nominal.t_r_hat0_s", "s", pos(10.0), "initial rotor-time-constant estimate T̂_r0"),
+    s("nominal.j_kgm2", "kg·m²", pos(1e3), "inertia the speed-loop gains are designed for"),
+    s("inverter.u_dc_v", "V", pos(1e5), "DC-link voltage; |u_s| ≤ u_dc/√3"),
+    s("sim.t_end_s", "s", pos(3600.0), "run length"),
+    s("sim.t_s_s", "s", span(1e-7, 1e-2), "control and observer sample time T_s"),
+    s("sim.plant_substeps", "1", int(1.0, 1000.0), "plant RK4 steps per sample"),
+    s("sim.seed", "1", int(0.0, 4294967295.0), "noise seed"),
+    s("sim.instance_id", "1", int(0.0, 4294967295.0), "instance id (keys the noise stream)"),
+    s("sensors.u_offset_alpha_v", "V", span(-100.0, 100.0), "DC offset on measured u_α"),
+    s("sensors.u_offset_beta_v", "V", span(-100.0, 100.0), "DC offset on measured u_β"),
+    s("sensors.u_offset_a_v", "V", span(-100.0, 100.0), "DC offset on measured phase-a voltage"),
+    s("sensors.u_offset_b_v", "V", span(-100.0, 100.0), "DC offset on measured phase-b voltage"),
+    s("sensors.u_offset_c_v", "V", span(-100.0, 100.0), "DC offset on measured phase-c voltage"),
+    s("sensors.u_gain_error", "1", span(-0.5, 0.5), "relative gain error of the voltage measurement"),
+    s("sensors.u_noise_std_v", "V", nonneg(100.0), "Gaussian noise σ on each measured voltage component"),
+    s("sensors.i_offset_alpha_a", "A", span(-100.0, 100.0), "DC offset on measured i_α"),
+    s("sensors.i_offset_beta_a", "A", span(-100.0, 100.0), "DC offset on measured i_β"),
+    s("sensors.i_gain_error", "1", span(-0.5, 0.5), "relative gain error of the current measurement"),
+    s("sensors.i_noise_std_a", "A", nonneg(100.0), "Gaussian noise σ on each measured current component"),
+    s("controller.mode", "", Kind::Enum(CONTROL_MODES), "what drives the plant"),
+    s("controller.field_angle", "", Kind::Enum(FIELD_ANGLES), "flux that orients the controller"),
+    s("controller.psi_r_ref_wb", "Wb", pos(10.0), "rotor-flux reference ψ_r*"),
+    s("controller.current_bw_hz", "Hz", pos(1e5), "current-loop bandwidth"),
+    s("controller.speed_bw_hz", "Hz", pos(1e4), "speed-loop natural frequency"),
+    s("controller.i_t_max_a", "A", pos(1e4), "limit of |i_sT*|"),
+    s("controller.flux_ready_frac", "1", span(0.0, 1.0), "torque current held at 0 until |ψ̂| ≥ this × ψ_r*"),
+    s("controller.vhz_v_per_hz", "V/Hz", nonneg(1e3), "V/Hz slope (αβ peak volts per electrical Hz)"),
+    s("controller.vhz_boost_v", "V", nonneg(1e4), "V/Hz voltage at zero frequency"),
+    s("controller.replay_csv", "", Kind::Path, "replay mode: CSV t_s,u_alpha_v,u_beta_v"),
+    s("observer.integrator", "", Kind::Enum(INTEGRATORS), "voltage-model integrator"),
+    s("observer.lpf_corner_hz", "Hz", pos(1e4), "corner of the lpf integrator"),
+    s(
+        "observer.neuron_t1",
+        "1",
+        Kind::Num { min: 0.0, max: 0.5, min_open: true, integer: false },
+        "neuron learning rate t1, eq (28)",
+    ),
+    s("observer.neuron_corner_hz", "Hz", nonneg(1e4), "neuron corner frequency; > 0 overrides neuron_t1"),
+    s("observer.speed_pole_rad_s", "rad/s", pos(1e5), "double pole of the linearised speed-adaptation loop"),
+    s("observer.speed_kp", "rad/s per unit", nonneg(1e9), "explicit speed-adaptation K_p (0 = from the pole)"),
+    s("observer.speed_ki", "rad/s² per unit", nonneg(1e12), "explicit speed-adaptation K_i (0 = from the pole)"),
+    s("observer.normalise", "", Kind::Bool, "normalise e_1 by |ψ̂||ψ|"),
+    s("trid.method", "", Kind::Enum(TRID_METHODS), "rotor-time-constant identification"),
+    s("trid.paper_kp", "s·Wb", nonneg(1e3), "law (21) proportional gain"),
+    s("trid.paper_ki", "Wb", nonneg(1e4), "law (21) integral gain (s·Wb per s)"),
+    s("trid.coupled_kp", "1/s", nonneg(1e6), "coupled 1/T̂_r proportional gain (normalised error)"),
+    s("trid.coupled_ki", "1/s²", nonneg(1e8), "coupled 1/T̂_r integral gain (normalised error)"),
+    s("trid.inj_amp_a", "A", nonneg(100.0), "sinusoid added to i_sM* (paper method); 0 = off"),
+    s("trid.inj_freq_hz", "Hz", pos(1e4), "injection frequency"),
+    s("trid.literal_amp_wb", "Wb", nonneg(10.0), "sinusoid added to |ψ_r| (paper_literal)"),
+    s("trid.freeze_flux_wb", "Wb", nonneg(10.0), "identification frozen below this flux"),
+    s("trid.start_s", "s", nonneg(3600.0), "identification starts at this time"),
+    s("trid.t_r_min_s", "s", pos(100.0), "lower bound of T̂_r"),
+    s("trid.t_r_max_s", "s", pos(100.0), "upper bound of T̂_r"),
+    s("scenario.speed_initial_rad_s", "rad/s (mech)", span(-1e4, 1e4), "speed reference at t = 0"),
+    s("scenario.speed_changes", "s, rad/s, s", Kind::Changes { to_min: -1e4, to_max: 1e4 }, "speed reference changes"),
+    s("scenario.load_initial_nm", "N·m", span(-1e5, 1e5), "load torque at t = 0"),
+    s("scenario.load_changes", "s, N·m, s", Kind::Changes { to_min: -1e5, to_max: 1e5 }, "load torque changes"),
+    s("metrics.ss_window_s", "s", pos(3600.0), "steady-state window before each change and the end"),
+    s("metrics.startup_s", "s", nonneg(3600.0), "RMS/max errors taken after this time"),
+    s(
+        "metrics.div_speed_factor",
+        "1",
+        Kind::Num { min: 1.0, max: 1e3, min_open: true, integer: false },
+        "diverged when |ω| > this × rated",
+    ),
+    s(
+        "metrics.div_flux_factor",
+        "1",
+        Kind::Num { min: 1.0, max: 1e3, min_open: true, integer: false },
+        "diverged when |ψ| > this × ψ_r*",
+    ),
+    s("metrics.div_current_a", "A", pos(1e5), "diverged when |i_s| > this"),
+];
+
+pub fn find(path: &str) -> Option<&'static Spec> {
+    SPECS.iter().find(|s| s.path == path)
+}

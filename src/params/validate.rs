@@ -1,0 +1,248 @@
+//! Range and consistency checks: a configuration that passes runs; one that fails names its field.
+
+use super::config::{Change, Config, ControlMode, TrIdMethod};
+use super::error::ConfigError;
+use super::spec::{Kind, SPECS};
+use nalgebra::Matrix4;
+
+/// Largest profile changes per profile and steady-state windows per instance (fixed-size arrays, as
+/// the GPU twin needs them).
+pub const MAX_CHANGES: usize = 6;
+pub const MAX_WINDOWS: usize = 8;
+
+/// RK4's stability region reaches |hλ| ≈ 2.8 on both axes; we keep a margin.
+pub const RK4_STABLE_H_LAMBDA: f64 = 2.5;
+
+fn lookup<'a>(v: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
+    path.split('.').try_fold(v, |v, k| v.get(k))
+}
+
+fn out_of_range(path: &str, value: impl ToString, kind: &Kind) -> ConfigError {
+    ConfigError::OutOfRange { path: path.into(), value: value.to_string(), allowed: kind.describe() }
+}
+
+fn check_num(path: &str, x: f64, kind: &Kind) -> Result<(), ConfigError> {
+    if let Kind::Num { min, max, min_open, integer } = *kind {
+        let below = if min_open { x <= min } else { x < min };
+        if !x.is_finite() || below || x > max || (integer && x.fract() != 0.0) {
+            return Err(out_of_range(path, x, kind));
+        }
+    }
+    Ok(())
+}
+
+fn check_changes(path: &str, changes: &[Change], to_min: f64, to_max: f64, t_end: f64) -> Result<(), ConfigError> {
+    if changes.len() > MAX_CHANGES {
+        return Err(ConfigError::Inconsistent {
+            path: path.into(),
+            value: format!("{} changes", changes.len()),
+            why: format!("at most {MAX_CHANGES} changes per profile"),
+        });
+    }
+    let mut t_prev = 0.0;
+    for (i, c) in changes.iter().enumerate() {
+        let p = format!("{path}[{i}]");
+        let range = format!("[{to_min}, {to_max}]");
+        if !c.to.is_finite() || c.to < to_min || c.to > to_max {
+            return Err(ConfigError::OutOfRange { path: format!("{p}.to"), value: c.to.to_string(), allowed: range });
+        }
+        if !c.ramp_s.is_finite() || c.ramp_s < 0.0 {
+            return Err(ConfigError::OutOfRange {
+                path: format!("{p}.ramp_s"),
+                value: c.ramp_s.to_string(),
+                allowed: "[0, t_end_s]".into(),
+            });
+        }
+        if !c.t_s.is_finite() || c.t_s < t_prev || c.t_s + c.ramp_s >= t_end {
+            return Err(ConfigError::Inconsistent {
+                path: format!("{p}.t_s"),
+                value: c.t_s.to_string(),
+                why: format!(
+                    "changes must start at or after the previous one ends ({t_prev} s) and end before sim.t_end_s = {t_end} s"
+                ),
+            });
+        }
+        t_prev = c.t_s + c.ramp_s;
+    }
+    Ok(())
+}
+
+/// Spectral radius of the plant's electrical system (states i_s, ψ_r) at electrical speed `w_e`.
+pub fn plant_spectral_radius(cfg: &Config, w_e: f64) -> f64 {
+    let m = &cfg.machine;
+    let t_r = m.t_r_s();
+    let sls = m.sigma() * m.l_s_h;
+    let k = m.l_m_h / m.l_r_h;
+    // dψ/dt = (L_m/T_r) i − ψ/T_r + w J ψ ;  di/dt = (−R_s i − k dψ/dt)/(σL_s)   [u = 0]
+    let a_pi = m.l_m_h / t_r;
+    let a = Matrix4::new(
+        (-m.r_s_ohm - k * a_pi) / sls,
+        0.0,
+        k / (t_r * sls),
+        k * w_e / sls,
+        0.0,
+        (-m.r_s_ohm - k * a_pi) / sls,
+        -k * w_e / sls,
+        k / (t_r * sls),
+        a_pi,
+        0.0,
+        -1.0 / t_r,
+        -w_e,
+        0.0,
+        a_pi,
+        w_e,
+        -1.0 / t_r,
+    );
+    a.complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max)
+}
+
+/// Checks every parameter against its range, then the relations between parameters.
+pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
+    let tree = toml::Value::try_from(cfg).expect("a Config always serialises");
+    for spec in SPECS {
+        let Some(v) = lookup(&tree, spec.path) else { continue };
+        match spec.kind {
+            Kind::Num { .. } => {
+                let x = v.as_float().or_else(|| v.as_integer().map(|i| i as f64)).unwrap_or(f64::NAN);
+                check_num(spec.path, x, &spec.kind)?;
+            }
+            Kind::Enum(_) | Kind::Bool | Kind::Path => {}
+            Kind::Changes { to_min, to_max } => {
+                let changes = if spec.path.starts_with("scenario.speed") {
+                    &cfg.scenario.speed_changes
+                } else {
+                    &cfg.scenario.load_changes
+                };
+                check_changes(spec.path, changes, to_min, to_max, cfg.sim.t_end_s)?;
+            }
+        }
+    }
+
+    let inc = |path: &str, value: f64, why: String| ConfigError::Inconsistent {
+        path: path.into(),
+        value: value.to_string(),
+        why,
+    };
+    let m = &cfg.machine;
+    if m.l_m_h >= m.l_s_h {
+        return Err(inc(
+            "machine.l_m_h",
+            m.l_m_h,
+            format!("must be below machine.l_s_h = {} (σ would be ≤ 0)", m.l_s_h),
+        ));
+    }
+    if m.l_m_h >= m.l_r_h {
+        return Err(inc(
+            "machine.l_m_h",
+            m.l_m_h,
+            format!("must be below machine.l_r_h = {} (σ would be ≤ 0)", m.l_r_h),
+        ));
+    }
+    let n = &cfg.nominal;
+    if n.l_m_h >= n.l_s_h || n.l_m_h >= n.l_r_h {
+        return Err(inc(
+            "nominal.l_m_h",
+            n.l_m_h,
+            format!("must be below nominal.l_s_h = {} and nominal.l_r_h = {}", n.l_s_h, n.l_r_h),
+        ));
+    }
+    let sim = &cfg.sim;
+    if sim.t_s_s * 10.0 > sim.t_end_s {
+        return Err(inc(
+            "sim.t_s_s",
+            sim.t_s_s,
+            format!("the run (sim.t_end_s = {}) must hold at least 10 samples", sim.t_end_s),
+        ));
+    }
+    if sim.n_steps() > u32::MAX as u64 {
+        return Err(inc("sim.t_end_s", sim.t_end_s, "more than 2^32 samples".into()));
+    }
+    // RK4 stability of the plant at the fastest speed the run can reach before it is flagged.
+    let w_e_max = m.pole_pairs * cfg.metrics.div_speed_factor * m.rated_speed_rad_s;
+    let h = sim.t_s_s / sim.plant_substeps as f64;
+    let h_lambda = h * plant_spectral_radius(cfg, w_e_max);
+    if h_lambda > RK4_STABLE_H_LAMBDA {
+        let t_s_max = sim.t_s_s * RK4_STABLE_H_LAMBDA / h_lambda;
+        return Err(inc(
+            "sim.t_s_s",
+            sim.t_s_s,
+            format!(
+                "the plant's RK4 step h = {h:.3e} s gives h·|λ_max| = {h_lambda:.2} > {RK4_STABLE_H_LAMBDA} (unstable); \
+                 use sim.t_s_s ≤ {t_s_max:.3e} s or more sim.plant_substeps"
+            ),
+        ));
+    }
+    let w_c = 2.0 * std::f64::consts::PI * cfg.controller.current_bw_hz;
+    if w_c * sim.t_s_s > 0.5 {
+        return Err(inc(
+            "controller.current_bw_hz",
+            cfg.controller.current_bw_hz,
+            format!("too fast for sim.t_s_s = {} s (need 2π·f·T_s ≤ 0.5)", sim.t_s_s),
+        ));
+    }
+    let nyquist = 0.5 / sim.t_s_s;
+    for (path, f) in [
+        ("observer.lpf_corner_hz", cfg.observer.lpf_corner_hz),
+        ("observer.neuron_corner_hz", cfg.observer.neuron_corner_hz),
+        ("trid.inj_freq_hz", cfg.trid.inj_freq_hz),
+    ] {
+        if f >= nyquist {
+            return Err(inc(path, f, format!("must be below the Nyquist frequency {nyquist} Hz of sim.t_s_s")));
+        }
+    }
+    let t = &cfg.trid;
+    if t.t_r_min_s >= t.t_r_max_s {
+        return Err(inc("trid.t_r_min_s", t.t_r_min_s, format!("must be below trid.t_r_max_s = {}", t.t_r_max_s)));
+    }
+    if t.method != TrIdMethod::Off && (n.t_r_hat0_s < t.t_r_min_s || n.t_r_hat0_s > t.t_r_max_s) {
+        return Err(inc(
+            "nominal.t_r_hat0_s",
+            n.t_r_hat0_s,
+            format!("must lie within [trid.t_r_min_s, trid.t_r_max_s] = [{}, {}]", t.t_r_min_s, t.t_r_max_s),
+        ));
+    }
+    if cfg.controller.mode == ControlMode::Replay && cfg.controller.replay_csv.is_empty() {
+        return Err(ConfigError::Inconsistent {
+            path: "controller.replay_csv".into(),
+            value: "\"\"".into(),
+            why: "controller.mode = replay needs a CSV file".into(),
+        });
+    }
+    let me = &cfg.metrics;
+    if me.startup_s >= sim.t_end_s {
+        return Err(inc(
+            "metrics.startup_s",
+            me.startup_s,
+            format!("must be before the end of the run, sim.t_end_s = {}", sim.t_end_s),
+        ));
+    }
+    let mut edges = change_times(cfg);
+    edges.insert(0, 0.0);
+    for w in edges.windows(2) {
+        if w[1] - me.ss_window_s < w[0] - 1e-12 {
+            return Err(inc(
+                "metrics.ss_window_s",
+                me.ss_window_s,
+                format!(
+                    "the window before the change at {} s would start at {} s, before the previous change at {} s",
+                    w[1],
+                    w[1] - me.ss_window_s,
+                    w[0]
+                ),
+            ));
+        }
+    }
+    if edges.len() - 1 > MAX_WINDOWS {
+        return Err(inc("scenario", (edges.len() - 1) as f64, format!("at most {MAX_WINDOWS} steady-state windows")));
+    }
+    Ok(())
+}
+
+/// The ends of the steady-state windows: every distinct change time (speed or load) and the end.
+pub fn change_times(cfg: &Config) -> Vec<f64> {
+    let mut t: Vec<f64> = cfg.scenario.speed_changes.iter().chain(&cfg.scenario.load_changes).map(|c| c.t_s).collect();
+    t.push(cfg.sim.t_end_s);
+    t.sort_by(f64::total_cmp);
+    t.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    t
+}

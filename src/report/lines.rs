@@ -1,0 +1,119 @@
+//! Line charts (time series) into an in-memory RGB image.
+
+use super::style::{FONT_NAME, HEIGHT, LABEL_PX, PALETTE, TICK_PX, TITLE_PX, WIDTH, ensure_font};
+use plotters::prelude::*;
+
+/// One curve of a line chart.
+pub struct Series<'a> {
+    pub name: &'a str,
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+    /// Dashed curves are drawn thinner, for references.
+    pub dashed: bool,
+}
+
+/// A finished figure: RGB pixels, row-major.
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<u8>,
+}
+
+/// Padded [min, max] of the finite values (a unit span around a constant).
+fn range_of<'a>(vals: impl Iterator<Item = &'a f64>) -> (f64, f64) {
+    let (lo, hi) =
+        vals.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 { 0.05 * span } else { 0.5 * lo.abs().max(1e-3) };
+    (lo - pad, hi + pad)
+}
+
+/// Draws `series` against a shared x axis. Non-finite points break the curve.
+pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<Image, String> {
+    ensure_font();
+    let (w, h) = (WIDTH, HEIGHT);
+    let mut rgb = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (x0, x1) = range_of(series.iter().flat_map(|s| s.x.iter()));
+        let (y0, y1) = range_of(series.iter().flat_map(|s| s.y.iter()));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT_NAME, TITLE_PX))
+            .margin(12)
+            .x_label_area_size(48)
+            .y_label_area_size(72)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .axis_desc_style((FONT_NAME, LABEL_PX))
+            .label_style((FONT_NAME, TICK_PX))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (n, s) in series.iter().enumerate() {
+            let color = PALETTE[n % PALETTE.len()];
+            let style =
+                ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: if s.dashed { 1 } else { 2 } };
+            // split at non-finite points
+            let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+            for (&x, &y) in s.x.iter().zip(s.y) {
+                if x.is_finite() && y.is_finite() {
+                    segments.last_mut().unwrap().push((x, y));
+                } else if !segments.last().unwrap().is_empty() {
+                    segments.push(Vec::new());
+                }
+            }
+            let mut first = true;
+            for seg in segments.into_iter().filter(|s| !s.is_empty()) {
+                let drawn = if s.dashed {
+                    chart.draw_series(DashedLineSeries::new(seg, 6, 4, style))
+                } else {
+                    chart.draw_series(LineSeries::new(seg, style))
+                }
+                .map_err(|e| e.to_string())?;
+                if first {
+                    drawn.label(s.name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                    first = false;
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT_NAME, TICK_PX))
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(Image { width: w, height: h, rgb })
+}
+
+impl Image {
+    /// PNG bytes of the image.
+    pub fn to_png(&self) -> Result<Vec<u8>, String> {
+        let mut out = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut out, self.width, self.height);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut wr = enc.write_header().map_err(|e| e.to_string())?;
+            wr.write_image_data(&self.rgb).map_err(|e| e.to_string())?;
+        }
+        Ok(out)
+    }
+
+    /// Fraction of pixels that are not white.
+    pub fn ink_fraction(&self) -> f64 {
+        let n = self.rgb.chunks(3).filter(|p| p.iter().any(|&c| c < 250)).count();
+        n as f64 / (self.width * self.height) as f64
+    }
+}

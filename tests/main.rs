@@ -1,0 +1,10 @@
+//! The one integration-test binary: a catalogue of cases with known answers.
+
+mod support;
+
+mod cli;
+mod closed_loop;
+mod observer;
+mod params;
+mod plant;
+mod sensors;
