@@ -6,7 +6,7 @@ use super::error::ConfigError;
 pub const PRESETS: &[(&str, &str)] = &[
     ("paper", "Sect. 3: 80 → 100 rad/s at 1 s, rated load at 2 s, 0.5 V offset, neuron integrator, T_r law (21)"),
     ("experiment", "Sect. 4 simulated: 540 → 800 r/min ramp at 1.5 s, half-rated load at 3 s, sensor noise"),
-    ("table2", "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled and paper methods, T̂_r0 = 0.0896 s"),
+    ("table2", "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled and paper law, T̂_r0 = 0.0896 s, pure integrator, no offset"),
     ("default", "the seed machine with defaults only: neuron integrator, no offset, T_r identification off"),
 ];
 
@@ -41,13 +41,20 @@ pub fn experiment() -> Config {
     c
 }
 
-/// One instance per (actual T_r, method) of Table 2. The paper's method needs excitation to see T_r
-/// in steady state, so these instances inject 0.1 A at 20 Hz into i_sM* (our reading of Sect. 1.2).
+/// One instance per (actual T_r, method) of Table 2, on the paper scenario. The paper's method needs
+/// excitation to see T_r in steady state, so these instances inject 0.1 A at 20 Hz into i_sM* (our
+/// reading of Sect. 1.2). To isolate T_r identification from the DC-offset question, the voltage model
+/// uses the pure integrator without offset: with the paper's neuron integrator at T_s = 100 µs the
+/// sensorless drive diverges at start-up (see the `paper` preset) and the table would say nothing
+/// about T_r. `--set observer.integrator=neuron --set sensors.u_offset_alpha_v=0.5 ...` restores it.
 pub fn table2() -> Vec<(String, Config)> {
     let mut out = Vec::new();
     for &(t_r, _, _) in TABLE2_PAPER {
         for method in [TrIdMethod::Coupled, TrIdMethod::Paper] {
             let mut c = paper();
+            c.observer.integrator = IntegratorKind::Pure;
+            c.sensors.u_offset_alpha_v = 0.0;
+            c.sensors.u_offset_beta_v = 0.0;
             c.machine.r_r_ohm = c.machine.l_r_h / t_r;
             c.nominal.t_r_hat0_s = 0.0896;
             c.trid.method = method;
