@@ -6,4 +6,5 @@ pub mod io;
 pub mod model;
 pub mod params;
 pub mod report;
+pub mod engine;
 pub mod sim;

@@ -8,3 +8,4 @@ mod observer;
 mod params;
 mod plant;
 mod sensors;
+mod shaders;

@@ -11,8 +11,8 @@ pub struct Profile<T> {
     pub count: usize,
     pub start_step: [u32; MAX_CHANGES],
     pub ramp_steps: [u32; MAX_CHANGES],
-    pub from: [T; MAX_CHANGES],
-    pub to: [T; MAX_CHANGES],
+    pub from_value: [T; MAX_CHANGES],
+    pub to_value: [T; MAX_CHANGES],
 }
 
 impl<T: Real> Profile<T> {
@@ -22,15 +22,15 @@ impl<T: Real> Profile<T> {
             count: changes.len().min(MAX_CHANGES),
             start_step: [0; MAX_CHANGES],
             ramp_steps: [0; MAX_CHANGES],
-            from: [T::zero(); MAX_CHANGES],
-            to: [T::zero(); MAX_CHANGES],
+            from_value: [T::zero(); MAX_CHANGES],
+            to_value: [T::zero(); MAX_CHANGES],
         };
         let mut prev = initial;
         for (n, c) in changes.iter().take(MAX_CHANGES).enumerate() {
             p.start_step[n] = (c.t_s / t_s_s).round() as u32;
             p.ramp_steps[n] = (c.ramp_s / t_s_s).round() as u32;
-            p.from[n] = T::lit(prev);
-            p.to[n] = T::lit(c.to);
+            p.from_value[n] = T::lit(prev);
+            p.to_value[n] = T::lit(c.to);
             prev = c.to;
         }
         p
@@ -45,9 +45,9 @@ impl<T: Real> Profile<T> {
                 let into = k - self.start_step[n];
                 v = if into < self.ramp_steps[n] {
                     let f = T::lit(into as f64) / T::lit(self.ramp_steps[n] as f64);
-                    self.from[n] + (self.to[n] - self.from[n]) * f
+                    self.from_value[n] + (self.to_value[n] - self.from_value[n]) * f
                 } else {
-                    self.to[n]
+                    self.to_value[n]
                 };
             }
         }

@@ -77,7 +77,7 @@ impl<T: Real> TrId<T> {
         let i_sm = i_s.dot(field);
         let decay = (-t_s / self.t_r_hat_s).exp();
         self.psi_mag_hat_wb = decay * self.psi_mag_hat_wb + (T::one() - decay) * self.l_m_h * i_sm;
-        let active = k >= self.start_step;
+        let learning = k >= self.start_step;
         match self.method {
             TrIdMethod::Off => {}
             TrIdMethod::Paper | TrIdMethod::PaperLiteral => {
@@ -85,7 +85,7 @@ impl<T: Real> TrId<T> {
                 if self.method == TrIdMethod::PaperLiteral {
                     psi_ref = psi_ref + self.literal_amp_wb * inj_sin;
                 }
-                if active && psi_ref > self.freeze_flux_wb && self.psi_mag_hat_wb > self.freeze_flux_wb {
+                if learning && psi_ref > self.freeze_flux_wb && self.psi_mag_hat_wb > self.freeze_flux_wb {
                     let eps = T::one() / psi_ref - T::one() / self.psi_mag_hat_wb;
                     self.integral = self.integral + self.ki * eps * t_s;
                     // bound T̂_r and the integral with it (anti-windup)
@@ -98,7 +98,7 @@ impl<T: Real> TrId<T> {
             TrIdMethod::Coupled => {
                 let psi_i2 = psi_i.norm2();
                 let floor = self.freeze_flux_wb * self.freeze_flux_wb;
-                if active && psi_i2 > floor && psi_v.norm2() > floor {
+                if learning && psi_i2 > floor && psi_v.norm2() > floor {
                     let err = psi_v.sub(psi_i).dot(psi_i.sub(i_s.scale(self.l_m_h))) / psi_i2;
                     let rho0 = T::one() / self.t_r_hat0_s;
                     let rho_min = T::one() / self.t_r_max_s;

@@ -1,0 +1,69 @@
+// Twin of src/model/controller.rs: vector control, V/Hz, voltage limit, anti-windup.
+
+const MODE_SENSORLESS: u32 = 0u;
+const MODE_OBSERVER_ONLY: u32 = 1u;
+const MODE_VHZ: u32 = 2u;
+const MODE_REPLAY: u32 = 3u;
+const FIELD_CURRENT_MODEL: u32 = 0u;
+const FIELD_VOLTAGE_MODEL: u32 = 1u;
+
+// PI with output limit and clamping anti-windup; the integral lives behind `integral`.
+fn pi_step(integral: ptr<function, f32>, kp: f32, ki: f32, limit: f32, e: f32, t_s: f32) -> f32 {
+    let trial = *integral + ki * e * t_s;
+    let out = kp * e + trial;
+    let saturating = (out > limit && e > 0.0) || (out < -limit && e < 0.0);
+    if (!saturating) {
+        *integral = trial;
+    }
+    return min(max(kp * e + *integral, -limit), limit);
+}
+
+fn limit_voltage(u: vec2<f32>) -> vec3<f32> {
+    let m = length(u);
+    if (m > P.u_max_v) {
+        let s = u * (P.u_max_v / m);
+        return vec3<f32>(s, 1.0);
+    }
+    return vec3<f32>(u, 0.0);
+}
+
+fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t_r_hat_s: f32, inj_sin: f32, t_s: f32) -> vec2<f32> {
+    let psi_mag = length(psi_field);
+    var field = vec2<f32>(1.0, 0.0);
+    if (psi_mag > 1e-6) {
+        field = psi_field * (1.0 / psi_mag);
+    }
+    let i_mt = to_frame(i_s, field);
+    let i_m_ref = P.i_m_ref_a + P.inj_amp_a * inj_sin;
+    var i_t_ref = 0.0;
+    if (psi_mag >= P.flux_ready_wb) {
+        var integ = S.speed_integral;
+        i_t_ref = pi_step(&integ, P.speed_kp, P.speed_ki, P.speed_limit, w_ref - w_fb, t_s);
+        S.speed_integral = integ;
+    }
+    let slip = P.ctl_l_m_h * i_mt.y / (t_r_hat_s * max(psi_mag, 0.1 * P.psi_ref_wb));
+    let w_field = P.ctl_pole_pairs * w_fb + slip;
+    let e_m = i_m_ref - i_mt.x;
+    let e_t = i_t_ref - i_mt.y;
+    let m_trial = S.m_integral + P.cur_ki * e_m * t_s;
+    let t_trial = S.t_integral + P.cur_ki * e_t * t_s;
+    let u_m = P.cur_kp * e_m + m_trial - w_field * P.ctl_sigma_l_s_h * i_mt.y;
+    let u_t = P.cur_kp * e_t + t_trial + w_field * (P.ctl_sigma_l_s_h * i_mt.x + P.ctl_l_m_over_l_r * psi_mag);
+    let lim = limit_voltage(from_frame(vec2<f32>(u_m, u_t), field));
+    if (lim.z == 0.0) {
+        S.m_integral = m_trial;
+        S.t_integral = t_trial;
+    }
+    L.i_m_ref = i_m_ref;
+    L.i_t_ref = i_t_ref;
+    return lim.xy;
+}
+
+fn vhz_control(w_ref: f32, t_s: f32) -> vec2<f32> {
+    let w_e = P.ctl_pole_pairs * w_ref;
+    let f_hz = abs(w_e) / (2.0 * PI);
+    let amp = P.vhz_boost_v + P.vhz_v_per_hz * f_hz;
+    let u = vec2<f32>(amp * cos(S.vhz_angle), amp * sin(S.vhz_angle));
+    S.vhz_angle = wrap_angle(S.vhz_angle + w_e * t_s);
+    return limit_voltage(u).xy;
+}

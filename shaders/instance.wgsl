@@ -1,0 +1,289 @@
+// Twin of src/model/instance.rs: one instance per invocation, a chunk of samples per dispatch,
+// state in private memory (registers) for the chunk.
+
+// The working state: State with its αβ pairs as vec2.
+struct Live {
+    k: u32,
+    done: u32,
+    diverged: u32,
+    diverged_step: u32,
+    x: PlantState,
+    integ_x: vec2<f32>,
+    n1_y: vec2<f32>,
+    n2_y: vec2<f32>,
+    cm_psi: vec2<f32>,
+    cm_ctl_psi: vec2<f32>,
+    mras_integral: f32,
+    w_e_hat: f32,
+    tr_integral: f32,
+    t_r_hat_s: f32,
+    psi_mag_hat_wb: f32,
+    speed_integral: f32,
+    m_integral: f32,
+    t_integral: f32,
+    vhz_angle: f32,
+    u_meas_prev: vec2<f32>,
+    i_meas_prev: vec2<f32>,
+    replay_idx: u32,
+    n_after: u32,
+    speed_err_sq: f32,
+    est_err_sq: f32,
+    flux_err_sq: f32,
+    speed_err_max: f32,
+    est_err_max: f32,
+    win_speed_err: array<f32, 8>,
+    win_est_err: array<f32, 8>,
+    win_ref_abs: array<f32, 8>,
+    win_flux_err: array<f32, 8>,
+    win_n: array<u32, 8>,
+}
+
+// Values of the current sample kept only for the trace.
+struct Locals {
+    psi_s: vec2<f32>,
+    i_m_ref: f32,
+    i_t_ref: f32,
+}
+
+var<private> P: Params;
+var<private> S: Live;
+var<private> L: Locals;
+
+fn load_state(i: u32) {
+    let s = states[i];
+    S.k = s.k;
+    S.done = s.done;
+    S.diverged = s.diverged;
+    S.diverged_step = s.diverged_step;
+    S.x = PlantState(vec2<f32>(s.i_s_alpha, s.i_s_beta), vec2<f32>(s.psi_r_alpha, s.psi_r_beta), s.w_m);
+    S.integ_x = vec2<f32>(s.integ_x_alpha, s.integ_x_beta);
+    S.n1_y = vec2<f32>(s.n1_y_alpha, s.n1_y_beta);
+    S.n2_y = vec2<f32>(s.n2_y_alpha, s.n2_y_beta);
+    S.cm_psi = vec2<f32>(s.cm_psi_alpha, s.cm_psi_beta);
+    S.cm_ctl_psi = vec2<f32>(s.cm_ctl_psi_alpha, s.cm_ctl_psi_beta);
+    S.mras_integral = s.mras_integral;
+    S.w_e_hat = s.w_e_hat;
+    S.tr_integral = s.tr_integral;
+    S.t_r_hat_s = s.t_r_hat_s;
+    S.psi_mag_hat_wb = s.psi_mag_hat_wb;
+    S.speed_integral = s.speed_integral;
+    S.m_integral = s.m_integral;
+    S.t_integral = s.t_integral;
+    S.vhz_angle = s.vhz_angle;
+    S.u_meas_prev = vec2<f32>(s.u_meas_prev_alpha, s.u_meas_prev_beta);
+    S.i_meas_prev = vec2<f32>(s.i_meas_prev_alpha, s.i_meas_prev_beta);
+    S.replay_idx = s.replay_idx;
+    S.n_after = s.n_after;
+    S.speed_err_sq = s.speed_err_sq;
+    S.est_err_sq = s.est_err_sq;
+    S.flux_err_sq = s.flux_err_sq;
+    S.speed_err_max = s.speed_err_max;
+    S.est_err_max = s.est_err_max;
+    S.win_speed_err = s.win_speed_err;
+    S.win_est_err = s.win_est_err;
+    S.win_ref_abs = s.win_ref_abs;
+    S.win_flux_err = s.win_flux_err;
+    S.win_n = s.win_n;
+}
+
+fn store_state(i: u32) {
+    var s: State;
+    s.k = S.k;
+    s.done = S.done;
+    s.diverged = S.diverged;
+    s.diverged_step = S.diverged_step;
+    s.i_s_alpha = S.x.i_s.x;
+    s.i_s_beta = S.x.i_s.y;
+    s.psi_r_alpha = S.x.psi_r.x;
+    s.psi_r_beta = S.x.psi_r.y;
+    s.w_m = S.x.w_m;
+    s.integ_x_alpha = S.integ_x.x;
+    s.integ_x_beta = S.integ_x.y;
+    s.n1_y_alpha = S.n1_y.x;
+    s.n1_y_beta = S.n1_y.y;
+    s.n2_y_alpha = S.n2_y.x;
+    s.n2_y_beta = S.n2_y.y;
+    s.cm_psi_alpha = S.cm_psi.x;
+    s.cm_psi_beta = S.cm_psi.y;
+    s.cm_ctl_psi_alpha = S.cm_ctl_psi.x;
+    s.cm_ctl_psi_beta = S.cm_ctl_psi.y;
+    s.mras_integral = S.mras_integral;
+    s.w_e_hat = S.w_e_hat;
+    s.tr_integral = S.tr_integral;
+    s.t_r_hat_s = S.t_r_hat_s;
+    s.psi_mag_hat_wb = S.psi_mag_hat_wb;
+    s.speed_integral = S.speed_integral;
+    s.m_integral = S.m_integral;
+    s.t_integral = S.t_integral;
+    s.vhz_angle = S.vhz_angle;
+    s.u_meas_prev_alpha = S.u_meas_prev.x;
+    s.u_meas_prev_beta = S.u_meas_prev.y;
+    s.i_meas_prev_alpha = S.i_meas_prev.x;
+    s.i_meas_prev_beta = S.i_meas_prev.y;
+    s.replay_idx = S.replay_idx;
+    s.n_after = S.n_after;
+    s.speed_err_sq = S.speed_err_sq;
+    s.est_err_sq = S.est_err_sq;
+    s.flux_err_sq = S.flux_err_sq;
+    s.speed_err_max = S.speed_err_max;
+    s.est_err_max = S.est_err_max;
+    s.win_speed_err = S.win_speed_err;
+    s.win_est_err = S.win_est_err;
+    s.win_ref_abs = S.win_ref_abs;
+    s.win_flux_err = S.win_flux_err;
+    s.win_n = S.win_n;
+    states[i] = s;
+}
+
+// sin of the integer phase k·inc (2^-32 turns)
+fn phase_sin(k: u32, inc: u32) -> f32 {
+    let phase = bitcast<i32>(k * inc);
+    return sin(f32(phase) * (PI / 2147483648.0));
+}
+
+fn unit_or_alpha(v: vec2<f32>) -> vec2<f32> {
+    let m = length(v);
+    if (m > 1e-6) {
+        return v * (1.0 / m);
+    }
+    return vec2<f32>(1.0, 0.0);
+}
+
+fn write_trace(k: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi_v: vec2<f32>, psi_i: vec2<f32>, u: vec2<f32>) {
+    if (P.trace_slot == NO_TRACE || k % D.trace_every != 0u) {
+        return;
+    }
+    let row = k / D.trace_every;
+    if (row >= D.trace_rows) {
+        return;
+    }
+    let base = (P.trace_slot * D.trace_rows + row) * TRACE_COLS;
+    let psi_s = x.i_s * P.sigma_l_s_h + x.psi_r * P.l_m_over_l_r;
+    trace[base + 0u] = w_ref;
+    trace[base + 1u] = x.w_m;
+    trace[base + 2u] = w_m_hat;
+    trace[base + 3u] = t_load;
+    trace[base + 4u] = torque(x);
+    trace[base + 5u] = S.t_r_hat_s;
+    trace[base + 6u] = length(x.psi_r);
+    trace[base + 7u] = length(psi_v);
+    trace[base + 8u] = length(psi_i);
+    trace[base + 9u] = x.psi_r.x;
+    trace[base + 10u] = x.psi_r.y;
+    trace[base + 11u] = psi_v.x;
+    trace[base + 12u] = psi_v.y;
+    trace[base + 13u] = psi_i.x;
+    trace[base + 14u] = psi_i.y;
+    trace[base + 15u] = psi_s.x;
+    trace[base + 16u] = psi_s.y;
+    trace[base + 17u] = L.psi_s.x;
+    trace[base + 18u] = L.psi_s.y;
+    trace[base + 19u] = x.i_s.x;
+    trace[base + 20u] = x.i_s.y;
+    trace[base + 21u] = L.i_m_ref;
+    trace[base + 22u] = L.i_t_ref;
+    trace[base + 23u] = u.x;
+    trace[base + 24u] = u.y;
+}
+
+// One sample, in the order of Instance::step. Returns false when the instance diverged.
+fn instance_step() -> bool {
+    let k = S.k;
+    let t_s = P.t_s;
+    // 1. measure
+    let i_meas = measure_current(S.x.i_s, k);
+    let inj_sin = phase_sin(k, P.inj_phase_inc);
+    // 2. observer
+    let w_e_hat_prev = S.w_e_hat;
+    let t_r_hat_prev = S.t_r_hat_s;
+    let i_mean = (S.i_meas_prev + i_meas) * 0.5;
+    let psi_v = voltage_model_step(S.u_meas_prev, S.i_meas_prev, i_meas);
+    S.cm_psi = current_model_step(S.cm_psi, i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
+    let psi_i = S.cm_psi;
+    speed_mras_step(psi_i, psi_v, t_s);
+    let field_obs = unit_or_alpha(psi_i);
+    tr_id_step(k, psi_v, psi_i, i_meas, field_obs, inj_sin, t_s);
+    let w_m_hat = S.w_e_hat / P.pole_pairs;
+    // 3. metrics
+    let w_ref = profile_value(P.speed_ref, k);
+    let t_load = profile_value(P.load, k);
+    let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(psi_v)
+        && is_finite_v(psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.t_r_hat_s);
+    let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(psi_v), length(psi_i), length(S.x.i_s), finite);
+    if (!metrics_step(k, sample)) {
+        return false;
+    }
+    // 4. controller
+    var u = vec2<f32>(0.0, 0.0);
+    L.i_m_ref = 0.0;
+    L.i_t_ref = 0.0;
+    if (P.mode == MODE_SENSORLESS || P.mode == MODE_OBSERVER_ONLY) {
+        var w_fb = w_m_hat;
+        var t_r_ctl = S.t_r_hat_s;
+        var psi_cm = psi_i;
+        if (P.mode == MODE_OBSERVER_ONLY) {
+            let w_e = P.pole_pairs * S.x.w_m;
+            S.cm_ctl_psi = current_model_step(S.cm_ctl_psi, i_mean, w_e, P.tr_t_r_hat0_s, t_s);
+            w_fb = S.x.w_m;
+            t_r_ctl = P.tr_t_r_hat0_s;
+            psi_cm = S.cm_ctl_psi;
+        }
+        var psi_field = psi_cm;
+        if (P.field_angle == FIELD_VOLTAGE_MODEL) {
+            psi_field = psi_v;
+        }
+        var inj = 0.0;
+        if (P.tr_method == TRID_PAPER) {
+            inj = inj_sin;
+        }
+        u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, t_s);
+    } else if (P.mode == MODE_VHZ) {
+        u = vhz_control(w_ref, t_s);
+    } else {
+        loop {
+            if (S.replay_idx + 1u >= D.replay_len || replay[S.replay_idx + 1u].k0 > k) {
+                break;
+            }
+            S.replay_idx = S.replay_idx + 1u;
+        }
+        let row = replay[S.replay_idx];
+        if (D.replay_len > 0u && row.k0 <= k) {
+            u = limit_voltage(vec2<f32>(row.u_alpha_v, row.u_beta_v)).xy;
+        }
+    }
+    write_trace(k, S.x, w_ref, w_m_hat, t_load, psi_v, psi_i, u);
+    S.u_meas_prev = measure_voltage(u, k);
+    S.i_meas_prev = i_meas;
+    // 5. plant
+    for (var n = 0u; n < P.substeps; n = n + 1u) {
+        S.x = plant_rk4_step(S.x, u, t_load, P.h_plant);
+    }
+    S.k = k + 1u;
+    return true;
+}
+
+@compute @workgroup_size(64)
+fn run_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= D.n_instances) {
+        return;
+    }
+    P = params[i];
+    load_state(i);
+    if (S.done == 0u) {
+        let end = min(S.k + D.chunk_steps, P.n_steps);
+        loop {
+            if (S.k >= end) {
+                break;
+            }
+            if (!instance_step()) {
+                S.done = 1u;
+                break;
+            }
+        }
+        if (S.k >= P.n_steps) {
+            S.done = 1u;
+        }
+    }
+    store_state(i);
+}

@@ -1,0 +1,59 @@
+// Twin of src/model/metrics.rs: online metrics and divergence.
+
+const MAX_WINDOWS: u32 = 8u;
+const DIV_NONE: u32 = 0u;
+const DIV_NON_FINITE: u32 = 1u;
+const DIV_SPEED: u32 = 2u;
+const DIV_FLUX: u32 = 3u;
+const DIV_CURRENT: u32 = 4u;
+
+struct Sample {
+    w_ref: f32,
+    w_m: f32,
+    w_m_hat: f32,
+    psi_plant: f32,
+    psi_v: f32,
+    psi_i: f32,
+    i_s: f32,
+    finite: bool,
+}
+
+// Returns false once the instance has diverged.
+fn metrics_step(k: u32, s: Sample) -> bool {
+    var reason = DIV_NONE;
+    if (!s.finite) {
+        reason = DIV_NON_FINITE;
+    } else if (abs(s.w_m) > P.bound_speed || abs(s.w_m_hat) > P.bound_speed) {
+        reason = DIV_SPEED;
+    } else if (s.psi_plant > P.bound_flux || s.psi_v > P.bound_flux || s.psi_i > P.bound_flux) {
+        reason = DIV_FLUX;
+    } else if (s.i_s > P.bound_current) {
+        reason = DIV_CURRENT;
+    }
+    if (reason != DIV_NONE) {
+        S.diverged = reason;
+        S.diverged_step = k;
+        return false;
+    }
+    let speed_err = abs(s.w_m - s.w_ref);
+    let est_err = abs(s.w_m_hat - s.w_m);
+    let flux_err = abs(s.psi_v - s.psi_plant);
+    for (var w = 0u; w < P.n_windows; w = w + 1u) {
+        if (k >= P.win_start[w] && k < P.win_end[w]) {
+            S.win_speed_err[w] = S.win_speed_err[w] + speed_err;
+            S.win_est_err[w] = S.win_est_err[w] + est_err;
+            S.win_ref_abs[w] = S.win_ref_abs[w] + abs(s.w_ref);
+            S.win_flux_err[w] = S.win_flux_err[w] + flux_err;
+            S.win_n[w] = S.win_n[w] + 1u;
+        }
+    }
+    if (k >= P.startup_step) {
+        S.n_after = S.n_after + 1u;
+        S.speed_err_sq = S.speed_err_sq + speed_err * speed_err;
+        S.est_err_sq = S.est_err_sq + est_err * est_err;
+        S.flux_err_sq = S.flux_err_sq + flux_err * flux_err;
+        S.speed_err_max = max(S.speed_err_max, speed_err);
+        S.est_err_max = max(S.est_err_max, est_err);
+    }
+    return true;
+}

@@ -1,0 +1,28 @@
+// Twin of src/model/profile.rs: piecewise profiles located by sample index.
+
+const MAX_CHANGES: u32 = 6u;
+
+struct Profile {
+    initial: f32,
+    count: u32,
+    start_step: array<u32, 6>,
+    ramp_steps: array<u32, 6>,
+    from_value: array<f32, 6>,
+    to_value: array<f32, 6>,
+}
+
+fn profile_value(p: Profile, k: u32) -> f32 {
+    var v = p.initial;
+    for (var n = 0u; n < p.count; n = n + 1u) {
+        if (k >= p.start_step[n]) {
+            let into = k - p.start_step[n];
+            if (into < p.ramp_steps[n]) {
+                let f = f32(into) / f32(p.ramp_steps[n]);
+                v = p.from_value[n] + (p.to_value[n] - p.from_value[n]) * f;
+            } else {
+                v = p.to_value[n];
+            }
+        }
+    }
+    return v;
+}

@@ -1,0 +1,40 @@
+// Twin of src/model/tr_id.rs: T_r identification, law (21) (paper, paper_literal) and the coupled baseline.
+
+const TRID_OFF: u32 = 0u;
+const TRID_PAPER: u32 = 1u;
+const TRID_PAPER_LITERAL: u32 = 2u;
+const TRID_COUPLED: u32 = 3u;
+
+fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32, t_s: f32) -> f32 {
+    // eq (8), exact for i_sM held over the sample
+    let i_sm = dot(i_s, field);
+    let decay = exp(-t_s / S.t_r_hat_s);
+    S.psi_mag_hat_wb = decay * S.psi_mag_hat_wb + (1.0 - decay) * P.tr_l_m_h * i_sm;
+    let learning = k >= P.tr_start_step;
+    if (P.tr_method == TRID_PAPER || P.tr_method == TRID_PAPER_LITERAL) {
+        var psi_ref = length(psi_v);
+        if (P.tr_method == TRID_PAPER_LITERAL) {
+            psi_ref = psi_ref + P.tr_literal_amp_wb * inj_sin;
+        }
+        if (learning && psi_ref > P.tr_freeze_flux_wb && S.psi_mag_hat_wb > P.tr_freeze_flux_wb) {
+            let eps = 1.0 / psi_ref - 1.0 / S.psi_mag_hat_wb;
+            S.tr_integral = S.tr_integral + P.tr_ki * eps * t_s;
+            S.tr_integral = min(max(S.tr_integral, P.tr_t_r_min_s - P.tr_t_r_hat0_s), P.tr_t_r_max_s - P.tr_t_r_hat0_s);
+            S.t_r_hat_s = min(max(P.tr_t_r_hat0_s + P.tr_kp * eps + S.tr_integral, P.tr_t_r_min_s), P.tr_t_r_max_s);
+        }
+    } else if (P.tr_method == TRID_COUPLED) {
+        let psi_i2 = norm2(psi_i);
+        let floor = P.tr_freeze_flux_wb * P.tr_freeze_flux_wb;
+        if (learning && psi_i2 > floor && norm2(psi_v) > floor) {
+            let err = dot(psi_v - psi_i, psi_i - i_s * P.tr_l_m_h) / psi_i2;
+            let rho0 = 1.0 / P.tr_t_r_hat0_s;
+            let rho_min = 1.0 / P.tr_t_r_max_s;
+            let rho_max = 1.0 / P.tr_t_r_min_s;
+            S.tr_integral = S.tr_integral - P.tr_ki * err * t_s;
+            S.tr_integral = min(max(S.tr_integral, rho_min - rho0), rho_max - rho0);
+            let rho = min(max(rho0 - P.tr_kp * err + S.tr_integral, rho_min), rho_max);
+            S.t_r_hat_s = 1.0 / rho;
+        }
+    }
+    return S.t_r_hat_s;
+}

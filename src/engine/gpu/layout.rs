@@ -1,0 +1,330 @@
+//! Host mirrors of the shader's shared structs (twin: `shaders/layout.wgsl`). Only 4-byte scalars and
+//! arrays of them, `#[repr(C)]`, so the WGSL storage layout equals Rust's; a naga test compares every
+//! field offset. Built from (and read back into) the f32 model, so the derived constants exist once.
+
+use crate::model::Instance;
+use crate::model::profile::Profile;
+use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
+use crate::params::{ControlMode, FieldAngle, IntegratorKind, TrIdMethod};
+use bytemuck::{Pod, Zeroable};
+
+/// Declares a `#[repr(C)]` Pod mirror and its `FIELDS` table (name, byte offset) for the layout test.
+macro_rules! gpu_struct {
+    ($(#[$m:meta])* pub struct $name:ident { $(pub $f:ident : $t:ty,)* }) => {
+        $(#[$m])*
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, Pod, Zeroable)]
+        pub struct $name { $(pub $f: $t,)* }
+        impl $name {
+            /// (field name, byte offset), in declaration order.
+            pub const FIELDS: &'static [(&'static str, usize)] = &[$((stringify!($f), std::mem::offset_of!($name, $f)),)*];
+        }
+    };
+}
+
+pub const NO_TRACE: u32 = u32::MAX;
+/// Columns of one trace row in the shader's trace buffer (TraceRow without t_s and t_r_s).
+pub const TRACE_COLS: usize = 25;
+
+gpu_struct! {
+    /// Twin of WGSL `Profile`.
+    pub struct GpuProfile {
+    pub initial: f32,
+    pub count: u32,
+    pub start_step: [u32; MAX_CHANGES],
+    pub ramp_steps: [u32; MAX_CHANGES],
+    pub from_value: [f32; MAX_CHANGES],
+    pub to_value: [f32; MAX_CHANGES],}
+}
+
+gpu_struct! {
+    /// Twin of WGSL `Params`: per-instance constants.
+    pub struct GpuParams {
+    pub r_s_ohm: f32,
+    pub l_m_h: f32,
+    pub l_m_over_l_r: f32,
+    pub sigma_l_s_h: f32,
+    pub t_r_s: f32,
+    pub pole_pairs: f32,
+    pub j_kgm2: f32,
+    pub b_nms: f32,
+    pub h_plant: f32,
+    pub substeps: u32,
+    pub n_steps: u32,
+    pub t_s: f32,
+    pub u_gain: f32,
+    pub u_offset_alpha_v: f32,
+    pub u_offset_beta_v: f32,
+    pub u_noise_std_v: f32,
+    pub i_gain: f32,
+    pub i_offset_alpha_a: f32,
+    pub i_offset_beta_a: f32,
+    pub i_noise_std_a: f32,
+    pub seed: u32,
+    pub instance_id: u32,
+    pub vm_r_s_ohm: f32,
+    pub vm_sigma_l_s_h: f32,
+    pub vm_l_r_over_l_m: f32,
+    pub integrator_kind: u32,
+    pub lpf_decay: f32,
+    pub lpf_gain: f32,
+    pub neuron_rate: f32,
+    pub cm_l_m_h: f32,
+    pub mras_kp: f32,
+    pub mras_ki: f32,
+    pub mras_normalise: u32,
+    pub tr_method: u32,
+    pub tr_kp: f32,
+    pub tr_ki: f32,
+    pub tr_l_m_h: f32,
+    pub tr_t_r_hat0_s: f32,
+    pub tr_t_r_min_s: f32,
+    pub tr_t_r_max_s: f32,
+    pub tr_freeze_flux_wb: f32,
+    pub tr_start_step: u32,
+    pub tr_literal_amp_wb: f32,
+    pub inj_phase_inc: u32,
+    pub mode: u32,
+    pub field_angle: u32,
+    pub speed_kp: f32,
+    pub speed_ki: f32,
+    pub speed_limit: f32,
+    pub cur_kp: f32,
+    pub cur_ki: f32,
+    pub i_m_ref_a: f32,
+    pub inj_amp_a: f32,
+    pub psi_ref_wb: f32,
+    pub flux_ready_wb: f32,
+    pub ctl_sigma_l_s_h: f32,
+    pub ctl_l_m_h: f32,
+    pub ctl_l_m_over_l_r: f32,
+    pub ctl_pole_pairs: f32,
+    pub u_max_v: f32,
+    pub vhz_v_per_hz: f32,
+    pub vhz_boost_v: f32,
+    pub speed_ref: GpuProfile,
+    pub load: GpuProfile,
+    pub n_windows: u32,
+    pub win_start: [u32; MAX_WINDOWS],
+    pub win_end: [u32; MAX_WINDOWS],
+    pub startup_step: u32,
+    pub bound_speed: f32,
+    pub bound_flux: f32,
+    pub bound_current: f32,
+    pub trace_slot: u32,}
+}
+
+gpu_struct! {
+    /// Twin of WGSL `State`: per-instance state between dispatches.
+    pub struct GpuState {
+    pub k: u32,
+    pub done: u32,
+    pub diverged: u32,
+    pub diverged_step: u32,
+    pub i_s_alpha: f32,
+    pub i_s_beta: f32,
+    pub psi_r_alpha: f32,
+    pub psi_r_beta: f32,
+    pub w_m: f32,
+    pub integ_x_alpha: f32,
+    pub integ_x_beta: f32,
+    pub n1_y_alpha: f32,
+    pub n1_y_beta: f32,
+    pub n2_y_alpha: f32,
+    pub n2_y_beta: f32,
+    pub cm_psi_alpha: f32,
+    pub cm_psi_beta: f32,
+    pub cm_ctl_psi_alpha: f32,
+    pub cm_ctl_psi_beta: f32,
+    pub mras_integral: f32,
+    pub w_e_hat: f32,
+    pub tr_integral: f32,
+    pub t_r_hat_s: f32,
+    pub psi_mag_hat_wb: f32,
+    pub speed_integral: f32,
+    pub m_integral: f32,
+    pub t_integral: f32,
+    pub vhz_angle: f32,
+    pub u_meas_prev_alpha: f32,
+    pub u_meas_prev_beta: f32,
+    pub i_meas_prev_alpha: f32,
+    pub i_meas_prev_beta: f32,
+    pub replay_idx: u32,
+    pub n_after: u32,
+    pub speed_err_sq: f32,
+    pub est_err_sq: f32,
+    pub flux_err_sq: f32,
+    pub speed_err_max: f32,
+    pub est_err_max: f32,
+    pub win_speed_err: [f32; MAX_WINDOWS],
+    pub win_est_err: [f32; MAX_WINDOWS],
+    pub win_ref_abs: [f32; MAX_WINDOWS],
+    pub win_flux_err: [f32; MAX_WINDOWS],
+    pub win_n: [u32; MAX_WINDOWS],}
+}
+
+gpu_struct! {
+    /// Twin of WGSL `ReplayRow`.
+    pub struct GpuReplayRow {
+    pub k0: u32,
+    pub u_alpha_v: f32,
+    pub u_beta_v: f32,
+    pub pad: u32,}
+}
+
+gpu_struct! {
+    /// Twin of WGSL `Dispatch` (uniform: 32 bytes).
+    pub struct GpuDispatch {
+    pub n_instances: u32,
+    pub chunk_steps: u32,
+    pub trace_every: u32,
+    pub trace_rows: u32,
+    pub replay_len: u32,
+    pub pad0: u32,
+    pub pad1: u32,
+    pub pad2: u32,}
+}
+
+fn profile(p: &Profile<f32>) -> GpuProfile {
+    GpuProfile { initial: p.initial, count: p.count as u32, start_step: p.start_step, ramp_steps: p.ramp_steps, from_value: p.from_value, to_value: p.to_value }
+}
+
+fn integrator_code(k: IntegratorKind) -> u32 {
+    match k {
+        IntegratorKind::Pure => 0,
+        IntegratorKind::Lpf => 1,
+        IntegratorKind::Neuron => 2,
+    }
+}
+
+fn trid_code(m: TrIdMethod) -> u32 {
+    match m {
+        TrIdMethod::Off => 0,
+        TrIdMethod::Paper => 1,
+        TrIdMethod::PaperLiteral => 2,
+        TrIdMethod::Coupled => 3,
+    }
+}
+
+fn mode_code(m: ControlMode) -> u32 {
+    match m {
+        ControlMode::Sensorless => 0,
+        ControlMode::ObserverOnly => 1,
+        ControlMode::Vhz => 2,
+        ControlMode::Replay => 3,
+    }
+}
+
+impl GpuParams {
+    /// The constants of an f32 instance, as the shader reads them.
+    pub fn from_instance(m: &Instance<f32>, trace_slot: u32) -> Self {
+        let (p, s, vm, it, tr, c, me) = (&m.plant, &m.sensors, &m.vm, &m.vm.integrator, &m.trid, &m.ctl, &m.metrics);
+        Self {
+            r_s_ohm: p.r_s_ohm,
+            l_m_h: p.l_m_h,
+            l_m_over_l_r: p.l_m_over_l_r,
+            sigma_l_s_h: p.sigma_l_s_h,
+            t_r_s: p.t_r_s,
+            pole_pairs: p.pole_pairs,
+            j_kgm2: p.j_kgm2,
+            b_nms: p.b_nms,
+            h_plant: m.h_plant,
+            substeps: m.substeps,
+            n_steps: m.n_steps,
+            t_s: m.t_s,
+            u_gain: s.u_gain,
+            u_offset_alpha_v: s.u_offset_v.a,
+            u_offset_beta_v: s.u_offset_v.b,
+            u_noise_std_v: s.u_noise_std_v,
+            i_gain: s.i_gain,
+            i_offset_alpha_a: s.i_offset_a.a,
+            i_offset_beta_a: s.i_offset_a.b,
+            i_noise_std_a: s.i_noise_std_a,
+            seed: s.seed,
+            instance_id: s.instance_id,
+            vm_r_s_ohm: vm.r_s_ohm,
+            vm_sigma_l_s_h: vm.sigma_l_s_h,
+            vm_l_r_over_l_m: vm.l_r_over_l_m,
+            integrator_kind: integrator_code(it.kind),
+            lpf_decay: it.lpf_decay,
+            lpf_gain: it.lpf_gain,
+            neuron_rate: it.n1.rate,
+            cm_l_m_h: m.cm.l_m_h,
+            mras_kp: m.mras.kp,
+            mras_ki: m.mras.ki,
+            mras_normalise: m.mras.normalise as u32,
+            tr_method: trid_code(tr.method),
+            tr_kp: tr.kp,
+            tr_ki: tr.ki,
+            tr_l_m_h: tr.l_m_h,
+            tr_t_r_hat0_s: tr.t_r_hat0_s,
+            tr_t_r_min_s: tr.t_r_min_s,
+            tr_t_r_max_s: tr.t_r_max_s,
+            tr_freeze_flux_wb: tr.freeze_flux_wb,
+            tr_start_step: tr.start_step,
+            tr_literal_amp_wb: tr.literal_amp_wb,
+            inj_phase_inc: m.inj_phase_inc,
+            mode: mode_code(m.mode),
+            field_angle: (m.field_angle == FieldAngle::VoltageModel) as u32,
+            speed_kp: c.speed_pi.kp,
+            speed_ki: c.speed_pi.ki,
+            speed_limit: c.speed_pi.limit,
+            cur_kp: c.m_pi.kp,
+            cur_ki: c.m_pi.ki,
+            i_m_ref_a: c.i_m_ref_a,
+            inj_amp_a: c.inj_amp_a,
+            psi_ref_wb: c.psi_ref_wb,
+            flux_ready_wb: c.flux_ready_wb,
+            ctl_sigma_l_s_h: c.sigma_l_s_h,
+            ctl_l_m_h: c.l_m_h,
+            ctl_l_m_over_l_r: c.l_m_over_l_r,
+            ctl_pole_pairs: c.pole_pairs,
+            u_max_v: c.u_max_v,
+            vhz_v_per_hz: c.vhz_v_per_hz,
+            vhz_boost_v: c.vhz_boost_v,
+            speed_ref: profile(&m.speed_ref),
+            load: profile(&m.load),
+            n_windows: me.n_windows as u32,
+            win_start: me.win_start,
+            win_end: me.win_end,
+            startup_step: me.startup_step,
+            bound_speed: me.bound_speed,
+            bound_flux: me.bound_flux,
+            bound_current: me.bound_current,
+            trace_slot,
+        }
+    }
+}
+
+impl GpuState {
+    /// The initial state of an f32 instance.
+    pub fn from_instance(m: &Instance<f32>) -> Self {
+        let mut s = Self::zeroed();
+        s.t_r_hat_s = m.trid.t_r_hat_s;
+        s.i_meas_prev_alpha = m.i_meas_prev.a;
+        s.i_meas_prev_beta = m.i_meas_prev.b;
+        s.w_m = m.x.w_m;
+        s
+    }
+
+    /// Copies what the outcome needs back into the instance (metrics, T̂_r, step count).
+    pub fn write_back(&self, m: &mut Instance<f32>) {
+        let me = &mut m.metrics;
+        me.win_speed_err = self.win_speed_err;
+        me.win_est_err = self.win_est_err;
+        me.win_ref_abs = self.win_ref_abs;
+        me.win_flux_err = self.win_flux_err;
+        me.win_n = self.win_n;
+        me.n_after = self.n_after;
+        me.speed_err_sq = self.speed_err_sq;
+        me.est_err_sq = self.est_err_sq;
+        me.flux_err_sq = self.flux_err_sq;
+        me.speed_err_max = self.speed_err_max;
+        me.est_err_max = self.est_err_max;
+        me.diverged = crate::model::Divergence::from_code(self.diverged);
+        me.diverged_step = self.diverged_step;
+        m.trid.t_r_hat_s = self.t_r_hat_s;
+        m.k = self.k;
+        m.done = self.done != 0;
+    }
+}

@@ -1,0 +1,361 @@
+//! The WGSL engine: one invocation per instance, a chunk of samples per dispatch, batches split to
+//! respect the device's limits. One context owns device, queue and pipeline; `run` does
+//! write → dispatch (repeatedly) → copy → map → read.
+
+pub mod layout;
+pub mod shader;
+
+use super::{Engine, EngineError, Job, JobResult, Progress};
+use crate::model::{Instance, TraceRow};
+use layout::{GpuDispatch, GpuParams, GpuReplayRow, GpuState, NO_TRACE, TRACE_COLS};
+use std::sync::{Arc, Mutex};
+use wgpu::util::DeviceExt;
+
+pub const WORKGROUP_SIZE: u32 = 64;
+/// Samples each invocation advances per dispatch.
+pub const DEFAULT_CHUNK_STEPS: u32 = 2000;
+
+/// What `mrasweep devices` shows of an adapter.
+pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
+    let cpu = if info.device_type == wgpu::DeviceType::Cpu { " — a CPU adapter" } else { "" };
+    format!("{} ({:?}, {:?}, driver {} {}){cpu}", info.name, info.backend, info.device_type, info.driver, info.driver_info)
+}
+
+fn new_instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+/// Every adapter wgpu finds (respecting `WGPU_BACKEND`).
+pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
+    let inst = new_instance();
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    pollster::block_on(inst.enumerate_adapters(backends)).iter().map(|a| a.get_info()).collect()
+}
+
+/// The adapter to use: `WGPU_ADAPTER_NAME` (substring, case-insensitive) when set, else the most
+/// capable kind (discrete > integrated > virtual > CPU).
+fn pick_adapter(inst: &wgpu::Instance) -> Result<wgpu::Adapter, EngineError> {
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    let adapters = pollster::block_on(inst.enumerate_adapters(backends));
+    let rank = |t: wgpu::DeviceType| match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    };
+    // Vulkan before GL for the same kind: compute shaders are first-class there.
+    let backend_rank = |b: wgpu::Backend| if b == wgpu::Backend::Gl { 1 } else { 0 };
+    let wanted = std::env::var("WGPU_ADAPTER_NAME").ok().map(|s| s.to_lowercase());
+    let mut candidates: Vec<wgpu::Adapter> = adapters
+        .into_iter()
+        .filter(|a| a.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS))
+        .filter(|a| wanted.as_ref().is_none_or(|w| a.get_info().name.to_lowercase().contains(w)))
+        .collect();
+    candidates.sort_by_key(|a| {
+        let i = a.get_info();
+        (rank(i.device_type), backend_rank(i.backend))
+    });
+    candidates.into_iter().next().ok_or(EngineError::NoAdapter)
+}
+
+pub struct GpuEngine {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    info: wgpu::AdapterInfo,
+    timestamps: bool,
+    errors: Arc<Mutex<Vec<String>>>,
+    /// Samples per dispatch.
+    pub chunk_steps: u32,
+    /// Kernel time of the last `run`, from timestamp queries (None where the adapter has none).
+    pub last_kernel_s: Option<f64>,
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only }, has_dynamic_offset: false, min_binding_size: None },
+        count: None,
+    }
+}
+
+impl GpuEngine {
+    pub fn new() -> Result<Self, EngineError> {
+        let inst = new_instance();
+        let adapter = pick_adapter(&inst)?;
+        let info = adapter.get_info();
+        let name = describe_adapter(&info);
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("mrasweep"),
+            required_features: if timestamps { wgpu::Features::TIMESTAMP_QUERY } else { wgpu::Features::empty() },
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .map_err(|e| EngineError::Device { adapter: name.clone(), message: e.to_string() })?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| sink.lock().unwrap().push(e.to_string())));
+
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("mrasweep instance"),
+            source: wgpu::ShaderSource::Wgsl(shader::shader_source().into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("mrasweep bindings"),
+            entries: &[
+                storage_entry(0, true),
+                storage_entry(1, false),
+                storage_entry(2, false),
+                storage_entry(3, true),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 4,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                    count: None,
+                },
+            ],
+        });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mrasweep pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("mrasweep run_chunk"),
+            layout: Some(&pl),
+            module: &module,
+            entry_point: Some("run_chunk"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(EngineError::Gpu { during: format!("shader and pipeline creation on {name}"), message: e.to_string() });
+        }
+        Ok(Self { device, queue, pipeline, layout, info, timestamps, errors, chunk_steps: DEFAULT_CHUNK_STEPS, last_kernel_s: None })
+    }
+
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.info
+    }
+
+    /// Largest batch the device's limits allow (workgroups per dimension, bytes per binding).
+    pub fn max_batch(&self) -> usize {
+        let l = self.device.limits();
+        let per_binding = l.max_storage_buffer_binding_size as usize;
+        let by_params = per_binding / std::mem::size_of::<GpuParams>();
+        let by_state = per_binding / std::mem::size_of::<GpuState>();
+        let by_groups = l.max_compute_workgroups_per_dimension as usize * WORKGROUP_SIZE as usize;
+        by_params.min(by_state).min(by_groups).max(1)
+    }
+
+    fn check(&self, during: &str) -> Result<(), EngineError> {
+        let mut errs = self.errors.lock().unwrap();
+        if errs.is_empty() {
+            return Ok(());
+        }
+        let message = errs.join("; ");
+        errs.clear();
+        Err(EngineError::Gpu { during: during.into(), message })
+    }
+
+    /// Runs one batch that fits the limits. Returns (final states, trace buffer, kernel seconds).
+    fn run_batch(
+        &mut self,
+        params: &[GpuParams],
+        states: &[GpuState],
+        replay: &[GpuReplayRow],
+        trace_rows: u32,
+        traced: u32,
+        trace_every: u32,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<(Vec<GpuState>, Vec<f32>, Option<f64>), EngineError> {
+        let dev = &self.device;
+        let n = params.len() as u32;
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let storage = |label, contents: &[u8], extra: wgpu::BufferUsages| {
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage: wgpu::BufferUsages::STORAGE | extra })
+        };
+        let params_buf = storage("params", bytemuck::cast_slice(params), wgpu::BufferUsages::empty());
+        let state_buf = storage("states", bytemuck::cast_slice(states), wgpu::BufferUsages::COPY_SRC);
+        let trace_len = (traced.max(1) as usize) * (trace_rows.max(1) as usize) * TRACE_COLS;
+        let trace_buf = storage("trace", bytemuck::cast_slice(&vec![f32::NAN; trace_len]), wgpu::BufferUsages::COPY_SRC);
+        let replay_rows: Vec<GpuReplayRow> = if replay.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { replay.to_vec() };
+        let replay_buf = storage("replay", bytemuck::cast_slice(&replay_rows), wgpu::BufferUsages::empty());
+        let max_steps = params.iter().map(|p| p.n_steps).max().unwrap_or(0);
+        let dispatch = GpuDispatch { n_instances: n, chunk_steps: self.chunk_steps, trace_every: trace_every.max(1), trace_rows, replay_len: replay.len() as u32, pad0: 0, pad1: 0, pad2: 0 };
+        let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("dispatch"), contents: bytemuck::bytes_of(&dispatch), usage: wgpu::BufferUsages::UNIFORM });
+        let state_bytes = std::mem::size_of_val(states) as u64;
+        let trace_bytes = (trace_len * 4) as u64;
+        let read_state = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("states readback"), size: state_bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let read_trace = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("trace readback"), size: trace_bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(EngineError::Gpu { during: format!("allocating buffers for {n} instances"), message: e.to_string() });
+        }
+        let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("mrasweep bind group"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: state_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: trace_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: replay_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: uniform.as_entire_binding() },
+            ],
+        });
+        let chunks = max_steps.div_ceil(self.chunk_steps.max(1));
+        let groups = n.div_ceil(WORKGROUP_SIZE);
+        let queries = if self.timestamps {
+            let set = dev.create_query_set(&wgpu::QuerySetDescriptor { label: Some("kernel time"), ty: wgpu::QueryType::Timestamp, count: 2 * chunks });
+            let resolve = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("timestamps"), size: 16 * chunks as u64, usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
+            let read = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("timestamps readback"), size: 16 * chunks as u64, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+            Some((set, resolve, read))
+        } else {
+            None
+        };
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+        for c in 0..chunks {
+            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk") });
+            {
+                let tw = queries.as_ref().map(|(set, _, _)| wgpu::ComputePassTimestampWrites { query_set: set, beginning_of_pass_write_index: Some(2 * c), end_of_pass_write_index: Some(2 * c + 1) });
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("run_chunk"), timestamp_writes: tw });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+            if c + 1 == chunks {
+                enc.copy_buffer_to_buffer(&state_buf, 0, &read_state, 0, state_bytes);
+                enc.copy_buffer_to_buffer(&trace_buf, 0, &read_trace, 0, trace_bytes);
+                if let Some((set, resolve, read)) = &queries {
+                    enc.resolve_query_set(set, 0..2 * chunks, resolve, 0);
+                    enc.copy_buffer_to_buffer(resolve, 0, read, 0, 16 * chunks as u64);
+                }
+            }
+            self.queue.submit([enc.finish()]);
+            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| EngineError::Gpu { during: format!("chunk {} of {chunks}", c + 1), message: e.to_string() })?;
+            self.check(&format!("chunk {} of {chunks}", c + 1))?;
+            progress(((c + 1) as u64 * self.chunk_steps as u64).min(max_steps as u64) * n as u64);
+        }
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(EngineError::Gpu { during: "dispatch".into(), message: e.to_string() });
+        }
+        let read = |buf: &wgpu::Buffer, what: &str| -> Result<Vec<u8>, EngineError> {
+            let (tx, rx) = std::sync::mpsc::channel();
+            buf.map_async(wgpu::MapMode::Read, .., move |r| {
+                let _ = tx.send(r);
+            });
+            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| EngineError::Gpu { during: format!("reading {what}"), message: e.to_string() })?;
+            rx.recv().map_err(|e| EngineError::Gpu { during: format!("reading {what}"), message: e.to_string() })?.map_err(|e| EngineError::Gpu { during: format!("mapping {what}"), message: e.to_string() })?;
+            let bytes = buf.get_mapped_range(..).map_err(|e| EngineError::Gpu { during: format!("mapping {what}"), message: e.to_string() })?.to_vec();
+            buf.unmap();
+            Ok(bytes)
+        };
+        let out_states: Vec<GpuState> = bytemuck::pod_collect_to_vec(&read(&read_state, "states")?);
+        let out_trace: Vec<f32> = bytemuck::pod_collect_to_vec(&read(&read_trace, "trace")?);
+        let kernel_s = match &queries {
+            Some((_, _, rb)) => {
+                let ts: Vec<u64> = bytemuck::pod_collect_to_vec(&read(rb, "timestamps")?);
+                let period_ns = self.queue.get_timestamp_period() as f64;
+                Some(ts.chunks(2).map(|p| p[1].saturating_sub(p[0]) as f64).sum::<f64>() * period_ns * 1e-9)
+            }
+            None => None,
+        };
+        Ok((out_states, out_trace, kernel_s))
+    }
+}
+
+impl Engine for GpuEngine {
+    fn describe(&self) -> String {
+        format!("gpu: {}", describe_adapter(&self.info))
+    }
+
+    fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
+        // one replay sequence per batch: the shader binds one
+        let replay: Option<&crate::model::Replay> = jobs.iter().find(|j| !j.replay.is_empty()).map(|j| j.replay);
+        if let Some(r) = replay
+            && jobs.iter().any(|j| !j.replay.is_empty() && j.replay != r)
+        {
+            return Err(EngineError::Unsupported("the GPU engine replays one voltage sequence per batch; these instances name different ones".into()));
+        }
+        let replay_rows: Vec<GpuReplayRow> = replay.map(|r| r.iter().map(|&(k0, a, b)| GpuReplayRow { k0, u_alpha_v: a as f32, u_beta_v: b as f32, pad: 0 }).collect()).unwrap_or_default();
+        let total = super::total_steps(jobs);
+        let mut done_before = 0u64;
+        let mut results = Vec::with_capacity(jobs.len());
+        let mut kernel_total: Option<f64> = Some(0.0);
+        for batch in jobs.chunks(self.max_batch()) {
+            let mut instances: Vec<Instance<f32>> = batch.iter().map(|j| Instance::new(j.cfg, Vec::new())).collect();
+            let mut slot = 0u32;
+            let params: Vec<GpuParams> = batch
+                .iter()
+                .zip(&instances)
+                .map(|(j, m)| {
+                    let s = if j.trace { slot += 1; slot - 1 } else { NO_TRACE };
+                    GpuParams::from_instance(m, s)
+                })
+                .collect();
+            let states: Vec<GpuState> = instances.iter().map(GpuState::from_instance).collect();
+            let trace_rows = batch.iter().filter(|j| j.trace).map(|j| (j.cfg.sim.n_steps() as u32).div_ceil(trace_every.max(1))).max().unwrap_or(0);
+            let (out, trace, kernel_s) = self.run_batch(&params, &states, &replay_rows, trace_rows, slot, trace_every, &mut |d| progress(done_before + d, total))?;
+            kernel_total = kernel_total.zip(kernel_s).map(|(a, b)| a + b);
+            done_before += batch.iter().map(|j| j.cfg.sim.n_steps()).sum::<u64>();
+            for ((j, m), (s, p)) in batch.iter().zip(instances.iter_mut()).zip(out.iter().zip(&params)) {
+                s.write_back(m);
+                let rows = if p.trace_slot == NO_TRACE { Vec::new() } else { trace_rows_of(&trace, p.trace_slot, trace_rows, trace_every, m) };
+                let _ = j;
+                results.push(JobResult { outcome: m.outcome(), trace: rows });
+            }
+        }
+        self.last_kernel_s = kernel_total;
+        Ok(results)
+    }
+}
+
+/// The trace rows of one traced instance, up to the sample it reached.
+fn trace_rows_of(trace: &[f32], slot: u32, rows: u32, every: u32, m: &Instance<f32>) -> Vec<TraceRow> {
+    let every = every.max(1);
+    let t_s = m.t_s as f64;
+    let mut out = Vec::new();
+    for r in 0..rows {
+        let k = r * every;
+        if k >= m.k {
+            break;
+        }
+        let b = ((slot * rows + r) as usize) * TRACE_COLS;
+        let c = |i: usize| trace[b + i] as f64;
+        out.push(TraceRow {
+            t_s: k as f64 * t_s,
+            w_ref_rad_s: c(0),
+            w_m_rad_s: c(1),
+            w_m_hat_rad_s: c(2),
+            t_load_nm: c(3),
+            t_e_nm: c(4),
+            t_r_s: m.t_r_actual_s,
+            t_r_hat_s: c(5),
+            psi_r_mag_wb: c(6),
+            psi_v_mag_wb: c(7),
+            psi_i_mag_wb: c(8),
+            psi_r_alpha_wb: c(9),
+            psi_r_beta_wb: c(10),
+            psi_v_alpha_wb: c(11),
+            psi_v_beta_wb: c(12),
+            psi_i_alpha_wb: c(13),
+            psi_i_beta_wb: c(14),
+            psi_s_alpha_wb: c(15),
+            psi_s_beta_wb: c(16),
+            psi_s_vm_alpha_wb: c(17),
+            psi_s_vm_beta_wb: c(18),
+            i_alpha_a: c(19),
+            i_beta_a: c(20),
+            i_m_ref_a: c(21),
+            i_t_ref_a: c(22),
+            u_alpha_v: c(23),
+            u_beta_v: c(24),
+        });
+    }
+    out
+}

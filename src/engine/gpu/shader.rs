@@ -1,0 +1,30 @@
+//! The WGSL source: the twin files of `src/model/`, concatenated in dependency order (WGSL has no
+//! includes; module-scope declarations may come in any order, so the order is for readers).
+
+/// (file name, source) of every shader file.
+pub const SHADER_FILES: &[(&str, &str)] = &[
+    ("layout.wgsl", include_str!("../../../shaders/layout.wgsl")),
+    ("real.wgsl", include_str!("../../../shaders/real.wgsl")),
+    ("machine.wgsl", include_str!("../../../shaders/machine.wgsl")),
+    ("sensors.wgsl", include_str!("../../../shaders/sensors.wgsl")),
+    ("integrator.wgsl", include_str!("../../../shaders/integrator.wgsl")),
+    ("voltage_model.wgsl", include_str!("../../../shaders/voltage_model.wgsl")),
+    ("current_model.wgsl", include_str!("../../../shaders/current_model.wgsl")),
+    ("speed_mras.wgsl", include_str!("../../../shaders/speed_mras.wgsl")),
+    ("tr_id.wgsl", include_str!("../../../shaders/tr_id.wgsl")),
+    ("controller.wgsl", include_str!("../../../shaders/controller.wgsl")),
+    ("profile.wgsl", include_str!("../../../shaders/profile.wgsl")),
+    ("metrics.wgsl", include_str!("../../../shaders/metrics.wgsl")),
+    ("instance.wgsl", include_str!("../../../shaders/instance.wgsl")),
+];
+
+/// The whole module, one file after another.
+pub fn shader_source() -> String {
+    let mut s = String::new();
+    for (name, src) in SHADER_FILES {
+        s.push_str(&format!("// ---- {name} ----\n"));
+        s.push_str(src);
+        s.push('\n');
+    }
+    s
+}

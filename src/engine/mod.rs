@@ -1,0 +1,76 @@
+//! Runs many instances: `cpu` (rayon, f64), `cpu-f32` (the same code in f32, the shader's closest
+//! twin) and `gpu` (wgpu, WGSL). One interface; each returns the same per-instance outcome.
+
+pub mod cpu;
+pub mod gpu;
+
+use crate::model::{Outcome, Replay, TraceRow};
+use crate::params::Config;
+use thiserror::Error;
+
+/// One instance to run.
+pub struct Job<'a> {
+    pub cfg: &'a Config,
+    pub replay: &'a Replay,
+    /// Record a decimated trace of this instance.
+    pub trace: bool,
+}
+
+pub struct JobResult {
+    pub outcome: Outcome,
+    pub trace: Vec<TraceRow>,
+}
+
+#[derive(Debug, Error)]
+pub enum EngineError {
+    #[error("no GPU adapter found (install a Vulkan driver, e.g. Mesa lavapipe: apt-get install mesa-vulkan-drivers libvulkan1)")]
+    NoAdapter,
+    #[error("GPU device request failed on {adapter}: {message}")]
+    Device { adapter: String, message: String },
+    #[error("GPU error during {during}: {message}")]
+    Gpu { during: String, message: String },
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// Which engine runs a batch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// A wgpu adapter when one exists, else the f64 CPU engine (with a notice).
+    Auto,
+    Gpu,
+    Cpu,
+    CpuF32,
+}
+
+/// Progress callback: (instance-steps done, instance-steps in total).
+pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
+
+pub trait Engine {
+    /// What runs the batch, e.g. "cpu (f64, rayon, 2 threads)" or the adapter's name and backend.
+    fn describe(&self) -> String;
+    /// Runs the jobs; results in job order. Traces keep one row every `trace_every` samples.
+    fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError>;
+}
+
+/// The engine for a `--backend` choice. `auto` falls back to the CPU with a one-line notice on stderr.
+pub fn engine_for(backend: Backend) -> Result<Box<dyn Engine>, EngineError> {
+    match backend {
+        Backend::Cpu => Ok(Box::new(cpu::CpuEngine::<f64>::new())),
+        Backend::CpuF32 => Ok(Box::new(cpu::CpuEngine::<f32>::new())),
+        Backend::Gpu => Ok(Box::new(gpu::GpuEngine::new()?)),
+        Backend::Auto => match gpu::GpuEngine::new() {
+            Ok(g) => Ok(Box::new(g)),
+            Err(e) => {
+                eprintln!("notice: no usable GPU adapter ({e}); running on the CPU");
+                Ok(Box::new(cpu::CpuEngine::<f64>::new()))
+            }
+        },
+    }
+}
+
+/// Total instance-steps of a batch (for progress and throughput).
+pub fn total_steps(jobs: &[Job]) -> u64 {
+    jobs.iter().map(|j| j.cfg.sim.n_steps()).sum()
+}
