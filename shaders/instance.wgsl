@@ -31,6 +31,15 @@ struct Live {
     flux_err_sq: f32,
     speed_err_max: f32,
     est_err_max: f32,
+    peak_ratio: f32,
+    win_cur: u32,
+    cur_start: u32,
+    cur_end: u32,
+    cur_speed_err: f32,
+    cur_est_err: f32,
+    cur_ref_abs: f32,
+    cur_flux_err: f32,
+    cur_n: u32,
     win_speed_err: array<f32, 8>,
     win_est_err: array<f32, 8>,
     win_ref_abs: array<f32, 8>,
@@ -48,6 +57,12 @@ struct Locals {
 var<private> P: Params;
 var<private> S: Live;
 var<private> L: Locals;
+var<private> SPEED_REF: Profile;
+var<private> LOAD: Profile;
+
+// Pipelines are built twice: with TRACING for the few traced instances, without it for the rest
+// (the trace code costs a quarter of the step even when no lane takes it).
+override TRACING: bool = false;
 
 fn load_state(i: u32) {
     let s = states[i];
@@ -79,6 +94,15 @@ fn load_state(i: u32) {
     S.flux_err_sq = s.flux_err_sq;
     S.speed_err_max = s.speed_err_max;
     S.est_err_max = s.est_err_max;
+    S.peak_ratio = s.peak_ratio;
+    S.win_cur = s.win_cur;
+    S.cur_start = s.cur_start;
+    S.cur_end = s.cur_end;
+    S.cur_speed_err = s.cur_speed_err;
+    S.cur_est_err = s.cur_est_err;
+    S.cur_ref_abs = s.cur_ref_abs;
+    S.cur_flux_err = s.cur_flux_err;
+    S.cur_n = s.cur_n;
     S.win_speed_err = s.win_speed_err;
     S.win_est_err = s.win_est_err;
     S.win_ref_abs = s.win_ref_abs;
@@ -127,6 +151,15 @@ fn store_state(i: u32) {
     s.flux_err_sq = S.flux_err_sq;
     s.speed_err_max = S.speed_err_max;
     s.est_err_max = S.est_err_max;
+    s.peak_ratio = S.peak_ratio;
+    s.win_cur = S.win_cur;
+    s.cur_start = S.cur_start;
+    s.cur_end = S.cur_end;
+    s.cur_speed_err = S.cur_speed_err;
+    s.cur_est_err = S.cur_est_err;
+    s.cur_ref_abs = S.cur_ref_abs;
+    s.cur_flux_err = S.cur_flux_err;
+    s.cur_n = S.cur_n;
     s.win_speed_err = S.win_speed_err;
     s.win_est_err = S.win_est_err;
     s.win_ref_abs = S.win_ref_abs;
@@ -137,6 +170,9 @@ fn store_state(i: u32) {
 
 // sin of the integer phase k·inc (2^-32 turns)
 fn phase_sin(k: u32, inc: u32) -> f32 {
+    if (inc == 0u) {
+        return 0.0;
+    }
     let phase = bitcast<i32>(k * inc);
     return sin(f32(phase) * (PI / 2147483648.0));
 }
@@ -205,8 +241,8 @@ fn instance_step() -> bool {
     tr_id_step(k, psi_v, psi_i, i_meas, field_obs, inj_sin, t_s);
     let w_m_hat = S.w_e_hat / P.pole_pairs;
     // 3. metrics
-    let w_ref = profile_value(P.speed_ref, k);
-    let t_load = profile_value(P.load, k);
+    let w_ref = profile_value(&SPEED_REF, k);
+    let t_load = profile_value(&LOAD, k);
     let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(psi_v)
         && is_finite_v(psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.t_r_hat_s);
     let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(psi_v), length(psi_i), length(S.x.i_s), finite);
@@ -251,7 +287,9 @@ fn instance_step() -> bool {
             u = limit_voltage(vec2<f32>(row.u_alpha_v, row.u_beta_v)).xy;
         }
     }
-    write_trace(k, S.x, w_ref, w_m_hat, t_load, psi_v, psi_i, u);
+    if (TRACING) {
+        write_trace(k, S.x, w_ref, w_m_hat, t_load, psi_v, psi_i, u);
+    }
     S.u_meas_prev = measure_voltage(u, k);
     S.i_meas_prev = i_meas;
     // 5. plant
@@ -269,6 +307,8 @@ fn run_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     P = params[i];
+    SPEED_REF = P.speed_ref;
+    LOAD = P.load;
     load_state(i);
     if (S.done == 0u) {
         let end = min(S.k + D.chunk_steps, P.n_steps);

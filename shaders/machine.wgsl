@@ -7,14 +7,14 @@ struct PlantState {
 }
 
 fn torque(x: PlantState) -> f32 {
-    return 1.5 * P.pole_pairs * P.l_m_over_l_r * cross(x.psi_r, x.i_s);
+    return P.torque_gain * cross(x.psi_r, x.i_s);
 }
 
 fn plant_derivatives(x: PlantState, u_s: vec2<f32>, t_load_nm: f32) -> PlantState {
     let w_e = P.pole_pairs * x.w_m;
-    let d_psi_r = x.i_s * (P.l_m_h / P.t_r_s) - x.psi_r * (1.0 / P.t_r_s) + j(x.psi_r) * w_e;
-    let d_i_s = (u_s - x.i_s * P.r_s_ohm - d_psi_r * P.l_m_over_l_r) * (1.0 / P.sigma_l_s_h);
-    let d_w_m = (torque(x) - t_load_nm - P.b_nms * x.w_m) / P.j_kgm2;
+    let d_psi_r = x.i_s * P.l_m_over_t_r - x.psi_r * P.inv_t_r + j(x.psi_r) * w_e;
+    let d_i_s = (u_s - x.i_s * P.r_s_ohm - d_psi_r * P.l_m_over_l_r) * P.inv_sigma_l_s;
+    let d_w_m = (torque(x) - t_load_nm - P.b_nms * x.w_m) * P.inv_j;
     return PlantState(d_i_s, d_psi_r, d_w_m);
 }
 

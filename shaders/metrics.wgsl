@@ -18,8 +18,32 @@ struct Sample {
     finite: bool,
 }
 
+fn flush_window() {
+    let w = S.win_cur;
+    S.win_speed_err[w] = S.cur_speed_err;
+    S.win_est_err[w] = S.cur_est_err;
+    S.win_ref_abs[w] = S.cur_ref_abs;
+    S.win_flux_err[w] = S.cur_flux_err;
+    S.win_n[w] = S.cur_n;
+    S.cur_speed_err = 0.0;
+    S.cur_est_err = 0.0;
+    S.cur_ref_abs = 0.0;
+    S.cur_flux_err = 0.0;
+    S.cur_n = 0u;
+    S.win_cur = S.win_cur + 1u;
+    if (S.win_cur < P.n_windows) {
+        S.cur_start = P.win_start[S.win_cur];
+        S.cur_end = P.win_end[S.win_cur];
+    } else {
+        S.cur_start = 0xFFFFFFFFu;
+        S.cur_end = 0xFFFFFFFFu;
+    }
+}
+
 // Returns false once the instance has diverged.
 fn metrics_step(k: u32, s: Sample) -> bool {
+    let ratio = max(max(max(abs(s.w_m), abs(s.w_m_hat)) * P.inv_bound_speed, max(max(s.psi_plant, s.psi_v), s.psi_i) * P.inv_bound_flux), s.i_s * P.inv_bound_current);
+    S.peak_ratio = max(S.peak_ratio, ratio);
     var reason = DIV_NONE;
     if (!s.finite) {
         reason = DIV_NON_FINITE;
@@ -38,13 +62,14 @@ fn metrics_step(k: u32, s: Sample) -> bool {
     let speed_err = abs(s.w_m - s.w_ref);
     let est_err = abs(s.w_m_hat - s.w_m);
     let flux_err = abs(s.psi_v - s.psi_plant);
-    for (var w = 0u; w < P.n_windows; w = w + 1u) {
-        if (k >= P.win_start[w] && k < P.win_end[w]) {
-            S.win_speed_err[w] = S.win_speed_err[w] + speed_err;
-            S.win_est_err[w] = S.win_est_err[w] + est_err;
-            S.win_ref_abs[w] = S.win_ref_abs[w] + abs(s.w_ref);
-            S.win_flux_err[w] = S.win_flux_err[w] + flux_err;
-            S.win_n[w] = S.win_n[w] + 1u;
+    if (k >= S.cur_start) {
+        S.cur_speed_err = S.cur_speed_err + speed_err;
+        S.cur_est_err = S.cur_est_err + est_err;
+        S.cur_ref_abs = S.cur_ref_abs + abs(s.w_ref);
+        S.cur_flux_err = S.cur_flux_err + flux_err;
+        S.cur_n = S.cur_n + 1u;
+        if (k + 1u >= S.cur_end) {
+            flush_window();
         }
     }
     if (k >= P.startup_step) {

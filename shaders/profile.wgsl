@@ -11,16 +11,17 @@ struct Profile {
     to_value: array<f32, 6>,
 }
 
-fn profile_value(p: Profile, k: u32) -> f32 {
-    var v = p.initial;
-    for (var n = 0u; n < p.count; n = n + 1u) {
-        if (k >= p.start_step[n]) {
-            let into = k - p.start_step[n];
-            if (into < p.ramp_steps[n]) {
-                let f = f32(into) / f32(p.ramp_steps[n]);
-                v = p.from_value[n] + (p.to_value[n] - p.from_value[n]) * f;
+// `p` points at a private copy (SPEED_REF or LOAD): passing the struct by value copied it every sample.
+fn profile_value(p: ptr<private, Profile>, k: u32) -> f32 {
+    var v = (*p).initial;
+    for (var n = 0u; n < (*p).count; n = n + 1u) {
+        if (k >= (*p).start_step[n]) {
+            let into = k - (*p).start_step[n];
+            if (into < (*p).ramp_steps[n]) {
+                let f = f32(into) / f32((*p).ramp_steps[n]);
+                v = (*p).from_value[n] + ((*p).to_value[n] - (*p).from_value[n]) * f;
             } else {
-                v = p.to_value[n];
+                v = (*p).to_value[n];
             }
         }
     }

@@ -6,12 +6,12 @@ const TRID_PAPER_LITERAL: u32 = 2u;
 const TRID_COUPLED: u32 = 3u;
 
 fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32, t_s: f32) -> f32 {
-    // eq (8), exact for i_sM held over the sample
-    let i_sm = dot(i_s, field);
-    let decay = exp(-t_s / S.t_r_hat_s);
-    S.psi_mag_hat_wb = decay * S.psi_mag_hat_wb + (1.0 - decay) * P.tr_l_m_h * i_sm;
     let learning = k >= P.tr_start_step;
     if (P.tr_method == TRID_PAPER || P.tr_method == TRID_PAPER_LITERAL) {
+        // eq (8), exact for i_sM held over the sample
+        let i_sm = dot(i_s, field);
+        let decay = exp(-t_s / S.t_r_hat_s);
+        S.psi_mag_hat_wb = decay * S.psi_mag_hat_wb + (1.0 - decay) * P.tr_l_m_h * i_sm;
         var psi_ref = length(psi_v);
         if (P.tr_method == TRID_PAPER_LITERAL) {
             psi_ref = psi_ref + P.tr_literal_amp_wb * inj_sin;

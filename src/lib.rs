@@ -2,9 +2,10 @@
 //!
 //! Data flows one way: parameters → instance model → outcome → results and figures.
 
+pub mod engine;
 pub mod io;
 pub mod model;
 pub mod params;
 pub mod report;
-pub mod engine;
 pub mod sim;
+pub mod verify;

@@ -4,6 +4,7 @@ mod support;
 
 mod cli;
 mod closed_loop;
+mod gpu;
 mod observer;
 mod params;
 mod plant;

@@ -5,7 +5,8 @@ use mrasweep::engine::gpu::layout::{GpuDispatch, GpuParams, GpuProfile, GpuRepla
 use mrasweep::engine::gpu::shader::shader_source;
 
 fn module() -> naga::Module {
-    naga::front::wgsl::parse_str(&shader_source()).unwrap_or_else(|e| panic!("WGSL parse error:\n{}", e.emit_to_string(&shader_source())))
+    naga::front::wgsl::parse_str(&shader_source())
+        .unwrap_or_else(|e| panic!("WGSL parse error:\n{}", e.emit_to_string(&shader_source())))
 }
 
 #[test]
@@ -22,9 +23,14 @@ fn check(name: &str, rust_fields: &[(&str, usize)], rust_size: usize) {
     let m = module();
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(m.to_ctx()).unwrap();
-    let (handle, ty) = m.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("struct {name} not in WGSL"));
+    let (handle, ty) = m
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("struct {name} not in WGSL"));
     let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("{name} is not a struct") };
-    let wgsl: Vec<(String, usize)> = members.iter().map(|mb| (mb.name.clone().unwrap_or_default(), mb.offset as usize)).collect();
+    let wgsl: Vec<(String, usize)> =
+        members.iter().map(|mb| (mb.name.clone().unwrap_or_default(), mb.offset as usize)).collect();
     let rust: Vec<(String, usize)> = rust_fields.iter().map(|(n, o)| (n.to_string(), *o)).collect();
     assert_eq!(wgsl, rust, "{name}: WGSL (name, offset) vs Rust");
     assert_eq!(*span as usize, rust_size, "{name}: size");

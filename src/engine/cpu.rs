@@ -36,7 +36,8 @@ impl<T: Real> Engine for CpuEngine<T> {
             let worker = scope.spawn(|| {
                 jobs.par_iter()
                     .map_with(tx, |tx, j| {
-                        let (outcome, trace) = run_instance::<T>(j.cfg, j.replay.clone(), if j.trace { trace_every } else { 0 });
+                        let (outcome, trace) =
+                            run_instance::<T>(j.cfg, j.replay.clone(), if j.trace { trace_every } else { 0 });
                         let _ = tx.send(j.cfg.sim.n_steps());
                         JobResult { outcome, trace }
                     })

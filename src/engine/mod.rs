@@ -23,7 +23,9 @@ pub struct JobResult {
 
 #[derive(Debug, Error)]
 pub enum EngineError {
-    #[error("no GPU adapter found (install a Vulkan driver, e.g. Mesa lavapipe: apt-get install mesa-vulkan-drivers libvulkan1)")]
+    #[error(
+        "no GPU adapter found (install a Vulkan driver, e.g. Mesa lavapipe: apt-get install mesa-vulkan-drivers libvulkan1)"
+    )]
     NoAdapter,
     #[error("GPU device request failed on {adapter}: {message}")]
     Device { adapter: String, message: String },

@@ -61,6 +61,8 @@ pub struct Instance<T: Real> {
     pub n_steps: u32,
     pub k: u32,
     pub t_s: T,
+    /// T_s exactly (f64), for the times the outcome and traces report.
+    pub t_s_s: f64,
     pub h_plant: T,
     pub substeps: u32,
     pub mode: ControlMode,
@@ -98,8 +100,20 @@ pub struct Instance<T: Real> {
 /// Sine of the integer phase `k·inc` (2^-32 turns), in [−π, π) before the sine.
 #[inline(always)]
 pub fn phase_sin<T: Real>(k: u32, inc: u32) -> T {
+    if inc == 0 {
+        return T::zero();
+    }
     let phase = k.wrapping_mul(inc) as i32;
     (T::lit(phase as f64) * T::lit(std::f64::consts::PI / 2147483648.0)).sin()
+}
+
+/// Injection phase increment per sample (2^-32 turns); 0 when neither the i_sM* injection nor the
+/// literal reading uses it.
+fn inj_phase_inc(cfg: &Config) -> u32 {
+    let t = &cfg.trid;
+    let used = (t.method == TrIdMethod::Paper && t.inj_amp_a > 0.0)
+        || (t.method == TrIdMethod::PaperLiteral && t.literal_amp_wb > 0.0);
+    if used { ((t.inj_freq_hz * cfg.sim.t_s_s).fract() * 4294967296.0).round() as u64 as u32 } else { 0 }
 }
 
 impl<T: Real> Instance<T> {
@@ -110,6 +124,7 @@ impl<T: Real> Instance<T> {
             n_steps: cfg.sim.n_steps() as u32,
             k: 0,
             t_s: T::lit(t_s),
+            t_s_s: t_s,
             h_plant: T::lit(t_s / substeps as f64),
             substeps,
             mode: cfg.controller.mode,
@@ -127,7 +142,7 @@ impl<T: Real> Instance<T> {
             speed_ref: Profile::new(cfg.scenario.speed_initial_rad_s, &cfg.scenario.speed_changes, t_s),
             load: Profile::new(cfg.scenario.load_initial_nm, &cfg.scenario.load_changes, t_s),
             metrics: MetricAcc::new(cfg),
-            inj_phase_inc: ((cfg.trid.inj_freq_hz * t_s).fract() * 4294967296.0).round() as u64 as u32,
+            inj_phase_inc: inj_phase_inc(cfg),
             t_r_hat0_s: T::lit(cfg.nominal.t_r_hat0_s),
             t_r_actual_s: cfg.machine.t_r_s(),
             u_applied: Vec2::zero(),
@@ -247,7 +262,7 @@ impl<T: Real> Instance<T> {
         let x = &self.x_sample;
         let psi_s = stator_flux(&self.plant, x);
         TraceRow {
-            t_s: self.k.saturating_sub(1) as f64 * self.t_s.as_f64(),
+            t_s: self.k.saturating_sub(1) as f64 * self.t_s_s,
             w_ref_rad_s: f(self.w_ref),
             w_m_rad_s: f(x.w_m),
             w_m_hat_rad_s: f(self.w_m_hat()),
@@ -278,7 +293,7 @@ impl<T: Real> Instance<T> {
     }
 
     pub fn outcome(&self) -> Outcome {
-        self.metrics.outcome(self.t_s.as_f64(), self.t_r_actual_s, self.trid.t_r_hat_s.as_f64(), self.k as u64)
+        self.metrics.outcome(self.t_s_s, self.t_r_actual_s, self.trid.t_r_hat_s.as_f64(), self.k as u64)
     }
 }
 

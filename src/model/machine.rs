@@ -23,6 +23,13 @@ pub struct PlantParams<T> {
     pub pole_pairs: T,
     pub j_kgm2: T,
     pub b_nms: T,
+    /// Reciprocals and products the right-hand side uses four times per RK4 step.
+    pub inv_t_r: T,
+    pub l_m_over_t_r: T,
+    pub inv_sigma_l_s: T,
+    pub inv_j: T,
+    /// `1.5·p·L_m/L_r`: torque per unit of ψ_r × i_s.
+    pub torque_gain: T,
     /// Hold ω_m constant (a test bench with the rotor driven at a fixed speed).
     pub fixed_speed: bool,
 }
@@ -40,6 +47,11 @@ impl<T: Real> PlantParams<T> {
             pole_pairs: T::lit(m.pole_pairs),
             j_kgm2: T::lit(m.j_kgm2),
             b_nms: T::lit(m.b_nms),
+            inv_t_r: T::lit(1.0 / m.t_r_s()),
+            l_m_over_t_r: T::lit(m.l_m_h / m.t_r_s()),
+            inv_sigma_l_s: T::lit(1.0 / (m.sigma() * m.l_s_h)),
+            inv_j: T::lit(1.0 / m.j_kgm2),
+            torque_gain: T::lit(1.5 * m.pole_pairs * m.l_m_h / m.l_r_h),
             fixed_speed: false,
         }
     }
@@ -65,7 +77,7 @@ impl<T: Real> PlantState<T> {
 /// Electromagnetic torque `T_e = 1.5·p·(L_m/L_r)·(ψ_r × i_s)` (N·m).
 #[inline(always)]
 pub fn torque<T: Real>(p: &PlantParams<T>, x: &PlantState<T>) -> T {
-    T::lit(1.5) * p.pole_pairs * p.l_m_over_l_r * x.psi_r.cross(x.i_s)
+    p.torque_gain * x.psi_r.cross(x.i_s)
 }
 
 /// Rotor current `i_r = (ψ_r − L_m i_s)/L_r` (A).
@@ -89,9 +101,9 @@ pub fn magnetic_energy<T: Real>(p: &PlantParams<T>, x: &PlantState<T>) -> T {
 #[inline(always)]
 pub fn plant_derivatives<T: Real>(p: &PlantParams<T>, x: &PlantState<T>, u_s: Vec2<T>, t_load_nm: T) -> PlantState<T> {
     let w_e = p.pole_pairs * x.w_m;
-    let d_psi_r = x.i_s.scale(p.l_m_h / p.t_r_s).sub(x.psi_r.scale(T::one() / p.t_r_s)).add(x.psi_r.j().scale(w_e));
-    let d_i_s = u_s.sub(x.i_s.scale(p.r_s_ohm)).sub(d_psi_r.scale(p.l_m_over_l_r)).scale(T::one() / p.sigma_l_s_h);
-    let d_w_m = if p.fixed_speed { T::zero() } else { (torque(p, x) - t_load_nm - p.b_nms * x.w_m) / p.j_kgm2 };
+    let d_psi_r = x.i_s.scale(p.l_m_over_t_r).sub(x.psi_r.scale(p.inv_t_r)).add(x.psi_r.j().scale(w_e));
+    let d_i_s = u_s.sub(x.i_s.scale(p.r_s_ohm)).sub(d_psi_r.scale(p.l_m_over_l_r)).scale(p.inv_sigma_l_s);
+    let d_w_m = if p.fixed_speed { T::zero() } else { (torque(p, x) - t_load_nm - p.b_nms * x.w_m) * p.inv_j };
     PlantState { i_s: d_i_s, psi_r: d_psi_r, w_m: d_w_m }
 }
 

@@ -45,6 +45,16 @@ pub struct MetricAcc<T> {
     pub win_ref_abs: [T; MAX_WINDOWS],
     pub win_flux_err: [T; MAX_WINDOWS],
     pub win_n: [u32; MAX_WINDOWS],
+    /// The window being filled (windows are disjoint and in time order), its sample range, and its
+    /// running sums — scalars, so the per-sample path indexes no array; flushed when it ends.
+    pub win_cur: u32,
+    pub cur_start: u32,
+    pub cur_end: u32,
+    pub cur_speed_err: T,
+    pub cur_est_err: T,
+    pub cur_ref_abs: T,
+    pub cur_flux_err: T,
+    pub cur_n: u32,
     pub startup_step: u32,
     pub n_after: u32,
     pub speed_err_sq: T,
@@ -55,6 +65,11 @@ pub struct MetricAcc<T> {
     pub bound_speed: T,
     pub bound_flux: T,
     pub bound_current: T,
+    /// Reciprocal bounds, and the largest ratio of a watched quantity to its bound so far.
+    pub inv_bound_speed: T,
+    pub inv_bound_flux: T,
+    pub inv_bound_current: T,
+    pub peak_ratio: T,
     pub ref_floor: T,
     pub diverged: Divergence,
     pub diverged_step: u32,
@@ -86,6 +101,14 @@ impl<T: Real> MetricAcc<T> {
             win_ref_abs: [T::zero(); MAX_WINDOWS],
             win_flux_err: [T::zero(); MAX_WINDOWS],
             win_n: [0; MAX_WINDOWS],
+            win_cur: 0,
+            cur_start: u32::MAX,
+            cur_end: u32::MAX,
+            cur_speed_err: T::zero(),
+            cur_est_err: T::zero(),
+            cur_ref_abs: T::zero(),
+            cur_flux_err: T::zero(),
+            cur_n: 0,
             startup_step: step(cfg.metrics.startup_s),
             n_after: 0,
             speed_err_sq: T::zero(),
@@ -96,6 +119,10 @@ impl<T: Real> MetricAcc<T> {
             bound_speed: T::lit(cfg.metrics.div_speed_factor * cfg.machine.rated_speed_rad_s),
             bound_flux: T::lit(cfg.metrics.div_flux_factor * cfg.controller.psi_r_ref_wb),
             bound_current: T::lit(cfg.metrics.div_current_a),
+            inv_bound_speed: T::lit(1.0 / (cfg.metrics.div_speed_factor * cfg.machine.rated_speed_rad_s)),
+            inv_bound_flux: T::lit(1.0 / (cfg.metrics.div_flux_factor * cfg.controller.psi_r_ref_wb)),
+            inv_bound_current: T::lit(1.0 / cfg.metrics.div_current_a),
+            peak_ratio: T::zero(),
             ref_floor: T::lit(0.01 * cfg.machine.rated_speed_rad_s),
             diverged: Divergence::None,
             diverged_step: 0,
@@ -105,12 +132,20 @@ impl<T: Real> MetricAcc<T> {
             acc.win_end[w] = step(t_end);
             acc.n_windows = w + 1;
         }
+        if acc.n_windows > 0 {
+            acc.cur_start = acc.win_start[0];
+            acc.cur_end = acc.win_end[0];
+        }
         acc
     }
 
     /// Checks the bounds, then accumulates sample `k`. Returns false once the instance has diverged.
     #[inline(always)]
     pub fn metrics_step(&mut self, k: u32, s: &Sample<T>) -> bool {
+        let ratio = (s.w_m.abs().max(s.w_m_hat.abs()) * self.inv_bound_speed)
+            .max(s.psi_plant.max(s.psi_v).max(s.psi_i) * self.inv_bound_flux)
+            .max(s.i_s * self.inv_bound_current);
+        self.peak_ratio = self.peak_ratio.max(ratio);
         let reason = if !s.finite {
             Divergence::NonFinite
         } else if s.w_m.abs() > self.bound_speed || s.w_m_hat.abs() > self.bound_speed {
@@ -130,13 +165,14 @@ impl<T: Real> MetricAcc<T> {
         let speed_err = (s.w_m - s.w_ref).abs();
         let est_err = (s.w_m_hat - s.w_m).abs();
         let flux_err = (s.psi_v - s.psi_plant).abs();
-        for w in 0..self.n_windows {
-            if k >= self.win_start[w] && k < self.win_end[w] {
-                self.win_speed_err[w] = self.win_speed_err[w] + speed_err;
-                self.win_est_err[w] = self.win_est_err[w] + est_err;
-                self.win_ref_abs[w] = self.win_ref_abs[w] + s.w_ref.abs();
-                self.win_flux_err[w] = self.win_flux_err[w] + flux_err;
-                self.win_n[w] += 1;
+        if k >= self.cur_start {
+            self.cur_speed_err = self.cur_speed_err + speed_err;
+            self.cur_est_err = self.cur_est_err + est_err;
+            self.cur_ref_abs = self.cur_ref_abs + s.w_ref.abs();
+            self.cur_flux_err = self.cur_flux_err + flux_err;
+            self.cur_n += 1;
+            if k + 1 >= self.cur_end {
+                self.flush_window();
             }
         }
         if k >= self.startup_step {
@@ -148,6 +184,31 @@ impl<T: Real> MetricAcc<T> {
             self.est_err_max = self.est_err_max.max(est_err);
         }
         true
+    }
+}
+
+impl<T: Real> MetricAcc<T> {
+    /// Stores the finished window's sums and moves on to the next window (rare: once per window).
+    pub fn flush_window(&mut self) {
+        let w = self.win_cur as usize;
+        self.win_speed_err[w] = self.cur_speed_err;
+        self.win_est_err[w] = self.cur_est_err;
+        self.win_ref_abs[w] = self.cur_ref_abs;
+        self.win_flux_err[w] = self.cur_flux_err;
+        self.win_n[w] = self.cur_n;
+        self.cur_speed_err = T::zero();
+        self.cur_est_err = T::zero();
+        self.cur_ref_abs = T::zero();
+        self.cur_flux_err = T::zero();
+        self.cur_n = 0;
+        self.win_cur += 1;
+        if (self.win_cur as usize) < self.n_windows {
+            self.cur_start = self.win_start[self.win_cur as usize];
+            self.cur_end = self.win_end[self.win_cur as usize];
+        } else {
+            self.cur_start = u32::MAX;
+            self.cur_end = u32::MAX;
+        }
     }
 }
 
@@ -186,6 +247,8 @@ pub struct Outcome {
     /// Time of the first out-of-bound sample (NaN when not diverged).
     pub diverged_at_s: f64,
     pub steps_run: u64,
+    /// Largest ratio of |ω|, |ψ| or |i_s| to its divergence bound over the run (> 1 when diverged).
+    pub peak_bound_ratio: f64,
 }
 
 impl<T: Real> MetricAcc<T> {
@@ -226,6 +289,7 @@ impl<T: Real> MetricAcc<T> {
             diverged_reason: self.diverged,
             diverged_at_s: if diverged { self.diverged_step as f64 * t_s_s } else { f64::NAN },
             steps_run,
+            peak_bound_ratio: self.peak_ratio.as_f64(),
         }
     }
 }

@@ -73,14 +73,14 @@ impl<T: Real> TrId<T> {
         inj_sin: T,
         t_s: T,
     ) -> T {
-        // eq (8), exact for i_sM held over the sample
-        let i_sm = i_s.dot(field);
-        let decay = (-t_s / self.t_r_hat_s).exp();
-        self.psi_mag_hat_wb = decay * self.psi_mag_hat_wb + (T::one() - decay) * self.l_m_h * i_sm;
         let learning = k >= self.start_step;
         match self.method {
             TrIdMethod::Off => {}
             TrIdMethod::Paper | TrIdMethod::PaperLiteral => {
+                // eq (8), exact for i_sM held over the sample
+                let i_sm = i_s.dot(field);
+                let decay = (-t_s / self.t_r_hat_s).exp();
+                self.psi_mag_hat_wb = decay * self.psi_mag_hat_wb + (T::one() - decay) * self.l_m_h * i_sm;
                 let mut psi_ref = psi_v.norm();
                 if self.method == TrIdMethod::PaperLiteral {
                     psi_ref = psi_ref + self.literal_amp_wb * inj_sin;

@@ -6,7 +6,10 @@ use super::error::ConfigError;
 pub const PRESETS: &[(&str, &str)] = &[
     ("paper", "Sect. 3: 80 → 100 rad/s at 1 s, rated load at 2 s, 0.5 V offset, neuron integrator, T_r law (21)"),
     ("experiment", "Sect. 4 simulated: 540 → 800 r/min ramp at 1.5 s, half-rated load at 3 s, sensor noise"),
-    ("table2", "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled and paper law, T̂_r0 = 0.0896 s, pure integrator, no offset"),
+    (
+        "table2",
+        "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled and paper law, T̂_r0 = 0.0896 s, pure integrator, no offset",
+    ),
     ("default", "the seed machine with defaults only: neuron integrator, no offset, T_r identification off"),
 ];
 

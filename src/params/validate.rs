@@ -216,6 +216,13 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             format!("must be before the end of the run, sim.t_end_s = {}", sim.t_end_s),
         ));
     }
+    if me.ss_window_s < 10.0 * sim.t_s_s {
+        return Err(inc(
+            "metrics.ss_window_s",
+            me.ss_window_s,
+            format!("must hold at least 10 samples of sim.t_s_s = {} s", sim.t_s_s),
+        ));
+    }
     let mut edges = change_times(cfg);
     edges.insert(0, 0.0);
     for w in edges.windows(2) {

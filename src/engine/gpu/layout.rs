@@ -44,10 +44,13 @@ gpu_struct! {
     pub l_m_h: f32,
     pub l_m_over_l_r: f32,
     pub sigma_l_s_h: f32,
-    pub t_r_s: f32,
     pub pole_pairs: f32,
-    pub j_kgm2: f32,
     pub b_nms: f32,
+    pub inv_t_r: f32,
+    pub l_m_over_t_r: f32,
+    pub inv_sigma_l_s: f32,
+    pub inv_j: f32,
+    pub torque_gain: f32,
     pub h_plant: f32,
     pub substeps: u32,
     pub n_steps: u32,
@@ -111,6 +114,9 @@ gpu_struct! {
     pub bound_speed: f32,
     pub bound_flux: f32,
     pub bound_current: f32,
+    pub inv_bound_speed: f32,
+    pub inv_bound_flux: f32,
+    pub inv_bound_current: f32,
     pub trace_slot: u32,}
 }
 
@@ -156,6 +162,15 @@ gpu_struct! {
     pub flux_err_sq: f32,
     pub speed_err_max: f32,
     pub est_err_max: f32,
+    pub peak_ratio: f32,
+    pub win_cur: u32,
+    pub cur_start: u32,
+    pub cur_end: u32,
+    pub cur_speed_err: f32,
+    pub cur_est_err: f32,
+    pub cur_ref_abs: f32,
+    pub cur_flux_err: f32,
+    pub cur_n: u32,
     pub win_speed_err: [f32; MAX_WINDOWS],
     pub win_est_err: [f32; MAX_WINDOWS],
     pub win_ref_abs: [f32; MAX_WINDOWS],
@@ -186,7 +201,14 @@ gpu_struct! {
 }
 
 fn profile(p: &Profile<f32>) -> GpuProfile {
-    GpuProfile { initial: p.initial, count: p.count as u32, start_step: p.start_step, ramp_steps: p.ramp_steps, from_value: p.from_value, to_value: p.to_value }
+    GpuProfile {
+        initial: p.initial,
+        count: p.count as u32,
+        start_step: p.start_step,
+        ramp_steps: p.ramp_steps,
+        from_value: p.from_value,
+        to_value: p.to_value,
+    }
 }
 
 fn integrator_code(k: IntegratorKind) -> u32 {
@@ -224,10 +246,13 @@ impl GpuParams {
             l_m_h: p.l_m_h,
             l_m_over_l_r: p.l_m_over_l_r,
             sigma_l_s_h: p.sigma_l_s_h,
-            t_r_s: p.t_r_s,
             pole_pairs: p.pole_pairs,
-            j_kgm2: p.j_kgm2,
             b_nms: p.b_nms,
+            inv_t_r: p.inv_t_r,
+            l_m_over_t_r: p.l_m_over_t_r,
+            inv_sigma_l_s: p.inv_sigma_l_s,
+            inv_j: p.inv_j,
+            torque_gain: p.torque_gain,
             h_plant: m.h_plant,
             substeps: m.substeps,
             n_steps: m.n_steps,
@@ -291,6 +316,9 @@ impl GpuParams {
             bound_speed: me.bound_speed,
             bound_flux: me.bound_flux,
             bound_current: me.bound_current,
+            inv_bound_speed: me.inv_bound_speed,
+            inv_bound_flux: me.inv_bound_flux,
+            inv_bound_current: me.inv_bound_current,
             trace_slot,
         }
     }
@@ -304,6 +332,9 @@ impl GpuState {
         s.i_meas_prev_alpha = m.i_meas_prev.a;
         s.i_meas_prev_beta = m.i_meas_prev.b;
         s.w_m = m.x.w_m;
+        s.win_cur = m.metrics.win_cur;
+        s.cur_start = m.metrics.cur_start;
+        s.cur_end = m.metrics.cur_end;
         s
     }
 
@@ -321,6 +352,7 @@ impl GpuState {
         me.flux_err_sq = self.flux_err_sq;
         me.speed_err_max = self.speed_err_max;
         me.est_err_max = self.est_err_max;
+        me.peak_ratio = self.peak_ratio;
         me.diverged = crate::model::Divergence::from_code(self.diverged);
         me.diverged_step = self.diverged_step;
         m.trid.t_r_hat_s = self.t_r_hat_s;

@@ -3,6 +3,7 @@
 //! write → dispatch (repeatedly) → copy → map → read.
 
 pub mod layout;
+pub mod probe;
 pub mod shader;
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
@@ -18,7 +19,10 @@ pub const DEFAULT_CHUNK_STEPS: u32 = 2000;
 /// What `mrasweep devices` shows of an adapter.
 pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
     let cpu = if info.device_type == wgpu::DeviceType::Cpu { " — a CPU adapter" } else { "" };
-    format!("{} ({:?}, {:?}, driver {} {}){cpu}", info.name, info.backend, info.device_type, info.driver, info.driver_info)
+    format!(
+        "{} ({:?}, {:?}, driver {} {}){cpu}",
+        info.name, info.backend, info.device_type, info.driver, info.driver_info
+    )
 }
 
 fn new_instance() -> wgpu::Instance {
@@ -62,13 +66,16 @@ fn pick_adapter(inst: &wgpu::Instance) -> Result<wgpu::Adapter, EngineError> {
 pub struct GpuEngine {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::ComputePipeline,
+    /// [without traces, with traces]: the trace code is compiled out of the bulk pipeline.
+    pipelines: [wgpu::ComputePipeline; 2],
     layout: wgpu::BindGroupLayout,
     info: wgpu::AdapterInfo,
     timestamps: bool,
     errors: Arc<Mutex<Vec<String>>>,
     /// Samples per dispatch.
     pub chunk_steps: u32,
+    /// Caps the batch size below the device limits (tests use it to exercise batch splitting).
+    pub max_batch_override: Option<usize>,
     /// Kernel time of the last `run`, from timestamp queries (None where the adapter has none).
     pub last_kernel_s: Option<f64>,
 }
@@ -77,7 +84,11 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only }, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -116,7 +127,11 @@ impl GpuEngine {
                 wgpu::BindGroupLayoutEntry {
                     binding: 4,
                     visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
                     count: None,
                 },
             ],
@@ -126,18 +141,36 @@ impl GpuEngine {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("mrasweep run_chunk"),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("run_chunk"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = |tracing: bool| {
+            let constants = [("TRACING", if tracing { 1.0 } else { 0.0 })];
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(if tracing { "mrasweep run_chunk (tracing)" } else { "mrasweep run_chunk" }),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some("run_chunk"),
+                compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+                cache: None,
+            })
+        };
+        let pipelines = [pipeline(false), pipeline(true)];
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(EngineError::Gpu { during: format!("shader and pipeline creation on {name}"), message: e.to_string() });
+            return Err(EngineError::Gpu {
+                during: format!("shader and pipeline creation on {name}"),
+                message: e.to_string(),
+            });
         }
-        Ok(Self { device, queue, pipeline, layout, info, timestamps, errors, chunk_steps: DEFAULT_CHUNK_STEPS, last_kernel_s: None })
+        Ok(Self {
+            device,
+            queue,
+            pipelines,
+            layout,
+            info,
+            timestamps,
+            errors,
+            chunk_steps: DEFAULT_CHUNK_STEPS,
+            max_batch_override: None,
+            last_kernel_s: None,
+        })
     }
 
     pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
@@ -151,7 +184,22 @@ impl GpuEngine {
         let by_params = per_binding / std::mem::size_of::<GpuParams>();
         let by_state = per_binding / std::mem::size_of::<GpuState>();
         let by_groups = l.max_compute_workgroups_per_dimension as usize * WORKGROUP_SIZE as usize;
-        by_params.min(by_state).min(by_groups).max(1)
+        let limit = by_params.min(by_state).min(by_groups).max(1);
+        self.max_batch_override.map_or(limit, |m| m.min(limit))
+    }
+
+    /// Maps a MAP_READ buffer and copies its bytes out.
+    fn read_buffer(&self, buf: &wgpu::Buffer, what: &str) -> Result<Vec<u8>, EngineError> {
+        let err = |during: String, e: &dyn std::fmt::Display| EngineError::Gpu { during, message: e.to_string() };
+        let (tx, rx) = std::sync::mpsc::channel();
+        buf.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| err(format!("reading {what}"), &e))?;
+        rx.recv().map_err(|e| err(format!("reading {what}"), &e))?.map_err(|e| err(format!("mapping {what}"), &e))?;
+        let bytes = buf.get_mapped_range(..).map_err(|e| err(format!("mapping {what}"), &e))?.to_vec();
+        buf.unmap();
+        Ok(bytes)
     }
 
     fn check(&self, during: &str) -> Result<(), EngineError> {
@@ -173,29 +221,62 @@ impl GpuEngine {
         trace_rows: u32,
         traced: u32,
         trace_every: u32,
+        tracing: bool,
         progress: &mut dyn FnMut(u64),
     ) -> Result<(Vec<GpuState>, Vec<f32>, Option<f64>), EngineError> {
         let dev = &self.device;
         let n = params.len() as u32;
         let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let storage = |label, contents: &[u8], extra: wgpu::BufferUsages| {
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage: wgpu::BufferUsages::STORAGE | extra })
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE | extra,
+            })
         };
         let params_buf = storage("params", bytemuck::cast_slice(params), wgpu::BufferUsages::empty());
         let state_buf = storage("states", bytemuck::cast_slice(states), wgpu::BufferUsages::COPY_SRC);
         let trace_len = (traced.max(1) as usize) * (trace_rows.max(1) as usize) * TRACE_COLS;
-        let trace_buf = storage("trace", bytemuck::cast_slice(&vec![f32::NAN; trace_len]), wgpu::BufferUsages::COPY_SRC);
-        let replay_rows: Vec<GpuReplayRow> = if replay.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { replay.to_vec() };
+        let trace_buf =
+            storage("trace", bytemuck::cast_slice(&vec![f32::NAN; trace_len]), wgpu::BufferUsages::COPY_SRC);
+        let replay_rows: Vec<GpuReplayRow> =
+            if replay.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { replay.to_vec() };
         let replay_buf = storage("replay", bytemuck::cast_slice(&replay_rows), wgpu::BufferUsages::empty());
         let max_steps = params.iter().map(|p| p.n_steps).max().unwrap_or(0);
-        let dispatch = GpuDispatch { n_instances: n, chunk_steps: self.chunk_steps, trace_every: trace_every.max(1), trace_rows, replay_len: replay.len() as u32, pad0: 0, pad1: 0, pad2: 0 };
-        let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("dispatch"), contents: bytemuck::bytes_of(&dispatch), usage: wgpu::BufferUsages::UNIFORM });
+        let dispatch = GpuDispatch {
+            n_instances: n,
+            chunk_steps: self.chunk_steps,
+            trace_every: trace_every.max(1),
+            trace_rows,
+            replay_len: replay.len() as u32,
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
+        };
+        let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("dispatch"),
+            contents: bytemuck::bytes_of(&dispatch),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
         let state_bytes = std::mem::size_of_val(states) as u64;
         let trace_bytes = (trace_len * 4) as u64;
-        let read_state = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("states readback"), size: state_bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
-        let read_trace = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("trace readback"), size: trace_bytes, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        let read_state = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("states readback"),
+            size: state_bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let read_trace = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("trace readback"),
+            size: trace_bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(EngineError::Gpu { during: format!("allocating buffers for {n} instances"), message: e.to_string() });
+            return Err(EngineError::Gpu {
+                during: format!("allocating buffers for {n} instances"),
+                message: e.to_string(),
+            });
         }
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mrasweep bind group"),
@@ -211,9 +292,23 @@ impl GpuEngine {
         let chunks = max_steps.div_ceil(self.chunk_steps.max(1));
         let groups = n.div_ceil(WORKGROUP_SIZE);
         let queries = if self.timestamps {
-            let set = dev.create_query_set(&wgpu::QuerySetDescriptor { label: Some("kernel time"), ty: wgpu::QueryType::Timestamp, count: 2 * chunks });
-            let resolve = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("timestamps"), size: 16 * chunks as u64, usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC, mapped_at_creation: false });
-            let read = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("timestamps readback"), size: 16 * chunks as u64, usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+            let set = dev.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("kernel time"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2 * chunks,
+            });
+            let resolve = dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("timestamps"),
+                size: 16 * chunks as u64,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let read = dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("timestamps readback"),
+                size: 16 * chunks as u64,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
             Some((set, resolve, read))
         } else {
             None
@@ -222,9 +317,16 @@ impl GpuEngine {
         for c in 0..chunks {
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk") });
             {
-                let tw = queries.as_ref().map(|(set, _, _)| wgpu::ComputePassTimestampWrites { query_set: set, beginning_of_pass_write_index: Some(2 * c), end_of_pass_write_index: Some(2 * c + 1) });
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("run_chunk"), timestamp_writes: tw });
-                pass.set_pipeline(&self.pipeline);
+                let tw = queries.as_ref().map(|(set, _, _)| wgpu::ComputePassTimestampWrites {
+                    query_set: set,
+                    beginning_of_pass_write_index: Some(2 * c),
+                    end_of_pass_write_index: Some(2 * c + 1),
+                });
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("run_chunk"),
+                    timestamp_writes: tw,
+                });
+                pass.set_pipeline(&self.pipelines[tracing as usize]);
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
@@ -237,24 +339,17 @@ impl GpuEngine {
                 }
             }
             self.queue.submit([enc.finish()]);
-            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| EngineError::Gpu { during: format!("chunk {} of {chunks}", c + 1), message: e.to_string() })?;
+            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| EngineError::Gpu {
+                during: format!("chunk {} of {chunks}", c + 1),
+                message: e.to_string(),
+            })?;
             self.check(&format!("chunk {} of {chunks}", c + 1))?;
             progress(((c + 1) as u64 * self.chunk_steps as u64).min(max_steps as u64) * n as u64);
         }
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(EngineError::Gpu { during: "dispatch".into(), message: e.to_string() });
         }
-        let read = |buf: &wgpu::Buffer, what: &str| -> Result<Vec<u8>, EngineError> {
-            let (tx, rx) = std::sync::mpsc::channel();
-            buf.map_async(wgpu::MapMode::Read, .., move |r| {
-                let _ = tx.send(r);
-            });
-            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| EngineError::Gpu { during: format!("reading {what}"), message: e.to_string() })?;
-            rx.recv().map_err(|e| EngineError::Gpu { during: format!("reading {what}"), message: e.to_string() })?.map_err(|e| EngineError::Gpu { during: format!("mapping {what}"), message: e.to_string() })?;
-            let bytes = buf.get_mapped_range(..).map_err(|e| EngineError::Gpu { during: format!("mapping {what}"), message: e.to_string() })?.to_vec();
-            buf.unmap();
-            Ok(bytes)
-        };
+        let read = |buf: &wgpu::Buffer, what: &str| self.read_buffer(buf, what);
         let out_states: Vec<GpuState> = bytemuck::pod_collect_to_vec(&read(&read_state, "states")?);
         let out_trace: Vec<f32> = bytemuck::pod_collect_to_vec(&read(&read_trace, "trace")?);
         let kernel_s = match &queries {
@@ -280,36 +375,63 @@ impl Engine for GpuEngine {
         if let Some(r) = replay
             && jobs.iter().any(|j| !j.replay.is_empty() && j.replay != r)
         {
-            return Err(EngineError::Unsupported("the GPU engine replays one voltage sequence per batch; these instances name different ones".into()));
+            return Err(EngineError::Unsupported(
+                "the GPU engine replays one voltage sequence per batch; these instances name different ones".into(),
+            ));
         }
-        let replay_rows: Vec<GpuReplayRow> = replay.map(|r| r.iter().map(|&(k0, a, b)| GpuReplayRow { k0, u_alpha_v: a as f32, u_beta_v: b as f32, pad: 0 }).collect()).unwrap_or_default();
+        let replay_rows: Vec<GpuReplayRow> = replay
+            .map(|r| {
+                r.iter()
+                    .map(|&(k0, a, b)| GpuReplayRow { k0, u_alpha_v: a as f32, u_beta_v: b as f32, pad: 0 })
+                    .collect()
+            })
+            .unwrap_or_default();
         let total = super::total_steps(jobs);
         let mut done_before = 0u64;
-        let mut results = Vec::with_capacity(jobs.len());
+        let mut results: Vec<Option<JobResult>> = (0..jobs.len()).map(|_| None).collect();
         let mut kernel_total: Option<f64> = Some(0.0);
-        for batch in jobs.chunks(self.max_batch()) {
-            let mut instances: Vec<Instance<f32>> = batch.iter().map(|j| Instance::new(j.cfg, Vec::new())).collect();
-            let mut slot = 0u32;
-            let params: Vec<GpuParams> = batch
-                .iter()
-                .zip(&instances)
-                .map(|(j, m)| {
-                    let s = if j.trace { slot += 1; slot - 1 } else { NO_TRACE };
-                    GpuParams::from_instance(m, s)
-                })
-                .collect();
-            let states: Vec<GpuState> = instances.iter().map(GpuState::from_instance).collect();
-            let trace_rows = batch.iter().filter(|j| j.trace).map(|j| (j.cfg.sim.n_steps() as u32).div_ceil(trace_every.max(1))).max().unwrap_or(0);
-            let (out, trace, kernel_s) = self.run_batch(&params, &states, &replay_rows, trace_rows, slot, trace_every, &mut |d| progress(done_before + d, total))?;
-            kernel_total = kernel_total.zip(kernel_s).map(|(a, b)| a + b);
-            done_before += batch.iter().map(|j| j.cfg.sim.n_steps()).sum::<u64>();
-            for ((j, m), (s, p)) in batch.iter().zip(instances.iter_mut()).zip(out.iter().zip(&params)) {
-                s.write_back(m);
-                let rows = if p.trace_slot == NO_TRACE { Vec::new() } else { trace_rows_of(&trace, p.trace_slot, trace_rows, trace_every, m) };
-                let _ = j;
-                results.push(JobResult { outcome: m.outcome(), trace: rows });
+        // untraced instances on the lean pipeline, traced ones on the tracing pipeline
+        for tracing in [false, true] {
+            let idx: Vec<usize> = (0..jobs.len()).filter(|&i| jobs[i].trace == tracing).collect();
+            for batch in idx.chunks(self.max_batch()) {
+                let mut instances: Vec<Instance<f32>> =
+                    batch.iter().map(|&i| Instance::new(jobs[i].cfg, Vec::new())).collect();
+                let params: Vec<GpuParams> = instances
+                    .iter()
+                    .enumerate()
+                    .map(|(slot, m)| GpuParams::from_instance(m, if tracing { slot as u32 } else { NO_TRACE }))
+                    .collect();
+                let states: Vec<GpuState> = instances.iter().map(GpuState::from_instance).collect();
+                let trace_rows = if tracing {
+                    instances.iter().map(|m| m.n_steps.div_ceil(trace_every.max(1))).max().unwrap_or(0)
+                } else {
+                    0
+                };
+                let traced = if tracing { batch.len() as u32 } else { 0 };
+                let (out, trace, kernel_s) = self.run_batch(
+                    &params,
+                    &states,
+                    &replay_rows,
+                    trace_rows,
+                    traced,
+                    trace_every,
+                    tracing,
+                    &mut |d| progress(done_before + d, total),
+                )?;
+                kernel_total = kernel_total.zip(kernel_s).map(|(a, b)| a + b);
+                done_before += instances.iter().map(|m| m.n_steps as u64).sum::<u64>();
+                for ((&i, m), (s, p)) in batch.iter().zip(instances.iter_mut()).zip(out.iter().zip(&params)) {
+                    s.write_back(m);
+                    let rows = if tracing {
+                        trace_rows_of(&trace, p.trace_slot, trace_rows, trace_every, m)
+                    } else {
+                        Vec::new()
+                    };
+                    results[i] = Some(JobResult { outcome: m.outcome(), trace: rows });
+                }
             }
         }
+        let results: Vec<JobResult> = results.into_iter().map(|r| r.expect("every job ran")).collect();
         self.last_kernel_s = kernel_total;
         Ok(results)
     }
@@ -318,7 +440,7 @@ impl Engine for GpuEngine {
 /// The trace rows of one traced instance, up to the sample it reached.
 fn trace_rows_of(trace: &[f32], slot: u32, rows: u32, every: u32, m: &Instance<f32>) -> Vec<TraceRow> {
     let every = every.max(1);
-    let t_s = m.t_s as f64;
+    let t_s = m.t_s_s;
     let mut out = Vec::new();
     for r in 0..rows {
         let k = r * every;

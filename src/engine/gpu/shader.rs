@@ -18,12 +18,17 @@ pub const SHADER_FILES: &[(&str, &str)] = &[
     ("instance.wgsl", include_str!("../../../shaders/instance.wgsl")),
 ];
 
-/// The whole module, one file after another.
+/// The whole module, one file after another. For shader development, `MRASWEEP_SHADER_DIR` names a
+/// folder whose files replace the embedded ones at run time.
 pub fn shader_source() -> String {
+    let dir = std::env::var_os("MRASWEEP_SHADER_DIR").map(std::path::PathBuf::from);
     let mut s = String::new();
     for (name, src) in SHADER_FILES {
         s.push_str(&format!("// ---- {name} ----\n"));
-        s.push_str(src);
+        match dir.as_ref().and_then(|d| std::fs::read_to_string(d.join(name)).ok()) {
+            Some(text) => s.push_str(&text),
+            None => s.push_str(src),
+        }
         s.push('\n');
     }
     s

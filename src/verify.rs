@@ -1,0 +1,207 @@
+//! Comparing two engines' outcomes metric by metric, each against its stated tolerance.
+//!
+//! A metric agrees when `|a − b| ≤ abs + rel·|b|` (b the reference, the f64 CPU). NaN equals NaN
+//! (a window neither instance reached). Divergence flags must be equal unless the reference instance
+//! came within `DIVERGENCE_MARGIN` of a bound: there f32 rounding may decide which side it falls.
+//!
+//! An instance that diverges runs away: from the moment it leaves the operating region, rounding
+//! differences grow exponentially, and two correct implementations reach the bound at different times
+//! with different RMS and maximum errors on the way. For instances that diverge on both engines only
+//! the steady-state windows completed before divergence are held to the tolerance; their divergence
+//! times and run-away accumulators are reported (largest difference) but not judged.
+
+use crate::model::Outcome;
+use serde::Serialize;
+
+/// One metric's tolerance.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Tolerance {
+    pub metric: &'static str,
+    pub unit: &'static str,
+    pub abs: f64,
+    pub rel: f64,
+    /// Judged also for instances that diverge (the windows completed before divergence).
+    pub judged_when_diverged: bool,
+}
+
+/// The tolerances of the f32 engines (cpu-f32, gpu) against the f64 reference. Steady-state errors:
+/// 0.02 percentage points plus 5 % of the value — below 0.4 % error that is 0.02 points; instances
+/// with errors of several % run through limit cycles, and a window's mean then depends on the cycle's
+/// phase at the window's edges, which f32 rounding shifts (measured: 3.10 % vs 3.00 % in one window); T̂_r within 0.5 %; RMS and maxima within 2 %
+/// plus a floor of 0.02 rad/s; flux errors within 2 % plus 1 mWb; divergence time within 50 ms plus 5 %.
+pub const TOLERANCES: &[Tolerance] = &[
+    Tolerance { metric: "ss_speed_err_pct", unit: "%", abs: 0.02, rel: 0.05, judged_when_diverged: true },
+    Tolerance { metric: "ss_est_err_pct", unit: "%", abs: 0.02, rel: 0.05, judged_when_diverged: true },
+    Tolerance { metric: "speed_err_rms_rad_s", unit: "rad/s", abs: 0.02, rel: 0.02, judged_when_diverged: false },
+    Tolerance { metric: "est_err_rms_rad_s", unit: "rad/s", abs: 0.02, rel: 0.02, judged_when_diverged: false },
+    Tolerance { metric: "speed_err_max_rad_s", unit: "rad/s", abs: 0.05, rel: 0.02, judged_when_diverged: false },
+    Tolerance { metric: "est_err_max_rad_s", unit: "rad/s", abs: 0.05, rel: 0.02, judged_when_diverged: false },
+    Tolerance { metric: "flux_err_rms_wb", unit: "Wb", abs: 1e-3, rel: 0.02, judged_when_diverged: false },
+    Tolerance { metric: "t_r_hat_final_s", unit: "s", abs: 0.0, rel: 0.005, judged_when_diverged: false },
+    Tolerance { metric: "diverged_at_s", unit: "s", abs: 0.05, rel: 0.05, judged_when_diverged: false },
+];
+
+/// A reference instance whose peak bound ratio lies within this fraction of 1 may diverge on one
+/// engine and not on the other.
+pub const DIVERGENCE_MARGIN: f64 = 0.02;
+
+/// The values of a metric in an outcome (one per steady-state window for the windowed metrics).
+fn values(o: &Outcome, metric: &str) -> Vec<f64> {
+    match metric {
+        "ss_speed_err_pct" => o.windows.iter().map(|w| w.speed_err_pct).collect(),
+        "ss_est_err_pct" => o.windows.iter().map(|w| w.est_err_pct).collect(),
+        "speed_err_rms_rad_s" => vec![o.speed_err_rms_rad_s],
+        "est_err_rms_rad_s" => vec![o.est_err_rms_rad_s],
+        "speed_err_max_rad_s" => vec![o.speed_err_max_rad_s],
+        "est_err_max_rad_s" => vec![o.est_err_max_rad_s],
+        "flux_err_rms_wb" => vec![o.flux_err_rms_wb],
+        "t_r_hat_final_s" => vec![o.t_r_hat_final_s],
+        "diverged_at_s" => vec![o.diverged_at_s],
+        _ => Vec::new(),
+    }
+}
+
+/// The per-metric summary of a comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct MetricReport {
+    pub metric: &'static str,
+    pub unit: &'static str,
+    pub abs_tol: f64,
+    pub rel_tol: f64,
+    /// Largest |a − b| over the compared instances.
+    pub max_diff: f64,
+    /// Instances with at least one value outside the tolerance.
+    pub outside: usize,
+    /// Instance index of the largest difference.
+    pub worst_instance: Option<usize>,
+    /// The first instances outside the tolerance (at most 8).
+    pub outside_instances: Vec<usize>,
+    /// Largest difference among diverged instances, where this metric is reported, not judged.
+    pub max_diff_diverged_unjudged: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct VerifyReport {
+    pub instances: usize,
+    /// Instances compared metric by metric (both diverged or both not).
+    pub compared: usize,
+    pub metrics: Vec<MetricReport>,
+    /// Divergence flags that differ although the reference was not near a bound.
+    pub divergence_mismatches: Vec<usize>,
+    /// Flags that differ with the reference within the margin of a bound (allowed).
+    pub divergence_near_bound: Vec<usize>,
+    pub pass: bool,
+}
+
+/// Compares `test` against `reference`, instance by instance.
+pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
+    let mut metrics: Vec<MetricReport> = TOLERANCES
+        .iter()
+        .map(|t| MetricReport {
+            metric: t.metric,
+            unit: t.unit,
+            abs_tol: t.abs,
+            rel_tol: t.rel,
+            max_diff: 0.0,
+            outside: 0,
+            worst_instance: None,
+            outside_instances: Vec::new(),
+            max_diff_diverged_unjudged: 0.0,
+        })
+        .collect();
+    let (mut mismatch, mut near, mut compared) = (Vec::new(), Vec::new(), 0);
+    for (n, (r, t)) in reference.iter().zip(test).enumerate() {
+        if r.diverged != t.diverged {
+            if (r.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
+                || (t.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
+            {
+                near.push(n);
+            } else {
+                mismatch.push(n);
+            }
+            continue;
+        }
+        compared += 1;
+        for (m, tol) in metrics.iter_mut().zip(TOLERANCES) {
+            let (rv, tv) = (values(r, tol.metric), values(t, tol.metric));
+            if r.diverged && !tol.judged_when_diverged {
+                for (a, b) in tv.iter().zip(&rv) {
+                    let d = (a - b).abs();
+                    if d.is_finite() {
+                        m.max_diff_diverged_unjudged = m.max_diff_diverged_unjudged.max(d);
+                    }
+                }
+                continue;
+            }
+            let mut bad = rv.len() != tv.len();
+            for (a, b) in tv.iter().zip(&rv) {
+                // a window neither reached, or (diverged instances) one engine did not reach
+                if (a.is_nan() && b.is_nan()) || (r.diverged && (a.is_nan() || b.is_nan())) {
+                    continue;
+                }
+                let d = (a - b).abs();
+                if d.is_nan() || d > tol.abs + tol.rel * b.abs() {
+                    bad = true;
+                }
+                let d = if d.is_nan() { f64::INFINITY } else { d };
+                if d > m.max_diff || m.worst_instance.is_none() && d > 0.0 {
+                    m.max_diff = m.max_diff.max(d);
+                    m.worst_instance = Some(n);
+                }
+            }
+            if bad {
+                m.outside += 1;
+                if m.outside_instances.len() < 8 {
+                    m.outside_instances.push(n);
+                }
+            }
+        }
+    }
+    let pass = mismatch.is_empty() && metrics.iter().all(|m| m.outside == 0);
+    VerifyReport {
+        instances: reference.len(),
+        compared,
+        metrics,
+        divergence_mismatches: mismatch,
+        divergence_near_bound: near,
+        pass,
+    }
+}
+
+impl VerifyReport {
+    /// The human-readable table `mrasweep verify` prints.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "{:<22} {:>12} {:>20} {:>8} {:>22}\n",
+            "metric", "max |Δ|", "tolerance", "outside", "diverged (not judged)"
+        );
+        for m in &self.metrics {
+            let unjudged = if m.max_diff_diverged_unjudged > 0.0 {
+                format!("{:.4e}", m.max_diff_diverged_unjudged)
+            } else {
+                "—".into()
+            };
+            s += &format!(
+                "{:<22} {:>12.4e} {:>20} {:>8} {:>22}\n",
+                m.metric,
+                m.max_diff,
+                format!("{} {} + {} %", m.abs_tol, m.unit, m.rel_tol * 100.0),
+                m.outside,
+                unjudged
+            );
+        }
+        s += &format!(
+            "divergence flags: {} differ away from a bound, {} differ within {} % of a bound (allowed)\n",
+            self.divergence_mismatches.len(),
+            self.divergence_near_bound.len(),
+            DIVERGENCE_MARGIN * 100.0
+        );
+        s += &format!(
+            "{}: {} instances, {} compared metric by metric\n",
+            if self.pass { "PASS" } else { "FAIL" },
+            self.instances,
+            self.compared
+        );
+        s
+    }
+}

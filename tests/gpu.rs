@@ -1,0 +1,208 @@
+//! The WGSL engine against the f64 reference, on whatever adapter exists (lavapipe in CI).
+//! Without an adapter these tests print SKIP and return — unless REQUIRE_GPU is set, when they fail.
+
+use crate::support::cfg;
+use mrasweep::engine::cpu::CpuEngine;
+use mrasweep::engine::gpu::GpuEngine;
+use mrasweep::engine::{Engine, Job};
+use mrasweep::model::sensors::{gauss_pair, noise_words};
+use mrasweep::model::{Replay, TraceRow};
+use mrasweep::params::Config;
+use mrasweep::verify::compare;
+
+/// The device engine, or None (with SKIP printed) where no adapter exists and REQUIRE_GPU is unset.
+fn engine(test: &str) -> Option<GpuEngine> {
+    match GpuEngine::new() {
+        Ok(e) => Some(e),
+        Err(e) if std::env::var_os("REQUIRE_GPU").is_none() => {
+            println!("SKIP {test}: no GPU adapter ({e}); set REQUIRE_GPU=1 to make this a failure");
+            None
+        }
+        Err(e) => panic!("REQUIRE_GPU is set but no GPU engine could be made: {e}"),
+    }
+}
+
+#[test]
+fn gpu_draws_the_same_noise_as_the_cpu() {
+    let Some(g) = engine("gpu_draws_the_same_noise_as_the_cpu") else { return };
+    let keys: Vec<[u32; 4]> = (0..4096u32).map(|n| [n % 7, n / 7, n * 13 + 1, n % 2]).collect();
+    let dev = g.noise_on_device(&keys).unwrap();
+    for (k, d) in keys.iter().zip(&dev) {
+        assert_eq!(d.words, noise_words(k[0], k[1], k[2], k[3]), "key {k:?}: integer words differ");
+        let c = gauss_pair::<f32>(k[0], k[1], k[2], k[3]);
+        // the words are identical; the Gaussian goes through log/sqrt/sin/cos, accurate to ~1e-5 in f32
+        assert!(
+            (d.gauss.0 - c.a).abs() < 1e-4 * (1.0 + c.a.abs()) && (d.gauss.1 - c.b).abs() < 1e-4 * (1.0 + c.b.abs()),
+            "key {k:?}: {:?} vs {c:?}",
+            d.gauss
+        );
+    }
+}
+
+/// A rotating voltage for the replay instances: 0 → 120 V, 0 → 30 Hz over the run, one row a sample.
+fn replay_sequence(c: &Config) -> Replay {
+    let n = c.sim.n_steps() as u32;
+    let t_s = c.sim.t_s_s;
+    let mut angle = 0.0f64;
+    (0..n)
+        .map(|k| {
+            let frac = k as f64 / n as f64;
+            let (amp, w) = (10.0 + 110.0 * frac, 2.0 * std::f64::consts::PI * 30.0 * frac);
+            angle += w * t_s;
+            (k, amp * angle.cos(), amp * angle.sin())
+        })
+        .collect()
+}
+
+/// 256 instances over every integrator, T_r-identification variant and controller mode, offsets 0–1 V,
+/// T̂_r0/T_r 0.5–2, some with sensor noise; the paper scenario's length.
+fn agreement_batch() -> Vec<Config> {
+    let integrators = ["pure", "lpf", "neuron"];
+    let trids = ["off", "paper", "paper_literal", "coupled"];
+    let modes = ["sensorless", "observer_only", "vhz", "replay"];
+    let offsets = [0.0, 0.25, 0.5, 1.0];
+    let ratios = [0.5, 0.8, 1.0, 1.25, 2.0];
+    (0..256usize)
+        .map(|n| {
+            let ratio = ratios[n % 5];
+            let sets = [
+                format!("observer.integrator={}", integrators[n % 3]),
+                format!("trid.method={}", trids[(n / 3) % 4]),
+                format!("controller.mode={}", modes[(n / 12) % 4]),
+                format!("sensors.u_offset_alpha_v={}", offsets[(n / 48) % 4]),
+                format!("sensors.u_offset_beta_v={}", offsets[(n / 48) % 4] * 0.5),
+                format!("nominal.t_r_hat0_s={}", 0.0896 * ratio),
+                "trid.t_r_min_s=0.02".into(),
+                "trid.inj_amp_a=0.1".into(),
+                "trid.literal_amp_wb=0.02".into(),
+                format!("sensors.u_noise_std_v={}", if n % 4 == 1 { 0.5 } else { 0.0 }),
+                format!("sensors.i_noise_std_a={}", if n % 4 == 1 { 0.005 } else { 0.0 }),
+                format!("sim.instance_id={n}"),
+                "controller.replay_csv=replay.csv".into(),
+            ];
+            let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+            cfg("paper", &refs)
+        })
+        .collect()
+}
+
+#[test]
+fn gpu_agrees_with_the_f64_reference_on_256_varied_instances() {
+    let Some(mut g) = engine("gpu_agrees_with_the_f64_reference_on_256_varied_instances") else { return };
+    let cfgs = agreement_batch();
+    let replay = replay_sequence(&cfgs[0]);
+    let empty = Replay::new();
+    let jobs: Vec<Job> = cfgs
+        .iter()
+        .map(|c| Job {
+            cfg: c,
+            replay: if c.controller.mode == mrasweep::params::ControlMode::Replay { &replay } else { &empty },
+            trace: false,
+        })
+        .collect();
+    let reference: Vec<_> =
+        CpuEngine::<f64>::new().run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
+    let device: Vec<_> = g.run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
+    let report = compare(&reference, &device);
+    println!("{}\n{}", g.describe(), report.table());
+    // the f32 CPU twin against the same reference, for context: where it too leaves the tolerance, f32
+    // rounding (not the shader) moves the instance
+    let f32_cpu: Vec<_> =
+        CpuEngine::<f32>::new().run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
+    println!("cpu-f32 vs f64:\n{}", compare(&reference, &f32_cpu).table());
+    println!("gpu vs cpu-f32:\n{}", compare(&f32_cpu, &device).table());
+    for m in &report.metrics {
+        for &w in &m.outside_instances {
+            let c = &cfgs[w];
+            println!(
+                "worst {}: instance {w}: {:?} {:?} {:?} offset {} ratio {:.3}: f64 {:?}",
+                m.metric,
+                c.observer.integrator,
+                c.trid.method,
+                c.controller.mode,
+                c.sensors.u_offset_alpha_v,
+                c.nominal.t_r_hat0_s / 0.0896,
+                reference[w]
+            );
+            println!("   gpu {:?}", device[w]);
+            println!("   f32 {:?}", f32_cpu[w]);
+        }
+    }
+    let diverged = reference.iter().filter(|o| o.diverged).count();
+    assert!(
+        diverged > 0 && diverged < 256,
+        "the batch should hold both healthy and diverging instances ({diverged} diverged)"
+    );
+    assert!(report.pass, "GPU vs f64 CPU:\n{}", report.table());
+}
+
+fn trace_of(e: &mut dyn Engine, c: &Config) -> Vec<TraceRow> {
+    let empty = Replay::new();
+    e.run(&[Job { cfg: c, replay: &empty, trace: true }], 50, &mut |_, _| {}).unwrap().remove(0).trace
+}
+
+#[test]
+fn gpu_traces_match_the_f64_reference() {
+    let Some(mut g) = engine("gpu_traces_match_the_f64_reference") else { return };
+    for sets in [
+        &["observer.integrator=pure", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0", "trid.method=off"][..],
+        &["observer.neuron_corner_hz=0.5", "controller.mode=observer_only", "trid.method=off"][..],
+    ] {
+        let c = cfg("paper", sets);
+        let a = trace_of(&mut CpuEngine::<f64>::new(), &c);
+        let b = trace_of(&mut g, &c);
+        assert_eq!(a.len(), b.len(), "{sets:?}");
+        // relative to each quantity's scale: 0.5 % of rated speed, 0.5 % of ψ_r*, 1 % of the current scale
+        for (ra, rb) in a.iter().zip(&b) {
+            assert!((ra.t_s - rb.t_s).abs() < 1e-9);
+            for (x, y, scale, what) in [
+                (ra.w_m_rad_s, rb.w_m_rad_s, 146.6, "ω_m"),
+                (ra.w_m_hat_rad_s, rb.w_m_hat_rad_s, 146.6, "ω̂_m"),
+                (ra.psi_r_mag_wb, rb.psi_r_mag_wb, 0.45, "|ψ_r|"),
+                (ra.psi_v_mag_wb, rb.psi_v_mag_wb, 0.45, "|ψ_v|"),
+                (ra.i_alpha_a, rb.i_alpha_a, 6.0, "i_α"),
+            ] {
+                assert!(
+                    (x - y).abs() <= 0.005 * scale * if what == "i_α" { 2.0 } else { 1.0 },
+                    "{sets:?} t = {} s: {what} {x} (f64) vs {y} (gpu)",
+                    ra.t_s
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_batch_larger_than_one_dispatch_is_split_and_complete() {
+    let Some(mut g) = engine("a_batch_larger_than_one_dispatch_is_split_and_complete") else { return };
+    let c = cfg(
+        "paper",
+        &[
+            "observer.integrator=pure",
+            "sim.t_end_s=0.05",
+            "metrics.startup_s=0.01",
+            "metrics.ss_window_s=0.01",
+            "scenario.speed_changes=[]",
+            "scenario.load_changes=[]",
+        ],
+    );
+    let empty = Replay::new();
+    g.chunk_steps = 128; // several dispatches
+    let n = 5000; // several workgroups and, with the override below, several batches
+    g.max_batch_override = Some(1500);
+    let jobs: Vec<Job> = (0..n).map(|_| Job { cfg: &c, replay: &empty, trace: false }).collect();
+    let mut last = 0;
+    let out = g
+        .run(&jobs, 10, &mut |d, t| {
+            assert!(d >= last && d <= t);
+            last = d;
+        })
+        .unwrap();
+    assert_eq!(out.len(), n);
+    assert_eq!(last, n as u64 * c.sim.n_steps());
+    let first = format!("{:?}", out[0].outcome);
+    assert!(
+        out.iter().all(|r| r.outcome.steps_run == c.sim.n_steps() && format!("{:?}", r.outcome) == first),
+        "identical instances, identical outcomes"
+    );
+}
