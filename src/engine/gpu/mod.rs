@@ -63,6 +63,25 @@ fn pick_adapter(inst: &wgpu::Instance) -> Result<wgpu::Adapter, EngineError> {
     candidates.into_iter().next().ok_or(EngineError::NoAdapter)
 }
 
+/// One batch's inputs: per-instance constants and initial states, the shared replay sequence, and
+/// the trace layout (rows per traced instance, traced instances, decimation, which pipeline).
+#[derive(Clone, Copy)]
+struct Batch<'a> {
+    params: &'a [GpuParams],
+    states: &'a [GpuState],
+    replay: &'a [GpuReplayRow],
+    trace_rows: u32,
+    traced: u32,
+    trace_every: u32,
+    tracing: bool,
+}
+
+struct BatchOutput {
+    states: Vec<GpuState>,
+    trace: Vec<f32>,
+    kernel_s: Option<f64>,
+}
+
 pub struct GpuEngine {
     device: wgpu::Device,
     queue: wgpu::Queue,
@@ -212,18 +231,9 @@ impl GpuEngine {
         Err(EngineError::Gpu { during: during.into(), message })
     }
 
-    /// Runs one batch that fits the limits. Returns (final states, trace buffer, kernel seconds).
-    fn run_batch(
-        &mut self,
-        params: &[GpuParams],
-        states: &[GpuState],
-        replay: &[GpuReplayRow],
-        trace_rows: u32,
-        traced: u32,
-        trace_every: u32,
-        tracing: bool,
-        progress: &mut dyn FnMut(u64),
-    ) -> Result<(Vec<GpuState>, Vec<f32>, Option<f64>), EngineError> {
+    /// Runs one batch that fits the limits.
+    fn run_batch(&mut self, b: &Batch, progress: &mut dyn FnMut(u64)) -> Result<BatchOutput, EngineError> {
+        let Batch { params, states, replay, trace_rows, traced, trace_every, tracing } = *b;
         let dev = &self.device;
         let n = params.len() as u32;
         let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
@@ -360,7 +370,7 @@ impl GpuEngine {
             }
             None => None,
         };
-        Ok((out_states, out_trace, kernel_s))
+        Ok(BatchOutput { states: out_states, trace: out_trace, kernel_s })
     }
 }
 
@@ -408,16 +418,17 @@ impl Engine for GpuEngine {
                     0
                 };
                 let traced = if tracing { batch.len() as u32 } else { 0 };
-                let (out, trace, kernel_s) = self.run_batch(
-                    &params,
-                    &states,
-                    &replay_rows,
+                let batch_in = Batch {
+                    params: &params,
+                    states: &states,
+                    replay: &replay_rows,
                     trace_rows,
                     traced,
                     trace_every,
                     tracing,
-                    &mut |d| progress(done_before + d, total),
-                )?;
+                };
+                let BatchOutput { states: out, trace, kernel_s } =
+                    self.run_batch(&batch_in, &mut |d| progress(done_before + d, total))?;
                 kernel_total = kernel_total.zip(kernel_s).map(|(a, b)| a + b);
                 done_before += instances.iter().map(|m| m.n_steps as u64).sum::<u64>();
                 for ((&i, m), (s, p)) in batch.iter().zip(instances.iter_mut()).zip(out.iter().zip(&params)) {
