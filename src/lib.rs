@@ -2,10 +2,12 @@
 //!
 //! Data flows one way: parameters → instance model → outcome → results and figures.
 
+pub mod bench;
 pub mod engine;
 pub mod io;
 pub mod model;
 pub mod params;
+pub mod progress;
 pub mod report;
 pub mod sim;
 pub mod verify;

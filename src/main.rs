@@ -1,12 +1,17 @@
 //! The `mrasweep` command line: parse → validated plan → library call. Exit codes: 0 ok, 1 failure
-//! while running or writing, 2 bad input (nothing written).
+//! while running or writing (or a failed verification), 2 bad input (nothing written), 3 no GPU
+//! where one was demanded.
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use mrasweep::bench::{BENCH_HEADER, bench_line, run_bench};
+use mrasweep::engine::{Backend, EngineError, Job, engine_for, gpu};
 use mrasweep::io::{timestamp, write_atomic};
+use mrasweep::model::Replay;
 use mrasweep::params::{self, presets::PRESETS, spec::SPECS};
 use mrasweep::report::table2::{table2_csv, table2_markdown, table2_rows};
-use mrasweep::sim::{Precision, SimError, prepare, run_sim};
+use mrasweep::sim::{SimError, prepare, run_sim};
+use mrasweep::verify::{compare, replay_ramp, replays, verification_batch};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -33,10 +38,17 @@ enum Command {
     },
     /// List the presets.
     Presets,
+    /// List the GPU adapters wgpu finds (WGPU_BACKEND and WGPU_ADAPTER_NAME select).
+    Devices,
+    /// Run the same instances on the f64 CPU engine and the GPU; compare every metric against its tolerance.
+    Verify(VerifyArgs),
+    /// Instance-steps per second of cpu, cpu-f32 and gpu, side by side.
+    Bench(BenchArgs),
 }
 
+/// Where a run's instances come from.
 #[derive(clap::Args)]
-struct SimArgs {
+struct ConfigArgs {
     /// Starting configuration (paper, experiment, table2, default); default: the file's `preset`, else paper.
     #[arg(long)]
     preset: Option<String>,
@@ -46,15 +58,50 @@ struct SimArgs {
     /// Override one parameter, e.g. `--set observer.integrator=pure` (repeatable, applied in order).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     sets: Vec<String>,
+}
+
+#[derive(clap::Args)]
+struct SimArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
     /// Output folder (default: runs/sim-<preset>-<UTC time>).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Keep one trace row every N samples.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
     trace_every: u32,
-    /// Float type of the model: f64 (reference) or f32 (the GPU's twin).
-    #[arg(long, value_enum, default_value_t = Precision::F64)]
-    precision: Precision,
+    /// Engine: cpu (f64 reference), cpu-f32 (the GPU's twin), gpu, or auto.
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+    backend: Backend,
+}
+
+#[derive(clap::Args)]
+struct VerifyArgs {
+    /// Instances from a preset, file and overrides instead of the built-in varied batch.
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Number of instances (the varied batch, or copies of the given configuration with their own ids and noise).
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    instances: u64,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Instance counts, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "256,4096,65536")]
+    sizes: Vec<usize>,
+    /// Simulated time per instance (the paper scenario's first seconds).
+    #[arg(long, default_value_t = 0.3)]
+    t_end: f64,
+    /// Engines to time, comma-separated.
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "cpu,cpu-f32,gpu")]
+    backends: Vec<Backend>,
+    /// Print rows as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 fn bad_input(msg: impl std::fmt::Display) -> ExitCode {
@@ -62,8 +109,14 @@ fn bad_input(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(2)
 }
 
+fn engine_error(e: EngineError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(if matches!(e, EngineError::NoAdapter | EngineError::Device { .. }) { 3 } else { 1 })
+}
+
 fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
-    let cfgs = match params::load(a.preset.as_deref(), a.config.as_deref(), &a.sets) {
+    let c = &a.config;
+    let cfgs = match params::load(c.preset.as_deref(), c.config.as_deref(), &c.sets) {
         Ok(c) => c,
         Err(e) => return Ok(bad_input(e)),
     };
@@ -71,11 +124,16 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         Ok(p) => p,
         Err(e) => return Ok(bad_input(e)),
     };
-    let preset_name = a.preset.clone().unwrap_or_else(|| "paper".into());
+    let mut engine = match engine_for(a.backend) {
+        Ok(e) => e,
+        Err(e) => return Ok(engine_error(e)),
+    };
+    let preset_name = c.preset.clone().unwrap_or_else(|| "paper".into());
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("sim-{preset_name}-{}", timestamp())));
-    let results = match run_sim(prepared, &out, a.trace_every, a.precision) {
+    let (results, wall_s) = match run_sim(prepared, &out, a.trace_every, engine.as_mut()) {
         Ok(r) => r,
         Err(SimError::Input(m)) => return Ok(bad_input(m)),
+        Err(SimError::Engine(e)) => return Ok(engine_error(e)),
         Err(e) => return Err(e.into()),
     };
     let rows = table2_rows(&results);
@@ -85,8 +143,99 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         write_atomic(&out.join("table2.md"), md.as_bytes()).context("writing table2.md")?;
         println!("{md}");
     }
-    let wall: f64 = results.iter().map(|r| r.wall_s).sum();
-    println!("wrote {} instance(s) to {} ({:.3} s of simulation wall time)", results.len(), out.display(), wall);
+    println!("wrote {} instance(s) to {} ({:.3} s on {})", results.len(), out.display(), wall_s, engine.describe());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn verify(a: VerifyArgs) -> anyhow::Result<ExitCode> {
+    let n = a.instances as usize;
+    let c = &a.config;
+    let custom = c.preset.is_some() || c.config.is_some() || !c.sets.is_empty();
+    let cfgs = if custom {
+        let base = match params::load(c.preset.as_deref(), c.config.as_deref(), &c.sets).and_then(|v| {
+            Ok(prepare(v).map_err(|e| params::ConfigError::Io { path: "replay".into(), message: e.to_string() })?)
+        }) {
+            Ok(v) => v,
+            Err(e) => return Ok(bad_input(e)),
+        };
+        (0..n)
+            .map(|i| {
+                let p = &base[i % base.len()];
+                let mut cfg = p.cfg.clone();
+                cfg.sim.instance_id = i as u32;
+                (cfg, p.replay.clone())
+            })
+            .collect::<Vec<_>>()
+    } else {
+        let batch = verification_batch(n).context("building the verification batch")?;
+        let ramp = replay_ramp(&batch[0]);
+        batch
+            .into_iter()
+            .map(|cfg| {
+                let r = if replays(&cfg) { ramp.clone() } else { Replay::new() };
+                (cfg, r)
+            })
+            .collect()
+    };
+    let jobs: Vec<Job> = cfgs.iter().map(|(cfg, r)| Job { cfg, replay: r, trace: false }).collect();
+    let mut gpu = match gpu::GpuEngine::new() {
+        Ok(g) => g,
+        Err(e) => return Ok(engine_error(e)),
+    };
+    use mrasweep::engine::Engine;
+    eprintln!("reference: cpu (f64); under test: {}", gpu.describe());
+    let total = mrasweep::engine::total_steps(&jobs);
+    let bar = mrasweep::progress::steps_bar("cpu", total);
+    let reference: Vec<_> = mrasweep::engine::cpu::CpuEngine::<f64>::new()
+        .run(&jobs, 0, &mut |d, _| bar.set_position(d))?
+        .into_iter()
+        .map(|r| r.outcome)
+        .collect();
+    bar.finish_and_clear();
+    let bar = mrasweep::progress::steps_bar("gpu", total);
+    let tested = match gpu.run(&jobs, 0, &mut |d, _| bar.set_position(d)) {
+        Ok(r) => r.into_iter().map(|r| r.outcome).collect::<Vec<_>>(),
+        Err(e) => return Ok(engine_error(e)),
+    };
+    bar.finish_and_clear();
+    let report = compare(&reference, &tested);
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{}", gpu.describe());
+        print!("{}", report.table());
+    }
+    Ok(if report.pass { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
+    if !(a.t_end > 0.0 && a.t_end <= 60.0) {
+        return Ok(bad_input(format!("--t-end {} is outside (0, 60] s", a.t_end)));
+    }
+    if a.sizes.is_empty() || a.sizes.iter().any(|&n| n == 0 || n > 16_777_216) {
+        return Ok(bad_input(format!("--sizes {:?}: each must be in [1, 16777216]", a.sizes)));
+    }
+    if !a.json {
+        println!(
+            "paper scenario, LPF integrator, 0.5 V offsets, T_r law with injection, sensor noise; {} s per instance",
+            a.t_end
+        );
+        println!("{BENCH_HEADER}");
+    }
+    let json = a.json;
+    let rows = match run_bench(&a.backends, &a.sizes, a.t_end, &mut |r| {
+        if !json {
+            println!("{}", bench_line(r));
+        }
+    }) {
+        Ok(r) => r,
+        Err(e) => return Ok(engine_error(e)),
+    };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else if let Some(d) = rows.iter().find(|r| r.backend == "gpu") {
+        println!("gpu = {}", d.device);
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -112,6 +261,22 @@ fn list_params(json: bool) {
     }
 }
 
+fn devices() -> ExitCode {
+    let list = gpu::list_adapters();
+    if list.is_empty() {
+        println!("no adapters (install a Vulkan driver, e.g. apt-get install mesa-vulkan-drivers libvulkan1)");
+        return ExitCode::from(3);
+    }
+    for info in &list {
+        println!("{}", gpu::describe_adapter(info));
+    }
+    match gpu::GpuEngine::new() {
+        Ok(g) => println!("chosen: {}", gpu::describe_adapter(g.adapter_info())),
+        Err(e) => println!("no usable adapter: {e}"),
+    }
+    ExitCode::SUCCESS
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let command = cli.command.unwrap_or_else(|| Cli::parse_from(["mrasweep", "sim"]).command.expect("sim"));
@@ -127,6 +292,9 @@ fn main() -> ExitCode {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Devices => Ok(devices()),
+        Command::Verify(a) => verify(a),
+        Command::Bench(a) => bench(a),
     };
     match result {
         Ok(c) => c,

@@ -1,7 +1,8 @@
 //! `mrasweep sim`: run labelled single instances and write trace, metrics and figures for each.
 
+use crate::engine::{Engine, EngineError, Job};
 use crate::io::{read_replay_csv, trace_csv, write_atomic};
-use crate::model::{Outcome, Replay, run_instance};
+use crate::model::{Outcome, Replay};
 use crate::params::{Config, ControlMode};
 use crate::report::sim_figures::sim_figures;
 use serde::Serialize;
@@ -15,13 +16,8 @@ pub enum SimError {
     Input(String),
     #[error("writing {path}: {message}")]
     Output { path: String, message: String },
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Precision {
-    F64,
-    F32,
+    #[error(transparent)]
+    Engine(#[from] EngineError),
 }
 
 /// A configuration ready to run: validated, its replay sequence (if any) read.
@@ -50,8 +46,9 @@ pub fn prepare(cfgs: Vec<(String, Config)>) -> Result<Vec<Prepared>, SimError> {
 struct MetricsFile<'a> {
     label: &'a str,
     tool_version: &'static str,
-    precision: Precision,
-    wall_s: f64,
+    engine: &'a str,
+    /// Wall time of the whole batch on the engine (all instances of this `sim` call).
+    batch_wall_s: f64,
     outcome: &'a Outcome,
     config: &'a Config,
 }
@@ -60,7 +57,6 @@ pub struct SimResult {
     pub label: String,
     pub cfg: Config,
     pub outcome: Outcome,
-    pub wall_s: f64,
     pub dir: PathBuf,
 }
 
@@ -68,39 +64,43 @@ fn out_err(path: &Path, e: impl ToString) -> SimError {
     SimError::Output { path: path.display().to_string(), message: e.to_string() }
 }
 
-/// Runs each prepared instance; one instance writes into `out`, several into `out/<label>/`.
+/// Runs the prepared instances on `engine` (traced), then writes each one's files; one instance
+/// writes into `out`, several into `out/<label>/`. Returns the results and the batch's wall time.
 pub fn run_sim(
     prepared: Vec<Prepared>,
     out: &Path,
     trace_every: u32,
-    precision: Precision,
-) -> Result<Vec<SimResult>, SimError> {
+    engine: &mut dyn Engine,
+) -> Result<(Vec<SimResult>, f64), SimError> {
     let several = prepared.len() > 1;
+    let jobs: Vec<Job> = prepared.iter().map(|p| Job { cfg: &p.cfg, replay: &p.replay, trace: true }).collect();
+    let total = crate::engine::total_steps(&jobs);
+    let bar = crate::progress::steps_bar("sim", total);
+    let t0 = std::time::Instant::now();
+    let ran = engine.run(&jobs, trace_every, &mut |d, _| bar.set_position(d))?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    let described = engine.describe();
     let mut results = Vec::new();
-    for (n, p) in prepared.into_iter().enumerate() {
+    for (n, (p, r)) in prepared.into_iter().zip(ran).enumerate() {
         let dir = if several { out.join(&p.label) } else { out.to_path_buf() };
         std::fs::create_dir_all(&dir).map_err(|e| out_err(&dir, e))?;
-        let t0 = std::time::Instant::now();
-        let (outcome, trace) = match precision {
-            Precision::F64 => run_instance::<f64>(&p.cfg, p.replay, trace_every),
-            Precision::F32 => run_instance::<f32>(&p.cfg, p.replay, trace_every),
-        };
-        let wall_s = t0.elapsed().as_secs_f64();
         let write = |name: &str, bytes: &[u8]| {
             let path = dir.join(name);
             write_atomic(&path, bytes).map_err(|e| out_err(&path, e))
         };
-        write("trace.csv", trace_csv(&trace).as_bytes())?;
+        let outcome = r.outcome;
+        write("trace.csv", trace_csv(&r.trace).as_bytes())?;
         let mf = MetricsFile {
             label: &p.label,
             tool_version: env!("CARGO_PKG_VERSION"),
-            precision,
-            wall_s,
+            engine: &described,
+            batch_wall_s: wall_s,
             outcome: &outcome,
             config: &p.cfg,
         };
         write("metrics.json", serde_json::to_string_pretty(&mf).expect("serialisable").as_bytes())?;
-        for (name, img) in sim_figures(&p.label, &trace).map_err(|e| out_err(&dir, e))? {
+        for (name, img) in sim_figures(&p.label, &r.trace).map_err(|e| out_err(&dir, e))? {
             write(name, &img.to_png().map_err(|e| out_err(&dir.join(name), e))?)?;
         }
         eprintln!(
@@ -116,7 +116,7 @@ pub fn run_sim(
                 )
             }
         );
-        results.push(SimResult { label: p.label, cfg: p.cfg, outcome, wall_s, dir });
+        results.push(SimResult { label: p.label, cfg: p.cfg, outcome, dir });
     }
-    Ok(results)
+    Ok((results, wall_s))
 }

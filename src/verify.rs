@@ -10,7 +10,8 @@
 //! the steady-state windows completed before divergence are held to the tolerance; their divergence
 //! times and run-away accumulators are reported (largest difference) but not judged.
 
-use crate::model::Outcome;
+use crate::model::{Outcome, Replay};
+use crate::params::{self, Config, ConfigError, ControlMode};
 use serde::Serialize;
 
 /// One metric's tolerance.
@@ -204,4 +205,56 @@ impl VerifyReport {
         );
         s
     }
+}
+
+/// The verification batch: `n` instances of the paper scenario over every integrator, T_r-identification
+/// variant and controller mode, DC offsets 0–1 V, T̂_r0/T_r 0.5–2, a quarter with sensor noise.
+pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
+    let integrators = ["pure", "lpf", "neuron"];
+    let trids = ["off", "paper", "paper_literal", "coupled"];
+    let modes = ["sensorless", "observer_only", "vhz", "replay"];
+    let offsets = [0.0, 0.25, 0.5, 1.0];
+    let ratios = [0.5, 0.8, 1.0, 1.25, 2.0];
+    (0..n)
+        .map(|i| {
+            let offset = offsets[(i / 48) % 4];
+            let noisy = i % 4 == 1;
+            let sets = vec![
+                format!("observer.integrator={}", integrators[i % 3]),
+                format!("trid.method={}", trids[(i / 3) % 4]),
+                format!("controller.mode={}", modes[(i / 12) % 4]),
+                format!("sensors.u_offset_alpha_v={offset}"),
+                format!("sensors.u_offset_beta_v={}", offset * 0.5),
+                format!("nominal.t_r_hat0_s={}", 0.0896 * ratios[i % 5]),
+                "trid.inj_amp_a=0.1".into(),
+                "trid.literal_amp_wb=0.02".into(),
+                format!("sensors.u_noise_std_v={}", if noisy { 0.5 } else { 0.0 }),
+                format!("sensors.i_noise_std_a={}", if noisy { 0.005 } else { 0.0 }),
+                format!("sim.instance_id={i}"),
+                "controller.replay_csv=(built-in ramp)".into(),
+            ];
+            Ok(params::load(Some("paper"), None, &sets)?.remove(0).1)
+        })
+        .collect()
+}
+
+/// The replayed voltage of the verification batch's replay instances: a rotating vector ramping from
+/// 10 V, 0 Hz to 120 V, 30 Hz over the run, one row per sample.
+pub fn replay_ramp(c: &Config) -> Replay {
+    let n = c.sim.n_steps() as u32;
+    let t_s = c.sim.t_s_s;
+    let mut angle = 0.0f64;
+    (0..n)
+        .map(|k| {
+            let frac = k as f64 / n as f64;
+            let (amp, w) = (10.0 + 110.0 * frac, 2.0 * std::f64::consts::PI * 30.0 * frac);
+            angle += w * t_s;
+            (k, amp * angle.cos(), amp * angle.sin())
+        })
+        .collect()
+}
+
+/// Whether a configuration replays a voltage sequence.
+pub fn replays(c: &Config) -> bool {
+    c.controller.mode == ControlMode::Replay
 }

@@ -8,7 +8,7 @@ use mrasweep::engine::{Engine, Job};
 use mrasweep::model::sensors::{gauss_pair, noise_words};
 use mrasweep::model::{Replay, TraceRow};
 use mrasweep::params::Config;
-use mrasweep::verify::compare;
+use mrasweep::verify::{compare, replay_ramp, verification_batch};
 
 /// The device engine, or None (with SKIP printed) where no adapter exists and REQUIRE_GPU is unset.
 fn engine(test: &str) -> Option<GpuEngine> {
@@ -39,58 +39,11 @@ fn gpu_draws_the_same_noise_as_the_cpu() {
     }
 }
 
-/// A rotating voltage for the replay instances: 0 → 120 V, 0 → 30 Hz over the run, one row a sample.
-fn replay_sequence(c: &Config) -> Replay {
-    let n = c.sim.n_steps() as u32;
-    let t_s = c.sim.t_s_s;
-    let mut angle = 0.0f64;
-    (0..n)
-        .map(|k| {
-            let frac = k as f64 / n as f64;
-            let (amp, w) = (10.0 + 110.0 * frac, 2.0 * std::f64::consts::PI * 30.0 * frac);
-            angle += w * t_s;
-            (k, amp * angle.cos(), amp * angle.sin())
-        })
-        .collect()
-}
-
-/// 256 instances over every integrator, T_r-identification variant and controller mode, offsets 0–1 V,
-/// T̂_r0/T_r 0.5–2, some with sensor noise; the paper scenario's length.
-fn agreement_batch() -> Vec<Config> {
-    let integrators = ["pure", "lpf", "neuron"];
-    let trids = ["off", "paper", "paper_literal", "coupled"];
-    let modes = ["sensorless", "observer_only", "vhz", "replay"];
-    let offsets = [0.0, 0.25, 0.5, 1.0];
-    let ratios = [0.5, 0.8, 1.0, 1.25, 2.0];
-    (0..256usize)
-        .map(|n| {
-            let ratio = ratios[n % 5];
-            let sets = [
-                format!("observer.integrator={}", integrators[n % 3]),
-                format!("trid.method={}", trids[(n / 3) % 4]),
-                format!("controller.mode={}", modes[(n / 12) % 4]),
-                format!("sensors.u_offset_alpha_v={}", offsets[(n / 48) % 4]),
-                format!("sensors.u_offset_beta_v={}", offsets[(n / 48) % 4] * 0.5),
-                format!("nominal.t_r_hat0_s={}", 0.0896 * ratio),
-                "trid.t_r_min_s=0.02".into(),
-                "trid.inj_amp_a=0.1".into(),
-                "trid.literal_amp_wb=0.02".into(),
-                format!("sensors.u_noise_std_v={}", if n % 4 == 1 { 0.5 } else { 0.0 }),
-                format!("sensors.i_noise_std_a={}", if n % 4 == 1 { 0.005 } else { 0.0 }),
-                format!("sim.instance_id={n}"),
-                "controller.replay_csv=replay.csv".into(),
-            ];
-            let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
-            cfg("paper", &refs)
-        })
-        .collect()
-}
-
 #[test]
 fn gpu_agrees_with_the_f64_reference_on_256_varied_instances() {
     let Some(mut g) = engine("gpu_agrees_with_the_f64_reference_on_256_varied_instances") else { return };
-    let cfgs = agreement_batch();
-    let replay = replay_sequence(&cfgs[0]);
+    let cfgs = verification_batch(256).unwrap();
+    let replay = replay_ramp(&cfgs[0]);
     let empty = Replay::new();
     let jobs: Vec<Job> = cfgs
         .iter()

@@ -54,6 +54,10 @@ pub trait Engine {
     fn describe(&self) -> String;
     /// Runs the jobs; results in job order. Traces keep one row every `trace_every` samples.
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError>;
+    /// Device kernel time of the last `run`, where the engine can measure it apart from setup.
+    fn kernel_seconds(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// The engine for a `--backend` choice. `auto` falls back to the CPU with a one-line notice on stderr.

@@ -29,18 +29,25 @@ fn new_instance() -> wgpu::Instance {
     wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
 }
 
+/// The backends to look on: `WGPU_BACKEND` when set, else the primary ones (Vulkan, Metal, DX12),
+/// then GL only where those find nothing (probing GL on a headless machine prints EGL noise).
+fn enumerate(inst: &wgpu::Instance) -> Vec<wgpu::Adapter> {
+    if let Some(b) = wgpu::Backends::from_env() {
+        return pollster::block_on(inst.enumerate_adapters(b));
+    }
+    let primary = pollster::block_on(inst.enumerate_adapters(wgpu::Backends::PRIMARY));
+    if primary.is_empty() { pollster::block_on(inst.enumerate_adapters(wgpu::Backends::GL)) } else { primary }
+}
+
 /// Every adapter wgpu finds (respecting `WGPU_BACKEND`).
 pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
-    let inst = new_instance();
-    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
-    pollster::block_on(inst.enumerate_adapters(backends)).iter().map(|a| a.get_info()).collect()
+    enumerate(&new_instance()).iter().map(|a| a.get_info()).collect()
 }
 
 /// The adapter to use: `WGPU_ADAPTER_NAME` (substring, case-insensitive) when set, else the most
 /// capable kind (discrete > integrated > virtual > CPU).
 fn pick_adapter(inst: &wgpu::Instance) -> Result<wgpu::Adapter, EngineError> {
-    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
-    let adapters = pollster::block_on(inst.enumerate_adapters(backends));
+    let adapters = enumerate(inst);
     let rank = |t: wgpu::DeviceType| match t {
         wgpu::DeviceType::DiscreteGpu => 0,
         wgpu::DeviceType::IntegratedGpu => 1,
@@ -377,6 +384,10 @@ impl GpuEngine {
 impl Engine for GpuEngine {
     fn describe(&self) -> String {
         format!("gpu: {}", describe_adapter(&self.info))
+    }
+
+    fn kernel_seconds(&self) -> Option<f64> {
+        self.last_kernel_s
     }
 
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
