@@ -152,9 +152,11 @@ fn verify(a: VerifyArgs) -> anyhow::Result<ExitCode> {
     let c = &a.config;
     let custom = c.preset.is_some() || c.config.is_some() || !c.sets.is_empty();
     let cfgs = if custom {
-        let base = match params::load(c.preset.as_deref(), c.config.as_deref(), &c.sets).and_then(|v| {
-            Ok(prepare(v).map_err(|e| params::ConfigError::Io { path: "replay".into(), message: e.to_string() })?)
-        }) {
+        let loaded = match params::load(c.preset.as_deref(), c.config.as_deref(), &c.sets) {
+            Ok(v) => v,
+            Err(e) => return Ok(bad_input(e)),
+        };
+        let base = match prepare(loaded) {
             Ok(v) => v,
             Err(e) => return Ok(bad_input(e)),
         };
