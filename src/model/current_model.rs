@@ -7,6 +7,7 @@
 use super::real::{Real, Vec2};
 
 /// `φ₁(x) = (eˣ − 1)/x` for complex `x` (series for |x| < 0.25: error below 1e-9 relative).
+/// Above that, the closed form; `1 + x·φ₁(x)` is then `eˣ` to rounding either way.
 #[inline(always)]
 pub fn phi1<T: Real>(x: Vec2<T>) -> Vec2<T> {
     if x.norm2() < T::lit(0.0625) {
@@ -38,12 +39,13 @@ impl<T: Real> CurrentModel<T> {
     }
 
     /// Advances by `t_s` with current `i`, electrical speed estimate `w_e_hat` (rad/s) and `t_r_hat` held.
+    /// `e^{x} = 1 + x·φ₁(x)` reuses φ₁: no exp, sin or cos on the per-sample path.
     #[inline(always)]
     pub fn current_model_step(&mut self, i: Vec2<T>, w_e_hat: T, t_r_hat: T, t_s: T) -> Vec2<T> {
         let x = Vec2::new(-t_s / t_r_hat, w_e_hat * t_s);
-        let decay = x.a.exp();
-        let e_at = Vec2::new(decay * x.b.cos(), decay * x.b.sin());
-        let drive = phi1(x).cmul(i).scale(t_s * self.l_m_h / t_r_hat);
+        let p = phi1(x);
+        let e_at = Vec2::new(T::one(), T::zero()).add(x.cmul(p));
+        let drive = p.cmul(i).scale(t_s * self.l_m_h / t_r_hat);
         self.psi_r = e_at.cmul(self.psi_r).add(drive);
         self.psi_r
     }
