@@ -133,3 +133,32 @@ fn params_lists_every_path() {
         assert!(text.contains(s.path), "{} missing", s.path);
     }
 }
+
+#[test]
+fn gpu_backend_without_adapter_exits_3_and_auto_falls_back() {
+    // WGPU_BACKEND names a backend this platform lacks, so no adapter exists
+    let out = scratch("noadapter");
+    let st = bin().env("WGPU_BACKEND", "dx12").args(["sim", "--backend", "gpu", "--out"]).arg(&out).output().unwrap();
+    assert_eq!(st.status.code(), Some(3), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("no GPU adapter"));
+    assert!(!out.exists());
+    let st = bin()
+        .env("WGPU_BACKEND", "dx12")
+        .args(["sim", "--backend", "auto", "--trace-every", "1000", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert_eq!(err.lines().filter(|l| l.starts_with("notice:")).count(), 1, "one-line notice: {err}");
+    assert!(out.join("metrics.json").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn bench_rejects_bad_sizes() {
+    let st = bin().args(["bench", "--sizes", "0"]).output().unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    let st = bin().args(["bench", "--t-end", "-1"]).output().unwrap();
+    assert_eq!(st.status.code(), Some(2));
+}

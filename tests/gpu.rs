@@ -159,3 +159,17 @@ fn a_batch_larger_than_one_dispatch_is_split_and_complete() {
         "identical instances, identical outcomes"
     );
 }
+
+#[test]
+fn verify_command_passes_on_this_adapter() {
+    if engine("verify_command_passes_on_this_adapter").is_none() {
+        return;
+    }
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_mrasweep"))
+        .args(["verify", "--instances", "96"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&st.stdout);
+    assert!(st.status.success(), "{out}\n{}", String::from_utf8_lossy(&st.stderr));
+    assert!(out.lines().any(|l| l.starts_with("PASS: 96 instances")), "{out}");
+}
