@@ -10,4 +10,5 @@ pub mod params;
 pub mod progress;
 pub mod report;
 pub mod sim;
+pub mod study;
 pub mod verify;

@@ -44,6 +44,47 @@ enum Command {
     Verify(VerifyArgs),
     /// Instance-steps per second of cpu, cpu-f32 and gpu, side by side.
     Bench(BenchArgs),
+    /// Run a study (default: the built-in studies/default.toml): results.csv, manifest.json, figures, summary.md.
+    Run(RunArgs),
+    /// Merge the shard folders of one study into one results table with figures and summary.
+    Merge(MergeArgs),
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Study file (TOML); without it the built-in default study.
+    study: Option<PathBuf>,
+    /// Engine: auto (GPU when an adapter exists, else CPU), gpu, cpu, cpu-f32.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// Output folder (default runs/<study>-<UTC time>); rerunning into it resumes.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print what would run (instances, instance-steps, memory and time estimates, outputs) and stop.
+    #[arg(long)]
+    dry_run: bool,
+    /// This process's shard `i/N` (default from SLURM_ARRAY_TASK_ID/COUNT or JOB_COMPLETION_INDEX).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Shard count for Kubernetes Indexed Jobs (with JOB_COMPLETION_INDEX).
+    #[arg(long)]
+    shard_count: Option<u32>,
+    /// Instances per results batch (each batch is written atomically; resume granularity).
+    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    batch_size: u64,
+    /// Run studies above 1,000,000 instances.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// Shard folders (each with manifest.json and results.csv).
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output folder (default runs/<study>-merged-<UTC time>).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 /// Where a run's instances come from.
@@ -241,6 +282,191 @@ fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The shard: `--shard`, else Slurm job arrays, else Kubernetes Indexed Jobs, else the whole study.
+fn resolve_shard(a: &RunArgs) -> Result<mrasweep::study::run::Shard, String> {
+    use mrasweep::study::run::Shard;
+    if let Some(s) = &a.shard {
+        return Shard::parse(s);
+    }
+    let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+    if let (Some(id), Some(count)) = (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
+        let min: u32 = env("SLURM_ARRAY_TASK_MIN").and_then(|m| m.parse().ok()).unwrap_or(0);
+        let id: u32 = id.parse().map_err(|_| format!("SLURM_ARRAY_TASK_ID = {id} is not a number"))?;
+        return Shard::parse(&format!("{}/{count}", id.saturating_sub(min)));
+    }
+    if let Some(idx) = env("JOB_COMPLETION_INDEX") {
+        let n =
+            a.shard_count.ok_or("JOB_COMPLETION_INDEX is set: give --shard-count N (the Indexed Job's completions)")?;
+        return Shard::parse(&format!("{idx}/{n}"));
+    }
+    if a.shard_count.is_some() {
+        return Err("--shard-count needs JOB_COMPLETION_INDEX (or use --shard i/N)".into());
+    }
+    Ok(Shard::WHOLE)
+}
+
+fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    use mrasweep::report::study_report::write_report;
+    use mrasweep::study::{
+        self,
+        results::Table,
+        run::{RunError, run_study},
+    };
+    let plan = match &a.study {
+        Some(p) => study::plan_from_path(p, a.force),
+        None => study::plan_from_str(study::DEFAULT_STUDY, "built-in default study (studies/default.toml)", a.force),
+    };
+    let plan = match plan {
+        Ok(p) => p,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let shard = match resolve_shard(&a) {
+        Ok(s) => s,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let out =
+        a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", plan.file.name, timestamp())));
+    let (lo, hi) = shard.range(plan.n_instances);
+    let steps: u64 = (lo..hi)
+        .step_by(((hi - lo) / 64).max(1) as usize)
+        .map(|id| plan.instance(id).map(|s| s.cfg.sim.n_steps()).unwrap_or(0))
+        .max()
+        .unwrap_or(0);
+    if a.dry_run {
+        let batch = a.batch_size.min(hi - lo);
+        let gpu_bytes = batch
+            * (std::mem::size_of::<mrasweep::engine::gpu::layout::GpuParams>()
+                + 2 * std::mem::size_of::<mrasweep::engine::gpu::layout::GpuState>()) as u64;
+        // time one instance for 1000 samples on this machine's CPU
+        let mut probe = plan.instance(lo)?.cfg;
+        probe.sim.t_end_s = (1000.0 * probe.sim.t_s_s).max(10.0 * probe.sim.t_s_s);
+        probe.metrics.startup_s = 0.0;
+        probe.metrics.ss_window_s = probe.sim.t_end_s / 2.0;
+        probe.scenario.speed_changes.clear();
+        probe.scenario.load_changes.clear();
+        let t0 = std::time::Instant::now();
+        let _ = mrasweep::model::run_instance::<f64>(&probe, Replay::new(), 0);
+        let per_step = t0.elapsed().as_secs_f64() / probe.sim.n_steps() as f64;
+        let total = (hi - lo) * steps;
+        println!(
+            "study {} ({}), fingerprint {}",
+            plan.file.name,
+            a.study.as_ref().map_or("built-in".into(), |p| p.display().to_string()),
+            plan.fingerprint
+        );
+        println!(
+            "instances: {} in the study, {} in shard {}/{} (ids {lo}..{hi})",
+            plan.n_instances,
+            hi - lo,
+            shard.index,
+            shard.count
+        );
+        println!("instance-steps: {total} ({steps} samples per instance at most)");
+        println!(
+            "memory: ≈ {:.1} MiB per batch of {batch} on the GPU, results stream to disk",
+            gpu_bytes as f64 / 1048576.0
+        );
+        println!(
+            "time on the CPU engine: ≈ {:.1} s ({} threads, {:.0} ns per instance-step measured here); `mrasweep bench` gives GPU throughput",
+            total as f64 * per_step / rayon::current_num_threads() as f64,
+            rayon::current_num_threads(),
+            per_step * 1e9
+        );
+        println!(
+            "outputs: {0}/results.csv, {0}/manifest.json, {0}/figures/, {0}/summary.md (batches in {0}/batches/)",
+            out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut engine = match engine_for(a.backend) {
+        Ok(e) => e,
+        Err(e) => return Ok(engine_error(e)),
+    };
+    eprintln!(
+        "{}: {} instances (shard {}/{}) on {} → {}",
+        plan.file.name,
+        hi - lo,
+        shard.index,
+        shard.count,
+        engine.describe(),
+        out.display()
+    );
+    let abort_after = std::env::var("MRASWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
+    let bar = mrasweep::progress::steps_bar("run", (hi - lo) * steps);
+    let mut manifest = match run_study(
+        &plan,
+        shard,
+        a.batch_size,
+        &out,
+        engine.as_mut(),
+        &mut |d, _| bar.set_position(d),
+        abort_after,
+    ) {
+        Ok(m) => m,
+        Err(RunError::Refused(m)) => return Ok(bad_input(m)),
+        Err(RunError::Study(e)) => return Ok(bad_input(e)),
+        Err(RunError::Engine(e)) => return Ok(engine_error(e)),
+        Err(e) => return Err(e.into()),
+    };
+    bar.finish_and_clear();
+    let t0 = std::time::Instant::now();
+    let text = std::fs::read_to_string(out.join("results.csv")).context("reading results.csv")?;
+    let table = Table::parse(&text).map_err(anyhow::Error::msg)?;
+    manifest.timings.figures_s = 0.0;
+    let figures = write_report(&out, &table, &manifest).map_err(anyhow::Error::msg)?;
+    manifest.timings.figures_s = t0.elapsed().as_secs_f64();
+    write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    write_report(&out, &table, &manifest).map_err(anyhow::Error::msg)?;
+    println!(
+        "{} instances in {:.2} s (simulate {:.2} s, figures {:.2} s): {}/results.csv, {} figures, {}/summary.md",
+        table.rows.len(),
+        manifest.timings.expand_s + manifest.timings.simulate_s + manifest.timings.write_s + manifest.timings.figures_s,
+        manifest.timings.simulate_s,
+        manifest.timings.figures_s,
+        out.display(),
+        figures.len(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
+    use mrasweep::study::merge::merge;
+    use mrasweep::study::results::Table;
+    let merged = match merge(&a.dirs) {
+        Ok(m) => m,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-merged-{}", merged.manifest.study.name, timestamp()))
+    });
+    if out.exists() && std::fs::read_dir(&out).map(|mut d| d.next().is_some()).unwrap_or(false) {
+        return Ok(bad_input(format!("--out {} exists and is not empty", out.display())));
+    }
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let mut text = merged.header.clone();
+    text.push('\n');
+    for r in &merged.rows {
+        text.push_str(r);
+        text.push('\n');
+    }
+    write_atomic(&out.join("results.csv"), text.as_bytes())?;
+    let mut manifest = merged.manifest;
+    let table = Table::parse(&text).map_err(anyhow::Error::msg)?;
+    let t0 = std::time::Instant::now();
+    let figures = mrasweep::report::study_report::write_report(&out, &table, &manifest).map_err(anyhow::Error::msg)?;
+    manifest.timings.figures_s = t0.elapsed().as_secs_f64();
+    write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    println!(
+        "merged {} shard folder(s), {} instances: {}/results.csv, {} figures",
+        a.dirs.len(),
+        merged.rows.len(),
+        out.display(),
+        figures.len()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 fn list_params(json: bool) {
     let defaults = toml::Value::try_from(params::Config::default()).expect("serialisable");
     let default_of =
@@ -297,6 +523,8 @@ fn main() -> ExitCode {
         Command::Devices => Ok(devices()),
         Command::Verify(a) => verify(a),
         Command::Bench(a) => bench(a),
+        Command::Run(a) => run(a),
+        Command::Merge(a) => merge(a),
     };
     match result {
         Ok(c) => c,

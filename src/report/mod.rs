@@ -1,6 +1,9 @@
 //! Figures and tables from results (reads results only).
 
+pub mod distribution;
+pub mod heatmap;
 pub mod lines;
 pub mod sim_figures;
+pub mod study_report;
 pub mod style;
 pub mod table2;

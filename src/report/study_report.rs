@@ -1,0 +1,237 @@
+//! A study's figures and `summary.md`, from its results table and manifest only.
+
+use super::distribution::distribution_figures;
+use super::heatmap::{Cell, HeatmapSpec, heatmap};
+use crate::io::write_atomic;
+use crate::study::file::StudyFile;
+use crate::study::results::{Table, unit_of};
+use crate::study::run::Manifest;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Nearest-rank percentile of the finite values (NaN when none).
+pub fn percentile(values: &[f64], p: f64) -> f64 {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let rank = ((p / 100.0) * v.len() as f64).ceil().max(1.0) as usize;
+    v[rank.min(v.len()) - 1]
+}
+
+fn fmt(x: f64) -> String {
+    if x.is_nan() {
+        "—".into()
+    } else if x.abs() >= 1000.0 || (x != 0.0 && x.abs() < 0.001) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+/// An axis label with its unit: the derived parameters' names, else the path and its catalogue unit.
+fn axis_label(param: &str) -> String {
+    match param {
+        "tr_ratio" => "T_r mismatch T̂_r0/T_r (1)".into(),
+        "t_r_actual_s" => "actual T_r (s)".into(),
+        "u_offset_v" => "DC offset on u_α and u_β (V)".into(),
+        p => match crate::params::spec::find(p) {
+            Some(s) if !s.unit.is_empty() => format!("{p} ({})", s.unit),
+            _ => p.to_string(),
+        },
+    }
+}
+
+fn safe(s: &str) -> String {
+    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect()
+}
+
+/// Writes `figures/*.png` and `summary.md` into `out`; returns the figure file names.
+pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Vec<String>, String> {
+    let study: &StudyFile = &manifest.study;
+    let figdir = out.join("figures");
+    std::fs::create_dir_all(&figdir).map_err(|e| format!("{}: {e}", figdir.display()))?;
+    let vcol = table.col("variant").ok_or("results without a variant column")?;
+    let dcol = table.col("diverged").ok_or("results without a diverged column")?;
+    let mut variants: Vec<String> = Vec::new();
+    for r in &table.rows {
+        if !variants.contains(&r[vcol]) {
+            variants.push(r[vcol].clone());
+        }
+    }
+    let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "true").collect();
+    let mut figures = Vec::new();
+    let save = |name: &str, img: super::lines::Image| -> Result<(), String> {
+        let p = figdir.join(name);
+        write_atomic(&p, &img.to_png()?).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let axis_names: Vec<String> = study.axis.iter().map(|a| a.param.clone()).collect();
+    let mc_names: Vec<String> =
+        study.monte_carlo.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
+    // heatmaps: each variant × metric × combination of the other axes
+    if let (Some(x), Some(y)) = (&study.plot.x, &study.plot.y) {
+        let (xc, yc) = (
+            table.col(x).ok_or(format!("plot.x = {x} is not a results column"))?,
+            table.col(y).ok_or(format!("plot.y = {y} is not a results column"))?,
+        );
+        let others: Vec<usize> =
+            axis_names.iter().filter(|a| *a != x && *a != y).filter_map(|a| table.col(a)).collect();
+        let uniq = |c: usize| {
+            let mut v: Vec<f64> = table.rows.iter().filter_map(|r| r[c].parse::<f64>().ok()).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let (xs, ys) = (uniq(xc), uniq(yc));
+        for metric in &study.plot.metrics {
+            let mcol = table.col(metric).ok_or(format!("plot.metrics: `{metric}` is not a results column"))?;
+            let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
+            for (n, r) in table.rows.iter().enumerate() {
+                let key: Vec<String> = others.iter().map(|&c| format!("{}={}", table.header[c], r[c])).collect();
+                groups.entry((r[vcol].clone(), key.join(","))).or_default().push(n);
+            }
+            for ((variant, other), rows) in groups {
+                // each cell: median over its instances (Monte Carlo samples), diverged when most diverged
+                let mut cells = vec![vec![Cell { value: f64::NAN, diverged: false }; xs.len()]; ys.len()];
+                let mut bucket: BTreeMap<(usize, usize), (Vec<f64>, usize, usize)> = BTreeMap::new();
+                for &n in &rows {
+                    let r = &table.rows[n];
+                    let (Ok(xv), Ok(yv)) = (r[xc].parse::<f64>(), r[yc].parse::<f64>()) else { continue };
+                    let i = xs.iter().position(|v| *v == xv).unwrap();
+                    let j = ys.iter().position(|v| *v == yv).unwrap();
+                    let e = bucket.entry((j, i)).or_default();
+                    e.0.push(r[mcol].parse().unwrap_or(f64::NAN));
+                    e.1 += diverged[n] as usize;
+                    e.2 += 1;
+                }
+                for ((j, i), (vals, div, count)) in bucket {
+                    cells[j][i] = Cell { value: percentile(&vals, 50.0), diverged: 2 * div > count };
+                }
+                let unit = unit_of(metric);
+                let title = if other.is_empty() {
+                    format!("{metric} — {variant}")
+                } else {
+                    format!("{metric} — {variant}, {other}")
+                };
+                let label = format!("{metric} ({unit})");
+                let (xl, yl) = (axis_label(x), axis_label(y));
+                let img = heatmap(&HeatmapSpec {
+                    title: &title,
+                    x_label: &xl,
+                    y_label: &yl,
+                    x_values: &xs,
+                    y_values: &ys,
+                    cells: &cells,
+                    metric_label: &label,
+                    contour: study.plot.contour,
+                })?;
+                let name = format!(
+                    "heatmap_{}_{}{}.png",
+                    safe(metric),
+                    safe(&variant),
+                    if other.is_empty() { String::new() } else { format!("_{}", safe(&other)) }
+                );
+                save(&name, img)?;
+                figures.push(name);
+            }
+        }
+    }
+    // Monte Carlo distributions per variant
+    if !mc_names.is_empty() {
+        for metric in &study.plot.metrics {
+            let Some(vals) = table.numbers(metric) else { continue };
+            let per: Vec<(String, Vec<f64>)> = variants
+                .iter()
+                .map(|v| {
+                    (
+                        v.clone(),
+                        table
+                            .rows
+                            .iter()
+                            .zip(&vals)
+                            .zip(&diverged)
+                            .filter(|((r, _), d)| &r[vcol] == v && !**d)
+                            .map(|((_, x), _)| *x)
+                            .collect(),
+                    )
+                })
+                .collect();
+            let (h, e) = distribution_figures(metric, unit_of(metric), &per)?;
+            for (kind, img) in [("hist", h), ("ecdf", e)] {
+                let name = format!("{kind}_{}.png", safe(metric));
+                save(&name, img)?;
+                figures.push(name);
+            }
+        }
+    }
+    // summary.md
+    let mut md = format!("# Study `{}`\n\n", study.name);
+    if !study.description.is_empty() {
+        md += &format!("{}\n\n", study.description.trim());
+    }
+    let t = &manifest.timings;
+    md += &format!(
+        "- instances: {} ({} in this folder: ids {}–{}), seed {}\n- engine: {}\n- time: expand {:.2} s, simulate {:.2} s, write {:.2} s, figures {:.2} s\n- fingerprint {}, mrasweep {} ({})\n- varied: {}\n\n",
+        manifest.instances_total,
+        table.rows.len(),
+        manifest.ids.0,
+        manifest.ids.1.saturating_sub(1),
+        study.seed,
+        manifest.engine,
+        t.expand_s,
+        t.simulate_s,
+        t.write_s,
+        t.figures_s,
+        manifest.fingerprint,
+        manifest.tool_version,
+        manifest.git_revision,
+        if axis_names.is_empty() && mc_names.is_empty() {
+            "nothing".into()
+        } else {
+            axis_names.iter().chain(&mc_names).cloned().collect::<Vec<_>>().join(", ")
+        },
+    );
+    md += "Percentiles over the instances that did not diverge; diverged instances are counted apart.\n\n";
+    md += "| variant | instances | diverged |";
+    for m in &study.plot.metrics {
+        md += &format!(" {m} p50 | p95 | max |");
+    }
+    md += "\n|---|---|---|";
+    for _ in &study.plot.metrics {
+        md += "---|---|---|";
+    }
+    md += "\n";
+    for v in &variants {
+        let idx: Vec<usize> = (0..table.rows.len()).filter(|&n| &table.rows[n][vcol] == v).collect();
+        let ndiv = idx.iter().filter(|&&n| diverged[n]).count();
+        md += &format!("| {v} | {} | {ndiv} |", idx.len());
+        for m in &study.plot.metrics {
+            let vals = table.numbers(m).unwrap_or_default();
+            let ok: Vec<f64> =
+                idx.iter().filter(|&&n| !diverged[n]).map(|&n| vals.get(n).copied().unwrap_or(f64::NAN)).collect();
+            md += &format!(
+                " {} | {} | {} |",
+                fmt(percentile(&ok, 50.0)),
+                fmt(percentile(&ok, 95.0)),
+                fmt(percentile(&ok, 100.0))
+            );
+        }
+        md += "\n";
+    }
+    if !figures.is_empty() {
+        md += "\n## Figures\n\n";
+        if study.plot.contour.is_some() {
+            md += &format!(
+                "Heatmaps: colour = median of the metric per cell; dark grey cells with a cross diverged; the red line is the contour at {} (cells inside it meet that level).\n\n",
+                fmt(study.plot.contour.unwrap())
+            );
+        }
+        for f in &figures {
+            md += &format!("![{f}](figures/{f})\n\n");
+        }
+    }
+    let p = out.join("summary.md");
+    write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
+    Ok(figures)
+}

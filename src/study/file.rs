@@ -1,0 +1,158 @@
+//! The study file (TOML): what varies, how it is sampled, what is plotted.
+//!
+//! ```toml
+//! name = "default"
+//! seed = 1
+//! [base]                      # a preset plus parameter overrides (paths as `mrasweep params`)
+//! preset = "paper"
+//! set = { "sim.t_end_s" = 3.0 }
+//! [[variant]]                 # a categorical axis of named override bundles
+//! name = "paper"
+//! set = { "observer.integrator" = "neuron", "trid.method" = "paper" }
+//! [[axis]]                    # grid axes: values, linspace or logspace; or string values (categorical)
+//! param = "tr_ratio"          # T̂_r0/T_r; also "t_r_actual_s", "u_offset_v" (α and β), any parameter path
+//! linspace = [0.5, 2.0, 11]
+//! [monte_carlo]
+//! n = 1000
+//! sampling = "lhs"            # or "random"
+//! [[monte_carlo.param]]
+//! param = "machine.r_s_ohm"
+//! dist = "uniform"            # or "normal" (mean, std, optional min/max truncation), "lognormal"
+//! min = 0.8
+//! max = 1.2
+//! relative = true             # the draw multiplies the base value
+//! [plot]
+//! metrics = ["ss_speed_err_max_pct"]
+//! x = "tr_ratio"
+//! y = "u_offset_v"
+//! contour = 0.2
+//! ```
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default = "default_seed")]
+    pub seed: u32,
+    #[serde(default)]
+    pub base: Base,
+    #[serde(default)]
+    pub variant: Vec<Variant>,
+    #[serde(default)]
+    pub axis: Vec<Axis>,
+    #[serde(default)]
+    pub monte_carlo: Option<MonteCarlo>,
+    #[serde(default)]
+    pub plot: Plot,
+}
+
+fn default_seed() -> u32 {
+    1
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Base {
+    #[serde(default)]
+    pub preset: Option<String>,
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    pub name: String,
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    pub param: String,
+    #[serde(default)]
+    pub values: Option<Vec<toml::Value>>,
+    /// `[from, to, n]`
+    #[serde(default)]
+    pub linspace: Option<(f64, f64, u32)>,
+    /// `[from, to, n]`, from and to > 0
+    #[serde(default)]
+    pub logspace: Option<(f64, f64, u32)>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sampling {
+    Random,
+    Lhs,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarlo {
+    pub n: u32,
+    #[serde(default = "default_sampling")]
+    pub sampling: Sampling,
+    #[serde(default)]
+    pub param: Vec<McParam>,
+}
+
+fn default_sampling() -> Sampling {
+    Sampling::Lhs
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Dist {
+    Uniform,
+    Normal,
+    Lognormal,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct McParam {
+    pub param: String,
+    pub dist: Dist,
+    #[serde(default)]
+    pub min: Option<f64>,
+    #[serde(default)]
+    pub max: Option<f64>,
+    #[serde(default)]
+    pub mean: Option<f64>,
+    #[serde(default)]
+    pub std: Option<f64>,
+    /// The draw multiplies the base value instead of replacing it.
+    #[serde(default)]
+    pub relative: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plot {
+    #[serde(default = "default_metrics")]
+    pub metrics: Vec<String>,
+    #[serde(default)]
+    pub x: Option<String>,
+    #[serde(default)]
+    pub y: Option<String>,
+    /// Level of the accuracy/stability contour drawn on heatmaps, in the metric's unit.
+    #[serde(default)]
+    pub contour: Option<f64>,
+}
+
+fn default_metrics() -> Vec<String> {
+    vec!["ss_speed_err_max_pct".into()]
+}
+
+impl Default for Plot {
+    fn default() -> Self {
+        Self { metrics: default_metrics(), x: None, y: None, contour: None }
+    }
+}
