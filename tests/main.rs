@@ -10,3 +10,4 @@ mod params;
 mod plant;
 mod sensors;
 mod shaders;
+mod study;

@@ -1,0 +1,265 @@
+//! Studies: deterministic expansion, shards that merge into the unsharded result, resume after an
+//! interruption, refusal to resume a changed study, and bad study files.
+
+use mrasweep::study::expand::AxisValue;
+use mrasweep::study::plan_from_str;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mrasweep"));
+    c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
+    c
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mrasweep-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A small, quick study: 2 variants × 3 × 2 grid × 3 Monte Carlo samples = 36 instances of 0.2 s.
+const SMALL: &str = r#"
+name = "small"
+seed = 7
+[base]
+preset = "paper"
+set = { "sim.t_end_s" = 0.2, "metrics.startup_s" = 0.05, "metrics.ss_window_s" = 0.05, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
+[[variant]]
+name = "pure"
+set = { "observer.integrator" = "pure", "trid.method" = "off" }
+[[variant]]
+name = "lpf"
+set = { "observer.integrator" = "lpf" }
+[[axis]]
+param = "tr_ratio"
+values = [0.8, 1.0, 1.25]
+[[axis]]
+param = "u_offset_v"
+linspace = [0.0, 0.5, 2]
+[monte_carlo]
+n = 3
+sampling = "lhs"
+[[monte_carlo.param]]
+param = "machine.r_s_ohm"
+dist = "uniform"
+min = 0.8
+max = 1.2
+relative = true
+[plot]
+metrics = ["ss_speed_err_max_pct"]
+x = "tr_ratio"
+y = "u_offset_v"
+contour = 0.5
+"#;
+
+fn write_study(dir: &Path, text: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join("study.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run_ok(args: &[&str], study: &Path, out: &Path) -> String {
+    let st = bin().arg("run").arg(study).args(["--backend", "cpu", "--out"]).arg(out).args(args).output().unwrap();
+    assert!(st.status.success(), "{args:?}: {}", String::from_utf8_lossy(&st.stderr));
+    std::fs::read_to_string(out.join("results.csv")).unwrap()
+}
+
+#[test]
+fn expansion_is_deterministic_and_latin_hypercube_covers_every_stratum() {
+    let a = plan_from_str(SMALL, "small", false).unwrap();
+    let b = plan_from_str(SMALL, "small", false).unwrap();
+    assert_eq!(a.n_instances, 36);
+    assert_eq!(a.fingerprint, b.fingerprint);
+    for id in 0..a.n_instances {
+        let (x, y) = (a.instance(id).unwrap(), b.instance(id).unwrap());
+        assert_eq!(x.cfg, y.cfg);
+        assert_eq!(x.inputs, y.inputs);
+        assert_eq!(x.cfg.sim.instance_id as u64, id);
+    }
+    // each grid cell's 3 samples fall one into each third of [0.8, 1.2] × R_s
+    let r_s = 4.37;
+    for cell in 0..12 {
+        let mut strata: Vec<usize> = (0..3)
+            .map(|s| {
+                let spec = a.instance(cell * 3 + s).unwrap();
+                let AxisValue::Num(f) = spec.inputs[2].1 else { panic!() };
+                assert!((spec.cfg.machine.r_s_ohm - f * r_s).abs() < 1e-12, "relative draw applied");
+                ((f - 0.8) / (0.4 / 3.0)) as usize
+            })
+            .collect();
+        strata.sort();
+        assert_eq!(strata, vec![0, 1, 2], "cell {cell}");
+    }
+    // the T_r ratio is applied against the actual T_r
+    let spec = a.instance(0).unwrap();
+    assert!((spec.cfg.nominal.t_r_hat0_s / spec.cfg.machine.t_r_s() - 0.8).abs() < 1e-12);
+}
+
+#[test]
+fn three_shards_merge_into_the_unsharded_results_row_for_row() {
+    let dir = scratch("shards");
+    let study = write_study(&dir, SMALL);
+    let whole = run_ok(&[], &study, &dir.join("whole"));
+    let mut shards = Vec::new();
+    for i in 0..3 {
+        let out = dir.join(format!("s{i}"));
+        run_ok(&["--shard", &format!("{i}/3")], &study, &out);
+        shards.push(out);
+    }
+    let merged = dir.join("merged");
+    let st = bin().arg("merge").args(&shards).arg("--out").arg(&merged).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert_eq!(std::fs::read_to_string(merged.join("results.csv")).unwrap(), whole);
+    assert_eq!(whole.lines().count(), 37);
+    assert!(merged.join("summary.md").exists() && merged.join("figures").read_dir().unwrap().count() > 0);
+    // a missing shard is refused
+    let st = bin().arg("merge").args(&shards[..2]).arg("--out").arg(dir.join("partial")).output().unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("missing"));
+    // Slurm array variables pick the shard
+    let out = dir.join("slurm1");
+    let st = bin()
+        .arg("run")
+        .arg(&study)
+        .args(["--backend", "cpu", "--out"])
+        .arg(&out)
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("SLURM_ARRAY_TASK_COUNT", "3")
+        .output()
+        .unwrap();
+    assert!(st.status.success());
+    assert_eq!(
+        std::fs::read_to_string(out.join("results.csv")).unwrap(),
+        std::fs::read_to_string(shards[1].join("results.csv")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
+    let dir = scratch("resume");
+    let study = write_study(&dir, SMALL);
+    let whole = run_ok(&["--batch-size", "10"], &study, &dir.join("whole"));
+    let out = dir.join("interrupted");
+    let st = bin()
+        .arg("run")
+        .arg(&study)
+        .args(["--backend", "cpu", "--batch-size", "10", "--out"])
+        .arg(&out)
+        .env("MRASWEEP_ABORT_AFTER_BATCHES", "2")
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(1), "the hook stops the run");
+    assert!(!out.join("results.csv").exists());
+    let batches = std::fs::read_dir(out.join("batches")).unwrap().count();
+    assert_eq!(batches, 2, "two complete batches, nothing half-written");
+    let resumed = run_ok(&["--batch-size", "10"], &study, &out);
+    assert_eq!(resumed, whole);
+    // a changed study refuses to resume into the old folder
+    let changed = write_study(&dir.join("changed"), &SMALL.replace("seed = 7", "seed = 8"));
+    let st = bin()
+        .arg("run")
+        .arg(&changed)
+        .args(["--backend", "cpu", "--batch-size", "10", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&st.stderr);
+    assert!(msg.contains("different study") && msg.contains("fingerprint"), "{msg}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_default_study_runs_end_to_end() {
+    let out = scratch("default");
+    let st = bin().args(["run", "--backend", "auto", "--out"]).arg(&out).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert!(results.lines().count() > 2000, "a few thousand instances");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["complete"], true);
+    assert_eq!(m["instances_total"], results.lines().count() as u64 - 1);
+    let figs: Vec<_> = std::fs::read_dir(out.join("figures")).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(figs.len(), 12, "6 variants × 2 metrics");
+    for f in &figs {
+        let bytes = std::fs::read(f).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("| neuron+paper |") && summary.contains("p95"));
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Each bad study (or bad command line) exits 2 with one message naming the field, and writes nothing.
+#[test]
+fn bad_studies_exit_2_name_the_field_and_create_nothing() {
+    let base = SMALL.to_string();
+    let cases: Vec<(String, Vec<&str>, &str)> = vec![
+        (base.replace("seed = 7", "seed = 7\nbogus = 1"), vec![], "bogus"),
+        (base.replace("seed = 7", "seed = \"seven\""), vec![], "seed"),
+        (base.replace("param = \"tr_ratio\"", "param = \"machine.no_such\""), vec![], "machine.no_such"),
+        (base.replace("linspace = [0.0, 0.5, 2]", "linspace = [0.5, 0.0, 2]"), vec![], "reversed"),
+        (base.replace("linspace = [0.0, 0.5, 2]", "linspace = [0.0, 0.5, 1]"), vec![], "axis[1].linspace"),
+        (base.replace("linspace = [0.0, 0.5, 2]", "logspace = [0.0, 0.5, 3]"), vec![], "logspace"),
+        (base.replace("values = [0.8, 1.0, 1.25]", "values = []"), vec![], "axis[0].values"),
+        (base.replace("values = [0.8, 1.0, 1.25]", "values = [0.8, 1.0, 50.0]"), vec![], "axis[0].values[2]"),
+        (
+            base.replace("dist = \"uniform\"\nmin = 0.8\nmax = 1.2", "dist = \"normal\"\nmean = 1.0\nstd = -0.1"),
+            vec![],
+            "std",
+        ),
+        (base.replace("min = 0.8\nmax = 1.2", "min = 1.2\nmax = 0.8"), vec![], "monte_carlo.param[0].min"),
+        (base.replace("param = \"machine.r_s_ohm\"", "param = \"observer.integrator\""), vec![], "observer.integrator"),
+        (base.replace("dist = \"uniform\"", "dist = \"cauchy\""), vec![], "dist"),
+        (base.replace("sampling = \"lhs\"", "sampling = \"sobol\""), vec![], "sampling"),
+        (base.replace("n = 3", "n = 0"), vec![], "monte_carlo.n"),
+        (base.replace("name = \"pure\"", "name = \"lpf\""), vec![], "variant[1].name"),
+        (
+            base.replace("\"observer.integrator\" = \"pure\"", "\"observer.integrator\" = \"trapezoid\""),
+            vec![],
+            "variant[0]",
+        ),
+        (base.replace("\"sim.t_end_s\" = 0.2", "\"sim.t_end_s\" = -1.0"), vec![], "sim.t_end_s"),
+        (base.replace("preset = \"paper\"", "preset = \"nope\""), vec![], "nope"),
+        (base.replace("name = \"small\"", "name = \"\""), vec![], "name"),
+        (base.replace("param = \"u_offset_v\"", "param = \"tr_ratio\""), vec![], "twice"),
+        (base.replace("n = 3", "n = 3000000"), vec![], "--force"),
+        (base.replace("values = [0.8, 1.0, 1.25]", "values = [\"a\", \"b\"]"), vec![], "axis[0].values[0]"),
+        (
+            base.replace(
+                "[[axis]]\nparam = \"tr_ratio\"",
+                "[[axis]]\nparam = \"observer.integrator\"\nlinspace = [0.0, 1.0, 3]\n[[axis]]\nparam = \"tr_ratio\"",
+            ),
+            vec![],
+            "categorical",
+        ),
+        (base.clone(), vec!["--shard", "3/3"], "--shard"),
+        (base.clone(), vec!["--shard", "x"], "--shard"),
+        (base.clone(), vec!["--shard-count", "4"], "JOB_COMPLETION_INDEX"),
+        (base.replace("x = \"tr_ratio\"", "x = \"tr_ratio\"\nbogus = 2"), vec![], "bogus"),
+    ];
+    assert!(cases.len() >= 20);
+    for (n, (text, args, needle)) in cases.iter().enumerate() {
+        let dir = scratch(&format!("bad{n}"));
+        let study = write_study(&dir, text);
+        let out = dir.join("out");
+        let st =
+            bin().arg("run").arg(&study).args(["--backend", "cpu", "--out"]).arg(&out).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&st.stderr);
+        assert_eq!(st.status.code(), Some(2), "case {n} ({needle}): {err}");
+        assert!(err.starts_with("error: "), "case {n}: {err}");
+        assert!(err.contains(needle), "case {n}: `{needle}` not in: {err}");
+        assert!(!out.exists(), "case {n}: output folder created");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    // TOML errors carry line and column
+    let dir = scratch("badline");
+    let study = write_study(&dir, &base.replace("seed = 7", "seed = 7\nbogus = 1"));
+    let st = bin().arg("run").arg(&study).args(["--out"]).arg(dir.join("o")).output().unwrap();
+    assert!(String::from_utf8_lossy(&st.stderr).contains("line 4"), "{}", String::from_utf8_lossy(&st.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
