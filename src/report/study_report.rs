@@ -36,6 +36,7 @@ fn axis_label(param: &str) -> String {
         "tr_ratio" => "T_r mismatch T̂_r0/T_r (1)".into(),
         "t_r_actual_s" => "actual T_r (s)".into(),
         "u_offset_v" => "DC offset on u_α and u_β (V)".into(),
+        "l_m_scale" => "L_m scale (1)".into(),
         p => match crate::params::spec::find(p) {
             Some(s) if !s.unit.is_empty() => format!("{p} ({})", s.unit),
             _ => p.to_string(),
@@ -54,10 +55,25 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
     std::fs::create_dir_all(&figdir).map_err(|e| format!("{}: {e}", figdir.display()))?;
     let vcol = table.col("variant").ok_or("results without a variant column")?;
     let dcol = table.col("diverged").ok_or("results without a diverged column")?;
+    // summary groups: the variant plus every categorical axis's value
+    let cat_cols: Vec<usize> = study
+        .axis
+        .iter()
+        .filter(|a| a.values.as_ref().is_some_and(|v| v.iter().any(|x| x.is_str() || x.is_bool())))
+        .filter_map(|a| table.col(&a.param))
+        .collect();
+    let group_of = |r: &Vec<String>| {
+        let mut g = r[vcol].clone();
+        for &c in &cat_cols {
+            g += &format!(", {}={}", table.header[c], r[c]);
+        }
+        g
+    };
+    let groups: Vec<String> = table.rows.iter().map(group_of).collect();
     let mut variants: Vec<String> = Vec::new();
-    for r in &table.rows {
-        if !variants.contains(&r[vcol]) {
-            variants.push(r[vcol].clone());
+    for g in &groups {
+        if !variants.contains(g) {
+            variants.push(g.clone());
         }
     }
     let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "true").collect();
@@ -194,6 +210,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
     );
     md += "Percentiles over the instances that did not diverge; diverged instances are counted apart.\n\n";
     md += "| variant | instances | diverged |";
+    // (groups: variant and categorical axes)
     for m in &study.plot.metrics {
         md += &format!(" {m} p50 | p95 | max |");
     }
@@ -203,7 +220,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
     }
     md += "\n";
     for v in &variants {
-        let idx: Vec<usize> = (0..table.rows.len()).filter(|&n| &table.rows[n][vcol] == v).collect();
+        let idx: Vec<usize> = (0..table.rows.len()).filter(|&n| &groups[n] == v).collect();
         let ndiv = idx.iter().filter(|&&n| diverged[n]).count();
         md += &format!("| {v} | {} | {ndiv} |", idx.len());
         for m in &study.plot.metrics {
@@ -221,10 +238,10 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
     }
     if !figures.is_empty() {
         md += "\n## Figures\n\n";
-        if study.plot.contour.is_some() {
+        if let Some(level) = study.plot.contour {
             md += &format!(
                 "Heatmaps: colour = median of the metric per cell; dark grey cells with a cross diverged; the red line is the contour at {} (cells inside it meet that level).\n\n",
-                fmt(study.plot.contour.unwrap())
+                fmt(level)
             );
         }
         for f in &figures {

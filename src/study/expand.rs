@@ -5,6 +5,9 @@
 //! on plain parameter paths, then the derived parameters (`u_offset_v`, `t_r_actual_s`, then
 //! `tr_ratio`, which needs the actual T_r).
 
+// `!(a < b)` on floats is meant: it also refuses NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::file::{Dist, McParam, Sampling, StudyFile};
 use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform, normal_cdf, normal_quantile};
 use crate::params::spec::{Kind, find};
@@ -16,6 +19,7 @@ pub const DERIVED: &[(&str, &str, f64, f64)] = &[
     ("tr_ratio", "T̂_r0/T_r: the observer's initial rotor time constant over the actual one", 0.05, 20.0),
     ("t_r_actual_s", "actual rotor time constant (s); sets machine.r_r_ohm = L_r/T_r", 1e-3, 100.0),
     ("u_offset_v", "DC offset on both measured u_α and u_β (V)", -100.0, 100.0),
+    ("l_m_scale", "plant L_m × this, leakages kept (L_s, L_r move with L_m), as saturation does", 0.2, 5.0),
 ];
 
 /// Above this many instances a study needs `--force`.
@@ -115,7 +119,7 @@ fn check_param(path: &str, field_name: &str) -> Result<Option<Kind>, StudyError>
         None => Err(field(
             field_name,
             path,
-            "unknown parameter path (see `mrasweep params`; derived: tr_ratio, t_r_actual_s, u_offset_v)",
+            "unknown parameter path (see `mrasweep params`; derived: tr_ratio, t_r_actual_s, u_offset_v, l_m_scale)",
         )),
     }
 }
@@ -259,7 +263,7 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
             let (from, to, n, log) =
                 a.linspace.map(|(a, b, n)| (a, b, n, false)).or(a.logspace.map(|(a, b, n)| (a, b, n, true))).unwrap();
             let which = if log { "logspace" } else { "linspace" };
-            if n < 2 || n > 100_000 {
+            if !(2..=100_000).contains(&n) {
                 return Err(field(format!("{f}.{which}"), n, "needs 2 to 100000 points"));
             }
             if !(from < to) || !from.is_finite() || !to.is_finite() {
@@ -445,13 +449,21 @@ impl Plan {
             source: ConfigError::Parse { source_name: format!("instance {id}"), message: e.to_string() },
         })?;
         let rel_of = |name: &str| self.mc.iter().find(|p| p.param == name).is_some_and(|p| p.relative);
-        for name in ["u_offset_v", "t_r_actual_s", "tr_ratio"] {
+        for name in ["u_offset_v", "l_m_scale", "t_r_actual_s", "tr_ratio"] {
             if let Some((_, x)) = derived.iter().find(|d| d.0 == name) {
                 let x = *x;
                 match name {
                     "u_offset_v" => {
                         cfg.sensors.u_offset_alpha_v = x;
                         cfg.sensors.u_offset_beta_v = x;
+                    }
+                    "l_m_scale" => {
+                        let m = &mut cfg.machine;
+                        let (l_ls, l_lr) = (m.l_s_h - m.l_m_h, m.l_r_h - m.l_m_h);
+                        m.l_m_h *= x;
+                        m.l_s_h = l_ls + m.l_m_h;
+                        m.l_r_h = l_lr + m.l_m_h;
+                        // R_r is kept: the actual T_r = L_r/R_r moves with L_r
                     }
                     "t_r_actual_s" => {
                         let t_r = if rel_of(name) { x * cfg.machine.t_r_s() } else { x };
