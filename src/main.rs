@@ -48,6 +48,21 @@ enum Command {
     Run(RunArgs),
     /// Merge the shard folders of one study into one results table with figures and summary.
     Merge(MergeArgs),
+    /// The seed paper's figure set and Table 2 redone, robustness maps, Monte Carlo, claims vs measurements.
+    Report(ReportArgs),
+}
+
+#[derive(clap::Args)]
+struct ReportArgs {
+    /// Output folder (default runs/report-<UTC time>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Shrink every study (7 points per grid axis, 100 Monte Carlo samples): about a minute here.
+    #[arg(long)]
+    quick: bool,
+    /// Engine for the studies (single instances always run on the f64 reference).
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
 }
 
 #[derive(clap::Args)]
@@ -467,6 +482,18 @@ fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn report(a: ReportArgs) -> anyhow::Result<ExitCode> {
+    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("report-{}", timestamp())));
+    let mut engine = match engine_for(a.backend) {
+        Ok(e) => e,
+        Err(e) => return Ok(engine_error(e)),
+    };
+    let t0 = std::time::Instant::now();
+    mrasweep::report::paper_report::write_paper_report(&out, a.quick, engine.as_mut()).map_err(anyhow::Error::msg)?;
+    println!("wrote {}/report.md in {:.1} s", out.display(), t0.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
+}
+
 fn list_params(json: bool) {
     let defaults = toml::Value::try_from(params::Config::default()).expect("serialisable");
     let default_of =
@@ -525,6 +552,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench(a),
         Command::Run(a) => run(a),
         Command::Merge(a) => merge(a),
+        Command::Report(a) => report(a),
     };
     match result {
         Ok(c) => c,

@@ -8,6 +8,7 @@ mod gpu;
 mod observer;
 mod params;
 mod plant;
+mod report;
 mod sensors;
 mod shaders;
 mod study;

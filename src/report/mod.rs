@@ -3,6 +3,7 @@
 pub mod distribution;
 pub mod heatmap;
 pub mod lines;
+pub mod paper_report;
 pub mod sim_figures;
 pub mod study_report;
 pub mod style;

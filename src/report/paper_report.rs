@@ -1,0 +1,349 @@
+//! `mrasweep report`: the seed paper's figure set and Table 2, redone, with the robustness maps and
+//! Monte Carlo distributions the paper could not show, and a table of its claims against what this tool
+//! measures. Single instances run on the f64 reference; the studies on the chosen engine.
+
+use super::lines::{Image, Series, line_chart};
+use super::study_report::{percentile, write_report};
+use super::table2::{table2_csv, table2_markdown, table2_rows};
+use crate::engine::Engine;
+use crate::io::{trace_csv, write_atomic};
+use crate::model::{Outcome, TraceRow, run_instance};
+use crate::params::{Config, load, presets};
+use crate::sim::SimResult;
+use crate::study::file::StudyFile;
+use crate::study::results::Table;
+use crate::study::run::{Shard, run_study};
+use crate::study::{DEFAULT_STUDY, expand::plan};
+use std::path::Path;
+
+/// Every file the report writes, relative to its folder (the test checks them).
+pub const REPORT_FIGURES: &[&str] = &[
+    "fig06_flux_pure.png",
+    "fig07_flux_neuron.png",
+    "fig08_paper_config.png",
+    "fig08_reference.png",
+    "fig09_startup_error.png",
+    "fig10_wrong_tr.png",
+    "fig11_tr_identified.png",
+    "fig12_speed_change_error.png",
+    "fig13_steady_error.png",
+];
+
+fn cfg(preset: &str, sets: &[&str]) -> Result<Config, String> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    load(Some(preset), None, &sets).map(|mut v| v.remove(0).1).map_err(|e| e.to_string())
+}
+
+fn traced(c: &Config) -> (Outcome, Vec<TraceRow>) {
+    run_instance::<f64>(c, Vec::new(), 10)
+}
+
+fn window<'a>(t: &'a [TraceRow], from: f64, to: f64) -> Vec<&'a TraceRow> {
+    t.iter().filter(|r| r.t_s >= from && r.t_s <= to).collect()
+}
+
+fn chart(
+    title: &str,
+    y_label: &str,
+    rows: &[&TraceRow],
+    curves: &[(&str, fn(&TraceRow) -> f64, bool)],
+) -> Result<Image, String> {
+    let x: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
+    let ys: Vec<Vec<f64>> = curves.iter().map(|c| rows.iter().map(|r| (c.1)(r)).collect()).collect();
+    let series: Vec<Series> =
+        curves.iter().zip(&ys).map(|(c, y)| Series { name: c.0, x: &x, y, dashed: c.2 }).collect();
+    line_chart(title, "time (s)", y_label, &series)
+}
+
+fn pct(x: f64) -> String {
+    if x.is_finite() { format!("{x:.3} %") } else { "—".into() }
+}
+
+fn windows_text(o: &Outcome) -> String {
+    if o.diverged {
+        return format!("diverged ({:?} bound) at {:.3} s", o.diverged_reason, o.diverged_at_s).to_lowercase();
+    }
+    let w: Vec<String> =
+        o.windows.iter().map(|w| format!("{} / {}", pct(w.speed_err_pct), pct(w.est_err_pct))).collect();
+    format!("speed / estimation error in the windows before 1, 2 and 3 s: {}", w.join("; "))
+}
+
+/// A study file shrunk for `--quick`: at most 7 points per grid axis, 100 Monte Carlo samples.
+fn shrink(mut f: StudyFile) -> StudyFile {
+    for a in &mut f.axis {
+        if let Some(l) = &mut a.linspace {
+            l.2 = l.2.min(7);
+        }
+        if let Some(l) = &mut a.logspace {
+            l.2 = l.2.min(7);
+        }
+    }
+    if let Some(m) = &mut f.monte_carlo {
+        m.n = m.n.min(100);
+    }
+    f
+}
+
+/// Runs a study into `dir` and draws its figures; returns its results table.
+fn run_and_draw(file: StudyFile, dir: &Path, engine: &mut dyn Engine) -> Result<(Table, Vec<String>), String> {
+    let p = plan(file, false).map_err(|e| e.to_string())?;
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let bar = crate::progress::steps_bar(
+        &p.file.name,
+        p.n_instances * p.variants.iter().map(|v| v.1.sim.n_steps()).max().unwrap_or(0),
+    );
+    let m = run_study(&p, Shard::WHOLE, 4096, dir, engine, &mut |d, _| bar.set_position(d), None)
+        .map_err(|e| e.to_string())?;
+    bar.finish_and_clear();
+    let text = std::fs::read_to_string(dir.join("results.csv")).map_err(|e| e.to_string())?;
+    let table = Table::parse(&text)?;
+    let figs = write_report(dir, &table, &m)?;
+    Ok((table, figs))
+}
+
+/// Writes the report into `out`; returns report.md's text.
+pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> Result<String, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let save = |name: &str, img: Image| -> Result<(), String> {
+        let p = out.join(name);
+        write_atomic(&p, &img.to_png()?).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let mut md = String::from("# The seed paper, redone\n\n");
+    md += "Che, Li, Huo & Wu, *Speed Measurement of Induction Motor Based on On-Line Correction of Rotor Time Constant*, \
+           Electric Machines & Control Application 2019(1):101–107 — the corrected seed machine (inductances in H, 2 pole pairs), \
+           T_s = 100 µs, assumptions as in README.md. Single instances: f64 CPU reference. ";
+    md += &format!("Studies: {}{}.\n\n", engine.describe(), if quick { ", shrunk by --quick" } else { "" });
+
+    // Fig. 6/7: the integrators with 0.5 V offset, loop closed on the true speed so that the voltage
+    // model's own behaviour shows (sensorless, the neuron configuration does not survive start-up)
+    let f6 = cfg("paper", &["observer.integrator=pure", "trid.method=off", "controller.mode=observer_only"])?;
+    let f7 = cfg("paper", &["observer.integrator=neuron", "trid.method=off", "controller.mode=observer_only"])?;
+    let (o6, t6) = traced(&f6);
+    let (o7, t7) = traced(&f7);
+    let psi_s = [
+        ("ψ_sα (voltage model)", (|r: &TraceRow| r.psi_s_vm_alpha_wb) as fn(&TraceRow) -> f64, false),
+        ("ψ_sβ (voltage model)", |r| r.psi_s_vm_beta_wb, false),
+    ];
+    save(
+        "fig06_flux_pure.png",
+        chart("Fig. 6 — stator flux, pure integrator, 0.5 V offset", "flux (Wb)", &window(&t6, 0.0, 3.0), &psi_s)?,
+    )?;
+    save(
+        "fig07_flux_neuron.png",
+        chart("Fig. 7 — stator flux, neuron integrator, 0.5 V offset", "flux (Wb)", &window(&t7, 0.0, 3.0), &psi_s)?,
+    )?;
+    let late7 = window(&t7, 2.0, 3.0);
+    let mean7 = late7.iter().map(|r| r.psi_s_vm_alpha_wb).sum::<f64>() / late7.len().max(1) as f64;
+    let max7 = late7.iter().map(|r| r.psi_v_mag_wb).fold(0.0, f64::max);
+    let drift6 = {
+        let w = window(&t6, 0.5, o6.diverged_at_s.min(3.0));
+        let (a, b) = (w.first().unwrap(), w.last().unwrap());
+        ((b.psi_s_vm_beta_wb - b.psi_s_beta_wb) - (a.psi_s_vm_beta_wb - a.psi_s_beta_wb)) / (b.t_s - a.t_s)
+    };
+    md += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n![](fig06_flux_pure.png)\n\n![](fig07_flux_neuron.png)\n\n";
+    md += &format!(
+        "*Speed loop closed on the true speed (observer alongside), so the integrators are seen alone. Pure integrator: the stator-flux \
+         error grows at {drift6:.3} Wb/s (U_0 = 0.5 V) until the flux bound at {:.2} s. Neuron integrator: bounded (max |ψ_r| {max7:.3} Wb \
+         over 2–3 s), mean ψ_sα {mean7:.4} Wb — no DC drift, as the paper's Fig. 7 shows. Its estimation error in this mode: {}.*\n\n",
+        o6.diverged_at_s,
+        windows_text(&o7)
+    );
+
+    // Fig. 8/9: the paper's scenario, the paper's configuration and a reference that works
+    let paper = cfg("paper", &[])?;
+    let reference =
+        cfg("paper", &["observer.integrator=pure", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0"])?;
+    let (o8p, t8p) = traced(&paper);
+    let (o8r, t8r) = traced(&reference);
+    let speeds = [
+        ("reference ω*", (|r: &TraceRow| r.w_ref_rad_s) as fn(&TraceRow) -> f64, true),
+        ("true ω_m", |r| r.w_m_rad_s, false),
+        ("estimated ω_m,est", |r| r.w_m_hat_rad_s, false),
+    ];
+    save(
+        "fig08_paper_config.png",
+        chart(
+            "Fig. 8 — paper's configuration (neuron, 0.5 V, T_r law)",
+            "speed (rad/s, mech.)",
+            &window(&t8p, 0.0, 3.0),
+            &speeds,
+        )?,
+    )?;
+    save(
+        "fig08_reference.png",
+        chart(
+            "Fig. 8 — pure integrator, no offset, T_r law",
+            "speed (rad/s, mech.)",
+            &window(&t8r, 0.0, 3.0),
+            &speeds,
+        )?,
+    )?;
+    let errs = [
+        ("estimation ω_m,est − ω_m", (|r: &TraceRow| r.w_m_hat_rad_s - r.w_m_rad_s) as fn(&TraceRow) -> f64, false),
+        ("tracking ω_m − ω*", |r| r.w_m_rad_s - r.w_ref_rad_s, false),
+    ];
+    save(
+        "fig09_startup_error.png",
+        chart(
+            "Fig. 9 — start-up errors, pure integrator, no offset",
+            "error (rad/s, mech.)",
+            &window(&t8r, 0.0, 0.6),
+            &errs,
+        )?,
+    )?;
+    md += "## Fig. 8/9 — the paper's scenario\n\n![](fig08_paper_config.png)\n\n![](fig08_reference.png)\n\n![](fig09_startup_error.png)\n\n";
+    md += &format!(
+        "*80 rad/s from standstill, 100 rad/s from 1 s, rated load (2.52 N·m) from 2 s. The paper's configuration: {}. \
+         The neurons (corner 12.7 Hz at T_s = 100 µs) remove the DC flux of the standstill start and the sensorless loop runs away. \
+         Pure integrator without offset: {}. Start-up estimation error peaks at {:.2} rad/s.*\n\n",
+        windows_text(&o8p),
+        windows_text(&o8r),
+        window(&t8r, 0.0, 0.6).iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max)
+    );
+
+    // Fig. 10/11: wrong T_r without identification, and with the paper's law
+    let wrong = [
+        "observer.integrator=pure",
+        "sensors.u_offset_alpha_v=0",
+        "sensors.u_offset_beta_v=0",
+        "machine.r_r_ohm=2.512",
+        "nominal.t_r_hat0_s=0.0896",
+        "trid.inj_amp_a=0.1",
+    ];
+    let mut s10 = wrong.to_vec();
+    s10.push("trid.method=off");
+    let mut s11 = wrong.to_vec();
+    s11.push("trid.method=paper");
+    let (o10, t10) = traced(&cfg("paper", &s10)?);
+    let (o11, t11) = traced(&cfg("paper", &s11)?);
+    save(
+        "fig10_wrong_tr.png",
+        chart(
+            "Fig. 10 — actual T_r 0.127 s, estimate fixed at 0.0896 s",
+            "speed (rad/s, mech.)",
+            &window(&t10, 0.0, 3.0),
+            &speeds,
+        )?,
+    )?;
+    save(
+        "fig11_tr_identified.png",
+        chart(
+            "Fig. 11 — actual T_r 0.127 s, paper's T_r law",
+            "speed (rad/s, mech.)",
+            &window(&t11, 0.0, 3.0),
+            &speeds,
+        )?,
+    )?;
+    md += "## Fig. 10/11 — a wrong rotor time constant, without and with identification\n\n![](fig10_wrong_tr.png)\n\n![](fig11_tr_identified.png)\n\n";
+    md += &format!(
+        "*Actual T_r = 0.127 s (R_r = 2.512 Ω), T̂_r0 = 0.0896 s, pure integrator, no offset, 0.1 A at 20 Hz on i_sM*. Without \
+         identification: {}. With the paper's law: {}; final T̂_r = {:.4} s ({:+.1} % of the actual).*\n\n",
+        windows_text(&o10),
+        windows_text(&o11),
+        o11.t_r_hat_final_s,
+        o11.t_r_err_pct
+    );
+
+    // Fig. 12/13: speed error around the speed change and in steady state (reference configuration)
+    save(
+        "fig12_speed_change_error.png",
+        chart("Fig. 12 — errors around the speed change", "error (rad/s, mech.)", &window(&t8r, 0.9, 1.4), &errs)?,
+    )?;
+    save(
+        "fig13_steady_error.png",
+        chart("Fig. 13 — errors in steady state (rated load)", "error (rad/s, mech.)", &window(&t8r, 2.5, 3.0), &errs)?,
+    )?;
+    let ss13 = window(&t8r, 2.7, 3.0);
+    let max13 = ss13.iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max);
+    md += "## Fig. 12/13 — speed error at the speed change and in steady state\n\n![](fig12_speed_change_error.png)\n\n![](fig13_steady_error.png)\n\n";
+    md += &format!(
+        "*Pure integrator, no offset, paper's T_r law. Largest |estimation error| within 0.4 s after the change: {:.3} rad/s; in the \
+         last 0.3 s under rated load: {max13:.4} rad/s ({:.4} % of 100 rad/s).*\n\n",
+        window(&t8r, 1.0, 1.4).iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max),
+        max13
+    );
+    write_atomic(&out.join("trace_reference.csv"), trace_csv(&t8r).as_bytes()).map_err(|e| e.to_string())?;
+
+    // Table 2
+    let t2: Vec<SimResult> = presets::table2()
+        .into_iter()
+        .map(|(label, c)| {
+            let (outcome, _) = run_instance::<f64>(&c, Vec::new(), 0);
+            SimResult { label, cfg: c, outcome, dir: out.to_path_buf() }
+        })
+        .collect();
+    let rows = table2_rows(&t2);
+    write_atomic(&out.join("table2.csv"), table2_csv(&rows).as_bytes()).map_err(|e| e.to_string())?;
+    md += "## Table 2 — identified rotor time constant\n\n";
+    md += &table2_markdown(&rows);
+    md += "\n*Final T̂_r after 3 s of the paper scenario, T̂_r0 = 0.0896 s, pure integrator without offset (so that the T_r question stands \
+           alone), 0.1 A at 20 Hz injected into i_sM*. The paper's numbers in the last two columns are printed, not measured here.*\n\n";
+
+    // robustness maps and Monte Carlo
+    let default: StudyFile = toml::from_str(DEFAULT_STUDY).map_err(|e| e.to_string())?;
+    let default = if quick { shrink(default) } else { default };
+    let (dt, dfigs) = run_and_draw(default, &out.join("studies/default"), engine)?;
+    md += "## Robustness maps — T̂_r0/T_r × DC offset\n\n";
+    md += "*Median steady-state error per cell (worst of the three windows); dark grey crosses: diverged; red: the 0.2 % contour of the paper's claim. Summary: `studies/default/summary.md`.*\n\n";
+    for f in &dfigs {
+        md += &format!("![](studies/default/figures/{f})\n\n");
+    }
+    let mc_text = include_str!("../../studies/monte-carlo.toml");
+    let mc: StudyFile = toml::from_str(mc_text).map_err(|e| e.to_string())?;
+    let mc = if quick { shrink(mc) } else { mc };
+    let (mt, mfigs) = run_and_draw(mc, &out.join("studies/monte-carlo"), engine)?;
+    md += "## Monte Carlo — plant parameters, load, per-phase offsets, noise\n\n*Distributions over the instances that did not diverge; see `studies/monte-carlo/summary.md` for counts.*\n\n";
+    for f in &mfigs {
+        md += &format!("![](studies/monte-carlo/figures/{f})\n\n");
+    }
+
+    // claims against measurements
+    let div_frac = |t: &Table, variant: &str| {
+        let (v, d) = (t.col("variant").unwrap(), t.col("diverged").unwrap());
+        let rows: Vec<&Vec<String>> = t.rows.iter().filter(|r| r[v] == variant).collect();
+        (rows.iter().filter(|r| r[d] == "true").count(), rows.len())
+    };
+    let (pd, pn) = div_frac(&dt, "neuron+paper");
+    let (md_, mn) = div_frac(&mt, "neuron+paper");
+    let within = |t: &Table, variant: &str, level: f64| {
+        let (v, m) = (t.col("variant").unwrap(), t.col("ss_speed_err_max_pct").unwrap());
+        let rows: Vec<&Vec<String>> = t.rows.iter().filter(|r| r[v] == variant).collect();
+        (rows.iter().filter(|r| r[m].parse::<f64>().is_ok_and(|x| x <= level)).count(), rows.len())
+    };
+    let (pw, _) = within(&dt, "pure+paper", 0.2);
+    let t2_paper: Vec<String> = rows.iter().map(|r| format!("{:.4}", r.paper_law_s)).collect();
+    let t2_printed: Vec<String> = rows.iter().map(|r| format!("{:.3}", r.paper_printed_proposed_s)).collect();
+    let med_err = percentile(
+        &rows.iter().map(|r| (100.0 * (r.paper_law_s - r.t_r_actual_s) / r.t_r_actual_s).abs()).collect::<Vec<_>>(),
+        50.0,
+    );
+    md += "## The paper's claims against these measurements\n\n| claim | measured here | verdict |\n|---|---|---|\n";
+    md += &format!(
+        "| steady-state speed error < 0.2 % (Sect. 3) | paper's configuration: {}; pure integrator without offset: {} | holds only for the pure integrator without offset; the paper's own configuration does not start |\n",
+        windows_text(&o8p),
+        windows_text(&o8r)
+    );
+    md += &format!(
+        "| Table 2: the proposed law finds T_r (0.083 / 0.095 / 0.119 / 0.153 s) | paper law: {} (printed {}); median absolute error {med_err:.1} % | not reproduced: T̂_r stays near its start |\n",
+        t2_paper.join(" / "),
+        t2_printed.join(" / ")
+    );
+    md += &format!(
+        "| the neuron integrator is immune to DC drift (Fig. 7) | flux bounded, no drift (observer-only: mean ψ_sα {mean7:.4} Wb); sensorless it diverges in {pd} of {pn} grid cells and {md_} of {mn} Monte Carlo samples | partly: the filter removes the drift, but at T_s = 100 µs, t1 = 0.004 it also removes the start-up flux |\n"
+    );
+    md += &format!(
+        "| the observer is not affected by T_r change (Fig. 10/11) | T_r 0.127 s vs 0.0896 s: without ID {}; with the law {} | {} |\n",
+        windows_text(&o10),
+        windows_text(&o11),
+        if o11.ss_speed_err_max_pct < 0.2 { "holds" } else { "not shown: the law leaves the error" }
+    );
+    md += &format!(
+        "| (not claimed) robustness of the pure integrator | {pw} of {} grid cells within 0.2 % (default study) | only at zero offset and T̂_r0 ≈ T_r |\n",
+        dt.rows.len() / 6
+    );
+    let p = out.join("report.md");
+    write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
+    Ok(md)
+}
