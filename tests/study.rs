@@ -263,3 +263,15 @@ fn bad_studies_exit_2_name_the_field_and_create_nothing() {
     assert!(String::from_utf8_lossy(&st.stderr).contains("line 4"), "{}", String::from_utf8_lossy(&st.stderr));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn normal_quantile_inverts_the_normal_cdf() {
+    use mrasweep::study::sample::{normal_cdf, normal_quantile};
+    // Φ(1.959964) = 0.975 (tables)
+    assert!((normal_cdf(1.959964) - 0.975).abs() < 2e-7);
+    assert!((normal_quantile(0.975) - 1.959964).abs() < 1e-5);
+    for k in -30..=30 {
+        let x = k as f64 / 10.0;
+        assert!((normal_quantile(normal_cdf(x)) - x).abs() < 1e-5 * (1.0 + x.abs()), "x = {x}");
+    }
+}

@@ -38,7 +38,7 @@ fn traced(c: &Config) -> (Outcome, Vec<TraceRow>) {
     run_instance::<f64>(c, Vec::new(), 10)
 }
 
-fn window<'a>(t: &'a [TraceRow], from: f64, to: f64) -> Vec<&'a TraceRow> {
+fn window(t: &[TraceRow], from: f64, to: f64) -> Vec<&TraceRow> {
     t.iter().filter(|r| r.t_s >= from && r.t_s <= to).collect()
 }
 

@@ -48,6 +48,8 @@ pub fn normal_cdf(x: f64) -> f64 {
 }
 
 /// Inverse standard normal CDF (P. J. Acklam's rational approximation, relative error < 1.15e-9).
+/// The coefficients are the published ones, digit for digit.
+#[allow(clippy::excessive_precision)]
 pub fn normal_quantile(p: f64) -> f64 {
     const A: [f64; 6] = [
         -3.969683028665376e1,
