@@ -42,12 +42,10 @@ fn window(t: &[TraceRow], from: f64, to: f64) -> Vec<&TraceRow> {
     t.iter().filter(|r| r.t_s >= from && r.t_s <= to).collect()
 }
 
-fn chart(
-    title: &str,
-    y_label: &str,
-    rows: &[&TraceRow],
-    curves: &[(&str, fn(&TraceRow) -> f64, bool)],
-) -> Result<Image, String> {
+/// A curve of a time chart: legend name, the trace column, dashed?
+type Curve<'a> = (&'a str, fn(&TraceRow) -> f64, bool);
+
+fn chart(title: &str, y_label: &str, rows: &[&TraceRow], curves: &[Curve]) -> Result<Image, String> {
     let x: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
     let ys: Vec<Vec<f64>> = curves.iter().map(|c| rows.iter().map(|r| (c.1)(r)).collect()).collect();
     let series: Vec<Series> =
