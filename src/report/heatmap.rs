@@ -142,14 +142,17 @@ pub fn heatmap(s: &HeatmapSpec) -> Result<Image, String> {
                     first = false;
                 }
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font((FONT_NAME, TICK_PX))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(|e| e.to_string())?;
+            // no legend box when no cell crosses the level (nothing drawn to name)
+            if !first {
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font((FONT_NAME, TICK_PX))
+                    .position(SeriesLabelPosition::UpperRight)
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+            }
         }
         // colour bar
         let (lo, hi, log) = scale;
