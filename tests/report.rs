@@ -37,8 +37,8 @@ fn quick_report_writes_every_figure_table_and_claim() {
         assert!(md.contains(&format!("]({f})")), "{f} not in report.md");
     }
     let heatmaps: Vec<_> =
-        std::fs::read_dir(out.join("studies/default/figures")).unwrap().map(|e| e.unwrap().path()).collect();
-    assert_eq!(heatmaps.len(), 12);
+        std::fs::read_dir(out.join("studies/paper-tr-dc/figures")).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(heatmaps.len(), 36, "3 integrators × 4 T_r variants × 3 metrics");
     for p in &heatmaps {
         let (_, _, ink) = png_ink(p);
         assert!(ink > 0.3, "{}: heatmap mostly blank", p.display());

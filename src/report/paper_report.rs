@@ -10,10 +10,12 @@ use crate::io::{trace_csv, write_atomic};
 use crate::model::{Outcome, TraceRow, run_instance};
 use crate::params::{Config, load, presets};
 use crate::sim::SimResult;
+use crate::study::expand::plan;
 use crate::study::file::StudyFile;
 use crate::study::results::Table;
 use crate::study::run::{Shard, run_study};
-use crate::study::{DEFAULT_STUDY, expand::plan};
+
+const PAPER_TR_DC: &str = include_str!("../../studies/paper-tr-dc.toml");
 use std::path::Path;
 
 /// Every file the report writes, relative to its folder (the test checks them).
@@ -279,14 +281,14 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     md += "\n*Final T̂_r after 3 s of the paper scenario, T̂_r0 = 0.0896 s, pure integrator without offset (so that the T_r question stands \
            alone), 0.1 A at 20 Hz injected into i_sM*. The paper's numbers in the last two columns are printed, not measured here.*\n\n";
 
-    // robustness maps and Monte Carlo
-    let default: StudyFile = toml::from_str(DEFAULT_STUDY).map_err(|e| e.to_string())?;
-    let default = if quick { shrink(default) } else { default };
-    let (dt, dfigs) = run_and_draw(default, &out.join("studies/default"), engine)?;
-    md += "## Robustness maps — T̂_r0/T_r × DC offset\n\n";
-    md += "*Median steady-state error per cell (worst of the three windows); dark grey crosses: diverged; red: the 0.2 % contour of the paper's claim. Summary: `studies/default/summary.md`.*\n\n";
+    // robustness maps (every integrator × T_r-identification variant) and Monte Carlo
+    let grid: StudyFile = toml::from_str(PAPER_TR_DC).map_err(|e| e.to_string())?;
+    let grid = if quick { shrink(grid) } else { grid };
+    let (dt, dfigs) = run_and_draw(grid, &out.join("studies/paper-tr-dc"), engine)?;
+    md += "## Robustness maps — T̂_r0/T_r × DC offset, every integrator × T_r identification\n\n";
+    md += "*Median steady-state error per cell (worst of the three windows); dark grey crosses: diverged; red: the 0.2 % contour of the paper's claim. Summary: `studies/paper-tr-dc/summary.md`.*\n\n";
     for f in &dfigs {
-        md += &format!("![](studies/default/figures/{f})\n\n");
+        md += &format!("![](studies/paper-tr-dc/figures/{f})\n\n");
     }
     let mc_text = include_str!("../../studies/monte-carlo.toml");
     let mc: StudyFile = toml::from_str(mc_text).map_err(|e| e.to_string())?;
@@ -298,19 +300,23 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     }
 
     // claims against measurements
-    let div_frac = |t: &Table, variant: &str| {
-        let (v, d) = (t.col("variant").unwrap(), t.col("diverged").unwrap());
-        let rows: Vec<&Vec<String>> = t.rows.iter().filter(|r| r[v] == variant).collect();
-        (rows.iter().filter(|r| r[d] == "true").count(), rows.len())
+    // rows of a results table whose columns hold the given values
+    let select = |t: &Table, keys: &[(&str, &str)]| -> Vec<usize> {
+        (0..t.rows.len()).filter(|&n| keys.iter().all(|(c, v)| t.col(c).is_some_and(|c| t.rows[n][c] == *v))).collect()
     };
-    let (pd, pn) = div_frac(&dt, "neuron+paper");
-    let (md_, mn) = div_frac(&mt, "neuron+paper");
-    let within = |t: &Table, variant: &str, level: f64| {
-        let (v, m) = (t.col("variant").unwrap(), t.col("ss_speed_err_max_pct").unwrap());
-        let rows: Vec<&Vec<String>> = t.rows.iter().filter(|r| r[v] == variant).collect();
-        (rows.iter().filter(|r| r[m].parse::<f64>().is_ok_and(|x| x <= level)).count(), rows.len())
+    let diverged_of =
+        |t: &Table, rows: &[usize]| rows.iter().filter(|&&n| t.rows[n][t.col("diverged").unwrap()] == "true").count();
+    let within = |t: &Table, rows: &[usize], level: f64| {
+        let m = t.col("ss_speed_err_max_pct").unwrap();
+        rows.iter().filter(|&&n| t.rows[n][m].parse::<f64>().is_ok_and(|x| x <= level)).count()
     };
-    let (pw, _) = within(&dt, "pure+paper", 0.2);
+    let neuron_paper = select(&dt, &[("observer.integrator", "neuron"), ("trid.method", "paper")]);
+    let (pd, pn) = (diverged_of(&dt, &neuron_paper), neuron_paper.len());
+    let mc_neuron = select(&mt, &[("variant", "neuron+paper")]);
+    let (md_, mn) = (diverged_of(&mt, &mc_neuron), mc_neuron.len());
+    let pure_paper = select(&dt, &[("observer.integrator", "pure"), ("trid.method", "paper")]);
+    let pw = within(&dt, &pure_paper, 0.2);
+    let any_within = within(&dt, &(0..dt.rows.len()).collect::<Vec<_>>(), 0.2);
     let t2_paper: Vec<String> = rows.iter().map(|r| format!("{:.4}", r.paper_law_s)).collect();
     let t2_printed: Vec<String> = rows.iter().map(|r| format!("{:.3}", r.paper_printed_proposed_s)).collect();
     let med_err = percentile(
@@ -338,8 +344,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         if o11.ss_speed_err_max_pct < 0.2 { "holds" } else { "not shown: the law leaves the error" }
     );
     md += &format!(
-        "| (not claimed) robustness of the pure integrator | {pw} of {} grid cells within 0.2 % (default study) | only at zero offset and T̂_r0 ≈ T_r |\n",
-        dt.rows.len() / 6
+        "| (not claimed) where any variant meets 0.2 % | pure integrator with the paper's law: {pw} of {} grid cells; all 12 variants: {any_within} of {} | only without offset and near T̂_r0 = T_r |\n",
+        pure_paper.len(),
+        dt.rows.len()
     );
     let p = out.join("report.md");
     write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;

@@ -125,11 +125,13 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
                     cells[j][i] = Cell { value: percentile(&vals, 50.0), diverged: 2 * div > count };
                 }
                 let unit = unit_of(metric);
-                let title = if other.is_empty() {
-                    format!("{metric} — {variant}")
-                } else {
-                    format!("{metric} — {variant}, {other}")
+                // the unnamed variant ("base") is left out of titles and names when axes tell the case
+                let case = match (variant.as_str(), other.is_empty()) {
+                    ("base", false) => other.clone(),
+                    (_, true) => variant.clone(),
+                    _ => format!("{variant}, {other}"),
                 };
+                let title = format!("{metric} — {case}");
                 let label = format!("{metric} ({unit})");
                 let (xl, yl) = (axis_label(x), axis_label(y));
                 let img = heatmap(&HeatmapSpec {
@@ -142,12 +144,8 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
                     metric_label: &label,
                     contour: study.plot.contour,
                 })?;
-                let name = format!(
-                    "heatmap_{}_{}{}.png",
-                    safe(metric),
-                    safe(&variant),
-                    if other.is_empty() { String::new() } else { format!("_{}", safe(&other)) }
-                );
+                let short = case.replace("observer.integrator=", "").replace("trid.method=", "trid-");
+                let name = format!("heatmap_{}_{}.png", safe(metric), safe(&short));
                 save(&name, img)?;
                 figures.push(name);
             }
