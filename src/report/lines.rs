@@ -31,6 +31,36 @@ fn range_of<'a>(vals: impl Iterator<Item = &'a f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// Where the legend goes: of the corners and edge middles, the place where the fewest points fall
+/// (the box covers about 40 % of the width and a third of the height); corners win ties.
+fn emptiest_corner(series: &[Series], (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    use SeriesLabelPosition::*;
+    let places = [
+        (UpperRight, 0.6, 1.0, 0.66, 1.0),
+        (LowerRight, 0.6, 1.0, 0.0, 0.34),
+        (UpperLeft, 0.0, 0.4, 0.66, 1.0),
+        (LowerLeft, 0.0, 0.4, 0.0, 0.34),
+        (MiddleRight, 0.6, 1.0, 0.33, 0.67),
+        (MiddleLeft, 0.0, 0.4, 0.33, 0.67),
+        (UpperMiddle, 0.3, 0.7, 0.66, 1.0),
+        (LowerMiddle, 0.3, 0.7, 0.0, 0.34),
+    ];
+    let mut counts = [0usize; 8];
+    for s in series {
+        for (&x, &y) in s.x.iter().zip(s.y) {
+            if !(x.is_finite() && y.is_finite()) {
+                continue;
+            }
+            let (u, v) = ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0));
+            for (k, p) in places.iter().enumerate() {
+                counts[k] += (u >= p.1 && u <= p.2 && v >= p.3 && v <= p.4) as usize;
+            }
+        }
+    }
+    let best = (0..places.len()).min_by_key(|&k| counts[k]).unwrap_or(1);
+    places.into_iter().nth(best).map(|p| p.0).unwrap_or(LowerRight)
+}
+
 /// Draws `series` against a shared x axis. Non-finite points break the curve.
 pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<Image, String> {
     ensure_font();
@@ -89,7 +119,7 @@ pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font((FONT_NAME, TICK_PX))
-            .position(SeriesLabelPosition::LowerRight)
+            .position(emptiest_corner(series, (x0, x1), (y0, y1)))
             .draw()
             .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
