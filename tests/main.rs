@@ -2,6 +2,7 @@
 
 mod support;
 
+mod alloc;
 mod cli;
 mod closed_loop;
 mod gpu;
