@@ -133,6 +133,8 @@ struct SimArgs {
 
 #[derive(clap::Args)]
 struct VerifyArgs {
+    /// A study file: verify its first --instances instances.
+    study: Option<PathBuf>,
     /// Instances from a preset, file and overrides instead of the built-in varied batch.
     #[command(flatten)]
     config: ConfigArgs,
@@ -207,7 +209,15 @@ fn verify(a: VerifyArgs) -> anyhow::Result<ExitCode> {
     let n = a.instances as usize;
     let c = &a.config;
     let custom = c.preset.is_some() || c.config.is_some() || !c.sets.is_empty();
-    let cfgs = if custom {
+    let cfgs = if let Some(path) = &a.study {
+        let plan = match mrasweep::study::plan_from_path(path, true) {
+            Ok(p) => p,
+            Err(e) => return Ok(bad_input(e)),
+        };
+        (0..(n as u64).min(plan.n_instances))
+            .map(|id| plan.instance(id).map(|s| (s.cfg, Replay::new())))
+            .collect::<Result<Vec<_>, _>>()?
+    } else if custom {
         let loaded = match params::load(c.preset.as_deref(), c.config.as_deref(), &c.sets) {
             Ok(v) => v,
             Err(e) => return Ok(bad_input(e)),

@@ -9,6 +9,11 @@
 //! with different RMS and maximum errors on the way. For instances that diverge on both engines only
 //! the steady-state windows completed before divergence are held to the tolerance; their divergence
 //! times and run-away accumulators are reported (largest difference) but not judged.
+//!
+//! The same holds for an instance on which the observer has failed without crossing a bound (a
+//! steady-state error above `FAILED_LEVEL_PCT` on the reference: the estimate wanders, often
+//! chaotically, and the f32 CPU twin departs from f64 as much as the GPU does). Such an instance is
+//! judged by its class only: the engine under test must also show an error above half that level.
 
 use crate::model::{Outcome, Replay};
 use crate::params::{self, Config, ConfigError, ControlMode};
@@ -41,6 +46,14 @@ pub const TOLERANCES: &[Tolerance] = &[
     Tolerance { metric: "t_r_hat_final_s", unit: "s", abs: 0.0, rel: 0.005, judged_when_diverged: false },
     Tolerance { metric: "diverged_at_s", unit: "s", abs: 0.05, rel: 0.05, judged_when_diverged: false },
 ];
+
+/// A steady-state error (speed or estimation, worst window) above which the observer has failed.
+pub const FAILED_LEVEL_PCT: f64 = 10.0;
+
+/// Worst steady-state error of an outcome (NaN-free max of speed and estimation errors).
+fn worst_ss(o: &Outcome) -> f64 {
+    [o.ss_speed_err_max_pct, o.ss_est_err_max_pct].into_iter().filter(|x| x.is_finite()).fold(0.0, f64::max)
+}
 
 /// A reference instance whose peak bound ratio lies within this fraction of 1 may diverge on one
 /// engine and not on the other.
@@ -77,7 +90,7 @@ pub struct MetricReport {
     pub worst_instance: Option<usize>,
     /// The first instances outside the tolerance (at most 8).
     pub outside_instances: Vec<usize>,
-    /// Largest difference among diverged instances, where this metric is reported, not judged.
+    /// Largest difference among diverged or failed instances, where this metric is reported, not judged.
     pub max_diff_diverged_unjudged: f64,
 }
 
@@ -91,6 +104,10 @@ pub struct VerifyReport {
     pub divergence_mismatches: Vec<usize>,
     /// Flags that differ with the reference within the margin of a bound (allowed).
     pub divergence_near_bound: Vec<usize>,
+    /// Instances where the observer failed on the reference (error > FAILED_LEVEL_PCT), judged by class.
+    pub failed_on_reference: usize,
+    /// Of those, instances where the engine under test did not fail (error ≤ half the level).
+    pub failure_class_mismatches: Vec<usize>,
     pub pass: bool,
 }
 
@@ -111,6 +128,7 @@ pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
         })
         .collect();
     let (mut mismatch, mut near, mut compared) = (Vec::new(), Vec::new(), 0);
+    let (mut failed, mut class_mismatch) = (0, Vec::new());
     for (n, (r, t)) in reference.iter().zip(test).enumerate() {
         if r.diverged != t.diverged {
             if (r.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
@@ -123,9 +141,16 @@ pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
             continue;
         }
         compared += 1;
+        let failed_here = !r.diverged && worst_ss(r) > FAILED_LEVEL_PCT;
+        if failed_here {
+            failed += 1;
+            if worst_ss(t) <= FAILED_LEVEL_PCT / 2.0 {
+                class_mismatch.push(n);
+            }
+        }
         for (m, tol) in metrics.iter_mut().zip(TOLERANCES) {
             let (rv, tv) = (values(r, tol.metric), values(t, tol.metric));
-            if r.diverged && !tol.judged_when_diverged {
+            if failed_here || (r.diverged && !tol.judged_when_diverged) {
                 for (a, b) in tv.iter().zip(&rv) {
                     let d = (a - b).abs();
                     if d.is_finite() {
@@ -158,13 +183,15 @@ pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
             }
         }
     }
-    let pass = mismatch.is_empty() && metrics.iter().all(|m| m.outside == 0);
+    let pass = mismatch.is_empty() && class_mismatch.is_empty() && metrics.iter().all(|m| m.outside == 0);
     VerifyReport {
         instances: reference.len(),
         compared,
         metrics,
         divergence_mismatches: mismatch,
         divergence_near_bound: near,
+        failed_on_reference: failed,
+        failure_class_mismatches: class_mismatch,
         pass,
     }
 }
@@ -174,7 +201,7 @@ impl VerifyReport {
     pub fn table(&self) -> String {
         let mut s = format!(
             "{:<22} {:>12} {:>20} {:>8} {:>22}\n",
-            "metric", "max |Δ|", "tolerance", "outside", "diverged (not judged)"
+            "metric", "max |Δ|", "tolerance", "outside", "diverged/failed (not judged)"
         );
         for m in &self.metrics {
             let unjudged = if m.max_diff_diverged_unjudged > 0.0 {
@@ -196,6 +223,11 @@ impl VerifyReport {
             self.divergence_mismatches.len(),
             self.divergence_near_bound.len(),
             DIVERGENCE_MARGIN * 100.0
+        );
+        s += &format!(
+            "failed observers (error > {FAILED_LEVEL_PCT} % on the reference, judged by class): {}, of which {} not failed under test\n",
+            self.failed_on_reference,
+            self.failure_class_mismatches.len()
         );
         s += &format!(
             "{}: {} instances, {} compared metric by metric\n",
