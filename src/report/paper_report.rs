@@ -85,7 +85,11 @@ fn shrink(mut f: StudyFile) -> StudyFile {
 }
 
 /// Runs a study into `dir` and draws its figures; returns its results table.
-fn run_and_draw(file: StudyFile, dir: &Path, engine: &mut dyn Engine) -> Result<(Table, Vec<String>), String> {
+fn run_and_draw(
+    file: StudyFile,
+    dir: &Path,
+    engine: &mut dyn Engine,
+) -> Result<(Table, Vec<super::study_report::Figure>), String> {
     let p = plan(file, false).map_err(|e| e.to_string())?;
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -288,7 +292,10 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     md += "## Robustness maps — T̂_r0/T_r × DC offset, every integrator × T_r identification\n\n";
     md += "*Median steady-state error per cell (worst of the three windows); dark grey crosses: diverged; red: the 0.2 % contour of the paper's claim. Summary: `studies/paper-tr-dc/summary.md`.*\n\n";
     for f in &dfigs {
-        md += &format!("![](studies/paper-tr-dc/figures/{f})\n\n");
+        md += &format!("![](studies/paper-tr-dc/figures/{})\n\n", f.name);
+        if !f.caption.is_empty() {
+            md += &format!("*{}.*\n\n", f.caption);
+        }
     }
     let mc_text = include_str!("../../studies/monte-carlo.toml");
     let mc: StudyFile = toml::from_str(mc_text).map_err(|e| e.to_string())?;
@@ -296,7 +303,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let (mt, mfigs) = run_and_draw(mc, &out.join("studies/monte-carlo"), engine)?;
     md += "## Monte Carlo — plant parameters, load, per-phase offsets, noise\n\n*Distributions over the instances that did not diverge; see `studies/monte-carlo/summary.md` for counts.*\n\n";
     for f in &mfigs {
-        md += &format!("![](studies/monte-carlo/figures/{f})\n\n");
+        md += &format!("![](studies/monte-carlo/figures/{})\n\n*{}.*\n\n", f.name, f.caption);
     }
 
     // claims against measurements

@@ -49,7 +49,13 @@ fn safe(s: &str) -> String {
 }
 
 /// Writes `figures/*.png` and `summary.md` into `out`; returns the figure file names.
-pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Vec<String>, String> {
+/// A figure a study report wrote, with the caption that states its numbers (empty for distributions).
+pub struct Figure {
+    pub name: String,
+    pub caption: String,
+}
+
+pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Vec<Figure>, String> {
     let study: &StudyFile = &manifest.study;
     let figdir = out.join("figures");
     std::fs::create_dir_all(&figdir).map_err(|e| format!("{}: {e}", figdir.display()))?;
@@ -78,6 +84,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
     }
     let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "true").collect();
     let mut figures = Vec::new();
+    let mut captions: BTreeMap<String, String> = BTreeMap::new();
     let save = |name: &str, img: super::lines::Image| -> Result<(), String> {
         let p = figdir.join(name);
         write_atomic(&p, &img.to_png()?).map_err(|e| format!("{}: {e}", p.display()))
@@ -147,6 +154,20 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
                 let short = case.replace("observer.integrator=", "").replace("trid.method=", "trid-");
                 let name = format!("heatmap_{}_{}.png", safe(metric), safe(&short));
                 save(&name, img)?;
+                // the caption's numbers: cells diverged, cells within the contour, range of the rest
+                let flat: Vec<&Cell> = cells.iter().flatten().filter(|c| c.diverged || c.value.is_finite()).collect();
+                let ndiv = flat.iter().filter(|c| c.diverged).count();
+                let ok: Vec<f64> = flat.iter().filter(|c| !c.diverged).map(|c| c.value).collect();
+                let mut caption = format!("{case}: {ndiv} of {} cells diverged", flat.len());
+                if let Some(level) = study.plot.contour {
+                    caption +=
+                        &format!(", {} within {metric} ≤ {}", ok.iter().filter(|v| **v <= level).count(), fmt(level));
+                }
+                if !ok.is_empty() {
+                    caption +=
+                        &format!(", the others {}–{} {unit}", fmt(percentile(&ok, 0.0)), fmt(percentile(&ok, 100.0)));
+                }
+                captions.insert(name.clone(), caption);
                 figures.push(name);
             }
         }
@@ -160,20 +181,32 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
                 .map(|v| {
                     (
                         v.clone(),
-                        table
-                            .rows
-                            .iter()
-                            .zip(&vals)
-                            .zip(&diverged)
-                            .filter(|((r, _), d)| &r[vcol] == v && !**d)
-                            .map(|((_, x), _)| *x)
-                            .collect(),
+                        (0..table.rows.len()).filter(|&n| &groups[n] == v && !diverged[n]).map(|n| vals[n]).collect(),
+                    )
+                })
+                .collect();
+            // variants with nothing to draw are named in the caption
+            let empty: Vec<String> = variants
+                .iter()
+                .zip(&per)
+                .filter(|(_, (_, x))| x.iter().all(|v| !v.is_finite()))
+                .map(|(v, _)| {
+                    format!(
+                        "{v} ({} of {} diverged)",
+                        (0..table.rows.len()).filter(|&n| &groups[n] == v && diverged[n]).count(),
+                        groups.iter().filter(|g| *g == v).count()
                     )
                 })
                 .collect();
             let (h, e) = distribution_figures(metric, unit_of(metric), &per)?;
             for (kind, img) in [("hist", h), ("ecdf", e)] {
                 let name = format!("{kind}_{}.png", safe(metric));
+                let what = if kind == "hist" { "distribution" } else { "empirical CDF" };
+                let mut caption = format!("{what} of {metric} over the instances that did not diverge");
+                if !empty.is_empty() {
+                    caption += &format!("; not drawn: {}", empty.join(", "));
+                }
+                captions.insert(name.clone(), caption);
                 save(&name, img)?;
                 figures.push(name);
             }
@@ -244,9 +277,15 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
         }
         for f in &figures {
             md += &format!("![{f}](figures/{f})\n\n");
+            if let Some(c) = captions.get(f) {
+                md += &format!("*{c}.*\n\n");
+            }
         }
     }
     let p = out.join("summary.md");
     write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
-    Ok(figures)
+    Ok(figures
+        .into_iter()
+        .map(|name| Figure { caption: captions.get(&name).cloned().unwrap_or_default(), name })
+        .collect())
 }
