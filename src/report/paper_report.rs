@@ -16,6 +16,7 @@ use crate::study::results::Table;
 use crate::study::run::{Shard, run_study};
 
 const PAPER_TR_DC: &str = include_str!("../../studies/paper-tr-dc.toml");
+const TR_LAW_GAINS: &str = include_str!("../../studies/tr-law-gains.toml");
 use std::path::Path;
 
 /// Every file the report writes, relative to its folder (the test checks them).
@@ -306,6 +307,27 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         md += &format!("![](studies/monte-carlo/figures/{})\n\n*{}.*\n\n", f.name, f.caption);
     }
 
+    // what the T_r law's gain and excitation decide
+    let gains: StudyFile = toml::from_str(TR_LAW_GAINS).map_err(|e| e.to_string())?;
+    let gains = if quick { shrink(gains) } else { gains };
+    let (gt, gfigs) = run_and_draw(gains, &out.join("studies/tr-law-gains"), engine)?;
+    let gerr = gt.numbers("t_r_abs_err_pct").unwrap_or_default();
+    let g_ok = gerr.iter().filter(|e| **e <= 5.0).count();
+    let gki = gt.numbers("trid.paper_ki").unwrap_or_default();
+    let min_ki = gerr.iter().zip(&gki).filter(|(e, _)| **e <= 5.0).map(|(_, k)| *k).fold(f64::INFINITY, f64::min);
+    md += "## The T_r law's gain and excitation\n\n";
+    md += &format!(
+        "*Actual T_r = 0.127 s, T̂_r0 = 0.0896 s, sensorless, pure integrator, no offset: law (21)'s integral gain against the i_sM* injection amplitude. \
+         {g_ok} of {} cells end within 5 % of the actual T_r, none with K_i below {} Wb; at the default K_i = {} Wb (not tuned) the law ends at {:+.1} % (Fig. 11).*\n\n",
+        gt.rows.len(),
+        if min_ki.is_finite() { format!("{min_ki:.3}") } else { "—".into() },
+        f6.trid.paper_ki,
+        o11.t_r_err_pct
+    );
+    for f in &gfigs {
+        md += &format!("![](studies/tr-law-gains/figures/{})\n\n*{}.*\n\n", f.name, f.caption);
+    }
+
     // claims against measurements
     // rows of a results table whose columns hold the given values
     let select = |t: &Table, keys: &[(&str, &str)]| -> Vec<usize> {
@@ -337,9 +359,18 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         windows_text(&o8r)
     );
     md += &format!(
-        "| Table 2: the proposed law finds T_r (0.083 / 0.095 / 0.119 / 0.153 s) | paper law: {} (printed {}); median absolute error {med_err:.1} % | not reproduced: T̂_r stays near its start |\n",
+        "| Table 2: the proposed law finds T_r (0.083 / 0.095 / 0.119 / 0.153 s) | paper law at the default gains: {} (printed {}); median absolute error {med_err:.1} %; gain map: {g_ok} of {} cells within 5 % for T_r = 0.127 s | not reproduced at the default gains; {} |\n",
         t2_paper.join(" / "),
-        t2_printed.join(" / ")
+        t2_printed.join(" / "),
+        gt.rows.len(),
+        if g_ok > 0 {
+            format!(
+                "the law does find T_r with K_i ≥ {min_ki:.3} Wb, {:.0}× the default (gain map)",
+                min_ki / f6.trid.paper_ki
+            )
+        } else {
+            "no gain on the map finds it".into()
+        }
     );
     md += &format!(
         "| the neuron integrator is immune to DC drift (Fig. 7) | flux bounded, no drift (observer-only: mean ψ_sα {mean7:.4} Wb); sensorless it diverges in {pd} of {pn} grid cells and {md_} of {mn} Monte Carlo samples | partly: the filter removes the drift, but at T_s = 100 µs, t1 = 0.004 it also removes the start-up flux |\n"

@@ -16,6 +16,7 @@ pub const METRIC_COLUMNS: &[(&str, &str)] = &[
     ("t_r_actual_s", "s"),
     ("t_r_hat_final_s", "s"),
     ("t_r_err_pct", "%"),
+    ("t_r_abs_err_pct", "%"),
     ("peak_bound_ratio", "1"),
 ];
 
@@ -57,6 +58,7 @@ pub fn row(spec: &InstanceSpec, o: &Outcome) -> String {
         o.t_r_actual_s,
         o.t_r_hat_final_s,
         o.t_r_err_pct,
+        o.t_r_err_pct.abs(),
         o.peak_bound_ratio,
     ] {
         f.push(num(x));
