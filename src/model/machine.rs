@@ -14,14 +14,11 @@ use crate::params::Machine;
 #[derive(Clone, Copy, Debug)]
 pub struct PlantParams<T> {
     pub r_s_ohm: T,
-    pub r_r_ohm: T,
     pub l_m_h: T,
     pub l_r_h: T,
     pub l_m_over_l_r: T,
     pub sigma_l_s_h: T,
-    pub t_r_s: T,
     pub pole_pairs: T,
-    pub j_kgm2: T,
     pub b_nms: T,
     /// Reciprocals and products the right-hand side uses four times per RK4 step.
     pub inv_t_r: T,
@@ -38,14 +35,11 @@ impl<T: Real> PlantParams<T> {
     pub fn new(m: &Machine) -> Self {
         Self {
             r_s_ohm: T::lit(m.r_s_ohm),
-            r_r_ohm: T::lit(m.r_r_ohm),
             l_m_h: T::lit(m.l_m_h),
             l_r_h: T::lit(m.l_r_h),
             l_m_over_l_r: T::lit(m.l_m_h / m.l_r_h),
             sigma_l_s_h: T::lit(m.sigma() * m.l_s_h),
-            t_r_s: T::lit(m.t_r_s()),
             pole_pairs: T::lit(m.pole_pairs),
-            j_kgm2: T::lit(m.j_kgm2),
             b_nms: T::lit(m.b_nms),
             inv_t_r: T::lit(1.0 / m.t_r_s()),
             l_m_over_t_r: T::lit(m.l_m_h / m.t_r_s()),
