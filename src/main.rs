@@ -331,10 +331,9 @@ fn resolve_shard(a: &RunArgs) -> Result<mrasweep::study::run::Shard, String> {
 }
 
 fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
-    use mrasweep::report::study_report::write_report;
+    use mrasweep::report::study_report::report_study;
     use mrasweep::study::{
         self,
-        results::Table,
         run::{RunError, run_study},
     };
     let plan = match &a.study {
@@ -434,14 +433,7 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Err(e) => return Err(e.into()),
     };
     bar.finish_and_clear();
-    let t0 = std::time::Instant::now();
-    let text = std::fs::read_to_string(out.join("results.csv")).context("reading results.csv")?;
-    let table = Table::parse(&text).map_err(anyhow::Error::msg)?;
-    manifest.timings.figures_s = 0.0;
-    let figures = write_report(&out, &table, &manifest).map_err(anyhow::Error::msg)?;
-    manifest.timings.figures_s = t0.elapsed().as_secs_f64();
-    write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
-    write_report(&out, &table, &manifest).map_err(anyhow::Error::msg)?;
+    let (table, figures) = report_study(&out, &mut manifest).map_err(anyhow::Error::msg)?;
     println!(
         "{} instances in {:.2} s (simulate {:.2} s, figures {:.2} s): {}/results.csv, {} figures, {}/summary.md",
         table.rows.len(),
@@ -457,7 +449,6 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
 
 fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     use mrasweep::study::merge::merge;
-    use mrasweep::study::results::Table;
     let merged = match merge(&a.dirs) {
         Ok(m) => m,
         Err(e) => return Ok(bad_input(e)),
@@ -477,11 +468,7 @@ fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     }
     write_atomic(&out.join("results.csv"), text.as_bytes())?;
     let mut manifest = merged.manifest;
-    let table = Table::parse(&text).map_err(anyhow::Error::msg)?;
-    let t0 = std::time::Instant::now();
-    let figures = mrasweep::report::study_report::write_report(&out, &table, &manifest).map_err(anyhow::Error::msg)?;
-    manifest.timings.figures_s = t0.elapsed().as_secs_f64();
-    write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    let (_, figures) = mrasweep::report::study_report::report_study(&out, &mut manifest).map_err(anyhow::Error::msg)?;
     println!(
         "merged {} shard folder(s), {} instances: {}/results.csv, {} figures",
         a.dirs.len(),

@@ -97,6 +97,13 @@ pub struct Instance<T: Real> {
     pub done: bool,
 }
 
+/// The unit phasor of `v`, or the α axis while `v` is (nearly) zero — before any flux exists.
+#[inline(always)]
+pub fn unit_or_alpha<T: Real>(v: Vec2<T>) -> Vec2<T> {
+    let m = v.norm();
+    if m > T::lit(1e-6) { v.scale(T::one() / m) } else { Vec2::new(T::one(), T::zero()) }
+}
+
 /// Sine of the integer phase `k·inc` (2^-32 turns), in [−π, π) before the sine.
 #[inline(always)]
 pub fn phase_sin<T: Real>(k: u32, inc: u32) -> T {
@@ -182,11 +189,7 @@ impl<T: Real> Instance<T> {
         let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas);
         let psi_i = self.cm.current_model_step(i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
         self.mras.speed_mras_step(psi_i, psi_v, t_s);
-        let field_obs = if psi_i.norm() > T::lit(1e-6) {
-            psi_i.scale(T::one() / psi_i.norm())
-        } else {
-            Vec2::new(T::one(), T::zero())
-        };
+        let field_obs = unit_or_alpha(psi_i);
         self.trid.tr_id_step(k, psi_v, psi_i, self.i_meas, field_obs, inj_sin, t_s);
         let w_m_hat = self.w_m_hat();
         // 3. metrics

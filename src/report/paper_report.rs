@@ -3,7 +3,7 @@
 //! measures. Single instances run on the f64 reference; the studies on the chosen engine.
 
 use super::lines::{Image, Series, line_chart};
-use super::study_report::{percentile, write_report};
+use super::study_report::{percentile, report_study};
 use super::table2::{table2_csv, table2_markdown, table2_rows};
 use crate::engine::Engine;
 use crate::io::{trace_csv, write_atomic};
@@ -99,12 +99,10 @@ fn run_and_draw(
         &p.file.name,
         p.n_instances * p.variants.iter().map(|v| v.1.sim.n_steps()).max().unwrap_or(0),
     );
-    let m = run_study(&p, Shard::WHOLE, 4096, dir, engine, &mut |d, _| bar.set_position(d), None)
+    let mut m = run_study(&p, Shard::WHOLE, 4096, dir, engine, &mut |d, _| bar.set_position(d), None)
         .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
-    let text = std::fs::read_to_string(dir.join("results.csv")).map_err(|e| e.to_string())?;
-    let table = Table::parse(&text)?;
-    let figs = write_report(dir, &table, &m)?;
+    let (table, figs) = report_study(dir, &mut m)?;
     Ok((table, figs))
 }
 

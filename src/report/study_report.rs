@@ -55,7 +55,23 @@ pub struct Figure {
     pub caption: String,
 }
 
-pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Vec<Figure>, String> {
+/// Reads `out/results.csv`, draws the figures, writes `summary.md` and the manifest with the figure
+/// time recorded: the one way a finished study folder (run, shard merge, report) gets its report.
+pub fn report_study(out: &Path, manifest: &mut Manifest) -> Result<(Table, Vec<Figure>), String> {
+    let p = out.join("results.csv");
+    let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+    let table = Table::parse(&text)?;
+    let figures = write_report(out, &table, manifest)?;
+    let mp = out.join("manifest.json");
+    write_atomic(&mp, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())
+        .map_err(|e| format!("{}: {e}", mp.display()))?;
+    Ok((table, figures))
+}
+
+/// Draws the figures and writes `summary.md`; the figure time goes into `manifest.timings.figures_s`
+/// (and into the summary) — figures are drawn once.
+pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Result<Vec<Figure>, String> {
+    let started = std::time::Instant::now();
     let study: &StudyFile = &manifest.study;
     let figdir = out.join("figures");
     std::fs::create_dir_all(&figdir).map_err(|e| format!("{}: {e}", figdir.display()))?;
@@ -212,6 +228,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &Manifest) -> Result<Ve
             }
         }
     }
+    manifest.timings.figures_s = started.elapsed().as_secs_f64();
     // summary.md
     let mut md = format!("# Study `{}`\n\n", study.name);
     if !study.description.is_empty() {
