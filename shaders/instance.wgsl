@@ -60,9 +60,20 @@ var<private> L: Locals;
 var<private> SPEED_REF: Profile;
 var<private> LOAD: Profile;
 
-// Pipelines are built twice: with TRACING for the few traced instances, without it for the rest
-// (the trace code costs a quarter of the step even when no lane takes it).
+// The kernel variant (src/engine/gpu/variant.rs): the discrete choices every instance of a batch
+// shares are pipeline constants, so the compiler removes the code of the choices not taken. A CPU
+// adapter such as lavapipe runs both sides of every branch its lanes disagree on or cannot prove
+// uniform, so an untaken branch costs as much as a taken one there; a GPU diverges less.
 override TRACING: bool = false;
+override MODE: u32 = MODE_SENSORLESS;
+override FIELD_ANGLE: u32 = FIELD_CURRENT_MODEL;
+override INTEGRATOR_KIND: u32 = INTEGRATOR_PURE;
+override TR_METHOD: u32 = TRID_OFF;
+override MRAS_NORMALISE: bool = false;
+override U_NOISE: bool = false;
+override I_NOISE: bool = false;
+// The most changes either profile of the batch has (the profile loop's constant bound).
+override PROFILE_CHANGES: u32 = 0u;
 
 fn load_state(i: u32) {
     let s = states[i];
@@ -253,11 +264,11 @@ fn instance_step() -> bool {
     var u = vec2<f32>(0.0, 0.0);
     L.i_m_ref = 0.0;
     L.i_t_ref = 0.0;
-    if (P.mode == MODE_SENSORLESS || P.mode == MODE_OBSERVER_ONLY) {
+    if (MODE == MODE_SENSORLESS || MODE == MODE_OBSERVER_ONLY) {
         var w_fb = w_m_hat;
         var t_r_ctl = S.t_r_hat_s;
         var psi_cm = psi_i;
-        if (P.mode == MODE_OBSERVER_ONLY) {
+        if (MODE == MODE_OBSERVER_ONLY) {
             let w_e = P.pole_pairs * S.x.w_m;
             S.cm_ctl_psi = current_model_step(S.cm_ctl_psi, i_mean, w_e, P.tr_t_r_hat0_s, t_s);
             w_fb = S.x.w_m;
@@ -265,15 +276,15 @@ fn instance_step() -> bool {
             psi_cm = S.cm_ctl_psi;
         }
         var psi_field = psi_cm;
-        if (P.field_angle == FIELD_VOLTAGE_MODEL) {
+        if (FIELD_ANGLE == FIELD_VOLTAGE_MODEL) {
             psi_field = psi_v;
         }
         var inj = 0.0;
-        if (P.tr_method == TRID_PAPER) {
+        if (TR_METHOD == TRID_PAPER) {
             inj = inj_sin;
         }
         u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, t_s);
-    } else if (P.mode == MODE_VHZ) {
+    } else if (MODE == MODE_VHZ) {
         u = vhz_control(w_ref, t_s);
     } else {
         loop {
@@ -312,13 +323,31 @@ fn run_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
     load_state(i);
     if (S.done == 0u) {
         let end = min(S.k + D.chunk_steps, P.n_steps);
+        // Segments end at the current window's end, where the window is flushed (as metrics_step
+        // does in the Rust model): the per-sample loop then has no window bookkeeping, whose
+        // dynamically indexed arrays cost a CPU adapter a scatter every sample.
         loop {
             if (S.k >= end) {
                 break;
             }
-            if (!instance_step()) {
+            let seg_end = min(end, max(S.cur_end, S.k + 1u));
+            var ok = true;
+            loop {
+                if (S.k >= seg_end) {
+                    break;
+                }
+                if (!instance_step()) {
+                    ok = false;
+                    break;
+                }
+            }
+            if (!ok) {
                 S.done = 1u;
                 break;
+            }
+            // after sample k = S.k − 1: flushed when k ≥ cur_start and k + 1 ≥ cur_end
+            if (S.k > S.cur_start && S.k >= S.cur_end) {
+                flush_window();
             }
         }
         if (S.k >= P.n_steps) {

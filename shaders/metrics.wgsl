@@ -68,9 +68,7 @@ fn metrics_step(k: u32, s: Sample) -> bool {
         S.cur_ref_abs = S.cur_ref_abs + abs(s.w_ref);
         S.cur_flux_err = S.cur_flux_err + flux_err;
         S.cur_n = S.cur_n + 1u;
-        if (k + 1u >= S.cur_end) {
-            flush_window();
-        }
+        // flush_window() after the window's last sample: run_chunk ends its inner loop there
     }
     if (k >= P.startup_step) {
         S.n_after = S.n_after + 1u;

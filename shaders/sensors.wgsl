@@ -14,19 +14,48 @@ fn noise_words(seed: u32, instance_id: u32, step: u32, stream: u32) -> vec2<u32>
     return vec2<u32>(pcg_hash(h), pcg_hash(h ^ 0x9E3779B9u));
 }
 
+// ln u of the uniform u = ((w >> 8) + 1)·2^-24 in (0, 1]: exponent plus an atanh series of the mantissa
+fn ln_uniform(w: u32) -> f32 {
+    let m = (w >> 8u) + 1u;
+    let bits = bitcast<u32>(f32(m));
+    var e = i32(bits >> 23u) - 151;
+    var f = bitcast<f32>((bits & 0x007FFFFFu) | 0x3F800000u);
+    if (f > SQRT_2) {
+        f = f * 0.5;
+        e = e + 1;
+    }
+    let s = (f - 1.0) / (f + 1.0);
+    let s2 = s * s;
+    let series = 1.0 + s2 * (1.0 / 3.0 + s2 * (0.2 + s2 * (1.0 / 7.0)));
+    return f32(e) * LN_2 + 2.0 * s * series;
+}
+
+// (cos θ, sin θ) of θ = 2π·w/2^32: quarter from the top two bits, Taylor polynomials on ±π/4
+fn unit_phasor(w: u32) -> vec2<f32> {
+    let phi = (f32((w >> 6u) & 0x00FFFFFFu) * (1.0 / 16777216.0) - 0.5) * (PI / 2.0);
+    let p2 = phi * phi;
+    let c = 1.0 + p2 * (-0.5 + p2 * (1.0 / 24.0 + p2 * (-1.0 / 720.0 + p2 * (1.0 / 40320.0))));
+    let s = phi * (1.0 + p2 * (-1.0 / 6.0 + p2 * (1.0 / 120.0 + p2 * (-1.0 / 5040.0 + p2 * (1.0 / 362880.0)))));
+    let h = FRAC_1_SQRT_2;
+    var v = vec2<f32>((c - s) * h, (c + s) * h);
+    if ((w & 0x40000000u) != 0u) {
+        v = j(v);
+    }
+    if ((w & 0x80000000u) != 0u) {
+        v = -v;
+    }
+    return v;
+}
+
 fn gauss_pair(seed: u32, instance_id: u32, step: u32, stream: u32) -> vec2<f32> {
     let w = noise_words(seed, instance_id, step, stream);
-    let scale = 1.0 / 16777216.0;
-    let u1 = f32((w.x >> 8u) + 1u) * scale;
-    let u2 = f32(w.y >> 8u) * scale;
-    let r = sqrt(-2.0 * log(u1));
-    let angle = (u2 + u2 - 1.0) * PI;
-    return vec2<f32>(r * cos(angle), r * sin(angle));
+    let r = sqrt(-2.0 * ln_uniform(w.x));
+    return unit_phasor(w.y) * r;
 }
 
 fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
     var u = u_applied * P.u_gain + vec2<f32>(P.u_offset_alpha_v, P.u_offset_beta_v);
-    if (P.u_noise_std_v > 0.0) {
+    if (U_NOISE) {
         u = u + gauss_pair(P.seed, P.instance_id, step, STREAM_VOLTAGE) * P.u_noise_std_v;
     }
     return u;
@@ -34,7 +63,7 @@ fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
 
 fn measure_current(i_true: vec2<f32>, step: u32) -> vec2<f32> {
     var i = i_true * P.i_gain + vec2<f32>(P.i_offset_alpha_a, P.i_offset_beta_a);
-    if (P.i_noise_std_a > 0.0) {
+    if (I_NOISE) {
         i = i + gauss_pair(P.seed, P.instance_id, step, STREAM_CURRENT) * P.i_noise_std_a;
     }
     return i;

@@ -58,6 +58,11 @@ pub fn run_bench(
         };
         engines.push((b, e));
     }
+    // one untimed instance per engine first: pipeline compilation and thread start-up are setup
+    let warm = [Job { cfg: &cfg, replay: &empty, trace: false }];
+    for (_, e) in engines.iter_mut() {
+        e.run(&warm, 0, &mut |_, _| {})?;
+    }
     let mut rows: Vec<BenchRow> = Vec::new();
     for &n in sizes {
         let jobs: Vec<Job> = (0..n).map(|_| Job { cfg: &cfg, replay: &empty, trace: false }).collect();

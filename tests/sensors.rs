@@ -1,7 +1,7 @@
 //! Sensors: the noise generator's determinism and statistics, and the Clarke transform of offsets.
 
 use mrasweep::model::Vec2;
-use mrasweep::model::sensors::{Sensors, clarke, gauss_pair, noise_words, pcg_hash};
+use mrasweep::model::sensors::{Sensors, clarke, gauss_pair, ln_uniform, noise_words, pcg_hash, unit_phasor};
 use mrasweep::params::Sensors as SensorConfig;
 
 #[test]
@@ -36,6 +36,44 @@ fn gaussian_noise_has_zero_mean_unit_variance_and_no_correlation() {
     assert!(mean.abs() < 5.0 / nn.sqrt(), "mean {mean}");
     assert!((var - 1.0).abs() < 5.0 * (2.0 / nn).sqrt(), "variance {var}");
     assert!(corr.abs() < 5.0 / (n as f64).sqrt(), "α–β correlation {corr}");
+}
+
+/// Words spread over the whole range, with the edges of each bit field.
+fn sample_words() -> impl Iterator<Item = u32> {
+    (0..=u32::MAX / 4099).map(|i| i * 4099).chain([0, 255, 256, u32::MAX, 0x3FFF_FFFF, 0x4000_0000, 0x8000_003F])
+}
+
+#[test]
+fn ln_uniform_equals_the_library_logarithm() {
+    for w in sample_words() {
+        let u = ((w >> 8) + 1) as f64 / 16777216.0;
+        let exact = u.ln();
+        let e64 = (ln_uniform::<f64>(w) - exact).abs();
+        let e32 = (ln_uniform::<f32>(w) as f64 - exact).abs();
+        assert!(e64 < 1e-7, "w = {w:#x}: f64 error {e64:e}");
+        assert!(e32 < 4e-6, "w = {w:#x}: f32 error {e32:e}");
+    }
+}
+
+#[test]
+fn unit_phasor_equals_the_library_cosine_and_sine() {
+    for w in sample_words() {
+        let t = ((w >> 6) & 0x00FF_FFFF) as f64 / 16777216.0;
+        let theta = std::f64::consts::FRAC_PI_2 * ((w >> 30) as f64 + t);
+        for (v, tol) in [
+            (unit_phasor::<f64>(w), 1e-7),
+            (
+                {
+                    let p = unit_phasor::<f32>(w);
+                    Vec2::new(p.a as f64, p.b as f64)
+                },
+                1e-6,
+            ),
+        ] {
+            let e = (v.a - theta.cos()).abs().max((v.b - theta.sin()).abs());
+            assert!(e < tol, "w = {w:#x}, θ = {theta}: error {e:e}");
+        }
+    }
 }
 
 #[test]

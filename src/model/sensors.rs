@@ -27,17 +27,50 @@ pub fn noise_words(seed: u32, instance_id: u32, step: u32, stream: u32) -> (u32,
     (pcg_hash(h), pcg_hash(h ^ 0x9E37_79B9))
 }
 
-/// A pair of independent standard normal numbers (Box–Muller on 24-bit uniforms in (0, 1]).
+/// `ln u` of the uniform `u = ((w >> 8) + 1)·2^-24` in (0, 1], from the float's exponent and an
+/// atanh series of its mantissa (error < 1e-7; no library `ln`, so the WGSL twin computes the same).
+#[inline(always)]
+pub fn ln_uniform<T: Real>(w: u32) -> T {
+    let m = (w >> 8) + 1; // 1 ..= 2^24, exact in f32
+    let bits = (m as f32).to_bits();
+    let mut e = (bits >> 23) as i32 - 151; // exponent of m·2^-24
+    let mut f = T::lit(f32::from_bits((bits & 0x007F_FFFF) | 0x3F80_0000) as f64); // mantissa in [1, 2)
+    if f > T::SQRT_2() {
+        f = f * T::lit(0.5);
+        e += 1;
+    }
+    // ln f = 2·atanh(s), s = (f − 1)/(f + 1), |s| < 0.172
+    let s = (f - T::one()) / (f + T::one());
+    let s2 = s * s;
+    let series = T::one() + s2 * (T::lit(1.0 / 3.0) + s2 * (T::lit(0.2) + s2 * T::lit(1.0 / 7.0)));
+    T::lit(e as f64) * T::LN_2() + T::lit(2.0) * s * series
+}
+
+/// `(cos θ, sin θ)` of the uniform angle `θ = 2π·w/2^32` (to 2^-24 of a quarter turn): the top two bits
+/// pick the quarter, Taylor polynomials on ±π/4 give the rest (error < 1e-7; no library sin/cos).
+#[inline(always)]
+pub fn unit_phasor<T: Real>(w: u32) -> Vec2<T> {
+    let phi = (T::lit(((w >> 6) & 0x00FF_FFFF) as f64) * T::lit(1.0 / 16777216.0) - T::lit(0.5)) * T::FRAC_PI_2();
+    let p2 = phi * phi;
+    let c = T::one()
+        + p2 * (T::lit(-0.5) + p2 * (T::lit(1.0 / 24.0) + p2 * (T::lit(-1.0 / 720.0) + p2 * T::lit(1.0 / 40320.0))));
+    let s = phi
+        * (T::one()
+            + p2 * (T::lit(-1.0 / 6.0)
+                + p2 * (T::lit(1.0 / 120.0) + p2 * (T::lit(-1.0 / 5040.0) + p2 * T::lit(1.0 / 362880.0)))));
+    // θ = quarter·π/2 + π/4 + φ
+    let h = T::FRAC_1_SQRT_2();
+    let v = Vec2::new((c - s) * h, (c + s) * h);
+    let v = if w & 0x4000_0000 != 0 { v.j() } else { v };
+    if w & 0x8000_0000 != 0 { v.scale(-T::one()) } else { v }
+}
+
+/// A pair of independent standard normal numbers: Box–Muller, `√(−2 ln u₁)·(cos θ, sin θ)`.
 #[inline(always)]
 pub fn gauss_pair<T: Real>(seed: u32, instance_id: u32, step: u32, stream: u32) -> Vec2<T> {
     let (w1, w2) = noise_words(seed, instance_id, step, stream);
-    let scale = T::lit(1.0 / 16777216.0);
-    let u1 = T::lit(((w1 >> 8) + 1) as f64) * scale;
-    let u2 = T::lit((w2 >> 8) as f64) * scale;
-    let r = (T::lit(-2.0) * u1.ln()).sqrt();
-    // angle in [−π, π): WGSL sin/cos are accurate there
-    let angle = (u2 + u2 - T::one()) * T::PI();
-    Vec2::new(r * angle.cos(), r * angle.sin())
+    let r = (T::lit(-2.0) * ln_uniform::<T>(w1)).sqrt();
+    unit_phasor::<T>(w2).scale(r)
 }
 
 /// Amplitude-invariant Clarke transform of a three-phase quantity.

@@ -5,11 +5,14 @@
 pub mod layout;
 pub mod probe;
 pub mod shader;
+pub mod variant;
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
 use crate::model::{Instance, TraceRow};
 use layout::{GpuDispatch, GpuParams, GpuReplayRow, GpuState, NO_TRACE, TRACE_COLS};
+use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, Mutex};
+use variant::Variant;
 use wgpu::util::DeviceExt;
 
 pub const WORKGROUP_SIZE: u32 = 64;
@@ -71,7 +74,7 @@ fn pick_adapter(inst: &wgpu::Instance) -> Result<wgpu::Adapter, EngineError> {
 }
 
 /// One batch's inputs: per-instance constants and initial states, the shared replay sequence, and
-/// the trace layout (rows per traced instance, traced instances, decimation, which pipeline).
+/// the trace layout (rows per traced instance, traced instances, decimation) and the pipeline.
 #[derive(Clone, Copy)]
 struct Batch<'a> {
     params: &'a [GpuParams],
@@ -80,7 +83,7 @@ struct Batch<'a> {
     trace_rows: u32,
     traced: u32,
     trace_every: u32,
-    tracing: bool,
+    pipeline: &'a wgpu::ComputePipeline,
 }
 
 struct BatchOutput {
@@ -92,8 +95,10 @@ struct BatchOutput {
 pub struct GpuEngine {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    /// [without traces, with traces]: the trace code is compiled out of the bulk pipeline.
-    pipelines: [wgpu::ComputePipeline; 2],
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// One pipeline per kernel variant met so far (see [`variant`]).
+    pipelines: HashMap<Variant, wgpu::ComputePipeline>,
     layout: wgpu::BindGroupLayout,
     info: wgpu::AdapterInfo,
     timestamps: bool,
@@ -167,28 +172,15 @@ impl GpuEngine {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = |tracing: bool| {
-            let constants = [("TRACING", if tracing { 1.0 } else { 0.0 })];
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(if tracing { "mrasweep run_chunk (tracing)" } else { "mrasweep run_chunk" }),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some("run_chunk"),
-                compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
-                cache: None,
-            })
-        };
-        let pipelines = [pipeline(false), pipeline(true)];
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(EngineError::Gpu {
-                during: format!("shader and pipeline creation on {name}"),
-                message: e.to_string(),
-            });
+            return Err(EngineError::Gpu { during: format!("shader creation on {name}"), message: e.to_string() });
         }
         Ok(Self {
             device,
             queue,
-            pipelines,
+            module,
+            pipeline_layout: pl,
+            pipelines: HashMap::new(),
             layout,
             info,
             timestamps,
@@ -238,9 +230,34 @@ impl GpuEngine {
         Err(EngineError::Gpu { during: during.into(), message })
     }
 
+    /// The pipeline of `v`, compiled on first use.
+    fn pipeline(&mut self, v: &Variant) -> Result<wgpu::ComputePipeline, EngineError> {
+        if let Some(p) = self.pipelines.get(v) {
+            return Ok(p.clone());
+        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let constants = v.constants();
+        let p = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("mrasweep run_chunk"),
+            layout: Some(&self.pipeline_layout),
+            module: &self.module,
+            entry_point: Some("run_chunk"),
+            compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(EngineError::Gpu {
+                during: format!("creating the pipeline for kernel variant {v:?} on {}", describe_adapter(&self.info)),
+                message: e.to_string(),
+            });
+        }
+        self.pipelines.insert(*v, p.clone());
+        Ok(p)
+    }
+
     /// Runs one batch that fits the limits.
-    fn run_batch(&mut self, b: &Batch, progress: &mut dyn FnMut(u64)) -> Result<BatchOutput, EngineError> {
-        let Batch { params, states, replay, trace_rows, traced, trace_every, tracing } = *b;
+    fn run_batch(&self, b: &Batch, progress: &mut dyn FnMut(u64)) -> Result<BatchOutput, EngineError> {
+        let Batch { params, states, replay, trace_rows, traced, trace_every, pipeline } = *b;
         let dev = &self.device;
         let n = params.len() as u32;
         let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
@@ -343,7 +360,7 @@ impl GpuEngine {
                     label: Some("run_chunk"),
                     timestamp_writes: tw,
                 });
-                pass.set_pipeline(&self.pipelines[tracing as usize]);
+                pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
@@ -411,9 +428,17 @@ impl Engine for GpuEngine {
         let mut done_before = 0u64;
         let mut results: Vec<Option<JobResult>> = (0..jobs.len()).map(|_| None).collect();
         let mut kernel_total: Option<f64> = Some(0.0);
-        // untraced instances on the lean pipeline, traced ones on the tracing pipeline
-        for tracing in [false, true] {
-            let idx: Vec<usize> = (0..jobs.len()).filter(|&i| jobs[i].trace == tracing).collect();
+        // instances grouped by kernel variant; a group's profile bound is the most changes in it
+        let mut groups: BTreeMap<Variant, (u32, Vec<usize>)> = BTreeMap::new();
+        for (i, j) in jobs.iter().enumerate() {
+            let v = Variant::of(&GpuParams::from_instance(&Instance::new(j.cfg, Vec::new()), NO_TRACE), j.trace);
+            let g = groups.entry(Variant { profile_changes: 0, ..v }).or_default();
+            g.0 = g.0.max(v.profile_changes);
+            g.1.push(i);
+        }
+        for (key, (profile_changes, idx)) in groups {
+            let tracing = key.tracing;
+            let pipeline = self.pipeline(&Variant { profile_changes, ..key })?;
             for batch in idx.chunks(self.max_batch()) {
                 let mut instances: Vec<Instance<f32>> =
                     batch.iter().map(|&i| Instance::new(jobs[i].cfg, Vec::new())).collect();
@@ -436,7 +461,7 @@ impl Engine for GpuEngine {
                     trace_rows,
                     traced,
                     trace_every,
-                    tracing,
+                    pipeline: &pipeline,
                 };
                 let BatchOutput { states: out, trace, kernel_s } =
                     self.run_batch(&batch_in, &mut |d| progress(done_before + d, total))?;
