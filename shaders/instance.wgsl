@@ -184,8 +184,7 @@ fn phase_sin(k: u32, inc: u32) -> f32 {
     if (inc == 0u) {
         return 0.0;
     }
-    let phase = bitcast<i32>(k * inc);
-    return sin(f32(phase) * (PI / 2147483648.0));
+    return unit_phasor(k * inc).y;
 }
 
 fn unit_or_alpha(v: vec2<f32>) -> vec2<f32> {

@@ -15,7 +15,7 @@ use super::machine::{PlantParams, PlantState, plant_rk4_step, stator_flux, torqu
 use super::metrics::{MetricAcc, Outcome, Sample};
 use super::profile::Profile;
 use super::real::{Real, Vec2};
-use super::sensors::Sensors;
+use super::sensors::{Sensors, unit_phasor};
 use super::speed_mras::SpeedMras;
 use super::tr_id::TrId;
 use super::voltage_model::VoltageModel;
@@ -104,14 +104,14 @@ pub fn unit_or_alpha<T: Real>(v: Vec2<T>) -> Vec2<T> {
     if m > T::lit(1e-6) { v.scale(T::one() / m) } else { Vec2::new(T::one(), T::zero()) }
 }
 
-/// Sine of the integer phase `k·inc` (2^-32 turns), in [−π, π) before the sine.
+/// Sine of the integer phase `k·inc` (2^-32 turns), by the noise generator's polynomial phasor
+/// (phase resolution 2^-26 turns, error < 1e-7; no library sine).
 #[inline(always)]
 pub fn phase_sin<T: Real>(k: u32, inc: u32) -> T {
     if inc == 0 {
         return T::zero();
     }
-    let phase = k.wrapping_mul(inc) as i32;
-    (T::lit(phase as f64) * T::lit(std::f64::consts::PI / 2147483648.0)).sin()
+    unit_phasor::<T>(k.wrapping_mul(inc)).b
 }
 
 /// Injection phase increment per sample (2^-32 turns); 0 when neither the i_sM* injection nor the
