@@ -64,16 +64,45 @@ var<private> LOAD: Profile;
 // shares are pipeline constants, so the compiler removes the code of the choices not taken. A CPU
 // adapter such as lavapipe runs both sides of every branch its lanes disagree on or cannot prove
 // uniform, so an untaken branch costs as much as a taken one there; a GPU diverges less.
+// DYNAMIC (the default) reads the choice per instance from Params instead: the one generic
+// pipeline that small groups share, so they do not pay a compilation each.
+const DYNAMIC: u32 = 0xFFFFFFFFu;
 override TRACING: bool = false;
-override MODE: u32 = MODE_SENSORLESS;
-override FIELD_ANGLE: u32 = FIELD_CURRENT_MODEL;
-override INTEGRATOR_KIND: u32 = INTEGRATOR_PURE;
-override TR_METHOD: u32 = TRID_OFF;
-override MRAS_NORMALISE: bool = false;
-override U_NOISE: bool = false;
-override I_NOISE: bool = false;
-// The most changes either profile of the batch has (the profile loop's constant bound).
-override PROFILE_CHANGES: u32 = 0u;
+override MODE: u32 = DYNAMIC;
+override FIELD_ANGLE: u32 = DYNAMIC;
+override INTEGRATOR_KIND: u32 = DYNAMIC;
+override TR_METHOD: u32 = DYNAMIC;
+// 0 or 1
+override MRAS_NORMALISE: u32 = DYNAMIC;
+override U_NOISE: u32 = DYNAMIC;
+override I_NOISE: u32 = DYNAMIC;
+// The most changes either profile of the group has (the profile loop's constant bound).
+override PROFILE_CHANGES: u32 = DYNAMIC;
+
+fn mode() -> u32 {
+    return select(MODE, P.mode, MODE == DYNAMIC);
+}
+fn field_angle() -> u32 {
+    return select(FIELD_ANGLE, P.field_angle, FIELD_ANGLE == DYNAMIC);
+}
+fn integrator_kind() -> u32 {
+    return select(INTEGRATOR_KIND, P.integrator_kind, INTEGRATOR_KIND == DYNAMIC);
+}
+fn tr_method() -> u32 {
+    return select(TR_METHOD, P.tr_method, TR_METHOD == DYNAMIC);
+}
+fn mras_normalise() -> bool {
+    return select(MRAS_NORMALISE != 0u, P.mras_normalise != 0u, MRAS_NORMALISE == DYNAMIC);
+}
+fn u_noise() -> bool {
+    return select(U_NOISE != 0u, P.u_noise_std_v > 0.0, U_NOISE == DYNAMIC);
+}
+fn i_noise() -> bool {
+    return select(I_NOISE != 0u, P.i_noise_std_a > 0.0, I_NOISE == DYNAMIC);
+}
+fn profile_changes(count: u32) -> u32 {
+    return select(PROFILE_CHANGES, count, PROFILE_CHANGES == DYNAMIC);
+}
 
 fn load_state(i: u32) {
     let s = states[i];
@@ -263,11 +292,11 @@ fn instance_step() -> bool {
     var u = vec2<f32>(0.0, 0.0);
     L.i_m_ref = 0.0;
     L.i_t_ref = 0.0;
-    if (MODE == MODE_SENSORLESS || MODE == MODE_OBSERVER_ONLY) {
+    if (mode() == MODE_SENSORLESS || mode() == MODE_OBSERVER_ONLY) {
         var w_fb = w_m_hat;
         var t_r_ctl = S.t_r_hat_s;
         var psi_cm = psi_i;
-        if (MODE == MODE_OBSERVER_ONLY) {
+        if (mode() == MODE_OBSERVER_ONLY) {
             let w_e = P.pole_pairs * S.x.w_m;
             S.cm_ctl_psi = current_model_step(S.cm_ctl_psi, i_mean, w_e, P.tr_t_r_hat0_s, t_s);
             w_fb = S.x.w_m;
@@ -275,15 +304,15 @@ fn instance_step() -> bool {
             psi_cm = S.cm_ctl_psi;
         }
         var psi_field = psi_cm;
-        if (FIELD_ANGLE == FIELD_VOLTAGE_MODEL) {
+        if (field_angle() == FIELD_VOLTAGE_MODEL) {
             psi_field = psi_v;
         }
         var inj = 0.0;
-        if (TR_METHOD == TRID_PAPER) {
+        if (tr_method() == TRID_PAPER) {
             inj = inj_sin;
         }
         u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, t_s);
-    } else if (MODE == MODE_VHZ) {
+    } else if (mode() == MODE_VHZ) {
         u = vhz_control(w_ref, t_s);
     } else {
         loop {

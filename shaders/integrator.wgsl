@@ -12,11 +12,11 @@ fn neuron_step(y: ptr<function, vec2<f32>>, d: vec2<f32>) -> vec2<f32> {
 }
 
 fn integrate(e: vec2<f32>) -> vec2<f32> {
-    if (INTEGRATOR_KIND == INTEGRATOR_PURE) {
+    if (integrator_kind() == INTEGRATOR_PURE) {
         S.integ_x = S.integ_x + e * P.t_s;
         return S.integ_x;
     }
-    if (INTEGRATOR_KIND == INTEGRATOR_LPF) {
+    if (integrator_kind() == INTEGRATOR_LPF) {
         S.integ_x = S.integ_x * P.lpf_decay + e * P.lpf_gain;
         return S.integ_x;
     }

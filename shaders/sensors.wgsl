@@ -55,7 +55,7 @@ fn gauss_pair(seed: u32, instance_id: u32, step: u32, stream: u32) -> vec2<f32> 
 
 fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
     var u = u_applied * P.u_gain + vec2<f32>(P.u_offset_alpha_v, P.u_offset_beta_v);
-    if (U_NOISE) {
+    if (u_noise()) {
         u = u + gauss_pair(P.seed, P.instance_id, step, STREAM_VOLTAGE) * P.u_noise_std_v;
     }
     return u;
@@ -63,7 +63,7 @@ fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
 
 fn measure_current(i_true: vec2<f32>, step: u32) -> vec2<f32> {
     var i = i_true * P.i_gain + vec2<f32>(P.i_offset_alpha_a, P.i_offset_beta_a);
-    if (I_NOISE) {
+    if (i_noise()) {
         i = i + gauss_pair(P.seed, P.instance_id, step, STREAM_CURRENT) * P.i_noise_std_a;
     }
     return i;

@@ -4,7 +4,7 @@ const NORM_FLOOR_WB2: f32 = 1e-4;
 
 fn speed_mras_step(psi_i: vec2<f32>, psi_v: vec2<f32>, t_s: f32) -> f32 {
     var e1 = cross(psi_i, psi_v);
-    if (MRAS_NORMALISE) {
+    if (mras_normalise()) {
         e1 = e1 / max(length(psi_i) * length(psi_v), NORM_FLOOR_WB2);
     }
     S.mras_integral = S.mras_integral + P.mras_ki * e1 * t_s;

@@ -7,13 +7,13 @@ const TRID_COUPLED: u32 = 3u;
 
 fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32, t_s: f32) -> f32 {
     let learning = k >= P.tr_start_step;
-    if (TR_METHOD == TRID_PAPER || TR_METHOD == TRID_PAPER_LITERAL) {
+    if (tr_method() == TRID_PAPER || tr_method() == TRID_PAPER_LITERAL) {
         // eq (8), exact for i_sM held over the sample
         let i_sm = dot(i_s, field);
         let decay = exp(-t_s / S.t_r_hat_s);
         S.psi_mag_hat_wb = decay * S.psi_mag_hat_wb + (1.0 - decay) * P.tr_l_m_h * i_sm;
         var psi_ref = length(psi_v);
-        if (TR_METHOD == TRID_PAPER_LITERAL) {
+        if (tr_method() == TRID_PAPER_LITERAL) {
             psi_ref = psi_ref + P.tr_literal_amp_wb * inj_sin;
         }
         if (learning && psi_ref > P.tr_freeze_flux_wb && S.psi_mag_hat_wb > P.tr_freeze_flux_wb) {
@@ -22,7 +22,7 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field:
             S.tr_integral = min(max(S.tr_integral, P.tr_t_r_min_s - P.tr_t_r_hat0_s), P.tr_t_r_max_s - P.tr_t_r_hat0_s);
             S.t_r_hat_s = min(max(P.tr_t_r_hat0_s + P.tr_kp * eps + S.tr_integral, P.tr_t_r_min_s), P.tr_t_r_max_s);
         }
-    } else if (TR_METHOD == TRID_COUPLED) {
+    } else if (tr_method() == TRID_COUPLED) {
         let psi_i2 = norm2(psi_i);
         let floor = P.tr_freeze_flux_wb * P.tr_freeze_flux_wb;
         if (learning && psi_i2 > floor && norm2(psi_v) > floor) {

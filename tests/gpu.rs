@@ -55,8 +55,16 @@ fn gpu_agrees_with_the_f64_reference_on_256_varied_instances() {
         .collect();
     let reference: Vec<_> =
         CpuEngine::<f64>::new().run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
+    // the specialised pipelines (one per kernel variant) and the generic one must both agree
+    g.specialise_min_steps = u64::MAX;
+    let generic: Vec<_> = g.run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
+    let generic_report = compare(&reference, &generic);
+    println!("generic pipeline:\n{}", generic_report.table());
+    assert!(generic_report.pass, "generic GPU pipeline vs f64 CPU:\n{}", generic_report.table());
+    g.specialise_min_steps = 0;
     let device: Vec<_> = g.run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
     let report = compare(&reference, &device);
+    println!("specialised pipelines:");
     println!("{}\n{}", g.describe(), report.table());
     // the f32 CPU twin against the same reference, for context: where it too leaves the tolerance, f32
     // rounding (not the shader) moves the instance

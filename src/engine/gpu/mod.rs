@@ -12,7 +12,7 @@ use crate::model::{Instance, TraceRow};
 use layout::{GpuDispatch, GpuParams, GpuReplayRow, GpuState, NO_TRACE, TRACE_COLS};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, Mutex};
-use variant::Variant;
+use variant::{SPECIALISE_MIN_STEPS, Variant};
 use wgpu::util::DeviceExt;
 
 pub const WORKGROUP_SIZE: u32 = 64;
@@ -105,6 +105,9 @@ pub struct GpuEngine {
     errors: Arc<Mutex<Vec<String>>>,
     /// Samples per dispatch.
     pub chunk_steps: u32,
+    /// A group of instances sharing a kernel variant gets its own pipeline from this much work
+    /// (instance-samples) on; smaller groups share the generic one (tests set 0 or `u64::MAX`).
+    pub specialise_min_steps: u64,
     /// Caps the batch size below the device limits (tests use it to exercise batch splitting).
     pub max_batch_override: Option<usize>,
     /// Kernel time of the last `run`, from timestamp queries (None where the adapter has none).
@@ -186,6 +189,7 @@ impl GpuEngine {
             timestamps,
             errors,
             chunk_steps: DEFAULT_CHUNK_STEPS,
+            specialise_min_steps: SPECIALISE_MIN_STEPS,
             max_batch_override: None,
             last_kernel_s: None,
         })
@@ -428,17 +432,30 @@ impl Engine for GpuEngine {
         let mut done_before = 0u64;
         let mut results: Vec<Option<JobResult>> = (0..jobs.len()).map(|_| None).collect();
         let mut kernel_total: Option<f64> = Some(0.0);
-        // instances grouped by kernel variant; a group's profile bound is the most changes in it
-        let mut groups: BTreeMap<Variant, (u32, Vec<usize>)> = BTreeMap::new();
+        // instances grouped by kernel variant (a group's profile bound is the most changes in it);
+        // groups with too little work to repay a compilation go to the generic pipeline
+        let mut groups: BTreeMap<Variant, (u32, u64, Vec<usize>)> = BTreeMap::new();
         for (i, j) in jobs.iter().enumerate() {
-            let v = Variant::of(&GpuParams::from_instance(&Instance::new(j.cfg, Vec::new()), NO_TRACE), j.trace);
+            let m = Instance::<f32>::new(j.cfg, Vec::new());
+            let v = Variant::of(&GpuParams::from_instance(&m, NO_TRACE), j.trace);
             let g = groups.entry(Variant { profile_changes: 0, ..v }).or_default();
             g.0 = g.0.max(v.profile_changes);
-            g.1.push(i);
+            g.1 += m.n_steps as u64;
+            g.2.push(i);
         }
-        for (key, (profile_changes, idx)) in groups {
-            let tracing = key.tracing;
-            let pipeline = self.pipeline(&Variant { profile_changes, ..key })?;
+        let mut runs: BTreeMap<Variant, Vec<usize>> = BTreeMap::new();
+        for (key, (profile_changes, work, idx)) in groups {
+            let v = if work >= self.specialise_min_steps {
+                Variant { profile_changes, ..key }
+            } else {
+                Variant::generic(key.tracing)
+            };
+            runs.entry(v).or_default().extend(idx);
+        }
+        for (v, mut idx) in runs {
+            idx.sort_unstable();
+            let tracing = v.tracing;
+            let pipeline = self.pipeline(&v)?;
             for batch in idx.chunks(self.max_batch()) {
                 let mut instances: Vec<Instance<f32>> =
                     batch.iter().map(|&i| Instance::new(jobs[i].cfg, Vec::new())).collect();
