@@ -169,6 +169,59 @@ fn a_batch_larger_than_one_dispatch_is_split_and_complete() {
 }
 
 #[test]
+fn packing_variant_groups_into_shared_passes_changes_no_result() {
+    let Some(mut g) = engine("packing_variant_groups_into_shared_passes_changes_no_result") else { return };
+    // three integrators × noisy or not: six kernel variants, traced and untraced ones
+    let cfgs: Vec<Config> = (0..48)
+        .map(|i| {
+            let integrator = ["pure", "lpf", "neuron"][i % 3];
+            let offset = (i / 3 % 4) as f64 * 0.25;
+            let noise = if i % 2 == 1 { 0.5 } else { 0.0 };
+            cfg(
+                "paper",
+                &[
+                    &format!("observer.integrator={integrator}"),
+                    &format!("sensors.u_offset_alpha_v={offset}"),
+                    &format!("sensors.u_noise_std_v={noise}"),
+                    &format!("sim.instance_id={i}"),
+                    "sim.t_end_s=0.2",
+                    "metrics.startup_s=0.05",
+                    "metrics.ss_window_s=0.05",
+                    "scenario.speed_changes=[]",
+                    "scenario.load_changes=[]",
+                ],
+            )
+        })
+        .collect();
+    let empty = Replay::new();
+    let jobs: Vec<Job> =
+        cfgs.iter().enumerate().map(|(i, c)| Job { cfg: c, replay: &empty, trace: i % 7 == 0 }).collect();
+    g.specialise_min_steps = 0; // one group per variant: many small batches
+    let whole: Vec<_> = g.run(&jobs, 50, &mut |_, _| {}).unwrap();
+    // batches of at most 7 and waves of at most 7 instances: groups split and packed differently
+    g.max_batch_override = Some(7);
+    g.chunk_steps = 300;
+    let mut last = 0;
+    let packed: Vec<_> = g
+        .run(&jobs, 50, &mut |d, t| {
+            assert!(d >= last && d <= t, "progress {d} of {t} after {last}");
+            last = d;
+        })
+        .unwrap();
+    assert_eq!(last, jobs.iter().map(|j| j.cfg.sim.n_steps()).sum::<u64>());
+    for (i, (a, b)) in whole.iter().zip(&packed).enumerate() {
+        // Debug text: NaN fields (no divergence time) compare equal there
+        assert_eq!(format!("{:?}", a.outcome), format!("{:?}", b.outcome), "instance {i}");
+        assert_eq!(a.trace.len(), b.trace.len(), "instance {i}");
+        assert!(
+            a.trace.iter().zip(&b.trace).all(|(x, y)| format!("{x:?}") == format!("{y:?}")),
+            "instance {i}: traces differ"
+        );
+        assert_eq!(a.trace.is_empty(), i % 7 != 0, "instance {i}");
+    }
+}
+
+#[test]
 fn verify_command_passes_on_this_adapter() {
     if engine("verify_command_passes_on_this_adapter").is_none() {
         return;

@@ -86,9 +86,9 @@ struct Batch<'a> {
     pipeline: &'a wgpu::ComputePipeline,
 }
 
-struct BatchOutput {
-    states: Vec<GpuState>,
-    trace: Vec<f32>,
+/// Final states and trace buffer of each batch of a wave, and the wave's kernel time.
+struct WaveOutput {
+    batches: Vec<(Vec<GpuState>, Vec<f32>)>,
     kernel_s: Option<f64>,
 }
 
@@ -259,11 +259,12 @@ impl GpuEngine {
         Ok(p)
     }
 
-    /// Runs one batch that fits the limits.
-    fn run_batch(&self, b: &Batch, progress: &mut dyn FnMut(u64)) -> Result<BatchOutput, EngineError> {
-        let Batch { params, states, replay, trace_rows, traced, trace_every, pipeline } = *b;
+    /// Runs a wave: batches (each within the limits, together no larger than one batch) whose
+    /// dispatches share each chunk's compute pass, so groups of different kernel variants run side by
+    /// side on the device rather than one after another.
+    fn run_wave(&self, wave: &[Batch], progress: &mut dyn FnMut(u64)) -> Result<WaveOutput, EngineError> {
         let dev = &self.device;
-        let n = params.len() as u32;
+        let n_all: usize = wave.iter().map(|b| b.params.len()).sum();
         let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let storage = |label, contents: &[u8], extra: wgpu::BufferUsages| {
             dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -272,64 +273,85 @@ impl GpuEngine {
                 usage: wgpu::BufferUsages::STORAGE | extra,
             })
         };
-        let params_buf = storage("params", bytemuck::cast_slice(params), wgpu::BufferUsages::empty());
-        let state_buf = storage("states", bytemuck::cast_slice(states), wgpu::BufferUsages::COPY_SRC);
-        let trace_len = (traced.max(1) as usize) * (trace_rows.max(1) as usize) * TRACE_COLS;
-        let trace_buf =
-            storage("trace", bytemuck::cast_slice(&vec![f32::NAN; trace_len]), wgpu::BufferUsages::COPY_SRC);
-        let replay_rows: Vec<GpuReplayRow> =
-            if replay.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { replay.to_vec() };
-        let replay_buf = storage("replay", bytemuck::cast_slice(&replay_rows), wgpu::BufferUsages::empty());
-        let max_steps = params.iter().map(|p| p.n_steps).max().unwrap_or(0);
-        let dispatch = GpuDispatch {
-            n_instances: n,
-            chunk_steps: self.chunk_steps,
-            trace_every: trace_every.max(1),
-            trace_rows,
-            replay_len: replay.len() as u32,
-            pad0: 0,
-            pad1: 0,
-            pad2: 0,
+        let readback = |label, size: u64| {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
         };
-        let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("dispatch"),
-            contents: bytemuck::bytes_of(&dispatch),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let state_bytes = std::mem::size_of_val(states) as u64;
-        let trace_bytes = (trace_len * 4) as u64;
-        let read_state = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("states readback"),
-            size: state_bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let read_trace = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("trace readback"),
-            size: trace_bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        struct OnDevice {
+            bind: wgpu::BindGroup,
+            state_buf: wgpu::Buffer,
+            trace_buf: wgpu::Buffer,
+            read_state: wgpu::Buffer,
+            read_trace: wgpu::Buffer,
+            state_bytes: u64,
+            trace_bytes: u64,
+            n: u32,
+            max_steps: u32,
+        }
+        let mut on_device = Vec::with_capacity(wave.len());
+        for b in wave {
+            let n = b.params.len() as u32;
+            let params_buf = storage("params", bytemuck::cast_slice(b.params), wgpu::BufferUsages::empty());
+            let state_buf = storage("states", bytemuck::cast_slice(b.states), wgpu::BufferUsages::COPY_SRC);
+            let trace_len = (b.traced.max(1) as usize) * (b.trace_rows.max(1) as usize) * TRACE_COLS;
+            let trace_buf =
+                storage("trace", bytemuck::cast_slice(&vec![f32::NAN; trace_len]), wgpu::BufferUsages::COPY_SRC);
+            let replay_rows: Vec<GpuReplayRow> =
+                if b.replay.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { b.replay.to_vec() };
+            let replay_buf = storage("replay", bytemuck::cast_slice(&replay_rows), wgpu::BufferUsages::empty());
+            let dispatch = GpuDispatch {
+                n_instances: n,
+                chunk_steps: self.chunk_steps,
+                trace_every: b.trace_every.max(1),
+                trace_rows: b.trace_rows,
+                replay_len: b.replay.len() as u32,
+                pad0: 0,
+                pad1: 0,
+                pad2: 0,
+            };
+            let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("dispatch"),
+                contents: bytemuck::bytes_of(&dispatch),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("mrasweep bind group"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: state_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 2, resource: trace_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 3, resource: replay_buf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 4, resource: uniform.as_entire_binding() },
+                ],
+            });
+            let state_bytes = std::mem::size_of_val(b.states) as u64;
+            let trace_bytes = (trace_len * 4) as u64;
+            on_device.push(OnDevice {
+                bind,
+                state_buf,
+                trace_buf,
+                read_state: readback("states readback", state_bytes),
+                read_trace: readback("trace readback", trace_bytes),
+                state_bytes,
+                trace_bytes,
+                n,
+                max_steps: b.params.iter().map(|p| p.n_steps).max().unwrap_or(0),
+            });
+        }
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(EngineError::Gpu {
-                during: format!("allocating buffers for {n} instances"),
+                during: format!("allocating buffers for {n_all} instances"),
                 message: e.to_string(),
             });
         }
-        let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("mrasweep bind group"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: state_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: trace_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: replay_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: uniform.as_entire_binding() },
-            ],
-        });
-        let chunks = max_steps.div_ceil(self.chunk_steps.max(1));
-        let groups = n.div_ceil(WORKGROUP_SIZE);
-        let queries = if self.timestamps {
+        let chunk = self.chunk_steps.max(1);
+        let chunks = on_device.iter().map(|d| d.max_steps.div_ceil(chunk)).max().unwrap_or(0);
+        let queries = if self.timestamps && chunks > 0 {
             let set = dev.create_query_set(&wgpu::QuerySetDescriptor {
                 label: Some("kernel time"),
                 ty: wgpu::QueryType::Timestamp,
@@ -341,13 +363,7 @@ impl GpuEngine {
                 usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             });
-            let read = dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("timestamps readback"),
-                size: 16 * chunks as u64,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            Some((set, resolve, read))
+            Some((set, resolve, readback("timestamps readback", 16 * chunks as u64)))
         } else {
             None
         };
@@ -364,13 +380,19 @@ impl GpuEngine {
                     label: Some("run_chunk"),
                     timestamp_writes: tw,
                 });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups(groups, 1, 1);
+                for (b, d) in wave.iter().zip(&on_device) {
+                    if c * chunk < d.max_steps {
+                        pass.set_pipeline(b.pipeline);
+                        pass.set_bind_group(0, &d.bind, &[]);
+                        pass.dispatch_workgroups(d.n.div_ceil(WORKGROUP_SIZE), 1, 1);
+                    }
+                }
             }
             if c + 1 == chunks {
-                enc.copy_buffer_to_buffer(&state_buf, 0, &read_state, 0, state_bytes);
-                enc.copy_buffer_to_buffer(&trace_buf, 0, &read_trace, 0, trace_bytes);
+                for d in &on_device {
+                    enc.copy_buffer_to_buffer(&d.state_buf, 0, &d.read_state, 0, d.state_bytes);
+                    enc.copy_buffer_to_buffer(&d.trace_buf, 0, &d.read_trace, 0, d.trace_bytes);
+                }
                 if let Some((set, resolve, read)) = &queries {
                     enc.resolve_query_set(set, 0..2 * chunks, resolve, 0);
                     enc.copy_buffer_to_buffer(resolve, 0, read, 0, 16 * chunks as u64);
@@ -382,23 +404,28 @@ impl GpuEngine {
                 message: e.to_string(),
             })?;
             self.check(&format!("chunk {} of {chunks}", c + 1))?;
-            progress(((c + 1) as u64 * self.chunk_steps as u64).min(max_steps as u64) * n as u64);
+            let done = (c + 1) as u64 * chunk as u64;
+            progress(on_device.iter().map(|d| done.min(d.max_steps as u64) * d.n as u64).sum());
         }
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(EngineError::Gpu { during: "dispatch".into(), message: e.to_string() });
         }
-        let read = |buf: &wgpu::Buffer, what: &str| self.read_buffer(buf, what);
-        let out_states: Vec<GpuState> = bytemuck::pod_collect_to_vec(&read(&read_state, "states")?);
-        let out_trace: Vec<f32> = bytemuck::pod_collect_to_vec(&read(&read_trace, "trace")?);
+        let mut batches = Vec::with_capacity(on_device.len());
+        for d in &on_device {
+            let states: Vec<GpuState> = bytemuck::pod_collect_to_vec(&self.read_buffer(&d.read_state, "states")?);
+            let trace: Vec<f32> = bytemuck::pod_collect_to_vec(&self.read_buffer(&d.read_trace, "trace")?);
+            batches.push((states, trace));
+        }
         let kernel_s = match &queries {
             Some((_, _, rb)) => {
-                let ts: Vec<u64> = bytemuck::pod_collect_to_vec(&read(rb, "timestamps")?);
+                let ts: Vec<u64> = bytemuck::pod_collect_to_vec(&self.read_buffer(rb, "timestamps")?);
                 let period_ns = self.queue.get_timestamp_period() as f64;
                 Some(ts.chunks(2).map(|p| p[1].saturating_sub(p[0]) as f64).sum::<f64>() * period_ns * 1e-9)
             }
+            None if self.timestamps => Some(0.0),
             None => None,
         };
-        Ok(BatchOutput { states: out_states, trace: out_trace, kernel_s })
+        Ok(WaveOutput { batches, kernel_s })
     }
 }
 
@@ -452,13 +479,36 @@ impl Engine for GpuEngine {
             };
             runs.entry(v).or_default().extend(idx);
         }
+        // batches of at most max_batch instances, packed into waves of at most max_batch together
+        let max_batch = self.max_batch();
+        let mut waves: Vec<Vec<(Variant, Vec<usize>)>> = Vec::new();
+        let mut wave_size = 0;
         for (v, mut idx) in runs {
             idx.sort_unstable();
-            let tracing = v.tracing;
-            let pipeline = self.pipeline(&v)?;
-            for batch in idx.chunks(self.max_batch()) {
-                let mut instances: Vec<Instance<f32>> =
-                    batch.iter().map(|&i| Instance::new(jobs[i].cfg, Vec::new())).collect();
+            for batch in idx.chunks(max_batch) {
+                if waves.is_empty() || wave_size + batch.len() > max_batch {
+                    waves.push(Vec::new());
+                    wave_size = 0;
+                }
+                wave_size += batch.len();
+                waves.last_mut().expect("a wave was started").push((v, batch.to_vec()));
+            }
+        }
+        for wave in waves {
+            struct Prepared {
+                idx: Vec<usize>,
+                tracing: bool,
+                instances: Vec<Instance<f32>>,
+                params: Vec<GpuParams>,
+                states: Vec<GpuState>,
+                trace_rows: u32,
+                pipeline: wgpu::ComputePipeline,
+            }
+            let mut prepared = Vec::with_capacity(wave.len());
+            for (v, idx) in wave {
+                let tracing = v.tracing;
+                let instances: Vec<Instance<f32>> =
+                    idx.iter().map(|&i| Instance::new(jobs[i].cfg, Vec::new())).collect();
                 let params: Vec<GpuParams> = instances
                     .iter()
                     .enumerate()
@@ -470,24 +520,30 @@ impl Engine for GpuEngine {
                 } else {
                     0
                 };
-                let traced = if tracing { batch.len() as u32 } else { 0 };
-                let batch_in = Batch {
-                    params: &params,
-                    states: &states,
+                let pipeline = self.pipeline(&v)?;
+                prepared.push(Prepared { idx, tracing, instances, params, states, trace_rows, pipeline });
+            }
+            let batches: Vec<Batch> = prepared
+                .iter()
+                .map(|p| Batch {
+                    params: &p.params,
+                    states: &p.states,
                     replay: &replay_rows,
-                    trace_rows,
-                    traced,
+                    trace_rows: p.trace_rows,
+                    traced: if p.tracing { p.idx.len() as u32 } else { 0 },
                     trace_every,
-                    pipeline: &pipeline,
-                };
-                let BatchOutput { states: out, trace, kernel_s } =
-                    self.run_batch(&batch_in, &mut |d| progress(done_before + d, total))?;
-                kernel_total = kernel_total.zip(kernel_s).map(|(a, b)| a + b);
-                done_before += instances.iter().map(|m| m.n_steps as u64).sum::<u64>();
-                for ((&i, m), (s, p)) in batch.iter().zip(instances.iter_mut()).zip(out.iter().zip(&params)) {
+                    pipeline: &p.pipeline,
+                })
+                .collect();
+            let WaveOutput { batches: out, kernel_s } =
+                self.run_wave(&batches, &mut |d| progress(done_before + d, total))?;
+            kernel_total = kernel_total.zip(kernel_s).map(|(a, b)| a + b);
+            for (p, (states, trace)) in prepared.iter_mut().zip(out) {
+                done_before += p.instances.iter().map(|m| m.n_steps as u64).sum::<u64>();
+                for ((&i, m), (s, gp)) in p.idx.iter().zip(p.instances.iter_mut()).zip(states.iter().zip(&p.params)) {
                     s.write_back(m);
-                    let rows = if tracing {
-                        trace_rows_of(&trace, p.trace_slot, trace_rows, trace_every, m)
+                    let rows = if p.tracing {
+                        trace_rows_of(&trace, gp.trace_slot, p.trace_rows, trace_every, m)
                     } else {
                         Vec::new()
                     };
