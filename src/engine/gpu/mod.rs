@@ -86,6 +86,9 @@ struct Batch<'a> {
     pipeline: &'a wgpu::ComputePipeline,
 }
 
+/// Batches dispatched in the same passes: each batch's kernel variant and job indices.
+type Wave = Vec<(Variant, Vec<usize>)>;
+
 /// Final states and trace buffer of each batch of a wave, and the wave's kernel time.
 struct WaveOutput {
     batches: Vec<(Vec<GpuState>, Vec<f32>)>,
@@ -257,6 +260,46 @@ impl GpuEngine {
         }
         self.pipelines.insert(*v, p.clone());
         Ok(p)
+    }
+
+    /// Which pipeline each instance runs on and how the batches pack into waves: instances grouped
+    /// by kernel variant (a group's profile bound is the most changes in it), groups with too little
+    /// work to repay a compilation moved to the generic pipeline, batches of at most `max_batch`
+    /// instances, waves of at most `max_batch` together.
+    fn plan_waves(&self, jobs: &[Job]) -> Vec<Wave> {
+        let mut groups: BTreeMap<Variant, (u32, u64, Vec<usize>)> = BTreeMap::new();
+        for (i, j) in jobs.iter().enumerate() {
+            let m = Instance::<f32>::new(j.cfg, Vec::new());
+            let v = Variant::of(&GpuParams::from_instance(&m, NO_TRACE), j.trace);
+            let g = groups.entry(Variant { profile_changes: 0, ..v }).or_default();
+            g.0 = g.0.max(v.profile_changes);
+            g.1 += m.n_steps as u64;
+            g.2.push(i);
+        }
+        let mut runs: BTreeMap<Variant, Vec<usize>> = BTreeMap::new();
+        for (key, (profile_changes, work, idx)) in groups {
+            let v = if work >= self.specialise_min_steps {
+                Variant { profile_changes, ..key }
+            } else {
+                Variant::generic(key.tracing)
+            };
+            runs.entry(v).or_default().extend(idx);
+        }
+        let max_batch = self.max_batch();
+        let mut waves: Vec<Wave> = Vec::new();
+        let mut wave_size = 0;
+        for (v, mut idx) in runs {
+            idx.sort_unstable();
+            for batch in idx.chunks(max_batch) {
+                if waves.is_empty() || wave_size + batch.len() > max_batch {
+                    waves.push(Vec::new());
+                    wave_size = 0;
+                }
+                wave_size += batch.len();
+                waves.last_mut().expect("a wave was started").push((v, batch.to_vec()));
+            }
+        }
+        waves
     }
 
     /// Runs a wave: batches (each within the limits, together no larger than one batch) whose
@@ -459,42 +502,7 @@ impl Engine for GpuEngine {
         let mut done_before = 0u64;
         let mut results: Vec<Option<JobResult>> = (0..jobs.len()).map(|_| None).collect();
         let mut kernel_total: Option<f64> = Some(0.0);
-        // instances grouped by kernel variant (a group's profile bound is the most changes in it);
-        // groups with too little work to repay a compilation go to the generic pipeline
-        let mut groups: BTreeMap<Variant, (u32, u64, Vec<usize>)> = BTreeMap::new();
-        for (i, j) in jobs.iter().enumerate() {
-            let m = Instance::<f32>::new(j.cfg, Vec::new());
-            let v = Variant::of(&GpuParams::from_instance(&m, NO_TRACE), j.trace);
-            let g = groups.entry(Variant { profile_changes: 0, ..v }).or_default();
-            g.0 = g.0.max(v.profile_changes);
-            g.1 += m.n_steps as u64;
-            g.2.push(i);
-        }
-        let mut runs: BTreeMap<Variant, Vec<usize>> = BTreeMap::new();
-        for (key, (profile_changes, work, idx)) in groups {
-            let v = if work >= self.specialise_min_steps {
-                Variant { profile_changes, ..key }
-            } else {
-                Variant::generic(key.tracing)
-            };
-            runs.entry(v).or_default().extend(idx);
-        }
-        // batches of at most max_batch instances, packed into waves of at most max_batch together
-        let max_batch = self.max_batch();
-        let mut waves: Vec<Vec<(Variant, Vec<usize>)>> = Vec::new();
-        let mut wave_size = 0;
-        for (v, mut idx) in runs {
-            idx.sort_unstable();
-            for batch in idx.chunks(max_batch) {
-                if waves.is_empty() || wave_size + batch.len() > max_batch {
-                    waves.push(Vec::new());
-                    wave_size = 0;
-                }
-                wave_size += batch.len();
-                waves.last_mut().expect("a wave was started").push((v, batch.to_vec()));
-            }
-        }
-        for wave in waves {
+        for wave in self.plan_waves(jobs) {
             struct Prepared {
                 idx: Vec<usize>,
                 tracing: bool,
