@@ -265,12 +265,13 @@ impl GpuEngine {
     /// Which pipeline each instance runs on and how the batches pack into waves: instances grouped
     /// by kernel variant (a group's profile bound is the most changes in it), groups with too little
     /// work to repay a compilation moved to the generic pipeline, batches of at most `max_batch`
-    /// instances, waves of at most `max_batch` together.
-    fn plan_waves(&self, jobs: &[Job]) -> Vec<Wave> {
+    /// instances, waves of at most `max_batch` together. Returns the waves and every job's instance
+    /// (built once here; the waves take them).
+    fn plan_waves(&self, jobs: &[Job]) -> (Vec<Wave>, Vec<Option<Instance<f32>>>) {
+        let instances: Vec<Instance<f32>> = jobs.iter().map(|j| Instance::new(j.cfg, Vec::new())).collect();
         let mut groups: BTreeMap<Variant, (u32, u64, Vec<usize>)> = BTreeMap::new();
-        for (i, j) in jobs.iter().enumerate() {
-            let m = Instance::<f32>::new(j.cfg, Vec::new());
-            let v = Variant::of(&GpuParams::from_instance(&m, NO_TRACE), j.trace);
+        for (i, (j, m)) in jobs.iter().zip(&instances).enumerate() {
+            let v = Variant::of(&GpuParams::from_instance(m, NO_TRACE), j.trace);
             let g = groups.entry(Variant { profile_changes: 0, ..v }).or_default();
             g.0 = g.0.max(v.profile_changes);
             g.1 += m.n_steps as u64;
@@ -299,7 +300,7 @@ impl GpuEngine {
                 waves.last_mut().expect("a wave was started").push((v, batch.to_vec()));
             }
         }
-        waves
+        (waves, instances.into_iter().map(Some).collect())
     }
 
     /// Runs a wave: batches (each within the limits, together no larger than one batch) whose
@@ -502,7 +503,8 @@ impl Engine for GpuEngine {
         let mut done_before = 0u64;
         let mut results: Vec<Option<JobResult>> = (0..jobs.len()).map(|_| None).collect();
         let mut kernel_total: Option<f64> = Some(0.0);
-        for wave in self.plan_waves(jobs) {
+        let (waves, mut planned) = self.plan_waves(jobs);
+        for wave in waves {
             struct Prepared {
                 idx: Vec<usize>,
                 tracing: bool,
@@ -516,7 +518,7 @@ impl Engine for GpuEngine {
             for (v, idx) in wave {
                 let tracing = v.tracing;
                 let instances: Vec<Instance<f32>> =
-                    idx.iter().map(|&i| Instance::new(jobs[i].cfg, Vec::new())).collect();
+                    idx.iter().map(|&i| planned[i].take().expect("each job is in one batch")).collect();
                 let params: Vec<GpuParams> = instances
                     .iter()
                     .enumerate()
