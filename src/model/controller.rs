@@ -24,15 +24,14 @@ pub struct Pi<T> {
 
 impl<T: Real> Pi<T> {
     /// Output for error `e`; the integral is not advanced while the output saturates in `e`'s direction.
+    /// Where `run` is false the controller holds its integral and outputs zero.
     #[inline(always)]
-    pub fn pi_step(&mut self, e: T, t_s: T) -> T {
+    pub fn pi_step(&mut self, e: T, t_s: T, run: T::Mask) -> T {
         let trial = self.integral + self.ki * e * t_s;
         let out = self.kp * e + trial;
-        let saturating = (out > self.limit && e > T::zero()) || (out < -self.limit && e < T::zero());
-        if !saturating {
-            self.integral = trial;
-        }
-        (self.kp * e + self.integral).max(-self.limit).min(self.limit)
+        let saturating = (out.gt(self.limit) & e.gt(T::zero())) | (out.lt(-self.limit) & e.lt(T::zero()));
+        self.integral = T::select(run & !saturating, trial, self.integral);
+        T::select(run, (self.kp * e + self.integral).max(-self.limit).min(self.limit), T::zero())
     }
 }
 
@@ -123,9 +122,10 @@ impl<T: Real> Controller<T> {
 
     /// Scales `u` into the inverter's hexagon-inscribed circle; returns (u, limited?).
     #[inline(always)]
-    pub fn limit_voltage(&self, u: Vec2<T>) -> (Vec2<T>, bool) {
+    pub fn limit_voltage(&self, u: Vec2<T>) -> (Vec2<T>, T::Mask) {
         let m = u.norm();
-        if m > self.u_max_v { (u.scale(self.u_max_v / m), true) } else { (u, false) }
+        let limited = m.gt(self.u_max_v);
+        (Vec2::select(limited, u.scale(self.u_max_v / m), u), limited)
     }
 
     /// Rotor-flux-oriented vector control; returns the αβ voltage for this sample.
@@ -133,18 +133,12 @@ impl<T: Real> Controller<T> {
     pub fn vector_control(&mut self, inp: &ControlInput<T>, t_s: T) -> Vec2<T> {
         let psi_mag = inp.psi_field.norm();
         // No flux yet: orient on the α axis (the current model then builds its flux there).
-        self.field = if psi_mag > T::lit(1e-6) {
-            inp.psi_field.scale(T::one() / psi_mag)
-        } else {
-            Vec2::new(T::one(), T::zero())
-        };
+        self.field =
+            Vec2::select(psi_mag.gt(T::lit(1e-6)), inp.psi_field.scale(T::one() / psi_mag), Vec2::new(T::one(), T::zero()));
         let i_mt = inp.i_s.to_frame(self.field);
         let i_m_ref = self.i_m_ref_a + self.inj_amp_a * inp.inj_sin;
-        let i_t_ref = if psi_mag >= self.flux_ready_wb {
-            self.speed_pi.pi_step(inp.w_ref_rad_s - inp.w_fb_rad_s, t_s)
-        } else {
-            T::zero()
-        };
+        // the speed loop waits (i_sT* = 0) until the flux is built
+        let i_t_ref = self.speed_pi.pi_step(inp.w_ref_rad_s - inp.w_fb_rad_s, t_s, psi_mag.ge(self.flux_ready_wb));
         // Field speed = rotor electrical speed + slip (L_m/T̂_r)·i_T/|ψ̂| (floored flux at start-up).
         let slip = self.l_m_h * i_mt.b / (inp.t_r_hat_s * psi_mag.max(T::lit(0.1) * self.psi_ref_wb));
         let w_field = self.pole_pairs * inp.w_fb_rad_s + slip;
@@ -157,10 +151,8 @@ impl<T: Real> Controller<T> {
         let u_m = self.m_pi.kp * e_m + m_trial - w_field * self.sigma_l_s_h * i_mt.b;
         let u_t = self.t_pi.kp * e_t + t_trial + w_field * (self.sigma_l_s_h * i_mt.a + self.l_m_over_l_r * psi_mag);
         let (u, limited) = self.limit_voltage(Vec2::new(u_m, u_t).from_frame(self.field));
-        if !limited {
-            self.m_pi.integral = m_trial;
-            self.t_pi.integral = t_trial;
-        }
+        self.m_pi.integral = T::select(limited, m_int, m_trial);
+        self.t_pi.integral = T::select(limited, t_int, t_trial);
         self.i_m_ref_last = i_m_ref;
         self.i_t_ref_last = i_t_ref;
         u

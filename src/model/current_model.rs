@@ -4,26 +4,27 @@
 //! `ψ_{k+1} = e^{aT_s}·ψ_k + T_s·φ₁(aT_s)·(L_m/T̂_r)·i`, `φ₁(x) = (e^x − 1)/x`.
 //! φ₁ is summed as a series for small |x| so that f32 (and WGSL) keep full precision.
 
-use super::real::{Real, Vec2};
+use super::real::{Mask, Real, Vec2};
 
 /// `φ₁(x) = (eˣ − 1)/x` for complex `x` (series for |x| < 0.25: error below 1e-9 relative).
 /// Above that, the closed form; `1 + x·φ₁(x)` is then `eˣ` to rounding either way.
 #[inline(always)]
 pub fn phi1<T: Real>(x: Vec2<T>) -> Vec2<T> {
-    if x.norm2() < T::lit(0.0625) {
-        // 1 + x/2! + x²/3! + … + x⁷/8!, Horner form
-        let mut acc = Vec2::new(T::one(), T::zero());
-        for n in (2..=8).rev() {
-            acc = Vec2::new(T::one(), T::zero()).add(acc.cmul(x).scale(T::one() / T::lit(n as f64)));
-        }
-        acc
-    } else {
-        let e = x.a.exp();
-        let em1 = Vec2::new(e * x.b.cos() - T::one(), e * x.b.sin());
-        // em1 / x
-        let d = x.norm2();
-        Vec2::new((em1.a * x.a + em1.b * x.b) / d, (em1.b * x.a - em1.a * x.b) / d)
+    let small = x.norm2().lt(T::lit(0.0625));
+    // 1 + x/2! + x²/3! + … + x⁷/8!, Horner form
+    let mut series = Vec2::new(T::one(), T::zero());
+    for n in (2..=8).rev() {
+        series = Vec2::new(T::one(), T::zero()).add(series.cmul(x).scale(T::one() / T::lit(n as f64)));
     }
+    if small.all() {
+        return series;
+    }
+    let e = x.a.exp();
+    let em1 = Vec2::new(e * x.b.cos() - T::one(), e * x.b.sin());
+    // em1 / x
+    let d = x.norm2();
+    let closed = Vec2::new((em1.a * x.a + em1.b * x.b) / d, (em1.b * x.a - em1.a * x.b) / d);
+    Vec2::select(small, series, closed)
 }
 
 #[derive(Clone, Copy, Debug, Default)]

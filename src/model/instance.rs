@@ -14,7 +14,7 @@ use super::current_model::CurrentModel;
 use super::machine::{PlantParams, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{MetricAcc, Outcome, Sample};
 use super::profile::Profile;
-use super::real::{Real, Vec2};
+use super::real::{Mask, Real, Vec2};
 use super::sensors::{Sensors, unit_phasor};
 use super::speed_mras::SpeedMras;
 use super::tr_id::TrId;
@@ -101,7 +101,7 @@ pub struct Instance<T: Real> {
 #[inline(always)]
 pub fn unit_or_alpha<T: Real>(v: Vec2<T>) -> Vec2<T> {
     let m = v.norm();
-    if m > T::lit(1e-6) { v.scale(T::one() / m) } else { Vec2::new(T::one(), T::zero()) }
+    Vec2::select(m.gt(T::lit(1e-6)), v.scale(T::one() / m), Vec2::new(T::one(), T::zero()))
 }
 
 /// Sine of the integer phase `k·inc` (2^-32 turns), by the noise generator's polynomial phasor
@@ -111,7 +111,7 @@ pub fn phase_sin<T: Real>(k: u32, inc: u32) -> T {
     if inc == 0 {
         return T::zero();
     }
-    unit_phasor::<T>(k.wrapping_mul(inc)).b
+    unit_phasor::<T>(T::words(|_| k.wrapping_mul(inc))).b
 }
 
 /// Injection phase increment per sample (2^-32 turns); 0 when neither the i_sM* injection nor the
@@ -203,13 +203,15 @@ impl<T: Real> Instance<T> {
             psi_v: psi_v.norm(),
             psi_i: psi_i.norm(),
             i_s: self.x.i_s.norm(),
+            t_r_hat: self.trid.t_r_hat_s,
             finite: self.x.is_finite()
-                && psi_v.is_finite()
-                && psi_i.is_finite()
-                && w_m_hat.is_finite()
-                && self.trid.t_r_hat_s.is_finite(),
+                & psi_v.is_finite()
+                & psi_i.is_finite()
+                & w_m_hat.is_finite()
+                & self.trid.t_r_hat_s.is_finite(),
         };
-        if !self.metrics.metrics_step(k, &sample) {
+        // (in a block, lanes that diverged run on but are no longer measured)
+        if !self.metrics.metrics_step(k, &sample).any() {
             self.done = true;
             return false;
         }
@@ -296,7 +298,12 @@ impl<T: Real> Instance<T> {
     }
 
     pub fn outcome(&self) -> Outcome {
-        self.metrics.outcome(self.t_s_s, self.t_r_actual_s, self.trid.t_r_hat_s.as_f64(), self.k as u64)
+        self.lane_outcome(0, self.t_r_actual_s)
+    }
+
+    /// The outcome of the instance in lane `lane`, whose true T_r is `t_r_actual_s`.
+    pub fn lane_outcome(&self, lane: usize, t_r_actual_s: f64) -> Outcome {
+        self.metrics.outcome(lane, self.t_s_s, t_r_actual_s, self.trid.t_r_hat_s.lane(lane), self.k)
     }
 }
 

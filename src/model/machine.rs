@@ -63,8 +63,8 @@ impl<T: Real> PlantState<T> {
     fn axpy(self, h: T, d: Self) -> Self {
         Self { i_s: self.i_s.add(d.i_s.scale(h)), psi_r: self.psi_r.add(d.psi_r.scale(h)), w_m: self.w_m + d.w_m * h }
     }
-    pub fn is_finite(&self) -> bool {
-        self.i_s.is_finite() && self.psi_r.is_finite() && self.w_m.is_finite()
+    pub fn is_finite(&self) -> T::Mask {
+        self.i_s.is_finite() & self.psi_r.is_finite() & self.w_m.is_finite()
     }
 }
 

@@ -6,7 +6,7 @@
 //! - after `startup_s`: RMS and max of both errors (rad/s), RMS of the flux error `| |ψ_v| − |ψ_r| |`;
 //! - divergence: the first sample at which a state is non-finite or beyond a bound; the instance stops.
 
-use super::real::Real;
+use super::real::{Mask, Real};
 use crate::params::Config;
 use crate::params::validate::{MAX_WINDOWS, change_times};
 use serde::{Deserialize, Serialize};
@@ -36,7 +36,7 @@ impl Divergence {
 
 /// Running sums, in the instance's float type (the WGSL twin keeps the same).
 #[derive(Clone, Copy, Debug)]
-pub struct MetricAcc<T> {
+pub struct MetricAcc<T: Real> {
     pub n_windows: usize,
     pub win_start: [u32; MAX_WINDOWS],
     pub win_end: [u32; MAX_WINDOWS],
@@ -71,13 +71,17 @@ pub struct MetricAcc<T> {
     pub inv_bound_current: T,
     pub peak_ratio: T,
     pub ref_floor: T,
-    pub diverged: Divergence,
-    pub diverged_step: u32,
+    /// Instances still running (in a block, a lane that diverged stops accumulating).
+    pub alive: T::Mask,
+    /// [`Divergence`] code (0 = none), the sample it happened at, and T̂_r then.
+    pub diverged: T::Word,
+    pub diverged_step: T::Word,
+    pub t_r_hat_at_stop: T,
 }
 
 /// One sample's quantities the metrics look at.
 #[derive(Clone, Copy, Debug)]
-pub struct Sample<T> {
+pub struct Sample<T: Real> {
     pub w_ref: T,
     pub w_m: T,
     pub w_m_hat: T,
@@ -85,7 +89,8 @@ pub struct Sample<T> {
     pub psi_v: T,
     pub psi_i: T,
     pub i_s: T,
-    pub finite: bool,
+    pub t_r_hat: T,
+    pub finite: T::Mask,
 }
 
 impl<T: Real> MetricAcc<T> {
@@ -124,8 +129,10 @@ impl<T: Real> MetricAcc<T> {
             inv_bound_current: T::lit(1.0 / cfg.metrics.div_current_a),
             peak_ratio: T::zero(),
             ref_floor: T::lit(0.01 * cfg.machine.rated_speed_rad_s),
-            diverged: Divergence::None,
-            diverged_step: 0,
+            alive: T::Mask::splat(true),
+            diverged: T::words(|_| Divergence::None as u32),
+            diverged_step: T::words(|_| 0),
+            t_r_hat_at_stop: T::zero(),
         };
         for (w, t_end) in change_times(cfg).into_iter().take(MAX_WINDOWS).enumerate() {
             acc.win_start[w] = step(t_end - cfg.metrics.ss_window_s);
@@ -139,37 +146,50 @@ impl<T: Real> MetricAcc<T> {
         acc
     }
 
-    /// Checks the bounds, then accumulates sample `k`. Returns false once the instance has diverged.
+    /// Checks the bounds, then accumulates sample `k`. Returns which instances still run: one that
+    /// diverges stops at this sample, before accumulating it.
     #[inline(always)]
-    pub fn metrics_step(&mut self, k: u32, s: &Sample<T>) -> bool {
+    pub fn metrics_step(&mut self, k: u32, s: &Sample<T>) -> T::Mask {
+        let live = self.alive;
         let ratio = (s.w_m.abs().max(s.w_m_hat.abs()) * self.inv_bound_speed)
             .max(s.psi_plant.max(s.psi_v).max(s.psi_i) * self.inv_bound_flux)
             .max(s.i_s * self.inv_bound_current);
-        self.peak_ratio = self.peak_ratio.max(ratio);
-        let reason = if !s.finite {
-            Divergence::NonFinite
-        } else if s.w_m.abs() > self.bound_speed || s.w_m_hat.abs() > self.bound_speed {
-            Divergence::Speed
-        } else if s.psi_plant > self.bound_flux || s.psi_v > self.bound_flux || s.psi_i > self.bound_flux {
-            Divergence::Flux
-        } else if s.i_s > self.bound_current {
-            Divergence::Current
-        } else {
-            Divergence::None
-        };
-        if reason != Divergence::None {
-            self.diverged = reason;
-            self.diverged_step = k;
-            return false;
+        self.peak_ratio = T::select(live, self.peak_ratio.max(ratio), self.peak_ratio);
+        let speed_out = s.w_m.abs().gt(self.bound_speed) | s.w_m_hat.abs().gt(self.bound_speed);
+        let flux_out = s.psi_plant.gt(self.bound_flux) | s.psi_v.gt(self.bound_flux) | s.psi_i.gt(self.bound_flux);
+        let current_out = s.i_s.gt(self.bound_current);
+        let stops = live & (!s.finite | speed_out | flux_out | current_out);
+        if stops.any() {
+            let code = |d: Divergence| T::words(|_| d as u32);
+            let reason = T::select_word(
+                !s.finite,
+                code(Divergence::NonFinite),
+                T::select_word(
+                    speed_out,
+                    code(Divergence::Speed),
+                    T::select_word(flux_out, code(Divergence::Flux), code(Divergence::Current)),
+                ),
+            );
+            self.diverged = T::select_word(stops, reason, self.diverged);
+            self.diverged_step = T::select_word(stops, T::words(|_| k), self.diverged_step);
+            self.t_r_hat_at_stop = T::select(stops, s.t_r_hat, self.t_r_hat_at_stop);
+            self.alive = live & !stops;
+            if !self.alive.any() {
+                return self.alive;
+            }
         }
+        let live = self.alive;
+        let add = |acc: T, x: T| T::select(live, acc + x, acc);
         let speed_err = (s.w_m - s.w_ref).abs();
         let est_err = (s.w_m_hat - s.w_m).abs();
         let flux_err = (s.psi_v - s.psi_plant).abs();
+        // the sample counters count the block's samples; a stopped lane's own counts follow from
+        // `diverged_step` (see `outcome`)
         if k >= self.cur_start {
-            self.cur_speed_err = self.cur_speed_err + speed_err;
-            self.cur_est_err = self.cur_est_err + est_err;
-            self.cur_ref_abs = self.cur_ref_abs + s.w_ref.abs();
-            self.cur_flux_err = self.cur_flux_err + flux_err;
+            self.cur_speed_err = add(self.cur_speed_err, speed_err);
+            self.cur_est_err = add(self.cur_est_err, est_err);
+            self.cur_ref_abs = add(self.cur_ref_abs, s.w_ref.abs());
+            self.cur_flux_err = add(self.cur_flux_err, flux_err);
             self.cur_n += 1;
             if k + 1 >= self.cur_end {
                 self.flush_window();
@@ -177,13 +197,13 @@ impl<T: Real> MetricAcc<T> {
         }
         if k >= self.startup_step {
             self.n_after += 1;
-            self.speed_err_sq = self.speed_err_sq + speed_err * speed_err;
-            self.est_err_sq = self.est_err_sq + est_err * est_err;
-            self.flux_err_sq = self.flux_err_sq + flux_err * flux_err;
-            self.speed_err_max = self.speed_err_max.max(speed_err);
-            self.est_err_max = self.est_err_max.max(est_err);
+            self.speed_err_sq = add(self.speed_err_sq, speed_err * speed_err);
+            self.est_err_sq = add(self.est_err_sq, est_err * est_err);
+            self.flux_err_sq = add(self.flux_err_sq, flux_err * flux_err);
+            self.speed_err_max = T::select(live, self.speed_err_max.max(speed_err), self.speed_err_max);
+            self.est_err_max = T::select(live, self.est_err_max.max(est_err), self.est_err_max);
         }
-        true
+        live
     }
 }
 
@@ -252,44 +272,52 @@ pub struct Outcome {
 }
 
 impl<T: Real> MetricAcc<T> {
-    pub fn outcome(&self, t_s_s: f64, t_r_actual_s: f64, t_r_hat_s: f64, steps_run: u64) -> Outcome {
+    /// The outcome of instance `lane`: `t_r_hat_s` is its T̂_r now and `k` the block's sample count
+    /// (a diverged instance reports its values at the sample it stopped at).
+    pub fn outcome(&self, lane: usize, t_s_s: f64, t_r_actual_s: f64, t_r_hat_s: f64, k: u32) -> Outcome {
+        let code = T::word_lane(self.diverged, lane);
+        let diverged = code != Divergence::None as u32;
+        let stop = if diverged { T::word_lane(self.diverged_step, lane) } else { k };
+        let t_r_hat_s = if diverged { self.t_r_hat_at_stop.lane(lane) } else { t_r_hat_s };
         let mut windows = Vec::new();
         for w in 0..self.n_windows {
-            let n = self.win_n[w] as f64;
-            let full = self.win_n[w] == self.win_end[w] - self.win_start[w] && n > 0.0;
-            let ref_mean = (self.win_ref_abs[w].as_f64() / n).max(self.ref_floor.as_f64());
-            let pct = |s: T| if full { 100.0 * s.as_f64() / n / ref_mean } else { f64::NAN };
+            // samples this instance accumulated: the block's, up to the one it stopped at
+            let n_w = self.win_n[w].min(stop.saturating_sub(self.win_start[w]));
+            let n = n_w as f64;
+            let full = n_w == self.win_end[w] - self.win_start[w] && n > 0.0;
+            let ref_mean = (self.win_ref_abs[w].lane(lane) / n).max(self.ref_floor.lane(lane));
+            let pct = |s: T| if full { 100.0 * s.lane(lane) / n / ref_mean } else { f64::NAN };
             windows.push(WindowMetrics {
                 t_start_s: self.win_start[w] as f64 * t_s_s,
                 t_end_s: self.win_end[w] as f64 * t_s_s,
                 speed_err_pct: pct(self.win_speed_err[w]),
                 est_err_pct: pct(self.win_est_err[w]),
-                flux_err_wb: if full { self.win_flux_err[w].as_f64() / n } else { f64::NAN },
+                flux_err_wb: if full { self.win_flux_err[w].lane(lane) / n } else { f64::NAN },
             });
         }
         // NaN windows (not reached) are skipped; NaN when none was reached.
         let worst =
             |f: fn(&WindowMetrics) -> f64| windows.iter().map(f).filter(|x| !x.is_nan()).fold(f64::NAN, f64::max);
-        let n = (self.n_after as f64).max(1.0);
-        let nan_if_none = |x: f64| if self.n_after == 0 { f64::NAN } else { x };
-        let diverged = self.diverged != Divergence::None;
+        let n_after = self.n_after.min(stop.saturating_sub(self.startup_step));
+        let n = (n_after as f64).max(1.0);
+        let nan_if_none = |x: f64| if n_after == 0 { f64::NAN } else { x };
         Outcome {
             ss_speed_err_max_pct: worst(|w| w.speed_err_pct),
             ss_est_err_max_pct: worst(|w| w.est_err_pct),
             windows,
-            speed_err_rms_rad_s: nan_if_none((self.speed_err_sq.as_f64() / n).sqrt()),
-            speed_err_max_rad_s: nan_if_none(self.speed_err_max.as_f64()),
-            est_err_rms_rad_s: nan_if_none((self.est_err_sq.as_f64() / n).sqrt()),
-            est_err_max_rad_s: nan_if_none(self.est_err_max.as_f64()),
-            flux_err_rms_wb: nan_if_none((self.flux_err_sq.as_f64() / n).sqrt()),
+            speed_err_rms_rad_s: nan_if_none((self.speed_err_sq.lane(lane) / n).sqrt()),
+            speed_err_max_rad_s: nan_if_none(self.speed_err_max.lane(lane)),
+            est_err_rms_rad_s: nan_if_none((self.est_err_sq.lane(lane) / n).sqrt()),
+            est_err_max_rad_s: nan_if_none(self.est_err_max.lane(lane)),
+            flux_err_rms_wb: nan_if_none((self.flux_err_sq.lane(lane) / n).sqrt()),
             t_r_actual_s,
             t_r_hat_final_s: t_r_hat_s,
             t_r_err_pct: 100.0 * (t_r_hat_s - t_r_actual_s) / t_r_actual_s,
             diverged,
-            diverged_reason: self.diverged,
-            diverged_at_s: if diverged { self.diverged_step as f64 * t_s_s } else { f64::NAN },
-            steps_run,
-            peak_bound_ratio: self.peak_ratio.as_f64(),
+            diverged_reason: Divergence::from_code(code),
+            diverged_at_s: if diverged { stop as f64 * t_s_s } else { f64::NAN },
+            steps_run: stop as u64,
+            peak_bound_ratio: self.peak_ratio.lane(lane),
         }
     }
 }

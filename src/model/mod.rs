@@ -4,9 +4,11 @@
 //! Nothing here knows about files, GPUs or plots.
 
 pub mod controller;
+pub mod block;
 pub mod current_model;
 pub mod instance;
 pub mod integrator;
+pub mod lanes;
 pub mod machine;
 pub mod metrics;
 pub mod profile;
@@ -18,4 +20,4 @@ pub mod voltage_model;
 
 pub use instance::{Instance, Replay, TraceRow, run_instance};
 pub use metrics::{Divergence, Outcome, WindowMetrics};
-pub use real::{Real, Vec2};
+pub use real::{Mask, Real, Vec2};

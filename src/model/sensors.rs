@@ -5,7 +5,7 @@
 //! (seed, instance id, step, stream): only 32-bit integer arithmetic, so the WGSL twin draws the same
 //! integers.
 
-use super::real::{Real, Vec2};
+use super::real::{Mask, Real, Vec2};
 use crate::params::Sensors as SensorConfig;
 
 /// Stream numbers of the noise generator.
@@ -30,27 +30,26 @@ pub fn noise_words(seed: u32, instance_id: u32, step: u32, stream: u32) -> (u32,
 /// `ln u` of the uniform `u = ((w >> 8) + 1)·2^-24` in (0, 1], from the float's exponent and an
 /// atanh series of its mantissa (error < 1e-7; no library `ln`, so the WGSL twin computes the same).
 #[inline(always)]
-pub fn ln_uniform<T: Real>(w: u32) -> T {
-    let m = (w >> 8) + 1; // 1 ..= 2^24, exact in f32
-    let bits = (m as f32).to_bits();
-    let mut e = (bits >> 23) as i32 - 151; // exponent of m·2^-24
-    let mut f = T::lit(f32::from_bits((bits & 0x007F_FFFF) | 0x3F80_0000) as f64); // mantissa in [1, 2)
-    if f > T::SQRT_2() {
-        f = f * T::lit(0.5);
-        e += 1;
-    }
+pub fn ln_uniform<T: Real>(w: T::Word) -> T {
+    let bits = |w: u32| (((w >> 8) + 1) as f32).to_bits(); // m = 1 ..= 2^24, exact in f32
+    let e: T = T::from_word(w, |w| ((bits(w) >> 23) as i32 - 151) as f64); // exponent of m·2^-24
+    let f: T = T::from_word(w, |w| f32::from_bits((bits(w) & 0x007F_FFFF) | 0x3F80_0000) as f64); // mantissa in [1, 2)
+    let fold = f.gt(T::SQRT_2());
+    let f = T::select(fold, f * T::lit(0.5), f);
+    let e = T::select(fold, e + T::one(), e);
     // ln f = 2·atanh(s), s = (f − 1)/(f + 1), |s| < 0.172
     let s = (f - T::one()) / (f + T::one());
     let s2 = s * s;
     let series = T::one() + s2 * (T::lit(1.0 / 3.0) + s2 * (T::lit(0.2) + s2 * T::lit(1.0 / 7.0)));
-    T::lit(e as f64) * T::LN_2() + T::lit(2.0) * s * series
+    e * T::LN_2() + T::lit(2.0) * s * series
 }
 
 /// `(cos θ, sin θ)` of the uniform angle `θ = 2π·w/2^32` (to 2^-24 of a quarter turn): the top two bits
 /// pick the quarter, Taylor polynomials on ±π/4 give the rest (error < 1e-7; no library sin/cos).
 #[inline(always)]
-pub fn unit_phasor<T: Real>(w: u32) -> Vec2<T> {
-    let phi = (T::lit(((w >> 6) & 0x00FF_FFFF) as f64) * T::lit(1.0 / 16777216.0) - T::lit(0.5)) * T::FRAC_PI_2();
+pub fn unit_phasor<T: Real>(w: T::Word) -> Vec2<T> {
+    let fraction: T = T::from_word(w, |w| ((w >> 6) & 0x00FF_FFFF) as f64);
+    let phi = (fraction * T::lit(1.0 / 16777216.0) - T::lit(0.5)) * T::FRAC_PI_2();
     let p2 = phi * phi;
     let c = T::one()
         + p2 * (T::lit(-0.5) + p2 * (T::lit(1.0 / 24.0) + p2 * (T::lit(-1.0 / 720.0) + p2 * T::lit(1.0 / 40320.0))));
@@ -61,14 +60,15 @@ pub fn unit_phasor<T: Real>(w: u32) -> Vec2<T> {
     // θ = quarter·π/2 + π/4 + φ
     let h = T::FRAC_1_SQRT_2();
     let v = Vec2::new((c - s) * h, (c + s) * h);
-    let v = if w & 0x4000_0000 != 0 { v.j() } else { v };
-    if w & 0x8000_0000 != 0 { v.scale(-T::one()) } else { v }
+    let v = Vec2::select(T::word_mask(w, |w| w & 0x4000_0000 != 0), v.j(), v);
+    Vec2::select(T::word_mask(w, |w| w & 0x8000_0000 != 0), v.scale(-T::one()), v)
 }
 
 /// A pair of independent standard normal numbers: Box–Muller, `√(−2 ln u₁)·(cos θ, sin θ)`.
 #[inline(always)]
-pub fn gauss_pair<T: Real>(seed: u32, instance_id: u32, step: u32, stream: u32) -> Vec2<T> {
-    let (w1, w2) = noise_words(seed, instance_id, step, stream);
+pub fn gauss_pair<T: Real>(seed: T::Word, instance_id: T::Word, step: u32, stream: u32) -> Vec2<T> {
+    let w1 = T::map_words(seed, instance_id, |s, i| noise_words(s, i, step, stream).0);
+    let w2 = T::map_words(seed, instance_id, |s, i| noise_words(s, i, step, stream).1);
     let r = (T::lit(-2.0) * ln_uniform::<T>(w1)).sqrt();
     unit_phasor::<T>(w2).scale(r)
 }
@@ -81,7 +81,7 @@ pub fn clarke<T: Real>(a: T, b: T, c: T) -> Vec2<T> {
 
 /// Sensor constants of one instance.
 #[derive(Clone, Copy, Debug)]
-pub struct Sensors<T> {
+pub struct Sensors<T: Real> {
     pub u_gain: T,
     /// αβ offset plus the Clarke transform of the per-phase offsets.
     pub u_offset_v: Vec2<T>,
@@ -89,8 +89,8 @@ pub struct Sensors<T> {
     pub i_gain: T,
     pub i_offset_a: Vec2<T>,
     pub i_noise_std_a: T,
-    pub seed: u32,
-    pub instance_id: u32,
+    pub seed: T::Word,
+    pub instance_id: T::Word,
 }
 
 impl<T: Real> Sensors<T> {
@@ -103,8 +103,8 @@ impl<T: Real> Sensors<T> {
             i_gain: T::lit(1.0 + s.i_gain_error),
             i_offset_a: Vec2::new(T::lit(s.i_offset_alpha_a), T::lit(s.i_offset_beta_a)),
             i_noise_std_a: T::lit(s.i_noise_std_a),
-            seed,
-            instance_id,
+            seed: T::words(|_| seed),
+            instance_id: T::words(|_| instance_id),
         }
     }
 
@@ -112,7 +112,8 @@ impl<T: Real> Sensors<T> {
     #[inline(always)]
     pub fn measure_voltage(&self, u_applied: Vec2<T>, step: u32) -> Vec2<T> {
         let mut u = u_applied.scale(self.u_gain).add(self.u_offset_v);
-        if self.u_noise_std_v > T::zero() {
+        // (in a block, lanes without noise add zero)
+        if self.u_noise_std_v.gt(T::zero()).any() {
             u = u.add(gauss_pair::<T>(self.seed, self.instance_id, step, STREAM_VOLTAGE).scale(self.u_noise_std_v));
         }
         u
@@ -122,7 +123,7 @@ impl<T: Real> Sensors<T> {
     #[inline(always)]
     pub fn measure_current(&self, i_true: Vec2<T>, step: u32) -> Vec2<T> {
         let mut i = i_true.scale(self.i_gain).add(self.i_offset_a);
-        if self.i_noise_std_a > T::zero() {
+        if self.i_noise_std_a.gt(T::zero()).any() {
             i = i.add(gauss_pair::<T>(self.seed, self.instance_id, step, STREAM_CURRENT).scale(self.i_noise_std_a));
         }
         i

@@ -13,7 +13,7 @@
 //! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
 //! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
 
-use super::real::{Real, Vec2};
+use super::real::{Mask, Real, Vec2};
 use crate::params::{Config, TrIdMethod};
 
 #[derive(Clone, Copy, Debug)]
@@ -85,28 +85,31 @@ impl<T: Real> TrId<T> {
                 if self.method == TrIdMethod::PaperLiteral {
                     psi_ref = psi_ref + self.literal_amp_wb * inj_sin;
                 }
-                if learning && psi_ref > self.freeze_flux_wb && self.psi_mag_hat_wb > self.freeze_flux_wb {
+                let adapt = psi_ref.gt(self.freeze_flux_wb) & self.psi_mag_hat_wb.gt(self.freeze_flux_wb);
+                if learning && adapt.any() {
                     let eps = T::one() / psi_ref - T::one() / self.psi_mag_hat_wb;
-                    self.integral = self.integral + self.ki * eps * t_s;
                     // bound T̂_r and the integral with it (anti-windup)
-                    self.integral =
-                        self.integral.max(self.t_r_min_s - self.t_r_hat0_s).min(self.t_r_max_s - self.t_r_hat0_s);
-                    self.t_r_hat_s =
-                        (self.t_r_hat0_s + self.kp * eps + self.integral).max(self.t_r_min_s).min(self.t_r_max_s);
+                    let integral = (self.integral + self.ki * eps * t_s)
+                        .max(self.t_r_min_s - self.t_r_hat0_s)
+                        .min(self.t_r_max_s - self.t_r_hat0_s);
+                    let t_r_hat = (self.t_r_hat0_s + self.kp * eps + integral).max(self.t_r_min_s).min(self.t_r_max_s);
+                    self.integral = T::select(adapt, integral, self.integral);
+                    self.t_r_hat_s = T::select(adapt, t_r_hat, self.t_r_hat_s);
                 }
             }
             TrIdMethod::Coupled => {
                 let psi_i2 = psi_i.norm2();
                 let floor = self.freeze_flux_wb * self.freeze_flux_wb;
-                if learning && psi_i2 > floor && psi_v.norm2() > floor {
+                let adapt = psi_i2.gt(floor) & psi_v.norm2().gt(floor);
+                if learning && adapt.any() {
                     let err = psi_v.sub(psi_i).dot(psi_i.sub(i_s.scale(self.l_m_h))) / psi_i2;
                     let rho0 = T::one() / self.t_r_hat0_s;
                     let rho_min = T::one() / self.t_r_max_s;
                     let rho_max = T::one() / self.t_r_min_s;
-                    self.integral = self.integral - self.ki * err * t_s;
-                    self.integral = self.integral.max(rho_min - rho0).min(rho_max - rho0);
-                    let rho = (rho0 - self.kp * err + self.integral).max(rho_min).min(rho_max);
-                    self.t_r_hat_s = T::one() / rho;
+                    let integral = (self.integral - self.ki * err * t_s).max(rho_min - rho0).min(rho_max - rho0);
+                    let rho = (rho0 - self.kp * err + integral).max(rho_min).min(rho_max);
+                    self.integral = T::select(adapt, integral, self.integral);
+                    self.t_r_hat_s = T::select(adapt, T::one() / rho, self.t_r_hat_s);
                 }
             }
         }

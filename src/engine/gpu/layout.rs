@@ -353,7 +353,8 @@ impl GpuState {
         me.speed_err_max = self.speed_err_max;
         me.est_err_max = self.est_err_max;
         me.peak_ratio = self.peak_ratio;
-        me.diverged = crate::model::Divergence::from_code(self.diverged);
+        me.diverged = self.diverged;
+        me.t_r_hat_at_stop = self.t_r_hat_s;
         me.diverged_step = self.diverged_step;
         m.trid.t_r_hat_s = self.t_r_hat_s;
         m.k = self.k;
