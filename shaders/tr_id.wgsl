@@ -10,7 +10,7 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field:
     if (tr_method() == TRID_PAPER || tr_method() == TRID_PAPER_LITERAL) {
         // eq (8), exact for i_sM held over the sample
         let i_sm = dot(i_s, field);
-        let decay = exp(-t_s / S.t_r_hat_s);
+        let decay = exp_small(-t_s / S.t_r_hat_s);
         S.psi_mag_hat_wb = decay * S.psi_mag_hat_wb + (1.0 - decay) * P.tr_l_m_h * i_sm;
         var psi_ref = length(psi_v);
         if (tr_method() == TRID_PAPER_LITERAL) {
@@ -37,4 +37,16 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field:
         }
     }
     return S.t_r_hat_s;
+}
+
+// eˣ for the small x = −T_s/T̂_r of eq (8): 1 + x·(1 + x/2! + … + x⁷/8!) below |x| = 1/32, else exp
+fn exp_small(x: f32) -> f32 {
+    if (abs(x) < 1.0 / 32.0) {
+        var phi = 1.0;
+        for (var n = 8; n >= 2; n = n - 1) {
+            phi = 1.0 + phi * x * (1.0 / f32(n));
+        }
+        return 1.0 + x * phi;
+    }
+    return exp(x);
 }

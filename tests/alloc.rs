@@ -2,7 +2,9 @@
 //! counting per thread) sees no allocation while an instance steps.
 
 use crate::support::cfg;
+use mrasweep::engine::cpu::LANES;
 use mrasweep::model::Instance;
+use mrasweep::model::block::gather;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -34,7 +36,7 @@ fn allocations() -> u64 {
 }
 
 #[test]
-fn stepping_an_instance_allocates_nothing() {
+fn stepping_an_instance_or_a_block_allocates_nothing() {
     for sets in [
         &["sensors.u_noise_std_v=0.5", "sensors.i_noise_std_a=0.005", "trid.inj_amp_a=0.1"][..],
         &["observer.integrator=lpf", "trid.method=coupled", "controller.mode=observer_only"][..],
@@ -43,10 +45,12 @@ fn stepping_an_instance_allocates_nothing() {
         let c = cfg("paper", sets);
         let mut f64_inst = Instance::<f64>::new(&c, Vec::new());
         let mut f32_inst = Instance::<f32>::new(&c, Vec::new());
+        let mut block = gather::<f64, LANES>(&[&f64_inst, &f64_inst]);
         let before = allocations();
         for _ in 0..5000 {
             f64_inst.step();
             f32_inst.step();
+            block.step();
         }
         assert_eq!(allocations() - before, 0, "{sets:?}: the step allocated");
         // the counter works: a Vec does allocate

@@ -3,6 +3,7 @@
 mod support;
 
 mod alloc;
+mod blocks;
 mod cli;
 mod closed_loop;
 mod gpu;

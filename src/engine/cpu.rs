@@ -5,34 +5,37 @@
 //! Traced instances, replay-mode instances and the few left over from a group run one by one.
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
-use crate::model::block::{BlockKey, block_key, gather};
-use crate::model::{Instance, Real, run_instance};
+use crate::model::block::{Block, BlockKey, block_key, gather};
+use crate::model::{Instance, Outcome, Real, run_instance};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Instances per block.
-pub const LANES: usize = 8;
+/// Instances per block. Measured on a 2-core AVX-512 machine (`mrasweep bench --sizes 16384`, f64):
+/// 8 lanes 3.4e7, 16 lanes 4.1–5.0e7, 32 lanes 5.0–6.2e7 instance-steps/s, against 1.2e7 one by one.
+pub const LANES: usize = 32;
 
-/// A group's remainder smaller than this runs instance by instance (a block costs about as much as
-/// a few single instances, whatever its number of used lanes).
-pub const MIN_BLOCK: usize = 3;
+/// A group's remainder smaller than this runs instance by instance: a block costs about as much as
+/// six single instances, however many of its lanes are used.
+pub const MIN_BLOCK: usize = LANES / 4;
 
 pub struct CpuEngine<T> {
     /// Run groups of equal-keyed instances in blocks (true by default; false runs every instance alone,
     /// the reference the block path is tested against).
     pub blocks: bool,
+    /// Blocks and single instances the last `run` was planned into.
+    pub last_plan: (usize, usize),
     _t: PhantomData<T>,
 }
 
-impl<T: Real> CpuEngine<T> {
+impl<T: CpuFloat> CpuEngine<T> {
     pub fn new() -> Self {
-        Self { blocks: true, _t: PhantomData }
+        Self { blocks: true, last_plan: (0, 0), _t: PhantomData }
     }
 }
 
-impl<T: Real> Default for CpuEngine<T> {
+impl<T: CpuFloat> Default for CpuEngine<T> {
     fn default() -> Self {
         Self::new()
     }
@@ -46,7 +49,7 @@ enum Task {
 
 /// Groups the jobs into blocks and singles; returns the tasks and the scalar instances the blocks
 /// are gathered from.
-fn plan<T: Real<Mask = bool, Word = u32>>(jobs: &[Job], blocks: bool) -> (Vec<Task>, Vec<Option<Instance<T>>>) {
+fn plan<T: CpuFloat>(jobs: &[Job], blocks: bool) -> (Vec<Task>, Vec<Option<Instance<T>>>) {
     let built: Vec<Option<Instance<T>>> = jobs
         .par_iter()
         .map(|j| (blocks && !j.trace).then(|| Instance::<T>::new(j.cfg, j.replay.clone())))
@@ -78,26 +81,105 @@ fn plan<T: Real<Mask = bool, Word = u32>>(jobs: &[Job], blocks: bool) -> (Vec<Ta
     (tasks, built)
 }
 
-/// Runs one block to its end; the outcomes of its jobs in lane order.
-fn run_block<T: Real<Mask = bool, Word = u32>>(xs: &[&Instance<T>], jobs: &[&Job]) -> Vec<JobResult> {
-    let mut b = gather::<T, LANES>(xs);
-    while b.step() {}
-    jobs.iter()
-        .enumerate()
-        .map(|(lane, j)| JobResult { outcome: b.lane_outcome(lane, j.cfg.machine.t_r_s()), trace: Vec::new() })
-        .collect()
+/// The scalar floats of the CPU engines. f64 runs blocks; f32 (the shader's twin, for comparisons)
+/// runs one instance at a time: a second block build would double the compile time of the crate.
+pub trait CpuFloat: Real<Mask = bool, Word = u32> {
+    /// Whether this float runs blocks.
+    const BLOCKS: bool;
+    /// Gathers `xs` into a block, steps it to its end with `level`'s instructions and returns each
+    /// lane's outcome (`t_r_actual_s`: each lane's true T_r); `None` where this float runs no blocks.
+    fn run_block(xs: &[&Instance<Self>], t_r_actual_s: &[f64], level: Simd) -> Option<Vec<Outcome>>;
 }
 
-impl<T: Real<Mask = bool, Word = u32>> Engine for CpuEngine<T> {
+impl CpuFloat for f64 {
+    const BLOCKS: bool = true;
+    fn run_block(xs: &[&Instance<f64>], t_r_actual_s: &[f64], level: Simd) -> Option<Vec<Outcome>> {
+        let mut b = gather::<f64, LANES>(xs);
+        run_to_end(&mut b, level);
+        Some(t_r_actual_s.iter().enumerate().map(|(lane, &t_r)| b.lane_outcome(lane, t_r)).collect())
+    }
+}
+
+impl CpuFloat for f32 {
+    const BLOCKS: bool = false;
+    fn run_block(_: &[&Instance<f32>], _: &[f64], _: Simd) -> Option<Vec<Outcome>> {
+        None
+    }
+}
+
+/// The vector instructions blocks are compiled for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    Avx512,
+    Avx2,
+    /// The target's own vector unit (targets other than x86-64).
+    Native,
+}
+
+/// The instructions blocks run with here: on x86-64 the widest of AVX-512 and AVX2 the processor has
+/// (`MRASWEEP_SIMD=avx2` picks AVX2 for comparisons), `None` without AVX2 (instances then run one by
+/// one: the baseline SSE2 build of a block is not compiled).
+pub fn simd() -> Option<Simd> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let asked_avx2 = std::env::var("MRASWEEP_SIMD").is_ok_and(|v| v == "avx2");
+        if is_x86_feature_detected!("avx512f") && !asked_avx2 {
+            Some(Simd::Avx512)
+        } else if is_x86_feature_detected!("avx2") {
+            Some(Simd::Avx2)
+        } else {
+            None
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    Some(Simd::Native)
+}
+
+/// Steps a block to its end with the instructions of `level` (the same results whichever).
+fn run_to_end(b: &mut Block<f64, LANES>, level: Simd) {
+    #[cfg(target_arch = "x86_64")]
+    match level {
+        // SAFETY: `simd()` chose the level from the processor's own feature flags.
+        Simd::Avx512 => unsafe { run_avx512(b) },
+        _ => unsafe { run_avx2(b) },
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = level;
+        while b.step() {}
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2(b: &mut Block<f64, LANES>) {
+    while b.step() {}
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn run_avx512(b: &mut Block<f64, LANES>) {
+    while b.step() {}
+}
+
+impl<T: CpuFloat> Engine for CpuEngine<T> {
     fn describe(&self) -> String {
         let bits = std::mem::size_of::<T>() * 8;
-        let lanes = if self.blocks { format!(", blocks of {LANES}") } else { String::new() };
+        let lanes = match simd() {
+            Some(level) if self.blocks && T::BLOCKS => {
+                format!(", blocks of {LANES} in {level:?} lanes")
+            }
+            _ => String::new(),
+        };
         format!("cpu (f{bits}, rayon, {} threads{lanes})", rayon::current_num_threads())
     }
 
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
         let total = super::total_steps(jobs);
-        let (tasks, built) = plan::<T>(jobs, self.blocks);
+        let level = simd();
+        let (tasks, built) = plan::<T>(jobs, self.blocks && T::BLOCKS && level.is_some());
+        let blocks = tasks.iter().filter(|t| matches!(t, Task::Block(_))).count();
+        self.last_plan = (blocks, tasks.len() - blocks);
         let done = AtomicU64::new(0);
         let (tx, rx) = std::sync::mpsc::channel::<u64>();
         let finished = std::thread::scope(|scope| {
@@ -115,8 +197,11 @@ impl<T: Real<Mask = bool, Word = u32>> Engine for CpuEngine<T> {
                             Task::Block(idx) => {
                                 let xs: Vec<&Instance<T>> =
                                     idx.iter().map(|&i| built[i].as_ref().expect("planned instance")).collect();
-                                let js: Vec<&Job> = idx.iter().map(|&i| &jobs[i]).collect();
-                                idx.iter().copied().zip(run_block(&xs, &js)).collect()
+                                let t_r: Vec<f64> = idx.iter().map(|&i| jobs[i].cfg.machine.t_r_s()).collect();
+                                let level = level.expect("blocks are planned only where a SIMD level exists");
+                                let outcomes = T::run_block(&xs, &t_r, level).expect("blocks are planned only for f64");
+                                let traceless = outcomes.into_iter().map(|outcome| JobResult { outcome, trace: Vec::new() });
+                                idx.iter().copied().zip(traceless).collect()
                             }
                         };
                         let _ = tx.send(out.iter().map(|(i, _)| jobs[*i].cfg.sim.n_steps()).sum());

@@ -172,6 +172,7 @@ impl<T: Real> Instance<T> {
     }
 
     /// Runs one sample. Returns false when the run has ended or diverged.
+    #[inline(always)]
     pub fn step(&mut self) -> bool {
         if self.done || self.k >= self.n_steps {
             self.done = true;

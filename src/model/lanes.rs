@@ -5,7 +5,17 @@
 //! computes; the compiler turns the fixed-length loops into vector instructions.
 
 use super::real::{Mask, Real};
-use std::array::from_fn;
+
+/// `[f(0), …, f(N−1)]` by a plain loop (always inlined, unlike `std::array::from_fn`, so the
+/// compiler sees whole vector operations).
+#[inline(always)]
+fn from_fn<U: Copy + Default, const N: usize>(f: impl Fn(usize) -> U) -> [U; N] {
+    let mut out = [U::default(); N];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = f(i);
+    }
+    out
+}
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// One flag per lane.
@@ -117,7 +127,11 @@ impl<S: Real<Mask = bool, Word = u32>, const N: usize> Real for Lanes<S, N> {
     }
     #[inline(always)]
     fn from_lanes(mut f: impl FnMut(usize) -> f64) -> Self {
-        Self(from_fn(|i| S::lit(f(i))))
+        let mut out = [S::default(); N];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = S::lit(f(i));
+        }
+        Self(out)
     }
     #[inline(always)]
     fn lane(self, i: usize) -> f64 {
@@ -172,8 +186,12 @@ impl<S: Real<Mask = bool, Word = u32>, const N: usize> Real for Lanes<S, N> {
         Self(from_fn(|i| if m.0[i] { a.0[i] } else { b.0[i] }))
     }
     #[inline(always)]
-    fn words(f: impl FnMut(usize) -> u32) -> [u32; N] {
-        from_fn(f)
+    fn words(mut f: impl FnMut(usize) -> u32) -> [u32; N] {
+        let mut out = [0; N];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = f(i);
+        }
+        out
     }
     #[inline(always)]
     fn word_lane(w: [u32; N], i: usize) -> u32 {

@@ -60,6 +60,7 @@ pub struct PlantState<T> {
 }
 
 impl<T: Real> PlantState<T> {
+    #[inline(always)]
     fn axpy(self, h: T, d: Self) -> Self {
         Self { i_s: self.i_s.add(d.i_s.scale(h)), psi_r: self.psi_r.add(d.psi_r.scale(h)), w_m: self.w_m + d.w_m * h }
     }

@@ -23,15 +23,23 @@ pub fn pcg_hash(x: u32) -> u32 {
 /// Two independent 32-bit random words for (seed, instance, step, stream).
 #[inline(always)]
 pub fn noise_words(seed: u32, instance_id: u32, step: u32, stream: u32) -> (u32, u32) {
-    let h = pcg_hash(seed ^ pcg_hash(instance_id ^ pcg_hash(step ^ pcg_hash(stream))));
+    let h = noise_key(seed, instance_id, pcg_hash(step ^ pcg_hash(stream)));
     (pcg_hash(h), pcg_hash(h ^ 0x9E37_79B9))
+}
+
+/// The hash both words of [`noise_words`] derive from; `step_key = pcg_hash(step ^ pcg_hash(stream))`
+/// is the part every instance shares.
+#[inline(always)]
+pub fn noise_key(seed: u32, instance_id: u32, step_key: u32) -> u32 {
+    pcg_hash(seed ^ pcg_hash(instance_id ^ step_key))
 }
 
 /// `ln u` of the uniform `u = ((w >> 8) + 1)·2^-24` in (0, 1], from the float's exponent and an
 /// atanh series of its mantissa (error < 1e-7; no library `ln`, so the WGSL twin computes the same).
 #[inline(always)]
 pub fn ln_uniform<T: Real>(w: T::Word) -> T {
-    let bits = |w: u32| (((w >> 8) + 1) as f32).to_bits(); // m = 1 ..= 2^24, exact in f32
+    // m = 1 ..= 2^24, exact in f32 (converted as a signed integer: the same value, and a vector instruction)
+    let bits = |w: u32| ((((w >> 8) + 1) as i32) as f32).to_bits();
     let e: T = T::from_word(w, |w| ((bits(w) >> 23) as i32 - 151) as f64); // exponent of m·2^-24
     let f: T = T::from_word(w, |w| f32::from_bits((bits(w) & 0x007F_FFFF) | 0x3F80_0000) as f64); // mantissa in [1, 2)
     let fold = f.gt(T::SQRT_2());
@@ -48,7 +56,7 @@ pub fn ln_uniform<T: Real>(w: T::Word) -> T {
 /// pick the quarter, Taylor polynomials on ±π/4 give the rest (error < 1e-7; no library sin/cos).
 #[inline(always)]
 pub fn unit_phasor<T: Real>(w: T::Word) -> Vec2<T> {
-    let fraction: T = T::from_word(w, |w| ((w >> 6) & 0x00FF_FFFF) as f64);
+    let fraction: T = T::from_word(w, |w| (((w >> 6) & 0x00FF_FFFF) as i32) as f64);
     let phi = (fraction * T::lit(1.0 / 16777216.0) - T::lit(0.5)) * T::FRAC_PI_2();
     let p2 = phi * phi;
     let c = T::one()
@@ -67,8 +75,10 @@ pub fn unit_phasor<T: Real>(w: T::Word) -> Vec2<T> {
 /// A pair of independent standard normal numbers: Box–Muller, `√(−2 ln u₁)·(cos θ, sin θ)`.
 #[inline(always)]
 pub fn gauss_pair<T: Real>(seed: T::Word, instance_id: T::Word, step: u32, stream: u32) -> Vec2<T> {
-    let w1 = T::map_words(seed, instance_id, |s, i| noise_words(s, i, step, stream).0);
-    let w2 = T::map_words(seed, instance_id, |s, i| noise_words(s, i, step, stream).1);
+    let step_key = pcg_hash(step ^ pcg_hash(stream));
+    let h = T::map_words(seed, instance_id, |s, i| noise_key(s, i, step_key));
+    let w1 = T::map_words(h, h, |h, _| pcg_hash(h));
+    let w2 = T::map_words(h, h, |h, _| pcg_hash(h ^ 0x9E37_79B9));
     let r = (T::lit(-2.0) * ln_uniform::<T>(w1)).sqrt();
     unit_phasor::<T>(w2).scale(r)
 }

@@ -79,7 +79,7 @@ impl<T: Real> TrId<T> {
             TrIdMethod::Paper | TrIdMethod::PaperLiteral => {
                 // eq (8), exact for i_sM held over the sample
                 let i_sm = i_s.dot(field);
-                let decay = (-t_s / self.t_r_hat_s).exp();
+                let decay = exp_small(-t_s / self.t_r_hat_s);
                 self.psi_mag_hat_wb = decay * self.psi_mag_hat_wb + (T::one() - decay) * self.l_m_h * i_sm;
                 let mut psi_ref = psi_v.norm();
                 if self.method == TrIdMethod::PaperLiteral {
@@ -115,4 +115,20 @@ impl<T: Real> TrId<T> {
         }
         self.t_r_hat_s
     }
+}
+
+/// `eˣ` for the small `x = −T_s/T̂_r` of eq (8): `1 + x·(1 + x/2! + … + x⁷/8!)`, exact to rounding in
+/// f64 for |x| < 1/32 (truncation below 3e-18); the library exponential beyond (T̂_r < 32·T_s).
+#[inline(always)]
+pub fn exp_small<T: Real>(x: T) -> T {
+    let small = x.abs().lt(T::lit(1.0 / 32.0));
+    let mut phi = T::one();
+    for n in (2..=8).rev() {
+        phi = T::one() + phi * x * (T::one() / T::lit(n as f64));
+    }
+    let e = T::one() + x * phi;
+    if small.all() {
+        return e;
+    }
+    T::select(small, e, x.exp())
 }

@@ -1,0 +1,102 @@
+//! Blocks (instances in SIMD lanes) compute bit for bit what each instance computes alone.
+
+use mrasweep::engine::cpu::{CpuEngine, LANES};
+use mrasweep::engine::{Engine, Job};
+use mrasweep::model::block::{block_key, gather};
+use mrasweep::model::{Instance, Outcome, Real, Replay, run_instance};
+use mrasweep::params::Config;
+use mrasweep::verify::{replay_ramp, replays, verification_batch};
+use std::collections::HashMap;
+
+/// Every outcome field, NaN included, as text: equal text = equal bits (shortest round-trip printing).
+fn text(o: &Outcome) -> String {
+    format!("{o:?}")
+}
+
+/// The verification batch (every mode, integrator and T_r law, offsets 0–1 V, T̂_r/T_r 0.5–2, noise on
+/// and off) shortened to 0.6 s, with a current bound that stops a third of the instances at
+/// different samples, so blocks hold lanes that stop and lanes that run on.
+fn batch() -> Vec<Config> {
+    let mut v = verification_batch(256).expect("verification batch");
+    for (i, c) in v.iter_mut().enumerate() {
+        c.sim.t_end_s = 0.6;
+        if i % 3 == 2 {
+            c.metrics.div_current_a = 4.0 + (i % 7) as f64;
+        }
+    }
+    v
+}
+
+fn check_blocks<T: Real<Mask = bool, Word = u32>>(cfgs: &[Config]) {
+    let mut groups: HashMap<_, Vec<usize>> = HashMap::new();
+    for (i, c) in cfgs.iter().enumerate() {
+        if let Some(k) = block_key(&Instance::<T>::new(c, Replay::new())) {
+            groups.entry(k).or_default().push(i);
+        }
+    }
+    assert!(groups.len() >= 30, "only {} block keys", groups.len());
+    let (mut stopped, mut ran_on) = (0, 0);
+    for idx in groups.values() {
+        let xs: Vec<Instance<T>> = idx.iter().map(|&i| Instance::<T>::new(&cfgs[i], Replay::new())).collect();
+        let refs: Vec<&Instance<T>> = xs.iter().collect();
+        let mut b = gather::<T, LANES>(&refs);
+        while b.step() {}
+        for (lane, &i) in idx.iter().enumerate() {
+            let alone = run_instance::<T>(&cfgs[i], Replay::new(), 0).0;
+            let in_block = b.lane_outcome(lane, cfgs[i].machine.t_r_s());
+            assert_eq!(text(&in_block), text(&alone), "instance {i}, lane {lane} of a block of {}", idx.len());
+            if alone.diverged { stopped += 1 } else { ran_on += 1 }
+        }
+    }
+    assert!(stopped >= 20 && ran_on >= 20, "the batch should stop some lanes early ({stopped} stopped, {ran_on} ran on)");
+}
+
+#[test]
+fn a_block_computes_bit_for_bit_what_its_instances_compute_alone() {
+    let cfgs = batch();
+    check_blocks::<f64>(&cfgs);
+}
+
+#[test]
+fn the_cpu_engine_gives_the_same_results_with_and_without_blocks() {
+    // the varied batch (small key groups: run one by one) and a sweep of one key (full blocks and a
+    // remainder), some of both traced
+    let mut cfgs = batch();
+    for i in 0..(2 * LANES + LANES / 2 + 3) {
+        let mut c = verification_batch(1).expect("batch").remove(0);
+        c.sim.t_end_s = 0.6;
+        c.sensors.u_offset_alpha_v = 0.02 * i as f64;
+        c.nominal.t_r_hat0_s = 0.0896 * (0.5 + 0.03 * i as f64);
+        c.sensors.u_noise_std_v = if i % 2 == 0 { 0.5 } else { 0.0 };
+        c.sim.instance_id = 1000 + i as u32;
+        if i % 5 == 0 {
+            c.metrics.div_current_a = 6.0;
+        }
+        cfgs.push(c);
+    }
+    let replay: Vec<Replay> = cfgs.iter().map(|c| if replays(c) { replay_ramp(c) } else { Replay::new() }).collect();
+    let jobs: Vec<Job> =
+        cfgs.iter().zip(&replay).enumerate().map(|(i, (cfg, r))| Job { cfg, replay: r, trace: i % 37 == 0 }).collect();
+    let run = |blocks: bool| {
+        let mut e = CpuEngine::<f64>::new();
+        e.blocks = blocks;
+        let mut last = (0, 0);
+        let r = e.run(&jobs, 50, &mut |d, t| last = (d, t)).expect("cpu run");
+        assert_eq!(last.0, last.1, "progress reaches the total");
+        (r, e.last_plan)
+    };
+    let ((alone, plan_alone), (blocked, plan)) = (run(false), run(true));
+    assert_eq!(plan_alone, (0, jobs.len()));
+    // this machine's processor decides whether blocks run at all (AVX2 or better on x86-64)
+    if mrasweep::engine::cpu::simd().is_some() {
+        assert!(plan.0 >= 3, "the one-key sweep should fill blocks: plan {plan:?}");
+    } else {
+        println!("SKIP block half: no AVX2 on this processor; blocks are compared lane by lane in the other test");
+    }
+    assert_eq!(alone.len(), jobs.len());
+    for (i, (a, b)) in alone.iter().zip(&blocked).enumerate() {
+        assert_eq!(text(&b.outcome), text(&a.outcome), "job {i}");
+        assert_eq!(format!("{:?}", b.trace), format!("{:?}", a.trace), "job {i} trace");
+        assert_eq!(a.trace.is_empty(), !jobs[i].trace, "job {i}: traced exactly when asked");
+    }
+}
