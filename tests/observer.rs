@@ -147,3 +147,18 @@ fn current_model_exact_discretisation_matches_fine_rk4() {
     let err = cm.psi_r.sub(psi_rk).norm() / psi_rk.norm();
     assert!(err < 1e-10, "exact vs RK4: relative error {err:.2e}");
 }
+
+#[test]
+fn the_eq8_decay_series_equals_the_library_exponential() {
+    use mrasweep::model::tr_id::exp_small;
+    let mut worst = (0.0f64, 0.0f32);
+    for n in -4000..=4000 {
+        // x over ±1/16: the series inside ±1/32, the library function outside
+        let x = n as f64 / 64000.0;
+        let rel = (exp_small(x) - x.exp()).abs() / x.exp();
+        let rel32 = (exp_small(x as f32) - (x as f32).exp()).abs() / (x as f32).exp();
+        worst = (worst.0.max(rel), worst.1.max(rel32));
+    }
+    assert!(worst.0 < 4e-16, "f64: {:e}", worst.0);
+    assert!(worst.1 < 2.5e-7, "f32: {:e}", worst.1);
+}

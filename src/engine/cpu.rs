@@ -116,10 +116,13 @@ pub enum Simd {
     Native,
 }
 
-/// The instructions blocks run with here: on x86-64 the widest of AVX-512 and AVX2 the processor has
-/// (`MRASWEEP_SIMD=avx2` picks AVX2 for comparisons), `None` without AVX2 (instances then run one by
-/// one: the baseline SSE2 build of a block is not compiled).
+/// The instructions blocks run with here: on x86-64 the widest of AVX-512 and AVX2 the processor has,
+/// `None` without AVX2 (instances then run one by one: the baseline SSE2 build of a block is not
+/// compiled). For comparisons, `MRASWEEP_SIMD=avx2` picks AVX2 and `MRASWEEP_SIMD=off` no blocks.
 pub fn simd() -> Option<Simd> {
+    if std::env::var("MRASWEEP_SIMD").is_ok_and(|v| v == "off") {
+        return None;
+    }
     #[cfg(target_arch = "x86_64")]
     {
         let asked_avx2 = std::env::var("MRASWEEP_SIMD").is_ok_and(|v| v == "avx2");
