@@ -180,6 +180,12 @@ impl<T: Real> Instance<T> {
         }
         let k = self.k;
         let t_s = self.t_s;
+        // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
+        // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
+        // (No effect on a running instance.)
+        let live = self.metrics.alive;
+        self.mras.w_e_hat = T::select(live, self.mras.w_e_hat, T::zero());
+        self.trid.t_r_hat_s = T::select(live, self.trid.t_r_hat_s, self.t_r_hat0_s);
         // 1. measure
         self.i_meas = self.sensors.measure_current(self.x.i_s, k);
         let inj_sin: T = phase_sin(k, self.inj_phase_inc);
