@@ -48,7 +48,10 @@ fn check_blocks<T: Real<Mask = bool, Word = u32>>(cfgs: &[Config]) {
             if alone.diverged { stopped += 1 } else { ran_on += 1 }
         }
     }
-    assert!(stopped >= 20 && ran_on >= 20, "the batch should stop some lanes early ({stopped} stopped, {ran_on} ran on)");
+    assert!(
+        stopped >= 20 && ran_on >= 20,
+        "the batch should stop some lanes early ({stopped} stopped, {ran_on} ran on)"
+    );
 }
 
 #[test]

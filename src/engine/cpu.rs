@@ -6,7 +6,7 @@
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
 use crate::model::block::{Block, BlockKey, block_key, gather};
-use crate::model::{Instance, Outcome, Real, run_instance};
+use crate::model::{Instance, Outcome, Real, Replay, run_instance};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::marker::PhantomData;
@@ -52,7 +52,7 @@ enum Task {
 fn plan<T: CpuFloat>(jobs: &[Job], blocks: bool) -> (Vec<Task>, Vec<Option<Instance<T>>>) {
     let built: Vec<Option<Instance<T>>> = jobs
         .par_iter()
-        .map(|j| (blocks && !j.trace).then(|| Instance::<T>::new(j.cfg, j.replay.clone())))
+        .map(|j| (blocks && !j.trace && j.replay.is_empty()).then(|| Instance::<T>::new(j.cfg, Replay::new())))
         .collect();
     let mut tasks = Vec::new();
     let mut groups: Vec<Vec<usize>> = Vec::new();
@@ -87,23 +87,23 @@ pub trait CpuFloat: Real<Mask = bool, Word = u32> {
     /// Whether this float runs blocks.
     const BLOCKS: bool;
     /// Gathers `xs` into a block, steps it to its end with `level`'s instructions and returns each
-    /// lane's outcome (`t_r_actual_s`: each lane's true T_r); `None` where this float runs no blocks.
-    fn run_block(xs: &[&Instance<Self>], t_r_actual_s: &[f64], level: Simd) -> Option<Vec<Outcome>>;
+    /// lane's outcome. Called only where [`CpuFloat::BLOCKS`].
+    fn run_block(xs: &[&Instance<Self>], level: Simd) -> Vec<Outcome>;
 }
 
 impl CpuFloat for f64 {
     const BLOCKS: bool = true;
-    fn run_block(xs: &[&Instance<f64>], t_r_actual_s: &[f64], level: Simd) -> Option<Vec<Outcome>> {
+    fn run_block(xs: &[&Instance<f64>], level: Simd) -> Vec<Outcome> {
         let mut b = gather::<f64, LANES>(xs);
         run_to_end(&mut b, level);
-        Some(t_r_actual_s.iter().enumerate().map(|(lane, &t_r)| b.lane_outcome(lane, t_r)).collect())
+        xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, x.t_r_actual_s)).collect()
     }
 }
 
 impl CpuFloat for f32 {
     const BLOCKS: bool = false;
-    fn run_block(_: &[&Instance<f32>], _: &[f64], _: Simd) -> Option<Vec<Outcome>> {
-        None
+    fn run_block(_: &[&Instance<f32>], _: Simd) -> Vec<Outcome> {
+        unreachable!("f32 runs no blocks (CpuFloat::BLOCKS is false)")
     }
 }
 
@@ -200,10 +200,10 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
                             Task::Block(idx) => {
                                 let xs: Vec<&Instance<T>> =
                                     idx.iter().map(|&i| built[i].as_ref().expect("planned instance")).collect();
-                                let t_r: Vec<f64> = idx.iter().map(|&i| jobs[i].cfg.machine.t_r_s()).collect();
                                 let level = level.expect("blocks are planned only where a SIMD level exists");
-                                let outcomes = T::run_block(&xs, &t_r, level).expect("blocks are planned only for f64");
-                                let traceless = outcomes.into_iter().map(|outcome| JobResult { outcome, trace: Vec::new() });
+                                let outcomes = T::run_block(&xs, level);
+                                let traceless =
+                                    outcomes.into_iter().map(|outcome| JobResult { outcome, trace: Vec::new() });
                                 idx.iter().copied().zip(traceless).collect()
                             }
                         };

@@ -99,9 +99,7 @@ impl<'a, X, const N: usize> Gather<'a, X, N> {
     }
 }
 
-fn plant<S: Real<Mask = bool, Word = u32>, const N: usize>(
-    g: Gather<PlantParams<S>, N>,
-) -> PlantParams<Lanes<S, N>> {
+fn plant<S: Real<Mask = bool, Word = u32>, const N: usize>(g: Gather<PlantParams<S>, N>) -> PlantParams<Lanes<S, N>> {
     PlantParams {
         r_s_ohm: g.f(|p| p.r_s_ohm),
         l_m_h: g.f(|p| p.l_m_h),

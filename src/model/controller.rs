@@ -133,8 +133,11 @@ impl<T: Real> Controller<T> {
     pub fn vector_control(&mut self, inp: &ControlInput<T>, t_s: T) -> Vec2<T> {
         let psi_mag = inp.psi_field.norm();
         // No flux yet: orient on the α axis (the current model then builds its flux there).
-        self.field =
-            Vec2::select(psi_mag.gt(T::lit(1e-6)), inp.psi_field.scale(T::one() / psi_mag), Vec2::new(T::one(), T::zero()));
+        self.field = Vec2::select(
+            psi_mag.gt(T::lit(1e-6)),
+            inp.psi_field.scale(T::one() / psi_mag),
+            Vec2::new(T::one(), T::zero()),
+        );
         let i_mt = inp.i_s.to_frame(self.field);
         let i_m_ref = self.i_m_ref_a + self.inj_amp_a * inp.inj_sin;
         // the speed loop waits (i_sT* = 0) until the flux is built

@@ -3,8 +3,8 @@
 //! Generic over the float type ([`Real`]): f64 is the reference, f32 the mirror of the WGSL shader.
 //! Nothing here knows about files, GPUs or plots.
 
-pub mod controller;
 pub mod block;
+pub mod controller;
 pub mod current_model;
 pub mod instance;
 pub mod integrator;
