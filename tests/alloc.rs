@@ -2,7 +2,7 @@
 //! counting per thread) sees no allocation while an instance steps.
 
 use crate::support::cfg;
-use mrasweep::engine::cpu::LANES;
+use mrasweep::engine::cpu::LANES_AVX512;
 use mrasweep::model::Instance;
 use mrasweep::model::block::gather;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -45,7 +45,7 @@ fn stepping_an_instance_or_a_block_allocates_nothing() {
         let c = cfg("paper", sets);
         let mut f64_inst = Instance::<f64>::new(&c, Vec::new());
         let mut f32_inst = Instance::<f32>::new(&c, Vec::new());
-        let mut block = gather::<f64, LANES>(&[&f64_inst, &f64_inst]);
+        let mut block = gather::<f64, LANES_AVX512>(&[&f64_inst, &f64_inst]);
         let before = allocations();
         for _ in 0..5000 {
             f64_inst.step();

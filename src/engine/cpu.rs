@@ -1,7 +1,7 @@
 //! The CPU engines: rayon over instances, each instance the model of `src/model/` in f64 or f32.
 //!
-//! Instances that share their discrete choices ([`block_key`]) run in blocks of [`LANES`], one per
-//! SIMD lane ([`crate::model::block`]); a lane computes bit for bit what the instance computes alone.
+//! Instances that share their discrete choices ([`block_key`]) run in blocks of [`Simd::lanes`], one
+//! per SIMD lane ([`crate::model::block`]); a lane computes bit for bit what the instance computes alone.
 //! Traced instances, replay-mode instances and the few left over from a group run one by one.
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
@@ -12,18 +12,20 @@ use std::collections::HashMap;
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Instances per block. Measured on a 2-core AVX-512 machine (`mrasweep bench --sizes 16384`, f64):
-/// 8 lanes 3.4e7, 16 lanes 4.1–5.0e7, 32 lanes 5.0–6.2e7 instance-steps/s, against 1.2e7 one by one.
-pub const LANES: usize = 32;
+/// Instances per block with AVX-512. Measured on a 2-core AVX-512 machine (`mrasweep bench --sizes
+/// 16384`, f64): 8 lanes 3.4e7, 16 lanes 4.1–5.0e7, 32 lanes 5.0–6.2e7 instance-steps/s, against 1.2e7
+/// one by one.
+pub const LANES_AVX512: usize = 32;
 
-/// A group's remainder smaller than this runs instance by instance: a block costs about as much as
-/// six single instances, however many of its lanes are used.
-pub const MIN_BLOCK: usize = LANES / 4;
+/// Instances per block with AVX2 (and on other targets). With AVX2, 32 lanes ran no faster than 8
+/// (3.1–3.4e7 against 3.1–3.3e7) and added ≈ 2 min 15 s to the release build against ≈ 50 s for 8.
+pub const LANES_AVX2: usize = 8;
 
 pub struct CpuEngine<T> {
-    /// Run groups of equal-keyed instances in blocks (true by default; false runs every instance alone,
-    /// the reference the block path is tested against).
-    pub blocks: bool,
+    /// The vector instructions blocks of equal-keyed instances run with: [`simd()`] by default. `None`
+    /// runs every instance alone, the reference the block path is tested against. `run` refuses a
+    /// level the processor lacks.
+    pub simd: Option<Simd>,
     /// Blocks and single instances the last `run` was planned into.
     pub last_plan: (usize, usize),
     _t: PhantomData<T>,
@@ -31,7 +33,7 @@ pub struct CpuEngine<T> {
 
 impl<T: CpuFloat> CpuEngine<T> {
     pub fn new() -> Self {
-        Self { blocks: true, last_plan: (0, 0), _t: PhantomData }
+        Self { simd: simd(), last_plan: (0, 0), _t: PhantomData }
     }
 }
 
@@ -47,9 +49,12 @@ enum Task {
     Block(Vec<usize>),
 }
 
-/// Groups the jobs into blocks and singles; returns the tasks and the scalar instances the blocks
-/// are gathered from.
-fn plan<T: CpuFloat>(jobs: &[Job], blocks: bool) -> (Vec<Task>, Vec<Option<Instance<T>>>) {
+/// Groups the jobs into blocks of `lanes` (none where `lanes` is 0) and singles; returns the tasks and
+/// the scalar instances the blocks are gathered from. A group's remainder smaller than a quarter block
+/// runs instance by instance: a block costs about as much as a quarter of its lanes run alone, however
+/// many of its lanes are used.
+fn plan<T: CpuFloat>(jobs: &[Job], lanes: usize) -> (Vec<Task>, Vec<Option<Instance<T>>>) {
+    let blocks = lanes > 0;
     let built: Vec<Option<Instance<T>>> = jobs
         .par_iter()
         .map(|j| (blocks && !j.trace && j.replay.is_empty()).then(|| Instance::<T>::new(j.cfg, Replay::new())))
@@ -70,8 +75,8 @@ fn plan<T: CpuFloat>(jobs: &[Job], blocks: bool) -> (Vec<Task>, Vec<Option<Insta
         }
     }
     for g in groups {
-        for chunk in g.chunks(LANES) {
-            if chunk.len() >= MIN_BLOCK {
+        for chunk in g.chunks(lanes) {
+            if chunk.len() >= lanes / 4 {
                 tasks.push(Task::Block(chunk.to_vec()));
             } else {
                 tasks.extend(chunk.iter().map(|&i| Task::Single(i)));
@@ -94,10 +99,36 @@ pub trait CpuFloat: Real<Mask = bool, Word = u32> {
 impl CpuFloat for f64 {
     const BLOCKS: bool = true;
     fn run_block(xs: &[&Instance<f64>], level: Simd) -> Vec<Outcome> {
-        let mut b = gather::<f64, LANES>(xs);
-        run_to_end(&mut b, level);
-        xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, x.t_r_actual_s)).collect()
+        match level {
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => {
+                let mut b = gather::<f64, LANES_AVX512>(xs);
+                // SAFETY: `run` accepts only a level the processor has (`Simd::available`).
+                unsafe { run_avx512(&mut b) };
+                lane_outcomes(&b, xs)
+            }
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => {
+                let mut b = gather::<f64, LANES_AVX2>(xs);
+                // SAFETY: as above.
+                unsafe { run_avx2(&mut b) };
+                lane_outcomes(&b, xs)
+            }
+            // on x86-64 `Native` is never available; elsewhere the target's own build
+            #[cfg(target_arch = "x86_64")]
+            Simd::Native => unreachable!("no Native level on x86-64"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => {
+                let mut b = gather::<f64, LANES_AVX2>(xs);
+                while b.step() {}
+                lane_outcomes(&b, xs)
+            }
+        }
     }
+}
+
+fn lane_outcomes<const N: usize>(b: &Block<f64, N>, xs: &[&Instance<f64>]) -> Vec<Outcome> {
+    xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, x.t_r_actual_s)).collect()
 }
 
 impl CpuFloat for f32 {
@@ -116,6 +147,32 @@ pub enum Simd {
     Native,
 }
 
+impl Simd {
+    /// Instances per block at this level.
+    pub fn lanes(self) -> usize {
+        match self {
+            Simd::Avx512 => LANES_AVX512,
+            Simd::Avx2 | Simd::Native => LANES_AVX2,
+        }
+    }
+
+    /// Whether this processor runs this level.
+    pub fn available(self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            match self {
+                Simd::Avx512 => is_x86_feature_detected!("avx512f"),
+                Simd::Avx2 => is_x86_feature_detected!("avx2"),
+                Simd::Native => false,
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self == Simd::Native
+        }
+    }
+}
+
 /// The instructions blocks run with here: on x86-64 the widest of AVX-512 and AVX2 the processor has,
 /// `None` without AVX2 (instances then run one by one: the baseline SSE2 build of a block is not
 /// compiled). For comparisons, `MRASWEEP_SIMD=avx2` picks AVX2 and `MRASWEEP_SIMD=off` no blocks.
@@ -123,54 +180,31 @@ pub fn simd() -> Option<Simd> {
     if std::env::var("MRASWEEP_SIMD").is_ok_and(|v| v == "off") {
         return None;
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        let asked_avx2 = std::env::var("MRASWEEP_SIMD").is_ok_and(|v| v == "avx2");
-        if is_x86_feature_detected!("avx512f") && !asked_avx2 {
-            Some(Simd::Avx512)
-        } else if is_x86_feature_detected!("avx2") {
-            Some(Simd::Avx2)
-        } else {
-            None
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    Some(Simd::Native)
-}
-
-/// Steps a block to its end with the instructions of `level` (the same results whichever).
-fn run_to_end(b: &mut Block<f64, LANES>, level: Simd) {
-    #[cfg(target_arch = "x86_64")]
-    match level {
-        // SAFETY: `simd()` chose the level from the processor's own feature flags.
-        Simd::Avx512 => unsafe { run_avx512(b) },
-        _ => unsafe { run_avx2(b) },
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = level;
-        while b.step() {}
-    }
+    let asked_avx2 = std::env::var("MRASWEEP_SIMD").is_ok_and(|v| v == "avx2");
+    [Simd::Avx512, Simd::Avx2, Simd::Native]
+        .into_iter()
+        .filter(|s| !(asked_avx2 && *s == Simd::Avx512))
+        .find(|s| s.available())
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn run_avx2(b: &mut Block<f64, LANES>) {
+unsafe fn run_avx2(b: &mut Block<f64, LANES_AVX2>) {
     while b.step() {}
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn run_avx512(b: &mut Block<f64, LANES>) {
+unsafe fn run_avx512(b: &mut Block<f64, LANES_AVX512>) {
     while b.step() {}
 }
 
 impl<T: CpuFloat> Engine for CpuEngine<T> {
     fn describe(&self) -> String {
         let bits = std::mem::size_of::<T>() * 8;
-        let lanes = match simd() {
-            Some(level) if self.blocks && T::BLOCKS => {
-                format!(", blocks of {LANES} in {level:?} lanes")
+        let lanes = match self.simd {
+            Some(level) if T::BLOCKS => {
+                format!(", blocks of {} in {level:?} lanes", level.lanes())
             }
             _ => String::new(),
         };
@@ -179,8 +213,11 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
 
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
         let total = super::total_steps(jobs);
-        let level = simd();
-        let (tasks, built) = plan::<T>(jobs, self.blocks && T::BLOCKS && level.is_some());
+        let level = self.simd.filter(|_| T::BLOCKS);
+        if let Some(l) = level.filter(|l| !l.available()) {
+            return Err(EngineError::Unsupported(format!("this processor has no {l:?} instructions")));
+        }
+        let (tasks, built) = plan::<T>(jobs, level.map_or(0, Simd::lanes));
         let blocks = tasks.iter().filter(|t| matches!(t, Task::Block(_))).count();
         self.last_plan = (blocks, tasks.len() - blocks);
         let done = AtomicU64::new(0);
