@@ -172,6 +172,44 @@ fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A folder with finished batches resumes only on the build and engine numerics that wrote them.
+#[test]
+fn a_run_refuses_to_resume_on_another_engine_or_build() {
+    let dir = scratch("resume-engine");
+    let study = write_study(&dir, SMALL);
+    let out = dir.join("interrupted");
+    let run = |backend: &str, abort: Option<&str>| {
+        let mut c = bin();
+        c.arg("run").arg(&study).args(["--backend", backend, "--batch-size", "10", "--out"]).arg(&out);
+        if let Some(n) = abort {
+            c.env("MRASWEEP_ABORT_AFTER_BATCHES", n);
+        }
+        c.output().unwrap()
+    };
+    assert_eq!(run("cpu", Some("1")).status.code(), Some(1), "the hook stops the run");
+    let before = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    // f32 results must not join f64 ones
+    let st = run("cpu-f32", None);
+    assert_eq!(st.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&st.stderr);
+    assert!(msg.contains("cpu f64") && msg.contains("cpu f32") && msg.contains("mix"), "{msg}");
+    assert_eq!(std::fs::read_to_string(out.join("manifest.json")).unwrap(), before, "refused: nothing rewritten");
+    // nor another build's
+    let m: serde_json::Value = serde_json::from_str(&before).unwrap();
+    let mut other = m.clone();
+    other["git_revision"] = "0123456789ab".into();
+    std::fs::write(out.join("manifest.json"), serde_json::to_string_pretty(&other).unwrap()).unwrap();
+    let st = run("cpu", None);
+    assert_eq!(st.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&st.stderr);
+    assert!(msg.contains("0123456789ab") && msg.contains("mix"), "{msg}");
+    // the same build and engine resume
+    std::fs::write(out.join("manifest.json"), &before).unwrap();
+    assert!(run("cpu", None).status.success());
+    assert!(out.join("results.csv").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn the_default_study_runs_end_to_end() {
     let out = scratch("default");

@@ -211,6 +211,11 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
         format!("cpu (f{bits}, rayon, {} threads{lanes})", rayon::current_num_threads())
     }
 
+    /// The float alone: thread count and blocks do not change a bit (tests/blocks.rs).
+    fn numerics(&self) -> String {
+        format!("cpu f{}", std::mem::size_of::<T>() * 8)
+    }
+
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
         let total = super::total_steps(jobs);
         let level = self.simd.filter(|_| T::BLOCKS);

@@ -52,6 +52,11 @@ pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
 pub trait Engine {
     /// What runs the batch, e.g. "cpu (f64, rayon, 2 threads)" or the adapter's name and backend.
     fn describe(&self) -> String;
+    /// What decides the numbers this engine computes, apart from its speed: engines with equal
+    /// `numerics` give bit-identical outcomes (a study resumes only on equal numerics).
+    fn numerics(&self) -> String {
+        self.describe()
+    }
     /// Runs the jobs; results in job order. Traces keep one row every `trace_every` samples.
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError>;
     /// Device kernel time of the last `run`, where the engine can measure it apart from setup.

@@ -81,13 +81,21 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
     let mut manifest = first.clone();
     manifest.shard = super::run::Shard::WHOLE;
     manifest.ids = (0, n as u64);
-    manifest.engine = manifests
-        .iter()
-        .map(|m| m.engine.clone())
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
-        .collect::<Vec<_>>()
-        .join(" + ");
+    // shards may come from different machines: record every engine and build, not the first's
+    let all = |f: fn(&Manifest) -> &String| {
+        manifests
+            .iter()
+            .map(f)
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(" + ")
+    };
+    manifest.engine = all(|m| &m.engine);
+    manifest.numerics = all(|m| &m.numerics);
+    manifest.tool_version = all(|m| &m.tool_version);
+    manifest.git_revision = all(|m| &m.git_revision);
     manifest.timings.simulate_s = manifests.iter().map(|m| m.timings.simulate_s).sum();
     manifest.timings.expand_s = manifests.iter().map(|m| m.timings.expand_s).sum();
     manifest.timings.write_s = manifests.iter().map(|m| m.timings.write_s).sum();

@@ -55,6 +55,10 @@ pub struct Manifest {
     pub tool_version: String,
     pub git_revision: String,
     pub engine: String,
+    /// The engine's [`Engine::numerics`](crate::engine::Engine::numerics): what a resumed run must
+    /// match (empty in manifests written before it was recorded).
+    #[serde(default)]
+    pub numerics: String,
     pub instances_total: u64,
     pub shard: Shard,
     pub ids: (u64, u64),
@@ -90,9 +94,11 @@ pub fn batch_path(out: &Path, b: u64) -> PathBuf {
     out.join("batches").join(format!("batch-{b:06}.csv"))
 }
 
-/// Reads an existing manifest in `out` and decides whether this run may continue there.
+/// Reads an existing manifest in `out` and decides whether this run may continue there: the same
+/// study, shard and batch size, and — once a batch is done — the same mrasweep build and engine
+/// numerics, so one folder never mixes results of two builds or of f32 and f64.
 /// Returns the number of complete batches to skip.
-pub fn resume_point(out: &Path, plan: &Plan, shard: Shard, batch_size: u64) -> Result<u64, RunError> {
+pub fn resume_point(out: &Path, plan: &Plan, shard: Shard, batch_size: u64, numerics: &str) -> Result<u64, RunError> {
     let mpath = out.join("manifest.json");
     if !mpath.exists() {
         if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false) {
@@ -132,6 +138,20 @@ pub fn resume_point(out: &Path, plan: &Plan, shard: Shard, batch_size: u64) -> R
     while batch_path(out, done).exists() {
         done += 1;
     }
+    let then = (m.tool_version.as_str(), m.git_revision.as_str(), m.numerics.as_str());
+    let now = (env!("CARGO_PKG_VERSION"), GIT_REVISION, numerics);
+    if done > 0 && then != now {
+        let show = |(v, r, n): (&str, &str, &str)| {
+            format!("mrasweep {v} ({r}) on {}", if n.is_empty() { "an unrecorded engine" } else { n })
+        };
+        return Err(RunError::Refused(format!(
+            "--out {} holds {done} batch(es) from {}; this run is {}: resuming would mix their results. \
+             Resume with that build and --backend, or choose another --out",
+            out.display(),
+            show(then),
+            show(now)
+        )));
+    }
     Ok(done)
 }
 
@@ -146,7 +166,7 @@ pub fn run_study(
     progress: &mut dyn FnMut(u64, u64),
     abort_after: Option<u64>,
 ) -> Result<Manifest, RunError> {
-    let skip = resume_point(out, plan, shard, batch_size)?;
+    let skip = resume_point(out, plan, shard, batch_size, &engine.numerics())?;
     let (lo, hi) = shard.range(plan.n_instances);
     let n_batches = (hi - lo).div_ceil(batch_size);
     std::fs::create_dir_all(out.join("batches")).map_err(|e| out_err(out, e))?;
@@ -157,6 +177,7 @@ pub fn run_study(
         tool_version: env!("CARGO_PKG_VERSION").into(),
         git_revision: GIT_REVISION.into(),
         engine: engine.describe(),
+        numerics: engine.numerics(),
         instances_total: plan.n_instances,
         shard,
         ids: (lo, hi),
