@@ -361,16 +361,25 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         let gpu_bytes = batch
             * (std::mem::size_of::<mrasweep::engine::gpu::layout::GpuParams>()
                 + 2 * std::mem::size_of::<mrasweep::engine::gpu::layout::GpuState>()) as u64;
-        // time one instance for 1000 samples on this machine's CPU
-        let mut probe = plan.instance(lo)?.cfg;
-        probe.sim.t_end_s = (1000.0 * probe.sim.t_s_s).max(10.0 * probe.sim.t_s_s);
-        probe.metrics.startup_s = 0.0;
-        probe.metrics.ss_window_s = probe.sim.t_end_s / 2.0;
-        probe.scenario.speed_changes.clear();
-        probe.scenario.load_changes.clear();
+        // time the f64 CPU engine (blocks included) on a sample of the shard's instances, shortened
+        // to 1000 samples each, on this machine
+        let probes: Vec<mrasweep::params::Config> = (0..if hi > lo { 256u64 } else { 0 })
+            .map(|j| {
+                let mut c = plan.instance(lo + j * (hi - lo) / 256)?.cfg;
+                c.sim.t_end_s = (1000.0 * c.sim.t_s_s).max(10.0 * c.sim.t_s_s);
+                c.metrics.startup_s = 0.0;
+                c.metrics.ss_window_s = c.sim.t_end_s / 2.0;
+                c.scenario.speed_changes.clear();
+                c.scenario.load_changes.clear();
+                Ok(c)
+            })
+            .collect::<Result<_, mrasweep::study::StudyError>>()?;
+        let empty = Replay::new();
+        let jobs: Vec<Job> = probes.iter().map(|cfg| Job { cfg, replay: &empty, trace: false }).collect();
+        let mut cpu = mrasweep::engine::cpu::CpuEngine::<f64>::new();
         let t0 = std::time::Instant::now();
-        let _ = mrasweep::model::run_instance::<f64>(&probe, Replay::new(), 0);
-        let per_step = t0.elapsed().as_secs_f64() / probe.sim.n_steps() as f64;
+        mrasweep::engine::Engine::run(&mut cpu, &jobs, 0, &mut |_, _| {})?;
+        let rate = mrasweep::engine::total_steps(&jobs) as f64 / t0.elapsed().as_secs_f64();
         let total = (hi - lo) * steps;
         println!(
             "study {} ({}), fingerprint {}",
@@ -391,10 +400,10 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             gpu_bytes as f64 / 1048576.0
         );
         println!(
-            "time on the CPU engine: ≈ {:.1} s ({} threads, {:.0} ns per instance-step measured here); `mrasweep bench` gives GPU throughput",
-            total as f64 * per_step / rayon::current_num_threads() as f64,
-            rayon::current_num_threads(),
-            per_step * 1e9
+            "time on the f64 CPU engine: ≈ {:.1} s at most, less where instances diverge and stop ({:.2e} instance-steps/s measured here on a sample, {}); `mrasweep bench` gives GPU throughput",
+            if total == 0 { 0.0 } else { total as f64 / rate },
+            rate,
+            mrasweep::engine::Engine::describe(&cpu)
         );
         println!(
             "outputs: {0}/results.csv, {0}/manifest.json, {0}/figures/, {0}/summary.md (batches in {0}/batches/)",

@@ -172,6 +172,23 @@ fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `--dry-run` prints the plan and a measured time estimate, and creates nothing.
+#[test]
+fn a_dry_run_prints_the_plan_and_a_time_estimate_and_writes_nothing() {
+    let dir = scratch("dry-run");
+    let study = write_study(&dir, SMALL);
+    let out = dir.join("out");
+    let st = bin().arg("run").arg(&study).args(["--dry-run", "--out"]).arg(&out).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let text = String::from_utf8_lossy(&st.stdout);
+    assert!(text.contains("instances: 36 in the study"), "{text}");
+    let line = text.lines().find(|l| l.starts_with("time on the f64 CPU engine")).expect("an estimate");
+    let secs: f64 = line.split("≈ ").nth(1).and_then(|r| r.split(' ').next()).and_then(|v| v.parse().ok()).expect(line);
+    assert!(secs.is_finite() && secs >= 0.0, "{line}");
+    assert!(!out.exists(), "a dry run writes nothing");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A folder with finished batches resumes only on the build and engine numerics that wrote them.
 #[test]
 fn a_run_refuses_to_resume_on_another_engine_or_build() {
