@@ -49,10 +49,10 @@ enum Task {
     Block(Vec<usize>),
 }
 
-/// Groups the jobs into blocks of `lanes` (none where `lanes` is 0) and singles; returns the tasks and
-/// the scalar instances the blocks are gathered from. A group's remainder smaller than a quarter block
-/// runs instance by instance: a block costs about as much as a quarter of its lanes run alone, however
-/// many of its lanes are used.
+/// Groups the jobs into blocks of `lanes` (none where `lanes` is 0: then no instance is built, so no
+/// group forms) and singles; returns the tasks and the scalar instances the blocks are gathered from.
+/// A group's remainder smaller than a quarter block runs instance by instance (measured at 32 lanes:
+/// a block costs about as much as six instances alone, however many of its lanes are used).
 fn plan<T: CpuFloat>(jobs: &[Job], lanes: usize) -> (Vec<Task>, Vec<Option<Instance<T>>>) {
     let blocks = lanes > 0;
     let built: Vec<Option<Instance<T>>> = jobs
