@@ -137,20 +137,24 @@ fn three_shards_merge_into_the_unsharded_results_row_for_row() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `mrasweep run STUDY --backend BACKEND --batch-size 10 --out OUT`, stopped after `abort_after`
+/// batches when given (as an interruption would).
+fn run_batched(study: &Path, backend: &str, out: &Path, abort_after: Option<&str>) -> std::process::Output {
+    let mut c = bin();
+    c.arg("run").arg(study).args(["--backend", backend, "--batch-size", "10", "--out"]).arg(out);
+    if let Some(n) = abort_after {
+        c.env("MRASWEEP_ABORT_AFTER_BATCHES", n);
+    }
+    c.output().unwrap()
+}
+
 #[test]
 fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
     let dir = scratch("resume");
     let study = write_study(&dir, SMALL);
     let whole = run_ok(&["--batch-size", "10"], &study, &dir.join("whole"));
     let out = dir.join("interrupted");
-    let st = bin()
-        .arg("run")
-        .arg(&study)
-        .args(["--backend", "cpu", "--batch-size", "10", "--out"])
-        .arg(&out)
-        .env("MRASWEEP_ABORT_AFTER_BATCHES", "2")
-        .output()
-        .unwrap();
+    let st = run_batched(&study, "cpu", &out, Some("2"));
     assert_eq!(st.status.code(), Some(1), "the hook stops the run");
     assert!(!out.join("results.csv").exists());
     let batches = std::fs::read_dir(out.join("batches")).unwrap().count();
@@ -159,13 +163,7 @@ fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
     assert_eq!(resumed, whole);
     // a changed study refuses to resume into the old folder
     let changed = write_study(&dir.join("changed"), &SMALL.replace("seed = 7", "seed = 8"));
-    let st = bin()
-        .arg("run")
-        .arg(&changed)
-        .args(["--backend", "cpu", "--batch-size", "10", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let st = run_batched(&changed, "cpu", &out, None);
     assert_eq!(st.status.code(), Some(2));
     let msg = String::from_utf8_lossy(&st.stderr);
     assert!(msg.contains("different study") && msg.contains("fingerprint"), "{msg}");
@@ -195,14 +193,7 @@ fn a_run_refuses_to_resume_on_another_engine_or_build() {
     let dir = scratch("resume-engine");
     let study = write_study(&dir, SMALL);
     let out = dir.join("interrupted");
-    let run = |backend: &str, abort: Option<&str>| {
-        let mut c = bin();
-        c.arg("run").arg(&study).args(["--backend", backend, "--batch-size", "10", "--out"]).arg(&out);
-        if let Some(n) = abort {
-            c.env("MRASWEEP_ABORT_AFTER_BATCHES", n);
-        }
-        c.output().unwrap()
-    };
+    let run = |backend: &str, abort: Option<&str>| run_batched(&study, backend, &out, abort);
     assert_eq!(run("cpu", Some("1")).status.code(), Some(1), "the hook stops the run");
     let before = std::fs::read_to_string(out.join("manifest.json")).unwrap();
     // f32 results must not join f64 ones
