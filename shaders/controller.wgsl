@@ -27,22 +27,31 @@ fn limit_voltage(u: vec2<f32>) -> vec3<f32> {
     return vec3<f32>(u, 0.0);
 }
 
-fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t_r_hat_s: f32, inj_sin: f32, t_s: f32) -> vec2<f32> {
+// if_on: an I-f start drives this instance (field if_field, frequency if_w_e, i_sT* = if_i_t_a)
+fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t_r_hat_s: f32, inj_sin: f32, t_s: f32,
+                  if_on: bool, if_field: vec2<f32>, if_w_e: f32, if_i_t_a: f32) -> vec2<f32> {
     let psi_mag = length(psi_field);
     var field = vec2<f32>(1.0, 0.0);
     if (psi_mag > 1e-6) {
         field = psi_field * (1.0 / psi_mag);
     }
+    if (if_on) {
+        field = if_field;
+    }
     let i_mt = to_frame(i_s, field);
     let i_m_ref = P.i_m_ref_a + P.inj_amp_a * inj_sin;
     var i_t_ref = 0.0;
-    if (psi_mag >= P.flux_ready_wb) {
+    if (psi_mag >= P.flux_ready_wb && !if_on) {
         var integ = S.speed_integral;
         i_t_ref = pi_step(&integ, P.speed_kp, P.speed_ki, P.speed_limit, w_ref - w_fb, t_s);
         S.speed_integral = integ;
     }
     let slip = P.ctl_l_m_h * i_mt.y / (t_r_hat_s * max(psi_mag, 0.1 * P.psi_ref_wb));
-    let w_field = P.ctl_pole_pairs * w_fb + slip;
+    var w_field = P.ctl_pole_pairs * w_fb + slip;
+    if (if_on) {
+        i_t_ref = if_i_t_a;
+        w_field = if_w_e;
+    }
     let e_m = i_m_ref - i_mt.x;
     let e_t = i_t_ref - i_mt.y;
     let m_trial = S.m_integral + P.cur_ki * e_m * t_s;
@@ -57,6 +66,15 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
     L.i_m_ref = i_m_ref;
     L.i_t_ref = i_t_ref;
     return lim.xy;
+}
+
+// I-f hand-over (bumpless): speed integral = measured i_T in the new frame (within the limit),
+// current integrals rotated from the I-f frame `from_f` into it
+fn if_handover(i_s: vec2<f32>, from_f: vec2<f32>, to_f: vec2<f32>) {
+    S.speed_integral = min(max(to_frame(i_s, to_f).y, -P.speed_limit), P.speed_limit);
+    let v = to_frame(from_frame(vec2<f32>(S.m_integral, S.t_integral), from_f), to_f);
+    S.m_integral = v.x;
+    S.t_integral = v.y;
 }
 
 fn vhz_control(w_ref: f32, t_s: f32) -> vec2<f32> {

@@ -45,13 +45,18 @@ struct Live {
     win_ref_abs: array<f32, 8>,
     win_flux_err: array<f32, 8>,
     win_n: array<u32, 8>,
+    handover_step: u32,
+    release_step: u32,
+    if_w_e: f32,
+    if_angle: f32,
 }
 
-// Values of the current sample kept only for the trace.
+// Values of the current sample kept only within it (and for the trace).
 struct Locals {
     psi_s: vec2<f32>,
     i_m_ref: f32,
     i_t_ref: f32,
+    mras_e1: f32,
 }
 
 var<private> P: Params;
@@ -78,6 +83,8 @@ override U_NOISE: u32 = DYNAMIC;
 override I_NOISE: u32 = DYNAMIC;
 // The most changes either profile of the group has (the profile loop's constant bound).
 override PROFILE_CHANGES: u32 = DYNAMIC;
+override STARTUP: u32 = DYNAMIC;
+override COMP_KIND: u32 = DYNAMIC;
 
 fn mode() -> u32 {
     return select(MODE, P.mode, MODE == DYNAMIC);
@@ -99,6 +106,12 @@ fn u_noise() -> bool {
 }
 fn i_noise() -> bool {
     return select(I_NOISE != 0u, P.i_noise_std_a > 0.0, I_NOISE == DYNAMIC);
+}
+fn startup_kind() -> u32 {
+    return select(STARTUP, P.startup, STARTUP == DYNAMIC);
+}
+fn comp_kind() -> u32 {
+    return select(COMP_KIND, P.comp_kind, COMP_KIND == DYNAMIC);
 }
 fn profile_changes(count: u32) -> u32 {
     return select(PROFILE_CHANGES, count, PROFILE_CHANGES == DYNAMIC);
@@ -148,6 +161,10 @@ fn load_state(i: u32) {
     S.win_ref_abs = s.win_ref_abs;
     S.win_flux_err = s.win_flux_err;
     S.win_n = s.win_n;
+    S.handover_step = s.handover_step;
+    S.release_step = s.release_step;
+    S.if_w_e = s.if_w_e;
+    S.if_angle = s.if_angle;
 }
 
 fn store_state(i: u32) {
@@ -205,6 +222,10 @@ fn store_state(i: u32) {
     s.win_ref_abs = S.win_ref_abs;
     s.win_flux_err = S.win_flux_err;
     s.win_n = S.win_n;
+    s.handover_step = S.handover_step;
+    s.release_step = S.release_step;
+    s.if_w_e = S.if_w_e;
+    s.if_angle = S.if_angle;
     states[i] = s;
 }
 
@@ -272,10 +293,17 @@ fn instance_step() -> bool {
     let w_e_hat_prev = S.w_e_hat;
     let t_r_hat_prev = S.t_r_hat_s;
     let i_mean = (S.i_meas_prev + i_meas) * 0.5;
-    let psi_v = voltage_model_step(S.u_meas_prev, S.i_meas_prev, i_meas);
+    var w_f = 0.0;
+    if (comp_kind() != COMP_OFF) {
+        w_f = flux_frequency(w_e_hat_prev, t_r_hat_prev, S.cm_psi, S.i_meas_prev);
+    }
+    let psi_v = voltage_model_step(S.u_meas_prev, S.i_meas_prev, i_meas, w_f);
     S.cm_psi = current_model_step(S.cm_psi, i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
     let psi_i = S.cm_psi;
     speed_mras_step(psi_i, psi_v, t_s);
+    if (startup_kind() == STARTUP_IF && if_holding()) {
+        speed_mras_hold(S.if_w_e);
+    }
     let field_obs = unit_or_alpha(psi_i);
     tr_id_step(k, psi_v, psi_i, i_meas, field_obs, inj_sin, t_s);
     let w_m_hat = S.w_e_hat / P.pole_pairs;
@@ -293,10 +321,20 @@ fn instance_step() -> bool {
     L.i_m_ref = 0.0;
     L.i_t_ref = 0.0;
     if (mode() == MODE_SENSORLESS || mode() == MODE_OBSERVER_ONLY) {
+        // observer-only runs as a sensored start that never hands over
+        var sensored = false;
+        var on_aid = false;
+        if (mode() == MODE_OBSERVER_ONLY) {
+            sensored = true;
+            on_aid = true;
+        } else if (startup_kind() == STARTUP_SENSORED) {
+            sensored = true;
+            on_aid = sensored_step(k, S.w_e_hat);
+        }
         var w_fb = w_m_hat;
         var t_r_ctl = S.t_r_hat_s;
         var psi_cm = psi_i;
-        if (mode() == MODE_OBSERVER_ONLY) {
+        if (sensored && on_aid) {
             let w_e = P.pole_pairs * S.x.w_m;
             S.cm_ctl_psi = current_model_step(S.cm_ctl_psi, i_mean, w_e, P.tr_t_r_hat0_s, t_s);
             w_fb = S.x.w_m;
@@ -311,7 +349,22 @@ fn instance_step() -> bool {
         if (tr_method() == TRID_PAPER) {
             inj = inj_sin;
         }
-        u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, t_s);
+        var if_on = false;
+        var theta = vec2<f32>(1.0, 0.0);
+        var if_w = 0.0;
+        var if_i_t = 0.0;
+        if (startup_kind() == STARTUP_IF && aided()) {
+            let st = if_step(k);
+            theta = if_field();
+            if (st.x) {
+                if_handover(i_meas, theta, unit_or_alpha(psi_field));
+            }
+            if_on = st.y;
+            if_w = S.if_w_e;
+            if_i_t = select(P.if_i_t_a, -P.if_i_t_a, w_ref < 0.0);
+            if_advance(if_on, P.pole_pairs * w_ref, t_s);
+        }
+        u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, t_s, if_on, theta, if_w, if_i_t);
     } else if (mode() == MODE_VHZ) {
         u = vhz_control(w_ref, t_s);
     } else {

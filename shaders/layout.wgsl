@@ -38,6 +38,18 @@ struct Params {
     lpf_decay: f32,
     lpf_gain: f32,
     neuron_rate: f32,
+    // compensation of the integrator
+    comp_kind: u32,
+    comp_squared: u32,
+    comp_re: f32,
+    comp_im: f32,
+    comp_w_c: f32,
+    comp_w_fade: f32,
+    comp_inv_fade_width: f32,
+    comp_half_t_s: f32,
+    comp_h_floor: f32,
+    comp_l_m_h: f32,
+    comp_psi_floor2: f32,
     // current model and speed adaptation
     cm_l_m_h: f32,
     mras_kp: f32,
@@ -74,6 +86,14 @@ struct Params {
     u_max_v: f32,
     vhz_v_per_hz: f32,
     vhz_boost_v: f32,
+    // start-up aid
+    startup: u32,
+    handover_step_min: u32,
+    handover_min_w_e: f32,
+    if_i_t_a: f32,
+    if_ramp_per_step: f32,
+    if_release_w_e: f32,
+    if_delay_steps: u32,
     // scenario
     speed_ref: Profile,
     load: Profile,
@@ -149,6 +169,10 @@ struct State {
     win_ref_abs: array<f32, 8>,
     win_flux_err: array<f32, 8>,
     win_n: array<u32, 8>,
+    handover_step: u32,
+    release_step: u32,
+    if_w_e: f32,
+    if_angle: f32,
 }
 
 // One row of a replayed voltage sequence.

@@ -7,7 +7,14 @@ fn speed_mras_step(psi_i: vec2<f32>, psi_v: vec2<f32>, t_s: f32) -> f32 {
     if (mras_normalise()) {
         e1 = e1 / max(length(psi_i) * length(psi_v), NORM_FLOOR_WB2);
     }
+    L.mras_e1 = e1;
     S.mras_integral = S.mras_integral + P.mras_ki * e1 * t_s;
     S.w_e_hat = P.mras_kp * e1 + S.mras_integral;
     return S.w_e_hat;
+}
+
+// holds the integral at w_e (an I-f start before its release)
+fn speed_mras_hold(w_e: f32) {
+    S.mras_integral = w_e;
+    S.w_e_hat = P.mras_kp * L.mras_e1 + w_e;
 }

@@ -1,9 +1,10 @@
 // Twin of src/model/voltage_model.rs: reference model, eq (1).
 
-// Returns the voltage-model rotor flux; the stator flux goes to L.psi_s (for traces).
-fn voltage_model_step(u_prev: vec2<f32>, i_prev: vec2<f32>, i: vec2<f32>) -> vec2<f32> {
+// Returns the voltage-model rotor flux; the stator flux (compensated at w_f where that is on) goes
+// to L.psi_s (for traces).
+fn voltage_model_step(u_prev: vec2<f32>, i_prev: vec2<f32>, i: vec2<f32>, w_f: f32) -> vec2<f32> {
     let i_mean = (i_prev + i) * 0.5;
     let emf = u_prev - i_mean * P.vm_r_s_ohm;
-    L.psi_s = integrate(emf);
+    L.psi_s = compensate(integrate(emf), w_f);
     return (L.psi_s - i * P.vm_sigma_l_s_h) * P.vm_l_r_over_l_m;
 }

@@ -240,17 +240,22 @@ impl VerifyReport {
 }
 
 /// The verification batch: `n` instances of the paper scenario over every integrator, T_r-identification
-/// variant and controller mode, DC offsets 0–1 V, T̂_r0/T_r 0.5–2, a quarter with sensor noise.
+/// variant and controller mode, every start-up aid and compensation (at least two sensorless instances
+/// of each neuron/lpf × start-up × compensation in 256), DC offsets 0–1 V, T̂_r0/T_r 0.5–2, a quarter
+/// with sensor noise.
 pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
     let integrators = ["pure", "lpf", "neuron"];
     let trids = ["off", "paper", "paper_literal", "coupled"];
     let modes = ["sensorless", "observer_only", "vhz", "replay"];
+    let startups = ["none", "sensored", "if"];
+    let comps = ["exact", "continuous", "off"];
     let offsets = [0.0, 0.25, 0.5, 1.0];
     let ratios = [0.5, 0.8, 1.0, 1.25, 2.0];
     (0..n)
         .map(|i| {
             let offset = offsets[(i / 48) % 4];
             let noisy = i % 4 == 1;
+            let comp = comps[(i / 4) % 3];
             let sets = vec![
                 format!("observer.integrator={}", integrators[i % 3]),
                 format!("trid.method={}", trids[(i / 3) % 4]),
@@ -262,6 +267,10 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
                 "trid.literal_amp_wb=0.02".into(),
                 format!("sensors.u_noise_std_v={}", if noisy { 0.5 } else { 0.0 }),
                 format!("sensors.i_noise_std_a={}", if noisy { 0.005 } else { 0.0 }),
+                format!("controller.startup={}", startups[(i / 3) % 3]),
+                format!("observer.neuron_comp={comp}"),
+                format!("observer.lpf_comp={}", if comp == "off" { "off" } else { "exact" }),
+                "observer.speed_pole_auto=true".into(),
                 format!("sim.instance_id={i}"),
                 "controller.replay_csv=(built-in ramp)".into(),
             ];

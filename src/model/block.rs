@@ -5,6 +5,7 @@
 //! here field by field; a block of fewer than N instances repeats its last one in the spare lanes.
 //! Every field is named (struct literals), so a field added to the model cannot be forgotten here.
 
+use super::compensation::Compensation;
 use super::controller::{Controller, Pi};
 use super::current_model::CurrentModel;
 use super::instance::Instance;
@@ -16,6 +17,7 @@ use super::profile::Profile;
 use super::real::{Real, Vec2};
 use super::sensors::Sensors;
 use super::speed_mras::SpeedMras;
+use super::startup::StartupAid;
 use super::tr_id::TrId;
 use super::voltage_model::VoltageModel;
 use crate::params::ControlMode;
@@ -43,6 +45,12 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
         x.field_angle as u64,
         x.plant.fixed_speed as u64,
         x.vm.integrator.kind as u64,
+        x.vm.comp.kind as u64,
+        x.vm.comp.squared as u64,
+        x.startup.kind as u64,
+        x.startup.handover_step_min as u64,
+        x.startup.if_delay_steps as u64,
+        x.ctl.if_start as u64,
         x.mras.normalise as u64,
         x.trid.method as u64,
         x.trid.start_step as u64,
@@ -155,8 +163,43 @@ fn voltage_model<S: Real<Mask = bool, Word = u32>, const N: usize>(
             n2: neuron(it.sub(|i| &i.n2)),
             t_s: it.f(|i| i.t_s),
         },
+        comp: compensation(g.sub(|v| &v.comp)),
         psi_s: g.v(|v| v.psi_s),
         psi_r: g.v(|v| v.psi_r),
+    }
+}
+
+fn compensation<S: Real<Mask = bool, Word = u32>, const N: usize>(
+    g: Gather<Compensation<S>, N>,
+) -> Compensation<Lanes<S, N>> {
+    Compensation {
+        kind: g.same(|c| c.kind),
+        squared: g.same(|c| c.squared),
+        re: g.f(|c| c.re),
+        im: g.f(|c| c.im),
+        w_c: g.f(|c| c.w_c),
+        w_fade: g.f(|c| c.w_fade),
+        inv_fade_width: g.f(|c| c.inv_fade_width),
+        half_t_s: g.f(|c| c.half_t_s),
+        h_floor: g.f(|c| c.h_floor),
+        l_m_h: g.f(|c| c.l_m_h),
+        psi_floor2: g.f(|c| c.psi_floor2),
+    }
+}
+
+fn startup<S: Real<Mask = bool, Word = u32>, const N: usize>(g: Gather<StartupAid<S>, N>) -> StartupAid<Lanes<S, N>> {
+    StartupAid {
+        kind: g.same(|a| a.kind),
+        handover_step_min: g.same(|a| a.handover_step_min),
+        handover_min_w_e: g.f(|a| a.handover_min_w_e),
+        if_i_t_a: g.f(|a| a.if_i_t_a),
+        if_ramp_per_step: g.f(|a| a.if_ramp_per_step),
+        if_release_w_e: g.f(|a| a.if_release_w_e),
+        if_delay_steps: g.same(|a| a.if_delay_steps),
+        handover_step: g.word(|a| a.handover_step),
+        release_step: g.word(|a| a.release_step),
+        if_w_e: g.f(|a| a.if_w_e),
+        if_angle: g.f(|a| a.if_angle),
     }
 }
 
@@ -204,6 +247,7 @@ fn controller<S: Real<Mask = bool, Word = u32>, const N: usize>(
 ) -> Controller<Lanes<S, N>> {
     Controller {
         mode: g.same(|c| c.mode),
+        if_start: g.same(|c| c.if_start),
         speed_pi: pi(g.sub(|c| &c.speed_pi)),
         m_pi: pi(g.sub(|c| &c.m_pi)),
         t_pi: pi(g.sub(|c| &c.t_pi)),
@@ -300,6 +344,7 @@ pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<
         mras: speed_mras(g.sub(|x| &x.mras)),
         trid: tr_id(g.sub(|x| &x.trid)),
         ctl: controller(g.sub(|x| &x.ctl)),
+        startup: startup(g.sub(|x| &x.startup)),
         speed_ref: profile(g.sub(|x| &x.speed_ref)),
         load: profile(g.sub(|x| &x.load)),
         metrics: metrics(g.sub(|x| &x.metrics)),

@@ -9,9 +9,12 @@
 //!   cancels the `σL_s s + R_σ` plant, leaving a first-order loop of bandwidth ω_c;
 //! - speed PI: on `J ω̇_m = k_t i_sT`, `k_t = 1.5 p (L_m/L_r) ψ_r*`, `K_p = 2ω_n J/k_t`, `K_i = ω_n² J/k_t`
 //!   (double pole at `−ω_n`).
+//!
+//! Under an I-f start ([`super::startup`]) the same current loops run on the I-f angle: field θ,
+//! `i_sT*` fixed, decoupling at ω_if, speed PI held.
 
 use super::real::{Real, Vec2, wrap_angle};
-use crate::params::{Config, ControlMode};
+use crate::params::{Config, ControlMode, Startup};
 
 /// A PI controller with an output limit and clamping anti-windup.
 #[derive(Clone, Copy, Debug, Default)]
@@ -37,7 +40,7 @@ impl<T: Real> Pi<T> {
 
 /// What the controller is told at each sample.
 #[derive(Clone, Copy, Debug)]
-pub struct ControlInput<T> {
+pub struct ControlInput<T: Real> {
     pub w_ref_rad_s: T,
     /// Speed the loop is closed on (estimated or true, mechanical rad/s).
     pub w_fb_rad_s: T,
@@ -47,11 +50,18 @@ pub struct ControlInput<T> {
     pub t_r_hat_s: T,
     /// Sine of the injection phase at this sample.
     pub inj_sin: T,
+    /// I-f start: the instances on it, their field phasor, frequency (electrical) and i_sT*.
+    pub if_on: T::Mask,
+    pub if_field: Vec2<T>,
+    pub if_w_e: T,
+    pub if_i_t_a: T,
 }
 
 #[derive(Clone, Copy, Debug)]
 pub struct Controller<T> {
     pub mode: ControlMode,
+    /// Whether the I-f inputs are read at all (only with an I-f start).
+    pub if_start: bool,
     pub speed_pi: Pi<T>,
     pub m_pi: Pi<T>,
     pub t_pi: Pi<T>,
@@ -90,6 +100,7 @@ impl<T: Real> Controller<T> {
             Pi { kp: T::lit(w_c * sigma_l_s), ki: T::lit(w_c * r_sigma), integral: T::zero(), limit: T::lit(u_max) };
         Self {
             mode: c.mode,
+            if_start: crate::model::startup::startup_kind(cfg) == Startup::If,
             speed_pi: Pi {
                 kp: T::lit(2.0 * w_n * n.j_kgm2 / k_t),
                 ki: T::lit(w_n * w_n * n.j_kgm2 / k_t),
@@ -138,13 +149,22 @@ impl<T: Real> Controller<T> {
             inp.psi_field.scale(T::one() / psi_mag),
             Vec2::new(T::one(), T::zero()),
         );
+        let mut speed_run = psi_mag.ge(self.flux_ready_wb);
+        if self.if_start {
+            self.field = Vec2::select(inp.if_on, inp.if_field, self.field);
+            speed_run = speed_run & !inp.if_on;
+        }
         let i_mt = inp.i_s.to_frame(self.field);
         let i_m_ref = self.i_m_ref_a + self.inj_amp_a * inp.inj_sin;
         // the speed loop waits (i_sT* = 0) until the flux is built
-        let i_t_ref = self.speed_pi.pi_step(inp.w_ref_rad_s - inp.w_fb_rad_s, t_s, psi_mag.ge(self.flux_ready_wb));
+        let mut i_t_ref = self.speed_pi.pi_step(inp.w_ref_rad_s - inp.w_fb_rad_s, t_s, speed_run);
         // Field speed = rotor electrical speed + slip (L_m/T̂_r)·i_T/|ψ̂| (floored flux at start-up).
         let slip = self.l_m_h * i_mt.b / (inp.t_r_hat_s * psi_mag.max(T::lit(0.1) * self.psi_ref_wb));
-        let w_field = self.pole_pairs * inp.w_fb_rad_s + slip;
+        let mut w_field = self.pole_pairs * inp.w_fb_rad_s + slip;
+        if self.if_start {
+            i_t_ref = T::select(inp.if_on, inp.if_i_t_a, i_t_ref);
+            w_field = T::select(inp.if_on, inp.if_w_e, w_field);
+        }
         // Proposed integrals; committed only if the voltage is not limited.
         let (m_int, t_int) = (self.m_pi.integral, self.t_pi.integral);
         let e_m = i_m_ref - i_mt.a;
@@ -159,6 +179,18 @@ impl<T: Real> Controller<T> {
         self.i_m_ref_last = i_m_ref;
         self.i_t_ref_last = i_t_ref;
         u
+    }
+
+    /// The bumpless hand-over of an I-f start for the instances in `now`: the speed-PI integral becomes
+    /// the measured i_T in the new field frame (within the PI's limit), the current-PI integral vector
+    /// is rotated from the I-f frame `from` into that frame `to`.
+    #[inline(always)]
+    pub fn if_handover(&mut self, now: T::Mask, i_s: Vec2<T>, from: Vec2<T>, to: Vec2<T>) {
+        let i_t = i_s.to_frame(to).b.max(-self.speed_pi.limit).min(self.speed_pi.limit);
+        self.speed_pi.integral = T::select(now, i_t, self.speed_pi.integral);
+        let v = Vec2::new(self.m_pi.integral, self.t_pi.integral).from_frame(from).to_frame(to);
+        self.m_pi.integral = T::select(now, v.a, self.m_pi.integral);
+        self.t_pi.integral = T::select(now, v.b, self.t_pi.integral);
     }
 
     /// Open-loop V/Hz: electrical frequency `p·ω*`, amplitude `boost + slope·|f|`.

@@ -2,13 +2,15 @@
 //!
 //! Order of one sample k (time `k·T_s`, never accumulated):
 //! 1. measure the current `i_k`;
-//! 2. observer: voltage model over sample k−1 (voltage applied then, currents at k−1 and k), current
-//!    model advanced over the same sample with the trapezoidal mean current and ω̂, T̂_r of k−1, then
-//!    the speed adaptation and the T_r identification;
+//! 2. observer: voltage model over sample k−1 (voltage applied then, currents at k−1 and k; a
+//!    compensated integrator evaluated at ω̂_f of k−1), current model advanced over the same sample
+//!    with the trapezoidal mean current and ω̂, T̂_r of k−1, then the speed adaptation (held at the
+//!    I-f frequency during an I-f start) and the T_r identification;
 //! 3. metrics and divergence on the state at k;
-//! 4. controller → voltage `u_k`, measured for the observer's next sample;
+//! 4. start-up aid (hand-over), controller → voltage `u_k`, measured for the observer's next sample;
 //! 5. plant RK4 over `[k, k+1]` with `u_k` and the load torque of sample k held.
 
+use super::compensation::CompKind;
 use super::controller::{ControlInput, Controller};
 use super::current_model::CurrentModel;
 use super::machine::{PlantParams, PlantState, plant_rk4_step, stator_flux, torque};
@@ -17,9 +19,10 @@ use super::profile::Profile;
 use super::real::{Mask, Real, Vec2};
 use super::sensors::{Sensors, unit_phasor};
 use super::speed_mras::SpeedMras;
+use super::startup::{NEVER, StartupAid};
 use super::tr_id::TrId;
 use super::voltage_model::VoltageModel;
-use crate::params::{Config, ControlMode, FieldAngle, TrIdMethod};
+use crate::params::{Config, ControlMode, FieldAngle, Startup, TrIdMethod};
 use serde::Serialize;
 
 /// A prescribed αβ voltage sequence for `replay` mode: (first sample it applies at, u_α, u_β).
@@ -79,6 +82,7 @@ pub struct Instance<T: Real> {
     pub mras: SpeedMras<T>,
     pub trid: TrId<T>,
     pub ctl: Controller<T>,
+    pub startup: StartupAid<T>,
     pub speed_ref: Profile<T>,
     pub load: Profile<T>,
     pub metrics: MetricAcc<T>,
@@ -146,6 +150,7 @@ impl<T: Real> Instance<T> {
             mras: SpeedMras::new(cfg),
             trid: TrId::new(cfg),
             ctl: Controller::new(cfg),
+            startup: StartupAid::new(cfg),
             speed_ref: Profile::new(cfg.scenario.speed_initial_rad_s, &cfg.scenario.speed_changes, t_s),
             load: Profile::new(cfg.scenario.load_initial_nm, &cfg.scenario.load_changes, t_s),
             metrics: MetricAcc::new(cfg),
@@ -193,9 +198,17 @@ impl<T: Real> Instance<T> {
         let w_e_hat_prev = self.mras.w_e_hat;
         let t_r_hat_prev = self.trid.t_r_hat_s;
         let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
-        let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas);
+        let w_f = if self.vm.comp.kind == CompKind::Off {
+            T::zero()
+        } else {
+            self.vm.comp.flux_frequency(w_e_hat_prev, t_r_hat_prev, self.cm.psi_r, self.i_meas_prev)
+        };
+        let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, w_f);
         let psi_i = self.cm.current_model_step(i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
         self.mras.speed_mras_step(psi_i, psi_v, t_s);
+        if self.startup.kind == Startup::If {
+            self.mras.speed_mras_hold(self.startup.if_holding(), self.startup.if_w_e);
+        }
         let field_obs = unit_or_alpha(psi_i);
         self.trid.tr_id_step(k, psi_v, psi_i, self.i_meas, field_obs, inj_sin, t_s);
         let w_m_hat = self.w_m_hat();
@@ -225,24 +238,46 @@ impl<T: Real> Instance<T> {
         // 4. controller
         let u = match self.mode {
             ControlMode::Sensorless | ControlMode::ObserverOnly => {
-                let sensorless = self.mode == ControlMode::Sensorless;
-                let (w_fb, t_r_ctl, psi_cm) = if sensorless {
-                    (w_m_hat, self.trid.t_r_hat_s, psi_i)
-                } else {
+                // Observer-only runs as a sensored start that never hands over.
+                let (sensored, aided) = match (self.mode, self.startup.kind) {
+                    (ControlMode::ObserverOnly, _) => (true, T::Mask::splat(true)),
+                    (_, Startup::Sensored) => (true, self.startup.sensored_step(k, self.mras.w_e_hat, self.metrics.alive)),
+                    _ => (false, T::Mask::splat(false)),
+                };
+                let (mut w_fb, mut t_r_ctl, mut psi_cm) = (w_m_hat, self.trid.t_r_hat_s, psi_i);
+                if sensored && aided.any() {
                     let w_e = self.plant.pole_pairs * self.x.w_m;
                     let psi = self.cm_ctl.current_model_step(i_mean, w_e, self.t_r_hat0_s, t_s);
-                    (self.x.w_m, self.t_r_hat0_s, psi)
-                };
+                    w_fb = T::select(aided, self.x.w_m, w_fb);
+                    t_r_ctl = T::select(aided, self.t_r_hat0_s, t_r_ctl);
+                    psi_cm = Vec2::select(aided, psi, psi_cm);
+                }
                 let psi_field = if self.field_angle == FieldAngle::VoltageModel { psi_v } else { psi_cm };
                 let inj = if self.trid.method == TrIdMethod::Paper { inj_sin } else { T::zero() };
-                let inp = ControlInput {
+                let mut inp = ControlInput {
                     w_ref_rad_s: self.w_ref,
                     w_fb_rad_s: w_fb,
                     i_s: self.i_meas,
                     psi_field,
                     t_r_hat_s: t_r_ctl,
                     inj_sin: inj,
+                    if_on: T::Mask::splat(false),
+                    if_field: Vec2::new(T::one(), T::zero()),
+                    if_w_e: T::zero(),
+                    if_i_t_a: T::zero(),
                 };
+                if self.startup.kind == Startup::If && self.startup.aided().any() {
+                    let (now, on) = self.startup.if_step(k, self.metrics.alive);
+                    let theta = self.startup.if_field();
+                    if now.any() {
+                        self.ctl.if_handover(now, self.i_meas, theta, unit_or_alpha(psi_field));
+                    }
+                    inp.if_on = on;
+                    inp.if_field = theta;
+                    inp.if_w_e = self.startup.if_w_e;
+                    inp.if_i_t_a = T::select(self.w_ref.lt(T::zero()), -self.startup.if_i_t_a, self.startup.if_i_t_a);
+                    self.startup.if_advance(on, self.plant.pole_pairs * self.w_ref, t_s);
+                }
                 self.ctl.vector_control(&inp, t_s)
             }
             ControlMode::Vhz => self.ctl.vhz_control(self.w_ref, t_s),
@@ -310,7 +345,10 @@ impl<T: Real> Instance<T> {
 
     /// The outcome of the instance in lane `lane`, whose true T_r is `t_r_actual_s`.
     pub fn lane_outcome(&self, lane: usize, t_r_actual_s: f64) -> Outcome {
-        self.metrics.outcome(lane, self.t_s_s, t_r_actual_s, self.trid.t_r_hat_s.lane(lane), self.k)
+        let mut o = self.metrics.outcome(lane, self.t_s_s, t_r_actual_s, self.trid.t_r_hat_s.lane(lane), self.k);
+        let h = T::word_lane(self.startup.handover_step, lane);
+        o.handover_at_s = if h == NEVER { f64::NAN } else { h as f64 * self.t_s_s };
+        o
     }
 }
 

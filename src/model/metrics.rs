@@ -269,6 +269,9 @@ pub struct Outcome {
     pub steps_run: u64,
     /// Largest ratio of |ω|, |ψ| or |i_s| to its divergence bound over the run (> 1 when diverged).
     pub peak_bound_ratio: f64,
+    /// When the loop closed on ω̂ (s): 0 without a start-up aid, the hand-over time with one; NaN when
+    /// it never did (an aid that never handed over, or not sensorless).
+    pub handover_at_s: f64,
 }
 
 impl<T: Real> MetricAcc<T> {
@@ -318,6 +321,7 @@ impl<T: Real> MetricAcc<T> {
             diverged_at_s: if diverged { stop as f64 * t_s_s } else { f64::NAN },
             steps_run: stop as u64,
             peak_bound_ratio: self.peak_ratio.lane(lane),
+            handover_at_s: f64::NAN,
         }
     }
 }

@@ -4,6 +4,7 @@
 //! Nothing here knows about files, GPUs or plots.
 
 pub mod block;
+pub mod compensation;
 pub mod controller;
 pub mod current_model;
 pub mod instance;
@@ -15,6 +16,7 @@ pub mod profile;
 pub mod real;
 pub mod sensors;
 pub mod speed_mras;
+pub mod startup;
 pub mod tr_id;
 pub mod voltage_model;
 

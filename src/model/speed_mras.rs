@@ -4,12 +4,47 @@
 //! is the mechanical estimate. Linearised, `e_1 ≈ |ψ|²(ω_e − ω̂_e)/(s + 1/T_r)`, so a double pole
 //! at `−a` needs `K_p = (2a − 1/T_r)/|ψ|²`, `K_i = a²/|ψ|²`. With normalisation e_1 is divided by
 //! `|ψ̂||ψ|` and the gains are designed for |ψ|² = 1.
+//!
+//! With a compensated integrator evaluated at ω̂ the loop ω̂ → Cⁿ → ψ_v → e_1 → ω̂ has the static gain
+//! `K_p·g`, `g = ∂arg Cⁿ/∂ω = n·ω_c/(ω_e² + ω_c²)`; linearised the characteristic polynomial is
+//! `(1 − K_p g)s² + (K_p − K_i g)s + K_i`, which needs `K_p·g < 1`. The pole rule keeps a 2× margin,
+//! `K_p·g ≤ 1/2`, down to the lowest frequency the compensated observer runs sensorless at, the
+//! automatic hand-over threshold `ω_e,min = 1.5·ω_c` (below it `|C|² = 1 + (ω_c/ω)²` grows fast):
+//! `K_p ≤ (ω_e,min² + ω_c²)/(2n·ω_c) = 13ω_c/(8n)`, i.e. `a ≤ 13ω_c/(16n) + 1/(2T̂_r0)` (38 rad/s for
+//! the neuron chain at t1 = 0.004, 100 µs). Evaluated at 2·ω_c instead the rule gives 55 rad/s, which
+//! the closed sensorless loop does not hold at 80 rad/s: the observer's speed response then has a
+//! high-frequency gain of −K_p g/(1 − K_p g) (the estimate first moves against the true speed), and
+//! with the 5 Hz speed loop a 1.2 Hz oscillation grows (measured: stable for a ∈ [15, 52] there).
+//! The rule considers the observer loop alone; a faster speed loop narrows the stable range further.
 
+use super::compensation::compensated_stages;
 use super::real::{Real, Vec2};
 use crate::params::Config;
 
 /// Flux product below which normalisation divides by this floor instead (Wb²).
 pub const NORM_FLOOR_WB2: f64 = 1e-4;
+
+/// The lowest electrical frequency the pole rule keeps its margin down to, as a multiple of ω_c
+/// (the automatic hand-over threshold, [`crate::model::startup::handover_min_w_e`]).
+pub const RULE_W_MIN_PER_W_C: f64 = 1.5;
+
+/// The pole rule's largest pole (rad/s) for `n` compensated stages of corner `w_c_rad_s`: `K_p·g ≤ 1/2`
+/// at `ω_e,min = 1.5·ω_c`, i.e. `a ≤ (ω_e,min² + ω_c²)/(4n·ω_c) + 1/(2T̂_r0)`, rounded down to a whole
+/// rad/s.
+pub fn pole_rule_rad_s(n: u32, w_c_rad_s: f64, t_r_hat0_s: f64) -> f64 {
+    let w_min = RULE_W_MIN_PER_W_C * w_c_rad_s;
+    ((w_min * w_min + w_c_rad_s * w_c_rad_s) / (4.0 * n as f64 * w_c_rad_s) + 0.5 / t_r_hat0_s).floor()
+}
+
+/// The double pole `a` the gains are placed at: the rule's with `speed_pole_auto` and a compensated
+/// integrator, else `speed_pole_rad_s`.
+pub fn speed_pole(cfg: &Config) -> f64 {
+    let o = &cfg.observer;
+    match compensated_stages(cfg) {
+        Some((n, w_c)) if o.speed_pole_auto => pole_rule_rad_s(n, w_c, cfg.nominal.t_r_hat0_s),
+        _ => o.speed_pole_rad_s,
+    }
+}
 
 /// (K_p, K_i) of the speed adaptation, electrical: explicit when set, else from the pole.
 pub fn speed_gains(cfg: &Config) -> (f64, f64) {
@@ -18,8 +53,17 @@ pub fn speed_gains(cfg: &Config) -> (f64, f64) {
         return (o.speed_kp, o.speed_ki);
     }
     let psi2 = if o.normalise { 1.0 } else { cfg.controller.psi_r_ref_wb.powi(2) };
-    let a = o.speed_pole_rad_s;
+    let a = speed_pole(cfg);
     (((2.0 * a - 1.0 / cfg.nominal.t_r_hat0_s) / psi2).max(0.0), a * a / psi2)
+}
+
+/// `K_p·g` at electrical frequency `w_e`: the compensation loop's static gain (< 1 needed), or
+/// `None` without compensation. K_p is taken per unit flux (normalised or divided by ψ_r*²).
+pub fn comp_loop_gain(cfg: &Config, w_e: f64) -> Option<f64> {
+    let (n, w_c) = compensated_stages(cfg)?;
+    let psi2 = if cfg.observer.normalise { 1.0 } else { cfg.controller.psi_r_ref_wb.powi(2) };
+    let kp = speed_gains(cfg).0 * psi2;
+    Some(kp * n as f64 * w_c / (w_e * w_e + w_c * w_c))
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -58,5 +102,12 @@ impl<T: Real> SpeedMras<T> {
         self.integral = self.integral + self.ki * e1 * t_s;
         self.w_e_hat = self.kp * e1 + self.integral;
         self.w_e_hat
+    }
+
+    /// Holds the integral at `w_e` for the instances in `hold` (an I-f start before its release).
+    #[inline(always)]
+    pub fn speed_mras_hold(&mut self, hold: T::Mask, w_e: T) {
+        self.integral = T::select(hold, w_e, self.integral);
+        self.w_e_hat = T::select(hold, self.kp * self.e1 + w_e, self.w_e_hat);
     }
 }

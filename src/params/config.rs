@@ -113,6 +113,20 @@ pub enum ControlMode {
     Replay,
 }
 
+/// How a sensorless run starts (ignored in the other controller modes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Startup {
+    /// Closed on ω̂ from t = 0 (the paper).
+    None,
+    /// Idealised: closed on the plant's speed and oriented on a current model fed that speed (as in
+    /// `observer_only`) until the hand-over; the observer runs from t = 0 unchanged.
+    Sensored,
+    /// I-f start: a current vector of fixed magnitude on an angle ramped in frequency; the observer's
+    /// speed integral is held at the ramp's frequency until it is released, then handed over.
+    If,
+}
+
 /// Which flux gives the controller its field angle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -142,6 +156,42 @@ pub struct Controller {
     /// Replay: CSV with columns `t_s,u_alpha_v,u_beta_v`; the row in force at a sample is the last
     /// one whose `t_s` is not later than the sample time.
     pub replay_csv: String,
+    /// Start-up aid of a sensorless run and its hand-over to the observer.
+    pub startup: Startup,
+    /// `sensored`: the earliest hand-over time.
+    pub handover_t_s: f64,
+    /// `sensored`: the hand-over also waits for |ω̂_e| ≥ this (electrical rad/s); negative = automatic:
+    /// 1.5·ω_c of the neuron chain with the neuron integrator, 0 with the others.
+    pub handover_min_w_e_rad_s: f64,
+    /// `if`: the torque-producing current of the I-f vector, and the frequency ramp (electrical).
+    pub if_i_t_a: f64,
+    pub if_ramp_rad_s2: f64,
+    /// `if`: the observer's speed integral is held at the I-f frequency while it is below this.
+    pub if_release_w_e_rad_s: f64,
+    /// `if`: the hand-over follows the release after this long.
+    pub if_handover_delay_s: f64,
+}
+
+/// Compensation of the neuron chain's gain and phase at the estimated synchronous frequency.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NeuronComp {
+    /// The paper: no compensation.
+    Off,
+    /// `C(θ) = (e^{jθ} − a)/(e^{jθ} − 1)` per neuron, `θ = ω̂_f·T_s`, `a = 1 − 2·t1`.
+    Exact,
+    /// Its continuous-time approximation `C ≈ 1 − j·ω_c/ω̂_f`.
+    Continuous,
+}
+
+/// Compensation of the LPF integrator's gain and phase (a compensated / programmable low-pass
+/// integrator).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LpfComp {
+    Off,
+    /// `C(θ) = (T_s/g)·(e^{jθ} − d)/(e^{jθ} − 1)` with the discrete LPF's decay d and gain g.
+    Exact,
 }
 
 /// Voltage-model integrator (METHOD.md §3).
@@ -170,6 +220,17 @@ pub struct Observer {
     pub speed_ki: f64,
     /// Divide e_1 by |ψ̂||ψ| so the gains do not depend on the flux level.
     pub normalise: bool,
+    /// With a compensated integrator, place the pole by the compensation-loop rule
+    /// `a ≤ 13ω_c/(16n) + 1/(2T̂_r0)` (K_p·g ≤ 1/2 down to 1.5·ω_c; n compensated first-order stages)
+    /// instead of `speed_pole_rad_s`.
+    pub speed_pole_auto: bool,
+    /// Compensation of the neuron chain (neuron integrator only).
+    pub neuron_comp: NeuronComp,
+    /// Compensation of the LPF integrator (lpf integrator only).
+    pub lpf_comp: LpfComp,
+    /// The compensation fades in between ω_0 and 1.5·ω_0 of |ω̂_f| (electrical rad/s), where C is
+    /// singular at standstill; 0 = the corner ω_c of the compensated integrator.
+    pub comp_fade_w_rad_s: f64,
 }
 
 /// Rotor-time-constant identification variant.
@@ -318,6 +379,13 @@ impl Default for Controller {
             vhz_v_per_hz: 172.0 * (2.0f64 / 3.0).sqrt() / 50.0,
             vhz_boost_v: 5.0,
             replay_csv: String::new(),
+            startup: Startup::None,
+            handover_t_s: 0.3,
+            handover_min_w_e_rad_s: -1.0,
+            if_i_t_a: 2.0,
+            if_ramp_rad_s2: 800.0,
+            if_release_w_e_rad_s: 120.0,
+            if_handover_delay_s: 0.1,
         }
     }
 }
@@ -333,6 +401,10 @@ impl Default for Observer {
             speed_kp: 0.0,
             speed_ki: 0.0,
             normalise: true,
+            speed_pole_auto: false,
+            neuron_comp: NeuronComp::Off,
+            lpf_comp: LpfComp::Off,
+            comp_fade_w_rad_s: 0.0,
         }
     }
 }

@@ -1,10 +1,17 @@
 //! Named starting points: the paper's scenarios (METHOD.md §5).
 
-use super::config::{Change, Config, IntegratorKind, TrIdMethod};
+use super::config::{Change, Config, IntegratorKind, NeuronComp, Startup, TrIdMethod};
 use super::error::ConfigError;
 
 pub const PRESETS: &[(&str, &str)] = &[
-    ("paper", "Sect. 3: 80 → 100 rad/s at 1 s, rated load at 2 s, 0.5 V offset, neuron integrator, T_r law (21)"),
+    (
+        "paper-working",
+        "paper + the working point: sensored start handed over at 0.3 s, exact neuron compensation, pole rule",
+    ),
+    (
+        "paper",
+        "Sect. 3 literally: 80 → 100 rad/s at 1 s, rated load at 2 s, 0.5 V offset, neuron integrator, T_r law (21) (diverges)",
+    ),
     ("experiment", "Sect. 4 simulated: 540 → 800 r/min ramp at 1.5 s, half-rated load at 3 s, sensor noise"),
     (
         "table2",
@@ -25,6 +32,18 @@ pub fn paper() -> Config {
     c.sensors.u_offset_beta_v = 0.5;
     c.observer.integrator = IntegratorKind::Neuron;
     c.trid.method = TrIdMethod::Paper;
+    c
+}
+
+/// The paper's configuration at a working point: the smallest standard set of additions with which
+/// its observer runs at T_s = 100 µs — a sensored start handed over at 0.3 s, exact compensation of
+/// the neuron chain at ω̂_f, and the speed-adaptation pole from the compensation-loop rule. The T_r law
+/// is the paper's, as in `paper`.
+pub fn paper_working() -> Config {
+    let mut c = paper();
+    c.controller.startup = Startup::Sensored;
+    c.observer.neuron_comp = NeuronComp::Exact;
+    c.observer.speed_pole_auto = true;
     c
 }
 
@@ -76,6 +95,7 @@ pub fn table2() -> Vec<(String, Config)> {
 pub fn preset(name: &str) -> Result<Vec<(String, Config)>, ConfigError> {
     match name {
         "paper" => Ok(vec![("paper".into(), paper())]),
+        "paper-working" => Ok(vec![("paper-working".into(), paper_working())]),
         "experiment" => Ok(vec![("experiment".into(), experiment())]),
         "table2" => Ok(table2()),
         "default" => Ok(vec![("default".into(), Config::default())]),

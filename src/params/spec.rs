@@ -72,6 +72,9 @@ pub const CONTROL_MODES: &[&str] = &["sensorless", "observer_only", "vhz", "repl
 pub const FIELD_ANGLES: &[&str] = &["current_model", "voltage_model"];
 pub const INTEGRATORS: &[&str] = &["pure", "lpf", "neuron"];
 pub const TRID_METHODS: &[&str] = &["off", "paper", "paper_literal", "coupled"];
+pub const STARTUPS: &[&str] = &["none", "sensored", "if"];
+pub const NEURON_COMPS: &[&str] = &["off", "exact", "continuous"];
+pub const LPF_COMPS: &[&str] = &["off", "exact"];
 
 /// Every settable parameter, in the order `mrasweep params` lists them.
 pub const SPECS: &[Spec] = &[
@@ -118,6 +121,18 @@ pub const SPECS: &[Spec] = &[
     s("controller.vhz_v_per_hz", "V/Hz", nonneg(1e3), "V/Hz slope (αβ peak volts per electrical Hz)"),
     s("controller.vhz_boost_v", "V", nonneg(1e4), "V/Hz voltage at zero frequency"),
     s("controller.replay_csv", "", Kind::Path, "replay mode: CSV t_s,u_alpha_v,u_beta_v"),
+    s("controller.startup", "", Kind::Enum(STARTUPS), "sensorless start-up aid and hand-over to the observer"),
+    s("controller.handover_t_s", "s", nonneg(3600.0), "sensored start: earliest hand-over time"),
+    s(
+        "controller.handover_min_w_e_rad_s",
+        "rad/s (el)",
+        span(-1.0, 1e5),
+        "sensored start: hand over once |ω̂_e| ≥ this; -1 = 1.5·ω_c of the neuron chain (neuron), 0 (others)",
+    ),
+    s("controller.if_i_t_a", "A", nonneg(1e4), "I-f start: torque-producing current of the I-f vector"),
+    s("controller.if_ramp_rad_s2", "rad/s² (el)", pos(1e7), "I-f start: frequency ramp"),
+    s("controller.if_release_w_e_rad_s", "rad/s (el)", nonneg(1e5), "I-f start: ω̂ held at the I-f frequency below this"),
+    s("controller.if_handover_delay_s", "s", nonneg(3600.0), "I-f start: hand-over this long after the release"),
     s("observer.integrator", "", Kind::Enum(INTEGRATORS), "voltage-model integrator"),
     s("observer.lpf_corner_hz", "Hz", pos(1e4), "corner of the lpf integrator"),
     s(
@@ -131,6 +146,20 @@ pub const SPECS: &[Spec] = &[
     s("observer.speed_kp", "rad/s per unit", nonneg(1e9), "explicit speed-adaptation K_p (0 = from the pole)"),
     s("observer.speed_ki", "rad/s² per unit", nonneg(1e12), "explicit speed-adaptation K_i (0 = from the pole)"),
     s("observer.normalise", "", Kind::Bool, "normalise e_1 by |ψ̂||ψ|"),
+    s(
+        "observer.speed_pole_auto",
+        "",
+        Kind::Bool,
+        "with a compensated integrator, the pole from the rule a ≤ 13ω_c/(16n) + 1/(2T̂_r0)",
+    ),
+    s("observer.neuron_comp", "", Kind::Enum(NEURON_COMPS), "gain/phase compensation of the neuron chain at ω̂_f"),
+    s("observer.lpf_comp", "", Kind::Enum(LPF_COMPS), "gain/phase compensation of the lpf integrator at ω̂_f"),
+    s(
+        "observer.comp_fade_w_rad_s",
+        "rad/s (el)",
+        nonneg(1e5),
+        "compensation fades in over |ω̂_f| from ω_0 to 1.5·ω_0; 0 = the integrator's corner ω_c",
+    ),
     s("trid.method", "", Kind::Enum(TRID_METHODS), "rotor-time-constant identification"),
     s("trid.paper_kp", "s·Wb", nonneg(1e3), "law (21) proportional gain"),
     s("trid.paper_ki", "Wb", nonneg(1e4), "law (21) integral gain (s·Wb per s)"),

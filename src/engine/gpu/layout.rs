@@ -5,7 +5,7 @@
 use crate::model::Instance;
 use crate::model::profile::Profile;
 use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
-use crate::params::{ControlMode, FieldAngle, IntegratorKind, TrIdMethod};
+use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
 use bytemuck::{Pod, Zeroable};
 
 /// Declares a `#[repr(C)]` Pod mirror and its `FIELDS` table (name, byte offset) for the layout test.
@@ -72,6 +72,17 @@ gpu_struct! {
     pub lpf_decay: f32,
     pub lpf_gain: f32,
     pub neuron_rate: f32,
+    pub comp_kind: u32,
+    pub comp_squared: u32,
+    pub comp_re: f32,
+    pub comp_im: f32,
+    pub comp_w_c: f32,
+    pub comp_w_fade: f32,
+    pub comp_inv_fade_width: f32,
+    pub comp_half_t_s: f32,
+    pub comp_h_floor: f32,
+    pub comp_l_m_h: f32,
+    pub comp_psi_floor2: f32,
     pub cm_l_m_h: f32,
     pub mras_kp: f32,
     pub mras_ki: f32,
@@ -105,6 +116,13 @@ gpu_struct! {
     pub u_max_v: f32,
     pub vhz_v_per_hz: f32,
     pub vhz_boost_v: f32,
+    pub startup: u32,
+    pub handover_step_min: u32,
+    pub handover_min_w_e: f32,
+    pub if_i_t_a: f32,
+    pub if_ramp_per_step: f32,
+    pub if_release_w_e: f32,
+    pub if_delay_steps: u32,
     pub speed_ref: GpuProfile,
     pub load: GpuProfile,
     pub n_windows: u32,
@@ -175,7 +193,11 @@ gpu_struct! {
     pub win_est_err: [f32; MAX_WINDOWS],
     pub win_ref_abs: [f32; MAX_WINDOWS],
     pub win_flux_err: [f32; MAX_WINDOWS],
-    pub win_n: [u32; MAX_WINDOWS],}
+    pub win_n: [u32; MAX_WINDOWS],
+    pub handover_step: u32,
+    pub release_step: u32,
+    pub if_w_e: f32,
+    pub if_angle: f32,}
 }
 
 gpu_struct! {
@@ -228,6 +250,14 @@ fn trid_code(m: TrIdMethod) -> u32 {
     }
 }
 
+fn startup_code(s: Startup) -> u32 {
+    match s {
+        Startup::None => 0,
+        Startup::Sensored => 1,
+        Startup::If => 2,
+    }
+}
+
 fn mode_code(m: ControlMode) -> u32 {
     match m {
         ControlMode::Sensorless => 0,
@@ -241,6 +271,7 @@ impl GpuParams {
     /// The constants of an f32 instance, as the shader reads them.
     pub fn from_instance(m: &Instance<f32>, trace_slot: u32) -> Self {
         let (p, s, vm, it, tr, c, me) = (&m.plant, &m.sensors, &m.vm, &m.vm.integrator, &m.trid, &m.ctl, &m.metrics);
+        let (cp, st) = (&m.vm.comp, &m.startup);
         Self {
             r_s_ohm: p.r_s_ohm,
             l_m_h: p.l_m_h,
@@ -274,6 +305,17 @@ impl GpuParams {
             lpf_decay: it.lpf_decay,
             lpf_gain: it.lpf_gain,
             neuron_rate: it.n1.rate,
+            comp_kind: cp.kind as u32,
+            comp_squared: cp.squared as u32,
+            comp_re: cp.re,
+            comp_im: cp.im,
+            comp_w_c: cp.w_c,
+            comp_w_fade: cp.w_fade,
+            comp_inv_fade_width: cp.inv_fade_width,
+            comp_half_t_s: cp.half_t_s,
+            comp_h_floor: cp.h_floor,
+            comp_l_m_h: cp.l_m_h,
+            comp_psi_floor2: cp.psi_floor2,
             cm_l_m_h: m.cm.l_m_h,
             mras_kp: m.mras.kp,
             mras_ki: m.mras.ki,
@@ -307,6 +349,13 @@ impl GpuParams {
             u_max_v: c.u_max_v,
             vhz_v_per_hz: c.vhz_v_per_hz,
             vhz_boost_v: c.vhz_boost_v,
+            startup: startup_code(st.kind),
+            handover_step_min: st.handover_step_min,
+            handover_min_w_e: st.handover_min_w_e,
+            if_i_t_a: st.if_i_t_a,
+            if_ramp_per_step: st.if_ramp_per_step,
+            if_release_w_e: st.if_release_w_e,
+            if_delay_steps: st.if_delay_steps,
             speed_ref: profile(&m.speed_ref),
             load: profile(&m.load),
             n_windows: me.n_windows as u32,
@@ -335,6 +384,8 @@ impl GpuState {
         s.win_cur = m.metrics.win_cur;
         s.cur_start = m.metrics.cur_start;
         s.cur_end = m.metrics.cur_end;
+        s.handover_step = m.startup.handover_step;
+        s.release_step = m.startup.release_step;
         s
     }
 
@@ -357,6 +408,7 @@ impl GpuState {
         me.t_r_hat_at_stop = self.t_r_hat_s;
         me.diverged_step = self.diverged_step;
         m.trid.t_r_hat_s = self.t_r_hat_s;
+        m.startup.handover_step = self.handover_step;
         m.k = self.k;
         m.done = self.done != 0;
     }

@@ -1,5 +1,6 @@
 //! Kernel variants: the discrete choices of an instance (controller mode, field angle, integrator,
-//! T_r law, normalisation, which sensors are noisy, how many profile changes, tracing) are WGSL
+//! its compensation, T_r law, normalisation, start-up aid, which sensors are noisy, how many profile
+//! changes, tracing) are WGSL
 //! pipeline-overridable constants. Instances that share them run on one pipeline, compiled once per
 //! engine; the compiler removes the code of every choice not taken. Groups with too little work to
 //! repay a compilation share one generic pipeline that reads the choices per instance.
@@ -32,6 +33,8 @@ pub struct Variant {
     pub i_noise: u32,
     /// The most changes either profile has (the profile loop's bound).
     pub profile_changes: u32,
+    pub startup: u32,
+    pub comp_kind: u32,
 }
 
 impl Variant {
@@ -47,6 +50,8 @@ impl Variant {
             u_noise: (p.u_noise_std_v > 0.0) as u32,
             i_noise: (p.i_noise_std_a > 0.0) as u32,
             profile_changes: p.speed_ref.count.max(p.load.count),
+            startup: p.startup,
+            comp_kind: p.comp_kind,
         }
     }
 
@@ -62,6 +67,8 @@ impl Variant {
             u_noise: DYNAMIC,
             i_noise: DYNAMIC,
             profile_changes: DYNAMIC,
+            startup: DYNAMIC,
+            comp_kind: DYNAMIC,
         }
     }
 
@@ -77,6 +84,8 @@ impl Variant {
             ("U_NOISE", self.u_noise as f64),
             ("I_NOISE", self.i_noise as f64),
             ("PROFILE_CHANGES", self.profile_changes as f64),
+            ("STARTUP", self.startup as f64),
+            ("COMP_KIND", self.comp_kind as f64),
         ]
     }
 }

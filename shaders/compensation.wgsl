@@ -1,0 +1,42 @@
+// Twin of src/model/compensation.rs: the neuron chain's (C²) and the LPF's (C) compensation at ω̂_f.
+
+const COMP_OFF: u32 = 0u;
+const COMP_EXACT: u32 = 1u;
+const COMP_CONTINUOUS: u32 = 2u;
+
+// ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|², previous-sample values
+fn flux_frequency(w_e_hat: f32, t_r_hat_s: f32, psi_i: vec2<f32>, i_s: vec2<f32>) -> f32 {
+    return w_e_hat + P.comp_l_m_h * cross(psi_i, i_s) / (t_r_hat_s * max(norm2(psi_i), P.comp_psi_floor2));
+}
+
+// The compensated stator flux C_b(ω̂_f)ⁿ · raw.
+fn compensate(raw: vec2<f32>, w_f: f32) -> vec2<f32> {
+    var c = vec2<f32>(1.0, 0.0);
+    if (comp_kind() == COMP_OFF) {
+        return raw;
+    } else if (comp_kind() == COMP_EXACT) {
+        var h = w_f * P.comp_half_t_s;
+        h = select(min(h, -P.comp_h_floor), max(h, P.comp_h_floor), h >= 0.0);
+        c = vec2<f32>(P.comp_re, -P.comp_im * cot(h));
+    } else {
+        let w = select(min(w_f, -P.comp_w_fade), max(w_f, P.comp_w_fade), w_f >= 0.0);
+        c = vec2<f32>(1.0, -P.comp_w_c / w);
+    }
+    let b = min(max((abs(w_f) - P.comp_w_fade) * P.comp_inv_fade_width, 0.0), 1.0);
+    let one = vec2<f32>(1.0, 0.0);
+    var c_n = one + (c - one) * b;
+    if (P.comp_squared != 0u) {
+        c_n = cmul(c_n, c_n);
+    }
+    return cmul(c_n, raw);
+}
+
+// cot h (h ≠ 0): 1/h − h/3 − h³/45 − 2h⁵/945 − h⁷/4725 below |h| = 0.25, cos h / sin h beyond
+fn cot(h: f32) -> f32 {
+    if (abs(h) < 0.25) {
+        let h2 = h * h;
+        let tail = 1.0 / 3.0 + h2 * (1.0 / 45.0 + h2 * (2.0 / 945.0 + h2 * (1.0 / 4725.0)));
+        return 1.0 / h - h * tail;
+    }
+    return cos(h) / sin(h);
+}

@@ -1,0 +1,157 @@
+//! Compensation of the voltage model's DC-blocking integrators at the estimated synchronous
+//! frequency (not in the paper: the working point, docs/METHOD.md §3.2).
+//!
+//! A neuron (output `z = d − y`, then `y ← y + 2·t1·z`) is `H(z) = (z − 1)/(z − a)`, `a = 1 − 2·t1`.
+//! In the chain neuron → integrator → neuron both act on the stator-frequency signal in steady state,
+//! leading the flux by ≈ 2·atan(ω_c/ω_e) and shrinking it. Multiplying the chain's output (complex αβ)
+//! by `C(θ)²`, `C(θ) = 1/H(e^{jθ}) = (e^{jθ} − a)/(e^{jθ} − 1)`, `θ = ω̂_f·T_s`, makes its steady-state
+//! response at ω̂_f that of the pure integrator. With `h = θ/2` that is
+//! `C = (1 + a)/2 − j·(1 − a)/(2·tan h)` (no cancellation near θ = 0, where `e^{jθ} − 1` would lose
+//! every digit in f32). The continuous form is `C ≈ 1 − j·ω_c/ω̂_f`.
+//!
+//! The LPF integrator `x ← d·x + g·e` is `g·z/(z − d)` against the pure integrator's `T_s·z/(z − 1)`:
+//! one factor `C = (T_s/g)·(e^{jθ} − d)/(e^{jθ} − 1)` (the compensated / programmable low-pass
+//! integrators of Hu & Wu 1998, Holtz & Quan 2002).
+//!
+//! C is singular at θ = 0: the compensation fades in, `b = clamp((|ω̂_f| − ω_0)/(0.5·ω_0), 0, 1)`,
+//! `C_b = 1 + b·(C − 1)`. The neurons (and the LPF) keep running on the uncompensated signals; the
+//! compensated flux is never fed back into them.
+//!
+//! ω̂_f is the current-model flux's rotation rate from the previous sample's values:
+//! `ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|²` (the slip the controller uses).
+
+use super::integrator::{neuron_corner_rad_s, neuron_t1};
+use super::real::{Mask, Real, Vec2};
+use crate::params::{Config, IntegratorKind, LpfComp, NeuronComp};
+
+/// Which compensation runs (the integrator's and its switch together).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CompKind {
+    Off = 0,
+    Exact = 1,
+    Continuous = 2,
+}
+
+/// The compensated first-order stages `n` and their corner ω_c (rad/s) of a configuration, or `None`
+/// when nothing is compensated. The neuron chain has two, the LPF one.
+pub fn compensated_stages(cfg: &Config) -> Option<(u32, f64)> {
+    let o = &cfg.observer;
+    let t_s = cfg.sim.t_s_s;
+    match o.integrator {
+        IntegratorKind::Neuron if o.neuron_comp != NeuronComp::Off => {
+            Some((2, neuron_corner_rad_s(neuron_t1(o, t_s), t_s)))
+        }
+        IntegratorKind::Lpf if o.lpf_comp != LpfComp::Off => Some((1, 2.0 * std::f64::consts::PI * o.lpf_corner_hz)),
+        _ => None,
+    }
+}
+
+fn comp_kind(cfg: &Config) -> CompKind {
+    let o = &cfg.observer;
+    match (o.integrator, o.neuron_comp, o.lpf_comp) {
+        (IntegratorKind::Neuron, NeuronComp::Exact, _) => CompKind::Exact,
+        (IntegratorKind::Neuron, NeuronComp::Continuous, _) => CompKind::Continuous,
+        (IntegratorKind::Lpf, _, LpfComp::Exact) => CompKind::Exact,
+        _ => CompKind::Off,
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Compensation<T> {
+    pub kind: CompKind,
+    /// C is applied twice (the neuron chain) or once (the LPF).
+    pub squared: bool,
+    /// Exact form `C = re − j·im·cot(h)`: `re = g(1 + d)/2`, `im = g(1 − d)/2`.
+    pub re: T,
+    pub im: T,
+    /// Continuous form `C = 1 − j·w_c/ω̂_f`.
+    pub w_c: T,
+    /// Fade-in: ω_0 and 1/(0.5·ω_0).
+    pub w_fade: T,
+    pub inv_fade_width: T,
+    /// `T_s/2`, and the smallest |h| evaluated (`ω_0·T_s/2`: below it b = 0 and C is not used).
+    pub half_t_s: T,
+    pub h_floor: T,
+    /// For ω̂_f: `L_m` and the floor of |ψ̂_i|² ((0.1·ψ_r*)², as the controller's slip).
+    pub l_m_h: T,
+    pub psi_floor2: T,
+}
+
+impl<T: Real> Compensation<T> {
+    pub fn new(cfg: &Config) -> Self {
+        let kind = comp_kind(cfg);
+        let t_s = cfg.sim.t_s_s;
+        let o = &cfg.observer;
+        let (squared, d, g, w_c) = match o.integrator {
+            IntegratorKind::Neuron => {
+                let t1 = neuron_t1(o, t_s);
+                (true, 1.0 - 2.0 * t1, 1.0, neuron_corner_rad_s(t1, t_s))
+            }
+            _ => {
+                let w_c = 2.0 * std::f64::consts::PI * o.lpf_corner_hz;
+                let d = (-w_c * t_s).exp();
+                let gain = -(-w_c * t_s).exp_m1() / w_c;
+                (false, d, t_s / gain, w_c)
+            }
+        };
+        let w_fade = if o.comp_fade_w_rad_s > 0.0 { o.comp_fade_w_rad_s } else { w_c };
+        let psi_floor = 0.1 * cfg.controller.psi_r_ref_wb;
+        Self {
+            kind,
+            squared,
+            re: T::lit(g * (1.0 + d) / 2.0),
+            im: T::lit(g * (1.0 - d) / 2.0),
+            w_c: T::lit(w_c),
+            w_fade: T::lit(w_fade),
+            inv_fade_width: T::lit(1.0 / (0.5 * w_fade)),
+            half_t_s: T::lit(t_s / 2.0),
+            h_floor: T::lit(w_fade * t_s / 2.0),
+            l_m_h: T::lit(cfg.nominal.l_m_h),
+            psi_floor2: T::lit(psi_floor * psi_floor),
+        }
+    }
+
+    /// ω̂_f: the rotation rate of the current-model flux `psi_i` under current `i_s`, with ω̂_e and
+    /// T̂_r (all of the previous sample).
+    #[inline(always)]
+    pub fn flux_frequency(&self, w_e_hat: T, t_r_hat_s: T, psi_i: Vec2<T>, i_s: Vec2<T>) -> T {
+        w_e_hat + self.l_m_h * psi_i.cross(i_s) / (t_r_hat_s * psi_i.norm2().max(self.psi_floor2))
+    }
+
+    /// The compensated stator flux `C_b(ω̂_f)ⁿ · raw`.
+    #[inline(always)]
+    pub fn compensate(&self, raw: Vec2<T>, w_f: T) -> Vec2<T> {
+        let c = match self.kind {
+            CompKind::Off => return raw,
+            CompKind::Exact => {
+                let h = w_f * self.half_t_s;
+                let h = T::select(h.ge(T::zero()), h.max(self.h_floor), h.min(-self.h_floor));
+                Vec2::new(self.re, -self.im * cot(h))
+            }
+            CompKind::Continuous => {
+                let w = T::select(w_f.ge(T::zero()), w_f.max(self.w_fade), w_f.min(-self.w_fade));
+                Vec2::new(T::one(), -self.w_c / w)
+            }
+        };
+        let b = ((w_f.abs() - self.w_fade) * self.inv_fade_width).max(T::zero()).min(T::one());
+        let one = Vec2::new(T::one(), T::zero());
+        let c_b = one.add(c.sub(one).scale(b));
+        let c_n = if self.squared { c_b.cmul(c_b) } else { c_b };
+        c_n.cmul(raw)
+    }
+}
+
+/// `cot h` for `h ≠ 0`: the Laurent series `1/h − h/3 − h³/45 − 2h⁵/945 − h⁷/4725` for |h| < 0.25
+/// (truncation below 1e-10 relative), `cos h / sin h` beyond.
+#[inline(always)]
+pub fn cot<T: Real>(h: T) -> T {
+    let small = h.abs().lt(T::lit(0.25));
+    let h2 = h * h;
+    let tail = T::lit(1.0 / 3.0)
+        + h2 * (T::lit(1.0 / 45.0) + h2 * (T::lit(2.0 / 945.0) + h2 * T::lit(1.0 / 4725.0)));
+    let series = T::one() / h - h * tail;
+    if small.all() {
+        return series;
+    }
+    T::select(small, series, h.cos() / h.sin())
+}
