@@ -105,7 +105,8 @@ struct MergeArgs {
 /// Where a run's instances come from.
 #[derive(clap::Args)]
 struct ConfigArgs {
-    /// Starting configuration (paper, experiment, table2, default); default: the file's `preset`, else paper.
+    /// Starting configuration (paper-working, paper, experiment, table2, default); default: the file's
+    /// `preset`, else paper-working.
     #[arg(long)]
     preset: Option<String>,
     /// TOML file with the same keys as `mrasweep params` (and an optional top-level `preset`).
@@ -186,7 +187,13 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         Ok(e) => e,
         Err(e) => return Ok(engine_error(e)),
     };
-    let preset_name = c.preset.clone().unwrap_or_else(|| "paper".into());
+    let preset_name = c.preset.clone().unwrap_or_else(|| params::load::DEFAULT_PRESET.into());
+    if c.preset.is_none() && c.config.is_none() {
+        eprintln!(
+            "note: preset {preset_name} is the paper's observer with a sensored start, exact neuron compensation and the \
+             pole rule; --preset paper is the literal configuration, which diverges at start-up"
+        );
+    }
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("sim-{preset_name}-{}", timestamp())));
     let (results, wall_s) = match run_sim(prepared, &out, a.trace_every, engine.as_mut()) {
         Ok(r) => r,

@@ -2,6 +2,7 @@
 
 use crate::engine::{Engine, EngineError, Job};
 use crate::io::{read_replay_csv, trace_csv, write_atomic};
+use crate::model::speed_mras::AdaptationDesign;
 use crate::model::{Outcome, Replay};
 use crate::params::{Config, ControlMode};
 use crate::report::sim_figures::sim_figures;
@@ -50,6 +51,8 @@ struct MetricsFile<'a> {
     /// Wall time of the whole batch on the engine (all instances of this `sim` call).
     batch_wall_s: f64,
     outcome: &'a Outcome,
+    /// The speed-adaptation gains used and the compensation-loop margin K_p·g.
+    speed_adaptation: &'a AdaptationDesign,
     config: &'a Config,
 }
 
@@ -90,6 +93,7 @@ pub fn run_sim(
             write_atomic(&path, bytes).map_err(|e| out_err(&path, e))
         };
         let outcome = r.outcome;
+        let design = AdaptationDesign::of(&p.cfg);
         write("trace.csv", trace_csv(&r.trace).as_bytes())?;
         let mf = MetricsFile {
             label: &p.label,
@@ -97,14 +101,24 @@ pub fn run_sim(
             engine: &described,
             batch_wall_s: wall_s,
             outcome: &outcome,
+            speed_adaptation: &design,
             config: &p.cfg,
         };
         write("metrics.json", serde_json::to_string_pretty(&mf).expect("serialisable").as_bytes())?;
         for (name, img) in sim_figures(&p.label, &r.trace).map_err(|e| out_err(&dir, e))? {
             write(name, &img.to_png().map_err(|e| out_err(&dir.join(name), e))?)?;
         }
+        let aided = crate::model::startup::startup_kind(&p.cfg) != crate::params::Startup::None;
+        let handover = if outcome.handover_at_s.is_nan() {
+            if aided { ", never handed over to the observer".into() } else { String::new() }
+        } else if outcome.handover_at_s > 0.0 {
+            format!(", handed over to the observer at {:.4} s", outcome.handover_at_s)
+        } else {
+            String::new()
+        };
+        eprintln!("[{}] {}", n + 1, design.describe());
         eprintln!(
-            "[{}] {}: {}",
+            "[{}] {}: {}{handover}",
             n + 1,
             p.label,
             if outcome.diverged {

@@ -143,7 +143,7 @@ fn f32_model_agrees_with_f64() {
 fn every_preset_runs_to_a_consistent_outcome() {
     // the paper's own configuration included: at T_s = 100 µs its neurons (corner 12.7 Hz) remove the
     // DC flux of the standstill start; whatever happens, the run must end in a coherent report
-    for p in ["paper", "experiment", "default"] {
+    for p in ["paper-working", "paper", "experiment", "default"] {
         let c = cfg(p, &[]);
         let o = run(&c);
         let n = c.sim.n_steps();

@@ -14,3 +14,4 @@ mod report;
 mod sensors;
 mod shaders;
 mod study;
+mod working_point;

@@ -162,3 +162,90 @@ fn the_eq8_decay_series_equals_the_library_exponential() {
     assert!(worst.0 < 4e-16, "f64: {:e}", worst.0);
     assert!(worst.1 < 2.5e-7, "f32: {:e}", worst.1);
 }
+
+/// The steady-state response of `chain` (integrator + compensation, fed `E·e^{jθk}` with the
+/// compensation evaluated at ω) relative to the discrete pure integrator's closed form
+/// `T_s·e^{jθ}/(e^{jθ} − 1)` (x ← x + T_s·e, output after the update). Returns (ratio re, ratio im).
+fn chain_over_pure(cfg: &mrasweep::params::Config, w: f64) -> (f64, f64) {
+    use mrasweep::model::compensation::Compensation;
+    let t_s = cfg.sim.t_s_s;
+    let mut it = Integrator::<f64>::new(&cfg.observer, t_s);
+    let comp = Compensation::<f64>::new(cfg);
+    let th = w * t_s;
+    let (mut re, mut im) = (0.0, 0.0);
+    let n = 12_000; // the neurons' double pole 0.992: transients below 1e-30 by then
+    for k in 0..n {
+        let e = Vec2::new((th * k as f64).cos(), (th * k as f64).sin());
+        let y = comp.compensate(it.integrate(e), w);
+        if k == n - 1 {
+            // pure: T_s·e^{jθ}/(e^{jθ} − 1)·e_k ; ratio = y / pure
+            let (ca, sa) = (th.cos(), th.sin());
+            let d = Vec2::new(ca - 1.0, sa);
+            let num = Vec2::new(t_s * ca, t_s * sa);
+            let d2 = d.norm2();
+            let g = Vec2::new((num.a * d.a + num.b * d.b) / d2, (num.b * d.a - num.a * d.b) / d2);
+            let pure = g.cmul(e);
+            let p2 = pure.norm2();
+            re = (y.a * pure.a + y.b * pure.b) / p2;
+            im = (y.b * pure.a - y.a * pure.b) / p2;
+        }
+    }
+    (re, im)
+}
+
+#[test]
+fn exact_compensation_makes_the_neuron_chain_and_the_lpf_respond_as_the_pure_integrator() {
+    let neuron = crate::support::cfg("paper", &["observer.neuron_comp=exact"]);
+    let lpf = crate::support::cfg("paper", &["observer.integrator=lpf", "observer.lpf_comp=exact"]);
+    let w_c_neuron = neuron_corner_rad_s(0.004, T_S);
+    let w_c_lpf = 2.0 * std::f64::consts::PI * lpf.observer.lpf_corner_hz;
+    for (name, c, w_c) in [("neuron", &neuron, w_c_neuron), ("lpf", &lpf, w_c_lpf)] {
+        // from where the fade-in is complete (1.5·ω_c) to 50·ω_c, both directions of rotation
+        for m in [1.5, 2.0, 3.0, 5.0, 10.0, 20.0, 50.0, -2.0, -10.0] {
+            let (re, im) = chain_over_pure(c, m * w_c);
+            assert!(
+                (re - 1.0).abs() < 1e-6 && im.abs() < 1e-6,
+                "{name} at {m}·ω_c: response / pure integrator = {re:.9} {im:+.9}j"
+            );
+        }
+    }
+    // uncompensated, the neuron chain is off by the closed form H(e^{jθ})² at 2·ω_c (|H|² ≈ 0.8)
+    let plain = crate::support::cfg("paper", &[]);
+    let (re, im) = chain_over_pure(&plain, 2.0 * w_c_neuron);
+    let th = 2.0 * w_c_neuron * T_S;
+    let a = 1.0 - 2.0 * 0.004;
+    let z = Vec2::new(th.cos(), th.sin());
+    let h = {
+        let (n, d) = (Vec2::new(z.a - 1.0, z.b), Vec2::new(z.a - a, z.b));
+        Vec2::new((n.a * d.a + n.b * d.b) / d.norm2(), (n.b * d.a - n.a * d.b) / d.norm2())
+    };
+    let h2 = h.cmul(h);
+    assert!((re - h2.a).abs() < 1e-9 && (im - h2.b).abs() < 1e-9, "uncompensated {re} {im} vs H² {h2:?}");
+}
+
+#[test]
+fn continuous_compensation_leaves_the_closed_form_error_of_its_approximation() {
+    // the chain compensated by C_c = 1 − jω_c/ω responds as the pure integrator times (C_c/C)²,
+    // C = (e^{jθ} − a)/(e^{jθ} − 1) the exact inverse of one neuron
+    let c = crate::support::cfg("paper", &["observer.neuron_comp=continuous"]);
+    let w_c = neuron_corner_rad_s(0.004, T_S);
+    let a = 1.0 - 2.0 * 0.004;
+    for m in [1.5, 2.0, 5.0, 20.0] {
+        let w = m * w_c;
+        let th = w * T_S;
+        let (num, den) = (Vec2::new(th.cos() - a, th.sin()), Vec2::new(th.cos() - 1.0, th.sin()));
+        let exact = Vec2::new((num.a * den.a + num.b * den.b) / den.norm2(), (num.b * den.a - num.a * den.b) / den.norm2());
+        let cont = Vec2::new(1.0, -w_c / w);
+        let q = Vec2::new(
+            (cont.a * exact.a + cont.b * exact.b) / exact.norm2(),
+            (cont.b * exact.a - cont.a * exact.b) / exact.norm2(),
+        );
+        let q2 = q.cmul(q);
+        let (re, im) = chain_over_pure(&c, w);
+        assert!((re - q2.a).abs() < 1e-6 && (im - q2.b).abs() < 1e-6, "{m}·ω_c: {re} {im} vs (C_c/C)² {q2:?}");
+    }
+    // at 2·ω_c the approximation is off by about +1 % in magnitude: the flux bias the README names
+    let (re, im) = chain_over_pure(&c, 2.0 * w_c);
+    let mag = (re * re + im * im).sqrt();
+    assert!(mag > 1.002 && mag < 1.02, "continuous form's magnitude error at 2·ω_c: {mag}");
+}

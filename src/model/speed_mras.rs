@@ -66,6 +66,63 @@ pub fn comp_loop_gain(cfg: &Config, w_e: f64) -> Option<f64> {
     Some(kp * n as f64 * w_c / (w_e * w_e + w_c * w_c))
 }
 
+/// The speed adaptation a configuration runs with, and its compensation-loop margin.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct AdaptationDesign {
+    /// The double pole the gains were placed at (rad/s); NaN with explicit gains.
+    pub pole_rad_s: f64,
+    /// Electrical, per unit e_1 (normalised) or per Wb² of flux product.
+    pub kp: f64,
+    pub ki: f64,
+    /// Where K_p·g is evaluated: the lowest |p·ω*| from the earliest hand-over on, but not below the
+    /// frequency 1.5·ω_0 where the compensation is fully faded in (electrical rad/s); NaN without
+    /// compensation.
+    pub w_e_min_rad_s: f64,
+    /// `K_p·g` there (< 1 needed, the pole rule keeps ≤ 1/2 down to 1.5·ω_c); NaN without compensation.
+    pub comp_loop_gain: f64,
+}
+
+impl AdaptationDesign {
+    pub fn of(cfg: &Config) -> Self {
+        let o = &cfg.observer;
+        let (kp, ki) = speed_gains(cfg);
+        let explicit = o.speed_kp > 0.0 || o.speed_ki > 0.0;
+        let t0 = crate::model::startup::earliest_handover_s(cfg).unwrap_or(0.0);
+        let w_low = crate::model::startup::lowest_w_e_after(cfg, t0);
+        let (w_e_min, gain) = match compensated_stages(cfg) {
+            Some((_, w_c)) => {
+                let w_fade = if o.comp_fade_w_rad_s > 0.0 { o.comp_fade_w_rad_s } else { w_c };
+                let w = w_low.max(1.5 * w_fade);
+                (w, comp_loop_gain(cfg, w).unwrap_or(f64::NAN))
+            }
+            None => (f64::NAN, f64::NAN),
+        };
+        Self {
+            pole_rad_s: if explicit { f64::NAN } else { speed_pole(cfg) },
+            kp,
+            ki,
+            w_e_min_rad_s: w_e_min,
+            comp_loop_gain: gain,
+        }
+    }
+
+    /// One line for `sim`: the gains, and the margin where there is compensation.
+    pub fn describe(&self) -> String {
+        let pole = if self.pole_rad_s.is_nan() { "explicit gains".into() } else { format!("pole {} rad/s", self.pole_rad_s) };
+        let mut s = format!("speed adaptation: {pole}, K_p = {:.4}, K_i = {:.4} (electrical)", self.kp, self.ki);
+        if !self.comp_loop_gain.is_nan() {
+            s += &format!(
+                "; compensation loop K_p·g = {:.3} at {:.1} rad/s (el), the lowest speed after the hand-over",
+                self.comp_loop_gain, self.w_e_min_rad_s
+            );
+            if self.comp_loop_gain >= 1.0 {
+                s += " — K_p·g ≥ 1: by the linear analysis the compensation loop is unstable there";
+            }
+        }
+        s
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct SpeedMras<T> {
     pub kp: T,

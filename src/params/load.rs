@@ -1,6 +1,6 @@
 //! Turns a preset, a TOML file and `--set` overrides into validated configurations.
 //!
-//! Order: preset (from `--preset`, else the file's top-level `preset` key, else `paper`) → file →
+//! Order: preset (from `--preset`, else the file's top-level `preset` key, else [`DEFAULT_PRESET`]) → file →
 //! `--set` in the order given. The file is first parsed on its own against [`Config`], so unknown keys
 //! and wrong types are reported with TOML's line and column.
 
@@ -9,6 +9,10 @@ use super::error::ConfigError;
 use super::presets::preset;
 use super::validate::validate;
 use std::path::Path;
+
+/// The preset a configuration starts from when neither `--preset` nor the file names one: the
+/// paper's observer at its working point (`paper` is the literal configuration, which diverges).
+pub const DEFAULT_PRESET: &str = "paper-working";
 
 /// Merges `over` into `base`, refusing keys that `base` does not have.
 fn merge(base: &mut toml::Value, over: &toml::Value, prefix: &str) -> Result<(), ConfigError> {
@@ -118,7 +122,7 @@ pub fn load(
         }
         None => (None, None),
     };
-    let name = preset_name.map(str::to_string).or(file_preset).unwrap_or_else(|| "paper".into());
+    let name = preset_name.map(str::to_string).or(file_preset).unwrap_or_else(|| DEFAULT_PRESET.into());
     let mut overrides = Vec::new();
     for s in sets {
         let (path, value) = parse_set(s)?;
