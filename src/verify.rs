@@ -34,7 +34,9 @@ pub struct Tolerance {
 /// 0.02 percentage points plus 5 % of the value — below 0.4 % error that is 0.02 points; instances
 /// with errors of several % run through limit cycles, and a window's mean then depends on the cycle's
 /// phase at the window's edges, which f32 rounding shifts (measured: 3.10 % vs 3.00 % in one window); T̂_r within 0.5 %; RMS and maxima within 2 %
-/// plus a floor of 0.02 rad/s; flux errors within 2 % plus 1 mWb; divergence time within 50 ms plus 5 %.
+/// plus a floor of 0.02 rad/s; flux errors within 2 % plus 1 mWb; divergence time within 50 ms plus 5 %;
+/// the hand-over time within 2 ms (an I-f release, or the |ω̂| threshold, may fall a few samples apart
+/// in f32).
 pub const TOLERANCES: &[Tolerance] = &[
     Tolerance { metric: "ss_speed_err_pct", unit: "%", abs: 0.02, rel: 0.05, judged_when_diverged: true },
     Tolerance { metric: "ss_est_err_pct", unit: "%", abs: 0.02, rel: 0.05, judged_when_diverged: true },
@@ -45,6 +47,7 @@ pub const TOLERANCES: &[Tolerance] = &[
     Tolerance { metric: "flux_err_rms_wb", unit: "Wb", abs: 1e-3, rel: 0.02, judged_when_diverged: false },
     Tolerance { metric: "t_r_hat_final_s", unit: "s", abs: 0.0, rel: 0.005, judged_when_diverged: false },
     Tolerance { metric: "diverged_at_s", unit: "s", abs: 0.05, rel: 0.05, judged_when_diverged: false },
+    Tolerance { metric: "handover_at_s", unit: "s", abs: 0.002, rel: 0.0, judged_when_diverged: false },
 ];
 
 /// A steady-state error (speed or estimation, worst window) above which the observer has failed.
@@ -71,6 +74,7 @@ fn values(o: &Outcome, metric: &str) -> Vec<f64> {
         "flux_err_rms_wb" => vec![o.flux_err_rms_wb],
         "t_r_hat_final_s" => vec![o.t_r_hat_final_s],
         "diverged_at_s" => vec![o.diverged_at_s],
+        "handover_at_s" => vec![o.handover_at_s],
         _ => Vec::new(),
     }
 }

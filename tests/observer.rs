@@ -234,7 +234,8 @@ fn continuous_compensation_leaves_the_closed_form_error_of_its_approximation() {
         let w = m * w_c;
         let th = w * T_S;
         let (num, den) = (Vec2::new(th.cos() - a, th.sin()), Vec2::new(th.cos() - 1.0, th.sin()));
-        let exact = Vec2::new((num.a * den.a + num.b * den.b) / den.norm2(), (num.b * den.a - num.a * den.b) / den.norm2());
+        let exact =
+            Vec2::new((num.a * den.a + num.b * den.b) / den.norm2(), (num.b * den.a - num.a * den.b) / den.norm2());
         let cont = Vec2::new(1.0, -w_c / w);
         let q = Vec2::new(
             (cont.a * exact.a + cont.b * exact.b) / exact.norm2(),

@@ -45,7 +45,8 @@ fn the_literal_paper_still_diverges_where_it_did_and_each_addition_alone_is_not_
     let o = run(&cfg("paper", &[]));
     assert!(o.diverged && (o.diverged_at_s - 0.0665).abs() < 1e-9, "{o:?}");
     assert_eq!(o.handover_at_s, 0.0, "closed on ω̂ from the start");
-    for only in [&["trid.method=off", "observer.neuron_comp=off"][..], &["trid.method=off", "controller.startup=none"]] {
+    for only in [&["trid.method=off", "observer.neuron_comp=off"][..], &["trid.method=off", "controller.startup=none"]]
+    {
         let o = run(&cfg("paper-working", only));
         assert!(o.diverged, "{only:?} alone should not hold: {o:?}");
     }
@@ -59,7 +60,8 @@ fn the_compensated_chain_is_as_accurate_as_the_pure_integrator_without_offset() 
         "paper",
         &["observer.integrator=pure", "trid.method=off", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0"],
     ));
-    let working = run(&cfg("paper-working", &["trid.method=off", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0"]));
+    let working =
+        run(&cfg("paper-working", &["trid.method=off", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0"]));
     for (p, w) in pure.windows.iter().zip(&working.windows) {
         assert!(
             w.speed_err_pct <= 2.0 * p.speed_err_pct + 0.001 && w.est_err_pct <= 2.0 * p.est_err_pct + 0.001,
@@ -82,8 +84,13 @@ fn the_pole_rule_gives_its_formula_and_a_200_fails_where_a_50_runs_clean() {
     let c = cfg("paper-working", &[]);
     assert_eq!(speed_pole(&c), rule(w_c));
     assert_eq!(speed_pole(&c), 38.0);
+    // a lower corner: the rule's value (18 rad/s at 5 Hz) would sit below the 5 Hz speed loop's
+    // ω_n = 31.4 rad/s; the speed loop's bound wins — unless the speed loop is slower still
     let low = cfg("paper-working", &["observer.neuron_corner_hz=5"]);
-    assert_eq!(speed_pole(&low), rule(2.0 * std::f64::consts::PI * 5.0));
+    assert_eq!(rule(2.0 * std::f64::consts::PI * 5.0), 18.0);
+    assert_eq!(speed_pole(&low), 31.0);
+    let slow = cfg("paper-working", &["observer.neuron_corner_hz=5", "controller.speed_bw_hz=1"]);
+    assert_eq!(speed_pole(&slow), 18.0);
     // without compensation, or with the rule off, the fixed pole
     assert_eq!(speed_pole(&cfg("paper-working", &["observer.neuron_comp=off"])), 200.0);
     assert_eq!(speed_pole(&cfg("paper-working", &["observer.speed_pole_auto=false"])), 200.0);

@@ -147,8 +147,7 @@ impl<T: Real> Compensation<T> {
 pub fn cot<T: Real>(h: T) -> T {
     let small = h.abs().lt(T::lit(0.25));
     let h2 = h * h;
-    let tail = T::lit(1.0 / 3.0)
-        + h2 * (T::lit(1.0 / 45.0) + h2 * (T::lit(2.0 / 945.0) + h2 * T::lit(1.0 / 4725.0)));
+    let tail = T::lit(1.0 / 3.0) + h2 * (T::lit(1.0 / 45.0) + h2 * (T::lit(2.0 / 945.0) + h2 * T::lit(1.0 / 4725.0)));
     let series = T::one() / h - h * tail;
     if small.all() {
         return series;

@@ -241,7 +241,9 @@ impl<T: Real> Instance<T> {
                 // Observer-only runs as a sensored start that never hands over.
                 let (sensored, aided) = match (self.mode, self.startup.kind) {
                     (ControlMode::ObserverOnly, _) => (true, T::Mask::splat(true)),
-                    (_, Startup::Sensored) => (true, self.startup.sensored_step(k, self.mras.w_e_hat, self.metrics.alive)),
+                    (_, Startup::Sensored) => {
+                        (true, self.startup.sensored_step(k, self.mras.w_e_hat, self.metrics.alive))
+                    }
                     _ => (false, T::Mask::splat(false)),
                 };
                 let (mut w_fb, mut t_r_ctl, mut psi_cm) = (w_m_hat, self.trid.t_r_hat_s, psi_i);

@@ -15,7 +15,13 @@
 //! the closed sensorless loop does not hold at 80 rad/s: the observer's speed response then has a
 //! high-frequency gain of −K_p g/(1 − K_p g) (the estimate first moves against the true speed), and
 //! with the 5 Hz speed loop a 1.2 Hz oscillation grows (measured: stable for a ∈ [15, 52] there).
-//! The rule considers the observer loop alone; a faster speed loop narrows the stable range further.
+//! The rule bounds a from above; the speed loop, closed on ω̂, bounds it from below: the observer's
+//! double pole is kept at least at the speed loop's natural frequency ω_n (bandwidth separation —
+//! with a lower corner the upper bound falls below it, e.g. 13 rad/s at 3 Hz against ω_n = 31 rad/s,
+//! and the sensorless loop then fails at high speed: measured). Where the two conflict the speed
+//! loop's bound wins, and K_p·g ≤ 1/2 then holds only above 1.5·ω_c (`comp_loop_gain` reports it).
+//! A faster speed loop narrows the stable range from above too (measured at 80 rad/s: a ∈ [15, 52]
+//! at 5 Hz, [30, 35] at 10 Hz).
 
 use super::compensation::compensated_stages;
 use super::real::{Real, Vec2};
@@ -36,12 +42,16 @@ pub fn pole_rule_rad_s(n: u32, w_c_rad_s: f64, t_r_hat0_s: f64) -> f64 {
     ((w_min * w_min + w_c_rad_s * w_c_rad_s) / (4.0 * n as f64 * w_c_rad_s) + 0.5 / t_r_hat0_s).floor()
 }
 
-/// The double pole `a` the gains are placed at: the rule's with `speed_pole_auto` and a compensated
-/// integrator, else `speed_pole_rad_s`.
+/// The double pole `a` the gains are placed at: with `speed_pole_auto` and a compensated integrator the
+/// compensation-loop rule's value, but not below the speed loop's natural frequency `2π·speed_bw_hz`
+/// (rounded down); else `speed_pole_rad_s`.
 pub fn speed_pole(cfg: &Config) -> f64 {
     let o = &cfg.observer;
     match compensated_stages(cfg) {
-        Some((n, w_c)) if o.speed_pole_auto => pole_rule_rad_s(n, w_c, cfg.nominal.t_r_hat0_s),
+        Some((n, w_c)) if o.speed_pole_auto => {
+            let w_n = (2.0 * std::f64::consts::PI * cfg.controller.speed_bw_hz).floor();
+            pole_rule_rad_s(n, w_c, cfg.nominal.t_r_hat0_s).max(w_n)
+        }
         _ => o.speed_pole_rad_s,
     }
 }
@@ -108,7 +118,8 @@ impl AdaptationDesign {
 
     /// One line for `sim`: the gains, and the margin where there is compensation.
     pub fn describe(&self) -> String {
-        let pole = if self.pole_rad_s.is_nan() { "explicit gains".into() } else { format!("pole {} rad/s", self.pole_rad_s) };
+        let pole =
+            if self.pole_rad_s.is_nan() { "explicit gains".into() } else { format!("pole {} rad/s", self.pole_rad_s) };
         let mut s = format!("speed adaptation: {pole}, K_p = {:.4}, K_i = {:.4} (electrical)", self.kp, self.ki);
         if !self.comp_loop_gain.is_nan() {
             s += &format!(

@@ -32,7 +32,10 @@ pub fn handover_min_w_e(cfg: &Config) -> f64 {
         return c.handover_min_w_e_rad_s;
     }
     match cfg.observer.integrator {
-        IntegratorKind::Neuron => crate::model::speed_mras::RULE_W_MIN_PER_W_C * neuron_corner_rad_s(neuron_t1(&cfg.observer, cfg.sim.t_s_s), cfg.sim.t_s_s),
+        IntegratorKind::Neuron => {
+            crate::model::speed_mras::RULE_W_MIN_PER_W_C
+                * neuron_corner_rad_s(neuron_t1(&cfg.observer, cfg.sim.t_s_s), cfg.sim.t_s_s)
+        }
         _ => 0.0,
     }
 }

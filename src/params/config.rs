@@ -221,8 +221,8 @@ pub struct Observer {
     /// Divide e_1 by |ψ̂||ψ| so the gains do not depend on the flux level.
     pub normalise: bool,
     /// With a compensated integrator, place the pole by the compensation-loop rule
-    /// `a ≤ 13ω_c/(16n) + 1/(2T̂_r0)` (K_p·g ≤ 1/2 down to 1.5·ω_c; n compensated first-order stages)
-    /// instead of `speed_pole_rad_s`.
+    /// `a ≤ 13ω_c/(16n) + 1/(2T̂_r0)` (K_p·g ≤ 1/2 down to 1.5·ω_c; n compensated first-order stages),
+    /// but not below the speed loop's natural frequency, instead of `speed_pole_rad_s`.
     pub speed_pole_auto: bool,
     /// Compensation of the neuron chain (neuron integrator only).
     pub neuron_comp: NeuronComp,

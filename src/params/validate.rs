@@ -201,6 +201,14 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             format!("must lie within [trid.t_r_min_s, trid.t_r_max_s] = [{}, {}]", t.t_r_min_s, t.t_r_max_s),
         ));
     }
+    let hm = cfg.controller.handover_min_w_e_rad_s;
+    if hm < 0.0 && hm != -1.0 {
+        return Err(inc(
+            "controller.handover_min_w_e_rad_s",
+            hm,
+            "must be -1 (automatic: 1.5·ω_c of the neuron chain, 0 for the other integrators) or ≥ 0".into(),
+        ));
+    }
     if cfg.controller.mode == ControlMode::Replay && cfg.controller.replay_csv.is_empty() {
         return Err(ConfigError::Inconsistent {
             path: "controller.replay_csv".into(),

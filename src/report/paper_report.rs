@@ -24,6 +24,7 @@ pub const REPORT_FIGURES: &[&str] = &[
     "fig06_flux_pure.png",
     "fig07_flux_neuron.png",
     "fig08_paper_config.png",
+    "fig08_working.png",
     "fig08_reference.png",
     "fig09_startup_error.png",
     "fig10_wrong_tr.png",
@@ -119,10 +120,10 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
            T_s = 100 µs, assumptions as in README.md. Single instances: f64 CPU reference. ";
     md += &format!("Studies: {}{}.\n\n", engine.describe(), if quick { ", shrunk by --quick" } else { "" });
 
-    // Fig. 6/7: the integrators with 0.5 V offset, loop closed on the true speed so that the voltage
-    // model's own behaviour shows (sensorless, the neuron configuration does not survive start-up)
+    // Fig. 6: the pure integrator with 0.5 V offset, loop closed on the true speed so that the voltage
+    // model's own drift shows. Fig. 7: the neuron chain at the working point, sensorless, same offset.
     let f6 = cfg("paper", &["observer.integrator=pure", "trid.method=off", "controller.mode=observer_only"])?;
-    let f7 = cfg("paper", &["observer.integrator=neuron", "trid.method=off", "controller.mode=observer_only"])?;
+    let f7 = cfg("paper-working", &["trid.method=off"])?;
     let (o6, t6) = traced(&f6);
     let (o7, t7) = traced(&f7);
     let psi_s = [
@@ -135,7 +136,12 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     )?;
     save(
         "fig07_flux_neuron.png",
-        chart("Fig. 7 — stator flux, neuron integrator, 0.5 V offset", "flux (Wb)", &window(&t7, 0.0, 3.0), &psi_s)?,
+        chart(
+            "Fig. 7 — stator flux, compensated neuron chain (working point), 0.5 V offset",
+            "flux (Wb)",
+            &window(&t7, 0.0, 3.0),
+            &psi_s,
+        )?,
     )?;
     let late7 = window(&t7, 2.0, 3.0);
     let mean7 = late7.iter().map(|r| r.psi_s_vm_alpha_wb).sum::<f64>() / late7.len().max(1) as f64;
@@ -147,18 +153,24 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     };
     md += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n![](fig06_flux_pure.png)\n\n![](fig07_flux_neuron.png)\n\n";
     md += &format!(
-        "*Speed loop closed on the true speed (observer alongside), so the integrators are seen alone. Pure integrator: the stator-flux \
-         error grows at {drift6:.3} Wb/s (U_0 = 0.5 V) until the flux bound at {:.2} s. Neuron integrator: bounded (max |ψ_r| {max7:.3} Wb \
-         over 2–3 s), mean ψ_sα {mean7:.4} Wb — no DC drift, as the paper's Fig. 7 shows. Its estimation error in this mode: {}.*\n\n",
+        "*Fig. 6: speed loop closed on the true speed (observer alongside), so the pure integrator is seen alone: the stator-flux \
+         error grows at {drift6:.3} Wb/s (U_0 = 0.5 V) until the flux bound at {:.2} s. Fig. 7: the paper's neuron chain at the working \
+         point — sensored start handed over at {:.2} s, exact compensation of both neurons at ω̂_f, speed-adaptation pole {} rad/s from the \
+         compensation-loop rule — sensorless: bounded (max |ψ_r| {max7:.3} Wb over 2–3 s), mean ψ_sα {mean7:.4} Wb — no DC drift, as the \
+         paper's Fig. 7 shows; {}.*\n\n",
         o6.diverged_at_s,
+        o7.handover_at_s,
+        crate::model::speed_mras::speed_pole(&f7),
         windows_text(&o7)
     );
 
-    // Fig. 8/9: the paper's scenario, the paper's configuration and a reference that works
+    // Fig. 8/9: the paper's scenario: the literal configuration, the working point, a reference
     let paper = cfg("paper", &[])?;
+    let working = cfg("paper-working", &[])?;
     let reference =
         cfg("paper", &["observer.integrator=pure", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0"])?;
     let (o8p, t8p) = traced(&paper);
+    let (o8w, t8w) = traced(&working);
     let (o8r, t8r) = traced(&reference);
     let speeds = [
         ("reference ω*", (|r: &TraceRow| r.w_ref_rad_s) as fn(&TraceRow) -> f64, true),
@@ -168,9 +180,18 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     save(
         "fig08_paper_config.png",
         chart(
-            "Fig. 8 — paper's configuration (neuron, 0.5 V, T_r law)",
+            "Fig. 8 — the literal paper (neuron, 0.5 V, T_r law): diverges",
             "speed (rad/s, mech.)",
             &window(&t8p, 0.0, 3.0),
+            &speeds,
+        )?,
+    )?;
+    save(
+        "fig08_working.png",
+        chart(
+            "Fig. 8 — working point (sensored start, compensation, pole rule; 0.5 V, T_r law)",
+            "speed (rad/s, mech.)",
+            &window(&t8w, 0.0, 3.0),
             &speeds,
         )?,
     )?;
@@ -190,20 +211,29 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     save(
         "fig09_startup_error.png",
         chart(
-            "Fig. 9 — start-up errors, pure integrator, no offset",
+            "Fig. 9 — start-up errors at the working point (hand-over at 0.3 s)",
             "error (rad/s, mech.)",
-            &window(&t8r, 0.0, 0.6),
+            &window(&t8w, 0.0, 0.8),
             &errs,
         )?,
     )?;
-    md += "## Fig. 8/9 — the paper's scenario\n\n![](fig08_paper_config.png)\n\n![](fig08_reference.png)\n\n![](fig09_startup_error.png)\n\n";
+    let after_handover = |t: &[TraceRow], from: f64| {
+        window(t, from, from + 0.5).iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max)
+    };
+    md += "## Fig. 8/9 — the paper's scenario\n\n![](fig08_paper_config.png)\n\n![](fig08_working.png)\n\n![](fig08_reference.png)\n\n![](fig09_startup_error.png)\n\n";
     md += &format!(
-        "*80 rad/s from standstill, 100 rad/s from 1 s, rated load (2.52 N·m) from 2 s. The paper's configuration: {}. \
-         The neurons (corner 12.7 Hz at T_s = 100 µs) remove the DC flux of the standstill start and the sensorless loop runs away. \
-         Pure integrator without offset: {}. Start-up estimation error peaks at {:.2} rad/s.*\n\n",
+        "*80 rad/s from standstill, 100 rad/s from 1 s, rated load (2.52 N·m) from 2 s, 0.5 V offset, the paper's T_r law (21). \
+         The literal paper: {}: the neurons (corner 12.7 Hz at T_s = 100 µs) remove the DC flux of the standstill start and the \
+         sensorless loop runs away. At the working point (the three additions, each named in Fig. 7's caption): {}, handed over \
+         at {:.2} s; the largest |estimation error| in the 0.5 s after the hand-over is {:.3} rad/s. The remaining error under load \
+         is the T_r law's: it drifts T̂_r to {:.4} s ({:+.1} %), see the T_r sections. Pure integrator without offset: {}.*\n\n",
         windows_text(&o8p),
+        windows_text(&o8w),
+        o8w.handover_at_s,
+        after_handover(&t8w, o8w.handover_at_s),
+        o8w.t_r_hat_final_s,
+        o8w.t_r_err_pct,
         windows_text(&o8r),
-        window(&t8r, 0.0, 0.6).iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max)
     );
 
     // Fig. 10/11: wrong T_r without identification, and with the paper's law
@@ -249,25 +279,40 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         o11.t_r_err_pct
     );
 
-    // Fig. 12/13: speed error around the speed change and in steady state (reference configuration)
+    // Fig. 12/13: speed error around the speed change and in steady state, at the working point with
+    // T_r known (the T_r law's own drift is the subject of the T_r sections)
+    let w12 = cfg("paper-working", &["trid.method=off"])?;
+    let (o12, t12) = traced(&w12);
     save(
         "fig12_speed_change_error.png",
-        chart("Fig. 12 — errors around the speed change", "error (rad/s, mech.)", &window(&t8r, 0.9, 1.4), &errs)?,
+        chart(
+            "Fig. 12 — errors around the speed change (working point, T_r known)",
+            "error (rad/s, mech.)",
+            &window(&t12, 0.9, 1.4),
+            &errs,
+        )?,
     )?;
     save(
         "fig13_steady_error.png",
-        chart("Fig. 13 — errors in steady state (rated load)", "error (rad/s, mech.)", &window(&t8r, 2.5, 3.0), &errs)?,
+        chart(
+            "Fig. 13 — errors in steady state, rated load (working point, T_r known)",
+            "error (rad/s, mech.)",
+            &window(&t12, 2.5, 3.0),
+            &errs,
+        )?,
     )?;
-    let ss13 = window(&t8r, 2.7, 3.0);
+    let ss13 = window(&t12, 2.7, 3.0);
     let max13 = ss13.iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max);
     md += "## Fig. 12/13 — speed error at the speed change and in steady state\n\n![](fig12_speed_change_error.png)\n\n![](fig13_steady_error.png)\n\n";
     md += &format!(
-        "*Pure integrator, no offset, paper's T_r law. Largest |estimation error| within 0.4 s after the change: {:.3} rad/s; in the \
-         last 0.3 s under rated load: {max13:.4} rad/s ({:.4} % of 100 rad/s).*\n\n",
-        window(&t8r, 1.0, 1.4).iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max),
+        "*Working point (sensored start, exact neuron compensation, pole rule), 0.5 V offset, T_r known: {}. Largest |estimation \
+         error| within 0.4 s after the change: {:.3} rad/s; in the last 0.3 s under rated load: {max13:.4} rad/s ({:.4} % of 100 rad/s).*\n\n",
+        windows_text(&o12),
+        window(&t12, 1.0, 1.4).iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max),
         max13
     );
     write_atomic(&out.join("trace_reference.csv"), trace_csv(&t8r).as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&out.join("trace_working.csv"), trace_csv(&t12).as_bytes()).map_err(|e| e.to_string())?;
 
     // Table 2
     let t2: Vec<SimResult> = presets::table2()
@@ -288,7 +333,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let grid: StudyFile = toml::from_str(PAPER_TR_DC).map_err(|e| e.to_string())?;
     let grid = if quick { shrink(grid) } else { grid };
     let (dt, dfigs) = run_and_draw(grid, &out.join("studies/paper-tr-dc"), engine)?;
-    md += "## Robustness maps — T̂_r0/T_r × DC offset, every integrator × T_r identification\n\n";
+    md += "## Robustness maps — T̂_r0/T_r × DC offset, every observer × T_r identification\n\n";
     md += "*Median steady-state error per cell (worst of the three windows); dark grey crosses: diverged; red: the 0.2 % contour of the paper's claim. Summary: `studies/paper-tr-dc/summary.md`.*\n\n";
     for f in &dfigs {
         md += &format!("![](studies/paper-tr-dc/figures/{})\n\n", f.name);
@@ -337,11 +382,15 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         let m = t.col("ss_speed_err_max_pct").unwrap();
         rows.iter().filter(|&&n| t.rows[n][m].parse::<f64>().is_ok_and(|x| x <= level)).count()
     };
-    let neuron_paper = select(&dt, &[("observer.integrator", "neuron"), ("trid.method", "paper")]);
-    let (pd, pn) = (diverged_of(&dt, &neuron_paper), neuron_paper.len());
-    let mc_neuron = select(&mt, &[("variant", "neuron+paper")]);
-    let (md_, mn) = (diverged_of(&mt, &mc_neuron), mc_neuron.len());
-    let pure_paper = select(&dt, &[("observer.integrator", "pure"), ("trid.method", "paper")]);
+    let literal = select(&dt, &[("variant", "paper"), ("trid.method", "paper")]);
+    let (pd, pn) = (diverged_of(&dt, &literal), literal.len());
+    let working_off = select(&dt, &[("variant", "working"), ("trid.method", "off")]);
+    let (wd, wn, ww) = (diverged_of(&dt, &working_off), working_off.len(), within(&dt, &working_off, 0.2));
+    let mc_literal = select(&mt, &[("variant", "paper")]);
+    let (md_, mn) = (diverged_of(&mt, &mc_literal), mc_literal.len());
+    let mc_working = select(&mt, &[("variant", "working+paper")]);
+    let (mwd, mwn) = (diverged_of(&mt, &mc_working), mc_working.len());
+    let pure_paper = select(&dt, &[("variant", "pure"), ("trid.method", "paper")]);
     let pw = within(&dt, &pure_paper, 0.2);
     let any_within = within(&dt, &(0..dt.rows.len()).collect::<Vec<_>>(), 0.2);
     let t2_paper: Vec<String> = rows.iter().map(|r| format!("{:.4}", r.paper_law_s)).collect();
@@ -350,20 +399,24 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         &rows.iter().map(|r| (100.0 * (r.paper_law_s - r.t_r_actual_s) / r.t_r_actual_s).abs()).collect::<Vec<_>>(),
         50.0,
     );
-    md += "## The paper's claims against these measurements\n\n| claim | measured here | verdict |\n|---|---|---|\n";
+    md += "## The paper's claims against these measurements\n\n";
+    md += "*\"With the additions\" means the working point: a sensored start handed over at 0.3 s, exact compensation of both neurons \
+           at the estimated synchronous frequency, and the speed-adaptation pole from the compensation-loop rule. None of the three is \
+           in the paper.*\n\n| claim | measured here | verdict |\n|---|---|---|\n";
     md += &format!(
-        "| steady-state speed error < 0.2 % (Sect. 3) | paper's configuration: {}; pure integrator without offset: {} | holds only for the pure integrator without offset; the paper's own configuration does not start |\n",
+        "| steady-state speed error < 0.2 % (Sect. 3) | literal paper: {}; with the additions, T_r known: {}; with the additions and the paper's T_r law: {} | only with the additions, and only with T_r known or identified: the literal configuration does not start |\n",
         windows_text(&o8p),
-        windows_text(&o8r)
+        windows_text(&o12),
+        windows_text(&o8w)
     );
     md += &format!(
-        "| Table 2: the proposed law finds T_r (0.083 / 0.095 / 0.119 / 0.153 s) | paper law at the default gains: {} (printed {}); median absolute error {med_err:.1} %; gain map: {g_ok} of {} cells within 5 % for T_r = 0.127 s | not reproduced at the default gains; {} |\n",
+        "| Table 2: the proposed law finds T_r (0.083 / 0.095 / 0.119 / 0.153 s) | paper law at the default gains: {} (printed {}); median absolute error {med_err:.1} %; gain map: {g_ok} of {} cells within 5 % for T_r = 0.127 s | not at all at the default gains; {} |\n",
         t2_paper.join(" / "),
         t2_printed.join(" / "),
         gt.rows.len(),
         if g_ok > 0 {
             format!(
-                "the law does find T_r with K_i ≥ {min_ki:.3} Wb, {:.0}× the default (gain map)",
+                "the law's T̂_r lands within 5 % with K_i ≥ {min_ki:.3} Wb, {:.0}× the default (gain map; carried by transients)",
                 min_ki / f6.trid.paper_ki
             )
         } else {
@@ -371,16 +424,16 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         }
     );
     md += &format!(
-        "| the neuron integrator is immune to DC drift (Fig. 7) | flux bounded, no drift (observer-only: mean ψ_sα {mean7:.4} Wb); sensorless it diverges in {pd} of {pn} grid cells and {md_} of {mn} Monte Carlo samples | partly: the filter removes the drift, but at T_s = 100 µs, t1 = 0.004 it also removes the start-up flux |\n"
+        "| the neuron integrator is immune to DC drift (Fig. 7) | flux bounded, no drift (mean ψ_sα {mean7:.4} Wb); literal: diverges in {pd} of {pn} grid cells and {md_} of {mn} Monte Carlo samples; with the additions: {wd} of {wn} grid cells and {mwd} of {mwn} Monte Carlo samples diverge | holds: the chain removes the drift with or without the additions, but only with them does the observer run |\n"
     );
     md += &format!(
         "| the observer is not affected by T_r change (Fig. 10/11) | T_r 0.127 s vs 0.0896 s: without ID {}; with the law {} | {} |\n",
         windows_text(&o10),
         windows_text(&o11),
-        if o11.ss_speed_err_max_pct < 0.2 { "holds" } else { "not shown: the law leaves the error" }
+        if o11.ss_speed_err_max_pct < 0.2 { "holds" } else { "not at all: the law leaves the error" }
     );
     md += &format!(
-        "| (not claimed) where any variant meets 0.2 % | pure integrator with the paper's law: {pw} of {} grid cells; all 12 variants: {any_within} of {} | only without offset and near T̂_r0 = T_r |\n",
+        "| (not claimed) where each meets 0.2 % | with the additions, T_r law off: {ww} of {wn} grid cells (near T̂_r0 = T_r, any offset); pure integrator with the paper's law: {pw} of {} cells; all variants: {any_within} of {} | with the additions the offset no longer matters; the T_r mismatch does |\n",
         pure_paper.len(),
         dt.rows.len()
     );

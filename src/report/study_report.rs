@@ -256,6 +256,21 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             axis_names.iter().chain(&mc_names).cloned().collect::<Vec<_>>().join(", ")
         },
     );
+    // the compensation loop's linear stability (K_p·g < 1), per the results column
+    if let Some(gain) = table.numbers("comp_loop_gain") {
+        let over = gain.iter().filter(|g| **g >= 1.0).count();
+        let with = gain.iter().filter(|g| g.is_finite()).count();
+        if over > 0 {
+            md += &format!(
+                "**{over} of {with} compensated instances have K_p·g ≥ 1 at their lowest speed after the hand-over** \
+                 (column `comp_loop_gain`): by the linear analysis their compensation loop is unstable there.\n\n"
+            );
+        } else if with > 0 {
+            md += &format!(
+                "All {with} compensated instances have K_p·g < 1 at their lowest speed after the hand-over.\n\n"
+            );
+        }
+    }
     md += "Percentiles over the instances that did not diverge; diverged instances are counted apart.\n\n";
     md += "| variant | instances | diverged |";
     // (groups: variant and categorical axes)

@@ -2,6 +2,7 @@
 
 use super::expand::{InstanceSpec, Plan};
 use crate::model::Outcome;
+use crate::model::speed_mras::AdaptationDesign;
 use crate::params::validate::MAX_WINDOWS;
 
 /// The metric columns, in order (window columns w1…w8 follow the summary metrics).
@@ -18,6 +19,8 @@ pub const METRIC_COLUMNS: &[(&str, &str)] = &[
     ("t_r_err_pct", "%"),
     ("t_r_abs_err_pct", "%"),
     ("peak_bound_ratio", "1"),
+    ("handover_at_s", "s"),
+    ("comp_loop_gain", "1"),
 ];
 
 pub fn unit_of(metric: &str) -> &'static str {
@@ -60,6 +63,8 @@ pub fn row(spec: &InstanceSpec, o: &Outcome) -> String {
         o.t_r_err_pct,
         o.t_r_err_pct.abs(),
         o.peak_bound_ratio,
+        o.handover_at_s,
+        AdaptationDesign::of(&spec.cfg).comp_loop_gain,
     ] {
         f.push(num(x));
     }
