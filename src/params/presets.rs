@@ -1,4 +1,4 @@
-//! Named starting points: the paper's scenarios (METHOD.md §5).
+//! Named starting points: the paper's scenarios (docs/METHOD.md §5).
 
 use super::config::{Change, Config, IntegratorKind, NeuronComp, Startup, TrIdMethod};
 use super::error::ConfigError;
