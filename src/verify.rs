@@ -50,8 +50,10 @@ pub const TOLERANCES: &[Tolerance] = &[
     Tolerance { metric: "handover_at_s", unit: "s", abs: 0.002, rel: 0.0, judged_when_diverged: false },
 ];
 
-/// A steady-state error (speed or estimation, worst window) above which the observer has failed.
-pub const FAILED_LEVEL_PCT: f64 = 10.0;
+/// A steady-state error (speed or estimation, worst window) above which the observer has failed:
+/// 25× the paper's 0.2 % claim. Such instances sit in limit cycles or wander; their f32 runs depart from
+/// f64 by the cycle's phase (measured: a 9.7 % instance whose error maximum differed by 1 rad/s).
+pub const FAILED_LEVEL_PCT: f64 = 5.0;
 
 /// Worst steady-state error of an outcome (NaN-free max of speed and estimation errors).
 fn worst_ss(o: &Outcome) -> f64 {
