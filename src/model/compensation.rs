@@ -20,7 +20,7 @@
 //! ω̂_f is the current-model flux's rotation rate from the previous sample's values:
 //! `ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|²` (the slip the controller uses).
 
-use super::integrator::{neuron_corner_rad_s, neuron_t1};
+use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
 use super::real::{Mask, Real, Vec2};
 use crate::params::{Config, IntegratorKind, LpfComp, NeuronComp};
 
@@ -44,6 +44,12 @@ pub fn compensated_stages(cfg: &Config) -> Option<(u32, f64)> {
         IntegratorKind::Lpf if o.lpf_comp != LpfComp::Off => Some((1, 2.0 * std::f64::consts::PI * o.lpf_corner_hz)),
         _ => None,
     }
+}
+
+/// ω_0 of the fade-in: `observer.comp_fade_w_rad_s`, or the corner `w_c_rad_s` when that is 0.
+pub fn fade_w_rad_s(cfg: &Config, w_c_rad_s: f64) -> f64 {
+    let w = cfg.observer.comp_fade_w_rad_s;
+    if w > 0.0 { w } else { w_c_rad_s }
 }
 
 fn comp_kind(cfg: &Config) -> CompKind {
@@ -88,13 +94,11 @@ impl<T: Real> Compensation<T> {
                 (true, 1.0 - 2.0 * t1, 1.0, neuron_corner_rad_s(t1, t_s))
             }
             _ => {
-                let w_c = 2.0 * std::f64::consts::PI * o.lpf_corner_hz;
-                let d = (-w_c * t_s).exp();
-                let gain = -(-w_c * t_s).exp_m1() / w_c;
+                let (w_c, d, gain) = lpf_coefficients(o, t_s);
                 (false, d, t_s / gain, w_c)
             }
         };
-        let w_fade = if o.comp_fade_w_rad_s > 0.0 { o.comp_fade_w_rad_s } else { w_c };
+        let w_fade = fade_w_rad_s(cfg, w_c);
         let psi_floor = 0.1 * cfg.controller.psi_r_ref_wb;
         Self {
             kind,

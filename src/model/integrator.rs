@@ -24,6 +24,13 @@ pub fn neuron_corner_rad_s(t1: f64, t_s_s: f64) -> f64 {
     -(1.0 - 2.0 * t1).ln() / t_s_s
 }
 
+/// The LPF integrator `x ← d·x + g·e` of `1/(s + ω_c)`, exact for an input held over T_s:
+/// (ω_c in rad/s, d = e^{−ω_c T_s}, g = (1 − d)/ω_c).
+pub fn lpf_coefficients(o: &Observer, t_s_s: f64) -> (f64, f64, f64) {
+    let w_c = 2.0 * std::f64::consts::PI * o.lpf_corner_hz;
+    (w_c, (-w_c * t_s_s).exp(), -(-w_c * t_s_s).exp_m1() / w_c)
+}
+
 /// One single-neuron adaptive filter, eq (28), on an αβ signal.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Neuron<T> {
@@ -62,13 +69,13 @@ pub struct Integrator<T> {
 
 impl<T: Real> Integrator<T> {
     pub fn new(o: &Observer, t_s_s: f64) -> Self {
-        let w_c = 2.0 * std::f64::consts::PI * o.lpf_corner_hz;
+        let (_, decay, gain) = lpf_coefficients(o, t_s_s);
         let t1 = neuron_t1(o, t_s_s);
         Self {
             kind: o.integrator,
             x: Vec2::zero(),
-            lpf_decay: T::lit((-w_c * t_s_s).exp()),
-            lpf_gain: T::lit(-(-w_c * t_s_s).exp_m1() / w_c),
+            lpf_decay: T::lit(decay),
+            lpf_gain: T::lit(gain),
             n1: Neuron::new(t1),
             n2: Neuron::new(t1),
             t_s: T::lit(t_s_s),

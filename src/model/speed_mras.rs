@@ -101,8 +101,7 @@ impl AdaptationDesign {
         let w_low = crate::model::startup::lowest_w_e_after(cfg, t0);
         let (w_e_min, gain) = match compensated_stages(cfg) {
             Some((_, w_c)) => {
-                let w_fade = if o.comp_fade_w_rad_s > 0.0 { o.comp_fade_w_rad_s } else { w_c };
-                let w = w_low.max(1.5 * w_fade);
+                let w = w_low.max(1.5 * crate::model::compensation::fade_w_rad_s(cfg, w_c));
                 (w, comp_loop_gain(cfg, w).unwrap_or(f64::NAN))
             }
             None => (f64::NAN, f64::NAN),
