@@ -18,6 +18,16 @@ struct Live {
     tr_integral: f32,
     t_r_hat_s: f32,
     psi_mag_hat_wb: f32,
+    corr_p: f32,
+    corr_s: f32,
+    corr_flux_y0: vec2<f32>,
+    corr_flux_y1: vec2<f32>,
+    corr_sens_y0: vec2<f32>,
+    corr_sens_y1: vec2<f32>,
+    corr_e_ic: vec2<f32>,
+    corr_g_ic: vec2<f32>,
+    corr_m: f32,
+    corr_hold_left_s: f32,
     speed_integral: f32,
     m_integral: f32,
     t_integral: f32,
@@ -134,6 +144,16 @@ fn load_state(i: u32) {
     S.tr_integral = s.tr_integral;
     S.t_r_hat_s = s.t_r_hat_s;
     S.psi_mag_hat_wb = s.psi_mag_hat_wb;
+    S.corr_p = s.corr_p;
+    S.corr_s = s.corr_s;
+    S.corr_flux_y0 = vec2<f32>(s.corr_flux_y0_alpha, s.corr_flux_y0_beta);
+    S.corr_flux_y1 = vec2<f32>(s.corr_flux_y1_alpha, s.corr_flux_y1_beta);
+    S.corr_sens_y0 = vec2<f32>(s.corr_sens_y0_alpha, s.corr_sens_y0_beta);
+    S.corr_sens_y1 = vec2<f32>(s.corr_sens_y1_alpha, s.corr_sens_y1_beta);
+    S.corr_e_ic = vec2<f32>(s.corr_e_ic_alpha, s.corr_e_ic_beta);
+    S.corr_g_ic = vec2<f32>(s.corr_g_ic_alpha, s.corr_g_ic_beta);
+    S.corr_m = s.corr_m;
+    S.corr_hold_left_s = s.corr_hold_left_s;
     S.speed_integral = s.speed_integral;
     S.m_integral = s.m_integral;
     S.t_integral = s.t_integral;
@@ -193,6 +213,22 @@ fn store_state(i: u32) {
     s.tr_integral = S.tr_integral;
     s.t_r_hat_s = S.t_r_hat_s;
     s.psi_mag_hat_wb = S.psi_mag_hat_wb;
+    s.corr_p = S.corr_p;
+    s.corr_s = S.corr_s;
+    s.corr_flux_y0_alpha = S.corr_flux_y0.x;
+    s.corr_flux_y0_beta = S.corr_flux_y0.y;
+    s.corr_flux_y1_alpha = S.corr_flux_y1.x;
+    s.corr_flux_y1_beta = S.corr_flux_y1.y;
+    s.corr_sens_y0_alpha = S.corr_sens_y0.x;
+    s.corr_sens_y0_beta = S.corr_sens_y0.y;
+    s.corr_sens_y1_alpha = S.corr_sens_y1.x;
+    s.corr_sens_y1_beta = S.corr_sens_y1.y;
+    s.corr_e_ic_alpha = S.corr_e_ic.x;
+    s.corr_e_ic_beta = S.corr_e_ic.y;
+    s.corr_g_ic_alpha = S.corr_g_ic.x;
+    s.corr_g_ic_beta = S.corr_g_ic.y;
+    s.corr_m = S.corr_m;
+    s.corr_hold_left_s = S.corr_hold_left_s;
     s.speed_integral = S.speed_integral;
     s.m_integral = S.m_integral;
     s.t_integral = S.t_integral;
@@ -304,12 +340,13 @@ fn instance_step() -> bool {
     if (startup_kind() == STARTUP_IF && if_holding()) {
         speed_mras_hold(S.if_w_e);
     }
-    let field_obs = unit_or_alpha(psi_i);
-    tr_id_step(k, psi_v, psi_i, i_meas, field_obs, inj_sin, t_s);
-    let w_m_hat = S.w_e_hat / P.pole_pairs;
-    // 3. metrics
     let w_ref = profile_value(&SPEED_REF, k);
     let t_load = profile_value(&LOAD, k);
+    let field_obs = unit_or_alpha(psi_i);
+    let w_err = w_ref - S.w_e_hat / P.pole_pairs;
+    tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, w_err, t_s);
+    let w_m_hat = S.w_e_hat / P.pole_pairs;
+    // 3. metrics
     let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(psi_v)
         && is_finite_v(psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.t_r_hat_s);
     let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(psi_v), length(psi_i), length(S.x.i_s), finite);
@@ -346,7 +383,7 @@ fn instance_step() -> bool {
             psi_field = psi_v;
         }
         var inj = 0.0;
-        if (tr_method() == TRID_PAPER) {
+        if (tr_method() == TRID_PAPER || tr_method() == TRID_CORRELATION) {
             inj = inj_sin;
         }
         var if_on = false;

@@ -1,11 +1,14 @@
-// Twin of src/model/tr_id.rs: T_r identification, law (21) (paper, paper_literal) and the coupled baseline.
+// Twin of src/model/tr_id.rs: T_r identification, law (21) (paper, paper_literal), the coupled baseline
+// and the correlation law (tr_correlation.wgsl).
 
 const TRID_OFF: u32 = 0u;
 const TRID_PAPER: u32 = 1u;
 const TRID_PAPER_LITERAL: u32 = 2u;
 const TRID_COUPLED: u32 = 3u;
+const TRID_CORRELATION: u32 = 4u;
 
-fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32, t_s: f32) -> f32 {
+fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32,
+              w_f: f32, w_err: f32, t_s: f32) -> f32 {
     let learning = k >= P.tr_start_step;
     if (tr_method() == TRID_PAPER || tr_method() == TRID_PAPER_LITERAL) {
         // eq (8), exact for i_sM held over the sample
@@ -21,6 +24,13 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_s: vec2<f32>, field:
             S.tr_integral = S.tr_integral + P.tr_ki * eps * t_s;
             S.tr_integral = min(max(S.tr_integral, P.tr_t_r_min_s - P.tr_t_r_hat0_s), P.tr_t_r_max_s - P.tr_t_r_hat0_s);
             S.t_r_hat_s = min(max(P.tr_t_r_hat0_s + P.tr_kp * eps + S.tr_integral, P.tr_t_r_min_s), P.tr_t_r_max_s);
+        }
+    } else if (tr_method() == TRID_CORRELATION) {
+        let floor = P.tr_freeze_flux_wb * P.tr_freeze_flux_wb;
+        let enabled = learning && norm2(psi_v) > floor && norm2(psi_i) > floor;
+        let r = correlation_step(psi_v, psi_i, i_mean, i_s, w_f, w_err, S.t_r_hat_s, t_s, P.tr_l_m_h, enabled);
+        if (r.y != 0.0) {
+            S.t_r_hat_s = min(max(S.t_r_hat_s + r.x, P.tr_t_r_min_s), P.tr_t_r_max_s);
         }
     } else if (tr_method() == TRID_COUPLED) {
         let psi_i2 = norm2(psi_i);

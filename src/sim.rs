@@ -117,6 +117,9 @@ pub fn run_sim(
             String::new()
         };
         eprintln!("[{}] {}", n + 1, design.describe());
+        if let Some(w) = crate::model::tr_correlation::injection_window_note(&p.cfg) {
+            eprintln!("[{}] {w}", n + 1);
+        }
         eprintln!(
             "[{}] {}: {}{handover}",
             n + 1,

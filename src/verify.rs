@@ -251,7 +251,7 @@ impl VerifyReport {
 /// with sensor noise.
 pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
     let integrators = ["pure", "lpf", "neuron"];
-    let trids = ["off", "paper", "paper_literal", "coupled"];
+    let trids = crate::params::spec::TRID_METHODS;
     let modes = ["sensorless", "observer_only", "vhz", "replay"];
     let startups = ["none", "sensored", "if"];
     let comps = ["exact", "continuous", "off"];
@@ -264,7 +264,7 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
             let comp = comps[(i / 4) % 3];
             let sets = vec![
                 format!("observer.integrator={}", integrators[i % 3]),
-                format!("trid.method={}", trids[(i / 3) % 4]),
+                format!("trid.method={}", trids[(i / 3) % trids.len()]),
                 format!("controller.mode={}", modes[(i / 12) % 4]),
                 format!("sensors.u_offset_alpha_v={offset}"),
                 format!("sensors.u_offset_beta_v={}", offset * 0.5),

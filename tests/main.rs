@@ -14,4 +14,5 @@ mod report;
 mod sensors;
 mod shaders;
 mod study;
+mod tr_identification;
 mod working_point;

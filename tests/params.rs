@@ -27,11 +27,11 @@ fn the_catalogue_lists_exactly_the_configuration_fields() {
 
 #[test]
 fn presets_load_and_validate() {
-    for p in ["paper", "experiment", "table2", "default"] {
+    for &(p, _) in params::presets::PRESETS {
         let v = params::load(Some(p), None, &[]).unwrap_or_else(|e| panic!("{p}: {e}"));
         assert!(!v.is_empty());
     }
-    assert_eq!(params::load(Some("table2"), None, &[]).unwrap().len(), 8);
+    assert_eq!(params::load(Some("table2"), None, &[]).unwrap().len(), 12);
 }
 
 #[test]

@@ -18,6 +18,7 @@ use super::real::{Real, Vec2};
 use super::sensors::Sensors;
 use super::speed_mras::SpeedMras;
 use super::startup::StartupAid;
+use super::tr_correlation::{BandPass, Correlation, MatchedPath};
 use super::tr_id::TrId;
 use super::voltage_model::VoltageModel;
 use crate::params::ControlMode;
@@ -54,6 +55,8 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
         x.mras.normalise as u64,
         x.trid.method as u64,
         x.trid.start_step as u64,
+        x.trid.corr.stages as u64,
+        x.trid.corr.axis_voltage as u64,
         x.inj_phase_inc as u64,
         m.n_windows as u64,
         m.win_cur as u64,
@@ -235,6 +238,38 @@ fn tr_id<S: Real<Mask = bool, Word = u32>, const N: usize>(g: Gather<TrId<S>, N>
         integral: g.f(|t| t.integral),
         t_r_hat_s: g.f(|t| t.t_r_hat_s),
         psi_mag_hat_wb: g.f(|t| t.psi_mag_hat_wb),
+        corr: correlation(g.sub(|t| &t.corr)),
+    }
+}
+
+fn correlation<S: Real<Mask = bool, Word = u32>, const N: usize>(
+    g: Gather<Correlation<S>, N>,
+) -> Correlation<Lanes<S, N>> {
+    let path = |h: &Gather<MatchedPath<S>, N>| MatchedPath { y: [h.v(|p| p.y[0]), h.v(|p| p.y[1])] };
+    let bp = |h: &Gather<BandPass<S>, N>| BandPass { ic1: h.f(|b| b.ic1), ic2: h.f(|b| b.ic2) };
+    Correlation {
+        inv_tau: g.f(|c| c.inv_tau),
+        stages: g.same(|c| c.stages),
+        rate: g.f(|c| c.rate),
+        gain: g.f(|c| c.gain),
+        axis_voltage: g.same(|c| c.axis_voltage),
+        l_m_over_l_r: g.f(|c| c.l_m_over_l_r),
+        l_r_over_l_m: g.f(|c| c.l_r_over_l_m),
+        sigma_l_s_h: g.f(|c| c.sigma_l_s_h),
+        bp: g.arr(|c| c.bp),
+        m_rate: g.f(|c| c.m_rate),
+        w_inj: g.f(|c| c.w_inj),
+        gate_num: g.f(|c| c.gate_num),
+        gate_w_rad_s: g.f(|c| c.gate_w_rad_s),
+        hold_s: g.f(|c| c.hold_s),
+        hold_left_s: g.f(|c| c.hold_left_s),
+        p: g.f(|c| c.p),
+        s: g.f(|c| c.s),
+        flux_path: path(&g.sub(|c| &c.flux_path)),
+        sens_path: path(&g.sub(|c| &c.sens_path)),
+        e_bp: bp(&g.sub(|c| &c.e_bp)),
+        g_bp: bp(&g.sub(|c| &c.g_bp)),
+        m: g.f(|c| c.m),
     }
 }
 

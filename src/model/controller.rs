@@ -110,11 +110,7 @@ impl<T: Real> Controller<T> {
             m_pi: current_pi,
             t_pi: current_pi,
             i_m_ref_a: T::lit(c.psi_r_ref_wb / n.l_m_h),
-            inj_amp_a: T::lit(if cfg.trid.method == crate::params::TrIdMethod::Paper {
-                cfg.trid.inj_amp_a
-            } else {
-                0.0
-            }),
+            inj_amp_a: T::lit(if cfg.trid.method.injects() { cfg.trid.inj_amp_a } else { 0.0 }),
             psi_ref_wb: T::lit(c.psi_r_ref_wb),
             flux_ready_wb: T::lit(c.flux_ready_frac * c.psi_r_ref_wb),
             sigma_l_s_h: T::lit(sigma_l_s),

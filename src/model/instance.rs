@@ -122,7 +122,7 @@ pub fn phase_sin<T: Real>(k: u32, inc: u32) -> T {
 /// literal reading uses it.
 fn inj_phase_inc(cfg: &Config) -> u32 {
     let t = &cfg.trid;
-    let used = (t.method == TrIdMethod::Paper && t.inj_amp_a > 0.0)
+    let used = (t.method.injects() && t.inj_amp_a > 0.0)
         || (t.method == TrIdMethod::PaperLiteral && t.literal_amp_wb > 0.0);
     if used { ((t.inj_freq_hz * cfg.sim.t_s_s).fract() * 4294967296.0).round() as u64 as u32 } else { 0 }
 }
@@ -209,12 +209,14 @@ impl<T: Real> Instance<T> {
         if self.startup.kind == Startup::If {
             self.mras.speed_mras_hold(self.startup.if_holding(), self.startup.if_w_e);
         }
-        let field_obs = unit_or_alpha(psi_i);
-        self.trid.tr_id_step(k, psi_v, psi_i, self.i_meas, field_obs, inj_sin, t_s);
-        let w_m_hat = self.w_m_hat();
-        // 3. metrics
         self.w_ref = self.speed_ref.profile_value(k);
         self.t_load_nm = self.load.profile_value(k);
+        let field_obs = unit_or_alpha(psi_i);
+        let w_err = self.w_ref - self.w_m_hat();
+        let comp = &self.vm.comp;
+        self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, comp, w_f, w_err, t_s);
+        let w_m_hat = self.w_m_hat();
+        // 3. metrics
         let sample = Sample {
             w_ref: self.w_ref,
             w_m: self.x.w_m,
@@ -255,7 +257,7 @@ impl<T: Real> Instance<T> {
                     psi_cm = Vec2::select(aided, psi, psi_cm);
                 }
                 let psi_field = if self.field_angle == FieldAngle::VoltageModel { psi_v } else { psi_cm };
-                let inj = if self.trid.method == TrIdMethod::Paper { inj_sin } else { T::zero() };
+                let inj = if self.trid.method.injects() { inj_sin } else { T::zero() };
                 let mut inp = ControlInput {
                     w_ref_rad_s: self.w_ref,
                     w_fb_rad_s: w_fb,

@@ -17,6 +17,7 @@ pub mod real;
 pub mod sensors;
 pub mod speed_mras;
 pub mod startup;
+pub mod tr_correlation;
 pub mod tr_id;
 pub mod voltage_model;
 

@@ -10,10 +10,15 @@
 //!   the Lyapunov function `|e|²/2 + (1/T_r − 1/T̂_r)²/(2γ)` then gives
 //!   `d(1/T̂_r)/dt = −γ·(ψ_v − ψ̂_i)·(ψ̂_i − L_m i_s)`, used as a PI on the dot product normalised by |ψ̂_i|².
 //!
+//! - `correlation` (not in the paper): eq (8)'s magnitude against the voltage model's at an i_sM*
+//!   injection, correlated with eq (8)'s sensitivity to T̂_r ([`super::tr_correlation`]).
+//!
 //! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
 //! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
 
+use super::compensation::Compensation;
 use super::real::{Mask, Real, Vec2};
+use super::tr_correlation::Correlation;
 use crate::params::{Config, TrIdMethod};
 
 #[derive(Clone, Copy, Debug)]
@@ -33,6 +38,8 @@ pub struct TrId<T> {
     pub t_r_hat_s: T,
     /// Field-frame magnitude model |ψ̂_r|, eq (8) (Wb).
     pub psi_mag_hat_wb: T,
+    /// The correlation law's constants and filters.
+    pub corr: Correlation<T>,
 }
 
 impl<T: Real> TrId<T> {
@@ -56,11 +63,14 @@ impl<T: Real> TrId<T> {
             integral: T::zero(),
             t_r_hat_s: T::lit(cfg.nominal.t_r_hat0_s),
             psi_mag_hat_wb: T::zero(),
+            corr: Correlation::new(cfg),
         }
     }
 
     /// One identification step at sample `k`. `field` is the unit phasor of the field axis, `inj` the
-    /// injection phasor's sine at this sample.
+    /// injection phasor's sine at this sample; `i_mean` the sample's trapezoidal mean current, `comp`
+    /// and `w_f` the voltage model's compensation and the ω̂_f it was evaluated at, `w_err` the speed
+    /// loop's tracking error ω* − ω̂_m (correlation law).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the WGSL twin takes the same flat argument list
     pub fn tr_id_step(
@@ -68,9 +78,13 @@ impl<T: Real> TrId<T> {
         k: u32,
         psi_v: Vec2<T>,
         psi_i: Vec2<T>,
+        i_mean: Vec2<T>,
         i_s: Vec2<T>,
         field: Vec2<T>,
         inj_sin: T,
+        comp: &Compensation<T>,
+        w_f: T,
+        w_err: T,
         t_s: T,
     ) -> T {
         let learning = k >= self.start_step;
@@ -96,6 +110,15 @@ impl<T: Real> TrId<T> {
                     self.integral = T::select(adapt, integral, self.integral);
                     self.t_r_hat_s = T::select(adapt, t_r_hat, self.t_r_hat_s);
                 }
+            }
+            TrIdMethod::Correlation => {
+                let floor = self.freeze_flux_wb * self.freeze_flux_wb;
+                let enabled = T::Mask::splat(learning) & psi_v.norm2().gt(floor) & psi_i.norm2().gt(floor);
+                let (step, adapt) = self.corr.correlation_step(
+                    comp, psi_v, psi_i, i_mean, i_s, w_f, w_err, self.t_r_hat_s, t_s, self.l_m_h, enabled,
+                );
+                let t_r_hat = (self.t_r_hat_s + step).max(self.t_r_min_s).min(self.t_r_max_s);
+                self.t_r_hat_s = T::select(adapt, t_r_hat, self.t_r_hat_s);
             }
             TrIdMethod::Coupled => {
                 let psi_i2 = psi_i.norm2();

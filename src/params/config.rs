@@ -245,6 +245,27 @@ pub enum TrIdMethod {
     PaperLiteral,
     /// The classical parallel MRAS: speed and 1/T̂_r from the same current-model flux error.
     Coupled,
+    /// Not in the paper: eq (8)'s magnitude against the voltage model's at the i_sM* injection,
+    /// correlated with eq (8)'s sensitivity (MIT rule, filter-matched).
+    Correlation,
+}
+
+impl TrIdMethod {
+    /// Whether the law's excitation is the sinusoid on i_sM* (`trid.inj_amp_a`).
+    pub fn injects(self) -> bool {
+        matches!(self, TrIdMethod::Paper | TrIdMethod::Correlation)
+    }
+}
+
+/// The flux axis of the correlation law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CorrAxis {
+    /// The voltage model's flux axis ψ_v/|ψ_v| (free of the speed MRAS's response to the injection).
+    Voltage,
+    /// The current model's flux axis ψ̂_i/|ψ̂_i| (carries the injection-frequency phase modulation that
+    /// the speed MRAS copies from ψ_v: a bias; kept as a control).
+    Current,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -268,6 +289,14 @@ pub struct TrId {
     pub start_s: f64,
     pub t_r_min_s: f64,
     pub t_r_max_s: f64,
+    /// Correlation law: time constant τ_id of `dT̂_r/dt ≈ (T̂_r/τ_id)(1 − T̂_r/T_r)` (s).
+    pub corr_tau_s: f64,
+    /// Correlation law: pass the model through the voltage model's integrator path (off = a control).
+    pub corr_match: bool,
+    /// Correlation law: the flux axis.
+    pub corr_axis: CorrAxis,
+    /// Correlation law: held while |ω* − ω̂_m| exceeds this share of the rated speed (%).
+    pub corr_gate_pct: f64,
 }
 
 /// One change of a piecewise profile: from `t_s` the value ramps linearly to `to` over `ramp_s`
@@ -424,6 +453,10 @@ impl Default for TrId {
             start_s: 0.5,
             t_r_min_s: 0.02,
             t_r_max_s: 0.5,
+            corr_tau_s: 0.2,
+            corr_match: true,
+            corr_axis: CorrAxis::Voltage,
+            corr_gate_pct: 1.0,
         }
     }
 }

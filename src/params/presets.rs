@@ -9,13 +9,17 @@ pub const PRESETS: &[(&str, &str)] = &[
         "paper + the working point: sensored start handed over at 0.3 s, exact neuron compensation, pole rule",
     ),
     (
+        "paper-working-corr",
+        "paper-working with the correlation T_r law: 0.1 A at 10 Hz on i_sM*, τ_id = 0.2 s, T̂_r0 = 0.0896 s",
+    ),
+    (
         "paper",
         "Sect. 3 literally: 80 → 100 rad/s at 1 s, rated load at 2 s, 0.5 V offset, neuron integrator, T_r law (21) (diverges)",
     ),
     ("experiment", "Sect. 4 simulated: 540 → 800 r/min ramp at 1.5 s, half-rated load at 3 s, sensor noise"),
     (
         "table2",
-        "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled and paper law, T̂_r0 = 0.0896 s, pure integrator, no offset",
+        "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled, law (21) and the correlation law at the working point, T̂_r0 = 0.0896 s, 0.1 A at 10 Hz",
     ),
     ("default", "the seed machine with defaults only: neuron integrator, no offset, T_r identification off"),
 ];
@@ -47,6 +51,17 @@ pub fn paper_working() -> Config {
     c
 }
 
+/// The working point with T_r identified by the correlation law: 0.1 A at 10 Hz on i_sM* (inside the
+/// injection window `1.25·a ≲ 2π f_inj ≤ ω_e,min − 1.2·ω_c`, 7.6–10.1 Hz here), from T̂_r0 = 0.0896 s.
+pub fn paper_working_corr() -> Config {
+    let mut c = paper_working();
+    c.trid.method = TrIdMethod::Correlation;
+    c.trid.inj_amp_a = 0.1;
+    c.trid.inj_freq_hz = 10.0;
+    c.nominal.t_r_hat0_s = 0.0896;
+    c
+}
+
 /// The paper's experiment (Sect. 4), simulated. The paper gives 540 r/min and no magnitudes for the
 /// speed increase and load change; we choose 540 → 800 r/min over 0.5 s from 1.5 s and half-rated load
 /// from 3 s, with 1 V and 10 mA of sensor noise, as a DSP drive's converters would show.
@@ -63,32 +78,35 @@ pub fn experiment() -> Config {
     c
 }
 
-/// One instance per (actual T_r, method) of Table 2, on the paper scenario. The paper's method needs
-/// excitation to see T_r in steady state, so these instances inject 0.1 A at 20 Hz into i_sM* (our
-/// reading of Sect. 1.2). To isolate T_r identification from the DC-offset question, the voltage model
-/// uses the pure integrator without offset: with the paper's neuron integrator at T_s = 100 µs the
-/// sensorless drive diverges at start-up (see the `paper` preset) and the table would say nothing
-/// about T_r. `--set observer.integrator=neuron --set sensors.u_offset_alpha_v=0.5 ...` restores it.
+/// One instance per (actual T_r, law) of Table 2, on the paper scenario at the working point
+/// (`paper-working`: neuron integrator, 0.5 V offset, sensored start, exact compensation, pole rule),
+/// from T̂_r0 = 0.0896 s. Every law gets the same excitation, 0.1 A at 10 Hz on i_sM* (the correlation
+/// law's window; law (21) and the coupled law are blind to it in steady state, see docs/METHOD.md §3.5).
 pub fn table2() -> Vec<(String, Config)> {
     let mut out = Vec::new();
     for &(t_r, _, _) in TABLE2_PAPER {
-        for method in [TrIdMethod::Coupled, TrIdMethod::Paper] {
-            let mut c = paper();
-            c.observer.integrator = IntegratorKind::Pure;
-            c.sensors.u_offset_alpha_v = 0.0;
-            c.sensors.u_offset_beta_v = 0.0;
+        for method in TABLE2_LAWS {
+            let mut c = paper_working_corr();
             c.machine.r_r_ohm = c.machine.l_r_h / t_r;
-            c.nominal.t_r_hat0_s = 0.0896;
             c.trid.method = method;
-            c.trid.inj_amp_a = 0.1;
-            let name = match method {
-                TrIdMethod::Coupled => "coupled",
-                _ => "paper",
-            };
-            out.push((format!("tr{t_r:.3}_{name}"), c));
+            out.push((format!("tr{t_r:.3}_{}", law_name(method)), c));
         }
     }
     out
+}
+
+/// The laws Table 2 compares, in its column order.
+pub const TABLE2_LAWS: [TrIdMethod; 3] = [TrIdMethod::Coupled, TrIdMethod::Paper, TrIdMethod::Correlation];
+
+/// A law's name as `trid.method` spells it.
+pub fn law_name(m: TrIdMethod) -> &'static str {
+    match m {
+        TrIdMethod::Off => "off",
+        TrIdMethod::Paper => "paper",
+        TrIdMethod::PaperLiteral => "paper_literal",
+        TrIdMethod::Coupled => "coupled",
+        TrIdMethod::Correlation => "correlation",
+    }
 }
 
 /// The instances a preset stands for, each with a label (one for single-instance presets).
@@ -96,6 +114,7 @@ pub fn preset(name: &str) -> Result<Vec<(String, Config)>, ConfigError> {
     match name {
         "paper" => Ok(vec![("paper".into(), paper())]),
         "paper-working" => Ok(vec![("paper-working".into(), paper_working())]),
+        "paper-working-corr" => Ok(vec![("paper-working-corr".into(), paper_working_corr())]),
         "experiment" => Ok(vec![("experiment".into(), experiment())]),
         "table2" => Ok(table2()),
         "default" => Ok(vec![("default".into(), Config::default())]),

@@ -71,7 +71,8 @@ const fn s(path: &'static str, unit: &'static str, kind: Kind, help: &'static st
 pub const CONTROL_MODES: &[&str] = &["sensorless", "observer_only", "vhz", "replay"];
 pub const FIELD_ANGLES: &[&str] = &["current_model", "voltage_model"];
 pub const INTEGRATORS: &[&str] = &["pure", "lpf", "neuron"];
-pub const TRID_METHODS: &[&str] = &["off", "paper", "paper_literal", "coupled"];
+pub const TRID_METHODS: &[&str] = &["off", "paper", "paper_literal", "coupled", "correlation"];
+pub const CORR_AXES: &[&str] = &["voltage", "current"];
 pub const STARTUPS: &[&str] = &["none", "sensored", "if"];
 pub const NEURON_COMPS: &[&str] = &["off", "exact", "continuous"];
 pub const LPF_COMPS: &[&str] = &["off", "exact"];
@@ -177,6 +178,10 @@ pub const SPECS: &[Spec] = &[
     s("trid.start_s", "s", nonneg(3600.0), "identification starts at this time"),
     s("trid.t_r_min_s", "s", pos(100.0), "lower bound of T̂_r"),
     s("trid.t_r_max_s", "s", pos(100.0), "upper bound of T̂_r"),
+    s("trid.corr_tau_s", "s", span(1e-3, 100.0), "correlation law: identification time constant τ_id"),
+    s("trid.corr_match", "", Kind::Bool, "correlation law: model through the voltage model's integrator path"),
+    s("trid.corr_axis", "", Kind::Enum(CORR_AXES), "correlation law: flux axis (voltage or current model)"),
+    s("trid.corr_gate_pct", "%", pos(100.0), "correlation law: held while |ω* − ω̂_m| exceeds this share of rated speed"),
     s("scenario.speed_initial_rad_s", "rad/s (mech)", span(-1e4, 1e4), "speed reference at t = 0"),
     s("scenario.speed_changes", "s, rad/s, s", Kind::Changes { to_min: -1e4, to_max: 1e4 }, "speed reference changes"),
     s("scenario.load_initial_nm", "N·m", span(-1e5, 1e5), "load torque at t = 0"),

@@ -326,8 +326,11 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     write_atomic(&out.join("table2.csv"), table2_csv(&rows).as_bytes()).map_err(|e| e.to_string())?;
     md += "## Table 2 — identified rotor time constant\n\n";
     md += &table2_markdown(&rows);
-    md += "\n*Final T̂_r after 3 s of the paper scenario, T̂_r0 = 0.0896 s, pure integrator without offset (so that the T_r question stands \
-           alone), 0.1 A at 20 Hz injected into i_sM*. The paper's numbers in the last two columns are printed, not measured here.*\n\n";
+    md += "\n*Final T̂_r after 3 s of the paper scenario at the working point (neuron integrator, 0.5 V offset, sensored start, exact \
+           compensation, pole rule), T̂_r0 = 0.0896 s, every law with the same 0.1 A at 10 Hz on i_sM*, laws on from 0.5 s. `coupled` and \
+           `paper` (law (21)) cannot see T_r in steady state (docs/METHOD.md §3.5): what they end at is what the start-up and the steps \
+           left. `correlation` is this tool's filter-matched MIT-rule law, not the paper's. The last two columns are printed in the \
+           paper, not measured here.*\n\n";
 
     // robustness maps (every integrator × T_r-identification variant) and Monte Carlo
     let grid: StudyFile = toml::from_str(PAPER_TR_DC).map_err(|e| e.to_string())?;
@@ -393,10 +396,19 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let pure_paper = select(&dt, &[("variant", "pure"), ("trid.method", "paper")]);
     let pw = within(&dt, &pure_paper, 0.2);
     let any_within = within(&dt, &(0..dt.rows.len()).collect::<Vec<_>>(), 0.2);
-    let t2_paper: Vec<String> = rows.iter().map(|r| format!("{:.4}", r.paper_law_s)).collect();
+    let final_of = |r: &super::table2::Table2Row, m: crate::params::TrIdMethod| r.law(m).map_or(f64::NAN, |l| l.t_r_hat_s);
+    let t2_paper: Vec<String> =
+        rows.iter().map(|r| format!("{:.4}", final_of(r, crate::params::TrIdMethod::Paper))).collect();
+    let corr_err: Vec<f64> = rows
+        .iter()
+        .map(|r| 100.0 * (final_of(r, crate::params::TrIdMethod::Correlation) / r.t_r_actual_s - 1.0))
+        .collect();
     let t2_printed: Vec<String> = rows.iter().map(|r| format!("{:.3}", r.paper_printed_proposed_s)).collect();
     let med_err = percentile(
-        &rows.iter().map(|r| (100.0 * (r.paper_law_s - r.t_r_actual_s) / r.t_r_actual_s).abs()).collect::<Vec<_>>(),
+        &rows
+            .iter()
+            .map(|r| (100.0 * (final_of(r, crate::params::TrIdMethod::Paper) - r.t_r_actual_s) / r.t_r_actual_s).abs())
+            .collect::<Vec<_>>(),
         50.0,
     );
     md += "## The paper's claims against these measurements\n\n";
@@ -421,6 +433,17 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             )
         } else {
             "no gain on the map finds it".into()
+        }
+    );
+    md += &format!(
+        "| T_r identified (Table 2) | law (21): blind in steady state (ε → 0 for any T̂_r once the speed MRAS has aligned the fluxes); \
+         the correlation law (not the paper's: filter-matched MIT rule on a 0.1 A, 10 Hz injection): {} % | by law (21): no; by the \
+         correlation law: {} |\n",
+        corr_err.iter().map(|e| format!("{e:+.1}")).collect::<Vec<_>>().join(" / "),
+        if corr_err.iter().all(|e| e.abs() <= 2.0) {
+            "within ±2 % at all four T_r"
+        } else {
+            "not within ±2 % at every T_r"
         }
     );
     md += &format!(

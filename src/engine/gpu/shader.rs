@@ -13,6 +13,7 @@ pub const SHADER_FILES: &[(&str, &str)] = &[
     ("current_model.wgsl", include_str!("../../../shaders/current_model.wgsl")),
     ("speed_mras.wgsl", include_str!("../../../shaders/speed_mras.wgsl")),
     ("tr_id.wgsl", include_str!("../../../shaders/tr_id.wgsl")),
+    ("tr_correlation.wgsl", include_str!("../../../shaders/tr_correlation.wgsl")),
     ("controller.wgsl", include_str!("../../../shaders/controller.wgsl")),
     ("startup.wgsl", include_str!("../../../shaders/startup.wgsl")),
     ("profile.wgsl", include_str!("../../../shaders/profile.wgsl")),

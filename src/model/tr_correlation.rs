@@ -1,0 +1,271 @@
+//! The correlation T_r law (`trid.method = "correlation"`; not in the paper: docs/METHOD.md §3.5).
+//!
+//! The paper's idea — compare the voltage model's flux magnitude with eq (8)'s — made observable with
+//! the MIT rule. Law (21) cannot see T_r in steady state: there `|ψ̂_r| = L_m·i_sM = |ψ_r|` for any
+//! T̂_r. With a sinusoid on i_sM* the two magnitudes differ at the injection frequency by an amount
+//! proportional to the mismatch, and the sensitivity `s = ∂|ψ̂_r|/∂T̂_r` says in which direction.
+//! Per sample, with `f` the unit flux axis (the voltage model's, `trid.corr_axis`):
+//!
+//! 1. eq (8) and its exact sensitivity under the same zero-order hold, `d = e^{−T_s/T̂_r}`:
+//!    `s ← d·s + d·(T_s/T̂_r²)(p − L_m i_sM)`, then `p ← d·p + (1 − d)·L_m i_sM`.
+//! 2. Filter matching: the model's stator flux `(L_m/L_r)·p·f + σL_s·i_s` and `(L_m/L_r)·s·f` pass
+//!    through the voltage model's own integrator path relative to the pure integrator — the two
+//!    neurons (or the LPF's `(g/T_s)(z − 1)/(z − d)`) and the compensation `C_b(ω̂_f)ⁿ` — giving ψ̂_vm
+//!    and `S_f`. Both sides then carry the same side-band distortion of the injection.
+//! 3. `e = (ψ_v − ψ̂_vm)·f`, `g = S_f·f`, each through the same band-pass at the injection frequency
+//!    (Q = 1, 0 dB at the centre; a trapezoidal state-variable filter, well conditioned in f32).
+//! 4. `m ← m + (T_s·f_inj)(g² − m)`;
+//!    `T̂_r ← clamp(T̂_r + T_s·e·g/(τ_id·(m + δ)), t_r_min, t_r_max)`, δ = 1e-6 (Wb/s)².
+//!    Averaged, `dT̂_r/dt ≈ (T̂_r/τ_id)(1 − T̂_r/T_r)` for `ω_inj T_r ≫ 1`: one time constant τ_id.
+//!    Gain rule: `τ_id = 2/f_inj` (0.2 s at 10 Hz), twice the normalisation's averaging time 1/f_inj,
+//!    so that m and the band-passes are settled on the time scale T̂_r moves on (the averaging the rule
+//!    rests on). Measured stable down to 0.06 s (a margin of about 3), noisier below 0.15 s.
+//! 5. Gate: T̂_r moves only after `trid.start_s`, with both fluxes above the freeze threshold, while
+//!    the band-passed sensitivity carries at least the power the injection gives it (`m ≥ m_inj/R`,
+//!    [`GATE_POWER_RATIO`], `m_inj` from eq (8) at the commanded amplitude: with the injection off
+//!    nothing moves), and while the drive is in steady state: the speed loop's tracking error
+//!    `|ω* − ω̂_m|` below `trid.corr_gate_pct` % of the rated speed, and for one injection period after
+//!    it was last above (the band-pass's transient, τ = 1/(π f_inj), decays to 5 % in that time).
+//!    While held, m is set to m_inj: a transient's power would otherwise linger in m for several
+//!    periods and slow the law after every step. A speed or load transient excites the band-pass far
+//!    more than the injection does and would otherwise kick T̂_r by tens of per cent. The filters run on while the law holds.
+
+use super::compensation::Compensation;
+use super::integrator::{lpf_coefficients, neuron_t1};
+use super::real::{Real, Vec2};
+use crate::params::{Config, CorrAxis, IntegratorKind};
+use std::f64::consts::PI;
+
+/// δ of the normalisation `m + δ` ((Wb/s)²).
+pub const NORM_FLOOR: f64 = 1e-6;
+/// The gate asks for `m ≥ m_inj/R` (power; R = 4 is half the amplitude), `m_inj` the mean g² eq (8)
+/// predicts for the injection alone.
+pub const GATE_POWER_RATIO: f64 = 4.0;
+/// The injection window's margins: `1.25·a ≤ ω_inj ≤ ω_e,min − 1.2·ω_c`.
+pub const WINDOW_ABOVE_POLE: f64 = 1.25;
+pub const WINDOW_BELOW_CORNER: f64 = 1.2;
+
+/// The band-pass: the trapezoidal (topology-preserving) state-variable filter, Simper 2013, at
+/// `H(s) = (s/(Q ω_0)) / (s²/ω_0² + s/(Q ω_0) + 1)`, prewarped to `ω_0`: 0 dB and 0° at the centre.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BandPass<T> {
+    pub ic1: T,
+    pub ic2: T,
+}
+
+/// The band-pass coefficients (a1, a2, a3, k) for centre `f0_hz`, quality `q`, sample period `t_s_s`.
+pub fn band_pass_coefficients(f0_hz: f64, q: f64, t_s_s: f64) -> [f64; 4] {
+    let g = (PI * f0_hz * t_s_s).tan();
+    let k = 1.0 / q;
+    let a1 = 1.0 / (1.0 + g * (g + k));
+    [a1, g * a1, g * g * a1, k]
+}
+
+impl<T: Real> BandPass<T> {
+    #[inline(always)]
+    pub fn band_pass_step(&mut self, c: &[T; 4], v0: T) -> T {
+        let v3 = v0 - self.ic2;
+        let v1 = c[0] * self.ic1 + c[1] * v3;
+        let v2 = self.ic2 + c[1] * self.ic1 + c[2] * v3;
+        self.ic1 = T::lit(2.0) * v1 - self.ic1;
+        self.ic2 = T::lit(2.0) * v2 - self.ic2;
+        c[3] * v1
+    }
+}
+
+/// The voltage model's integrator path relative to the pure integrator, applied to a flux signal:
+/// `stages` first-order stages `(z − 1)/(z − (1 − rate))` (two neurons; one for the LPF), times `gain`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MatchedPath<T> {
+    pub y: [Vec2<T>; 2],
+}
+
+impl<T: Real> MatchedPath<T> {
+    #[inline(always)]
+    pub fn matched_step(&mut self, stages: u32, rate: T, gain: T, x: Vec2<T>) -> Vec2<T> {
+        let mut z = x;
+        for y in self.y.iter_mut().take(stages as usize) {
+            z = z.sub(*y);
+            *y = y.add(z.scale(rate));
+        }
+        z.scale(gain)
+    }
+}
+
+/// The injection window `[lo, hi]` (Hz) for a configuration: above the speed-adaptation pole `a`
+/// and, for a compensated or DC-blocking integrator, with the lower side band `ω_e,min − ω_inj` above
+/// the corner ω_c. `w_e_min` is the lowest electrical speed after the hand-over (rad/s).
+pub fn injection_window_hz(pole_rad_s: f64, w_e_min_rad_s: f64, corner_rad_s: Option<f64>) -> (f64, f64) {
+    let lo = WINDOW_ABOVE_POLE * pole_rad_s / (2.0 * PI);
+    let hi = match corner_rad_s {
+        Some(w_c) => (w_e_min_rad_s - WINDOW_BELOW_CORNER * w_c) / (2.0 * PI),
+        None => w_e_min_rad_s / (2.0 * PI),
+    };
+    (lo, hi)
+}
+
+/// The corner ω_c (rad/s) of the voltage model's DC-blocking path, if it has one.
+pub fn path_corner_rad_s(cfg: &Config) -> Option<f64> {
+    let o = &cfg.observer;
+    match o.integrator {
+        IntegratorKind::Pure => None,
+        IntegratorKind::Lpf => Some(lpf_coefficients(o, cfg.sim.t_s_s).0),
+        IntegratorKind::Neuron => {
+            Some(super::integrator::neuron_corner_rad_s(neuron_t1(o, cfg.sim.t_s_s), cfg.sim.t_s_s))
+        }
+    }
+}
+
+/// The injection window of a correlation-law configuration, as `sim` prints it (a warning outside it);
+/// `None` for the other laws.
+pub fn injection_window_note(cfg: &Config) -> Option<String> {
+    if cfg.trid.method != crate::params::TrIdMethod::Correlation {
+        return None;
+    }
+    let pole = super::speed_mras::speed_pole(cfg);
+    let t0 = super::startup::earliest_handover_s(cfg).unwrap_or(0.0);
+    let w_e_min = super::startup::lowest_w_e_after(cfg, t0);
+    let (lo, hi) = injection_window_hz(pole, w_e_min, path_corner_rad_s(cfg));
+    let f = cfg.trid.inj_freq_hz;
+    let mut s = format!(
+        "correlation T_r law: injection {} A at {f} Hz, window {lo:.1}–{hi:.1} Hz (above 1.25·a, a = {pole:.0} rad/s; lower side band above 1.2·ω_c at {w_e_min:.0} rad/s el), τ_id = {} s",
+        cfg.trid.inj_amp_a, cfg.trid.corr_tau_s
+    );
+    if cfg.trid.inj_amp_a <= 0.0 {
+        s += " — WARNING: no injection, the law holds T̂_r";
+    } else if lo > hi {
+        s += " — WARNING: the window is empty for this configuration";
+    } else if f < lo || f > hi {
+        s += " — WARNING: the injection lies outside the window (expect a bias or a slow, noisy estimate)";
+    }
+    Some(s)
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Correlation<T> {
+    /// `1/τ_id` (1/s).
+    pub inv_tau: T,
+    /// The matched path: stages, rate, gain (all 0/1 when `trid.corr_match` is off).
+    pub stages: u32,
+    pub rate: T,
+    pub gain: T,
+    /// The flux axis: the voltage model's (true) or the current model's.
+    pub axis_voltage: bool,
+    pub l_m_over_l_r: T,
+    pub l_r_over_l_m: T,
+    pub sigma_l_s_h: T,
+    /// Band-pass coefficients (a1, a2, a3, k).
+    pub bp: [T; 4],
+    /// `T_s·f_inj`, the normalisation's rate.
+    pub m_rate: T,
+    /// For the gate: `ω_inj` and `L_m·I_inj·ω_inj`.
+    pub w_inj: T,
+    pub gate_num: T,
+    /// Tracking-error gate: the bound (mechanical rad/s) and the hold-off (one injection period, s).
+    pub gate_w_rad_s: T,
+    pub hold_s: T,
+    /// Hold-off left (s).
+    pub hold_left_s: T,
+    /// eq (8) |ψ̂_r| and its sensitivity ∂|ψ̂_r|/∂T̂_r (Wb, Wb/s).
+    pub p: T,
+    pub s: T,
+    pub flux_path: MatchedPath<T>,
+    pub sens_path: MatchedPath<T>,
+    pub e_bp: BandPass<T>,
+    pub g_bp: BandPass<T>,
+    /// Mean of the band-passed g² ((Wb/s)²).
+    pub m: T,
+}
+
+impl<T: Real> Correlation<T> {
+    pub fn new(cfg: &Config) -> Self {
+        let t = &cfg.trid;
+        let n = &cfg.nominal;
+        let o = &cfg.observer;
+        let t_s = cfg.sim.t_s_s;
+        let (stages, rate, gain) = match (t.corr_match, o.integrator) {
+            (false, _) | (true, IntegratorKind::Pure) => (0, 0.0, 1.0),
+            (true, IntegratorKind::Neuron) => (2, 2.0 * neuron_t1(o, t_s), 1.0),
+            (true, IntegratorKind::Lpf) => {
+                let (_, d, g) = lpf_coefficients(o, t_s);
+                (1, 1.0 - d, g / t_s)
+            }
+        };
+        let w_inj = 2.0 * PI * t.inj_freq_hz;
+        Self {
+            inv_tau: T::lit(1.0 / t.corr_tau_s),
+            stages,
+            rate: T::lit(rate),
+            gain: T::lit(gain),
+            axis_voltage: t.corr_axis == CorrAxis::Voltage,
+            l_m_over_l_r: T::lit(n.l_m_h / n.l_r_h),
+            l_r_over_l_m: T::lit(n.l_r_h / n.l_m_h),
+            sigma_l_s_h: T::lit(n.sigma() * n.l_s_h),
+            bp: band_pass_coefficients(t.inj_freq_hz, 1.0, t_s).map(T::lit),
+            m_rate: T::lit(t_s * t.inj_freq_hz),
+            w_inj: T::lit(w_inj),
+            gate_num: T::lit(n.l_m_h * t.inj_amp_a * w_inj),
+            gate_w_rad_s: T::lit(0.01 * t.corr_gate_pct * cfg.machine.rated_speed_rad_s),
+            hold_s: T::lit(1.0 / t.inj_freq_hz),
+            hold_left_s: T::zero(),
+            p: T::zero(),
+            s: T::zero(),
+            flux_path: MatchedPath::default(),
+            sens_path: MatchedPath::default(),
+            e_bp: BandPass::default(),
+            g_bp: BandPass::default(),
+            m: T::zero(),
+        }
+    }
+
+    /// One step: returns the increment of T̂_r (before clamping) and the mask of lanes that adapt.
+    /// `psi_v` is the voltage model's rotor flux, `psi_i` the current model's, `i_mean` the sample's
+    /// trapezoidal mean current (eq (8)'s input, as the current model's), `i_s` the current at k,
+    /// `w_f` the compensation's ω̂_f, `w_err` the speed loop's tracking error ω* − ω̂_m (mechanical);
+    /// `enabled` the start/flux part of the gate.
+    #[allow(clippy::too_many_arguments)] // the WGSL twin takes the same flat argument list
+    #[inline(always)]
+    pub fn correlation_step(
+        &mut self,
+        comp: &Compensation<T>,
+        psi_v: Vec2<T>,
+        psi_i: Vec2<T>,
+        i_mean: Vec2<T>,
+        i_s: Vec2<T>,
+        w_f: T,
+        w_err: T,
+        t_r_hat: T,
+        t_s: T,
+        l_m_h: T,
+        enabled: T::Mask,
+    ) -> (T, T::Mask) {
+        let axis = super::instance::unit_or_alpha(if self.axis_voltage { psi_v } else { psi_i });
+        // 1. eq (8) and its sensitivity, the same zero-order hold
+        let l_m_i_sm = l_m_h * i_mean.dot(axis);
+        let d = super::tr_id::exp_small(-t_s / t_r_hat);
+        self.s = d * self.s + d * (t_s / (t_r_hat * t_r_hat)) * (self.p - l_m_i_sm);
+        self.p = d * self.p + (T::one() - d) * l_m_i_sm;
+        // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
+        let psi_s_model = axis.scale(self.l_m_over_l_r * self.p).add(i_s.scale(self.sigma_l_s_h));
+        let flux = self.flux_path.matched_step(self.stages, self.rate, self.gain, psi_s_model);
+        let sens = self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.l_m_over_l_r * self.s));
+        let psi_vm = comp.compensate(flux, w_f).sub(i_s.scale(self.sigma_l_s_h)).scale(self.l_r_over_l_m);
+        let sens_f = comp.compensate(sens, w_f).scale(self.l_r_over_l_m);
+        // 3. error and sensitivity along the axis, band-passed
+        let e = self.e_bp.band_pass_step(&self.bp, psi_v.sub(psi_vm).dot(axis));
+        let g = self.g_bp.band_pass_step(&self.bp, sens_f.dot(axis));
+        // 4. normalisation; while the steady-state gate holds, the power eq (8) predicts for the injection
+        let wt = self.w_inj * t_r_hat;
+        let amp = self.gate_num / (T::one() + wt * wt);
+        let m_inj = T::lit(0.5) * amp * amp;
+        let steady = self.gate_w_rad_s.ge(w_err.abs());
+        self.hold_left_s = T::select(steady, (self.hold_left_s - t_s).max(T::zero()), self.hold_s);
+        let held = self.hold_left_s.gt(T::zero());
+        self.m = T::select(held, m_inj, self.m + self.m_rate * (g * g - self.m));
+        // 5. the MIT-rule increment, and the gate: excitation present, steady state
+        let step = t_s * self.inv_tau * e * g / (self.m + T::lit(NORM_FLOOR));
+        let excited = self.m.gt(m_inj * T::lit(1.0 / GATE_POWER_RATIO)) & self.gate_num.gt(T::zero());
+        (step, enabled & excited & !held)
+    }
+}
+
