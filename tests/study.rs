@@ -236,7 +236,9 @@ fn the_default_study_runs_end_to_end() {
         assert_eq!(&bytes[1..4], b"PNG");
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
-    assert!(summary.contains("| working+paper |") && summary.contains("| working+correlation |") && summary.contains("p95"));
+    assert!(
+        summary.contains("| working+paper |") && summary.contains("| working+correlation |") && summary.contains("p95")
+    );
     std::fs::remove_dir_all(&out).unwrap();
 }
 

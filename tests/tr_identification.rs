@@ -5,7 +5,7 @@
 //! injection window, or without injection, it does not identify.
 
 use crate::support::cfg;
-use mrasweep::model::tr_correlation::{band_pass_coefficients, BandPass};
+use mrasweep::model::tr_correlation::{BandPass, band_pass_coefficients};
 use mrasweep::model::{Outcome, TraceRow, run_instance};
 
 /// The Table 2 rotor time constants (s); the seed machine's L_r = 0.319 H sets R_r.
@@ -30,7 +30,11 @@ fn err_at(trace: &[TraceRow], t: f64) -> f64 {
 
 /// The largest |T̂_r error| (%) over [t0, t1].
 fn worst_err(trace: &[TraceRow], t0: f64, t1: f64) -> f64 {
-    trace.iter().filter(|r| r.t_s >= t0 && r.t_s <= t1).map(|r| (100.0 * (r.t_r_hat_s / r.t_r_s - 1.0)).abs()).fold(0.0, f64::max)
+    trace
+        .iter()
+        .filter(|r| r.t_s >= t0 && r.t_s <= t1)
+        .map(|r| (100.0 * (r.t_r_hat_s / r.t_r_s - 1.0)).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]

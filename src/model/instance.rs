@@ -122,8 +122,8 @@ pub fn phase_sin<T: Real>(k: u32, inc: u32) -> T {
 /// literal reading uses it.
 fn inj_phase_inc(cfg: &Config) -> u32 {
     let t = &cfg.trid;
-    let used = (t.method.injects() && t.inj_amp_a > 0.0)
-        || (t.method == TrIdMethod::PaperLiteral && t.literal_amp_wb > 0.0);
+    let used =
+        (t.method.injects() && t.inj_amp_a > 0.0) || (t.method == TrIdMethod::PaperLiteral && t.literal_amp_wb > 0.0);
     if used { ((t.inj_freq_hz * cfg.sim.t_s_s).fract() * 4294967296.0).round() as u64 as u32 } else { 0 }
 }
 

@@ -248,7 +248,8 @@ impl<T: Real> Correlation<T> {
         // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
         let psi_s_model = axis.scale(self.l_m_over_l_r * self.p).add(i_s.scale(self.sigma_l_s_h));
         let flux = self.flux_path.matched_step(self.stages, self.rate, self.gain, psi_s_model);
-        let sens = self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.l_m_over_l_r * self.s));
+        let sens =
+            self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.l_m_over_l_r * self.s));
         let psi_vm = comp.compensate(flux, w_f).sub(i_s.scale(self.sigma_l_s_h)).scale(self.l_r_over_l_m);
         let sens_f = comp.compensate(sens, w_f).scale(self.l_r_over_l_m);
         // 3. error and sensitivity along the axis, band-passed
@@ -268,4 +269,3 @@ impl<T: Real> Correlation<T> {
         (step, enabled & excited & !held)
     }
 }
-

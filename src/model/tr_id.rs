@@ -115,7 +115,17 @@ impl<T: Real> TrId<T> {
                 let floor = self.freeze_flux_wb * self.freeze_flux_wb;
                 let enabled = T::Mask::splat(learning) & psi_v.norm2().gt(floor) & psi_i.norm2().gt(floor);
                 let (step, adapt) = self.corr.correlation_step(
-                    comp, psi_v, psi_i, i_mean, i_s, w_f, w_err, self.t_r_hat_s, t_s, self.l_m_h, enabled,
+                    comp,
+                    psi_v,
+                    psi_i,
+                    i_mean,
+                    i_s,
+                    w_f,
+                    w_err,
+                    self.t_r_hat_s,
+                    t_s,
+                    self.l_m_h,
+                    enabled,
                 );
                 let t_r_hat = (self.t_r_hat_s + step).max(self.t_r_min_s).min(self.t_r_max_s);
                 self.t_r_hat_s = T::select(adapt, t_r_hat, self.t_r_hat_s);

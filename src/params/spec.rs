@@ -181,7 +181,12 @@ pub const SPECS: &[Spec] = &[
     s("trid.corr_tau_s", "s", span(1e-3, 100.0), "correlation law: identification time constant τ_id"),
     s("trid.corr_match", "", Kind::Bool, "correlation law: model through the voltage model's integrator path"),
     s("trid.corr_axis", "", Kind::Enum(CORR_AXES), "correlation law: flux axis (voltage or current model)"),
-    s("trid.corr_gate_pct", "%", pos(100.0), "correlation law: held while |ω* − ω̂_m| exceeds this share of rated speed"),
+    s(
+        "trid.corr_gate_pct",
+        "%",
+        pos(100.0),
+        "correlation law: held while |ω* − ω̂_m| exceeds this share of rated speed",
+    ),
     s("scenario.speed_initial_rad_s", "rad/s (mech)", span(-1e4, 1e4), "speed reference at t = 0"),
     s("scenario.speed_changes", "s, rad/s, s", Kind::Changes { to_min: -1e4, to_max: 1e4 }, "speed reference changes"),
     s("scenario.load_initial_nm", "N·m", span(-1e5, 1e5), "load torque at t = 0"),

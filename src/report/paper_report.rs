@@ -29,6 +29,8 @@ pub const REPORT_FIGURES: &[&str] = &[
     "fig09_startup_error.png",
     "fig10_wrong_tr.png",
     "fig11_tr_identified.png",
+    "fig11_correlation.png",
+    "fig11_t_r_laws.png",
     "fig12_speed_change_error.png",
     "fig13_steady_error.png",
 ];
@@ -279,6 +281,54 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         o11.t_r_err_pct
     );
 
+    // Fig. 11 redone at the working point: law (21) and the correlation law, T̂_r(t) beside the speed
+    let at_127 = ["machine.r_r_ohm=2.512"];
+    let (o11p, t11p) = traced(&cfg("paper-working-corr", &[at_127[0], "trid.method=paper"])?);
+    let (o11c, t11c) = traced(&cfg("paper-working-corr", &[at_127[0], "trid.method=correlation"])?);
+    save(
+        "fig11_correlation.png",
+        chart(
+            "Fig. 11 (working point) — actual T_r 0.127 s, correlation T_r law",
+            "speed (rad/s, mech.)",
+            &window(&t11c, 0.0, 3.0),
+            &speeds,
+        )?,
+    )?;
+    {
+        let (xp, xc): (Vec<f64>, Vec<f64>) =
+            (t11p.iter().map(|r| r.t_s).collect(), t11c.iter().map(|r| r.t_s).collect());
+        let yp: Vec<f64> = t11p.iter().map(|r| r.t_r_hat_s).collect();
+        let yc: Vec<f64> = t11c.iter().map(|r| r.t_r_hat_s).collect();
+        let ya: Vec<f64> = t11c.iter().map(|r| r.t_r_s).collect();
+        let series = [
+            Series { name: "actual T_r", x: &xc, y: &ya, dashed: true },
+            Series { name: "estimate, law (21)", x: &xp, y: &yp, dashed: false },
+            Series { name: "estimate, correlation law", x: &xc, y: &yc, dashed: false },
+        ];
+        save(
+            "fig11_t_r_laws.png",
+            line_chart(
+                "Estimated T_r, working point: law (21) and the correlation law",
+                "time (s)",
+                "rotor time constant (s)",
+                &series,
+            )?,
+        )?;
+    }
+    md += "### Fig. 11 at the working point — law (21) against the correlation law\n\n![](fig11_correlation.png)\n\n![](fig11_t_r_laws.png)\n\n";
+    md += &format!(
+        "*Working point (neuron integrator, 0.5 V, sensored start, exact compensation, pole rule), actual T_r = 0.127 s, \
+         T̂_r0 = 0.0896 s, 0.1 A at 10 Hz on i_sM*. Law (21): final T̂_r {:.4} s ({:+.1} %), moved only by the start-up and the \
+         steps; {}. The correlation law (not the paper's, docs/METHOD.md §3.5): final T̂_r {:.4} s ({:+.1} %), held while the speed \
+         loop settles after each step; {}.*\n\n",
+        o11p.t_r_hat_final_s,
+        o11p.t_r_err_pct,
+        windows_text(&o11p),
+        o11c.t_r_hat_final_s,
+        o11c.t_r_err_pct,
+        windows_text(&o11c)
+    );
+
     // Fig. 12/13: speed error around the speed change and in steady state, at the working point with
     // T_r known (the T_r law's own drift is the subject of the T_r sections)
     let w12 = cfg("paper-working", &["trid.method=off"])?;
@@ -396,7 +446,8 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let pure_paper = select(&dt, &[("variant", "pure"), ("trid.method", "paper")]);
     let pw = within(&dt, &pure_paper, 0.2);
     let any_within = within(&dt, &(0..dt.rows.len()).collect::<Vec<_>>(), 0.2);
-    let final_of = |r: &super::table2::Table2Row, m: crate::params::TrIdMethod| r.law(m).map_or(f64::NAN, |l| l.t_r_hat_s);
+    let final_of =
+        |r: &super::table2::Table2Row, m: crate::params::TrIdMethod| r.law(m).map_or(f64::NAN, |l| l.t_r_hat_s);
     let t2_paper: Vec<String> =
         rows.iter().map(|r| format!("{:.4}", final_of(r, crate::params::TrIdMethod::Paper))).collect();
     let corr_err: Vec<f64> = rows
