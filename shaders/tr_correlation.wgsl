@@ -51,15 +51,16 @@ fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: 
     S.corr_s = d * S.corr_s + d * (t_s / (t_r_hat * t_r_hat)) * (S.corr_p - l_m_i_sm);
     S.corr_p = d * S.corr_p + (1.0 - d) * l_m_i_sm;
     // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
-    let psi_s_model = axis * (P.corr_l_m_over_l_r * S.corr_p) + i_s * P.corr_sigma_l_s_h;
-    let flux = matched_step(S.corr_flux_y0, S.corr_flux_y1, psi_s_model);
+    //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them)
+    let leak = i_s * (P.vm_l_r_over_l_m * P.vm_sigma_l_s_h);
+    let flux = matched_step(S.corr_flux_y0, S.corr_flux_y1, axis * S.corr_p + leak);
     S.corr_flux_y0 = flux.y0;
     S.corr_flux_y1 = flux.y1;
-    let sens = matched_step(S.corr_sens_y0, S.corr_sens_y1, axis * (P.corr_l_m_over_l_r * S.corr_s));
+    let sens = matched_step(S.corr_sens_y0, S.corr_sens_y1, axis * S.corr_s);
     S.corr_sens_y0 = sens.y0;
     S.corr_sens_y1 = sens.y1;
-    let psi_vm = (compensate(flux.z, w_f) - i_s * P.corr_sigma_l_s_h) * P.corr_l_r_over_l_m;
-    let sens_f = compensate(sens.z, w_f) * P.corr_l_r_over_l_m;
+    let psi_vm = compensate(flux.z, w_f) - leak;
+    let sens_f = compensate(sens.z, w_f);
     // 3. error and sensitivity along the axis, band-passed
     let e_bp = band_pass_step(S.corr_e_ic, dot(psi_v - psi_vm, axis));
     S.corr_e_ic = e_bp.ic;

@@ -213,8 +213,8 @@ impl<T: Real> Instance<T> {
         self.t_load_nm = self.load.profile_value(k);
         let field_obs = unit_or_alpha(psi_i);
         let w_err = self.w_ref - self.w_m_hat();
-        let comp = &self.vm.comp;
-        self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, comp, w_f, w_err, t_s);
+        let vm = &self.vm;
+        self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, w_err, t_s);
         let w_m_hat = self.w_m_hat();
         // 3. metrics
         let sample = Sample {

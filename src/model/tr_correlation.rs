@@ -30,9 +30,9 @@
 //!    periods and slow the law after every step. A speed or load transient excites the band-pass far
 //!    more than the injection does and would otherwise kick T̂_r by tens of per cent. The filters run on while the law holds.
 
-use super::compensation::Compensation;
 use super::integrator::{lpf_coefficients, neuron_t1};
 use super::real::{Real, Vec2};
+use super::voltage_model::VoltageModel;
 use crate::params::{Config, CorrAxis, IntegratorKind};
 use std::f64::consts::PI;
 
@@ -151,9 +151,6 @@ pub struct Correlation<T> {
     pub gain: T,
     /// The flux axis: the voltage model's (true) or the current model's.
     pub axis_voltage: bool,
-    pub l_m_over_l_r: T,
-    pub l_r_over_l_m: T,
-    pub sigma_l_s_h: T,
     /// Band-pass coefficients (a1, a2, a3, k).
     pub bp: [T; 4],
     /// `T_s·f_inj`, the normalisation's rate.
@@ -198,9 +195,6 @@ impl<T: Real> Correlation<T> {
             rate: T::lit(rate),
             gain: T::lit(gain),
             axis_voltage: t.corr_axis == CorrAxis::Voltage,
-            l_m_over_l_r: T::lit(n.l_m_h / n.l_r_h),
-            l_r_over_l_m: T::lit(n.l_r_h / n.l_m_h),
-            sigma_l_s_h: T::lit(n.sigma() * n.l_s_h),
             bp: band_pass_coefficients(t.inj_freq_hz, 1.0, t_s).map(T::lit),
             m_rate: T::lit(t_s * t.inj_freq_hz),
             w_inj: T::lit(w_inj),
@@ -221,13 +215,13 @@ impl<T: Real> Correlation<T> {
     /// One step: returns the increment of T̂_r (before clamping) and the mask of lanes that adapt.
     /// `psi_v` is the voltage model's rotor flux, `psi_i` the current model's, `i_mean` the sample's
     /// trapezoidal mean current (eq (8)'s input, as the current model's), `i_s` the current at k,
-    /// `w_f` the compensation's ω̂_f, `w_err` the speed loop's tracking error ω* − ω̂_m (mechanical);
+    /// `vm` the voltage model (its compensation and constants), `w_f` the compensation's ω̂_f, `w_err` the speed loop's tracking error ω* − ω̂_m (mechanical);
     /// `enabled` the start/flux part of the gate.
     #[allow(clippy::too_many_arguments)] // the WGSL twin takes the same flat argument list
     #[inline(always)]
     pub fn correlation_step(
         &mut self,
-        comp: &Compensation<T>,
+        vm: &VoltageModel<T>,
         psi_v: Vec2<T>,
         psi_i: Vec2<T>,
         i_mean: Vec2<T>,
@@ -246,12 +240,12 @@ impl<T: Real> Correlation<T> {
         self.s = d * self.s + d * (t_s / (t_r_hat * t_r_hat)) * (self.p - l_m_i_sm);
         self.p = d * self.p + (T::one() - d) * l_m_i_sm;
         // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
-        let psi_s_model = axis.scale(self.l_m_over_l_r * self.p).add(i_s.scale(self.sigma_l_s_h));
-        let flux = self.flux_path.matched_step(self.stages, self.rate, self.gain, psi_s_model);
-        let sens =
-            self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.l_m_over_l_r * self.s));
-        let psi_vm = comp.compensate(flux, w_f).sub(i_s.scale(self.sigma_l_s_h)).scale(self.l_r_over_l_m);
-        let sens_f = comp.compensate(sens, w_f).scale(self.l_r_over_l_m);
+        //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them)
+        let leak = i_s.scale(vm.l_r_over_l_m * vm.sigma_l_s_h);
+        let flux = self.flux_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.p).add(leak));
+        let sens = self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.s));
+        let psi_vm = vm.comp.compensate(flux, w_f).sub(leak);
+        let sens_f = vm.comp.compensate(sens, w_f);
         // 3. error and sensitivity along the axis, band-passed
         let e = self.e_bp.band_pass_step(&self.bp, psi_v.sub(psi_vm).dot(axis));
         let g = self.g_bp.band_pass_step(&self.bp, sens_f.dot(axis));

@@ -16,9 +16,9 @@
 //! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
 //! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
 
-use super::compensation::Compensation;
 use super::real::{Mask, Real, Vec2};
 use super::tr_correlation::Correlation;
+use super::voltage_model::VoltageModel;
 use crate::params::{Config, TrIdMethod};
 
 #[derive(Clone, Copy, Debug)]
@@ -68,8 +68,8 @@ impl<T: Real> TrId<T> {
     }
 
     /// One identification step at sample `k`. `field` is the unit phasor of the field axis, `inj` the
-    /// injection phasor's sine at this sample; `i_mean` the sample's trapezoidal mean current, `comp`
-    /// and `w_f` the voltage model's compensation and the ω̂_f it was evaluated at, `w_err` the speed
+    /// injection phasor's sine at this sample; `i_mean` the sample's trapezoidal mean current, `vm`
+    /// the voltage model and `w_f` the ω̂_f its compensation was evaluated at, `w_err` the speed
     /// loop's tracking error ω* − ω̂_m (correlation law).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the WGSL twin takes the same flat argument list
@@ -82,7 +82,7 @@ impl<T: Real> TrId<T> {
         i_s: Vec2<T>,
         field: Vec2<T>,
         inj_sin: T,
-        comp: &Compensation<T>,
+        vm: &VoltageModel<T>,
         w_f: T,
         w_err: T,
         t_s: T,
@@ -115,7 +115,7 @@ impl<T: Real> TrId<T> {
                 let floor = self.freeze_flux_wb * self.freeze_flux_wb;
                 let enabled = T::Mask::splat(learning) & psi_v.norm2().gt(floor) & psi_i.norm2().gt(floor);
                 let (step, adapt) = self.corr.correlation_step(
-                    comp,
+                    vm,
                     psi_v,
                     psi_i,
                     i_mean,

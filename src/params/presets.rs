@@ -98,15 +98,12 @@ pub fn table2() -> Vec<(String, Config)> {
 /// The laws Table 2 compares, in its column order.
 pub const TABLE2_LAWS: [TrIdMethod; 3] = [TrIdMethod::Coupled, TrIdMethod::Paper, TrIdMethod::Correlation];
 
-/// A law's name as `trid.method` spells it.
-pub fn law_name(m: TrIdMethod) -> &'static str {
-    match m {
-        TrIdMethod::Off => "off",
-        TrIdMethod::Paper => "paper",
-        TrIdMethod::PaperLiteral => "paper_literal",
-        TrIdMethod::Coupled => "coupled",
-        TrIdMethod::Correlation => "correlation",
-    }
+/// A law's name as `trid.method` spells it (its serde name: one spelling, in the enum).
+pub fn law_name(m: TrIdMethod) -> String {
+    serde_json::to_value(m)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .expect("a unit variant serialises as its name")
 }
 
 /// The instances a preset stands for, each with a label (one for single-instance presets).

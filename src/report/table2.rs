@@ -80,7 +80,7 @@ pub fn table2_markdown(rows: &[Table2Row]) -> String {
     };
     let mut s = String::from("| actual T_r (s) |");
     for m in TABLE2_LAWS {
-        let name = if m == TrIdMethod::Paper { "law (21)" } else { law_name(m) };
+        let name = if m == TrIdMethod::Paper { "law (21)".to_string() } else { law_name(m) };
         s += &format!(" {name} (measured) |");
     }
     s += " paper: traditional (printed) | paper: proposed (printed) |\n|---|";
