@@ -61,12 +61,15 @@ pub fn trace_csv(trace: &[TraceRow]) -> String {
     s
 }
 
-/// Reads a replay CSV (`t_s,u_alpha_v,u_beta_v`, header line optional, times increasing) into the
-/// sample index each row starts at.
+/// Reads a replay CSV (`t_s,u_alpha_v,u_beta_v`, header line optional, times not decreasing) into
+/// the first sample each row is in force at: a row holds from the first sample whose time is not
+/// before its `t_s` (k₀ = ⌈t_s/T_s⌉, within 1e-9 of a sample counting as on it) until the next row
+/// takes over, so at every sample the last row at or before the sample time applies. Messages name
+/// the line; the caller names the file.
 pub fn read_replay_csv(path: &Path, t_s_s: f64) -> Result<Replay, String> {
-    let name = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("controller.replay_csv = {name}: {e}"))?;
+    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
     let mut out: Replay = Vec::new();
+    let mut t_prev = 0.0;
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty()
@@ -76,25 +79,46 @@ pub fn read_replay_csv(path: &Path, t_s_s: f64) -> Result<Replay, String> {
             continue;
         }
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 3 {
+            return Err(format!("line {}: expected 3 columns t_s,u_alpha_v,u_beta_v, found {}", n + 1, f.len()));
+        }
         let parse = |i: usize| -> Result<f64, String> {
-            let x: f64 = f
-                .get(i)
-                .ok_or_else(|| format!("{name} line {}: expected 3 columns t_s,u_alpha_v,u_beta_v", n + 1))?
-                .parse()
-                .map_err(|_| format!("{name} line {}: `{}` is not a number", n + 1, f[i]))?;
-            if x.is_finite() { Ok(x) } else { Err(format!("{name} line {}: non-finite value", n + 1)) }
+            let x: f64 = f[i].parse().map_err(|_| format!("line {}: `{}` is not a number", n + 1, f[i]))?;
+            if x.is_finite() { Ok(x) } else { Err(format!("line {}: `{}` is not a finite number", n + 1, f[i])) }
         };
         let (t, a, b) = (parse(0)?, parse(1)?, parse(2)?);
-        let k = (t / t_s_s).round();
-        if k < 0.0 || out.last().is_some_and(|&(k0, _, _)| (k as u32) < k0) {
-            return Err(format!("{name} line {}: t_s = {t} is negative or earlier than the row before", n + 1));
+        if t < t_prev {
+            return Err(format!("line {}: t_s = {t} is negative or earlier than the row before", n + 1));
+        }
+        let k = (t / t_s_s - 1e-9).ceil().max(0.0);
+        if k > u32::MAX as f64 {
+            return Err(format!("line {}: t_s = {t} lies beyond 2^32 samples", n + 1));
         }
         out.push((k as u32, a, b));
+        t_prev = t;
     }
     if out.is_empty() {
-        return Err(format!("controller.replay_csv = {name}: no rows"));
+        return Err("no rows".into());
     }
     Ok(out)
+}
+
+/// The note a replay file gets when some of its rows exceed the inverter's limit |u| ≤ u_dc/√3,
+/// where they are clamped (as any commanded vector is).
+pub fn replay_clamp_note(name: &str, rows: &Replay, u_dc_v: f64) -> Option<String> {
+    let limit = u_dc_v / 3f64.sqrt();
+    let over = rows.iter().filter(|&&(_, a, b)| a.hypot(b) > limit).count();
+    (over > 0).then(|| {
+        format!("{name}: {over} of {} rows exceed |u| ≤ u_dc/√3 = {limit:.1} V and are clamped to it", rows.len())
+    })
+}
+
+/// `--out` must name a folder (existing or not), never an existing file.
+pub fn check_out_folder(out: &Path) -> Result<(), String> {
+    if out.exists() && !out.is_dir() {
+        return Err(format!("--out {} exists and is not a folder: give a folder", out.display()));
+    }
+    Ok(())
 }
 
 /// `YYYYmmdd-HHMMSS` (UTC) for default output folder names.

@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use mrasweep::bench::{BENCH_HEADER, bench_line, run_bench};
 use mrasweep::engine::{Backend, EngineError, Job, engine_for, gpu};
-use mrasweep::io::{timestamp, write_atomic};
+use mrasweep::io::{check_out_folder, timestamp, write_atomic};
 use mrasweep::model::Replay;
 use mrasweep::params::{self, presets::PRESETS, spec::SPECS};
 use mrasweep::report::table2::{table2_csv, table2_markdown, table2_rows};
@@ -179,10 +179,18 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         Ok(c) => c,
         Err(e) => return Ok(bad_input(e)),
     };
-    let prepared = match prepare(cfgs) {
+    let (prepared, notes) = match prepare(cfgs) {
         Ok(p) => p,
         Err(e) => return Ok(bad_input(e)),
     };
+    if let Some(out) = &a.out
+        && let Err(e) = check_out_folder(out)
+    {
+        return Ok(bad_input(e));
+    }
+    for n in notes {
+        eprintln!("note: {n}");
+    }
     let mut engine = match engine_for(a.backend) {
         Ok(e) => e,
         Err(e) => return Ok(engine_error(e)),
@@ -222,7 +230,7 @@ fn verify(a: VerifyArgs) -> anyhow::Result<ExitCode> {
             Err(e) => return Ok(bad_input(e)),
         };
         (0..(n as u64).min(plan.n_instances))
-            .map(|id| plan.instance(id).map(|s| (s.cfg, Replay::new())))
+            .map(|id| plan.instance(id).map(|s| (s.cfg.clone(), plan.replay_for(&s.cfg).clone())))
             .collect::<Result<Vec<_>, _>>()?
     } else if custom {
         let loaded = match params::load(c.preset.as_deref(), c.config.as_deref(), &c.sets) {
@@ -230,7 +238,7 @@ fn verify(a: VerifyArgs) -> anyhow::Result<ExitCode> {
             Err(e) => return Ok(bad_input(e)),
         };
         let base = match prepare(loaded) {
-            Ok(v) => v,
+            Ok(v) => v.0,
             Err(e) => return Ok(bad_input(e)),
         };
         (0..n)
@@ -355,8 +363,17 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Ok(s) => s,
         Err(e) => return Ok(bad_input(e)),
     };
-    let out =
-        a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", plan.file.name, timestamp())));
+    if let Some(out) = &a.out
+        && let Err(e) = check_out_folder(out)
+    {
+        return Ok(bad_input(e));
+    }
+    for n in &plan.notes {
+        eprintln!("note: {n}");
+    }
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-{}", mrasweep::study::check::folder_name(&plan.file.name), timestamp()))
+    });
     let (lo, hi) = shard.range(plan.n_instances);
     let steps: u64 = (lo..hi)
         .step_by(((hi - lo) / 64).max(1) as usize)
@@ -381,8 +398,7 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 Ok(c)
             })
             .collect::<Result<_, mrasweep::study::StudyError>>()?;
-        let empty = Replay::new();
-        let jobs: Vec<Job> = probes.iter().map(|cfg| Job { cfg, replay: &empty, trace: false }).collect();
+        let jobs: Vec<Job> = probes.iter().map(|cfg| Job { cfg, replay: plan.replay_for(cfg), trace: false }).collect();
         let mut cpu = mrasweep::engine::cpu::CpuEngine::<f64>::new();
         let t0 = std::time::Instant::now();
         mrasweep::engine::Engine::run(&mut cpu, &jobs, 0, &mut |_, _| {})?;
@@ -470,8 +486,15 @@ fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
         Err(e) => return Ok(bad_input(e)),
     };
     let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!("{}-merged-{}", merged.manifest.study.name, timestamp()))
+        PathBuf::from("runs").join(format!(
+            "{}-merged-{}",
+            mrasweep::study::check::folder_name(&merged.manifest.study.name),
+            timestamp()
+        ))
     });
+    if let Err(e) = check_out_folder(&out) {
+        return Ok(bad_input(e));
+    }
     if out.exists() && std::fs::read_dir(&out).map(|mut d| d.next().is_some()).unwrap_or(false) {
         return Ok(bad_input(format!("--out {} exists and is not empty", out.display())));
     }
@@ -497,6 +520,9 @@ fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
 
 fn report(a: ReportArgs) -> anyhow::Result<ExitCode> {
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("report-{}", timestamp())));
+    if let Err(e) = check_out_folder(&out) {
+        return Ok(bad_input(e));
+    }
     let mut engine = match engine_for(a.backend) {
         Ok(e) => e,
         Err(e) => return Ok(engine_error(e)),

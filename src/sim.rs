@@ -1,7 +1,7 @@
 //! `mrasweep sim`: run labelled single instances and write trace, metrics and figures for each.
 
 use crate::engine::{Engine, EngineError, Job};
-use crate::io::{read_replay_csv, trace_csv, write_atomic};
+use crate::io::{read_replay_csv, replay_clamp_note, trace_csv, write_atomic};
 use crate::model::speed_mras::AdaptationDesign;
 use crate::model::{Outcome, Replay};
 use crate::params::{Config, ControlMode};
@@ -28,18 +28,30 @@ pub struct Prepared {
     pub replay: Replay,
 }
 
-/// Reads every input file the configurations name, so that bad input fails before output exists.
-pub fn prepare(cfgs: Vec<(String, Config)>) -> Result<Vec<Prepared>, SimError> {
-    cfgs.into_iter()
+/// Reads every input file the configurations name, so that bad input fails before output exists;
+/// returns them with the notes the user should see (replay rows the inverter clamps).
+pub fn prepare(cfgs: Vec<(String, Config)>) -> Result<(Vec<Prepared>, Vec<String>), SimError> {
+    let mut notes = Vec::new();
+    let prepared = cfgs
+        .into_iter()
         .map(|(label, cfg)| {
             let replay = if cfg.controller.mode == ControlMode::Replay {
-                read_replay_csv(Path::new(&cfg.controller.replay_csv), cfg.sim.t_s_s).map_err(SimError::Input)?
+                let path = &cfg.controller.replay_csv;
+                let rows = read_replay_csv(Path::new(path), cfg.sim.t_s_s)
+                    .map_err(|m| SimError::Input(format!("controller.replay_csv = {path}: {m}")))?;
+                if let Some(n) = replay_clamp_note(path, &rows, cfg.inverter.u_dc_v)
+                    && !notes.contains(&n)
+                {
+                    notes.push(n);
+                }
+                rows
             } else {
                 Vec::new()
             };
             Ok(Prepared { label, cfg, replay })
         })
-        .collect()
+        .collect::<Result<_, SimError>>()?;
+    Ok((prepared, notes))
 }
 
 /// What `metrics.json` holds.

@@ -9,6 +9,7 @@ use crate::params::Config;
 use thiserror::Error;
 
 /// One instance to run.
+#[derive(Clone, Copy)]
 pub struct Job<'a> {
     pub cfg: &'a Config,
     pub replay: &'a Replay,

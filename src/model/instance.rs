@@ -352,6 +352,7 @@ impl<T: Real> Instance<T> {
         let mut o = self.metrics.outcome(lane, self.t_s_s, t_r_actual_s, self.trid.t_r_hat_s.lane(lane), self.k);
         let h = T::word_lane(self.startup.handover_step, lane);
         o.handover_at_s = if h == NEVER { f64::NAN } else { h as f64 * self.t_s_s };
+        o.keep_applicable(self.mode);
         o
     }
 }

@@ -274,6 +274,25 @@ pub struct Outcome {
     pub handover_at_s: f64,
 }
 
+impl Outcome {
+    /// Blanks (NaN, an empty cell) the metrics that do not apply to a run's controller mode: a
+    /// replayed voltage follows no speed reference, so its speed errors and the errors in % of the
+    /// reference mean nothing; the estimation errors in rad/s, flux and T_r metrics stay.
+    pub fn keep_applicable(&mut self, mode: crate::params::ControlMode) {
+        if mode != crate::params::ControlMode::Replay {
+            return;
+        }
+        self.ss_speed_err_max_pct = f64::NAN;
+        self.ss_est_err_max_pct = f64::NAN;
+        self.speed_err_rms_rad_s = f64::NAN;
+        self.speed_err_max_rad_s = f64::NAN;
+        for w in &mut self.windows {
+            w.speed_err_pct = f64::NAN;
+            w.est_err_pct = f64::NAN;
+        }
+    }
+}
+
 impl<T: Real> MetricAcc<T> {
     /// The outcome of instance `lane`: `t_r_hat_s` is its T̂_r now and `k` the block's sample count
     /// (a diverged instance reports its values at the sample it stopped at).

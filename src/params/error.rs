@@ -18,3 +18,21 @@ pub enum ConfigError {
     #[error("cannot read {path}: {message}")]
     Io { path: String, message: String },
 }
+
+/// TOML's error on one line: "line L, column C (`the line`): message" — the line names the key.
+pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    match e.span() {
+        Some(span) => {
+            let start = span.start.min(text.len());
+            let before = &text[..start];
+            let line = before.matches('\n').count() + 1;
+            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            let src = text.lines().nth(line - 1).unwrap_or("").trim();
+            let src: String =
+                if src.chars().count() > 60 { src.chars().take(60).chain("…".chars()).collect() } else { src.into() };
+            format!("line {line}, column {col} (`{src}`): {msg}")
+        }
+        None => msg,
+    }
+}

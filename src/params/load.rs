@@ -64,8 +64,10 @@ fn nest(path: &str, value: toml::Value) -> toml::Value {
 pub fn apply(cfg: &Config, over: &toml::Value, source_name: &str) -> Result<Config, ConfigError> {
     let mut tree = toml::Value::try_from(cfg).expect("a Config always serialises");
     merge(&mut tree, over, "")?;
-    tree.try_into::<Config>()
-        .map_err(|e| ConfigError::Parse { source_name: source_name.into(), message: e.to_string().trim().to_string() })
+    tree.try_into::<Config>().map_err(|e| ConfigError::Parse {
+        source_name: source_name.into(),
+        message: e.message().split_whitespace().collect::<Vec<_>>().join(" "),
+    })
 }
 
 /// Reads the configuration file, if any: (preset named in it, its override tree).
@@ -75,7 +77,7 @@ pub fn read_file(path: &Path) -> Result<(Option<String>, toml::Value), ConfigErr
         std::fs::read_to_string(path).map_err(|e| ConfigError::Io { path: name.clone(), message: e.to_string() })?;
     let parse_err = |e: toml::de::Error| ConfigError::Parse {
         source_name: name.clone(),
-        message: e.to_string().trim().to_string(),
+        message: super::error::toml_error_line(&text, &e),
     };
     let mut tree: toml::Table = toml::from_str(&text).map_err(parse_err)?;
     let preset = match tree.remove("preset") {
@@ -90,7 +92,11 @@ pub fn read_file(path: &Path) -> Result<(Option<String>, toml::Value), ConfigErr
         }
     };
     // Parse once more as a Config for line/column on unknown keys and wrong types.
-    let _: Config = toml::from_str(&strip_preset(&text)).map_err(parse_err)?;
+    let stripped = strip_preset(&text);
+    let _: Config = toml::from_str(&stripped).map_err(|e| ConfigError::Parse {
+        source_name: name.clone(),
+        message: super::error::toml_error_line(&stripped, &e),
+    })?;
     Ok((preset, toml::Value::Table(tree)))
 }
 

@@ -8,6 +8,6 @@ pub mod spec;
 pub mod validate;
 
 pub use config::*;
-pub use error::ConfigError;
+pub use error::{ConfigError, toml_error_line};
 pub use load::load;
 pub use validate::validate;

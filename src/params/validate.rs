@@ -167,8 +167,10 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             "sim.t_s_s",
             sim.t_s_s,
             format!(
-                "the plant's RK4 step h = {h:.3e} s gives h·|λ_max| = {h_lambda:.2} > {RK4_STABLE_H_LAMBDA} (unstable); \
-                 use sim.t_s_s ≤ {t_s_max:.3e} s or more sim.plant_substeps"
+                "the plant's RK4 step h = {h:.3e} s gives h·|λ_max| = {h_lambda:.2} > {RK4_STABLE_H_LAMBDA} (unstable) at the \
+                 fastest speed a run reaches before it counts as diverged, metrics.div_speed_factor = {} × rated = {:.0} rad/s \
+                 (el); use sim.t_s_s ≤ {t_s_max:.3e} s, more sim.plant_substeps or a lower metrics.div_speed_factor",
+                cfg.metrics.div_speed_factor, w_e_max
             ),
         ));
     }

@@ -45,7 +45,27 @@ fn axis_label(param: &str) -> String {
 }
 
 fn safe(s: &str) -> String {
-    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect()
+    crate::study::check::file_stem(s)
+}
+
+/// Longest figure file name stem (file systems allow 255 bytes).
+const MAX_STEM: usize = 160;
+
+/// A figure file name no other figure of this report has: the stem shortened (with a hash of the
+/// whole) when long, a counter added when two cases map to the same name.
+fn unique_png(stem: String, used: &mut std::collections::BTreeSet<String>) -> String {
+    let stem = if stem.len() > MAX_STEM {
+        format!("{}-{}", &stem[..MAX_STEM - 17], crate::study::sample::fnv1a_hex(stem.as_bytes()))
+    } else {
+        stem
+    };
+    let mut name = format!("{stem}.png");
+    let mut k = 2;
+    while !used.insert(name.clone()) {
+        name = format!("{stem}-{k}.png");
+        k += 1;
+    }
+    name
 }
 
 /// Writes `figures/*.png` and `summary.md` into `out`; returns the figure file names.
@@ -100,6 +120,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     }
     let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "true").collect();
     let mut figures = Vec::new();
+    let mut used = std::collections::BTreeSet::new();
     let mut captions: BTreeMap<String, String> = BTreeMap::new();
     let save = |name: &str, img: super::lines::Image| -> Result<(), String> {
         let p = figdir.join(name);
@@ -168,7 +189,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                     contour: study.plot.contour,
                 })?;
                 let short = case.replace("observer.integrator=", "").replace("trid.method=", "trid-");
-                let name = format!("heatmap_{}_{}.png", safe(metric), safe(&short));
+                let name = unique_png(format!("heatmap_{}_{}", safe(metric), safe(&short)), &mut used);
                 save(&name, img)?;
                 // the caption's numbers: cells diverged, cells within the contour, range of the rest
                 let flat: Vec<&Cell> = cells.iter().flatten().filter(|c| c.diverged || c.value.is_finite()).collect();
@@ -216,7 +237,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                 .collect();
             let (h, e) = distribution_figures(metric, unit_of(metric), &per)?;
             for (kind, img) in [("hist", h), ("ecdf", e)] {
-                let name = format!("{kind}_{}.png", safe(metric));
+                let name = unique_png(format!("{kind}_{}", safe(metric)), &mut used);
                 let what = if kind == "hist" { "distribution" } else { "empirical CDF" };
                 let mut caption = format!("{what} of {metric} over the instances that did not diverge");
                 if !empty.is_empty() {

@@ -8,10 +8,16 @@
 // `!(a < b)` on floats is meant: it also refuses NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use super::check::{
+    check_name, check_plot, check_set_value, file_stem, finite, flatten_sets, folder_name, is_derived, not_managed,
+    relative_refused,
+};
 use super::file::{Dist, McParam, Sampling, StudyFile};
 use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform, normal_cdf, normal_quantile};
+use crate::io::{read_replay_csv, replay_clamp_note};
+use crate::model::Replay;
 use crate::params::spec::{Kind, find};
-use crate::params::{Config, ConfigError, load, validate};
+use crate::params::{Config, ConfigError, ControlMode, load, toml_error_line, validate};
 use thiserror::Error;
 
 /// Parameters a study may vary that are not configuration fields.
@@ -39,7 +45,7 @@ pub enum StudyError {
     Io { path: String, message: String },
 }
 
-fn field(field: impl Into<String>, value: impl ToString, why: impl Into<String>) -> StudyError {
+pub(super) fn field(field: impl Into<String>, value: impl ToString, why: impl Into<String>) -> StudyError {
     StudyError::Field { field: field.into(), value: value.to_string(), why: why.into() }
 }
 
@@ -94,6 +100,24 @@ pub struct Plan {
     pub n_instances: u64,
     /// Identifies the resolved study (with the tool version): shards and resumes must match it.
     pub fingerprint: String,
+    /// The replayed voltage sequences the instances name, each file read once: (file, T_s, rows).
+    pub replays: Vec<(ReplayKey, Replay)>,
+    /// Things the user should know before the run (printed by `mrasweep run`).
+    pub notes: Vec<String>,
+}
+
+/// A replay sequence is read per file and sample time (rows are mapped to sample indices).
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct ReplayKey {
+    pub path: String,
+    pub t_s_bits: u64,
+}
+
+impl ReplayKey {
+    pub fn of(cfg: &Config) -> Option<Self> {
+        (cfg.controller.mode == ControlMode::Replay)
+            .then(|| Self { path: cfg.controller.replay_csv.clone(), t_s_bits: cfg.sim.t_s_s.to_bits() })
+    }
 }
 
 /// One expanded instance.
@@ -106,14 +130,11 @@ pub struct InstanceSpec {
     pub cfg: Config,
 }
 
-fn is_derived(p: &str) -> bool {
-    DERIVED.iter().any(|d| d.0 == p)
-}
-
 fn check_param(path: &str, field_name: &str) -> Result<Option<Kind>, StudyError> {
     if is_derived(path) {
         return Ok(None);
     }
+    not_managed(field_name, path)?;
     match find(path) {
         Some(s) => Ok(Some(s.kind)),
         None => Err(field(
@@ -124,20 +145,30 @@ fn check_param(path: &str, field_name: &str) -> Result<Option<Kind>, StudyError>
     }
 }
 
-fn num_range(path: &str) -> Option<(f64, f64)> {
+/// The allowed range of a numeric parameter (derived ones included) and whether it is an integer.
+fn num_range(path: &str) -> Option<(f64, f64, bool, bool)> {
     if let Some(d) = DERIVED.iter().find(|d| d.0 == path) {
-        return Some((d.2, d.3));
+        return Some((d.2, d.3, false, false));
     }
     match find(path)?.kind {
-        Kind::Num { min, max, .. } => Some((min, max)),
+        Kind::Num { min, max, min_open, integer } => Some((min, max, min_open, integer)),
         _ => None,
     }
+}
+
+fn in_range(x: f64, (lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> bool {
+    let below = if lo_open { x <= lo } else { x < lo };
+    x.is_finite() && !below && x <= hi && !(integer && x.fract() != 0.0)
+}
+
+fn describe_range((lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> String {
+    format!("{}{lo}, {hi}]{}", if lo_open { "(" } else { "[" }, if integer { " integer" } else { "" })
 }
 
 /// Reads and validates a study file's text. `name` is used in messages (a path or "built-in default").
 pub fn plan_from_str(text: &str, name: &str, force: bool) -> Result<Plan, StudyError> {
     let file: StudyFile = toml::from_str(text)
-        .map_err(|e| StudyError::Parse { file: name.into(), message: e.to_string().trim().to_string() })?;
+        .map_err(|e| StudyError::Parse { file: name.into(), message: toml_error_line(text, &e) })?;
     plan(file, force)
 }
 
@@ -147,18 +178,19 @@ pub fn plan_from_path(path: &std::path::Path, force: bool) -> Result<Plan, Study
     plan_from_str(&text, &path.display().to_string(), force)
 }
 
+/// A `set` table checked value by value: known paths, not set by the study itself, values of the
+/// parameter's kind. Field names as the user wrote them: `variant[0].set."sim.t_end_s"`.
 fn set_tree(
     sets: &std::collections::BTreeMap<String, toml::Value>,
     ctx: &str,
 ) -> Result<Vec<(String, toml::Value)>, StudyError> {
-    sets.iter()
-        .map(|(k, v)| {
-            if find(k).is_none() {
-                return Err(field(format!("{ctx}.set"), k, "unknown parameter path (see `mrasweep params`)"));
-            }
-            Ok((k.clone(), v.clone()))
-        })
-        .collect()
+    let flat = flatten_sets(sets, ctx)?;
+    for (k, v) in &flat {
+        let key = format!("{ctx}.set.\"{k}\"");
+        not_managed(&key, k)?;
+        check_set_value(&key, k, v)?;
+    }
+    Ok(flat)
 }
 
 fn apply_sets(cfg: &Config, sets: &[(String, toml::Value)], ctx: &str) -> Result<Config, StudyError> {
@@ -166,10 +198,7 @@ fn apply_sets(cfg: &Config, sets: &[(String, toml::Value)], ctx: &str) -> Result
     for (path, v) in sets {
         set_leaf(&mut tree, path, v.clone());
     }
-    tree.try_into::<Config>().map_err(|e| StudyError::Config {
-        context: ctx.into(),
-        source: ConfigError::Parse { source_name: ctx.into(), message: e.to_string().trim().to_string() },
-    })
+    tree.try_into::<Config>().map_err(|e| field(ctx, "…", e.message().split_whitespace().collect::<Vec<_>>().join(" ")))
 }
 
 fn set_leaf(tree: &mut toml::Value, path: &str, v: toml::Value) {
@@ -183,11 +212,209 @@ fn set_leaf(tree: &mut toml::Value, path: &str, v: toml::Value) {
     }
 }
 
-/// Validates the study and resolves its axes; validates every instance it expands to.
-pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
-    if file.name.trim().is_empty() {
-        return Err(field("name", "\"\"", "a study needs a name"));
+/// One axis's values, each checked where it is read: finite, whole for integer parameters, in the
+/// parameter's range; booleans for booleans, listed names for names, printable paths.
+fn resolve_axis(i: usize, a: &super::file::Axis) -> Result<ResolvedAxis, StudyError> {
+    let f = format!("axis[{i}]");
+    let kind = check_param(&a.param, &format!("{f}.param"))?;
+    if let Some(Kind::Changes { .. }) = kind {
+        return Err(field(
+            format!("{f}.param"),
+            &a.param,
+            "is a list of changes and cannot be an axis: give each whole list in a [[variant]]'s set",
+        ));
     }
+    let given = [a.values.is_some(), a.linspace.is_some(), a.logspace.is_some()].iter().filter(|x| **x).count();
+    if given != 1 {
+        return Err(field(&f, &a.param, "give exactly one of values, linspace, logspace"));
+    }
+    let categorical = matches!(kind, Some(Kind::Enum(_)) | Some(Kind::Bool) | Some(Kind::Path));
+    let range = num_range(&a.param);
+    let values: Vec<AxisValue> = if let Some(vs) = &a.values {
+        if vs.is_empty() {
+            return Err(field(format!("{f}.values"), "[]", "empty list"));
+        }
+        let mut out = Vec::with_capacity(vs.len());
+        for (j, v) in vs.iter().enumerate() {
+            let key = format!("{f}.values[{j}]");
+            out.push(match (kind, v) {
+                (Some(Kind::Bool), toml::Value::Boolean(b)) => AxisValue::Text(b.to_string()),
+                (Some(Kind::Bool), other) => return Err(field(key, other, "expected true or false")),
+                (Some(Kind::Enum(names)), toml::Value::String(s)) if names.contains(&s.as_str()) => {
+                    AxisValue::Text(s.clone())
+                }
+                (Some(Kind::Enum(names)), other) => {
+                    return Err(field(key, other, format!("not one of {}", names.join(", "))));
+                }
+                (Some(Kind::Path), toml::Value::String(s)) => {
+                    check_set_value(&key, &a.param, v)?;
+                    AxisValue::Text(s.clone())
+                }
+                (Some(Kind::Path), other) => return Err(field(key, other, "expected a file path (a string)")),
+                (_, toml::Value::Float(x)) => AxisValue::Num(finite(&key, *x)?),
+                (_, toml::Value::Integer(x)) => AxisValue::Num(*x as f64),
+                (_, other) => return Err(field(key, other, "expected a number")),
+            });
+        }
+        let mut seen: Vec<&AxisValue> = Vec::new();
+        for (j, v) in out.iter().enumerate() {
+            if seen.contains(&v) {
+                return Err(field(format!("{f}.values[{j}]"), v, "repeats a value of this axis"));
+            }
+            seen.push(v);
+        }
+        out
+    } else {
+        if categorical {
+            return Err(field(&f, &a.param, "linspace/logspace on a categorical parameter; list its values"));
+        }
+        let (from, to, n, log) =
+            a.linspace.map(|(a, b, n)| (a, b, n, false)).or(a.logspace.map(|(a, b, n)| (a, b, n, true))).unwrap();
+        let which = if log { "logspace" } else { "linspace" };
+        let key = format!("{f}.{which}");
+        finite(&format!("{key}[0]"), from)?;
+        finite(&format!("{key}[1]"), to)?;
+        if !(2..=100_000).contains(&n) {
+            return Err(field(format!("{key}[2]"), n, "needs 2 to 100000 points"));
+        }
+        if !(from < to) {
+            return Err(field(key, format!("[{from}, {to}, {n}]"), "empty or reversed range (from must be below to)"));
+        }
+        if log && from <= 0.0 {
+            return Err(field(format!("{key}[0]"), from, "logspace needs from > 0"));
+        }
+        (0..n)
+            .map(|j| {
+                let f = j as f64 / (n - 1) as f64;
+                AxisValue::Num(if log { (from.ln() + f * (to.ln() - from.ln())).exp() } else { from + f * (to - from) })
+            })
+            .collect()
+    };
+    if let Some(r) = range {
+        for (j, v) in values.iter().enumerate() {
+            if let Some(x) = v.as_f64()
+                && !in_range(x, r)
+            {
+                let key = if a.values.is_some() { format!("{f}.values[{j}]") } else { format!("{f} point {j}") };
+                return Err(field(key, x, format!("{} allows {}", a.param, describe_range(r))));
+            }
+        }
+    }
+    Ok(ResolvedAxis { param: a.param.clone(), values, categorical })
+}
+
+/// The probability interval a (truncated) normal draw inverts, on the side of the mean where it is
+/// accurate: `(p_lo, p_hi, mirrored)`; mirrored draws negate z. `None` when the truncation holds no
+/// probability mass in f64.
+fn truncation(z_lo: f64, z_hi: f64) -> Option<(f64, f64, bool)> {
+    // both bounds above the mean: invert the upper tail through Φ(−z), which keeps its digits
+    let (p_lo, p_hi, mirrored) = if z_lo > 0.0 {
+        (normal_cdf(-z_hi), normal_cdf(-z_lo), true)
+    } else {
+        (normal_cdf(z_lo), normal_cdf(z_hi), false)
+    };
+    (p_hi > p_lo && p_hi - p_lo > 1e-300).then_some((p_lo, p_hi, mirrored))
+}
+
+/// One Monte Carlo parameter's fields, each checked where it is read.
+fn check_mc_param(j: usize, p: &McParam, axes: &[ResolvedAxis], earlier: &[McParam]) -> Result<(), StudyError> {
+    let f = format!("monte_carlo.param[{j}]");
+    let kind = check_param(&p.param, &format!("{f}.param"))?;
+    match kind {
+        Some(Kind::Changes { .. }) => {
+            return Err(field(
+                format!("{f}.param"),
+                &p.param,
+                "is a list of changes and cannot be drawn: give each whole list in a [[variant]]'s set",
+            ));
+        }
+        Some(Kind::Enum(_)) | Some(Kind::Bool) | Some(Kind::Path) => {
+            return Err(field(
+                format!("{f}.dist"),
+                format!("{:?}", p.dist).to_lowercase(),
+                format!(
+                    "{} is not a number: a distribution needs a numeric parameter (use an axis with values)",
+                    p.param
+                ),
+            ));
+        }
+        Some(Kind::Num { integer: true, .. }) => {
+            return Err(field(
+                format!("{f}.param"),
+                &p.param,
+                "is an integer and a distribution draws real numbers: give it an axis with values",
+            ));
+        }
+        _ => {}
+    }
+    if axes.iter().any(|a| a.param == p.param) || earlier.iter().any(|q| q.param == p.param) {
+        return Err(field(format!("{f}.param"), &p.param, "varied twice"));
+    }
+    if p.relative
+        && let Some(why) = relative_refused(&p.param)
+    {
+        return Err(field(format!("{f}.relative"), "true", why));
+    }
+    for (k, x) in [("min", p.min), ("max", p.max), ("mean", p.mean), ("std", p.std)] {
+        if let Some(x) = x {
+            finite(&format!("{f}.{k}"), x)?;
+        }
+    }
+    match p.dist {
+        Dist::Uniform => {
+            let (Some(lo), Some(hi)) = (p.min, p.max) else {
+                return Err(field(&f, &p.param, "uniform needs min and max"));
+            };
+            if !(lo < hi) {
+                return Err(field(format!("{f}.min"), lo, format!("empty or reversed range (max = {hi})")));
+            }
+        }
+        Dist::Normal | Dist::Lognormal => {
+            let (Some(m), Some(sd)) = (p.mean, p.std) else {
+                return Err(field(&f, &p.param, "normal and lognormal need mean and std"));
+            };
+            if !(sd > 0.0) {
+                return Err(field(format!("{f}.std"), sd, "the standard deviation must be > 0"));
+            }
+            if let (Some(lo), Some(hi)) = (p.min, p.max)
+                && !(lo < hi)
+            {
+                return Err(field(format!("{f}.min"), lo, format!("empty or reversed truncation (max = {hi})")));
+            }
+            let log = p.dist == Dist::Lognormal;
+            for (k, b) in [("min", p.min), ("max", p.max)] {
+                if let Some(b) = b
+                    && log
+                    && b <= 0.0
+                {
+                    return Err(field(
+                        format!("{f}.{k}"),
+                        b,
+                        "a lognormal draw is > 0: its truncation bounds must be > 0 (or left out)",
+                    ));
+                }
+            }
+            let z = |b: f64| ((if log { b.ln() } else { b }) - m) / sd;
+            let (z_lo, z_hi) = (p.min.map_or(f64::NEG_INFINITY, z), p.max.map_or(f64::INFINITY, z));
+            if truncation(z_lo, z_hi).is_none() {
+                return Err(field(
+                    format!("{f}.{}", if p.min.is_some() { "min" } else { "max" }),
+                    p.min.or(p.max).unwrap_or(f64::NAN),
+                    format!(
+                        "the truncation lies {:.0} standard deviations from the mean and holds no probability mass in f64: move it or the mean",
+                        z_lo.abs().min(z_hi.abs())
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Validates the study and resolves its axes; validates every instance it expands to. Nothing is
+/// created: every check a run could fail on later runs here.
+pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
+    check_name("name", &file.name)?;
     let preset = file.base.preset.clone().unwrap_or_else(|| "paper".into());
     let base_list =
         load(Some(&preset), None, &[]).map_err(|e| StudyError::Config { context: "base.preset".into(), source: e })?;
@@ -200,14 +427,24 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
     }
     let base = apply_sets(&base_list[0].1, &set_tree(&file.base.set, "base")?, "base.set")?;
     let mut variants = Vec::new();
+    let mut stems: Vec<(String, String)> = Vec::new();
     for (i, v) in file.variant.iter().enumerate() {
-        if v.name.trim().is_empty() || v.name.contains([',', '"', '/']) {
-            return Err(field(format!("variant[{i}].name"), &v.name, "must be non-empty, without , \" or /"));
-        }
+        let key = format!("variant[{i}].name");
+        check_name(&key, &v.name)?;
         if variants.iter().any(|(n, _): &(String, Config)| n == &v.name) {
-            return Err(field(format!("variant[{i}].name"), &v.name, "names a variant twice"));
+            return Err(field(key, &v.name, "names a variant twice"));
         }
-        let c = apply_sets(&base, &set_tree(&v.set, &format!("variant[{i}]"))?, &format!("variant[{i}].set"))?;
+        let stem = file_stem(&v.name);
+        if let Some((other, _)) = stems.iter().find(|(_, s)| *s == stem) {
+            return Err(field(
+                key,
+                &v.name,
+                format!("and variant `{other}` have the same file name `{stem}` (only A-Z a-z 0-9 - . are kept)"),
+            ));
+        }
+        stems.push((v.name.clone(), stem));
+        let ctx = format!("variant[{i}]");
+        let c = apply_sets(&base, &set_tree(&v.set, &ctx)?, &format!("{ctx}.set"))?;
         validate(&c).map_err(|e| StudyError::Config { context: format!("variant {}", v.name), source: e })?;
         variants.push((v.name.clone(), c));
     }
@@ -215,88 +452,12 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
         validate(&base).map_err(|e| StudyError::Config { context: "base".into(), source: e })?;
         variants.push(("base".into(), base));
     }
-    let mut axes = Vec::new();
+    let mut axes: Vec<ResolvedAxis> = Vec::new();
     for (i, a) in file.axis.iter().enumerate() {
-        let f = format!("axis[{i}]");
-        let kind = check_param(&a.param, &format!("{f}.param"))?;
-        if axes.iter().any(|x: &ResolvedAxis| x.param == a.param) {
-            return Err(field(format!("{f}.param"), &a.param, "varies a parameter twice"));
+        if axes.iter().any(|x| x.param == a.param) {
+            return Err(field(format!("axis[{i}].param"), &a.param, "varies a parameter twice"));
         }
-        let given = [a.values.is_some(), a.linspace.is_some(), a.logspace.is_some()].iter().filter(|x| **x).count();
-        if given != 1 {
-            return Err(field(&f, &a.param, "give exactly one of values, linspace, logspace"));
-        }
-        let categorical_kind = matches!(kind, Some(Kind::Enum(_)) | Some(Kind::Bool) | Some(Kind::Path));
-        let values: Vec<AxisValue> = if let Some(vs) = &a.values {
-            if vs.is_empty() {
-                return Err(field(format!("{f}.values"), "[]", "empty list"));
-            }
-            vs.iter()
-                .enumerate()
-                .map(|(j, v)| match v {
-                    toml::Value::String(s) if categorical_kind => {
-                        if let Some(Kind::Enum(names)) = kind
-                            && !names.contains(&s.as_str())
-                        {
-                            return Err(field(
-                                format!("{f}.values[{j}]"),
-                                s,
-                                format!("not one of {}", names.join(", ")),
-                            ));
-                        }
-                        Ok(AxisValue::Text(s.clone()))
-                    }
-                    toml::Value::Boolean(b) if matches!(kind, Some(Kind::Bool)) => Ok(AxisValue::Text(b.to_string())),
-                    toml::Value::Float(x) if !categorical_kind => Ok(AxisValue::Num(*x)),
-                    toml::Value::Integer(x) if !categorical_kind => Ok(AxisValue::Num(*x as f64)),
-                    other => Err(field(
-                        format!("{f}.values[{j}]"),
-                        other,
-                        if categorical_kind { "expected one of the parameter's names" } else { "expected a number" },
-                    )),
-                })
-                .collect::<Result<_, _>>()?
-        } else {
-            if categorical_kind {
-                return Err(field(&f, &a.param, "linspace/logspace on a categorical parameter; list its values"));
-            }
-            let (from, to, n, log) =
-                a.linspace.map(|(a, b, n)| (a, b, n, false)).or(a.logspace.map(|(a, b, n)| (a, b, n, true))).unwrap();
-            let which = if log { "logspace" } else { "linspace" };
-            if !(2..=100_000).contains(&n) {
-                return Err(field(format!("{f}.{which}"), n, "needs 2 to 100000 points"));
-            }
-            if !(from < to) || !from.is_finite() || !to.is_finite() {
-                return Err(field(
-                    format!("{f}.{which}"),
-                    format!("[{from}, {to}, {n}]"),
-                    "empty or reversed range (from must be below to)",
-                ));
-            }
-            if log && from <= 0.0 {
-                return Err(field(format!("{f}.logspace"), from, "logspace needs from > 0"));
-            }
-            (0..n)
-                .map(|j| {
-                    let f = j as f64 / (n - 1) as f64;
-                    AxisValue::Num(if log {
-                        (from.ln() + f * (to.ln() - from.ln())).exp()
-                    } else {
-                        from + f * (to - from)
-                    })
-                })
-                .collect()
-        };
-        if let Some((lo, hi)) = num_range(&a.param) {
-            for (j, v) in values.iter().enumerate() {
-                if let Some(x) = v.as_f64()
-                    && (x < lo || x > hi)
-                {
-                    return Err(field(format!("{f}.values[{j}]"), x, format!("{} allows [{lo}, {hi}]", a.param)));
-                }
-            }
-        }
-        axes.push(ResolvedAxis { param: a.param.clone(), values, categorical: categorical_kind });
+        axes.push(resolve_axis(i, a)?);
     }
     let (mc_n, mc) = match &file.monte_carlo {
         None => (1, Vec::new()),
@@ -305,70 +466,54 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
                 return Err(field("monte_carlo.n", m.n, "needs 1 to 10000000 samples"));
             }
             for (j, p) in m.param.iter().enumerate() {
-                let f = format!("monte_carlo.param[{j}]");
-                let kind = check_param(&p.param, &format!("{f}.param"))?;
-                if matches!(
-                    kind,
-                    Some(Kind::Enum(_)) | Some(Kind::Bool) | Some(Kind::Path) | Some(Kind::Changes { .. })
-                ) {
-                    return Err(field(
-                        format!("{f}.dist"),
-                        format!("{:?}", p.dist).to_lowercase(),
-                        format!("{} is not a number: a distribution needs a numeric parameter", p.param),
-                    ));
-                }
-                if axes.iter().any(|a| a.param == p.param) || m.param[..j].iter().any(|q| q.param == p.param) {
-                    return Err(field(format!("{f}.param"), &p.param, "varied twice"));
-                }
-                match p.dist {
-                    Dist::Uniform => {
-                        let (Some(lo), Some(hi)) = (p.min, p.max) else {
-                            return Err(field(&f, &p.param, "uniform needs min and max"));
-                        };
-                        if !(lo < hi) {
-                            return Err(field(format!("{f}.min"), lo, format!("empty or reversed range (max = {hi})")));
-                        }
-                    }
-                    Dist::Normal | Dist::Lognormal => {
-                        let (Some(_), Some(sd)) = (p.mean, p.std) else {
-                            return Err(field(&f, &p.param, "normal and lognormal need mean and std"));
-                        };
-                        if !(sd > 0.0) {
-                            return Err(field(format!("{f}.std"), sd, "the standard deviation must be > 0"));
-                        }
-                        if let (Some(lo), Some(hi)) = (p.min, p.max)
-                            && !(lo < hi)
-                        {
-                            return Err(field(
-                                format!("{f}.min"),
-                                lo,
-                                format!("empty or reversed truncation (max = {hi})"),
-                            ));
-                        }
-                    }
-                }
+                check_mc_param(j, p, &axes, &m.param[..j])?;
             }
             (m.n, m.param.clone())
         }
     };
+    let names = |cat: bool| axes.iter().filter(|a| a.categorical == cat).map(|a| a.param.clone()).collect::<Vec<_>>();
+    check_plot(&file.plot, &names(false), &names(true), &mc.iter().map(|p| p.param.clone()).collect::<Vec<_>>())?;
+    // the instance count, without overflow: variants × grid × samples
+    let n_instances = axes
+        .iter()
+        .try_fold(variants.len() as u64, |n, a| n.checked_mul(a.values.len() as u64))
+        .and_then(|n| n.checked_mul(mc_n as u64));
+    let Some(n_instances) = n_instances else {
+        return Err(field(
+            "study",
+            "variants × axis lengths × monte_carlo.n",
+            "more than 2^64 instances: shrink the axes or the samples",
+        ));
+    };
+    if n_instances > MAX_INSTANCES_WITHOUT_FORCE && !force {
+        return Err(StudyError::TooMany { n: n_instances, limit: MAX_INSTANCES_WITHOUT_FORCE });
+    }
+    if n_instances > u32::MAX as u64 {
+        return Err(field(
+            "study",
+            n_instances,
+            "more than 2^32 instances (instance ids key the noise as 32-bit words): shrink the axes or the samples",
+        ));
+    }
     let lhs = match &file.monte_carlo {
         Some(m) if m.sampling == Sampling::Lhs => {
             (0..mc.len() as u32).map(|j| lhs_permutation(file.seed, j, mc_n)).collect()
         }
         _ => Vec::new(),
     };
-    let grid: u64 = axes.iter().map(|a| a.values.len() as u64).product();
-    let n_instances = variants.len() as u64 * grid * mc_n as u64;
-    if n_instances > MAX_INSTANCES_WITHOUT_FORCE && !force {
-        return Err(StudyError::TooMany { n: n_instances, limit: MAX_INSTANCES_WITHOUT_FORCE });
-    }
-    if n_instances > u32::MAX as u64 {
-        return Err(field("study", n_instances, "more than 2^32 instances"));
-    }
     let canonical = serde_json::to_string(&file).expect("serialisable");
     let fingerprint = fnv1a_hex(format!("{}\n{canonical}", env!("CARGO_PKG_VERSION")).as_bytes());
-    let plan = Plan { file, variants, axes, mc_n, mc, lhs, n_instances, fingerprint };
-    plan.validate_all()?;
+    let mut plan =
+        Plan { file, variants, axes, mc_n, mc, lhs, n_instances, fingerprint, replays: Vec::new(), notes: Vec::new() };
+    let replay_keys = plan.validate_all()?;
+    plan.read_replays(replay_keys)?;
+    if folder_name(&plan.file.name) != plan.file.name {
+        plan.notes.push(format!(
+            "the study's name `{}` is written `{}` in folder names",
+            plan.file.name,
+            folder_name(&plan.file.name)
+        ));
+    }
     Ok(plan)
 }
 
@@ -378,23 +523,36 @@ impl Plan {
         self.axes.iter().map(|a| a.param.clone()).chain(self.mc.iter().map(|p| p.param.clone())).collect()
     }
 
-    /// The Monte Carlo draw of parameter `j` for sample `s` of instance `id` (before `relative`).
+    /// The Monte Carlo draw of parameter `j` for sample `s` of instance `id` (before `relative`);
+    /// always within the parameter's `[min, max]` when given.
     fn draw(&self, id: u64, s: u32, j: usize) -> f64 {
         let p = &self.mc[j];
         let u = mc_uniform(self.file.seed, id, j as u32);
         let u = if self.lhs.is_empty() { u } else { (self.lhs[j][s as usize] as f64 + u) / self.mc_n as f64 };
-        match p.dist {
+        let x = match p.dist {
             Dist::Uniform => p.min.unwrap() + u * (p.max.unwrap() - p.min.unwrap()),
             Dist::Normal | Dist::Lognormal => {
+                let log = p.dist == Dist::Lognormal;
                 let (m, sd) = (p.mean.unwrap(), p.std.unwrap());
-                // truncation by inverting the CDF on [Φ(a), Φ(b)]
-                let (lo, hi) = (
-                    p.min.map_or(0.0, |a| normal_cdf((if p.dist == Dist::Lognormal { a.ln() } else { a } - m) / sd)),
-                    p.max.map_or(1.0, |b| normal_cdf((if p.dist == Dist::Lognormal { b.ln() } else { b } - m) / sd)),
-                );
-                let z = normal_quantile(lo + u * (hi - lo));
-                if p.dist == Dist::Lognormal { (m + sd * z).exp() } else { m + sd * z }
+                let z = |b: f64| ((if log { b.ln() } else { b }) - m) / sd;
+                let (z_lo, z_hi) = (p.min.map_or(f64::NEG_INFINITY, z), p.max.map_or(f64::INFINITY, z));
+                // truncation by inverting the CDF on [Φ(a), Φ(b)] (checked to hold mass at planning)
+                let (p_lo, p_hi, mirrored) = truncation(z_lo, z_hi).expect("truncation checked in plan");
+                let z = normal_quantile(p_lo + u * (p_hi - p_lo));
+                let z = if mirrored { -z } else { z }.clamp(z_lo, z_hi);
+                if log { (m + sd * z).exp() } else { m + sd * z }
             }
+        };
+        // the quantile's last digits must not carry a draw past its bounds
+        x.clamp(p.min.unwrap_or(f64::NEG_INFINITY), p.max.unwrap_or(f64::INFINITY))
+    }
+
+    /// The field a varied input came from, as the user wrote it.
+    fn input_field(&self, n: usize) -> String {
+        if n < self.axes.len() {
+            format!("axis[{n}] ({})", self.axes[n].param)
+        } else {
+            format!("monte_carlo.param[{}] ({})", n - self.axes.len(), self.mc[n - self.axes.len()].param)
         }
     }
 
@@ -428,25 +586,71 @@ impl Plan {
             let relative = n >= self.axes.len() && self.mc[n - self.axes.len()].relative;
             if is_derived(name) {
                 derived.push((name.clone(), v.as_f64().unwrap()));
-            } else {
-                let v = match (v, relative) {
-                    (AxisValue::Num(x), true) => toml::Value::Float(x * base_value(name)),
-                    (AxisValue::Num(x), false)
-                        if matches!(find(name).map(|s| s.kind), Some(Kind::Num { integer: true, .. })) =>
+                continue;
+            }
+            let v = match (v, relative) {
+                (AxisValue::Num(x), true) => {
+                    let applied = x * base_value(name);
+                    if let Some(r) = num_range(name)
+                        && !in_range(applied, r)
                     {
-                        toml::Value::Integer(x.round() as i64)
+                        return Err(field(
+                            self.input_field(n),
+                            format!("{x} × base {} = {applied}", base_value(name)),
+                            format!(
+                                "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
+                                describe_range(r)
+                            ),
+                        ));
                     }
-                    _ => v.to_toml(),
-                };
-                plain.push((name.clone(), v));
+                    toml::Value::Float(applied)
+                }
+                (AxisValue::Num(x), false) => {
+                    if let Some(r) = num_range(name)
+                        && !in_range(*x, r)
+                    {
+                        return Err(field(
+                            self.input_field(n),
+                            x,
+                            format!(
+                                "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
+                                describe_range(r)
+                            ),
+                        ));
+                    }
+                    if num_range(name).is_some_and(|r| r.3) {
+                        toml::Value::Integer(*x as i64) // whole (checked above)
+                    } else {
+                        toml::Value::Float(*x)
+                    }
+                }
+                (AxisValue::Text(t), _) if matches!(find(name).map(|s| s.kind), Some(Kind::Bool)) => {
+                    toml::Value::Boolean(t == "true")
+                }
+                _ => v.to_toml(),
+            };
+            plain.push((name.clone(), v));
+        }
+        for (n, (name, x)) in derived.iter().enumerate() {
+            let r = num_range(name).expect("derived parameters are ranged");
+            let rel = self.mc.iter().find(|p| &p.param == name).is_some_and(|p| p.relative);
+            if !rel && !in_range(*x, r) {
+                let at = inputs.iter().position(|i| &i.0 == name).unwrap_or(n);
+                return Err(field(
+                    self.input_field(at),
+                    x,
+                    format!(
+                        "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
+                        describe_range(r)
+                    ),
+                ));
             }
         }
         for (path, v) in plain {
             set_leaf(&mut tree, &path, v);
         }
-        let mut cfg: Config = tree.try_into().map_err(|e: toml::de::Error| StudyError::Config {
-            context: format!("instance {id}"),
-            source: ConfigError::Parse { source_name: format!("instance {id}"), message: e.to_string() },
+        let mut cfg: Config = tree.try_into().map_err(|e: toml::de::Error| {
+            field(format!("instance {id}"), "…", e.message().split_whitespace().collect::<Vec<_>>().join(" "))
         })?;
         let rel_of = |name: &str| self.mc.iter().find(|p| p.param == name).is_some_and(|p| p.relative);
         for name in ["u_offset_v", "l_m_scale", "t_r_actual_s", "tr_ratio"] {
@@ -478,18 +682,57 @@ impl Plan {
         Ok(InstanceSpec { id, variant: vname.clone(), inputs, cfg })
     }
 
-    /// Expands and validates every instance (in parallel); the first bad one is reported.
-    fn validate_all(&self) -> Result<(), StudyError> {
+    /// Expands and validates every instance (in parallel); the first bad one is reported. Returns
+    /// the replay sequences the instances name.
+    fn validate_all(&self) -> Result<Vec<ReplayKey>, StudyError> {
         use rayon::prelude::*;
-        (0..self.n_instances).into_par_iter().try_for_each(|id| {
-            let inst = self.instance(id)?;
-            validate(&inst.cfg).map_err(|e| {
-                let inputs: Vec<String> = inst.inputs.iter().map(|(n, v)| format!("{n} = {v}")).collect();
-                StudyError::Config {
-                    context: format!("instance {id} (variant {}, {})", inst.variant, inputs.join(", ")),
-                    source: e,
-                }
+        let keys = (0..self.n_instances)
+            .into_par_iter()
+            .map(|id| {
+                let inst = self.instance(id)?;
+                validate(&inst.cfg).map_err(|e| {
+                    let inputs: Vec<String> = inst.inputs.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+                    let inputs = if inputs.is_empty() { String::new() } else { format!(", {}", inputs.join(", ")) };
+                    StudyError::Config {
+                        context: format!("instance {id} (variant {}{inputs})", inst.variant),
+                        source: e,
+                    }
+                })?;
+                Ok(ReplayKey::of(&inst.cfg).into_iter().collect::<std::collections::BTreeSet<_>>())
             })
-        })
+            .try_reduce(std::collections::BTreeSet::new, |mut a, b| {
+                a.extend(b);
+                Ok(a)
+            })?;
+        Ok(keys.into_iter().collect())
+    }
+
+    /// Reads each replay file the study names once, before anything runs.
+    fn read_replays(&mut self, keys: Vec<ReplayKey>) -> Result<(), StudyError> {
+        for key in keys {
+            let t_s = f64::from_bits(key.t_s_bits);
+            let rows = read_replay_csv(std::path::Path::new(&key.path), t_s)
+                .map_err(|m| field("controller.replay_csv", &key.path, m))?;
+            let u_dc = self
+                .variants
+                .iter()
+                .map(|v| &v.1)
+                .find(|c| ReplayKey::of(c).as_ref() == Some(&key))
+                .map_or(self.variants[0].1.inverter.u_dc_v, |c| c.inverter.u_dc_v);
+            if let Some(note) = replay_clamp_note(&key.path, &rows, u_dc) {
+                self.notes.push(note);
+            }
+            self.replays.push((key, rows));
+        }
+        Ok(())
+    }
+
+    /// The replay sequence an instance's configuration names (empty when it does not replay).
+    pub fn replay_for(&self, cfg: &Config) -> &Replay {
+        static EMPTY: Replay = Vec::new();
+        match ReplayKey::of(cfg) {
+            Some(k) => self.replays.iter().find(|(key, _)| *key == k).map_or(&EMPTY, |(_, r)| r),
+            None => &EMPTY,
+        }
     }
 }

@@ -37,7 +37,7 @@ pub struct StudyFile {
     pub name: String,
     #[serde(default)]
     pub description: String,
-    #[serde(default = "default_seed")]
+    #[serde(default = "default_seed", deserialize_with = "seed_in_range")]
     pub seed: u32,
     #[serde(default)]
     pub base: Base,
@@ -53,6 +53,15 @@ pub struct StudyFile {
 
 fn default_seed() -> u32 {
     1
+}
+
+/// The seed as a whole number in the range of the noise generator's 32-bit key, with a message
+/// that says so (serde's own says "expected u32").
+fn seed_in_range<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let v = toml::Value::deserialize(d)?;
+    v.as_integer()
+        .and_then(|i| u32::try_from(i).ok())
+        .ok_or_else(|| serde::de::Error::custom(format!("seed = {v}: the seed is a whole number in [0, {}]", u32::MAX)))
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

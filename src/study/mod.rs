@@ -1,5 +1,6 @@
 //! Studies: a study file → instances (grid × Monte Carlo, ids, seeds, shards) → results on disk.
 
+pub mod check;
 pub mod expand;
 pub mod file;
 pub mod merge;

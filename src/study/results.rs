@@ -1,4 +1,6 @@
 //! One results row per instance: id, variant, every varied input, every metric, divergence.
+//! Rows are written and read through the `csv` crate, so a cell holding a comma or a quote (a file
+//! path on a categorical axis) is quoted and read back as written.
 
 use super::expand::{InstanceSpec, Plan};
 use crate::model::Outcome;
@@ -40,7 +42,17 @@ pub fn header(plan: &Plan) -> String {
         cols.push(format!("w{w}_est_err_pct"));
     }
     cols.extend(["diverged", "diverged_reason", "diverged_at_s", "steps_run"].map(String::from));
-    cols.join(",")
+    csv_line(&cols)
+}
+
+/// One CSV record (quoted where a cell needs it), without the line end.
+pub fn csv_line(cells: &[String]) -> String {
+    let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
+    w.write_record(cells).expect("writing to memory");
+    let bytes = w.into_inner().expect("writing to memory");
+    let mut line = String::from_utf8(bytes).expect("cells are UTF-8");
+    line.pop();
+    line
 }
 
 fn num(x: f64) -> String {
@@ -77,7 +89,7 @@ pub fn row(spec: &InstanceSpec, o: &Outcome) -> String {
     f.push(format!("{:?}", o.diverged_reason).to_lowercase());
     f.push(num(o.diverged_at_s));
     f.push(o.steps_run.to_string());
-    f.join(",")
+    csv_line(&f)
 }
 
 /// A results table read back (for reports and merges): header and rows as strings.
@@ -88,12 +100,18 @@ pub struct Table {
 
 impl Table {
     pub fn parse(text: &str) -> Result<Self, String> {
-        let mut lines = text.lines();
-        let header: Vec<String> = lines.next().ok_or("empty results file")?.split(',').map(String::from).collect();
-        let rows: Vec<Vec<String>> =
-            lines.filter(|l| !l.is_empty()).map(|l| l.split(',').map(String::from).collect()).collect();
-        if let Some((i, r)) = rows.iter().enumerate().find(|(_, r)| r.len() != header.len()) {
-            return Err(format!("row {} has {} fields, the header {}", i + 2, r.len(), header.len()));
+        if text.trim().is_empty() {
+            return Err("empty results file".into());
+        }
+        let mut r = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(text.as_bytes());
+        let header: Vec<String> = r.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
+        let mut rows = Vec::new();
+        for (i, rec) in r.records().enumerate() {
+            let rec = rec.map_err(|e| format!("row {}: {e}", i + 2))?;
+            if rec.len() != header.len() {
+                return Err(format!("row {} has {} fields, the header {}", i + 2, rec.len(), header.len()));
+            }
+            rows.push(rec.iter().map(String::from).collect());
         }
         Ok(Self { header, rows })
     }

@@ -6,7 +6,6 @@ use super::expand::{Plan, StudyError};
 use super::results::{header, row};
 use crate::engine::{Engine, EngineError, Job};
 use crate::io::write_atomic;
-use crate::model::Replay;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -99,6 +98,9 @@ pub fn batch_path(out: &Path, b: u64) -> PathBuf {
 /// numerics, so one folder never mixes results of two builds or of f32 and f64.
 /// Returns the number of complete batches to skip.
 pub fn resume_point(out: &Path, plan: &Plan, shard: Shard, batch_size: u64, numerics: &str) -> Result<u64, RunError> {
+    if out.exists() && !out.is_dir() {
+        return Err(RunError::Refused(format!("--out {} exists and is not a folder: give a folder", out.display())));
+    }
     let mpath = out.join("manifest.json");
     if !mpath.exists() {
         if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false) {
@@ -196,14 +198,14 @@ pub fn run_study(
     let total_steps: u64 = (hi - lo) * steps_max;
     let mut done_steps = skip.min(n_batches) * batch_size * steps_max;
     let mut new_batches = 0;
-    let empty = Replay::new();
     for b in skip..n_batches {
         let (a, z) = (lo + b * batch_size, (lo + (b + 1) * batch_size).min(hi));
         let t0 = Instant::now();
         let specs = (a..z).map(|id| plan.instance(id)).collect::<Result<Vec<_>, _>>()?;
         manifest.timings.expand_s += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
-        let jobs: Vec<Job> = specs.iter().map(|s| Job { cfg: &s.cfg, replay: &empty, trace: false }).collect();
+        let jobs: Vec<Job> =
+            specs.iter().map(|s| Job { cfg: &s.cfg, replay: plan.replay_for(&s.cfg), trace: false }).collect();
         let before = done_steps;
         let results = engine.run(&jobs, 0, &mut |d, _| progress(before + d, total_steps))?;
         manifest.timings.simulate_s += t1.elapsed().as_secs_f64();

@@ -483,15 +483,36 @@ impl Engine for GpuEngine {
     }
 
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
-        // one replay sequence per batch: the shader binds one
-        let replay: Option<&crate::model::Replay> = jobs.iter().find(|j| !j.replay.is_empty()).map(|j| j.replay);
-        if let Some(r) = replay
-            && jobs.iter().any(|j| !j.replay.is_empty() && j.replay != r)
-        {
-            return Err(EngineError::Unsupported(
-                "the GPU engine replays one voltage sequence per batch; these instances name different ones".into(),
-            ));
+        // the shader binds one replay sequence per dispatch: jobs replaying different sequences run
+        // as one sub-run per sequence (those replaying none go with the first)
+        let same = |a: &crate::model::Replay, b: &crate::model::Replay| std::ptr::eq(a, b) || a == b;
+        let mut sequences: Vec<&crate::model::Replay> = Vec::new();
+        for j in jobs.iter().filter(|j| !j.replay.is_empty()) {
+            if !sequences.iter().any(|r| same(r, j.replay)) {
+                sequences.push(j.replay);
+            }
         }
+        if sequences.len() > 1 {
+            let total = super::total_steps(jobs);
+            let mut results: Vec<Option<JobResult>> = (0..jobs.len()).map(|_| None).collect();
+            let (mut done, mut kernel) = (0u64, Some(0.0));
+            for (g, r) in sequences.iter().enumerate() {
+                let idx: Vec<usize> = (0..jobs.len())
+                    .filter(|&i| if jobs[i].replay.is_empty() { g == 0 } else { same(jobs[i].replay, r) })
+                    .collect();
+                let sub: Vec<Job> = idx.iter().map(|&i| jobs[i]).collect();
+                let before = done;
+                let out = self.run(&sub, trace_every, &mut |d, _| progress(before + d, total))?;
+                done += super::total_steps(&sub);
+                kernel = kernel.zip(self.last_kernel_s).map(|(a, b)| a + b);
+                for (i, r) in idx.into_iter().zip(out) {
+                    results[i] = Some(r);
+                }
+            }
+            self.last_kernel_s = kernel;
+            return Ok(results.into_iter().map(|r| r.expect("every job is in one group")).collect());
+        }
+        let replay = sequences.first().copied();
         let replay_rows: Vec<GpuReplayRow> = replay
             .map(|r| {
                 r.iter()
