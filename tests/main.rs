@@ -3,6 +3,7 @@
 mod support;
 
 mod alloc;
+mod bad_input;
 mod blocks;
 mod cli;
 mod closed_loop;

@@ -45,8 +45,16 @@ pub enum StudyError {
     Io { path: String, message: String },
 }
 
+/// A refusal naming the field; the value is shown on one line (control characters escaped) and at
+/// most 80 characters long.
 pub(super) fn field(field: impl Into<String>, value: impl ToString, why: impl Into<String>) -> StudyError {
-    StudyError::Field { field: field.into(), value: value.to_string(), why: why.into() }
+    let value: String = value
+        .to_string()
+        .chars()
+        .flat_map(|c| if c.is_control() { c.escape_default().collect() } else { vec![c] })
+        .collect();
+    let value = if value.chars().count() > 80 { value.chars().take(77).chain("…".chars()).collect() } else { value };
+    StudyError::Field { field: field.into(), value, why: why.into() }
 }
 
 /// A value an axis takes.
@@ -445,12 +453,18 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
         stems.push((v.name.clone(), stem));
         let ctx = format!("variant[{i}]");
         let c = apply_sets(&base, &set_tree(&v.set, &ctx)?, &format!("{ctx}.set"))?;
-        validate(&c).map_err(|e| StudyError::Config { context: format!("variant {}", v.name), source: e })?;
         variants.push((v.name.clone(), c));
     }
     if variants.is_empty() {
-        validate(&base).map_err(|e| StudyError::Config { context: "base".into(), source: e })?;
         variants.push(("base".into(), base));
+    }
+    // a variant nothing varies is checked as such; otherwise its instances are (an axis may supply
+    // what the variant lacks, e.g. the replay file)
+    if file.axis.is_empty() && file.monte_carlo.is_none() {
+        for (name, c) in &variants {
+            let context = if file.variant.is_empty() { "base".into() } else { format!("variant {name}") };
+            validate(c).map_err(|e| StudyError::Config { context, source: e })?;
+        }
     }
     let mut axes: Vec<ResolvedAxis> = Vec::new();
     for (i, a) in file.axis.iter().enumerate() {
@@ -670,7 +684,8 @@ impl Plan {
                         // R_r is kept: the actual T_r = L_r/R_r moves with L_r
                     }
                     "t_r_actual_s" => {
-                        let t_r = if rel_of(name) { x * cfg.machine.t_r_s() } else { x };
+                        // relative: a factor on the variant's actual T_r, whatever else this instance varies
+                        let t_r = if rel_of(name) { x * vcfg.machine.t_r_s() } else { x };
                         cfg.machine.r_r_ohm = cfg.machine.l_r_h / t_r;
                     }
                     _ => cfg.nominal.t_r_hat0_s = x * cfg.machine.t_r_s(),
