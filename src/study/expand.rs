@@ -192,11 +192,15 @@ fn set_tree(
     sets: &std::collections::BTreeMap<String, toml::Value>,
     ctx: &str,
 ) -> Result<Vec<(String, toml::Value)>, StudyError> {
-    let flat = flatten_sets(sets, ctx)?;
-    for (k, v) in &flat {
+    let mut flat = flatten_sets(sets, ctx)?;
+    for (k, v) in &mut flat {
         let key = format!("{ctx}.set.\"{k}\"");
         not_managed(&key, k)?;
         check_set_value(&key, k, v)?;
+        // a whole float for an integer parameter (2.0 for 2) is that integer
+        if let (Some((.., true)), toml::Value::Float(x)) = (num_range(k), &*v) {
+            *v = toml::Value::Integer(*x as i64);
+        }
     }
     Ok(flat)
 }
@@ -532,9 +536,14 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
 }
 
 impl Plan {
-    /// Column names of the varied inputs, in results order.
+    /// Column names of the varied inputs, in results order. A relative draw is a factor on the
+    /// variant's value, and its column says so: `machine.r_s_ohm_factor`.
     pub fn input_columns(&self) -> Vec<String> {
-        self.axes.iter().map(|a| a.param.clone()).chain(self.mc.iter().map(|p| p.param.clone())).collect()
+        self.axes
+            .iter()
+            .map(|a| a.param.clone())
+            .chain(self.mc.iter().map(|p| if p.relative { format!("{}_factor", p.param) } else { p.param.clone() }))
+            .collect()
     }
 
     /// The Monte Carlo draw of parameter `j` for sample `s` of instance `id` (before `relative`);
@@ -701,25 +710,31 @@ impl Plan {
     /// the replay sequences the instances name.
     fn validate_all(&self) -> Result<Vec<ReplayKey>, StudyError> {
         use rayon::prelude::*;
+        let check = |id: u64| -> Result<Option<ReplayKey>, StudyError> {
+            let inst = self.instance(id)?;
+            validate(&inst.cfg).map_err(|e| {
+                let inputs: Vec<String> = inst.inputs.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+                let inputs = if inputs.is_empty() { String::new() } else { format!(", {}", inputs.join(", ")) };
+                StudyError::Config { context: format!("instance {id} (variant {}{inputs})", inst.variant), source: e }
+            })?;
+            Ok(ReplayKey::of(&inst.cfg))
+        };
         let keys = (0..self.n_instances)
             .into_par_iter()
-            .map(|id| {
-                let inst = self.instance(id)?;
-                validate(&inst.cfg).map_err(|e| {
-                    let inputs: Vec<String> = inst.inputs.iter().map(|(n, v)| format!("{n} = {v}")).collect();
-                    let inputs = if inputs.is_empty() { String::new() } else { format!(", {}", inputs.join(", ")) };
-                    StudyError::Config {
-                        context: format!("instance {id} (variant {}{inputs})", inst.variant),
-                        source: e,
-                    }
-                })?;
-                Ok(ReplayKey::of(&inst.cfg).into_iter().collect::<std::collections::BTreeSet<_>>())
-            })
+            .map(|id| check(id).map(|k| k.into_iter().collect::<std::collections::BTreeSet<_>>()))
             .try_reduce(std::collections::BTreeSet::new, |mut a, b| {
                 a.extend(b);
                 Ok(a)
-            })?;
-        Ok(keys.into_iter().collect())
+            });
+        match keys {
+            Ok(k) => Ok(k.into_iter().collect()),
+            // the same message on every run: the lowest bad id's
+            Err(_) => Err((0..self.n_instances)
+                .into_par_iter()
+                .find_first(|&id| check(id).is_err())
+                .and_then(|id| check(id).err())
+                .expect("an instance failed")),
+        }
     }
 
     /// Reads each replay file the study names once, before anything runs.
