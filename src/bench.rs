@@ -114,3 +114,22 @@ pub fn bench_line(r: &BenchRow) -> String {
 }
 
 pub const BENCH_HEADER: &str = "backend  instances    wall s   kernel s  inst-steps/s  kernel i-s/s  vs cpu";
+
+/// Instance-steps per second of the native f64 CPU engine and of `gpu` on a short bench batch
+/// (1024 instances × 200 samples, after one warm-up instance each): `--backend auto`'s probe of a
+/// CPU adapter, which may be faster or slower than the native engine depending on the build.
+pub fn probe_rates(gpu: &mut GpuEngine) -> Result<(f64, f64), EngineError> {
+    let cfg = bench_config(0.02).map_err(|e| EngineError::Unsupported(e.to_string()))?;
+    let empty = Replay::new();
+    let warm = [Job { cfg: &cfg, replay: &empty, trace: false }];
+    let jobs: Vec<Job> = (0..1024).map(|_| Job { cfg: &cfg, replay: &empty, trace: false }).collect();
+    let total = (jobs.len() as u64 * cfg.sim.n_steps()) as f64;
+    let mut cpu = CpuEngine::<f64>::new();
+    let rate = |e: &mut dyn Engine| -> Result<f64, EngineError> {
+        e.run(&warm, 0, &mut |_, _| {})?;
+        let t0 = Instant::now();
+        e.run(&jobs, 0, &mut |_, _| {})?;
+        Ok(total / t0.elapsed().as_secs_f64())
+    };
+    Ok((rate(&mut cpu)?, rate(gpu)?))
+}

@@ -3,13 +3,18 @@
 use crate::model::{Replay, TraceRow};
 use std::path::Path;
 
-/// Writes `bytes` to `path` through a temporary file in the same folder, so an interrupted run never
-/// leaves half a file.
+/// Writes `bytes` to `path` through a temporary file of a unique name in the same folder, synced to
+/// disk before it is renamed over `path`: an interrupted run never leaves half a file, and two
+/// processes (shards on a shared file system, an NFS or Lustre client) never see one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
+    use std::io::Write;
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut tmp = tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").tempfile_in(dir)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
 }
 
 pub const TRACE_HEADER: &str = "t_s,w_ref_rad_s,w_m_rad_s,w_m_hat_rad_s,t_load_nm,t_e_nm,t_r_s,t_r_hat_s,psi_r_mag_wb,psi_v_mag_wb,psi_i_mag_wb,psi_r_alpha_wb,psi_r_beta_wb,psi_v_alpha_wb,psi_v_beta_wb,psi_i_alpha_wb,psi_i_beta_wb,psi_s_alpha_wb,psi_s_beta_wb,psi_s_vm_alpha_wb,psi_s_vm_beta_wb,i_alpha_a,i_beta_a,i_m_ref_a,i_t_ref_a,u_alpha_v,u_beta_v";
@@ -70,6 +75,8 @@ pub fn read_replay_csv(path: &Path, t_s_s: f64) -> Result<Replay, String> {
     let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
     let mut out: Replay = Vec::new();
     let mut t_prev = 0.0;
+    // a byte-order mark (spreadsheets write one) is not part of the header
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty()
@@ -121,8 +128,8 @@ pub fn check_out_folder(out: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// `YYYYmmdd-HHMMSS` (UTC) for default output folder names.
-pub fn timestamp() -> String {
+/// The UTC calendar time now: (year, month, day, hour, minute, second).
+fn utc_now() -> (i64, i64, i64, i64, i64, i64) {
     let secs =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0) as i64;
     let (days, rem) = (secs.div_euclid(86400), secs.rem_euclid(86400));
@@ -136,5 +143,27 @@ pub fn timestamp() -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
-    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
+    (y, m, d, rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+/// `YYYYmmdd-HHMMSS` (UTC) for default output folder names.
+pub fn timestamp() -> String {
+    let (y, m, d, hh, mm, ss) = utc_now();
+    format!("{y:04}{m:02}{d:02}-{hh:02}{mm:02}{ss:02}")
+}
+
+/// ISO 8601 UTC time, `YYYY-mm-ddTHH:MM:SSZ`.
+pub fn utc_iso() -> String {
+    let (y, m, d, hh, mm, ss) = utc_now();
+    format!("{y:04}-{m:02}-{d:02}T{hh:02}:{mm:02}:{ss:02}Z")
+}
+
+/// This machine's host name (empty when it cannot be read).
+pub fn host_name() -> String {
+    std::env::var("HOSTNAME")
+        .ok()
+        .filter(|h| !h.is_empty())
+        .or_else(|| std::fs::read_to_string("/proc/sys/kernel/hostname").ok().map(|h| h.trim().to_string()))
+        .or_else(|| std::fs::read_to_string("/etc/hostname").ok().map(|h| h.trim().to_string()))
+        .unwrap_or_default()
 }

@@ -9,6 +9,7 @@ use mrasweep::engine::{Backend, EngineError, Job, engine_for, gpu};
 use mrasweep::io::{check_out_folder, timestamp, write_atomic};
 use mrasweep::model::Replay;
 use mrasweep::params::{self, presets::PRESETS, spec::SPECS};
+use mrasweep::progress::ProgressMode;
 use mrasweep::report::table2::{table2_csv, table2_markdown, table2_rows};
 use mrasweep::sim::{SimError, prepare, run_sim};
 use mrasweep::verify::{compare, replay_ramp, replays, verification_batch};
@@ -37,9 +38,17 @@ enum Command {
         json: bool,
     },
     /// List the presets.
-    Presets,
+    Presets {
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// List the GPU adapters wgpu finds (WGPU_BACKEND and WGPU_ADAPTER_NAME select).
-    Devices,
+    Devices {
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run the same instances on the f64 CPU engine and the GPU; compare every metric against its tolerance.
     Verify(VerifyArgs),
     /// Instance-steps per second of cpu, cpu-f32 and gpu, side by side.
@@ -50,6 +59,13 @@ enum Command {
     Merge(MergeArgs),
     /// The seed paper's figure set and Table 2 redone, robustness maps, Monte Carlo, claims vs measurements.
     Report(ReportArgs),
+    /// Print a shell completion script (e.g. `mrasweep completions bash > /etc/bash_completion.d/mrasweep`).
+    Completions {
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print the manual page (roff; `mrasweep man | man -l -`).
+    Man,
 }
 
 #[derive(clap::Args)]
@@ -90,6 +106,12 @@ struct RunArgs {
     /// Run studies above 1,000,000 instances.
     #[arg(long)]
     force: bool,
+    /// Progress on stderr: auto (a bar on a terminal, else one JSON line per batch), bar, jsonl, none.
+    #[arg(long, value_enum, default_value_t = ProgressMode::Auto)]
+    progress: ProgressMode,
+    /// Print the final summary (or the --dry-run plan) as JSON on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -100,6 +122,9 @@ struct MergeArgs {
     /// Output folder (default runs/<study>-merged-<UTC time>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Where a run's instances come from.
@@ -121,6 +146,15 @@ struct ConfigArgs {
 struct SimArgs {
     #[command(flatten)]
     config: ConfigArgs,
+    /// Run instance --id of this study file alone (with traces and figures).
+    #[arg(long, requires = "id", conflicts_with_all = ["preset", "config", "sets", "results"])]
+    study: Option<PathBuf>,
+    /// Run instance --id of the study whose results folder this is (its manifest.json holds the study).
+    #[arg(long, requires = "id", conflicts_with_all = ["preset", "config", "sets"])]
+    results: Option<PathBuf>,
+    /// The instance id (with --study or --results); its metrics equal the study's row on the same engine.
+    #[arg(long)]
+    id: Option<u64>,
     /// Output folder (default: runs/sim-<preset>-<UTC time>).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -173,7 +207,43 @@ fn engine_error(e: EngineError) -> ExitCode {
     ExitCode::from(if matches!(e, EngineError::NoAdapter | EngineError::Device { .. }) { 3 } else { 1 })
 }
 
+/// One instance of a study (`sim --study FILE --id N` or `--results DIR --id N`), labelled
+/// `<study>-<id>`, with the study's replay sequence when it has one.
+fn study_instance(a: &SimArgs, id: u64) -> Result<(String, mrasweep::sim::Prepared), String> {
+    let plan = match (&a.study, &a.results) {
+        (Some(f), _) => mrasweep::study::plan_from_path(f, true).map_err(|e| e.to_string())?,
+        (None, Some(dir)) => {
+            let p = dir.join("manifest.json");
+            let text = std::fs::read_to_string(&p).map_err(|e| format!("--results {}: {e}", p.display()))?;
+            let m: mrasweep::study::run::Manifest =
+                serde_json::from_str(&text).map_err(|e| format!("--results {}: {e}", p.display()))?;
+            mrasweep::study::expand::plan(m.study, true).map_err(|e| e.to_string())?
+        }
+        (None, None) => unreachable!("called with --study or --results"),
+    };
+    if id >= plan.n_instances {
+        return Err(format!("--id {id}: the study {} has instances 0..{}", plan.file.name, plan.n_instances));
+    }
+    let spec = plan.instance(id).map_err(|e| e.to_string())?;
+    let label = format!("{}-{id}", mrasweep::study::check::folder_name(&plan.file.name));
+    let replay = plan.replay_for(&spec.cfg).clone();
+    Ok((label.clone(), mrasweep::sim::Prepared { label, cfg: spec.cfg, replay }))
+}
+
 fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
+    if let Some(id) = a.id
+        && (a.study.is_some() || a.results.is_some())
+    {
+        let (label, prepared) = match study_instance(&a, id) {
+            Ok(p) => p,
+            Err(e) => return Ok(bad_input(e)),
+        };
+        let out = a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("sim-{label}-{}", timestamp())));
+        return sim_prepared(&a, vec![prepared], Vec::new(), out);
+    }
+    if a.id.is_some() {
+        return Ok(bad_input("--id needs --study FILE or --results DIR"));
+    }
     let c = &a.config;
     let cfgs = match params::load(c.preset.as_deref(), c.config.as_deref(), &c.sets) {
         Ok(c) => c,
@@ -183,9 +253,24 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         Ok(p) => p,
         Err(e) => return Ok(bad_input(e)),
     };
-    if let Some(out) = &a.out
-        && let Err(e) = check_out_folder(out)
-    {
+    let preset_name = c.preset.clone().unwrap_or_else(|| params::load::DEFAULT_PRESET.into());
+    if c.preset.is_none() && c.config.is_none() {
+        eprintln!(
+            "note: preset {preset_name} is the paper's observer with a sensored start, exact neuron compensation and the \
+             pole rule; --preset paper is the literal configuration, which diverges at start-up"
+        );
+    }
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("sim-{preset_name}-{}", timestamp())));
+    sim_prepared(&a, prepared, notes, out)
+}
+
+fn sim_prepared(
+    a: &SimArgs,
+    prepared: Vec<mrasweep::sim::Prepared>,
+    notes: Vec<String>,
+    out: PathBuf,
+) -> anyhow::Result<ExitCode> {
+    if let Err(e) = check_out_folder(&out) {
         return Ok(bad_input(e));
     }
     for n in notes {
@@ -195,14 +280,6 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         Ok(e) => e,
         Err(e) => return Ok(engine_error(e)),
     };
-    let preset_name = c.preset.clone().unwrap_or_else(|| params::load::DEFAULT_PRESET.into());
-    if c.preset.is_none() && c.config.is_none() {
-        eprintln!(
-            "note: preset {preset_name} is the paper's observer with a sensored start, exact neuron compensation and the \
-             pole rule; --preset paper is the literal configuration, which diverges at start-up"
-        );
-    }
-    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("sim-{preset_name}-{}", timestamp())));
     let (results, wall_s) = match run_sim(prepared, &out, a.trace_every, engine.as_mut()) {
         Ok(r) => r,
         Err(SimError::Input(m)) => return Ok(bad_input(m)),
@@ -404,6 +481,28 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         mrasweep::engine::Engine::run(&mut cpu, &jobs, 0, &mut |_, _| {})?;
         let rate = mrasweep::engine::total_steps(&jobs) as f64 / t0.elapsed().as_secs_f64();
         let total = (hi - lo) * steps;
+        let est_s = if total == 0 { 0.0 } else { total as f64 / rate };
+        let cpu_name = mrasweep::engine::Engine::describe(&cpu);
+        if a.json {
+            let v = serde_json::json!({
+                "study": plan.file.name,
+                "file": a.study.as_ref().map(|p| p.display().to_string()),
+                "fingerprint": plan.fingerprint,
+                "instances_total": plan.n_instances,
+                "shard": {"index": shard.index, "count": shard.count, "ids": [lo, hi]},
+                "instance_steps": total,
+                "steps_per_instance_max": steps,
+                "gpu_bytes_per_batch": gpu_bytes,
+                "batch_size": batch,
+                "cpu_estimate_s": est_s,
+                "cpu_rate_steps_per_s": rate,
+                "cpu_engine": cpu_name,
+                "out": out.display().to_string(),
+                "outputs": ["results.csv", "results.parquet", "results.schema.json", "manifest.json", "figures/", "summary.md"],
+            });
+            println!("{}", serde_json::to_string_pretty(&v)?);
+            return Ok(ExitCode::SUCCESS);
+        }
         println!(
             "study {} ({}), fingerprint {}",
             plan.file.name,
@@ -423,13 +522,10 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             gpu_bytes as f64 / 1048576.0
         );
         println!(
-            "time on the f64 CPU engine: ≈ {:.1} s at most, less where instances diverge and stop ({:.2e} instance-steps/s measured here on a sample, {}); `mrasweep bench` gives GPU throughput",
-            if total == 0 { 0.0 } else { total as f64 / rate },
-            rate,
-            mrasweep::engine::Engine::describe(&cpu)
+            "time on the f64 CPU engine: ≈ {est_s:.1} s at most, less where instances diverge and stop ({rate:.2e} instance-steps/s measured here on a sample, {cpu_name}); `mrasweep bench` gives GPU throughput"
         );
         println!(
-            "outputs: {0}/results.csv, {0}/manifest.json, {0}/figures/, {0}/summary.md (batches in {0}/batches/)",
+            "outputs: {0}/results.csv, {0}/results.parquet, {0}/results.schema.json, {0}/manifest.json, {0}/figures/, {0}/summary.md (batches in {0}/batches/)",
             out.display()
         );
         return Ok(ExitCode::SUCCESS);
@@ -448,30 +544,40 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         out.display()
     );
     let abort_after = std::env::var("MRASWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
-    let bar = mrasweep::progress::steps_bar("run", (hi - lo) * steps);
-    let mut manifest = match run_study(
-        &plan,
-        shard,
-        a.batch_size,
-        &out,
-        engine.as_mut(),
-        &mut |d, _| bar.set_position(d),
-        abort_after,
-    ) {
-        Ok(m) => m,
-        Err(RunError::Refused(m)) => return Ok(bad_input(m)),
-        Err(RunError::Study(e)) => return Ok(bad_input(e)),
-        Err(RunError::Engine(e)) => return Ok(engine_error(e)),
-        Err(e) => return Err(e.into()),
-    };
-    bar.finish_and_clear();
+    let reporter = mrasweep::progress::Reporter::new(a.progress, "run", (hi - lo) * steps);
+    let mut manifest =
+        match run_study(&plan, shard, a.batch_size, &out, engine.as_mut(), &mut |p| reporter.update(&p), abort_after) {
+            Ok(m) => m,
+            Err(RunError::Refused(m)) => return Ok(bad_input(m)),
+            Err(RunError::Study(e)) => return Ok(bad_input(e)),
+            Err(RunError::Engine(e)) => return Ok(engine_error(e)),
+            Err(e) => return Err(e.into()),
+        };
+    reporter.finish();
     let (table, figures) = report_study(&out, &mut manifest).map_err(anyhow::Error::msg)?;
+    let t = &manifest.timings;
+    let wall = t.expand_s + t.simulate_s + t.write_s + t.figures_s;
+    if a.json {
+        let diverged = table.col("diverged").map_or(0, |c| table.rows.iter().filter(|r| r[c] == "1").count());
+        let v = serde_json::json!({
+            "study": plan.file.name,
+            "out": out.display().to_string(),
+            "instances": table.rows.len(),
+            "diverged": diverged,
+            "engine": manifest.engine,
+            "timings": manifest.timings,
+            "wall_s": wall,
+            "figures": figures.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+            "fingerprint": manifest.fingerprint,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
     println!(
-        "{} instances in {:.2} s (simulate {:.2} s, figures {:.2} s): {}/results.csv, {} figures, {}/summary.md",
+        "{} instances in {wall:.2} s (simulate {:.2} s, figures {:.2} s): {}/results.csv (and .parquet), {} figures, {}/summary.md",
         table.rows.len(),
-        manifest.timings.expand_s + manifest.timings.simulate_s + manifest.timings.write_s + manifest.timings.figures_s,
-        manifest.timings.simulate_s,
-        manifest.timings.figures_s,
+        t.simulate_s,
+        t.figures_s,
         out.display(),
         figures.len(),
         out.display()
@@ -505,11 +611,22 @@ fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
         text.push_str(r);
         text.push('\n');
     }
-    write_atomic(&out.join("results.csv"), text.as_bytes())?;
+    mrasweep::study::dataset::write_results(&out, &text).map_err(anyhow::Error::msg)?;
     let mut manifest = merged.manifest;
     let (_, figures) = mrasweep::report::study_report::report_study(&out, &mut manifest).map_err(anyhow::Error::msg)?;
+    if a.json {
+        let v = serde_json::json!({
+            "shards": a.dirs.len(),
+            "instances": merged.rows.len(),
+            "out": out.display().to_string(),
+            "engine": manifest.engine,
+            "figures": figures.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
     println!(
-        "merged {} shard folder(s), {} instances: {}/results.csv, {} figures",
+        "merged {} shard folder(s), {} instances: {}/results.csv (and .parquet), {} figures",
         a.dirs.len(),
         merged.rows.len(),
         out.display(),
@@ -555,8 +672,19 @@ fn list_params(json: bool) {
     }
 }
 
-fn devices() -> ExitCode {
+fn devices(json: bool) -> ExitCode {
     let list = gpu::list_adapters();
+    let chosen = gpu::GpuEngine::new();
+    if json {
+        let info = |i: &wgpu::AdapterInfo| serde_json::json!({"name": i.name, "backend": format!("{:?}", i.backend), "device_type": format!("{:?}", i.device_type), "driver": i.driver, "driver_info": i.driver_info});
+        let v = serde_json::json!({
+            "adapters": list.iter().map(info).collect::<Vec<_>>(),
+            "chosen": chosen.as_ref().ok().map(|g| info(g.adapter_info())),
+            "error": chosen.as_ref().err().map(|e| e.to_string()),
+        });
+        println!("{}", serde_json::to_string_pretty(&v).expect("serialisable"));
+        return if list.is_empty() { ExitCode::from(3) } else { ExitCode::SUCCESS };
+    }
     if list.is_empty() {
         println!("no adapters (install a Vulkan driver, e.g. apt-get install mesa-vulkan-drivers libvulkan1)");
         return ExitCode::from(3);
@@ -564,7 +692,7 @@ fn devices() -> ExitCode {
     for info in &list {
         println!("{}", gpu::describe_adapter(info));
     }
-    match gpu::GpuEngine::new() {
+    match chosen {
         Ok(g) => println!("chosen: {}", gpu::describe_adapter(g.adapter_info())),
         Err(e) => println!("no usable adapter: {e}"),
     }
@@ -580,18 +708,36 @@ fn main() -> ExitCode {
             list_params(json);
             Ok(ExitCode::SUCCESS)
         }
-        Command::Presets => {
-            for (name, what) in PRESETS {
-                println!("{name:<12} {what}");
+        Command::Presets { json } => {
+            if json {
+                let rows: Vec<_> =
+                    PRESETS.iter().map(|(name, what)| serde_json::json!({"name": name, "what": what})).collect();
+                println!("{}", serde_json::to_string_pretty(&rows).expect("serialisable"));
+            } else {
+                for (name, what) in PRESETS {
+                    println!("{name:<12} {what}");
+                }
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Devices => Ok(devices()),
+        Command::Devices { json } => Ok(devices(json)),
         Command::Verify(a) => verify(a),
         Command::Bench(a) => bench(a),
         Command::Run(a) => run(a),
         Command::Merge(a) => merge(a),
         Command::Report(a) => report(a),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "mrasweep", &mut std::io::stdout());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Man => {
+            use clap::CommandFactory;
+            match clap_mangen::Man::new(Cli::command()).render(&mut std::io::stdout()) {
+                Ok(()) => Ok(ExitCode::SUCCESS),
+                Err(e) => Err(e.into()),
+            }
+        }
     };
     match result {
         Ok(c) => c,

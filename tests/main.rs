@@ -12,6 +12,7 @@ mod observer;
 mod params;
 mod plant;
 mod report;
+mod results;
 mod sensors;
 mod shaders;
 mod study;

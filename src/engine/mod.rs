@@ -66,13 +66,28 @@ pub trait Engine {
     }
 }
 
-/// The engine for a `--backend` choice. `auto` falls back to the CPU with a one-line notice on stderr.
+/// The engine for a `--backend` choice. `auto` takes a real GPU; with only a CPU adapter it takes
+/// whichever of the adapter and the native f64 CPU engine a short probe measures faster, with none
+/// the CPU engine, and says which and why in one line on stderr.
 pub fn engine_for(backend: Backend) -> Result<Box<dyn Engine>, EngineError> {
     match backend {
         Backend::Cpu => Ok(Box::new(cpu::CpuEngine::<f64>::new())),
         Backend::CpuF32 => Ok(Box::new(cpu::CpuEngine::<f32>::new())),
         Backend::Gpu => Ok(Box::new(gpu::GpuEngine::new()?)),
         Backend::Auto => match gpu::GpuEngine::new() {
+            // a CPU adapter (lavapipe, llvmpipe, WARP, SwiftShader) emulates a GPU on the cores the
+            // native engine uses: a short probe decides which of the two is faster in this build
+            Ok(mut g) if g.adapter_info().device_type == wgpu::DeviceType::Cpu => {
+                let name = g.adapter_info().name.clone();
+                let (cpu_rate, gpu_rate) = crate::bench::probe_rates(&mut g)?;
+                let use_cpu = cpu_rate >= gpu_rate;
+                eprintln!(
+                    "notice: the only GPU adapter is a CPU adapter ({name}); probe in instance-steps/s: native f64 CPU \
+                     engine = {cpu_rate:.2e}, adapter = {gpu_rate:.2e}: running on the {}",
+                    if use_cpu { "native f64 CPU engine" } else { "adapter" }
+                );
+                if use_cpu { Ok(Box::new(cpu::CpuEngine::<f64>::new())) } else { Ok(Box::new(g)) }
+            }
             Ok(g) => Ok(Box::new(g)),
             Err(e) => {
                 eprintln!("notice: no usable GPU adapter ({e}); running on the CPU");

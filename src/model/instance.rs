@@ -365,7 +365,7 @@ pub fn run_instance<T: Real>(cfg: &Config, replay: Replay, trace_every: u32) -> 
         trace.reserve(rows as usize + 2);
     }
     while inst.step() {
-        if trace_every > 0 && (inst.k - 1) % trace_every == 0 {
+        if trace_every > 0 && (inst.k - 1).is_multiple_of(trace_every) {
             trace.push(inst.snapshot());
         }
     }

@@ -102,7 +102,7 @@ fn run_and_draw(
         &p.file.name,
         p.n_instances * p.variants.iter().map(|v| v.1.sim.n_steps()).max().unwrap_or(0),
     );
-    let mut m = run_study(&p, Shard::WHOLE, 4096, dir, engine, &mut |d, _| bar.set_position(d), None)
+    let mut m = run_study(&p, Shard::WHOLE, 4096, dir, engine, &mut |p| bar.set_position(p.steps_done), None)
         .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     let (table, figs) = report_study(dir, &mut m)?;
@@ -430,7 +430,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         (0..t.rows.len()).filter(|&n| keys.iter().all(|(c, v)| t.col(c).is_some_and(|c| t.rows[n][c] == *v))).collect()
     };
     let diverged_of =
-        |t: &Table, rows: &[usize]| rows.iter().filter(|&&n| t.rows[n][t.col("diverged").unwrap()] == "true").count();
+        |t: &Table, rows: &[usize]| rows.iter().filter(|&&n| t.rows[n][t.col("diverged").unwrap()] == "1").count();
     let within = |t: &Table, rows: &[usize], level: f64| {
         let m = t.col("ss_speed_err_max_pct").unwrap();
         rows.iter().filter(|&&n| t.rows[n][m].parse::<f64>().is_ok_and(|x| x <= level)).count()

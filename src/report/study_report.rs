@@ -118,7 +118,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             variants.push(g.clone());
         }
     }
-    let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "true").collect();
+    let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "1").collect();
     let mut figures = Vec::new();
     let mut used = std::collections::BTreeSet::new();
     let mut captions: BTreeMap<String, String> = BTreeMap::new();
@@ -235,7 +235,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                     )
                 })
                 .collect();
-            let (h, e) = distribution_figures(metric, unit_of(metric), &per)?;
+            let (h, e) = distribution_figures(metric, &unit_of(metric), &per)?;
             for (kind, img) in [("hist", h), ("ecdf", e)] {
                 let name = unique_png(format!("{kind}_{}", safe(metric)), &mut used);
                 let what = if kind == "hist" { "distribution" } else { "empirical CDF" };

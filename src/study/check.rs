@@ -180,7 +180,7 @@ const SECTIONS: &[&str] =
 
 /// The metric columns a plot may name.
 pub fn metric_names() -> Vec<String> {
-    let mut v: Vec<String> = super::results::METRIC_COLUMNS.iter().map(|m| m.0.to_string()).collect();
+    let mut v: Vec<String> = super::results::METRIC_COLUMNS.iter().map(|m| m.name.to_string()).collect();
     for w in 1..=MAX_WINDOWS {
         v.push(format!("w{w}_speed_err_pct"));
         v.push(format!("w{w}_est_err_pct"));
@@ -203,7 +203,7 @@ pub fn check_plot(
                 format!("plot.metrics[{i}]"),
                 m,
                 format!("not a metric; one of {}, or w1…w{MAX_WINDOWS}_speed_err_pct / _est_err_pct", {
-                    super::results::METRIC_COLUMNS.iter().map(|m| m.0).collect::<Vec<_>>().join(", ")
+                    super::results::METRIC_COLUMNS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
                 }),
             ));
         }

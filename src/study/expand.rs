@@ -713,7 +713,8 @@ impl Plan {
         let check = |id: u64| -> Result<Option<ReplayKey>, StudyError> {
             let inst = self.instance(id)?;
             validate(&inst.cfg).map_err(|e| {
-                let inputs: Vec<String> = inst.inputs.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+                let inputs: Vec<String> =
+                    self.input_columns().iter().zip(&inst.inputs).map(|(n, (_, v))| format!("{n} = {v}")).collect();
                 let inputs = if inputs.is_empty() { String::new() } else { format!(", {}", inputs.join(", ")) };
                 StudyError::Config { context: format!("instance {id} (variant {}{inputs})", inst.variant), source: e }
             })?;

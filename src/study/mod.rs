@@ -1,6 +1,7 @@
 //! Studies: a study file → instances (grid × Monte Carlo, ids, seeds, shards) → results on disk.
 
 pub mod check;
+pub mod dataset;
 pub mod expand;
 pub mod file;
 pub mod merge;

@@ -1,48 +1,217 @@
-//! One results row per instance: id, variant, every varied input, every metric, divergence.
-//! Rows are written and read through the `csv` crate, so a cell holding a comma or a quote (a file
-//! path on a categorical axis) is quoted and read back as written.
+//! The results data set: one row per instance (id, variant, every varied input, every metric,
+//! divergence), described by **one table of columns** — name, type, unit, meaning and how each value
+//! comes from an outcome. It drives results.csv's header and rows, results.parquet, results.schema.json,
+//! and the reports' units. Rows are written and read through the `csv` crate: a cell holding a comma or a
+//! quote is quoted and read back as written. Booleans are written 0/1 and missing values (a window not
+//! reached, a metric that does not apply) as empty cells, so MATLAB, R and pandas read numbers.
 
-use super::expand::{InstanceSpec, Plan};
+use super::expand::{AxisValue, InstanceSpec, Plan};
 use crate::model::Outcome;
 use crate::model::speed_mras::AdaptationDesign;
+use crate::params::Config;
+use crate::params::spec::{Kind, find};
 use crate::params::validate::MAX_WINDOWS;
+use serde::Serialize;
 
-/// The metric columns, in order (window columns w1…w8 follow the summary metrics).
-pub const METRIC_COLUMNS: &[(&str, &str)] = &[
-    ("ss_speed_err_max_pct", "%"),
-    ("ss_est_err_max_pct", "%"),
-    ("speed_err_rms_rad_s", "rad/s"),
-    ("speed_err_max_rad_s", "rad/s"),
-    ("est_err_rms_rad_s", "rad/s"),
-    ("est_err_max_rad_s", "rad/s"),
-    ("flux_err_rms_wb", "Wb"),
-    ("t_r_actual_s", "s"),
-    ("t_r_hat_final_s", "s"),
-    ("t_r_err_pct", "%"),
-    ("t_r_abs_err_pct", "%"),
-    ("peak_bound_ratio", "1"),
-    ("handover_at_s", "s"),
-    ("comp_loop_gain", "1"),
+/// The version of this table's layout, recorded in manifest.json (2: booleans 0/1, `_factor` columns).
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// The type of a results column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColType {
+    Int,
+    Float,
+    /// 0/1 in CSV, BOOLEAN in Parquet.
+    Bool,
+    Text,
+}
+
+/// One value of a row.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Cell {
+    Int(i64),
+    /// NaN is a missing value.
+    Float(f64),
+    Bool(bool),
+    Text(String),
+}
+
+impl Cell {
+    /// The CSV text: floats in the shortest form that reads back exactly, NaN empty, booleans 0/1.
+    pub fn csv(&self) -> String {
+        match self {
+            Cell::Int(i) => i.to_string(),
+            Cell::Float(x) if x.is_nan() => String::new(),
+            Cell::Float(x) => format!("{x}"),
+            Cell::Bool(b) => if *b { "1" } else { "0" }.into(),
+            Cell::Text(s) => s.clone(),
+        }
+    }
+}
+
+/// A column of the results table.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Column {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub ty: ColType,
+    pub unit: String,
+    pub meaning: String,
+}
+
+/// A column computed from an instance's outcome and the configuration that ran.
+pub struct MetricColumn {
+    pub name: &'static str,
+    pub ty: ColType,
+    pub unit: &'static str,
+    pub meaning: &'static str,
+    pub value: fn(&Outcome, &Config) -> Cell,
+}
+
+const fn m(
+    name: &'static str,
+    ty: ColType,
+    unit: &'static str,
+    meaning: &'static str,
+    value: fn(&Outcome, &Config) -> Cell,
+) -> MetricColumn {
+    MetricColumn { name, ty, unit, meaning, value }
+}
+
+use ColType::{Bool as B, Float as F, Int as I, Text as T};
+
+/// The metric columns, in order; the window columns w1…w8 follow them, then [`END_COLUMNS`].
+pub const METRIC_COLUMNS: &[MetricColumn] = &[
+    m("ss_speed_err_max_pct", F, "%", "worst steady-state window's mean |ω_m − ω*| in % of mean |ω*|", |o, _| {
+        Cell::Float(o.ss_speed_err_max_pct)
+    }),
+    m("ss_est_err_max_pct", F, "%", "worst steady-state window's mean |ω̂_m − ω_m| in % of mean |ω*|", |o, _| {
+        Cell::Float(o.ss_est_err_max_pct)
+    }),
+    m("speed_err_rms_rad_s", F, "rad/s", "RMS of ω_m − ω* after metrics.startup_s (mechanical)", |o, _| {
+        Cell::Float(o.speed_err_rms_rad_s)
+    }),
+    m("speed_err_max_rad_s", F, "rad/s", "largest |ω_m − ω*| after metrics.startup_s", |o, _| {
+        Cell::Float(o.speed_err_max_rad_s)
+    }),
+    m("est_err_rms_rad_s", F, "rad/s", "RMS of ω̂_m − ω_m after metrics.startup_s", |o, _| {
+        Cell::Float(o.est_err_rms_rad_s)
+    }),
+    m("est_err_max_rad_s", F, "rad/s", "largest |ω̂_m − ω_m| after metrics.startup_s", |o, _| {
+        Cell::Float(o.est_err_max_rad_s)
+    }),
+    m("flux_err_rms_wb", F, "Wb", "RMS of |ψ̂_v| − |ψ_r| after metrics.startup_s", |o, _| {
+        Cell::Float(o.flux_err_rms_wb)
+    }),
+    m("t_r_actual_s", F, "s", "the plant's rotor time constant L_r/R_r", |o, _| Cell::Float(o.t_r_actual_s)),
+    m("t_r_hat_final_s", F, "s", "T̂_r at the end (or where the instance stopped)", |o, _| {
+        Cell::Float(o.t_r_hat_final_s)
+    }),
+    m("t_r_err_pct", F, "%", "(T̂_r − T_r)/T_r at the end", |o, _| Cell::Float(o.t_r_err_pct)),
+    m("t_r_abs_err_pct", F, "%", "|T̂_r − T_r|/T_r at the end", |o, _| Cell::Float(o.t_r_err_pct.abs())),
+    m(
+        "peak_bound_ratio",
+        F,
+        "1",
+        "largest ratio of |ω|, |ψ| or |i_s| to its divergence bound (> 1: diverged)",
+        |o, _| Cell::Float(o.peak_bound_ratio),
+    ),
+    m("handover_at_s", F, "s", "when the loop closed on ω̂ (0 without a start-up aid; empty: never)", |o, _| {
+        Cell::Float(o.handover_at_s)
+    }),
+    m(
+        "comp_loop_gain",
+        F,
+        "1",
+        "compensation-loop gain K_p·g at the lowest speed after the hand-over (< 1: stable)",
+        |_, c| Cell::Float(AdaptationDesign::of(c).comp_loop_gain),
+    ),
 ];
 
-pub fn unit_of(metric: &str) -> &'static str {
-    METRIC_COLUMNS.iter().find(|m| m.0 == metric).map(|m| m.1).unwrap_or(if metric.ends_with("_pct") {
-        "%"
-    } else {
-        ""
-    })
+/// The columns after the windows.
+pub const END_COLUMNS: &[MetricColumn] = &[
+    m("diverged", B, "", "the instance crossed a divergence bound or went non-finite, and was stopped", |o, _| {
+        Cell::Bool(o.diverged)
+    }),
+    m("diverged_reason", T, "", "none, nonfinite, speed, flux or current", |o, _| {
+        Cell::Text(format!("{:?}", o.diverged_reason).to_lowercase())
+    }),
+    m("diverged_at_s", F, "s", "time of the first out-of-bound sample (empty: not diverged)", |o, _| {
+        Cell::Float(o.diverged_at_s)
+    }),
+    m("steps_run", I, "1", "samples simulated", |o, _| Cell::Int(o.steps_run as i64)),
+];
+
+/// The window columns: (name, window index, speed (true) or estimation error).
+fn window_columns() -> impl Iterator<Item = (String, usize, bool)> {
+    (0..MAX_WINDOWS)
+        .flat_map(|w| [(format!("w{}_speed_err_pct", w + 1), w, true), (format!("w{}_est_err_pct", w + 1), w, false)])
+}
+
+/// The column a results header name stands for: the fixed and metric columns by name; inputs by
+/// their parameter (a `_factor` suffix: a relative draw, a factor on the variant's value).
+pub fn column(name: &str) -> Column {
+    let c = |ty, unit: &str, meaning: String| Column { name: name.into(), ty, unit: unit.into(), meaning };
+    match name {
+        "id" => return c(I, "1", "instance id: variant × axes (the last fastest) × Monte Carlo sample".into()),
+        "variant" => return c(T, "", "the [[variant]]'s name (base when the study has none)".into()),
+        _ => {}
+    }
+    if let Some(mc) = METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|m| m.name == name) {
+        return c(mc.ty, mc.unit, mc.meaning.into());
+    }
+    if let Some((_, w, speed)) = window_columns().find(|w| w.0 == name) {
+        let what = if speed { "mean |ω_m − ω*|" } else { "mean |ω̂_m − ω_m|" };
+        return c(F, "%", format!("steady-state window {}: {what} in % of mean |ω*| (empty: not reached)", w + 1));
+    }
+    if let Some(p) = name.strip_suffix("_factor")
+        && (find(p).is_some() || super::check::is_derived(p))
+    {
+        return c(F, "1", format!("relative draw: {p} = this × the variant's value"));
+    }
+    if let Some(d) = super::expand::DERIVED.iter().find(|d| d.0 == name) {
+        let unit = match name {
+            "t_r_actual_s" => "s",
+            "u_offset_v" => "V",
+            _ => "1",
+        };
+        return c(F, unit, format!("input: {}", d.1));
+    }
+    match find(name) {
+        Some(s) => {
+            let ty = match s.kind {
+                Kind::Num { integer: true, .. } => I,
+                Kind::Num { .. } => F,
+                Kind::Bool => B,
+                _ => T,
+            };
+            c(ty, s.unit, format!("input: {}", s.help))
+        }
+        None => c(T, "", "unknown column".into()),
+    }
+}
+
+/// The columns of a plan's results, in order.
+pub fn columns(plan: &Plan) -> Vec<Column> {
+    column_names(plan).iter().map(|n| column(n)).collect()
+}
+
+fn column_names(plan: &Plan) -> Vec<String> {
+    let mut cols: Vec<String> = vec!["id".into(), "variant".into()];
+    cols.extend(plan.input_columns());
+    cols.extend(METRIC_COLUMNS.iter().map(|m| m.name.to_string()));
+    cols.extend(window_columns().map(|w| w.0));
+    cols.extend(END_COLUMNS.iter().map(|m| m.name.to_string()));
+    cols
+}
+
+pub fn unit_of(name: &str) -> String {
+    column(name).unit
 }
 
 pub fn header(plan: &Plan) -> String {
-    let mut cols: Vec<String> = vec!["id".into(), "variant".into()];
-    cols.extend(plan.input_columns());
-    cols.extend(METRIC_COLUMNS.iter().map(|m| m.0.to_string()));
-    for w in 1..=MAX_WINDOWS {
-        cols.push(format!("w{w}_speed_err_pct"));
-        cols.push(format!("w{w}_est_err_pct"));
-    }
-    cols.extend(["diverged", "diverged_reason", "diverged_at_s", "steps_run"].map(String::from));
-    csv_line(&cols)
+    csv_line(&column_names(plan))
 }
 
 /// One CSV record (quoted where a cell needs it), without the line end.
@@ -55,41 +224,57 @@ pub fn csv_line(cells: &[String]) -> String {
     line
 }
 
-fn num(x: f64) -> String {
-    if x.is_nan() { String::new() } else { format!("{x}") }
+/// The cells of one instance's row, in [`columns`] order.
+pub fn cells(spec: &InstanceSpec, o: &Outcome) -> Vec<Cell> {
+    let mut f: Vec<Cell> = vec![Cell::Int(spec.id as i64), Cell::Text(spec.variant.clone())];
+    f.extend(spec.inputs.iter().map(|(name, v)| match v {
+        AxisValue::Num(x) if column(name).ty == I => Cell::Int(*x as i64),
+        AxisValue::Num(x) => Cell::Float(*x),
+        AxisValue::Text(t) if column(name).ty == B => Cell::Bool(t == "true"),
+        AxisValue::Text(t) => Cell::Text(t.clone()),
+    }));
+    f.extend(METRIC_COLUMNS.iter().map(|m| (m.value)(o, &spec.cfg)));
+    f.extend(window_columns().map(|(_, w, speed)| {
+        Cell::Float(o.windows.get(w).map_or(f64::NAN, |w| if speed { w.speed_err_pct } else { w.est_err_pct }))
+    }));
+    f.extend(END_COLUMNS.iter().map(|m| (m.value)(o, &spec.cfg)));
+    f
 }
 
 pub fn row(spec: &InstanceSpec, o: &Outcome) -> String {
-    let mut f: Vec<String> = vec![spec.id.to_string(), spec.variant.clone()];
-    f.extend(spec.inputs.iter().map(|(_, v)| v.to_string()));
-    for x in [
-        o.ss_speed_err_max_pct,
-        o.ss_est_err_max_pct,
-        o.speed_err_rms_rad_s,
-        o.speed_err_max_rad_s,
-        o.est_err_rms_rad_s,
-        o.est_err_max_rad_s,
-        o.flux_err_rms_wb,
-        o.t_r_actual_s,
-        o.t_r_hat_final_s,
-        o.t_r_err_pct,
-        o.t_r_err_pct.abs(),
-        o.peak_bound_ratio,
-        o.handover_at_s,
-        AdaptationDesign::of(&spec.cfg).comp_loop_gain,
-    ] {
-        f.push(num(x));
-    }
-    for w in 0..MAX_WINDOWS {
-        let win = o.windows.get(w);
-        f.push(win.map_or(String::new(), |w| num(w.speed_err_pct)));
-        f.push(win.map_or(String::new(), |w| num(w.est_err_pct)));
-    }
-    f.push(o.diverged.to_string());
-    f.push(format!("{:?}", o.diverged_reason).to_lowercase());
-    f.push(num(o.diverged_at_s));
-    f.push(o.steps_run.to_string());
-    csv_line(&f)
+    csv_line(&cells(spec, o).iter().map(Cell::csv).collect::<Vec<_>>())
+}
+
+/// `results.schema.json`: a JSON Schema of one row, with each column's unit and meaning, in order.
+pub fn schema_json(columns: &[Column]) -> serde_json::Value {
+    let props: serde_json::Map<String, serde_json::Value> = columns
+        .iter()
+        .map(|c| {
+            let (ty, note) = match c.ty {
+                I => ("integer", ""),
+                F => ("number", " (empty in CSV, null in Parquet: missing)"),
+                B => ("boolean", " (0/1 in CSV)"),
+                T => ("string", ""),
+            };
+            let mut v = serde_json::json!({
+                "type": if c.ty == F { serde_json::json!([ty, "null"]) } else { serde_json::json!(ty) },
+                "description": format!("{}{note}", c.meaning),
+            });
+            if !c.unit.is_empty() {
+                v["x-unit"] = c.unit.clone().into();
+            }
+            (c.name.clone(), v)
+        })
+        .collect();
+    serde_json::json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "mrasweep results row",
+        "description": format!("one row of results.csv / results.parquet (schema version {SCHEMA_VERSION})"),
+        "type": "object",
+        "properties": props,
+        "required": columns.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
+        "x-column-order": columns.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
+    })
 }
 
 /// A results table read back (for reports and merges): header and rows as strings.

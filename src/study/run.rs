@@ -49,6 +49,9 @@ pub struct Timings {
 /// What `manifest.json` records.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Manifest {
+    /// The results table's layout ([`super::results::SCHEMA_VERSION`]; 0 in manifests before it).
+    #[serde(default)]
+    pub schema_version: u32,
     pub study: super::file::StudyFile,
     pub fingerprint: String,
     pub tool_version: String,
@@ -66,6 +69,67 @@ pub struct Manifest {
     pub complete: bool,
     pub timings: Timings,
     pub steps_per_instance_max: u64,
+    /// Who ran this folder's last run, where and when (empty in manifests before it was recorded).
+    #[serde(default)]
+    pub provenance: Provenance,
+}
+
+/// Where a run came from: the command line, the host, start and end (UTC), and the cluster's job
+/// identifiers when present (Slurm, Kubernetes Indexed Jobs).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Provenance {
+    pub command: Vec<String>,
+    pub host: String,
+    pub started_utc: String,
+    /// Empty until the run completes.
+    pub finished_utc: String,
+    /// `SLURM_*` job and array identifiers, and Kubernetes' `JOB_COMPLETION_INDEX` / job name, as set.
+    pub cluster: std::collections::BTreeMap<String, String>,
+}
+
+/// The environment variables that identify a cluster job.
+pub const CLUSTER_VARS: &[&str] = &[
+    "SLURM_JOB_ID",
+    "SLURM_ARRAY_JOB_ID",
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_MAX",
+    "SLURM_JOB_NAME",
+    "SLURM_CLUSTER_NAME",
+    "SLURM_NODELIST",
+    "JOB_COMPLETION_INDEX",
+    "JOB_NAME",
+    "HOSTNAME",
+];
+
+impl Provenance {
+    /// This process, starting now.
+    pub fn now() -> Self {
+        let cluster = CLUSTER_VARS
+            .iter()
+            .filter(|v| **v != "HOSTNAME" || std::env::var("JOB_COMPLETION_INDEX").is_ok())
+            .filter_map(|v| std::env::var(v).ok().filter(|x| !x.is_empty()).map(|x| (v.to_string(), x)))
+            .collect();
+        Self {
+            command: std::env::args().collect(),
+            host: crate::io::host_name(),
+            started_utc: crate::io::utc_iso(),
+            finished_utc: String::new(),
+            cluster,
+        }
+    }
+}
+
+/// Where a run stands, for progress reports: instance-steps, and whether a batch has just been
+/// written (with the instances done so far).
+#[derive(Clone, Copy, Debug)]
+pub struct RunProgress {
+    pub steps_done: u64,
+    pub steps_total: u64,
+    pub batch_written: bool,
+    pub instances_done: u64,
+    pub instances_total: u64,
 }
 
 pub const GIT_REVISION: &str = match option_env!("MRASWEEP_GIT_REVISION") {
@@ -165,7 +229,7 @@ pub fn run_study(
     batch_size: u64,
     out: &Path,
     engine: &mut dyn Engine,
-    progress: &mut dyn FnMut(u64, u64),
+    progress: &mut dyn FnMut(RunProgress),
     abort_after: Option<u64>,
 ) -> Result<Manifest, RunError> {
     let skip = resume_point(out, plan, shard, batch_size, &engine.numerics())?;
@@ -174,6 +238,7 @@ pub fn run_study(
     std::fs::create_dir_all(out.join("batches")).map_err(|e| out_err(out, e))?;
     let steps_max = plan.variants.iter().map(|v| v.1.sim.n_steps()).max().unwrap_or(0);
     let mut manifest = Manifest {
+        schema_version: super::results::SCHEMA_VERSION,
         study: plan.file.clone(),
         fingerprint: plan.fingerprint.clone(),
         tool_version: env!("CARGO_PKG_VERSION").into(),
@@ -188,6 +253,7 @@ pub fn run_study(
         complete: false,
         timings: Timings::default(),
         steps_per_instance_max: steps_max,
+        provenance: Provenance::now(),
     };
     let write_manifest = |m: &Manifest| {
         let p = out.join("manifest.json");
@@ -207,7 +273,15 @@ pub fn run_study(
         let jobs: Vec<Job> =
             specs.iter().map(|s| Job { cfg: &s.cfg, replay: plan.replay_for(&s.cfg), trace: false }).collect();
         let before = done_steps;
-        let results = engine.run(&jobs, 0, &mut |d, _| progress(before + d, total_steps))?;
+        let instances_total = hi - lo;
+        let at = |steps_done, batch_written, instances_done| RunProgress {
+            steps_done,
+            steps_total: total_steps,
+            batch_written,
+            instances_done,
+            instances_total,
+        };
+        let results = engine.run(&jobs, 0, &mut |d, _| progress(at(before + d, false, a - lo)))?;
         manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
         let mut text = String::with_capacity(specs.len() * 400 + head.len() + 1);
@@ -222,6 +296,7 @@ pub fn run_study(
         done_steps += jobs.iter().map(|j| j.cfg.sim.n_steps()).sum::<u64>();
         manifest.batches_done = b + 1;
         write_manifest(&manifest)?;
+        progress(at(done_steps.min(total_steps), true, z - lo));
         manifest.timings.write_s += t2.elapsed().as_secs_f64();
         new_batches += 1;
         if abort_after == Some(new_batches) && b + 1 < n_batches {
@@ -246,10 +321,11 @@ pub fn run_study(
             all.push('\n');
         }
     }
-    let p = out.join("results.csv");
-    write_atomic(&p, all.as_bytes()).map_err(|e| out_err(&p, e))?;
+    super::dataset::write_results(out, &all)
+        .map_err(|e| RunError::Output { path: out.display().to_string(), message: e })?;
     manifest.timings.write_s += t3.elapsed().as_secs_f64();
     manifest.complete = true;
+    manifest.provenance.finished_utc = crate::io::utc_iso();
     write_manifest(&manifest)?;
     Ok(manifest)
 }

@@ -1,0 +1,246 @@
+//! The results data set (issue 14): CSV and Parquet carry the same typed values, the schema lists
+//! exactly the columns written, progress and JSON outputs parse, one study cell reruns alone to the
+//! same metrics, and `--backend auto` picks the engine this machine runs fastest.
+
+use mrasweep::study::results::{ColType, Table, column};
+use parquet::file::reader::{FileReader, SerializedFileReader};
+use parquet::record::Field;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mrasweep"));
+    c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
+    c
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mrasweep-results-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Every column type: integers (id, an integer axis, steps_run), floats (a relative draw among them),
+/// booleans (a boolean axis, diverged), strings (variant, a path axis whose values need quoting; the
+/// path is not read outside replay mode).
+const TYPED: &str = r#"
+name = "typed"
+seed = 5
+[base]
+preset = "paper-working"
+set = { "sim.t_end_s" = 0.15, "metrics.startup_s" = 0.05, "metrics.ss_window_s" = 0.05, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
+[[variant]]
+name = "neuron"
+[[variant]]
+name = "lpf"
+set = { "observer.integrator" = "lpf" }
+[[axis]]
+param = "observer.normalise"
+values = [true, false]
+[[axis]]
+param = "sim.plant_substeps"
+values = [1, 2]
+[[axis]]
+param = "controller.replay_csv"
+values = ["a,b.csv", "say \"c\".csv"]
+[monte_carlo]
+n = 2
+[[monte_carlo.param]]
+param = "machine.r_s_ohm"
+dist = "uniform"
+min = 0.9
+max = 1.1
+relative = true
+[plot]
+metrics = ["est_err_rms_rad_s"]
+"#;
+
+fn run_typed(dir: &Path, extra: &[&str]) -> (PathBuf, std::process::Output) {
+    let study = dir.join("study.toml");
+    std::fs::write(&study, TYPED).unwrap();
+    let out = dir.join("out");
+    let st = bin().arg("run").arg(&study).args(["--backend", "cpu", "--out"]).arg(&out).args(extra).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    (out, st)
+}
+
+#[test]
+fn csv_parquet_and_schema_carry_the_same_typed_columns() {
+    let dir = scratch("typed");
+    let (out, st) = run_typed(&dir, &["--progress", "jsonl", "--json", "--batch-size", "10"]);
+    let table = Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
+    assert_eq!(table.rows.len(), 32);
+    // the quoted paths read back whole
+    let c = table.col("controller.replay_csv").unwrap();
+    let mut paths: Vec<&str> = table.rows.iter().map(|r| r[c].as_str()).collect();
+    paths.sort();
+    paths.dedup();
+    assert_eq!(paths, vec!["a,b.csv", "say \"c\".csv"]);
+    // booleans are 0/1
+    for name in ["observer.normalise", "diverged"] {
+        let c = table.col(name).unwrap();
+        assert!(table.rows.iter().all(|r| r[c] == "0" || r[c] == "1"), "{name}");
+    }
+    assert!(table.col("machine.r_s_ohm_factor").is_some());
+    // the schema lists exactly the columns written, in order, with their types
+    let schema: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.schema.json")).unwrap()).unwrap();
+    let order: Vec<String> =
+        schema["x-column-order"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+    assert_eq!(order, table.header);
+    assert_eq!(schema["properties"].as_object().unwrap().len(), table.header.len());
+    assert_eq!(schema["properties"]["steps_run"]["type"], "integer");
+    assert_eq!(schema["properties"]["est_err_rms_rad_s"]["x-unit"], "rad/s");
+    // Parquet: every value equals the CSV's, typed
+    let reader = SerializedFileReader::new(std::fs::File::open(out.join("results.parquet")).unwrap()).unwrap();
+    let kv = reader.metadata().file_metadata().key_value_metadata().unwrap();
+    let units = kv.iter().find(|k| k.key == "mrasweep.units").and_then(|k| k.value.clone()).unwrap();
+    assert!(units.contains("\"flux_err_rms_wb\":\"Wb\""), "{units}");
+    let mut n = 0;
+    for (i, row) in reader.get_row_iter(None).unwrap().enumerate() {
+        let row = row.unwrap();
+        for (k, (name, field)) in row.get_column_iter().enumerate() {
+            assert_eq!(name, &table.header[k]);
+            let cell = &table.rows[i][k];
+            let ty = column(name).ty;
+            let same = match (ty, field) {
+                (_, Field::Null) => cell.is_empty(),
+                (ColType::Int, Field::Long(x)) => cell.parse::<i64>().unwrap() == *x,
+                (ColType::Float, Field::Double(x)) => cell.parse::<f64>().unwrap() == *x,
+                (ColType::Bool, Field::Bool(b)) => cell == if *b { "1" } else { "0" },
+                (ColType::Text, Field::Str(s)) => cell == s,
+                _ => false,
+            };
+            assert!(same, "row {i}, {name}: CSV `{cell}`, Parquet {field:?} ({ty:?})");
+            n += 1;
+        }
+    }
+    assert_eq!(n, 32 * table.header.len());
+    // progress: one JSON line per batch, counting up to the total
+    let err = String::from_utf8_lossy(&st.stderr);
+    let lines: Vec<serde_json::Value> =
+        err.lines().filter(|l| l.starts_with('{')).map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 4, "batches of 10 of 32: {err}");
+    let done: Vec<u64> = lines.iter().map(|l| l["done"].as_u64().unwrap()).collect();
+    assert_eq!(done, vec![10, 20, 30, 32]);
+    assert!(lines.iter().all(|l| l["total"] == 32 && l["steps_per_s"].as_f64().unwrap() > 0.0));
+    assert_eq!(lines[3]["steps_done"], lines[3]["steps_total"]);
+    // the final summary as JSON
+    let summary: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(summary["instances"], 32);
+    // provenance
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["schema_version"], mrasweep::study::results::SCHEMA_VERSION);
+    let p = &m["provenance"];
+    assert!(p["command"].as_array().unwrap().iter().any(|a| a == "--progress"));
+    assert!(p["started_utc"].as_str().unwrap().ends_with('Z') && p["finished_utc"].as_str().unwrap().ends_with('Z'));
+    // a merge writes the same data set
+    let merged = dir.join("merged");
+    let st = bin().arg("merge").arg(&out).arg("--json").arg("--out").arg(&merged).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["instances"], 32);
+    assert_eq!(
+        std::fs::read(merged.join("results.parquet")).unwrap(),
+        std::fs::read(out.join("results.parquet")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn one_study_cell_reruns_alone_to_the_same_metrics() {
+    let dir = scratch("rerun");
+    let (out, _) = run_typed(&dir, &[]);
+    let table = Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
+    for id in [5u64, 22] {
+        for how in ["--study", "--results"] {
+            let sim_out = dir.join(format!("sim{id}{how}"));
+            let src = if how == "--study" { dir.join("study.toml") } else { out.clone() };
+            let st = bin()
+                .args(["sim", how])
+                .arg(&src)
+                .args(["--id", &id.to_string(), "--trace-every", "100", "--out"])
+                .arg(&sim_out)
+                .output()
+                .unwrap();
+            assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+            let m: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(sim_out.join("metrics.json")).unwrap()).unwrap();
+            assert!(sim_out.join("trace.csv").exists() && sim_out.join("speed.png").exists());
+            let row = &table.rows[id as usize];
+            for k in ["ss_speed_err_max_pct", "est_err_rms_rad_s", "est_err_max_rad_s", "flux_err_rms_wb", "steps_run"]
+            {
+                let cell = &row[table.col(k).unwrap()];
+                let v = &m["outcome"][k];
+                let same = if cell.is_empty() { v.is_null() } else { v.as_f64() == Some(cell.parse().unwrap()) };
+                assert!(same, "instance {id} via {how}, {k}: row {cell}, sim {v}");
+            }
+        }
+    }
+    let st = bin().args(["sim", "--study"]).arg(dir.join("study.toml")).args(["--id", "32"]).output().unwrap();
+    assert_eq!(st.status.code(), Some(2), "an id beyond the study is bad input");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn json_outputs_parse_and_auto_picks_the_faster_engine_here() {
+    let dir = scratch("json");
+    let study = dir.join("study.toml");
+    std::fs::write(&study, TYPED).unwrap();
+    for args in [
+        vec!["run".to_string(), study.display().to_string(), "--dry-run".into(), "--json".into()],
+        vec!["presets".into(), "--json".into()],
+        vec!["params".into(), "--json".into()],
+        vec!["devices".into(), "--json".into()],
+        vec![
+            "bench".into(),
+            "--sizes".into(),
+            "4".into(),
+            "--t-end".into(),
+            "0.01".into(),
+            "--backends".into(),
+            "cpu".into(),
+            "--json".into(),
+        ],
+    ] {
+        let st = bin().args(&args).output().unwrap();
+        let v: Result<serde_json::Value, _> = serde_json::from_slice(&st.stdout);
+        assert!(v.is_ok(), "{args:?}: {}", String::from_utf8_lossy(&st.stdout));
+    }
+    // completion scripts and the manual page
+    let st = bin().args(["completions", "bash"]).output().unwrap();
+    assert!(st.status.success() && String::from_utf8_lossy(&st.stdout).contains("mrasweep"));
+    let st = bin().arg("man").output().unwrap();
+    assert!(st.status.success() && String::from_utf8_lossy(&st.stdout).starts_with(".ie"), "roff");
+    // with only CPU adapters (lavapipe here) auto runs the native engine; with a real GPU, the GPU
+    let real_gpu = mrasweep::engine::gpu::GpuEngine::new()
+        .map(|g| g.adapter_info().device_type != wgpu::DeviceType::Cpu)
+        .unwrap_or(false);
+    let st = bin()
+        .arg("run")
+        .arg(&study)
+        .args(["--backend", "auto", "--json", "--progress", "none", "--out"])
+        .arg(dir.join("auto"))
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    let engine = v["engine"].as_str().unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    if real_gpu {
+        assert!(engine.starts_with("gpu"), "auto chose {engine} beside a real GPU");
+    } else {
+        // the notice gives both probe rates; the engine chosen is the faster
+        let notice: Vec<&str> = err.lines().filter(|l| l.starts_with("notice:")).collect();
+        assert_eq!(notice.len(), 1, "one notice saying why: {err}");
+        let rate = |after: &str| -> f64 {
+            notice[0].split(after).nth(1).unwrap().split([' ', ',', ':']).next().unwrap().parse().unwrap()
+        };
+        let (cpu, adapter) = (rate("CPU engine = "), rate("adapter = "));
+        assert_eq!(engine.starts_with("cpu"), cpu >= adapter, "{engine} after {}", notice[0]);
+        eprintln!("{}", notice[0]);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
