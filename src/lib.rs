@@ -11,4 +11,5 @@ pub mod progress;
 pub mod report;
 pub mod sim;
 pub mod study;
+pub mod threads;
 pub mod verify;

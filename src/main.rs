@@ -25,6 +25,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// CPU worker threads (default: MRASWEEP_THREADS, else SLURM_CPUS_PER_TASK, else the CPUs this
+    /// process may use).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -407,9 +411,13 @@ fn resolve_shard(a: &RunArgs) -> Result<mrasweep::study::run::Shard, String> {
     }
     let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
     if let (Some(id), Some(count)) = (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
-        let min: u32 = env("SLURM_ARRAY_TASK_MIN").and_then(|m| m.parse().ok()).unwrap_or(0);
-        let id: u32 = id.parse().map_err(|_| format!("SLURM_ARRAY_TASK_ID = {id} is not a number"))?;
-        return Shard::parse(&format!("{}/{count}", id.saturating_sub(min)));
+        return slurm_shard(
+            &id,
+            &count,
+            env("SLURM_ARRAY_TASK_MIN"),
+            env("SLURM_ARRAY_TASK_MAX"),
+            env("SLURM_ARRAY_TASK_STEP"),
+        );
     }
     if let Some(idx) = env("JOB_COMPLETION_INDEX") {
         let n =
@@ -420,6 +428,34 @@ fn resolve_shard(a: &RunArgs) -> Result<mrasweep::study::run::Shard, String> {
         return Err("--shard-count needs JOB_COMPLETION_INDEX (or use --shard i/N)".into());
     }
     Ok(Shard::WHOLE)
+}
+
+/// The shard of a Slurm array task: (ID − MIN)/STEP of COUNT, for ranges with or without a step
+/// (`0-3`, `1-4`, `0-6:2`, throttled `0-3%2`). An irregular list (`1,4,9`) has no certain mapping and
+/// is refused.
+fn slurm_shard(
+    id: &str,
+    count: &str,
+    min: Option<String>,
+    max: Option<String>,
+    step: Option<String>,
+) -> Result<mrasweep::study::run::Shard, String> {
+    use mrasweep::study::run::Shard;
+    let num = |name: &str, v: &str| -> Result<u64, String> {
+        v.trim().parse().map_err(|_| format!("{name} = {v} is not a number"))
+    };
+    let id = num("SLURM_ARRAY_TASK_ID", id)?;
+    let count = num("SLURM_ARRAY_TASK_COUNT", count)?;
+    let min = min.map_or(Ok(0), |m| num("SLURM_ARRAY_TASK_MIN", &m))?;
+    let step = step.map_or(Ok(1), |s| num("SLURM_ARRAY_TASK_STEP", &s))?.max(1);
+    let max = max.map_or(Ok(min + step * count.saturating_sub(1)), |m| num("SLURM_ARRAY_TASK_MAX", &m))?;
+    let regular = max >= min && (max - min) % step == 0 && (max - min) / step + 1 == count;
+    if !regular || id < min || (id - min) % step != 0 {
+        return Err(format!(
+            "this Slurm array ({count} tasks from {min} to {max}, step {step}) is not a range: the shard of task {id} is not certain; pass --shard i/N explicitly (i = the task's place in the list, N = {count})"
+        ));
+    }
+    Shard::parse(&format!("{}/{count}", (id - min) / step))
 }
 
 fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
@@ -534,8 +570,9 @@ fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Ok(e) => e,
         Err(e) => return Ok(engine_error(e)),
     };
+    let (threads, from) = mrasweep::threads::chosen();
     eprintln!(
-        "{}: {} instances (shard {}/{}) on {} → {}",
+        "{}: {} instances (shard {}/{}) on {} ({threads} CPU threads, from {from}) → {}",
         plan.file.name,
         hi - lo,
         shard.index,
@@ -701,6 +738,9 @@ fn devices(json: bool) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = mrasweep::threads::init(cli.threads) {
+        return bad_input(e);
+    }
     let command = cli.command.unwrap_or_else(|| Cli::parse_from(["mrasweep", "sim"]).command.expect("sim"));
     let result = match command {
         Command::Sim(a) => sim(a),

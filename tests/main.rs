@@ -15,6 +15,7 @@ mod report;
 mod results;
 mod sensors;
 mod shaders;
+mod slurm;
 mod study;
 mod tr_identification;
 mod working_point;

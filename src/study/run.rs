@@ -85,6 +85,11 @@ pub struct Provenance {
     pub finished_utc: String,
     /// `SLURM_*` job and array identifiers, and Kubernetes' `JOB_COMPLETION_INDEX` / job name, as set.
     pub cluster: std::collections::BTreeMap<String, String>,
+    /// CPU worker threads and where the count came from (`--threads`, `SLURM_CPUS_PER_TASK`, …).
+    #[serde(default)]
+    pub threads: usize,
+    #[serde(default)]
+    pub threads_from: String,
 }
 
 /// The environment variables that identify a cluster job.
@@ -95,6 +100,8 @@ pub const CLUSTER_VARS: &[&str] = &[
     "SLURM_ARRAY_TASK_COUNT",
     "SLURM_ARRAY_TASK_MIN",
     "SLURM_ARRAY_TASK_MAX",
+    "SLURM_ARRAY_TASK_STEP",
+    "SLURM_CPUS_PER_TASK",
     "SLURM_JOB_NAME",
     "SLURM_CLUSTER_NAME",
     "SLURM_NODELIST",
@@ -111,7 +118,10 @@ impl Provenance {
             .filter(|v| **v != "HOSTNAME" || std::env::var("JOB_COMPLETION_INDEX").is_ok())
             .filter_map(|v| std::env::var(v).ok().filter(|x| !x.is_empty()).map(|x| (v.to_string(), x)))
             .collect();
+        let (threads, threads_from) = crate::threads::chosen();
         Self {
+            threads,
+            threads_from,
             command: std::env::args().collect(),
             host: crate::io::host_name(),
             started_utc: crate::io::utc_iso(),
