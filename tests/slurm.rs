@@ -22,6 +22,59 @@ fn the_readme_shows_the_example_script_verbatim() {
     );
 }
 
+/// The shard mapping from Slurm's array variables, without a Slurm: a stepped array's task 4 of
+/// `0-6:2` runs shard 2/4; an irregular list is refused before anything is created.
+#[test]
+fn array_variables_map_to_shards_or_are_refused() {
+    let dir = std::env::temp_dir().join(format!("mrasweep-slurm-vars-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let study = dir.join("study.toml");
+    std::fs::write(&study, STUDY).unwrap();
+    let bin = env!("CARGO_BIN_EXE_mrasweep");
+    let run = |out: &str, vars: &[(&str, &str)], args: &[&str]| {
+        let mut c = Command::new(bin);
+        c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
+        c.arg("run")
+            .arg(&study)
+            .args(["--backend", "cpu", "--progress", "none", "--out"])
+            .arg(dir.join(out))
+            .args(args);
+        for (k, v) in vars {
+            c.env(k, v);
+        }
+        c.output().unwrap()
+    };
+    let array = |id: &'static str, min, max, step, count| {
+        vec![
+            ("SLURM_ARRAY_TASK_ID", id),
+            ("SLURM_ARRAY_TASK_MIN", min),
+            ("SLURM_ARRAY_TASK_MAX", max),
+            ("SLURM_ARRAY_TASK_STEP", step),
+            ("SLURM_ARRAY_TASK_COUNT", count),
+        ]
+    };
+    assert!(run("explicit", &[], &["--shard", "2/4"]).status.success());
+    let st = run("stepped", &array("4", "0", "6", "2", "4"), &[]);
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert_eq!(results(&dir.join("stepped")), results(&dir.join("explicit")));
+    let st = run("offset", &array("3", "1", "4", "1", "4"), &[]);
+    assert!(st.status.success());
+    assert_eq!(results(&dir.join("offset")), results(&dir.join("explicit")));
+    let st = run("list", &array("4", "1", "9", "1", "3"), &[]);
+    assert_eq!(st.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("--shard i/N"));
+    assert!(!dir.join("list").exists());
+    // threads: MRASWEEP_THREADS beats SLURM_CPUS_PER_TASK, --threads beats both
+    let st = run("threads", &[("SLURM_CPUS_PER_TASK", "1"), ("MRASWEEP_THREADS", "2")], &["--threads", "1"]);
+    assert!(String::from_utf8_lossy(&st.stderr).contains("1 CPU threads, from --threads"));
+    let st = run("threads2", &[("SLURM_CPUS_PER_TASK", "1"), ("MRASWEEP_THREADS", "2")], &[]);
+    assert!(String::from_utf8_lossy(&st.stderr).contains("2 CPU threads, from MRASWEEP_THREADS"));
+    let st = run("threads3", &[("SLURM_CPUS_PER_TASK", "x")], &[]);
+    assert_eq!(st.status.code(), Some(2));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 fn have(cmd: &str) -> bool {
     Command::new("sh").arg("-c").arg(format!("command -v {cmd}")).output().is_ok_and(|o| o.status.success())
 }
