@@ -10,6 +10,7 @@ use mrasweep::io::{check_out_folder, timestamp, write_atomic};
 use mrasweep::model::Replay;
 use mrasweep::params::{self, presets::PRESETS, spec::SPECS};
 use mrasweep::progress::ProgressMode;
+use mrasweep::report::style::FigureFormat;
 use mrasweep::report::table2::{table2_csv, table2_markdown, table2_rows};
 use mrasweep::sim::{SimError, prepare, run_sim};
 use mrasweep::verify::{compare, replay_ramp, replays, verification_batch};
@@ -29,6 +30,9 @@ struct Cli {
     /// process may use).
     #[arg(long, global = true)]
     threads: Option<usize>,
+    /// Figures as png, svg (the same drawing as vector graphics) or both.
+    #[arg(long, global = true, value_enum, default_value_t = FigureFormat::Png)]
+    figure_format: FigureFormat,
 }
 
 #[derive(Subcommand)]
@@ -741,6 +745,7 @@ fn main() -> ExitCode {
     if let Err(e) = mrasweep::threads::init(cli.threads) {
         return bad_input(e);
     }
+    mrasweep::report::style::set_figure_format(cli.figure_format);
     let command = cli.command.unwrap_or_else(|| Cli::parse_from(["mrasweep", "sim"]).command.expect("sim"));
     let result = match command {
         Command::Sim(a) => sim(a),

@@ -118,7 +118,7 @@ pub fn run_sim(
         };
         write("metrics.json", serde_json::to_string_pretty(&mf).expect("serialisable").as_bytes())?;
         for (name, img) in sim_figures(&p.label, &r.trace).map_err(|e| out_err(&dir, e))? {
-            write(name, &img.to_png().map_err(|e| out_err(&dir.join(name), e))?)?;
+            img.write(&dir, name).map_err(|e| out_err(&dir.join(name), e))?;
         }
         let aided = crate::model::startup::startup_kind(&p.cfg) != crate::params::Startup::None;
         let handover = if outcome.handover_at_s.is_nan() {

@@ -244,3 +244,51 @@ fn json_outputs_parse_and_auto_picks_the_faster_engine_here() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `--figure-format`: SVG is the same drawing as the PNG (well-formed SVG with the figure's texts), and
+/// with SVG only, summary.md links the SVG files.
+#[test]
+fn figures_come_as_png_svg_or_both() {
+    let dir = scratch("svg");
+    let sim = dir.join("sim");
+    let st =
+        bin().args(["sim", "--figure-format", "both", "--trace-every", "100", "--out"]).arg(&sim).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    for f in ["speed", "speed_error", "t_r", "flux", "flux_alphabeta"] {
+        assert!(sim.join(format!("{f}.png")).exists(), "{f}.png");
+        let svg = std::fs::read_to_string(sim.join(format!("{f}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{f}.svg");
+        assert!(svg.contains("<text") && svg.contains("<polyline"), "{f}.svg has texts and curves");
+    }
+    let study = dir.join("study.toml");
+    std::fs::write(
+        &study,
+        TYPED.replace("[plot]\nmetrics", "[plot]\nx = \"sim.plant_substeps\"\ny = \"machine.j_kgm2\"\nmetrics"),
+    )
+    .unwrap();
+    // (the heatmap needs two numeric axes: j as a third axis)
+    let text = std::fs::read_to_string(&study)
+        .unwrap()
+        .replace("[monte_carlo]", "[[axis]]\nparam = \"machine.j_kgm2\"\nvalues = [0.01, 0.02]\n[monte_carlo]");
+    std::fs::write(&study, text).unwrap();
+    let out = dir.join("run");
+    let st = bin()
+        .arg("run")
+        .arg(&study)
+        .args(["--backend", "cpu", "--figure-format", "svg", "--progress", "none", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let figs: Vec<String> = std::fs::read_dir(out.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into())
+        .collect();
+    assert!(!figs.is_empty() && figs.iter().all(|f| f.ends_with(".svg")), "{figs:?}");
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for f in &figs {
+        assert!(summary.contains(&format!("(figures/{f})")), "{f} linked");
+    }
+    assert!(!summary.contains(".png"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -3,7 +3,7 @@
 //! drawn along the cell edges that separate "≤ level" from "> level or diverged".
 
 use super::lines::Image;
-use super::style::{FONT_NAME, HEIGHT, LABEL_PX, TICK_PX, TITLE_PX, WIDTH, ensure_font};
+use super::style::{FONT_NAME, LABEL_PX, TICK_PX, TITLE_PX, ensure_font};
 use plotters::prelude::*;
 
 /// One cell: the metric (NaN when missing), and whether the instance diverged.
@@ -58,12 +58,17 @@ pub fn cell_color(v: f64, (lo, hi, log): (f64, f64, bool)) -> RGBColor {
 
 pub fn heatmap(s: &HeatmapSpec) -> Result<Image, String> {
     ensure_font();
-    let (w, h) = (WIDTH, HEIGHT);
-    let mut rgb = vec![255u8; (w * h * 3) as usize];
+    Image::render(|root| draw_heatmap(root, s), |root| draw_heatmap(root, s))
+}
+
+fn draw_heatmap<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    s: &HeatmapSpec,
+) -> Result<(), String> {
+    let (w, _) = root.dim_in_pixel();
     let (nx, ny) = (s.x_values.len(), s.y_values.len());
     let scale = color_scale(s.cells);
     {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (main, bar) = root.split_horizontally(w - 130);
         let xs = s.x_values.to_vec();
@@ -184,5 +189,5 @@ pub fn heatmap(s: &HeatmapSpec) -> Result<Image, String> {
         .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
     }
-    Ok(Image { width: w, height: h, rgb })
+    Ok(())
 }

@@ -12,11 +12,54 @@ pub struct Series<'a> {
     pub dashed: bool,
 }
 
-/// A finished figure: RGB pixels, row-major.
+/// A finished figure: RGB pixels, row-major, and the same drawing as SVG when the figure format
+/// asks for it ([`super::style::figure_format`]).
 pub struct Image {
     pub width: u32,
     pub height: u32,
     pub rgb: Vec<u8>,
+    pub svg: Option<String>,
+}
+
+type BitmapArea<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+type SvgArea<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+
+impl Image {
+    /// Draws a figure on the bitmap, and with the same drawing code on SVG when SVG is wanted.
+    pub fn render(
+        bitmap: impl FnOnce(&BitmapArea) -> Result<(), String>,
+        svg: impl FnOnce(&SvgArea) -> Result<(), String>,
+    ) -> Result<Image, String> {
+        let (w, h) = (WIDTH, HEIGHT);
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
+        bitmap(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
+        let svg = if super::style::figure_format() == super::style::FigureFormat::Png {
+            None
+        } else {
+            let mut text = String::new();
+            svg(&SVGBackend::with_string(&mut text, (w, h)).into_drawing_area())?;
+            Some(text)
+        };
+        Ok(Image { width: w, height: h, rgb, svg })
+    }
+
+    /// Writes the figure named `name` (`….png`) into `dir` in the chosen format: the PNG, the SVG
+    /// (`….svg`) or both.
+    pub fn write(&self, dir: &std::path::Path, name: &str) -> Result<(), String> {
+        use super::style::FigureFormat;
+        let format = super::style::figure_format();
+        let path = dir.join(name);
+        let put = |p: &std::path::Path, bytes: &[u8]| {
+            crate::io::write_atomic(p, bytes).map_err(|e| format!("{}: {e}", p.display()))
+        };
+        if format != FigureFormat::Svg {
+            put(&path, &self.to_png()?)?;
+        }
+        if let Some(svg) = &self.svg {
+            put(&path.with_extension("svg"), svg.as_bytes())?;
+        }
+        Ok(())
+    }
 }
 
 /// Padded [min, max] of the finite values (a unit span around a constant).
@@ -64,14 +107,24 @@ fn emptiest_corner(series: &[Series], (x0, x1): (f64, f64), (y0, y1): (f64, f64)
 /// Draws `series` against a shared x axis. Non-finite points break the curve.
 pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<Image, String> {
     ensure_font();
-    let (w, h) = (WIDTH, HEIGHT);
-    let mut rgb = vec![255u8; (w * h * 3) as usize];
+    Image::render(
+        |root| draw_lines(root, title, x_label, y_label, series),
+        |root| draw_lines(root, title, x_label, y_label, series),
+    )
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<(), String> {
     {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (x0, x1) = range_of(series.iter().flat_map(|s| s.x.iter()));
         let (y0, y1) = range_of(series.iter().flat_map(|s| s.y.iter()));
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT_NAME, TITLE_PX))
             .margin(12)
             .x_label_area_size(48)
@@ -124,7 +177,7 @@ pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) 
             .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
     }
-    Ok(Image { width: w, height: h, rgb })
+    Ok(())
 }
 
 impl Image {

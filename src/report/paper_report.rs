@@ -112,10 +112,7 @@ fn run_and_draw(
 /// Writes the report into `out`; returns report.md's text.
 pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let save = |name: &str, img: Image| -> Result<(), String> {
-        let p = out.join(name);
-        write_atomic(&p, &img.to_png()?).map_err(|e| format!("{}: {e}", p.display()))
-    };
+    let save = |name: &str, img: Image| img.write(out, name);
     let mut md = String::from("# The seed paper, redone\n\n");
     md += "Che, Li, Huo & Wu, *Speed Measurement of Induction Motor Based on On-Line Correction of Rotor Time Constant*, \
            Electric Machines & Control Application 2019(1):101–107 — the corrected seed machine (inductances in H, 2 pole pairs), \
@@ -511,6 +508,10 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         pure_paper.len(),
         dt.rows.len()
     );
+    // with SVG only, the links name the .svg files
+    if super::style::figure_format() == super::style::FigureFormat::Svg {
+        md = md.replace(".png)", ".svg)");
+    }
     let p = out.join("report.md");
     write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
     Ok(md)

@@ -122,10 +122,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     let mut figures = Vec::new();
     let mut used = std::collections::BTreeSet::new();
     let mut captions: BTreeMap<String, String> = BTreeMap::new();
-    let save = |name: &str, img: super::lines::Image| -> Result<(), String> {
-        let p = figdir.join(name);
-        write_atomic(&p, &img.to_png()?).map_err(|e| format!("{}: {e}", p.display()))
-    };
+    let save = |name: &str, img: super::lines::Image| img.write(&figdir, name);
     let axis_names: Vec<String> = study.axis.iter().map(|a| a.param.clone()).collect();
     let mc_names: Vec<String> =
         study.monte_carlo.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
@@ -329,7 +326,8 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             );
         }
         for f in &figures {
-            md += &format!("![{f}](figures/{f})\n\n");
+            let link = super::style::figure_link(f);
+            md += &format!("![{link}](figures/{link})\n\n");
             if let Some(c) = captions.get(f) {
                 md += &format!("*{c}.*\n\n");
             }

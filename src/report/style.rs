@@ -1,7 +1,34 @@
 //! One style for every figure: embedded font, sizes that read at column width, a palette.
 
 use plotters::style::{FontStyle, RGBColor};
-use std::sync::Once;
+use std::sync::{Once, OnceLock};
+
+/// How figures are written: PNG (default), SVG (the same drawing, vector), or both side by side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FigureFormat {
+    Png,
+    Svg,
+    Both,
+}
+
+static FORMAT: OnceLock<FigureFormat> = OnceLock::new();
+
+/// Chooses the figure format for this process (once, before drawing; later calls are ignored).
+pub fn set_figure_format(f: FigureFormat) {
+    let _ = FORMAT.set(f);
+}
+
+pub fn figure_format() -> FigureFormat {
+    *FORMAT.get().unwrap_or(&FigureFormat::Png)
+}
+
+/// A figure's file name in Markdown links: `name.png`, or `name.svg` when only SVG is written.
+pub fn figure_link(name: &str) -> String {
+    match (figure_format(), name.strip_suffix(".png")) {
+        (FigureFormat::Svg, Some(stem)) => format!("{stem}.svg"),
+        _ => name.to_string(),
+    }
+}
 
 /// DejaVu Sans (Bitstream Vera licence, see assets/fonts/LICENSE): embedded so that figures render on a
 /// bare machine without fontconfig.
