@@ -33,6 +33,8 @@ pub struct Reporter {
     bar: Option<ProgressBar>,
     jsonl: bool,
     started: std::time::Instant,
+    /// Instance-steps already done when this process started (a resumed run): not in its rate.
+    baseline: std::cell::Cell<Option<u64>>,
 }
 
 impl Reporter {
@@ -47,16 +49,19 @@ impl Reporter {
             bar: (mode == ProgressMode::Bar).then(|| steps_bar(label, total_steps)),
             jsonl: mode == ProgressMode::Jsonl,
             started: std::time::Instant::now(),
+            baseline: std::cell::Cell::new(None),
         }
     }
 
     pub fn update(&self, p: &crate::study::run::RunProgress) {
+        let base = *self.baseline.get().get_or_insert(if p.batch_written { 0 } else { p.steps_done });
+        self.baseline.set(Some(base));
         if let Some(b) = &self.bar {
             b.set_position(p.steps_done);
         }
         if self.jsonl && p.batch_written {
             let elapsed = self.started.elapsed().as_secs_f64();
-            let rate = p.steps_done as f64 / elapsed.max(1e-9);
+            let rate = p.steps_done.saturating_sub(base) as f64 / elapsed.max(1e-9);
             let eta = if p.steps_done > 0 { (p.steps_total - p.steps_done) as f64 / rate } else { f64::NAN };
             let line = serde_json::json!({
                 "event": "batch",

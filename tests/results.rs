@@ -117,6 +117,18 @@ fn csv_parquet_and_schema_carry_the_same_typed_columns() {
         }
     }
     assert_eq!(n, 32 * table.header.len());
+    // and from Python where pyarrow is installed (not a CI dependency)
+    let py = "import json, sys, pyarrow.parquet as pq\n\
+              f = pq.ParquetFile(sys.argv[1])\n\
+              t = f.read()\n\
+              u = json.loads(f.metadata.metadata[b'mrasweep.units'])\n\
+              print(t.num_rows, str(t.schema.field('steps_run').type), str(t.schema.field('diverged').type), u['est_err_rms_rad_s'])";
+    match Command::new("python3").arg("-c").arg(py).arg(out.join("results.parquet")).output() {
+        Ok(o) if o.status.success() => {
+            assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "32 int64 bool rad/s");
+        }
+        _ => println!("SKIP reading results.parquet from Python: no python3 with pyarrow"),
+    }
     // progress: one JSON line per batch, counting up to the total
     let err = String::from_utf8_lossy(&st.stderr);
     let lines: Vec<serde_json::Value> =
