@@ -30,25 +30,34 @@ pub struct Tolerance {
     pub judged_when_diverged: bool,
 }
 
-/// The tolerances of the f32 engines (cpu-f32, gpu) against the f64 reference. Steady-state errors:
-/// 0.02 percentage points plus 5 % of the value — below 0.4 % error that is 0.02 points; instances
+/// The tolerances of the f32 engines (cpu-f32, gpu) against the f64 reference, as the results column
+/// table states them (`study::results`: each column's `tol`, and the per-window families). Steady-state
+/// errors: 0.02 percentage points plus 5 % of the value — below 0.4 % error that is 0.02 points; instances
 /// with errors of several % run through limit cycles, and a window's mean then depends on the cycle's
 /// phase at the window's edges, which f32 rounding shifts (measured: 3.10 % vs 3.00 % in one window); T̂_r within 0.5 %; RMS and maxima within 2 %
 /// plus a floor of 0.02 rad/s; flux errors within 2 % plus 1 mWb; divergence time within 50 ms plus 5 %;
 /// the hand-over time within 2 ms (an I-f release, or the |ω̂| threshold, may fall a few samples apart
 /// in f32).
-pub const TOLERANCES: &[Tolerance] = &[
-    Tolerance { metric: "ss_speed_err_pct", unit: "%", abs: 0.02, rel: 0.05, judged_when_diverged: true },
-    Tolerance { metric: "ss_est_err_pct", unit: "%", abs: 0.02, rel: 0.05, judged_when_diverged: true },
-    Tolerance { metric: "speed_err_rms_rad_s", unit: "rad/s", abs: 0.02, rel: 0.02, judged_when_diverged: false },
-    Tolerance { metric: "est_err_rms_rad_s", unit: "rad/s", abs: 0.02, rel: 0.02, judged_when_diverged: false },
-    Tolerance { metric: "speed_err_max_rad_s", unit: "rad/s", abs: 0.05, rel: 0.02, judged_when_diverged: false },
-    Tolerance { metric: "est_err_max_rad_s", unit: "rad/s", abs: 0.05, rel: 0.02, judged_when_diverged: false },
-    Tolerance { metric: "flux_err_rms_wb", unit: "Wb", abs: 1e-3, rel: 0.02, judged_when_diverged: false },
-    Tolerance { metric: "t_r_hat_final_s", unit: "s", abs: 0.0, rel: 0.005, judged_when_diverged: false },
-    Tolerance { metric: "diverged_at_s", unit: "s", abs: 0.05, rel: 0.05, judged_when_diverged: false },
-    Tolerance { metric: "handover_at_s", unit: "s", abs: 0.002, rel: 0.0, judged_when_diverged: false },
-];
+pub fn tolerances() -> Vec<Tolerance> {
+    use crate::study::results::{END_COLUMNS, METRIC_COLUMNS, WINDOW_METRICS};
+    let windows = WINDOW_METRICS.iter().map(|w| Tolerance {
+        metric: w.name,
+        unit: "%",
+        abs: w.tol.abs,
+        rel: w.tol.rel,
+        judged_when_diverged: w.tol.judged_when_diverged,
+    });
+    let columns = METRIC_COLUMNS.iter().chain(END_COLUMNS).filter_map(|c| {
+        c.tol.map(|t| Tolerance {
+            metric: c.name,
+            unit: c.unit,
+            abs: t.abs,
+            rel: t.rel,
+            judged_when_diverged: t.judged_when_diverged,
+        })
+    });
+    windows.chain(columns).collect()
+}
 
 /// A steady-state error (speed or estimation, worst window) above which the observer has failed:
 /// 25× the paper's 0.2 % claim. Such instances sit in limit cycles or wander; their f32 runs depart from
@@ -64,19 +73,20 @@ fn worst_ss(o: &Outcome) -> f64 {
 /// engine and not on the other.
 pub const DIVERGENCE_MARGIN: f64 = 0.02;
 
-/// The values of a metric in an outcome (one per steady-state window for the windowed metrics).
+/// The values of a metric in an outcome: one per steady-state window for a window family, else the
+/// results column's own value (the same function that writes results.csv).
 fn values(o: &Outcome, metric: &str) -> Vec<f64> {
-    match metric {
-        "ss_speed_err_pct" => o.windows.iter().map(|w| w.speed_err_pct).collect(),
-        "ss_est_err_pct" => o.windows.iter().map(|w| w.est_err_pct).collect(),
-        "speed_err_rms_rad_s" => vec![o.speed_err_rms_rad_s],
-        "est_err_rms_rad_s" => vec![o.est_err_rms_rad_s],
-        "speed_err_max_rad_s" => vec![o.speed_err_max_rad_s],
-        "est_err_max_rad_s" => vec![o.est_err_max_rad_s],
-        "flux_err_rms_wb" => vec![o.flux_err_rms_wb],
-        "t_r_hat_final_s" => vec![o.t_r_hat_final_s],
-        "diverged_at_s" => vec![o.diverged_at_s],
-        "handover_at_s" => vec![o.handover_at_s],
+    use crate::study::results::{Cell, END_COLUMNS, METRIC_COLUMNS, Value, WINDOW_METRICS};
+    if let Some(w) = WINDOW_METRICS.iter().find(|w| w.name == metric) {
+        return o.windows.iter().map(w.value).collect();
+    }
+    match METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|c| c.name == metric).map(|c| &c.value) {
+        Some(Value::Outcome(f)) => match f(o) {
+            Cell::Float(x) => vec![x],
+            Cell::Int(i) => vec![i as f64],
+            Cell::Bool(b) => vec![b as u8 as f64],
+            Cell::Text(_) => Vec::new(),
+        },
         _ => Vec::new(),
     }
 }
@@ -119,7 +129,8 @@ pub struct VerifyReport {
 
 /// Compares `test` against `reference`, instance by instance.
 pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
-    let mut metrics: Vec<MetricReport> = TOLERANCES
+    let tolerances = tolerances();
+    let mut metrics: Vec<MetricReport> = tolerances
         .iter()
         .map(|t| MetricReport {
             metric: t.metric,
@@ -154,7 +165,7 @@ pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
                 class_mismatch.push(n);
             }
         }
-        for (m, tol) in metrics.iter_mut().zip(TOLERANCES) {
+        for (m, tol) in metrics.iter_mut().zip(&tolerances) {
             let (rv, tv) = (values(r, tol.metric), values(t, tol.metric));
             if failed_here || (r.diverged && !tol.judged_when_diverged) {
                 for (a, b) in tv.iter().zip(&rv) {

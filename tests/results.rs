@@ -304,3 +304,36 @@ fn figures_come_as_png_svg_or_both() {
     assert!(!summary.contains(".png"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `mrasweep verify` judges exactly the results columns that state a tolerance (and the per-window
+/// families), with their units: the column table is its metric list.
+#[test]
+fn verify_judges_the_columns_that_state_a_tolerance() {
+    use mrasweep::study::results::{END_COLUMNS, METRIC_COLUMNS, WINDOW_METRICS};
+    let tols = mrasweep::verify::tolerances();
+    let with_tol: Vec<&str> = WINDOW_METRICS
+        .iter()
+        .map(|w| w.name)
+        .chain(METRIC_COLUMNS.iter().chain(END_COLUMNS).filter(|c| c.tol.is_some()).map(|c| c.name))
+        .collect();
+    assert_eq!(tols.iter().map(|t| t.metric).collect::<Vec<_>>(), with_tol);
+    for t in &tols {
+        if let Some(w) = WINDOW_METRICS.iter().find(|w| w.name == t.metric) {
+            assert_eq!(column(&format!("w1_{}", w.suffix)).unit, t.unit);
+        } else {
+            assert_eq!(column(t.metric).unit, t.unit, "{}", t.metric);
+        }
+    }
+    // the ten metrics verify has judged since the GPU engine landed
+    for m in [
+        "ss_speed_err_pct",
+        "est_err_rms_rad_s",
+        "flux_err_rms_wb",
+        "t_r_hat_final_s",
+        "diverged_at_s",
+        "handover_at_s",
+    ] {
+        assert!(with_tol.contains(&m), "{m}");
+    }
+    assert_eq!(tols.len(), 10);
+}

@@ -60,13 +60,32 @@ pub struct Column {
     pub meaning: String,
 }
 
-/// A column computed from an instance's outcome and the configuration that ran.
+/// Where a metric column's value comes from.
+pub enum Value {
+    /// The instance's outcome.
+    Outcome(fn(&Outcome) -> Cell),
+    /// The configuration that ran (a design quantity, not a measurement).
+    Config(fn(&Config) -> Cell),
+}
+
+/// How closely an f32 engine must reproduce a metric of the f64 reference (`mrasweep verify`):
+/// `|a − b| ≤ abs + rel·|b|`; `judged_when_diverged`: also for instances that diverge.
+#[derive(Clone, Copy, Debug)]
+pub struct Tol {
+    pub abs: f64,
+    pub rel: f64,
+    pub judged_when_diverged: bool,
+}
+
+/// A column computed from an instance's outcome or configuration, with its verify tolerance when
+/// `mrasweep verify` judges it.
 pub struct MetricColumn {
     pub name: &'static str,
     pub ty: ColType,
     pub unit: &'static str,
     pub meaning: &'static str,
-    pub value: fn(&Outcome, &Config) -> Cell,
+    pub value: Value,
+    pub tol: Option<Tol>,
 }
 
 const fn m(
@@ -74,79 +93,189 @@ const fn m(
     ty: ColType,
     unit: &'static str,
     meaning: &'static str,
-    value: fn(&Outcome, &Config) -> Cell,
+    value: Value,
+    tol: Option<Tol>,
 ) -> MetricColumn {
-    MetricColumn { name, ty, unit, meaning, value }
+    MetricColumn { name, ty, unit, meaning, value, tol }
+}
+
+const fn tol(abs: f64, rel: f64) -> Option<Tol> {
+    Some(Tol { abs, rel, judged_when_diverged: false })
 }
 
 use ColType::{Bool as B, Float as F, Int as I, Text as T};
+use Value::{Config as Cfg, Outcome as Out};
+
+// The tolerances (verify.rs explains them): RMS and maxima within 2 % plus a floor of 0.02 rad/s
+// (0.05 for maxima); flux within 2 % plus 1 mWb; T̂_r within 0.5 %; divergence time within 50 ms plus
+// 5 %; the hand-over within 2 ms.
 
 /// The metric columns, in order; the window columns w1…w8 follow them, then [`END_COLUMNS`].
 pub const METRIC_COLUMNS: &[MetricColumn] = &[
-    m("ss_speed_err_max_pct", F, "%", "worst steady-state window's mean |ω_m − ω*| in % of mean |ω*|", |o, _| {
-        Cell::Float(o.ss_speed_err_max_pct)
-    }),
-    m("ss_est_err_max_pct", F, "%", "worst steady-state window's mean |ω̂_m − ω_m| in % of mean |ω*|", |o, _| {
-        Cell::Float(o.ss_est_err_max_pct)
-    }),
-    m("speed_err_rms_rad_s", F, "rad/s", "RMS of ω_m − ω* after metrics.startup_s (mechanical)", |o, _| {
-        Cell::Float(o.speed_err_rms_rad_s)
-    }),
-    m("speed_err_max_rad_s", F, "rad/s", "largest |ω_m − ω*| after metrics.startup_s", |o, _| {
-        Cell::Float(o.speed_err_max_rad_s)
-    }),
-    m("est_err_rms_rad_s", F, "rad/s", "RMS of ω̂_m − ω_m after metrics.startup_s", |o, _| {
-        Cell::Float(o.est_err_rms_rad_s)
-    }),
-    m("est_err_max_rad_s", F, "rad/s", "largest |ω̂_m − ω_m| after metrics.startup_s", |o, _| {
-        Cell::Float(o.est_err_max_rad_s)
-    }),
-    m("flux_err_rms_wb", F, "Wb", "RMS of |ψ̂_v| − |ψ_r| after metrics.startup_s", |o, _| {
-        Cell::Float(o.flux_err_rms_wb)
-    }),
-    m("t_r_actual_s", F, "s", "the plant's rotor time constant L_r/R_r", |o, _| Cell::Float(o.t_r_actual_s)),
-    m("t_r_hat_final_s", F, "s", "T̂_r at the end (or where the instance stopped)", |o, _| {
-        Cell::Float(o.t_r_hat_final_s)
-    }),
-    m("t_r_err_pct", F, "%", "(T̂_r − T_r)/T_r at the end", |o, _| Cell::Float(o.t_r_err_pct)),
-    m("t_r_abs_err_pct", F, "%", "|T̂_r − T_r|/T_r at the end", |o, _| Cell::Float(o.t_r_err_pct.abs())),
+    m(
+        "ss_speed_err_max_pct",
+        F,
+        "%",
+        "worst steady-state window's mean |ω_m − ω*| in % of mean |ω*|",
+        Out(|o| Cell::Float(o.ss_speed_err_max_pct)),
+        None,
+    ),
+    m(
+        "ss_est_err_max_pct",
+        F,
+        "%",
+        "worst steady-state window's mean |ω̂_m − ω_m| in % of mean |ω*|",
+        Out(|o| Cell::Float(o.ss_est_err_max_pct)),
+        None,
+    ),
+    m(
+        "speed_err_rms_rad_s",
+        F,
+        "rad/s",
+        "RMS of ω_m − ω* after metrics.startup_s (mechanical)",
+        Out(|o| Cell::Float(o.speed_err_rms_rad_s)),
+        tol(0.02, 0.02),
+    ),
+    m(
+        "speed_err_max_rad_s",
+        F,
+        "rad/s",
+        "largest |ω_m − ω*| after metrics.startup_s",
+        Out(|o| Cell::Float(o.speed_err_max_rad_s)),
+        tol(0.05, 0.02),
+    ),
+    m(
+        "est_err_rms_rad_s",
+        F,
+        "rad/s",
+        "RMS of ω̂_m − ω_m after metrics.startup_s",
+        Out(|o| Cell::Float(o.est_err_rms_rad_s)),
+        tol(0.02, 0.02),
+    ),
+    m(
+        "est_err_max_rad_s",
+        F,
+        "rad/s",
+        "largest |ω̂_m − ω_m| after metrics.startup_s",
+        Out(|o| Cell::Float(o.est_err_max_rad_s)),
+        tol(0.05, 0.02),
+    ),
+    m(
+        "flux_err_rms_wb",
+        F,
+        "Wb",
+        "RMS of |ψ̂_v| − |ψ_r| after metrics.startup_s",
+        Out(|o| Cell::Float(o.flux_err_rms_wb)),
+        tol(1e-3, 0.02),
+    ),
+    m("t_r_actual_s", F, "s", "the plant's rotor time constant L_r/R_r", Out(|o| Cell::Float(o.t_r_actual_s)), None),
+    m(
+        "t_r_hat_final_s",
+        F,
+        "s",
+        "T̂_r at the end (or where the instance stopped)",
+        Out(|o| Cell::Float(o.t_r_hat_final_s)),
+        tol(0.0, 0.005),
+    ),
+    m("t_r_err_pct", F, "%", "(T̂_r − T_r)/T_r at the end", Out(|o| Cell::Float(o.t_r_err_pct)), None),
+    m("t_r_abs_err_pct", F, "%", "|T̂_r − T_r|/T_r at the end", Out(|o| Cell::Float(o.t_r_err_pct.abs())), None),
     m(
         "peak_bound_ratio",
         F,
         "1",
         "largest ratio of |ω|, |ψ| or |i_s| to its divergence bound (> 1: diverged)",
-        |o, _| Cell::Float(o.peak_bound_ratio),
+        Out(|o| Cell::Float(o.peak_bound_ratio)),
+        None,
     ),
-    m("handover_at_s", F, "s", "when the loop closed on ω̂ (0 without a start-up aid; empty: never)", |o, _| {
-        Cell::Float(o.handover_at_s)
-    }),
+    m(
+        "handover_at_s",
+        F,
+        "s",
+        "when the loop closed on ω̂ (0 without a start-up aid; empty: never)",
+        Out(|o| Cell::Float(o.handover_at_s)),
+        tol(0.002, 0.0),
+    ),
     m(
         "comp_loop_gain",
         F,
         "1",
         "compensation-loop gain K_p·g at the lowest speed after the hand-over (< 1: stable)",
-        |_, c| Cell::Float(AdaptationDesign::of(c).comp_loop_gain),
+        Cfg(|c| Cell::Float(AdaptationDesign::of(c).comp_loop_gain)),
+        None,
     ),
 ];
 
 /// The columns after the windows.
 pub const END_COLUMNS: &[MetricColumn] = &[
-    m("diverged", B, "", "the instance crossed a divergence bound or went non-finite, and was stopped", |o, _| {
-        Cell::Bool(o.diverged)
-    }),
-    m("diverged_reason", T, "", "none, nonfinite, speed, flux or current", |o, _| {
-        Cell::Text(format!("{:?}", o.diverged_reason).to_lowercase())
-    }),
-    m("diverged_at_s", F, "s", "time of the first out-of-bound sample (empty: not diverged)", |o, _| {
-        Cell::Float(o.diverged_at_s)
-    }),
-    m("steps_run", I, "1", "samples simulated", |o, _| Cell::Int(o.steps_run as i64)),
+    m(
+        "diverged",
+        B,
+        "",
+        "the instance crossed a divergence bound or went non-finite, and was stopped",
+        Out(|o| Cell::Bool(o.diverged)),
+        None,
+    ),
+    m(
+        "diverged_reason",
+        T,
+        "",
+        "none, nonfinite, speed, flux or current",
+        Out(|o| Cell::Text(format!("{:?}", o.diverged_reason).to_lowercase())),
+        None,
+    ),
+    m(
+        "diverged_at_s",
+        F,
+        "s",
+        "time of the first out-of-bound sample (empty: not diverged)",
+        Out(|o| Cell::Float(o.diverged_at_s)),
+        tol(0.05, 0.05),
+    ),
+    m("steps_run", I, "1", "samples simulated", Out(|o| Cell::Int(o.steps_run as i64)), None),
 ];
 
-/// The window columns: (name, window index, speed (true) or estimation error).
-fn window_columns() -> impl Iterator<Item = (String, usize, bool)> {
-    (0..MAX_WINDOWS)
-        .flat_map(|w| [(format!("w{}_speed_err_pct", w + 1), w, true), (format!("w{}_est_err_pct", w + 1), w, false)])
+/// A per-window metric: its columns `w1_…` to `w8_…`, and its verify tolerance over every window.
+pub struct WindowMetric {
+    /// The family's name in verify reports.
+    pub name: &'static str,
+    /// The column suffix after `wK_`.
+    pub suffix: &'static str,
+    pub what: &'static str,
+    pub value: fn(&crate::model::WindowMetrics) -> f64,
+    pub tol: Tol,
+}
+
+/// Steady-state errors: 0.02 percentage points plus 5 % of the value, judged also before a divergence
+/// (verify.rs explains the 5 %).
+pub const WINDOW_METRICS: &[WindowMetric] = &[
+    WindowMetric {
+        name: "ss_speed_err_pct",
+        suffix: "speed_err_pct",
+        what: "mean |ω_m − ω*|",
+        value: |w| w.speed_err_pct,
+        tol: Tol { abs: 0.02, rel: 0.05, judged_when_diverged: true },
+    },
+    WindowMetric {
+        name: "ss_est_err_pct",
+        suffix: "est_err_pct",
+        what: "mean |ω̂_m − ω_m|",
+        value: |w| w.est_err_pct,
+        tol: Tol { abs: 0.02, rel: 0.05, judged_when_diverged: true },
+    },
+];
+
+impl MetricColumn {
+    pub fn cell(&self, o: &Outcome, cfg: &Config) -> Cell {
+        match self.value {
+            Value::Outcome(f) => f(o),
+            Value::Config(f) => f(cfg),
+        }
+    }
+}
+
+/// The window columns: (name, window index, the per-window metric).
+fn window_columns() -> impl Iterator<Item = (String, usize, &'static WindowMetric)> {
+    (0..MAX_WINDOWS).flat_map(|w| WINDOW_METRICS.iter().map(move |m| (format!("w{}_{}", w + 1, m.suffix), w, m)))
 }
 
 /// The column a results header name stands for: the fixed and metric columns by name; inputs by
@@ -161,9 +290,8 @@ pub fn column(name: &str) -> Column {
     if let Some(mc) = METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|m| m.name == name) {
         return c(mc.ty, mc.unit, mc.meaning.into());
     }
-    if let Some((_, w, speed)) = window_columns().find(|w| w.0 == name) {
-        let what = if speed { "mean |ω_m − ω*|" } else { "mean |ω̂_m − ω_m|" };
-        return c(F, "%", format!("steady-state window {}: {what} in % of mean |ω*| (empty: not reached)", w + 1));
+    if let Some((_, w, m)) = window_columns().find(|w| w.0 == name) {
+        return c(F, "%", format!("steady-state window {}: {} in % of mean |ω*| (empty: not reached)", w + 1, m.what));
     }
     if let Some(p) = name.strip_suffix("_factor")
         && (find(p).is_some() || super::check::is_derived(p))
@@ -233,11 +361,9 @@ pub fn cells(spec: &InstanceSpec, o: &Outcome) -> Vec<Cell> {
         AxisValue::Text(t) if column(name).ty == B => Cell::Bool(t == "true"),
         AxisValue::Text(t) => Cell::Text(t.clone()),
     }));
-    f.extend(METRIC_COLUMNS.iter().map(|m| (m.value)(o, &spec.cfg)));
-    f.extend(window_columns().map(|(_, w, speed)| {
-        Cell::Float(o.windows.get(w).map_or(f64::NAN, |w| if speed { w.speed_err_pct } else { w.est_err_pct }))
-    }));
-    f.extend(END_COLUMNS.iter().map(|m| (m.value)(o, &spec.cfg)));
+    f.extend(METRIC_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
+    f.extend(window_columns().map(|(_, w, m)| Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value))));
+    f.extend(END_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
     f
 }
 
