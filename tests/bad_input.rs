@@ -3,22 +3,14 @@
 //! Then the cases that are accepted now where they were mislabelled or broke outputs before, a
 //! seeded property test over mutated shipped studies, and a replay study against `sim`.
 
+use crate::support::{bin, fresh_dir};
 use mrasweep::study::expand::AxisValue;
 use mrasweep::study::{Plan, plan_from_str};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mrasweep"));
-    c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
-    c
-}
+use std::process::Output;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mrasweep-bad-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    fresh_dir("bad", name)
 }
 
 /// 2 variants × 3 × 2 grid × 2 samples of 0.2 s.

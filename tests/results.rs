@@ -2,23 +2,15 @@
 //! exactly the columns written, progress and JSON outputs parse, one study cell reruns alone to the
 //! same metrics, and `--backend auto` picks the engine this machine runs fastest.
 
+use crate::support::{bin, fresh_dir};
 use mrasweep::study::results::{ColType, Table, column};
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::record::Field;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mrasweep"));
-    c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
-    c
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mrasweep-results-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    fresh_dir("results", name)
 }
 
 /// Every column type: integers (id, an integer axis, steps_run), floats (a relative draw among them),

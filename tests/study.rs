@@ -1,16 +1,10 @@
 //! Studies: deterministic expansion, shards that merge into the unsharded result, resume after an
 //! interruption, refusal to resume a changed study, and bad study files.
 
+use crate::support::bin;
 use mrasweep::study::expand::AxisValue;
 use mrasweep::study::plan_from_str;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mrasweep"));
-    c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
-    c
-}
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mrasweep-study-{}-{name}", std::process::id()));

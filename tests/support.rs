@@ -14,3 +14,18 @@ pub fn cfg(preset: &str, sets: &[&str]) -> Config {
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// The mrasweep binary, without the cluster variables that would pick a shard.
+pub fn bin() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_mrasweep"));
+    c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
+    c
+}
+
+/// A fresh, empty scratch folder `mrasweep-<prefix>-<pid>-<name>` in the temporary directory.
+pub fn fresh_dir(prefix: &str, name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mrasweep-{prefix}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
