@@ -9,6 +9,7 @@ pub mod model;
 pub mod params;
 pub mod progress;
 pub mod report;
+pub mod sensitivity;
 pub mod sim;
 pub mod study;
 pub mod threads;

@@ -13,6 +13,7 @@ mod params;
 mod plant;
 mod report;
 mod results;
+mod sensitivity;
 mod sensors;
 mod shaders;
 mod slurm;

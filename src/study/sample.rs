@@ -7,6 +7,10 @@ use crate::model::sensors::noise_words;
 const STREAM_MC: u32 = 2;
 /// Stream of the Latin-hypercube permutations.
 const STREAM_LHS: u32 = 3;
+/// Stream of the sub-cell jitter of Sobol' points (sensitivity designs).
+const STREAM_SOBOL_JITTER: u32 = 4;
+/// Stream of the bootstrap resamples of sensitivity estimates.
+const STREAM_BOOTSTRAP: u32 = 5;
 
 /// A uniform number in (0, 1) from 53 random bits.
 pub fn uniform01(seed: u32, id: u64, j: u32, stream: u32) -> f64 {
@@ -19,6 +23,16 @@ pub fn uniform01(seed: u32, id: u64, j: u32, stream: u32) -> f64 {
 
 pub fn mc_uniform(seed: u32, id: u64, j: u32) -> f64 {
     uniform01(seed, id, j, STREAM_MC)
+}
+
+/// The jitter that fills a Sobol' coordinate's last 2^-23 (the sequence's f32 resolution).
+pub fn sobol_jitter(seed: u32, index: u64, dim: u32) -> f64 {
+    uniform01(seed, index, dim, STREAM_SOBOL_JITTER)
+}
+
+/// Draw `k` of bootstrap resample `b` (a uniform number in (0, 1)).
+pub fn bootstrap_uniform(seed: u32, b: u64, k: u32) -> f64 {
+    uniform01(seed, b, k, STREAM_BOOTSTRAP)
 }
 
 /// The Latin-hypercube permutation of `n` strata for parameter `j` (Fisher–Yates on counter draws).
