@@ -397,7 +397,12 @@ fn check_labels(plan: &Plan, id: u64) -> Result<(), String> {
             return Err(format!("instance {id}: column {name} says {label}, the configuration holds otherwise"));
         }
     }
-    if spec.cfg.sim.seed != plan.file.seed || spec.cfg.sim.instance_id as u64 != id {
+    // the noise key: the instance id, or in a sensitivity design one of its 2n realisations
+    let key_ok = match &plan.sensitivity {
+        None => spec.cfg.sim.instance_id as u64 == id,
+        Some(sp) => spec.cfg.sim.instance_id < 2 * sp.design.n,
+    };
+    if spec.cfg.sim.seed != plan.file.seed || !key_ok {
         return Err(format!("instance {id}: seed/instance id not the study's"));
     }
     Ok(())
@@ -414,6 +419,9 @@ fn shipped_small() -> Vec<(String, toml::Table)> {
         let mut t: toml::Table = toml::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
         if let Some(mc) = t.get_mut("monte_carlo").and_then(|m| m.as_table_mut()) {
             mc.insert("n".into(), toml::Value::Integer(mc["n"].as_integer().unwrap().min(3)));
+        }
+        if let Some(sa) = t.get_mut("sensitivity").and_then(|m| m.as_table_mut()) {
+            sa.insert("n".into(), toml::Value::Integer(4));
         }
         if let Some(axes) = t.get_mut("axis").and_then(|a| a.as_array_mut()) {
             for a in axes.iter_mut().filter_map(|a| a.as_table_mut()) {

@@ -126,6 +126,8 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     let axis_names: Vec<String> = study.axis.iter().map(|a| a.param.clone()).collect();
     let mc_names: Vec<String> =
         study.monte_carlo.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
+    let sensitivity_names: Vec<String> =
+        study.sensitivity.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
     // heatmaps: each variant × metric × combination of the other axes
     if let (Some(x), Some(y)) = (&study.plot.x, &study.plot.y) {
         let (xc, yc) = (
@@ -246,6 +248,34 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             }
         }
     }
+    // a sensitivity design: its indices, their table and bar charts
+    let mut sensitivity_md = String::new();
+    if let Some(sa) = &study.sensitivity {
+        match super::sensitivity::analyse(table, study) {
+            Ok(Some(a)) => {
+                let p = out.join("sensitivity.csv");
+                write_atomic(&p, &super::sensitivity::csv(&a)?).map_err(|e| format!("{}: {e}", p.display()))?;
+                for o in &a.outputs {
+                    let Some(img) = super::sensitivity::figure(&a, o, sa.confidence)? else { continue };
+                    let stem = if o.variant == "base" {
+                        format!("sensitivity_{}", safe(&o.output))
+                    } else {
+                        format!("sensitivity_{}_{}", safe(&o.output), safe(&o.variant))
+                    };
+                    let name = unique_png(stem, &mut used);
+                    save(&name, img)?;
+                    captions.insert(
+                        name.clone(),
+                        format!("Sobol' indices of {}, variant {}: {}", o.output, o.variant, o.note),
+                    );
+                    figures.push(name);
+                }
+                sensitivity_md = super::sensitivity::summary(&a, sa.n, sa.resamples, sa.confidence);
+            }
+            Ok(None) => {}
+            Err(why) => sensitivity_md = format!("## Sensitivity\n\nNot analysed in this folder: {why}.\n\n"),
+        }
+    }
     manifest.timings.figures_s = started.elapsed().as_secs_f64();
     // summary.md
     let mut md = format!("# Study `{}`\n\n", study.name);
@@ -268,10 +298,10 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         manifest.fingerprint,
         manifest.tool_version,
         manifest.git_revision,
-        if axis_names.is_empty() && mc_names.is_empty() {
+        if axis_names.is_empty() && mc_names.is_empty() && sensitivity_names.is_empty() {
             "nothing".into()
         } else {
-            axis_names.iter().chain(&mc_names).cloned().collect::<Vec<_>>().join(", ")
+            axis_names.iter().chain(&mc_names).chain(&sensitivity_names).cloned().collect::<Vec<_>>().join(", ")
         },
     );
     // the compensation loop's linear stability (K_p·g < 1), per the results column
@@ -316,6 +346,10 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             );
         }
         md += "\n";
+    }
+    if !sensitivity_md.is_empty() {
+        md += "\n";
+        md += &sensitivity_md;
     }
     if !figures.is_empty() {
         md += "\n## Figures\n\n";

@@ -188,6 +188,23 @@ pub fn metric_names() -> Vec<String> {
     v
 }
 
+/// Every name in `names` (the field `key`) is a metric column.
+pub fn check_metrics(key: &str, names: &[String]) -> Result<(), StudyError> {
+    let metrics = metric_names();
+    for (i, m) in names.iter().enumerate() {
+        if !metrics.contains(m) {
+            return Err(field(
+                format!("{key}[{i}]"),
+                m,
+                format!("not a metric; one of {}, or w1…w{MAX_WINDOWS}_speed_err_pct / _est_err_pct", {
+                    super::results::METRIC_COLUMNS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+                }),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// `[plot]` against the study: metrics that exist, and a heatmap's x and y two different numeric
 /// grid axes (heatmap cells are grid cells; Monte Carlo samples are their medians).
 pub fn check_plot(
@@ -197,17 +214,7 @@ pub fn check_plot(
     mc: &[String],
 ) -> Result<(), StudyError> {
     let metrics = metric_names();
-    for (i, m) in plot.metrics.iter().enumerate() {
-        if !metrics.contains(m) {
-            return Err(field(
-                format!("plot.metrics[{i}]"),
-                m,
-                format!("not a metric; one of {}, or w1…w{MAX_WINDOWS}_speed_err_pct / _est_err_pct", {
-                    super::results::METRIC_COLUMNS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
-                }),
-            ));
-        }
-    }
+    check_metrics("plot.metrics", &plot.metrics)?;
     if let Some(c) = plot.contour {
         finite("plot.contour", c)?;
     }

@@ -9,15 +9,17 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::check::{
-    check_name, check_plot, check_set_value, file_stem, finite, flatten_sets, folder_name, is_derived, not_managed,
-    relative_refused,
+    check_metrics, check_name, check_plot, check_set_value, file_stem, finite, flatten_sets, folder_name, is_derived,
+    not_managed, relative_refused,
 };
-use super::file::{Dist, McParam, Sampling, StudyFile};
+use super::file::{Dist, McParam, NoiseFactor, Sampling, StudyFile};
 use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform, normal_cdf, normal_quantile};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
 use crate::params::spec::{Kind, find};
 use crate::params::{Config, ConfigError, ControlMode, load, toml_error_line, validate};
+use crate::sensitivity::Saltelli;
+use crate::sensitivity::design::{MAX_FACTORS, MAX_N};
 use thiserror::Error;
 
 /// Parameters a study may vary that are not configuration fields.
@@ -102,9 +104,13 @@ pub struct Plan {
     /// Each variant's configuration before axes and draws (one unnamed variant when none is given).
     pub variants: Vec<(String, Config)>,
     pub axes: Vec<ResolvedAxis>,
+    /// Samples per grid cell: Monte Carlo samples, or a sensitivity design's points.
     pub mc_n: u32,
+    /// The drawn parameters: `[monte_carlo]`'s or `[sensitivity]`'s.
     pub mc: Vec<McParam>,
     pub lhs: Vec<Vec<u32>>,
+    /// The sensitivity design, when the study has `[sensitivity]`.
+    pub sensitivity: Option<SensitivityPlan>,
     pub n_instances: u64,
     /// Identifies the resolved study (with the tool version): shards and resumes must match it.
     pub fingerprint: String,
@@ -113,6 +119,19 @@ pub struct Plan {
     /// Things the user should know before the run (printed by `mrasweep run`).
     pub notes: Vec<String>,
 }
+
+/// A sensitivity study's design: Saltelli's over its parameters and, when the noise is a factor,
+/// the noise realisation as the last factor.
+#[derive(Clone, Debug)]
+pub struct SensitivityPlan {
+    pub design: Saltelli,
+    /// The factors' names, in design order: the parameters' paths, then `noise_realisation`.
+    pub factors: Vec<String>,
+    pub noise_factor: bool,
+}
+
+/// The name of the noise-realisation factor in sensitivity results.
+pub const NOISE_FACTOR: &str = "noise_realisation";
 
 /// A replay sequence is read per file and sample time (rows are mapped to sample indices).
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -329,8 +348,14 @@ fn truncation(z_lo: f64, z_hi: f64) -> Option<(f64, f64, bool)> {
 }
 
 /// One Monte Carlo parameter's fields, each checked where it is read.
-fn check_mc_param(j: usize, p: &McParam, axes: &[ResolvedAxis], earlier: &[McParam]) -> Result<(), StudyError> {
-    let f = format!("monte_carlo.param[{j}]");
+fn check_mc_param(
+    section: &str,
+    j: usize,
+    p: &McParam,
+    axes: &[ResolvedAxis],
+    earlier: &[McParam],
+) -> Result<(), StudyError> {
+    let f = format!("{section}.param[{j}]");
     let kind = check_param(&p.param, &format!("{f}.param"))?;
     match kind {
         Some(Kind::Changes { .. }) => {
@@ -423,6 +448,91 @@ fn check_mc_param(j: usize, p: &McParam, axes: &[ResolvedAxis], earlier: &[McPar
     Ok(())
 }
 
+/// The value of a checked distribution at probability `u` in (0, 1): its (truncated) quantile.
+/// Monte Carlo draws and sensitivity designs both map their unit numbers through it.
+pub fn quantile(p: &McParam, u: f64) -> f64 {
+    let x = match p.dist {
+        Dist::Uniform => p.min.unwrap() + u * (p.max.unwrap() - p.min.unwrap()),
+        Dist::Normal | Dist::Lognormal => {
+            let log = p.dist == Dist::Lognormal;
+            let (m, sd) = (p.mean.unwrap(), p.std.unwrap());
+            let z = |b: f64| ((if log { b.ln() } else { b }) - m) / sd;
+            let (z_lo, z_hi) = (p.min.map_or(f64::NEG_INFINITY, z), p.max.map_or(f64::INFINITY, z));
+            // truncation by inverting the CDF on [Φ(a), Φ(b)] (checked to hold mass at planning)
+            let (p_lo, p_hi, mirrored) = truncation(z_lo, z_hi).expect("truncation checked in plan");
+            let z = normal_quantile(p_lo + u * (p_hi - p_lo));
+            let z = if mirrored { -z } else { z }.clamp(z_lo, z_hi);
+            if log { (m + sd * z).exp() } else { m + sd * z }
+        }
+    };
+    // the quantile's last digits must not carry a draw past its bounds
+    x.clamp(p.min.unwrap_or(f64::NEG_INFINITY), p.max.unwrap_or(f64::INFINITY))
+}
+
+/// `[sensitivity]`'s fields, each checked where it is read; its design.
+fn check_sensitivity(file: &StudyFile, axes: &[ResolvedAxis]) -> Result<Option<SensitivityPlan>, StudyError> {
+    let Some(sa) = &file.sensitivity else { return Ok(None) };
+    if file.monte_carlo.is_some() {
+        return Err(field(
+            "sensitivity",
+            "[sensitivity] and [monte_carlo]",
+            "a study has one sampling design: keep one of them",
+        ));
+    }
+    if let Some(a) = axes.first() {
+        return Err(field(
+            "axis[0].param",
+            &a.param,
+            "a sensitivity study has no grid axes (indices are estimated per variant): give the cases as [[variant]]s",
+        ));
+    }
+    if !(4..=MAX_N).contains(&sa.n) || !sa.n.is_power_of_two() {
+        return Err(field("sensitivity.n", sa.n, format!("base samples are a power of two from 4 to {MAX_N}")));
+    }
+    let most = MAX_FACTORS as usize - (sa.noise == NoiseFactor::Factor) as usize;
+    if sa.param.is_empty() || sa.param.len() > most {
+        return Err(field(
+            "sensitivity.param",
+            format!("{} parameters", sa.param.len()),
+            format!("a design needs 1 to {most} parameters"),
+        ));
+    }
+    for (j, p) in sa.param.iter().enumerate() {
+        check_mc_param("sensitivity", j, p, axes, &sa.param[..j])?;
+    }
+    let metrics = sa.metrics(&file.plot);
+    check_metrics(if sa.metrics.is_some() { "sensitivity.metrics" } else { "plot.metrics" }, metrics)?;
+    for (m, &c) in &sa.cap {
+        let key = format!("sensitivity.cap.{m}");
+        if !metrics.contains(m) {
+            return Err(field(key, m, format!("is not an analysed metric ({})", metrics.join(", "))));
+        }
+        finite(&key, c)?;
+    }
+    if !(10..=100_000).contains(&sa.resamples) {
+        return Err(field("sensitivity.resamples", sa.resamples, "needs 10 to 100000 bootstrap resamples"));
+    }
+    if !(sa.confidence > 0.0 && sa.confidence < 1.0) {
+        return Err(field("sensitivity.confidence", sa.confidence, "a confidence level lies in (0, 1), e.g. 0.95"));
+    }
+    Ok(SensitivityPlan::of(file))
+}
+
+impl SensitivityPlan {
+    /// The design a study's `[sensitivity]` describes (None without one); the fields are checked
+    /// by [`plan`].
+    pub fn of(file: &StudyFile) -> Option<Self> {
+        let sa = file.sensitivity.as_ref()?;
+        let noise_factor = sa.noise == NoiseFactor::Factor;
+        let mut factors: Vec<String> = sa.param.iter().map(|p| p.param.clone()).collect();
+        if noise_factor {
+            factors.push(NOISE_FACTOR.into());
+        }
+        let design = Saltelli { n: sa.n, k: factors.len() as u32, seed: file.seed };
+        Some(SensitivityPlan { design, factors, noise_factor })
+    }
+}
+
 /// Validates the study and resolves its axes; validates every instance it expands to. Nothing is
 /// created: every check a run could fail on later runs here.
 pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
@@ -484,10 +594,15 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
                 return Err(field("monte_carlo.n", m.n, "needs 1 to 10000000 samples"));
             }
             for (j, p) in m.param.iter().enumerate() {
-                check_mc_param(j, p, &axes, &m.param[..j])?;
+                check_mc_param("monte_carlo", j, p, &axes, &m.param[..j])?;
             }
             (m.n, m.param.clone())
         }
+    };
+    let sensitivity = check_sensitivity(&file, &axes)?;
+    let (mc_n, mc) = match (&sensitivity, &file.sensitivity) {
+        (Some(sp), Some(sa)) => (sp.design.points() as u32, sa.param.clone()),
+        _ => (mc_n, mc),
     };
     let names = |cat: bool| axes.iter().filter(|a| a.categorical == cat).map(|a| a.param.clone()).collect::<Vec<_>>();
     check_plot(&file.plot, &names(false), &names(true), &mc.iter().map(|p| p.param.clone()).collect::<Vec<_>>())?;
@@ -521,8 +636,19 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
     };
     let canonical = serde_json::to_string(&file).expect("serialisable");
     let fingerprint = fnv1a_hex(format!("{}\n{canonical}", env!("CARGO_PKG_VERSION")).as_bytes());
-    let mut plan =
-        Plan { file, variants, axes, mc_n, mc, lhs, n_instances, fingerprint, replays: Vec::new(), notes: Vec::new() };
+    let mut plan = Plan {
+        file,
+        variants,
+        axes,
+        mc_n,
+        mc,
+        lhs,
+        sensitivity,
+        n_instances,
+        fingerprint,
+        replays: Vec::new(),
+        notes: Vec::new(),
+    };
     let replay_keys = plan.validate_all()?;
     plan.read_replays(replay_keys)?;
     if folder_name(&plan.file.name) != plan.file.name {
@@ -549,25 +675,19 @@ impl Plan {
     /// The Monte Carlo draw of parameter `j` for sample `s` of instance `id` (before `relative`);
     /// always within the parameter's `[min, max]` when given.
     fn draw(&self, id: u64, s: u32, j: usize) -> f64 {
-        let p = &self.mc[j];
-        let u = mc_uniform(self.file.seed, id, j as u32);
-        let u = if self.lhs.is_empty() { u } else { (self.lhs[j][s as usize] as f64 + u) / self.mc_n as f64 };
-        let x = match p.dist {
-            Dist::Uniform => p.min.unwrap() + u * (p.max.unwrap() - p.min.unwrap()),
-            Dist::Normal | Dist::Lognormal => {
-                let log = p.dist == Dist::Lognormal;
-                let (m, sd) = (p.mean.unwrap(), p.std.unwrap());
-                let z = |b: f64| ((if log { b.ln() } else { b }) - m) / sd;
-                let (z_lo, z_hi) = (p.min.map_or(f64::NEG_INFINITY, z), p.max.map_or(f64::INFINITY, z));
-                // truncation by inverting the CDF on [Φ(a), Φ(b)] (checked to hold mass at planning)
-                let (p_lo, p_hi, mirrored) = truncation(z_lo, z_hi).expect("truncation checked in plan");
-                let z = normal_quantile(p_lo + u * (p_hi - p_lo));
-                let z = if mirrored { -z } else { z }.clamp(z_lo, z_hi);
-                if log { (m + sd * z).exp() } else { m + sd * z }
+        let u = match &self.sensitivity {
+            Some(sp) => sp.design.unit(s as u64, j as u32),
+            None => {
+                let u = mc_uniform(self.file.seed, id, j as u32);
+                if self.lhs.is_empty() { u } else { (self.lhs[j][s as usize] as f64 + u) / self.mc_n as f64 }
             }
         };
-        // the quantile's last digits must not carry a draw past its bounds
-        x.clamp(p.min.unwrap_or(f64::NEG_INFINITY), p.max.unwrap_or(f64::INFINITY))
+        quantile(&self.mc[j], u)
+    }
+
+    /// The name of the section the drawn parameters come from.
+    fn draw_section(&self) -> &'static str {
+        if self.sensitivity.is_some() { "sensitivity" } else { "monte_carlo" }
     }
 
     /// The field a varied input came from, as the user wrote it.
@@ -575,7 +695,7 @@ impl Plan {
         if n < self.axes.len() {
             format!("axis[{n}] ({})", self.axes[n].param)
         } else {
-            format!("monte_carlo.param[{}] ({})", n - self.axes.len(), self.mc[n - self.axes.len()].param)
+            format!("{}.param[{}] ({})", self.draw_section(), n - self.axes.len(), self.mc[n - self.axes.len()].param)
         }
     }
 
@@ -702,7 +822,13 @@ impl Plan {
             }
         }
         cfg.sim.seed = self.file.seed;
-        cfg.sim.instance_id = id as u32;
+        // the noise stream's key: the instance, or in a sensitivity design the realisation its row
+        // of A or B names (one shared realisation when the noise is common)
+        cfg.sim.instance_id = match &self.sensitivity {
+            None => id as u32,
+            Some(sp) if sp.noise_factor => sp.design.realisation(s as u64, sp.design.k - 1),
+            Some(_) => 0,
+        };
         Ok(InstanceSpec { id, variant: vname.clone(), inputs, cfg })
     }
 

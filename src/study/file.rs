@@ -21,6 +21,11 @@
 //! min = 0.8
 //! max = 1.2
 //! relative = true             # the draw multiplies the base value
+//! # or, instead of [monte_carlo], a variance-based sensitivity design (Sobol' indices):
+//! # [sensitivity]
+//! # n = 1024                  # base samples, a power of two: n·(k + 2) instances per variant
+//! # metrics = ["ss_speed_err_max_pct"]   # analysed besides `diverged` (default: plot.metrics)
+//! # [[sensitivity.param]]     # the same fields as [[monte_carlo.param]]
 //! [plot]
 //! metrics = ["ss_speed_err_max_pct"]
 //! x = "tr_ratio"
@@ -47,6 +52,9 @@ pub struct StudyFile {
     pub axis: Vec<Axis>,
     #[serde(default)]
     pub monte_carlo: Option<MonteCarlo>,
+    /// A Saltelli design instead of Monte Carlo (absent from older studies' fingerprints).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<Sensitivity>,
     #[serde(default)]
     pub plot: Plot,
 }
@@ -140,6 +148,59 @@ pub struct McParam {
     /// The draw multiplies the base value instead of replacing it.
     #[serde(default)]
     pub relative: bool,
+}
+
+/// How the sensors' noise enters a sensitivity design.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NoiseFactor {
+    /// The noise realisation is one more factor (`noise_realisation`): its index says how much of
+    /// the metric's variance the particular noise sequence explains.
+    #[default]
+    Factor,
+    /// Every instance of a variant sees the same noise sequence (common random numbers): the
+    /// indices are conditional on that one realisation.
+    Common,
+}
+
+/// `[sensitivity]`: Saltelli's design over uncertain parameters, analysed into Sobol' indices.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensitivity {
+    /// Base samples (rows of A and B), a power of two.
+    pub n: u32,
+    #[serde(default)]
+    pub param: Vec<McParam>,
+    /// Metrics to analyse besides `diverged`; default `plot.metrics`.
+    #[serde(default)]
+    pub metrics: Option<Vec<String>>,
+    /// The value a diverged instance's metric takes (and the most any instance's may take); by
+    /// default the largest value among the variant's instances that did not diverge.
+    #[serde(default)]
+    pub cap: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub noise: NoiseFactor,
+    /// Bootstrap resamples for the confidence intervals.
+    #[serde(default = "default_resamples")]
+    pub resamples: u32,
+    /// Confidence level of the intervals.
+    #[serde(default = "default_confidence")]
+    pub confidence: f64,
+}
+
+fn default_resamples() -> u32 {
+    1000
+}
+
+fn default_confidence() -> f64 {
+    0.95
+}
+
+impl Sensitivity {
+    /// The analysed metrics: the given ones, else the plot's.
+    pub fn metrics<'a>(&'a self, plot: &'a Plot) -> &'a [String] {
+        self.metrics.as_deref().unwrap_or(&plot.metrics)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,0 +1,221 @@
+//! A sensitivity study's analysis: Sobol' indices per output and variant from results.csv, written to
+//! `sensitivity.csv` (SALib's column names), one bar chart per output and variant, and a ranking in
+//! words for summary.md.
+//!
+//! Outputs: `diverged` (0/1) always, then each analysed metric. A diverged instance has no
+//! trustworthy metric, and dropping it would leave the design's rows unpaired and the inputs no
+//! longer independent (the indices would describe a conditional model nobody asked about), so a
+//! diverged instance's metric takes the stated cap — `sensitivity.cap.<metric>`, by default the
+//! largest value among the variant's instances that did not diverge — and values above the cap are
+//! lowered to it. The summary says how many instances that concerns.
+
+use super::bars::{FactorBars, index_bars};
+use crate::sensitivity::{Indices, Options, sobol_indices};
+use crate::study::expand::SensitivityPlan;
+use crate::study::file::StudyFile;
+use crate::study::results::{Table, unit_of};
+
+/// The indices of one output of one variant.
+pub struct OutputIndices {
+    pub output: String,
+    pub variant: String,
+    /// Per factor, in design order; None when the output could not be analysed (`note` says why).
+    pub indices: Option<Vec<Indices>>,
+    /// How the output was formed (capped instances) or why it was not analysed.
+    pub note: String,
+}
+
+/// The whole analysis of a study folder's results.
+pub struct Analysis {
+    pub factors: Vec<String>,
+    pub outputs: Vec<OutputIndices>,
+}
+
+/// Analyses a sensitivity study's results: Ok(None) for another kind of study, Err when the results
+/// do not hold the whole design (a single shard).
+pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, String> {
+    let (Some(sp), Some(sa)) = (SensitivityPlan::of(study), study.sensitivity.as_ref()) else { return Ok(None) };
+    let d = sp.design;
+    let points = d.points();
+    let col = |n: &str| table.col(n).ok_or(format!("results without a {n} column"));
+    let (idc, vc, dc) = (col("id")?, col("variant")?, col("diverged")?);
+    // each variant's rows in design order (ids: variant × design point)
+    let mut variants: Vec<(String, Vec<Option<usize>>)> = Vec::new();
+    for (r, row) in table.rows.iter().enumerate() {
+        let id: u64 = row[idc].parse().map_err(|_| format!("results: bad id {}", row[idc]))?;
+        let (v, s) = ((id / points) as usize, (id % points) as usize);
+        while variants.len() <= v {
+            variants.push((String::new(), vec![None; points as usize]));
+        }
+        variants[v].0 = row[vc].clone();
+        variants[v].1[s] = Some(r);
+    }
+    let opt = Options { resamples: sa.resamples, confidence: sa.confidence, seed: study.seed };
+    let mut outputs = Vec::new();
+    for (variant, rows) in &variants {
+        let have = rows.iter().filter(|r| r.is_some()).count();
+        if have < points as usize {
+            return Err(format!(
+                "variant {variant}: the results hold {have} of the design's {points} points; the indices need all of them (merge every shard first)"
+            ));
+        }
+        let rows: Vec<usize> = rows.iter().map(|r| r.unwrap()).collect();
+        let diverged: Vec<bool> = rows.iter().map(|&r| table.rows[r][dc] == "1").collect();
+        let ndiv = diverged.iter().filter(|d| **d).count();
+        let y: Vec<f64> = diverged.iter().map(|&d| d as u8 as f64).collect();
+        let constant = ndiv == 0 || ndiv == rows.len();
+        outputs.push(OutputIndices {
+            output: "diverged".into(),
+            variant: variant.clone(),
+            indices: (!constant).then(|| sobol_indices(&y, &d, &opt)),
+            note: if constant {
+                format!("{ndiv} of {} instances diverged: a constant output has no variance to apportion", rows.len())
+            } else {
+                format!("{ndiv} of {} instances diverged", rows.len())
+            },
+        });
+        for metric in sa.metrics(&study.plot) {
+            let c = col(metric)?;
+            let v: Vec<f64> = rows.iter().map(|&r| table.rows[r][c].parse().unwrap_or(f64::NAN)).collect();
+            let missing = (0..v.len()).filter(|&i| !diverged[i] && !v[i].is_finite()).count();
+            let base =
+                OutputIndices { output: metric.clone(), variant: variant.clone(), indices: None, note: String::new() };
+            if missing > 0 {
+                outputs.push(OutputIndices {
+                    note: format!("not analysed: {missing} instances that did not diverge have no value of it"),
+                    ..base
+                });
+                continue;
+            }
+            let largest = (0..v.len()).filter(|&i| !diverged[i]).map(|i| v[i]).fold(f64::NEG_INFINITY, f64::max);
+            let (cap, stated) = match sa.cap.get(metric) {
+                Some(&c) => (c, true),
+                None => (largest, false),
+            };
+            if !cap.is_finite() {
+                outputs.push(OutputIndices { note: "not analysed: every instance diverged".into(), ..base });
+                continue;
+            }
+            let lowered = (0..v.len()).filter(|&i| !diverged[i] && v[i] > cap).count();
+            let y: Vec<f64> = (0..v.len()).map(|i| if diverged[i] { cap } else { v[i].min(cap) }).collect();
+            let unit = unit_of(metric);
+            let mut note = format!(
+                "cap {} {unit} ({}): {ndiv} diverged instances take it",
+                fmt(cap),
+                if stated { "sensitivity.cap" } else { "largest value that did not diverge" }
+            );
+            if lowered > 0 {
+                note += &format!(", {lowered} values above it were lowered to it");
+            }
+            let constant = y.iter().all(|x| *x == y[0]);
+            if constant {
+                note += "; the output is constant: no variance to apportion";
+            }
+            outputs.push(OutputIndices { indices: (!constant).then(|| sobol_indices(&y, &d, &opt)), note, ..base });
+        }
+    }
+    Ok(Some(Analysis { factors: sp.factors, outputs }))
+}
+
+fn fmt(x: f64) -> String {
+    if x.abs() >= 1000.0 || (x != 0.0 && x.abs() < 0.001) { format!("{x:.3e}") } else { format!("{x:.4}") }
+}
+
+/// `sensitivity.csv`: metric, variant, parameter, S1, S1_conf, ST, ST_conf (empty cells where an
+/// output was not analysed).
+pub fn csv(a: &Analysis) -> Result<Vec<u8>, String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let e = |e: csv::Error| e.to_string();
+    w.write_record(["metric", "variant", "parameter", "S1", "S1_conf", "ST", "ST_conf"]).map_err(e)?;
+    let num = |x: f64| if x.is_finite() { format!("{x}") } else { String::new() };
+    for o in &a.outputs {
+        for (j, name) in a.factors.iter().enumerate() {
+            let i = o.indices.as_ref().map(|v| v[j]);
+            let cells = match i {
+                Some(i) => [num(i.s1), num(i.s1_conf), num(i.st), num(i.st_conf)],
+                None => Default::default(),
+            };
+            let mut rec = vec![o.output.clone(), o.variant.clone(), name.clone()];
+            rec.extend(cells);
+            w.write_record(&rec).map_err(e)?;
+        }
+    }
+    w.into_inner().map_err(|e| e.to_string())
+}
+
+/// The bar chart of one analysed output.
+pub fn figure(a: &Analysis, o: &OutputIndices, confidence: f64) -> Result<Option<super::lines::Image>, String> {
+    let Some(ix) = &o.indices else { return Ok(None) };
+    let bars: Vec<FactorBars> = a
+        .factors
+        .iter()
+        .zip(ix)
+        .map(|(name, i)| FactorBars { name, s1: (i.s1, i.s1_conf), st: (i.st, i.st_conf) })
+        .collect();
+    let case = if o.variant == "base" { String::new() } else { format!(" — {}", o.variant) };
+    let title = format!("Sobol' indices of {}{case}", o.output);
+    let x = format!("share of the variance (whiskers: {:.0} % intervals)", 100.0 * confidence);
+    index_bars(&title, &x, &bars).map(Some)
+}
+
+/// An interval that holds 0 (no detectable effect at this sample size).
+fn holds_zero(v: f64, c: f64) -> bool {
+    v - c <= 0.0
+}
+
+/// The summary's section: per output and variant, the factors ranked by total index, in words.
+pub fn summary(a: &Analysis, n: u32, resamples: u32, confidence: f64) -> String {
+    let pm = |v: f64, c: f64| format!("{} ± {}", fmt2(v), fmt2(c));
+    let mut md = format!(
+        "## Sensitivity: which uncertain parameter drives each output\n\n\
+         Sobol' indices from Saltelli's design (n = {n} base samples, {} factors, n·(k + 2) = {} instances per variant): \
+         S1 is the share of the output's variance a factor explains alone, S_T its share with all its interactions \
+         (S_T − S1: through interactions). ± is the {:.0} % bootstrap interval ({resamples} resamples); \
+         an S_T interval reaching 0 means no effect is detectable at this n. Table: `sensitivity.csv`.\n\n",
+        a.factors.len(),
+        n as u64 * (a.factors.len() as u64 + 2),
+        100.0 * confidence
+    );
+    for o in &a.outputs {
+        md += &format!("**{}**, variant {}: ", o.output, o.variant);
+        let Some(ix) = &o.indices else {
+            md += &format!("{}.\n\n", o.note);
+            continue;
+        };
+        let mut order: Vec<usize> = (0..ix.len()).collect();
+        order.sort_by(|&p, &q| ix[q].st.total_cmp(&ix[p].st));
+        let (some, none): (Vec<usize>, Vec<usize>) = order.iter().partition(|&&j| !holds_zero(ix[j].st, ix[j].st_conf));
+        if some.is_empty() {
+            md += "no factor has a detectable effect";
+        } else {
+            let words: Vec<String> = some
+                .iter()
+                .map(|&j| {
+                    format!(
+                        "`{}` (S_T {}, S1 {})",
+                        a.factors[j],
+                        pm(ix[j].st, ix[j].st_conf),
+                        pm(ix[j].s1, ix[j].s1_conf)
+                    )
+                })
+                .collect();
+            md += &format!("ranked by total effect: {}", words.join(", then "));
+        }
+        if !none.is_empty() {
+            let names: Vec<String> = none.iter().map(|&j| format!("`{}`", a.factors[j])).collect();
+            md += &format!("; no detectable effect: {}", names.join(", "));
+        }
+        let sum_s1: f64 = ix.iter().map(|i| i.s1).sum();
+        md += &format!(
+            ". Σ S1 = {}{}. {}.\n\n",
+            fmt2(sum_s1),
+            if sum_s1 < 0.9 { " (well below 1: interactions carry much of the variance)" } else { "" },
+            o.note
+        );
+    }
+    md
+}
+
+fn fmt2(x: f64) -> String {
+    format!("{x:.3}")
+}
