@@ -3,6 +3,7 @@
 //! Data flows one way: parameters → instance model → outcome → results and figures.
 
 pub mod bench;
+pub mod cli;
 pub mod engine;
 pub mod io;
 pub mod model;

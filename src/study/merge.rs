@@ -101,3 +101,27 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
     manifest.timings.write_s = manifests.iter().map(|m| m.timings.write_s).sum();
     Ok(Merged { manifest, header: header.unwrap_or_default(), rows: seen.into_iter().map(|r| r.unwrap()).collect() })
 }
+
+impl Merged {
+    /// Writes the merged results (results.csv, .parquet, .schema.json) into `out`, which must be
+    /// absent or empty: a merge never mixes with another folder's files.
+    pub fn write(&self, out: &Path) -> Result<(), String> {
+        empty_out(out)?;
+        std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+        let mut text = self.header.clone();
+        text.push('\n');
+        for r in &self.rows {
+            text.push_str(r);
+            text.push('\n');
+        }
+        super::dataset::write_results(out, &text)
+    }
+}
+
+/// A merge's output folder: absent or empty.
+pub fn empty_out(out: &Path) -> Result<(), String> {
+    if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false) {
+        return Err(format!("--out {} exists and is not empty", out.display()));
+    }
+    Ok(())
+}

@@ -2,6 +2,7 @@
 
 pub mod check;
 pub mod dataset;
+pub mod estimate;
 pub mod expand;
 pub mod file;
 pub mod merge;

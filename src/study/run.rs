@@ -157,6 +157,9 @@ pub enum RunError {
     Engine(#[from] EngineError),
     #[error("writing {path}: {message}")]
     Output { path: String, message: String },
+    /// The test hook `MRASWEEP_ABORT_AFTER_BATCHES` stopped the run as an interruption would.
+    #[error("aborted after {0} batch(es) (MRASWEEP_ABORT_AFTER_BATCHES)")]
+    Aborted(u64),
 }
 
 fn out_err(p: &Path, e: impl ToString) -> RunError {
@@ -310,8 +313,7 @@ pub fn run_study(
         manifest.timings.write_s += t2.elapsed().as_secs_f64();
         new_batches += 1;
         if abort_after == Some(new_batches) && b + 1 < n_batches {
-            eprintln!("aborting after {new_batches} batch(es) (MRASWEEP_ABORT_AFTER_BATCHES)");
-            std::process::exit(1);
+            return Err(RunError::Aborted(new_batches));
         }
     }
     // the shard's results.csv: all batches, one header

@@ -1,0 +1,127 @@
+//! The study commands: `run` (with `--dry-run`), `merge` and `report`.
+
+use super::CliError;
+use super::args::{MergeArgs, ReportArgs, RunArgs};
+use super::shard::resolve_shard;
+use crate::engine::engine_for;
+use crate::io::{check_out_folder, timestamp};
+use crate::report::study_report::report_study;
+use crate::study::check::folder_name;
+use crate::study::estimate::{dry_run, max_steps_sampled};
+use crate::study::{self, run::run_study};
+use std::path::PathBuf;
+
+pub fn run(a: RunArgs) -> Result<(), CliError> {
+    let plan = match &a.study {
+        Some(p) => study::plan_from_path(p, a.force)?,
+        None => study::plan_from_str(study::DEFAULT_STUDY, "built-in default study (studies/default.toml)", a.force)?,
+    };
+    let shard = resolve_shard(&a).map_err(CliError::bad)?;
+    if let Some(out) = &a.out {
+        check_out_folder(out).map_err(CliError::bad)?;
+    }
+    for n in &plan.notes {
+        eprintln!("note: {n}");
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", folder_name(&plan.file.name), timestamp())));
+    if a.dry_run {
+        let d = dry_run(&plan, a.study.as_deref(), shard, a.batch_size, &out)?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&d)?);
+        } else {
+            print!("{}", d.text());
+        }
+        return Ok(());
+    }
+    let (lo, hi) = shard.range(plan.n_instances);
+    let steps = max_steps_sampled(&plan, lo, hi);
+    let mut engine = engine_for(a.backend)?;
+    let (threads, from) = crate::threads::chosen();
+    eprintln!(
+        "{}: {} instances (shard {}/{}) on {} ({threads} CPU threads, from {from}) → {}",
+        plan.file.name,
+        hi - lo,
+        shard.index,
+        shard.count,
+        engine.describe(),
+        out.display()
+    );
+    let abort_after = std::env::var("MRASWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
+    let reporter = crate::progress::Reporter::new(a.progress, "run", (hi - lo) * steps);
+    let mut manifest =
+        run_study(&plan, shard, a.batch_size, &out, engine.as_mut(), &mut |p| reporter.update(&p), abort_after)?;
+    reporter.finish();
+    let (table, figures) = report_study(&out, &mut manifest).map_err(CliError::failure)?;
+    let t = &manifest.timings;
+    let wall = t.expand_s + t.simulate_s + t.write_s + t.figures_s;
+    if a.json {
+        let diverged = table.col("diverged").map_or(0, |c| table.rows.iter().filter(|r| r[c] == "1").count());
+        let v = serde_json::json!({
+            "study": plan.file.name,
+            "out": out.display().to_string(),
+            "instances": table.rows.len(),
+            "diverged": diverged,
+            "engine": manifest.engine,
+            "timings": manifest.timings,
+            "wall_s": wall,
+            "figures": figures.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+            "fingerprint": manifest.fingerprint,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "{} instances in {wall:.2} s (simulate {:.2} s, figures {:.2} s): {}/results.csv (and .parquet), {} figures, {}/summary.md",
+        table.rows.len(),
+        t.simulate_s,
+        t.figures_s,
+        out.display(),
+        figures.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+pub fn merge(a: MergeArgs) -> Result<(), CliError> {
+    let merged = study::merge::merge(&a.dirs).map_err(CliError::bad)?;
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-merged-{}", folder_name(&merged.manifest.study.name), timestamp()))
+    });
+    check_out_folder(&out).map_err(CliError::bad)?;
+    study::merge::empty_out(&out).map_err(CliError::bad)?;
+    merged.write(&out).map_err(CliError::failure)?;
+    let mut manifest = merged.manifest.clone();
+    let (_, figures) = report_study(&out, &mut manifest).map_err(CliError::failure)?;
+    if a.json {
+        let v = serde_json::json!({
+            "shards": a.dirs.len(),
+            "instances": merged.rows.len(),
+            "out": out.display().to_string(),
+            "engine": manifest.engine,
+            "figures": figures.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "merged {} shard folder(s), {} instances: {}/results.csv (and .parquet), {} figures",
+        a.dirs.len(),
+        merged.rows.len(),
+        out.display(),
+        figures.len()
+    );
+    Ok(())
+}
+
+pub fn report(a: ReportArgs) -> Result<(), CliError> {
+    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("report-{}", timestamp())));
+    check_out_folder(&out).map_err(CliError::bad)?;
+    let mut engine = engine_for(a.backend)?;
+    let t0 = std::time::Instant::now();
+    crate::report::paper_report::write_paper_report(&out, a.quick, engine.as_mut()).map_err(CliError::failure)?;
+    println!("wrote {}/report.md in {:.1} s", out.display(), t0.elapsed().as_secs_f64());
+    Ok(())
+}
