@@ -6,11 +6,12 @@ pub mod layout;
 pub mod probe;
 pub mod shader;
 pub mod variant;
+pub mod waves;
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
 use crate::model::{Instance, TraceRow};
 use layout::{GpuDispatch, GpuParams, GpuReplayRow, GpuState, NO_TRACE, TRACE_COLS};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use variant::{SPECIALISE_MIN_STEPS, Variant};
 use wgpu::util::DeviceExt;
@@ -87,7 +88,7 @@ struct Batch<'a> {
 }
 
 /// Batches dispatched in the same passes: each batch's kernel variant and job indices.
-type Wave = Vec<(Variant, Vec<usize>)>;
+use waves::Wave;
 
 /// Final states and trace buffer of each batch of a wave, and the wave's kernel time.
 struct WaveOutput {
@@ -262,44 +263,17 @@ impl GpuEngine {
         Ok(p)
     }
 
-    /// Which pipeline each instance runs on and how the batches pack into waves: instances grouped
-    /// by kernel variant (a group's profile bound is the most changes in it), groups with too little
-    /// work to repay a compilation moved to the generic pipeline, batches of at most `max_batch`
-    /// instances, waves of at most `max_batch` together. Returns the waves and every job's instance
-    /// (built once here; the waves take them).
+    /// Which pipeline each instance runs on and how the batches pack into waves
+    /// ([`waves::plan_waves`]). Returns the waves and every job's instance (built once here; the
+    /// waves take them).
     fn plan_waves(&self, jobs: &[Job]) -> (Vec<Wave>, Vec<Option<Instance<f32>>>) {
         let instances: Vec<Instance<f32>> = jobs.iter().map(|j| Instance::new(j.cfg, Vec::new())).collect();
-        let mut groups: BTreeMap<Variant, (u32, u64, Vec<usize>)> = BTreeMap::new();
-        for (i, (j, m)) in jobs.iter().zip(&instances).enumerate() {
-            let v = Variant::of(&GpuParams::from_instance(m, NO_TRACE), j.trace);
-            let g = groups.entry(Variant { profile_changes: 0, ..v }).or_default();
-            g.0 = g.0.max(v.profile_changes);
-            g.1 += m.n_steps as u64;
-            g.2.push(i);
-        }
-        let mut runs: BTreeMap<Variant, Vec<usize>> = BTreeMap::new();
-        for (key, (profile_changes, work, idx)) in groups {
-            let v = if work >= self.specialise_min_steps {
-                Variant { profile_changes, ..key }
-            } else {
-                Variant::generic(key.tracing)
-            };
-            runs.entry(v).or_default().extend(idx);
-        }
-        let max_batch = self.max_batch();
-        let mut waves: Vec<Wave> = Vec::new();
-        let mut wave_size = 0;
-        for (v, mut idx) in runs {
-            idx.sort_unstable();
-            for batch in idx.chunks(max_batch) {
-                if waves.is_empty() || wave_size + batch.len() > max_batch {
-                    waves.push(Vec::new());
-                    wave_size = 0;
-                }
-                wave_size += batch.len();
-                waves.last_mut().expect("a wave was started").push((v, batch.to_vec()));
-            }
-        }
+        let kernels: Vec<(Variant, u64)> = jobs
+            .iter()
+            .zip(&instances)
+            .map(|(j, m)| (Variant::of(&GpuParams::from_instance(m, NO_TRACE), j.trace), m.n_steps as u64))
+            .collect();
+        let waves = waves::plan_waves(&kernels, self.specialise_min_steps, self.max_batch());
         (waves, instances.into_iter().map(Some).collect())
     }
 
