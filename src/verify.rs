@@ -14,6 +14,10 @@
 //! steady-state error above `FAILED_LEVEL_PCT` on the reference: the estimate wanders, often
 //! chaotically, and the f32 CPU twin departs from f64 as much as the GPU does). Such an instance is
 //! judged by its class only: the engine under test must also show an error above half that level.
+//!
+//! More generally, where the f32 CPU twin (the GPU's arithmetic, in Rust) itself leaves a tolerance
+//! against f64, no f32 implementation can be held to it: such a rounding-sensitive instance (a poorly
+//! damped limit cycle, a run-away's last windows) is judged by its divergence flag only, and listed.
 
 use crate::model::{Outcome, Replay};
 use crate::params::{self, Config, ConfigError, ControlMode};
@@ -124,11 +128,42 @@ pub struct VerifyReport {
     pub failed_on_reference: usize,
     /// Of those, instances where the engine under test did not fail (error ≤ half the level).
     pub failure_class_mismatches: Vec<usize>,
+    /// Instances on which the f32 CPU twin itself leaves the tolerance (judged by divergence only).
+    pub rounding_sensitive: Vec<usize>,
     pub pass: bool,
 }
 
-/// Compares `test` against `reference`, instance by instance.
-pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
+/// One metric of one instance against the reference: (outside the tolerance, largest difference).
+/// NaN equals NaN (a window neither reached); for a diverged instance a window only one engine
+/// reached is skipped.
+fn judge(r: &Outcome, t: &Outcome, tol: &Tolerance) -> (bool, f64) {
+    let (rv, tv) = (values(r, tol.metric), values(t, tol.metric));
+    let mut bad = rv.len() != tv.len();
+    let mut worst: f64 = 0.0;
+    for (a, b) in tv.iter().zip(&rv) {
+        if (a.is_nan() && b.is_nan()) || (r.diverged && (a.is_nan() || b.is_nan())) {
+            continue;
+        }
+        let d = (a - b).abs();
+        if d.is_nan() || d > tol.abs + tol.rel * b.abs() {
+            bad = true;
+        }
+        worst = worst.max(if d.is_nan() { f64::INFINITY } else { d });
+    }
+    (bad, worst)
+}
+
+/// Whether the f32 CPU twin itself leaves the tolerance on instance (r, twin): then f32 arithmetic
+/// cannot meet it there, whatever the shader does.
+fn rounding_sensitive(r: &Outcome, twin: &Outcome, tolerances: &[Tolerance]) -> bool {
+    r.diverged != twin.diverged
+        || tolerances.iter().filter(|t| !r.diverged || t.judged_when_diverged).any(|t| judge(r, twin, t).0)
+}
+
+/// Compares `test` against `reference`, instance by instance. With `twin` (the f32 CPU engine on
+/// the same instances), an instance on which the twin itself leaves the tolerance is rounding-sensitive:
+/// it is judged by its divergence flag only, and counted.
+pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>) -> VerifyReport {
     let tolerances = tolerances();
     let mut metrics: Vec<MetricReport> = tolerances
         .iter()
@@ -145,7 +180,7 @@ pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
         })
         .collect();
     let (mut mismatch, mut near, mut compared) = (Vec::new(), Vec::new(), 0);
-    let (mut failed, mut class_mismatch) = (0, Vec::new());
+    let (mut failed, mut class_mismatch, mut sensitive) = (0, Vec::new(), Vec::new());
     for (n, (r, t)) in reference.iter().zip(test).enumerate() {
         if r.diverged != t.diverged {
             if (r.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
@@ -165,32 +200,21 @@ pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
                 class_mismatch.push(n);
             }
         }
+        let sensitive_here = !failed_here && twin.is_some_and(|tw| rounding_sensitive(r, &tw[n], &tolerances));
+        if sensitive_here {
+            sensitive.push(n);
+        }
         for (m, tol) in metrics.iter_mut().zip(&tolerances) {
-            let (rv, tv) = (values(r, tol.metric), values(t, tol.metric));
-            if failed_here || (r.diverged && !tol.judged_when_diverged) {
-                for (a, b) in tv.iter().zip(&rv) {
-                    let d = (a - b).abs();
-                    if d.is_finite() {
-                        m.max_diff_diverged_unjudged = m.max_diff_diverged_unjudged.max(d);
-                    }
+            let (bad, d) = judge(r, t, tol);
+            if failed_here || sensitive_here || (r.diverged && !tol.judged_when_diverged) {
+                if d.is_finite() {
+                    m.max_diff_diverged_unjudged = m.max_diff_diverged_unjudged.max(d);
                 }
                 continue;
             }
-            let mut bad = rv.len() != tv.len();
-            for (a, b) in tv.iter().zip(&rv) {
-                // a window neither reached, or (diverged instances) one engine did not reach
-                if (a.is_nan() && b.is_nan()) || (r.diverged && (a.is_nan() || b.is_nan())) {
-                    continue;
-                }
-                let d = (a - b).abs();
-                if d.is_nan() || d > tol.abs + tol.rel * b.abs() {
-                    bad = true;
-                }
-                let d = if d.is_nan() { f64::INFINITY } else { d };
-                if d > m.max_diff || m.worst_instance.is_none() && d > 0.0 {
-                    m.max_diff = m.max_diff.max(d);
-                    m.worst_instance = Some(n);
-                }
+            if d > m.max_diff || m.worst_instance.is_none() && d > 0.0 {
+                m.max_diff = m.max_diff.max(d);
+                m.worst_instance = Some(n);
             }
             if bad {
                 m.outside += 1;
@@ -209,6 +233,7 @@ pub fn compare(reference: &[Outcome], test: &[Outcome]) -> VerifyReport {
         divergence_near_bound: near,
         failed_on_reference: failed,
         failure_class_mismatches: class_mismatch,
+        rounding_sensitive: sensitive,
         pass,
     }
 }
@@ -247,6 +272,11 @@ impl VerifyReport {
             self.failure_class_mismatches.len()
         );
         s += &format!(
+            "rounding-sensitive (the f32 CPU twin too leaves the tolerance; judged by divergence only): {} {:?}\n",
+            self.rounding_sensitive.len(),
+            self.rounding_sensitive
+        );
+        s += &format!(
             "{}: {} instances, {} compared metric by metric\n",
             if self.pass { "PASS" } else { "FAIL" },
             self.instances,
@@ -256,27 +286,130 @@ impl VerifyReport {
     }
 }
 
-/// The verification batch: `n` instances of the paper scenario over every integrator, T_r-identification
-/// variant and controller mode, every start-up aid and compensation (at least two sensorless instances
-/// of each neuron/lpf × start-up × compensation in 256), DC offsets 0–1 V, T̂_r0/T_r 0.5–2, a quarter
-/// with sensor noise.
+/// Discrete choices the verification batch holds fixed, and why.
+pub const PINNED: &[(&str, &str, &str)] = &[(
+    "observer.speed_pole_auto",
+    "true",
+    "the pole rule keeps compensated integrators stable (docs/METHOD.md §3.4); without it most compensated instances diverge and little is compared",
+)];
+
+/// Every discrete choice the parameter catalogue lists — each enumeration's names and each switch's
+/// true/false — but the [`PINNED`] ones. A new integrator, compensation, T_r law, start-up aid,
+/// controller mode or switch enters the verification batch by being in the catalogue.
+pub fn discrete_choices() -> Vec<(&'static str, Vec<String>)> {
+    use crate::params::spec::{Kind, SPECS};
+    SPECS
+        .iter()
+        .filter(|s| !PINNED.iter().any(|p| p.0 == s.path))
+        .filter_map(|s| match s.kind {
+            Kind::Enum(names) => Some((s.path, names.iter().map(|n| n.to_string()).collect())),
+            Kind::Bool => Some((s.path, vec!["true".into(), "false".into()])),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The sensorless combinations every batch holds whole (a strength-3 core): each integrator × start-up
+/// aid × neuron compensation with `controller.mode = sensorless`.
+const CORE: [&str; 4] = ["controller.mode", "observer.integrator", "controller.startup", "observer.neuron_comp"];
+
+/// A covering array of strength 2 over choices of `sizes` values: rows of value indices such that
+/// every pair of values of two choices appears in some row. Greedy and deterministic (AETG-like):
+/// the `seeds` (partial rows) come first; then each new row starts from the first pair not yet
+/// covered. Every open entry takes the value that covers the most uncovered pairs with the entries
+/// fixed so far (ties: the lowest index).
+pub fn covering_rows(sizes: &[usize], seeds: &[Vec<Option<usize>>]) -> Vec<Vec<usize>> {
+    let k = sizes.len();
+    let mut uncovered: std::collections::BTreeSet<(usize, usize, usize, usize)> = std::collections::BTreeSet::new();
+    for a in 0..k {
+        for b in a + 1..k {
+            for x in 0..sizes[a] {
+                for y in 0..sizes[b] {
+                    uncovered.insert((a, x, b, y));
+                }
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    let mut seeds = seeds.iter();
+    loop {
+        let mut row: Vec<Option<usize>> = match seeds.next() {
+            Some(s) => s.clone(),
+            None => {
+                let Some(&(a, x, b, y)) = uncovered.iter().next() else { break };
+                let mut r = vec![None; k];
+                r[a] = Some(x);
+                r[b] = Some(y);
+                r
+            }
+        };
+        for c in 0..k {
+            if row[c].is_some() {
+                continue;
+            }
+            let gain = |v: usize| {
+                (0..k)
+                    .filter_map(|d| row[d].map(|w| (d, w)))
+                    .filter(|&(d, w)| {
+                        let key = if d < c { (d, w, c, v) } else { (c, v, d, w) };
+                        uncovered.contains(&key)
+                    })
+                    .count()
+            };
+            let best = (0..sizes[c]).max_by_key(|&v| (gain(v), std::cmp::Reverse(v))).expect("a choice has values");
+            row[c] = Some(best);
+        }
+        let row: Vec<usize> = row.into_iter().map(|v| v.expect("filled")).collect();
+        for a in 0..k {
+            for b in a + 1..k {
+                uncovered.remove(&(a, row[a], b, row[b]));
+            }
+        }
+        rows.push(row);
+    }
+    rows
+}
+
+/// The verification batch: `n` instances of the paper scenario over every discrete choice of the
+/// catalogue ([`discrete_choices`]): instance i takes row i mod R of a covering array
+/// ([`covering_rows`]) whose first rows are the sensorless integrator × start-up × compensation
+/// core, so every value and every pair of values of two choices appears; DC offsets 0–1 V,
+/// T̂_r0/T_r 0.5–2, a quarter with sensor noise.
 pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
-    let integrators = ["pure", "lpf", "neuron"];
-    let trids = crate::params::spec::TRID_METHODS;
-    let modes = ["sensorless", "observer_only", "vhz", "replay"];
-    let startups = ["none", "sensored", "if"];
-    let comps = ["exact", "continuous", "off"];
+    let choices = discrete_choices();
+    let sizes: Vec<usize> = choices.iter().map(|c| c.1.len()).collect();
+    let at = |path: &str| choices.iter().position(|c| c.0 == path);
+    let value = |path: &str, v: &str| at(path).and_then(|j| choices[j].1.iter().position(|x| x == v));
+    // the core: every combination of the last three CORE choices, sensorless
+    let mut seeds: Vec<Vec<Option<usize>>> = vec![vec![None; choices.len()]];
+    if let (Some(mode), Some(sensorless)) = (at(CORE[0]), value(CORE[0], "sensorless")) {
+        seeds[0][mode] = Some(sensorless);
+    }
+    for path in &CORE[1..] {
+        let Some(j) = at(path) else { continue };
+        seeds = seeds
+            .into_iter()
+            .flat_map(|s| {
+                (0..sizes[j]).map(move |v| {
+                    let mut s = s.clone();
+                    s[j] = Some(v);
+                    s
+                })
+            })
+            .collect();
+    }
+    let rows = covering_rows(&sizes, &seeds);
     let offsets = [0.0, 0.25, 0.5, 1.0];
     let ratios = [0.5, 0.8, 1.0, 1.25, 2.0];
     (0..n)
         .map(|i| {
             let offset = offsets[(i / 48) % 4];
             let noisy = i % 4 == 1;
-            let comp = comps[(i / 4) % 3];
-            let sets = vec![
-                format!("observer.integrator={}", integrators[i % 3]),
-                format!("trid.method={}", trids[(i / 3) % trids.len()]),
-                format!("controller.mode={}", modes[(i / 12) % 4]),
+            let row = &rows[i % rows.len()];
+            let mut sets: Vec<String> =
+                choices.iter().zip(row).map(|((path, values), &v)| format!("{path}={}", values[v])).collect();
+            sets.extend(PINNED.iter().map(|(path, value, _)| format!("{path}={value}")));
+            sets.extend([
                 format!("sensors.u_offset_alpha_v={offset}"),
                 format!("sensors.u_offset_beta_v={}", offset * 0.5),
                 format!("nominal.t_r_hat0_s={}", 0.0896 * ratios[i % 5]),
@@ -284,13 +417,9 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
                 "trid.literal_amp_wb=0.02".into(),
                 format!("sensors.u_noise_std_v={}", if noisy { 0.5 } else { 0.0 }),
                 format!("sensors.i_noise_std_a={}", if noisy { 0.005 } else { 0.0 }),
-                format!("controller.startup={}", startups[(i / 3) % 3]),
-                format!("observer.neuron_comp={comp}"),
-                format!("observer.lpf_comp={}", if comp == "off" { "off" } else { "exact" }),
-                "observer.speed_pole_auto=true".into(),
                 format!("sim.instance_id={i}"),
                 "controller.replay_csv=(built-in ramp)".into(),
-            ];
+            ]);
             Ok(params::load(Some("paper"), None, &sets)?.remove(0).1)
         })
         .collect()
@@ -315,4 +444,30 @@ pub fn replay_ramp(c: &Config) -> Replay {
 /// Whether a configuration replays a voltage sequence.
 pub fn replays(c: &Config) -> bool {
     c.controller.mode == ControlMode::Replay
+}
+
+#[cfg(test)]
+mod tests {
+    use super::covering_rows;
+
+    #[test]
+    fn covering_rows_cover_every_pair_and_keep_the_seeds() {
+        let sizes = [3, 2, 4, 2, 5];
+        let seeds = vec![vec![Some(2), None, Some(3), None, None], vec![None, Some(1), None, None, Some(4)]];
+        let rows = covering_rows(&sizes, &seeds);
+        assert_eq!((rows[0][0], rows[0][2]), (2, 3));
+        assert_eq!((rows[1][1], rows[1][4]), (1, 4));
+        for a in 0..sizes.len() {
+            for b in a + 1..sizes.len() {
+                for x in 0..sizes[a] {
+                    for y in 0..sizes[b] {
+                        assert!(rows.iter().any(|r| r[a] == x && r[b] == y), "({a}={x}, {b}={y}) missing");
+                    }
+                }
+            }
+        }
+        // a product of the two largest (5 × 4) is the least any covering array needs; greedy stays near it
+        assert!(rows.len() >= 20 && rows.len() <= 30, "{} rows", rows.len());
+        assert!(rows.iter().all(|r| r.iter().zip(&sizes).all(|(v, n)| v < n)));
+    }
 }

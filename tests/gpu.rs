@@ -55,23 +55,30 @@ fn gpu_agrees_with_the_f64_reference_on_256_varied_instances() {
         .collect();
     let reference: Vec<_> =
         CpuEngine::<f64>::new().run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
+    // the f32 CPU twin against the same reference: where it too leaves the tolerance, f32 rounding
+    // (not the shader) moves the instance, and it is judged by its divergence flag only
+    let f32_cpu: Vec<_> =
+        CpuEngine::<f32>::new().run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
     // the specialised pipelines (one per kernel variant) and the generic one must both agree
     g.specialise_min_steps = u64::MAX;
     let generic: Vec<_> = g.run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
-    let generic_report = compare(&reference, &generic);
+    let generic_report = compare(&reference, &generic, Some(&f32_cpu));
     println!("generic pipeline:\n{}", generic_report.table());
     assert!(generic_report.pass, "generic GPU pipeline vs f64 CPU:\n{}", generic_report.table());
     g.specialise_min_steps = 0;
     let device: Vec<_> = g.run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
-    let report = compare(&reference, &device);
+    let report = compare(&reference, &device, Some(&f32_cpu));
     println!("specialised pipelines:");
     println!("{}\n{}", g.describe(), report.table());
-    // the f32 CPU twin against the same reference, for context: where it too leaves the tolerance, f32
-    // rounding (not the shader) moves the instance
-    let f32_cpu: Vec<_> =
-        CpuEngine::<f32>::new().run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
-    println!("cpu-f32 vs f64:\n{}", compare(&reference, &f32_cpu).table());
-    println!("gpu vs cpu-f32:\n{}", compare(&f32_cpu, &device).table());
+    println!("cpu-f32 vs f64:\n{}", compare(&reference, &f32_cpu, None).table());
+    println!("gpu vs cpu-f32:\n{}", compare(&f32_cpu, &device, None).table());
+    // the exemption stays an exception: at most 1 instance in 20
+    assert!(
+        report.rounding_sensitive.len() * 20 <= cfgs.len(),
+        "{} rounding-sensitive instances: {:?}",
+        report.rounding_sensitive.len(),
+        report.rounding_sensitive
+    );
     for m in &report.metrics {
         for &w in &m.outside_instances {
             let c = &cfgs[w];
@@ -233,4 +240,51 @@ fn verify_command_passes_on_this_adapter() {
     let out = String::from_utf8_lossy(&st.stdout);
     assert!(st.status.success(), "{out}\n{}", String::from_utf8_lossy(&st.stderr));
     assert!(out.lines().any(|l| l.starts_with("PASS: 96 instances")), "{out}");
+}
+
+/// The verification batch comes from the catalogue: in 256 instances every value of every discrete
+/// choice appears at least 8 times and every pair of values of two choices at least once; among the
+/// sensorless instances each integrator × start-up × neuron compensation appears.
+#[test]
+fn the_verification_batch_covers_every_discrete_choice_of_the_catalogue() {
+    use mrasweep::verify::discrete_choices;
+    let batch = verification_batch(256).unwrap();
+    let trees: Vec<toml::Value> = batch.iter().map(|c| toml::Value::try_from(c).unwrap()).collect();
+    let value = |t: &toml::Value, path: &str| {
+        let v = path.split('.').try_fold(t, |v, k| v.get(k)).unwrap_or_else(|| panic!("{path}"));
+        v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string())
+    };
+    let choices = discrete_choices();
+    assert!(choices.len() >= 10, "the catalogue's enumerations and switches: {choices:?}");
+    for (path, values) in &choices {
+        for v in values {
+            let count = trees.iter().filter(|t| &value(t, path) == v).count();
+            assert!(count >= 8, "{path} = {v}: {count} of 256");
+        }
+    }
+    for (a, (pa, va)) in choices.iter().enumerate() {
+        for (pb, vb) in &choices[a + 1..] {
+            for x in va {
+                for y in vb {
+                    assert!(
+                        trees.iter().any(|t| &value(t, pa) == x && &value(t, pb) == y),
+                        "{pa} = {x} with {pb} = {y} never appears"
+                    );
+                }
+            }
+        }
+    }
+    let sensorless: Vec<&toml::Value> = trees.iter().filter(|t| value(t, "controller.mode") == "sensorless").collect();
+    for i in ["pure", "lpf", "neuron"] {
+        for s in ["none", "sensored", "if"] {
+            for c in ["off", "exact", "continuous"] {
+                assert!(
+                    sensorless.iter().any(|t| value(t, "observer.integrator") == i
+                        && value(t, "controller.startup") == s
+                        && value(t, "observer.neuron_comp") == c),
+                    "sensorless {i} × {s} × {c}"
+                );
+            }
+        }
+    }
 }

@@ -53,10 +53,18 @@ pub fn verify(a: VerifyArgs) -> Result<(), CliError> {
         .map(|r| r.outcome)
         .collect();
     bar.finish_and_clear();
+    // the GPU's arithmetic on the CPU: where it too leaves a tolerance, f32 rounding moves the instance
+    let bar = crate::progress::steps_bar("cpu-f32", total);
+    let twin: Vec<_> = crate::engine::cpu::CpuEngine::<f32>::new()
+        .run(&jobs, 0, &mut |d, _| bar.set_position(d))?
+        .into_iter()
+        .map(|r| r.outcome)
+        .collect();
+    bar.finish_and_clear();
     let bar = crate::progress::steps_bar("gpu", total);
     let tested: Vec<_> = gpu.run(&jobs, 0, &mut |d, _| bar.set_position(d))?.into_iter().map(|r| r.outcome).collect();
     bar.finish_and_clear();
-    let report = compare(&reference, &tested);
+    let report = compare(&reference, &tested, Some(&twin));
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
