@@ -1,9 +1,5 @@
 // Twin of src/model/compensation.rs: the neuron chain's (C²) and the LPF's (C) compensation at ω̂_f.
 
-const COMP_OFF: u32 = 0u;
-const COMP_EXACT: u32 = 1u;
-const COMP_CONTINUOUS: u32 = 2u;
-
 // ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|², previous-sample values
 fn flux_frequency(w_e_hat: f32, t_r_hat_s: f32, psi_i: vec2<f32>, i_s: vec2<f32>) -> f32 {
     return w_e_hat + P.comp_l_m_h * cross(psi_i, i_s) / (t_r_hat_s * max(norm2(psi_i), P.comp_psi_floor2));

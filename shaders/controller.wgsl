@@ -1,12 +1,5 @@
 // Twin of src/model/controller.rs: vector control, V/Hz, voltage limit, anti-windup.
 
-const MODE_SENSORLESS: u32 = 0u;
-const MODE_OBSERVER_ONLY: u32 = 1u;
-const MODE_VHZ: u32 = 2u;
-const MODE_REPLAY: u32 = 3u;
-const FIELD_CURRENT_MODEL: u32 = 0u;
-const FIELD_VOLTAGE_MODEL: u32 = 1u;
-
 // PI with output limit and clamping anti-windup; the integral lives behind `integral`.
 fn pi_step(integral: ptr<function, f32>, kp: f32, ki: f32, limit: f32, e: f32, t_s: f32) -> f32 {
     let trial = *integral + ki * e * t_s;

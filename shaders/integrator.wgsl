@@ -1,9 +1,5 @@
 // Twin of src/model/integrator.rs: pure, lpf and the paper's two-neuron integrator.
 
-const INTEGRATOR_PURE: u32 = 0u;
-const INTEGRATOR_LPF: u32 = 1u;
-const INTEGRATOR_NEURON: u32 = 2u;
-
 // One neuron, eq (28): returns z = d − y, then learns y ← y + 2·t1·(d − y).
 fn neuron_step(y: ptr<function, vec2<f32>>, d: vec2<f32>) -> vec2<f32> {
     let z = d - *y;

@@ -1,12 +1,5 @@
 // Twin of src/model/metrics.rs: online metrics and divergence.
 
-const MAX_WINDOWS: u32 = 8u;
-const DIV_NONE: u32 = 0u;
-const DIV_NON_FINITE: u32 = 1u;
-const DIV_SPEED: u32 = 2u;
-const DIV_FLUX: u32 = 3u;
-const DIV_CURRENT: u32 = 4u;
-
 struct Sample {
     w_ref: f32,
     w_m: f32,

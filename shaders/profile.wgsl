@@ -1,16 +1,5 @@
 // Twin of src/model/profile.rs: piecewise profiles located by sample index.
 
-const MAX_CHANGES: u32 = 6u;
-
-struct Profile {
-    initial: f32,
-    count: u32,
-    start_step: array<u32, 6>,
-    ramp_steps: array<u32, 6>,
-    from_value: array<f32, 6>,
-    to_value: array<f32, 6>,
-}
-
 // `p` points at a private copy (SPEED_REF or LOAD): passing the struct by value copied it every sample.
 fn profile_value(p: ptr<private, Profile>, k: u32) -> f32 {
     var v = (*p).initial;

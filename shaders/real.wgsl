@@ -1,10 +1,5 @@
 // Twin of src/model/real.rs: αβ vectors are vec2<f32>; cross, j, cmul, frames and angle wrapping.
 
-const PI: f32 = 3.14159265358979;
-const SQRT_2: f32 = 1.41421356237310;
-const FRAC_1_SQRT_2: f32 = 0.707106781186548;
-const LN_2: f32 = 0.693147180559945;
-
 // J·x = (−x_β, x_α)
 fn j(x: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(-x.y, x.x);

@@ -1,8 +1,5 @@
 // Twin of src/model/sensors.rs: the counter-based noise generator and the measurements.
 
-const STREAM_VOLTAGE: u32 = 0u;
-const STREAM_CURRENT: u32 = 1u;
-
 fn pcg_hash(x: u32) -> u32 {
     let state = x * 747796405u + 2891336453u;
     let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;

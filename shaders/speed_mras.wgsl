@@ -1,7 +1,5 @@
 // Twin of src/model/speed_mras.rs: speed adaptation, eq (3)(4); ω̂ electrical.
 
-const NORM_FLOOR_WB2: f32 = 1e-4;
-
 fn speed_mras_step(psi_i: vec2<f32>, psi_v: vec2<f32>, t_s: f32) -> f32 {
     var e1 = cross(psi_i, psi_v);
     if (mras_normalise()) {

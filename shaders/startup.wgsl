@@ -1,10 +1,5 @@
 // Twin of src/model/startup.rs: start-up aids (sensored, I-f) and their hand-over to the observer.
 
-const STARTUP_NONE: u32 = 0u;
-const STARTUP_SENSORED: u32 = 1u;
-const STARTUP_IF: u32 = 2u;
-const NEVER: u32 = 0xFFFFFFFFu;
-
 fn aided() -> bool {
     return S.handover_step == NEVER;
 }

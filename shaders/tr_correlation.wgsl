@@ -1,9 +1,6 @@
 // Twin of src/model/tr_correlation.rs: the correlation T_r law (eq (8), its sensitivity, the matched
 // integrator path, band-passes, normalisation, gate).
 
-const NORM_FLOOR: f32 = 1e-6;
-const GATE_POWER_RATIO: f32 = 4.0;
-
 // The trapezoidal state-variable band-pass on one sample: its output k·v1 and the two new states.
 // (Values in, values out: naga's SPIR-V writer does not take pointers into the private state here.)
 struct BandPassOut {

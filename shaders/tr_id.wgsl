@@ -1,12 +1,6 @@
 // Twin of src/model/tr_id.rs: T_r identification, law (21) (paper, paper_literal), the coupled baseline
 // and the correlation law (tr_correlation.wgsl).
 
-const TRID_OFF: u32 = 0u;
-const TRID_PAPER: u32 = 1u;
-const TRID_PAPER_LITERAL: u32 = 2u;
-const TRID_COUPLED: u32 = 3u;
-const TRID_CORRELATION: u32 = 4u;
-
 fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32,
               w_f: f32, w_err: f32, t_s: f32) -> f32 {
     let learning = k >= P.tr_start_step;

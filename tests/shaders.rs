@@ -45,3 +45,93 @@ fn shared_structs_match_their_rust_mirrors() {
     check("ReplayRow", GpuReplayRow::FIELDS, std::mem::size_of::<GpuReplayRow>());
     check("Dispatch", GpuDispatch::FIELDS, std::mem::size_of::<GpuDispatch>());
 }
+
+/// Every constant the shader uses comes from Rust (the generated prelude): no shader file declares
+/// one of its own, so a code or limit cannot differ between the two sides.
+#[test]
+fn no_shader_file_declares_a_constant_or_shared_struct_of_its_own() {
+    use mrasweep::engine::gpu::shader::SHADER_FILES;
+    for (name, src) in SHADER_FILES {
+        for (n, line) in src.lines().enumerate() {
+            let t = line.trim_start();
+            assert!(
+                !t.starts_with("const "),
+                "{name}:{}: `{line}`: constants are generated from Rust (layout.rs)",
+                n + 1
+            );
+            for shared in ["Params", "State", "Profile", "ReplayRow", "Dispatch"] {
+                assert!(!t.starts_with(&format!("struct {shared} ")), "{name}:{}: {shared} is generated", n + 1);
+            }
+        }
+    }
+}
+
+/// The pipeline-overridable constants the shader declares are exactly those the host sets
+/// (`Variant::constants`): one the host forgot would silently stay DYNAMIC.
+#[test]
+fn every_override_is_set_by_the_host_and_every_host_constant_exists() {
+    use mrasweep::engine::gpu::variant::Variant;
+    let m = module();
+    let mut wgsl: Vec<String> = m.overrides.iter().filter_map(|(_, o)| o.name.clone()).collect();
+    let mut host: Vec<String> = Variant::generic(false).constants().iter().map(|c| c.0.to_string()).collect();
+    wgsl.sort();
+    host.sort();
+    assert_eq!(wgsl, host);
+}
+
+/// `load_state`/`store_state` are generated from `State`'s fields through `live_path`: every leaf of
+/// the working state `Live` (scalars, arrays, the x and y of each vec2, recursively through structs) is
+/// loaded and stored by exactly one `State` field, so a `Live` field without a `State` field (or the
+/// reverse) fails here.
+#[test]
+fn every_leaf_of_the_working_state_is_saved_between_dispatches() {
+    use mrasweep::engine::gpu::layout::live_path;
+    let m = module();
+    fn leaves(m: &naga::Module, ty: naga::Handle<naga::Type>, path: String, out: &mut Vec<String>) {
+        match &m.types[ty].inner {
+            naga::TypeInner::Struct { members, .. } => {
+                for mb in members {
+                    let name = mb.name.clone().unwrap_or_default();
+                    let p = if path.is_empty() { name } else { format!("{path}.{name}") };
+                    leaves(m, mb.ty, p, out);
+                }
+            }
+            naga::TypeInner::Vector { size, .. } => {
+                for c in ["x", "y", "z", "w"].iter().take(*size as usize) {
+                    out.push(format!("{path}.{c}"));
+                }
+            }
+            _ => out.push(path),
+        }
+    }
+    let (live, _) = m.types.iter().find(|(_, t)| t.name.as_deref() == Some("Live")).expect("struct Live");
+    let mut have = Vec::new();
+    leaves(&m, live, String::new(), &mut have);
+    let mut saved: Vec<String> = GpuState::FIELDS.iter().map(|(f, _)| live_path(f)).collect();
+    have.sort();
+    saved.sort();
+    let dup: Vec<&String> = saved.windows(2).filter(|w| w[0] == w[1]).map(|w| &w[0]).collect();
+    assert!(dup.is_empty(), "State fields saved to the same Live place: {dup:?}");
+    assert_eq!(have, saved, "Live's leaves vs the State fields' live paths");
+}
+
+/// The generated constants hold the Rust values (read back from the parsed module).
+#[test]
+fn generated_constants_hold_the_rust_values() {
+    use mrasweep::engine::gpu::layout::{CODES, f32_constants, u32_constants};
+    let m = module();
+    let value = |name: &str| -> naga::Literal {
+        let (_, c) =
+            m.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("{name}"));
+        match m.global_expressions[c.init] {
+            naga::Expression::Literal(l) => l,
+            ref e => panic!("{name}: {e:?}"),
+        }
+    };
+    for (name, v) in CODES.iter().copied().chain(u32_constants()) {
+        assert_eq!(value(name), naga::Literal::U32(v), "{name}");
+    }
+    for (name, v) in f32_constants() {
+        assert_eq!(value(name), naga::Literal::F32(v as f32), "{name}");
+    }
+}

@@ -1,16 +1,47 @@
-//! Host mirrors of the shader's shared structs (twin: `shaders/layout.wgsl`). Only 4-byte scalars and
-//! arrays of them, `#[repr(C)]`, so the WGSL storage layout equals Rust's; a naga test compares every
-//! field offset. Built from (and read back into) the f32 model, so the derived constants exist once.
+//! The host side of the shader's shared structs and constants, declared **once**: each struct below
+//! is a `#[repr(C)]` Pod of 4-byte scalars (and arrays of them, so WGSL's storage layout equals
+//! Rust's; a naga test compares every offset) *and* the source of its WGSL declaration; the codes of
+//! the discrete choices and the shared limits become the shader's constants; and `State`'s fields
+//! name their place in the shader's working state `Live`, from which `load_state`/`store_state` are
+//! written. [`wgsl_prelude`] is that generated WGSL, put before `shaders/*.wgsl`
+//! (`engine::gpu::shader`), which declare none of it. Built from (and read back into) the f32
+//! model, so the derived constants exist once.
 
 use crate::model::Instance;
+use crate::model::compensation::CompKind;
+use crate::model::metrics::Divergence;
 use crate::model::profile::Profile;
 use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
 use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
 use bytemuck::{Pod, Zeroable};
 
-/// Declares a `#[repr(C)]` Pod mirror and its `FIELDS` table (name, byte offset) for the layout test.
+/// A type's WGSL spelling.
+pub trait WgslType {
+    fn wgsl() -> String;
+}
+
+impl WgslType for f32 {
+    fn wgsl() -> String {
+        "f32".into()
+    }
+}
+
+impl WgslType for u32 {
+    fn wgsl() -> String {
+        "u32".into()
+    }
+}
+
+impl<T: WgslType, const N: usize> WgslType for [T; N] {
+    fn wgsl() -> String {
+        format!("array<{}, {N}>", T::wgsl())
+    }
+}
+
+/// Declares a `#[repr(C)]` Pod mirror, its `FIELDS` table (name, byte offset) for the layout test,
+/// and its WGSL declaration (`WGSL_NAME`, `wgsl()`).
 macro_rules! gpu_struct {
-    ($(#[$m:meta])* pub struct $name:ident { $(pub $f:ident : $t:ty,)* }) => {
+    ($(#[$m:meta])* pub struct $name:ident as $wgsl:literal { $(pub $f:ident : $t:ty,)* }) => {
         $(#[$m])*
         #[repr(C)]
         #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -18,17 +49,162 @@ macro_rules! gpu_struct {
         impl $name {
             /// (field name, byte offset), in declaration order.
             pub const FIELDS: &'static [(&'static str, usize)] = &[$((stringify!($f), std::mem::offset_of!($name, $f)),)*];
+            pub const WGSL_NAME: &'static str = $wgsl;
+            /// The WGSL struct declaration.
+            pub fn wgsl_struct() -> String {
+                let mut s = format!("struct {} {{\n", $wgsl);
+                $(s += &format!("    {}: {},\n", stringify!($f), <$t as WgslType>::wgsl());)*
+                s + "}\n"
+            }
+        }
+        impl WgslType for $name {
+            fn wgsl() -> String {
+                $wgsl.into()
+            }
         }
     };
+}
+
+/// Declares the numeric code of each discrete choice once: the Rust function that encodes it (an
+/// exhaustive `match`: a new variant without a code does not compile) and the WGSL constant the
+/// shader compares against ([`CODES`]).
+macro_rules! codes {
+    ($($(#[$m:meta])* fn $fname:ident($ty:ident) { $($v:ident => $c:ident = $code:expr,)* })*) => {
+        $($(#[$m])* pub fn $fname(v: $ty) -> u32 {
+            match v { $($ty::$v => $code,)* }
+        })*
+        /// (WGSL constant, code) of every discrete choice.
+        pub const CODES: &[(&str, u32)] = &[$($((stringify!($c), $code),)*)*];
+    };
+}
+
+codes! {
+    /// `observer.integrator`
+    fn integrator_code(IntegratorKind) {
+        Pure => INTEGRATOR_PURE = 0,
+        Lpf => INTEGRATOR_LPF = 1,
+        Neuron => INTEGRATOR_NEURON = 2,
+    }
+    /// `trid.method`
+    fn trid_code(TrIdMethod) {
+        Off => TRID_OFF = 0,
+        Paper => TRID_PAPER = 1,
+        PaperLiteral => TRID_PAPER_LITERAL = 2,
+        Coupled => TRID_COUPLED = 3,
+        Correlation => TRID_CORRELATION = 4,
+    }
+    /// `controller.startup`
+    fn startup_code(Startup) {
+        None => STARTUP_NONE = 0,
+        Sensored => STARTUP_SENSORED = 1,
+        If => STARTUP_IF = 2,
+    }
+    /// `controller.mode`
+    fn mode_code(ControlMode) {
+        Sensorless => MODE_SENSORLESS = 0,
+        ObserverOnly => MODE_OBSERVER_ONLY = 1,
+        Vhz => MODE_VHZ = 2,
+        Replay => MODE_REPLAY = 3,
+    }
+    /// `controller.field_angle`
+    fn field_angle_code(FieldAngle) {
+        CurrentModel => FIELD_CURRENT_MODEL = 0,
+        VoltageModel => FIELD_VOLTAGE_MODEL = 1,
+    }
+    /// The compensation of the integrator (the model's own discriminants)
+    fn comp_code(CompKind) {
+        Off => COMP_OFF = CompKind::Off as u32,
+        Exact => COMP_EXACT = CompKind::Exact as u32,
+        Continuous => COMP_CONTINUOUS = CompKind::Continuous as u32,
+    }
+    /// Why an instance stopped (the model's own discriminants)
+    fn divergence_code(Divergence) {
+        None => DIV_NONE = Divergence::None as u32,
+        NonFinite => DIV_NON_FINITE = Divergence::NonFinite as u32,
+        Speed => DIV_SPEED = Divergence::Speed as u32,
+        Flux => DIV_FLUX = Divergence::Flux as u32,
+        Current => DIV_CURRENT = Divergence::Current as u32,
+    }
 }
 
 pub const NO_TRACE: u32 = u32::MAX;
 /// Columns of one trace row in the shader's trace buffer (TraceRow without t_s and t_r_s).
 pub const TRACE_COLS: usize = 25;
 
+/// The shader's other integer constants: limits, sentinels and noise streams, from their Rust homes.
+pub fn u32_constants() -> Vec<(&'static str, u32)> {
+    vec![
+        ("MAX_WINDOWS", MAX_WINDOWS as u32),
+        ("MAX_CHANGES", MAX_CHANGES as u32),
+        ("NO_TRACE", NO_TRACE),
+        ("TRACE_COLS", TRACE_COLS as u32),
+        ("DYNAMIC", super::variant::DYNAMIC),
+        ("NEVER", crate::model::startup::NEVER),
+        ("STREAM_VOLTAGE", crate::model::sensors::STREAM_VOLTAGE),
+        ("STREAM_CURRENT", crate::model::sensors::STREAM_CURRENT),
+    ]
+}
+
+/// The shader's real constants, from the model (and the mathematical ones).
+pub fn f32_constants() -> Vec<(&'static str, f64)> {
+    vec![
+        ("PI", std::f64::consts::PI),
+        ("SQRT_2", std::f64::consts::SQRT_2),
+        ("FRAC_1_SQRT_2", std::f64::consts::FRAC_1_SQRT_2),
+        ("LN_2", std::f64::consts::LN_2),
+        ("NORM_FLOOR_WB2", crate::model::speed_mras::NORM_FLOOR_WB2),
+        ("NORM_FLOOR", crate::model::tr_correlation::NORM_FLOOR),
+        ("GATE_POWER_RATIO", crate::model::tr_correlation::GATE_POWER_RATIO),
+    ]
+}
+
+/// Where each `State` field lives in the shader's working state `Live`: an αβ pair's halves are a
+/// `vec2`'s x and y (`foo_alpha` → `foo.x`), the plant's states sit in `x: PlantState`, anything else
+/// keeps its name.
+pub fn live_path(field: &str) -> String {
+    let (stem, comp) = match (field.strip_suffix("_alpha"), field.strip_suffix("_beta")) {
+        (Some(s), _) => (s, ".x"),
+        (_, Some(s)) => (s, ".y"),
+        _ => (field, ""),
+    };
+    let plant = ["i_s", "psi_r", "w_m"].contains(&stem);
+    format!("{}{stem}{comp}", if plant { "x." } else { "" })
+}
+
+/// The generated WGSL: the shared structs, every constant, and `load_state`/`store_state`.
+pub fn wgsl_prelude() -> String {
+    let mut s = String::from("// Generated from src/engine/gpu/layout.rs (do not edit; `engine::gpu::shader`).\n\n");
+    for (name, v) in CODES.iter().copied().chain(u32_constants()) {
+        s += &format!("const {name}: u32 = {v}u;\n");
+    }
+    for (name, v) in f32_constants() {
+        s += &format!("const {name}: f32 = {:e};\n", v as f32);
+    }
+    s += "\n";
+    for decl in [
+        GpuProfile::wgsl_struct(),
+        GpuParams::wgsl_struct(),
+        GpuState::wgsl_struct(),
+        GpuReplayRow::wgsl_struct(),
+        GpuDispatch::wgsl_struct(),
+    ] {
+        s += &decl;
+        s += "\n";
+    }
+    s += "fn load_state(i: u32) {\n    let s = states[i];\n";
+    for (f, _) in GpuState::FIELDS {
+        s += &format!("    S.{} = s.{f};\n", live_path(f));
+    }
+    s += "}\n\nfn store_state(i: u32) {\n    var s: State;\n";
+    for (f, _) in GpuState::FIELDS {
+        s += &format!("    s.{f} = S.{};\n", live_path(f));
+    }
+    s + "    states[i] = s;\n}\n"
+}
+
 gpu_struct! {
     /// Twin of WGSL `Profile`.
-    pub struct GpuProfile {
+    pub struct GpuProfile as "Profile" {
     pub initial: f32,
     pub count: u32,
     pub start_step: [u32; MAX_CHANGES],
@@ -39,7 +215,7 @@ gpu_struct! {
 
 gpu_struct! {
     /// Twin of WGSL `Params`: per-instance constants.
-    pub struct GpuParams {
+    pub struct GpuParams as "Params" {
     pub r_s_ohm: f32,
     pub l_m_h: f32,
     pub l_m_over_l_r: f32,
@@ -154,7 +330,7 @@ gpu_struct! {
 
 gpu_struct! {
     /// Twin of WGSL `State`: per-instance state between dispatches.
-    pub struct GpuState {
+    pub struct GpuState as "State" {
     pub k: u32,
     pub done: u32,
     pub diverged: u32,
@@ -232,7 +408,7 @@ gpu_struct! {
 
 gpu_struct! {
     /// Twin of WGSL `ReplayRow`.
-    pub struct GpuReplayRow {
+    pub struct GpuReplayRow as "ReplayRow" {
     pub k0: u32,
     pub u_alpha_v: f32,
     pub u_beta_v: f32,
@@ -241,7 +417,7 @@ gpu_struct! {
 
 gpu_struct! {
     /// Twin of WGSL `Dispatch` (uniform: 32 bytes).
-    pub struct GpuDispatch {
+    pub struct GpuDispatch as "Dispatch" {
     pub n_instances: u32,
     pub chunk_steps: u32,
     pub trace_every: u32,
@@ -260,41 +436,6 @@ fn profile(p: &Profile<f32>) -> GpuProfile {
         ramp_steps: p.ramp_steps,
         from_value: p.from_value,
         to_value: p.to_value,
-    }
-}
-
-fn integrator_code(k: IntegratorKind) -> u32 {
-    match k {
-        IntegratorKind::Pure => 0,
-        IntegratorKind::Lpf => 1,
-        IntegratorKind::Neuron => 2,
-    }
-}
-
-fn trid_code(m: TrIdMethod) -> u32 {
-    match m {
-        TrIdMethod::Off => 0,
-        TrIdMethod::Paper => 1,
-        TrIdMethod::PaperLiteral => 2,
-        TrIdMethod::Coupled => 3,
-        TrIdMethod::Correlation => 4,
-    }
-}
-
-fn startup_code(s: Startup) -> u32 {
-    match s {
-        Startup::None => 0,
-        Startup::Sensored => 1,
-        Startup::If => 2,
-    }
-}
-
-fn mode_code(m: ControlMode) -> u32 {
-    match m {
-        ControlMode::Sensorless => 0,
-        ControlMode::ObserverOnly => 1,
-        ControlMode::Vhz => 2,
-        ControlMode::Replay => 3,
     }
 }
 
@@ -336,7 +477,7 @@ impl GpuParams {
             lpf_decay: it.lpf_decay,
             lpf_gain: it.lpf_gain,
             neuron_rate: it.n1.rate,
-            comp_kind: cp.kind as u32,
+            comp_kind: comp_code(cp.kind),
             comp_squared: cp.squared as u32,
             comp_re: cp.re,
             comp_im: cp.im,
@@ -377,7 +518,7 @@ impl GpuParams {
             corr_hold_s: tr.corr.hold_s,
             inj_phase_inc: m.inj_phase_inc,
             mode: mode_code(m.mode),
-            field_angle: (m.field_angle == FieldAngle::VoltageModel) as u32,
+            field_angle: field_angle_code(m.field_angle),
             speed_kp: c.speed_pi.kp,
             speed_ki: c.speed_pi.ki,
             speed_limit: c.speed_pi.limit,

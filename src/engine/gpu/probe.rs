@@ -1,7 +1,7 @@
-//! Small kernels that check one twin function at a time on the device (used by the tests and
-//! `mrasweep verify`): here, the noise generator.
+//! Small kernels that check one twin function at a time on the device (used by the tests): here,
+//! the noise generator.
 
-use super::shader::SHADER_FILES;
+use super::shader::shader_source;
 use super::{EngineError, GpuEngine};
 use wgpu::util::DeviceExt;
 
@@ -37,7 +37,7 @@ impl GpuEngine {
     /// Runs the noise generator of `shaders/sensors.wgsl` on the device for each key.
     pub fn noise_on_device(&self, keys: &[[u32; 4]]) -> Result<Vec<NoiseSample>, EngineError> {
         let dev = &self.device;
-        let mut src: String = SHADER_FILES.iter().map(|(_, s)| *s).collect::<Vec<_>>().join("\n");
+        let mut src = shader_source();
         src.push_str(NOISE_KERNEL);
         let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {

@@ -1,5 +1,7 @@
-//! The WGSL source: the twin files of `src/model/`, concatenated in dependency order (WGSL has no
-//! includes; module-scope declarations may come in any order, so the order is for readers).
+//! The WGSL source: the prelude generated from `layout.rs` (shared structs, constants,
+//! `load_state`/`store_state`), then the twin files of `src/model/`, concatenated in dependency order
+//! (WGSL has no includes; module-scope declarations may come in any order, so the order is for
+//! readers).
 
 /// (file name, source) of every shader file.
 pub const SHADER_FILES: &[(&str, &str)] = &[
@@ -25,7 +27,7 @@ pub const SHADER_FILES: &[(&str, &str)] = &[
 /// folder whose files replace the embedded ones at run time.
 pub fn shader_source() -> String {
     let dir = std::env::var_os("MRASWEEP_SHADER_DIR").map(std::path::PathBuf::from);
-    let mut s = String::new();
+    let mut s = format!("// ---- generated prelude ----\n{}\n", super::layout::wgsl_prelude());
     for (name, src) in SHADER_FILES {
         s.push_str(&format!("// ---- {name} ----\n"));
         match dir.as_ref().and_then(|d| std::fs::read_to_string(d.join(name)).ok()) {
