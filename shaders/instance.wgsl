@@ -152,31 +152,7 @@ fn write_trace(k: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi
     }
     let base = (P.trace_slot * D.trace_rows + row) * TRACE_COLS;
     let psi_s = x.i_s * P.sigma_l_s_h + x.psi_r * P.l_m_over_l_r;
-    trace[base + 0u] = w_ref;
-    trace[base + 1u] = x.w_m;
-    trace[base + 2u] = w_m_hat;
-    trace[base + 3u] = t_load;
-    trace[base + 4u] = torque(x);
-    trace[base + 5u] = S.t_r_hat_s;
-    trace[base + 6u] = length(x.psi_r);
-    trace[base + 7u] = length(psi_v);
-    trace[base + 8u] = length(psi_i);
-    trace[base + 9u] = x.psi_r.x;
-    trace[base + 10u] = x.psi_r.y;
-    trace[base + 11u] = psi_v.x;
-    trace[base + 12u] = psi_v.y;
-    trace[base + 13u] = psi_i.x;
-    trace[base + 14u] = psi_i.y;
-    trace[base + 15u] = psi_s.x;
-    trace[base + 16u] = psi_s.y;
-    trace[base + 17u] = L.psi_s.x;
-    trace[base + 18u] = L.psi_s.y;
-    trace[base + 19u] = x.i_s.x;
-    trace[base + 20u] = x.i_s.y;
-    trace[base + 21u] = L.i_m_ref;
-    trace[base + 22u] = L.i_t_ref;
-    trace[base + 23u] = u.x;
-    trace[base + 24u] = u.y;
+    write_trace_row(base, x, w_ref, w_m_hat, t_load, psi_v, psi_i, psi_s, u);
 }
 
 // One sample, in the order of Instance::step. Returns false when the instance diverged.

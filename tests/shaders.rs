@@ -135,3 +135,26 @@ fn generated_constants_hold_the_rust_values() {
         assert_eq!(value(name), naga::Literal::F32(v as f32), "{name}");
     }
 }
+
+/// The trace columns by name and order: the shader writes [`TRACE`]'s columns in its order, and those
+/// are `TraceRow`'s fields in `TraceRow`'s order (its serialised names), less the host's `t_s` and `t_r_s`;
+/// a synthetic row reads back column by column into the field of the same name.
+#[test]
+fn trace_columns_match_trace_row_by_name_and_order() {
+    use mrasweep::engine::gpu::layout::{TRACE, TRACE_COLS, trace_row};
+    // the field order as serde (and trace.csv's header) has it
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.serialize(mrasweep::model::TraceRow::default()).unwrap();
+    let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+    let fields: Vec<String> =
+        text.lines().next().unwrap().split(',').filter(|k| *k != "t_s" && *k != "t_r_s").map(String::from).collect();
+    let names: Vec<String> = TRACE.iter().map(|t| t.0.to_string()).collect();
+    assert_eq!(names, fields, "TRACE vs TraceRow's fields");
+    assert_eq!(TRACE_COLS, TRACE.len());
+    let cols: Vec<f32> = (0..TRACE_COLS).map(|i| i as f32 + 0.5).collect();
+    let back = serde_json::to_value(trace_row(&cols, -1.0, -2.0)).unwrap();
+    for (i, name) in names.iter().enumerate() {
+        assert_eq!(back[name].as_f64(), Some(i as f64 + 0.5), "{name} reads column {i}");
+    }
+    assert_eq!((back["t_s"].as_f64(), back["t_r_s"].as_f64()), (Some(-1.0), Some(-2.0)));
+}

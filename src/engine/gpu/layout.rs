@@ -128,8 +128,78 @@ codes! {
 }
 
 pub const NO_TRACE: u32 = u32::MAX;
-/// Columns of one trace row in the shader's trace buffer (TraceRow without t_s and t_r_s).
-pub const TRACE_COLS: usize = 25;
+
+/// The trace buffer's columns, declared once: (`TraceRow` field, the WGSL expression the generated
+/// `write_trace_row` stores, over its arguments). The shader's column order, [`TRACE_COLS`] and the
+/// host's reader ([`trace_row`]) follow from it; `TraceRow`'s own `t_s` and `t_r_s` come from the host.
+pub const TRACE: &[(&str, &str)] = &[
+    ("w_ref_rad_s", "w_ref"),
+    ("w_m_rad_s", "x.w_m"),
+    ("w_m_hat_rad_s", "w_m_hat"),
+    ("t_load_nm", "t_load"),
+    ("t_e_nm", "torque(x)"),
+    ("t_r_hat_s", "S.t_r_hat_s"),
+    ("psi_r_mag_wb", "length(x.psi_r)"),
+    ("psi_v_mag_wb", "length(psi_v)"),
+    ("psi_i_mag_wb", "length(psi_i)"),
+    ("psi_r_alpha_wb", "x.psi_r.x"),
+    ("psi_r_beta_wb", "x.psi_r.y"),
+    ("psi_v_alpha_wb", "psi_v.x"),
+    ("psi_v_beta_wb", "psi_v.y"),
+    ("psi_i_alpha_wb", "psi_i.x"),
+    ("psi_i_beta_wb", "psi_i.y"),
+    ("psi_s_alpha_wb", "psi_s.x"),
+    ("psi_s_beta_wb", "psi_s.y"),
+    ("psi_s_vm_alpha_wb", "L.psi_s.x"),
+    ("psi_s_vm_beta_wb", "L.psi_s.y"),
+    ("i_alpha_a", "x.i_s.x"),
+    ("i_beta_a", "x.i_s.y"),
+    ("i_m_ref_a", "L.i_m_ref"),
+    ("i_t_ref_a", "L.i_t_ref"),
+    ("u_alpha_v", "u.x"),
+    ("u_beta_v", "u.y"),
+];
+/// Columns of one trace row in the shader's trace buffer.
+pub const TRACE_COLS: usize = TRACE.len();
+
+/// The arguments of the generated `write_trace_row` (what [`TRACE`]'s expressions may use, besides
+/// the private `S`, `L` and the shader's functions).
+const TRACE_ARGS: &str = "base: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi_v: vec2<f32>, psi_i: vec2<f32>, psi_s: vec2<f32>, u: vec2<f32>";
+
+/// One trace row read from the shader's columns `c` ([`TRACE`] order), at time `t_s` with the plant's
+/// rotor time constant `t_r_s`.
+pub fn trace_row(c: &[f32], t_s: f64, t_r_s: f64) -> crate::model::TraceRow {
+    let col = |name: &str| c[TRACE.iter().position(|t| t.0 == name).expect("a TRACE column")] as f64;
+    crate::model::TraceRow {
+        t_s,
+        w_ref_rad_s: col("w_ref_rad_s"),
+        w_m_rad_s: col("w_m_rad_s"),
+        w_m_hat_rad_s: col("w_m_hat_rad_s"),
+        t_load_nm: col("t_load_nm"),
+        t_e_nm: col("t_e_nm"),
+        t_r_s,
+        t_r_hat_s: col("t_r_hat_s"),
+        psi_r_mag_wb: col("psi_r_mag_wb"),
+        psi_v_mag_wb: col("psi_v_mag_wb"),
+        psi_i_mag_wb: col("psi_i_mag_wb"),
+        psi_r_alpha_wb: col("psi_r_alpha_wb"),
+        psi_r_beta_wb: col("psi_r_beta_wb"),
+        psi_v_alpha_wb: col("psi_v_alpha_wb"),
+        psi_v_beta_wb: col("psi_v_beta_wb"),
+        psi_i_alpha_wb: col("psi_i_alpha_wb"),
+        psi_i_beta_wb: col("psi_i_beta_wb"),
+        psi_s_alpha_wb: col("psi_s_alpha_wb"),
+        psi_s_beta_wb: col("psi_s_beta_wb"),
+        psi_s_vm_alpha_wb: col("psi_s_vm_alpha_wb"),
+        psi_s_vm_beta_wb: col("psi_s_vm_beta_wb"),
+        i_alpha_a: col("i_alpha_a"),
+        i_beta_a: col("i_beta_a"),
+        i_m_ref_a: col("i_m_ref_a"),
+        i_t_ref_a: col("i_t_ref_a"),
+        u_alpha_v: col("u_alpha_v"),
+        u_beta_v: col("u_beta_v"),
+    }
+}
 
 /// The shader's other integer constants: limits, sentinels and noise streams, from their Rust homes.
 pub fn u32_constants() -> Vec<(&'static str, u32)> {
@@ -171,7 +241,8 @@ pub fn live_path(field: &str) -> String {
     format!("{}{stem}{comp}", if plant { "x." } else { "" })
 }
 
-/// The generated WGSL: the shared structs, every constant, and `load_state`/`store_state`.
+/// The generated WGSL: the shared structs, every constant, `write_trace_row`, and
+/// `load_state`/`store_state`.
 pub fn wgsl_prelude() -> String {
     let mut s = String::from("// Generated from src/engine/gpu/layout.rs (do not edit; `engine::gpu::shader`).\n\n");
     for (name, v) in CODES.iter().copied().chain(u32_constants()) {
@@ -191,6 +262,11 @@ pub fn wgsl_prelude() -> String {
         s += &decl;
         s += "\n";
     }
+    s += &format!("fn write_trace_row({TRACE_ARGS}) {{\n");
+    for (n, (_, expr)) in TRACE.iter().enumerate() {
+        s += &format!("    trace[base + {n}u] = {expr};\n");
+    }
+    s += "}\n\n";
     s += "fn load_state(i: u32) {\n    let s = states[i];\n";
     for (f, _) in GpuState::FIELDS {
         s += &format!("    S.{} = s.{f};\n", live_path(f));

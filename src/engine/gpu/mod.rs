@@ -573,36 +573,7 @@ fn trace_rows_of(trace: &[f32], slot: u32, rows: u32, every: u32, m: &Instance<f
             break;
         }
         let b = ((slot * rows + r) as usize) * TRACE_COLS;
-        let c = |i: usize| trace[b + i] as f64;
-        out.push(TraceRow {
-            t_s: k as f64 * t_s,
-            w_ref_rad_s: c(0),
-            w_m_rad_s: c(1),
-            w_m_hat_rad_s: c(2),
-            t_load_nm: c(3),
-            t_e_nm: c(4),
-            t_r_s: m.t_r_actual_s,
-            t_r_hat_s: c(5),
-            psi_r_mag_wb: c(6),
-            psi_v_mag_wb: c(7),
-            psi_i_mag_wb: c(8),
-            psi_r_alpha_wb: c(9),
-            psi_r_beta_wb: c(10),
-            psi_v_alpha_wb: c(11),
-            psi_v_beta_wb: c(12),
-            psi_i_alpha_wb: c(13),
-            psi_i_beta_wb: c(14),
-            psi_s_alpha_wb: c(15),
-            psi_s_beta_wb: c(16),
-            psi_s_vm_alpha_wb: c(17),
-            psi_s_vm_beta_wb: c(18),
-            i_alpha_a: c(19),
-            i_beta_a: c(20),
-            i_m_ref_a: c(21),
-            i_t_ref_a: c(22),
-            u_alpha_v: c(23),
-            u_beta_v: c(24),
-        });
+        out.push(layout::trace_row(&trace[b..b + TRACE_COLS], k as f64 * t_s, m.t_r_actual_s));
     }
     out
 }
