@@ -126,3 +126,39 @@ fn config_file_errors_carry_line_and_column() {
     assert_eq!(v[0].1.sensors.u_offset_alpha_v, 0.0, "the file's preset (default) was used");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The names serde accepts for a configuration enum, read from its own "expected one of" message.
+fn serde_names<T: serde::de::DeserializeOwned>() -> Vec<String> {
+    let e = toml::from_str::<std::collections::BTreeMap<String, T>>("v = \"?\"").err().expect("refused").to_string();
+    // "expected `a`", "expected `a` or `b`", "expected one of `a`, `b`, `c`"
+    let list = e.split("expected").nth(1).unwrap_or_else(|| panic!("{e}"));
+    list.split('`').skip(1).step_by(2).map(String::from).collect()
+}
+
+/// Every enumeration of the catalogue lists exactly the variants of its configuration enum, so a new
+/// integrator, law or mode is selectable (and enters the verification batch) once it exists.
+#[test]
+fn each_catalogue_enumeration_lists_exactly_its_enum_variants() {
+    use mrasweep::params::spec::{Kind, find};
+    use mrasweep::params::*;
+    let cases: Vec<(&str, Vec<String>)> = vec![
+        ("controller.mode", serde_names::<ControlMode>()),
+        ("controller.startup", serde_names::<Startup>()),
+        ("controller.field_angle", serde_names::<FieldAngle>()),
+        ("observer.neuron_comp", serde_names::<NeuronComp>()),
+        ("observer.lpf_comp", serde_names::<LpfComp>()),
+        ("observer.integrator", serde_names::<IntegratorKind>()),
+        ("trid.method", serde_names::<TrIdMethod>()),
+        ("trid.corr_axis", serde_names::<CorrAxis>()),
+    ];
+    for (path, names) in &cases {
+        let Kind::Enum(listed) = find(path).unwrap().kind else { panic!("{path} is not an enumeration") };
+        let mut a: Vec<&str> = listed.to_vec();
+        let mut b: Vec<&str> = names.iter().map(String::as_str).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b, "{path}: catalogue vs the enum's variants");
+    }
+    let enums = SPECS.iter().filter(|s| matches!(s.kind, Kind::Enum(_))).count();
+    assert_eq!(enums, cases.len(), "an enumeration of the catalogue without a case here");
+}
