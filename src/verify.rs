@@ -290,7 +290,7 @@ impl VerifyReport {
 pub const PINNED: &[(&str, &str, &str)] = &[(
     "observer.speed_pole_auto",
     "true",
-    "the pole rule keeps compensated integrators stable (docs/METHOD.md §3.4); without it most compensated instances diverge and little is compared",
+    "the pole rule keeps compensated integrators stable (docs/method.md §3.4); without it most compensated instances diverge and little is compared",
 )];
 
 /// Every discrete choice the parameter catalogue lists — each enumeration's names and each switch's

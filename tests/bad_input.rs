@@ -358,7 +358,7 @@ fn class_8_messages_are_one_line_and_say_what_to_do() {
 }
 
 /// The value a results column says was used, read back from the configuration that ran: plain paths
-/// from the configuration tree, derived parameters through their definitions (docs/METHOD.md §6).
+/// from the configuration tree, derived parameters through their definitions (docs/method.md §6).
 fn check_labels(plan: &Plan, id: u64) -> Result<(), String> {
     let spec = plan.instance(id).map_err(|e| e.to_string())?;
     let tree = toml::Value::try_from(&spec.cfg).unwrap();

@@ -162,3 +162,48 @@ fn bench_rejects_bad_sizes() {
     let st = bin().args(["bench", "--t-end", "-1"]).output().unwrap();
     assert_eq!(st.status.code(), Some(2));
 }
+
+/// Every `docs/method.md §N` the code, the shaders, the studies and the README cite is a section of
+/// docs/method.md, and the README links the document.
+#[test]
+fn every_cited_method_section_exists() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("docs/method.md")).unwrap();
+    let headings: Vec<String> = doc
+        .lines()
+        .filter(|l| l.starts_with("## ") || l.starts_with("### "))
+        .filter_map(|l| l.split_whitespace().nth(1).map(|n| n.trim_end_matches('.').to_string()))
+        .collect();
+    let mut files = vec![root.join("README.md")];
+    for dir in ["src", "shaders", "studies", "tests"] {
+        let mut stack = vec![root.join(dir)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() { stack.push(p) } else { files.push(p) }
+            }
+        }
+    }
+    let mut cited = 0;
+    for f in files {
+        let Ok(text) = std::fs::read_to_string(&f) else { continue };
+        for (n, part) in text.split("method.md §").enumerate().skip(1) {
+            let section: String = part.chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+            let section = section.trim_end_matches('.');
+            if section.is_empty() {
+                continue; // not a citation (this test's own text)
+            }
+            assert!(
+                headings.iter().any(|h| h == section),
+                "{}: cites §{section} (citation {n}), not a heading",
+                f.display()
+            );
+            cited += 1;
+        }
+    }
+    assert!(cited >= 20, "{cited} citations");
+    assert!(
+        std::fs::read_to_string(root.join("README.md")).unwrap().contains("(docs/method.md)"),
+        "README links docs/method.md"
+    );
+}

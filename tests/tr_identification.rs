@@ -1,4 +1,4 @@
-//! T_r identification (docs/METHOD.md §3.5): the correlation law against the actual rotor time
+//! T_r identification (docs/method.md §3.5): the correlation law against the actual rotor time
 //! constant of the plant, a number the law never sees, on the paper scenario at the working point
 //! (`paper-working-corr`: 0.5 V offset, law on from 0.5 s, speed step at 1 s, rated load at 2 s).
 //! The negative controls show that its parts matter: without filter matching, or outside its

@@ -1,5 +1,5 @@
 //! Compensation of the voltage model's DC-blocking integrators at the estimated synchronous
-//! frequency (not in the paper: the working point, docs/METHOD.md §3.2).
+//! frequency (not in the paper: the working point, docs/method.md §3.2).
 //!
 //! A neuron (output `z = d − y`, then `y ← y + 2·t1·z`) is `H(z) = (z − 1)/(z − a)`, `a = 1 − 2·t1`.
 //! In the chain neuron → integrator → neuron both act on the stator-frequency signal in steady state,

@@ -1,4 +1,4 @@
-//! The controller (docs/METHOD.md §4): rotor-flux-oriented vector control, V/Hz, or voltage replay.
+//! The controller (docs/method.md §4): rotor-flux-oriented vector control, V/Hz, or voltage replay.
 //!
 //! Vector control: speed PI (clamping anti-windup) → `i_sT*` limited to `±i_t_max_a`;
 //! `i_sM* = ψ_r*/L_m` (+ the T_r-identification injection); M/T current PIs with decoupling

@@ -1,4 +1,4 @@
-//! The voltage model's integrator, pluggable (docs/METHOD.md §3).
+//! The voltage model's integrator, pluggable (docs/method.md §3).
 //!
 //! - `pure`: `x_{k+1} = x_k + T_s·e_k`; with a DC offset `U_0` in `e` the output ramps by `U_0·t`.
 //! - `lpf`: `1/(s + ω_c)` discretised exactly for an input held over the sample.

@@ -1,4 +1,4 @@
-//! The plant: squirrel-cage induction machine, T-equivalent circuit, stationary αβ frame (docs/METHOD.md §1).
+//! The plant: squirrel-cage induction machine, T-equivalent circuit, stationary αβ frame (docs/method.md §1).
 //!
 //! States: stator current `i_s` (A), rotor flux `ψ_r` (Wb), mechanical speed `ω_m` (rad/s).
 //! - `dψ_r/dt = (L_m/T_r)·i_s − ψ_r/T_r + p·ω_m·Jψ_r`

@@ -1,4 +1,4 @@
-//! Metrics computed while the instance runs (docs/METHOD.md §6), and divergence detection.
+//! Metrics computed while the instance runs (docs/method.md §6), and divergence detection.
 //!
 //! - steady-state windows: the last `ss_window_s` before each change (speed or load) and before the end;
 //!   in each, the speed error `mean|ω_m − ω*|` and the estimation error `mean|ω̂_m − ω_m|`, both in % of

@@ -1,4 +1,4 @@
-//! ONE instance: plant, sensors, controller, observer, scenario profiles and metrics (docs/METHOD.md).
+//! ONE instance: plant, sensors, controller, observer, scenario profiles and metrics (docs/method.md).
 //!
 //! Generic over the float type ([`Real`]): f64 is the reference, f32 the mirror of the WGSL shader.
 //! Nothing here knows about files, GPUs or plots.

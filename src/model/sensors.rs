@@ -1,4 +1,4 @@
-//! What the observer and controller measure (docs/METHOD.md §2).
+//! What the observer and controller measure (docs/method.md §2).
 //!
 //! Voltage measurement = (1 + gain error)·applied voltage + DC offset (αβ and per-phase) + noise;
 //! current measurement likewise. Noise comes from a counter-based generator keyed by

@@ -1,5 +1,5 @@
 //! Start-up aids of a sensorless run and their hand-over to the observer (not in the paper: the
-//! working point, docs/METHOD.md §4.1). `controller.startup`:
+//! working point, docs/method.md §4.1). `controller.startup`:
 //!
 //! - `none`: closed on ω̂ from t = 0 (the paper).
 //! - `sensored` (idealised): until the hand-over the controller runs as `observer_only` does — speed

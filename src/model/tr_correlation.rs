@@ -1,4 +1,4 @@
-//! The correlation T_r law (`trid.method = "correlation"`; not in the paper: docs/METHOD.md §3.5).
+//! The correlation T_r law (`trid.method = "correlation"`; not in the paper: docs/method.md §3.5).
 //!
 //! The paper's idea — compare the voltage model's flux magnitude with eq (8)'s — made observable with
 //! the MIT rule. Law (21) cannot see T_r in steady state: there `|ψ̂_r| = L_m·i_sM = |ψ_r|` for any

@@ -1,4 +1,4 @@
-//! Rotor-time-constant identification (docs/METHOD.md §3, eq (5)–(21)) and the coupled baseline.
+//! Rotor-time-constant identification (docs/method.md §3, eq (5)–(21)) and the coupled baseline.
 //!
 //! - `paper`: reference `|ψ_r|` from the voltage model, eq (6); adjustable `|ψ̂_r| = L_m i_sM/(T̂_r s + 1)`,
 //!   eq (8), discretised exactly, `i_sM` the measured current on the field axis; law (21)

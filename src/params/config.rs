@@ -1,7 +1,7 @@
-//! The configuration of one instance: every parameter of docs/METHOD.md with its unit in its name.
+//! The configuration of one instance: every parameter of docs/method.md with its unit in its name.
 //!
 //! Defaults are the seed machine (Table 1, corrected: inductances in H, pole pairs 2) and the project's
-//! assumptions for what the paper leaves out (docs/METHOD.md §1). Parameter paths (`machine.r_s_ohm`) are the
+//! assumptions for what the paper leaves out (docs/method.md §1). Parameter paths (`machine.r_s_ohm`) are the
 //! field paths of this struct; [`crate::params::spec`] lists them with units and ranges.
 
 use serde::{Deserialize, Serialize};
@@ -22,7 +22,7 @@ pub struct Config {
     pub metrics: Metrics,
 }
 
-/// The plant: the true induction machine and its mechanics (docs/METHOD.md §1).
+/// The plant: the true induction machine and its mechanics (docs/method.md §1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Machine {
@@ -77,7 +77,7 @@ pub struct Sim {
     pub instance_id: u32,
 }
 
-/// What the observer and controller measure (docs/METHOD.md §2).
+/// What the observer and controller measure (docs/method.md §2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sensors {
@@ -98,7 +98,7 @@ pub struct Sensors {
     pub i_noise_std_a: f64,
 }
 
-/// Controller mode (docs/METHOD.md §4).
+/// Controller mode (docs/method.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ControlMode {
@@ -194,7 +194,7 @@ pub enum LpfComp {
     Exact,
 }
 
-/// Voltage-model integrator (docs/METHOD.md §3).
+/// Voltage-model integrator (docs/method.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum IntegratorKind {

@@ -1,4 +1,4 @@
-//! Named starting points: the paper's scenarios (docs/METHOD.md §5).
+//! Named starting points: the paper's scenarios (docs/method.md §5).
 
 use super::config::{Change, Config, IntegratorKind, NeuronComp, Startup, TrIdMethod};
 use super::error::ConfigError;
@@ -81,7 +81,7 @@ pub fn experiment() -> Config {
 /// One instance per (actual T_r, law) of Table 2, on the paper scenario at the working point
 /// (`paper-working`: neuron integrator, 0.5 V offset, sensored start, exact compensation, pole rule),
 /// from T̂_r0 = 0.0896 s. Every law gets the same excitation, 0.1 A at 10 Hz on i_sM* (the correlation
-/// law's window; law (21) and the coupled law are blind to it in steady state, see docs/METHOD.md §3.5).
+/// law's window; law (21) and the coupled law are blind to it in steady state, see docs/method.md §3.5).
 pub fn table2() -> Vec<(String, Config)> {
     let mut out = Vec::new();
     for &(t_r, _, _) in TABLE2_PAPER {

@@ -316,7 +316,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     md += &format!(
         "*Working point (neuron integrator, 0.5 V, sensored start, exact compensation, pole rule), actual T_r = 0.127 s, \
          T̂_r0 = 0.0896 s, 0.1 A at 10 Hz on i_sM*. Law (21): final T̂_r {:.4} s ({:+.1} %), moved only by the start-up and the \
-         steps; {}. The correlation law (not the paper's, docs/METHOD.md §3.5): final T̂_r {:.4} s ({:+.1} %), held while the speed \
+         steps; {}. The correlation law (not the paper's, docs/method.md §3.5): final T̂_r {:.4} s ({:+.1} %), held while the speed \
          loop settles after each step; {}.*\n\n",
         o11p.t_r_hat_final_s,
         o11p.t_r_err_pct,
@@ -375,7 +375,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     md += &table2_markdown(&rows);
     md += "\n*Final T̂_r after 3 s of the paper scenario at the working point (neuron integrator, 0.5 V offset, sensored start, exact \
            compensation, pole rule), T̂_r0 = 0.0896 s, every law with the same 0.1 A at 10 Hz on i_sM*, laws on from 0.5 s. `coupled` and \
-           `paper` (law (21)) cannot see T_r in steady state (docs/METHOD.md §3.5): what they end at is what the start-up and the steps \
+           `paper` (law (21)) cannot see T_r in steady state (docs/method.md §3.5): what they end at is what the start-up and the steps \
            left. `correlation` is this tool's filter-matched MIT-rule law, not the paper's. The last two columns are printed in the \
            paper, not measured here.*\n\n";
 

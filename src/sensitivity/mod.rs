@@ -1,6 +1,6 @@
 //! Variance-based global sensitivity analysis (Sobol' indices) of a study's metrics: Saltelli's
 //! sampling design ([`design`]) and the first-order and total-effect estimators with bootstrap
-//! confidence intervals ([`estimate`]). docs/METHOD.md §9 states the method and its choices.
+//! confidence intervals ([`estimate`]). docs/method.md §9 states the method and its choices.
 
 pub mod design;
 pub mod estimate;
