@@ -47,10 +47,10 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
     }
     let e_m = i_m_ref - i_mt.x;
     let e_t = i_t_ref - i_mt.y;
-    let m_trial = S.m_integral + P.cur_ki * e_m * t_s;
-    let t_trial = S.t_integral + P.cur_ki * e_t * t_s;
-    let u_m = P.cur_kp * e_m + m_trial - w_field * P.ctl_sigma_l_s_h * i_mt.y;
-    let u_t = P.cur_kp * e_t + t_trial + w_field * (P.ctl_sigma_l_s_h * i_mt.x + P.ctl_l_m_over_l_r * psi_mag);
+    let m_trial = S.m_integral + P.current_ki * e_m * t_s;
+    let t_trial = S.t_integral + P.current_ki * e_t * t_s;
+    let u_m = P.current_kp * e_m + m_trial - w_field * P.ctl_sigma_l_s_h * i_mt.y;
+    let u_t = P.current_kp * e_t + t_trial + w_field * (P.ctl_sigma_l_s_h * i_mt.x + P.ctl_l_m_over_l_r * psi_mag);
     let lim = limit_voltage(from_frame(vec2<f32>(u_m, u_t), field));
     if (lim.z == 0.0) {
         S.m_integral = m_trial;

@@ -42,14 +42,14 @@ struct Live {
     speed_err_max: f32,
     est_err_max: f32,
     peak_ratio: f32,
-    win_cur: u32,
-    cur_start: u32,
-    cur_end: u32,
-    cur_speed_err: f32,
-    cur_est_err: f32,
-    cur_ref_abs: f32,
-    cur_flux_err: f32,
-    cur_n: u32,
+    win_open: u32,
+    open_start: u32,
+    open_end: u32,
+    open_speed_err: f32,
+    open_est_err: f32,
+    open_ref_abs: f32,
+    open_flux_err: f32,
+    open_n: u32,
     win_speed_err: array<f32, 8>,
     win_est_err: array<f32, 8>,
     win_ref_abs: array<f32, 8>,
@@ -285,7 +285,7 @@ fn run_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
             if (S.k >= end) {
                 break;
             }
-            let seg_end = min(end, max(S.cur_end, S.k + 1u));
+            let seg_end = min(end, max(S.open_end, S.k + 1u));
             var ok = true;
             loop {
                 if (S.k >= seg_end) {
@@ -300,8 +300,8 @@ fn run_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
                 S.done = 1u;
                 break;
             }
-            // after sample k = S.k − 1: flushed when k ≥ cur_start and k + 1 ≥ cur_end
-            if (S.k > S.cur_start && S.k >= S.cur_end) {
+            // after sample k = S.k − 1: flushed when k ≥ open_start and k + 1 ≥ open_end
+            if (S.k > S.open_start && S.k >= S.open_end) {
                 flush_window();
             }
         }

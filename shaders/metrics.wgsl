@@ -12,24 +12,24 @@ struct Sample {
 }
 
 fn flush_window() {
-    let w = S.win_cur;
-    S.win_speed_err[w] = S.cur_speed_err;
-    S.win_est_err[w] = S.cur_est_err;
-    S.win_ref_abs[w] = S.cur_ref_abs;
-    S.win_flux_err[w] = S.cur_flux_err;
-    S.win_n[w] = S.cur_n;
-    S.cur_speed_err = 0.0;
-    S.cur_est_err = 0.0;
-    S.cur_ref_abs = 0.0;
-    S.cur_flux_err = 0.0;
-    S.cur_n = 0u;
-    S.win_cur = S.win_cur + 1u;
-    if (S.win_cur < P.n_windows) {
-        S.cur_start = P.win_start[S.win_cur];
-        S.cur_end = P.win_end[S.win_cur];
+    let w = S.win_open;
+    S.win_speed_err[w] = S.open_speed_err;
+    S.win_est_err[w] = S.open_est_err;
+    S.win_ref_abs[w] = S.open_ref_abs;
+    S.win_flux_err[w] = S.open_flux_err;
+    S.win_n[w] = S.open_n;
+    S.open_speed_err = 0.0;
+    S.open_est_err = 0.0;
+    S.open_ref_abs = 0.0;
+    S.open_flux_err = 0.0;
+    S.open_n = 0u;
+    S.win_open = S.win_open + 1u;
+    if (S.win_open < P.n_windows) {
+        S.open_start = P.win_start[S.win_open];
+        S.open_end = P.win_end[S.win_open];
     } else {
-        S.cur_start = 0xFFFFFFFFu;
-        S.cur_end = 0xFFFFFFFFu;
+        S.open_start = 0xFFFFFFFFu;
+        S.open_end = 0xFFFFFFFFu;
     }
 }
 
@@ -55,12 +55,12 @@ fn metrics_step(k: u32, s: Sample) -> bool {
     let speed_err = abs(s.w_m - s.w_ref);
     let est_err = abs(s.w_m_hat - s.w_m);
     let flux_err = abs(s.psi_v - s.psi_plant);
-    if (k >= S.cur_start) {
-        S.cur_speed_err = S.cur_speed_err + speed_err;
-        S.cur_est_err = S.cur_est_err + est_err;
-        S.cur_ref_abs = S.cur_ref_abs + abs(s.w_ref);
-        S.cur_flux_err = S.cur_flux_err + flux_err;
-        S.cur_n = S.cur_n + 1u;
+    if (k >= S.open_start) {
+        S.open_speed_err = S.open_speed_err + speed_err;
+        S.open_est_err = S.open_est_err + est_err;
+        S.open_ref_abs = S.open_ref_abs + abs(s.w_ref);
+        S.open_flux_err = S.open_flux_err + flux_err;
+        S.open_n = S.open_n + 1u;
         // flush_window() after the window's last sample: run_chunk ends its inner loop there
     }
     if (k >= P.startup_step) {

@@ -27,7 +27,7 @@ pub fn trace_csv(trace: &[TraceRow]) -> String {
     s.push('\n');
     for r in trace {
         let v = [
-            r.t_s,
+            r.time_s,
             r.w_ref_rad_s,
             r.w_m_rad_s,
             r.w_m_hat_rad_s,

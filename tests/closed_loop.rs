@@ -73,9 +73,10 @@ fn pure_integrator_with_offset_drifts_and_is_flagged_without_crashing() {
     assert!(o.diverged, "drift of 0.5 V·t must cross 3·ψ_r* within 3 s: {o:?}");
     assert_eq!(o.diverged_reason, Divergence::Flux);
     // the drift rate of ψ_v's DC part: (L_r/L_m)·U_0 per second on each axis
-    let late: Vec<_> = trace.iter().filter(|r| r.t_s > 0.5).collect();
+    let late: Vec<_> = trace.iter().filter(|r| r.time_s > 0.5).collect();
     let (r0, r1) = (late.first().unwrap(), late.last().unwrap());
-    let rate = (r1.psi_s_vm_beta_wb - r0.psi_s_vm_beta_wb - (r1.psi_s_beta_wb - r0.psi_s_beta_wb)) / (r1.t_s - r0.t_s);
+    let rate =
+        (r1.psi_s_vm_beta_wb - r0.psi_s_vm_beta_wb - (r1.psi_s_beta_wb - r0.psi_s_beta_wb)) / (r1.time_s - r0.time_s);
     assert!(rel(rate, 0.5) < 0.02, "stator-flux error grows at {rate:.4} Wb/s, expected U_0 = 0.5 V");
     // sensorless: the run completes too (flagged or not), no panic
     let _ = run(&cfg("paper", &["observer.integrator=pure", "trid.method=off"]));
@@ -86,7 +87,7 @@ fn neuron_integrator_with_offset_keeps_the_flux_bounded() {
     let c = cfg("paper", &["trid.method=off", "controller.mode=observer_only"]);
     let (o, trace) = run_instance::<f64>(&c, vec![], 10);
     assert!(!o.diverged, "{o:?}");
-    let late: Vec<_> = trace.iter().filter(|r| r.t_s > 2.0).collect();
+    let late: Vec<_> = trace.iter().filter(|r| r.time_s > 2.0).collect();
     let n = late.len() as f64;
     let mean_a = late.iter().map(|r| r.psi_v_alpha_wb).sum::<f64>() / n;
     let mean_b = late.iter().map(|r| r.psi_v_beta_wb).sum::<f64>() / n;

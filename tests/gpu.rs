@@ -122,7 +122,7 @@ fn gpu_traces_match_the_f64_reference() {
         assert_eq!(a.len(), b.len(), "{sets:?}");
         // relative to each quantity's scale: 0.5 % of rated speed, 0.5 % of ψ_r*, 1 % of the current scale
         for (ra, rb) in a.iter().zip(&b) {
-            assert!((ra.t_s - rb.t_s).abs() < 1e-9);
+            assert!((ra.time_s - rb.time_s).abs() < 1e-9);
             for (x, y, scale, what) in [
                 (ra.w_m_rad_s, rb.w_m_rad_s, 146.6, "ω_m"),
                 (ra.w_m_hat_rad_s, rb.w_m_hat_rad_s, 146.6, "ω̂_m"),
@@ -133,7 +133,7 @@ fn gpu_traces_match_the_f64_reference() {
                 assert!(
                     (x - y).abs() <= 0.005 * scale * if what == "i_α" { 2.0 } else { 1.0 },
                     "{sets:?} t = {} s: {what} {x} (f64) vs {y} (gpu)",
-                    ra.t_s
+                    ra.time_s
                 );
             }
         }

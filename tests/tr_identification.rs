@@ -24,7 +24,7 @@ fn run(t_r: f64, sets: &[&str]) -> (Outcome, Vec<TraceRow>) {
 
 /// Relative T̂_r error (%) at time t.
 fn err_at(trace: &[TraceRow], t: f64) -> f64 {
-    let r = trace.iter().min_by(|a, b| (a.t_s - t).abs().total_cmp(&(b.t_s - t).abs())).unwrap();
+    let r = trace.iter().min_by(|a, b| (a.time_s - t).abs().total_cmp(&(b.time_s - t).abs())).unwrap();
     100.0 * (r.t_r_hat_s / r.t_r_s - 1.0)
 }
 
@@ -32,7 +32,7 @@ fn err_at(trace: &[TraceRow], t: f64) -> f64 {
 fn worst_err(trace: &[TraceRow], t0: f64, t1: f64) -> f64 {
     trace
         .iter()
-        .filter(|r| r.t_s >= t0 && r.t_s <= t1)
+        .filter(|r| r.time_s >= t0 && r.time_s <= t1)
         .map(|r| (100.0 * (r.t_r_hat_s / r.t_r_s - 1.0)).abs())
         .fold(0.0, f64::max)
 }

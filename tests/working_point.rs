@@ -114,7 +114,7 @@ fn traced(sets: &[&str]) -> (Outcome, Vec<TraceRow>) {
 #[test]
 fn the_sensored_hand_over_is_bumpless_and_waits_for_the_speed_threshold() {
     let (o, tr) = traced(&["trid.method=off"]);
-    let k = tr.iter().position(|r| r.t_s >= o.handover_at_s - 1e-9).expect("hand-over in the trace");
+    let k = tr.iter().position(|r| r.time_s >= o.handover_at_s - 1e-9).expect("hand-over in the trace");
     // Bumpless: the PI integrals are kept, so i_T* moves only by the speed PI's proportional answer
     // to the feedback switching from ω to ω̂, −K_p·(ω̂ − ω) with K_p = 2ω_n·J/k_t, within 0.01 A
     // (the sample-to-sample change around it is ≈ 1e-4 A), and by less than 0.2 A (3 % of the limit).
@@ -127,9 +127,9 @@ fn the_sensored_hand_over_is_bumpless_and_waits_for_the_speed_threshold() {
     // a threshold above 2·80 rad/s (electrical) holds the hand-over until the speed step at 1 s
     let (o, tr) = traced(&["trid.method=off", "controller.handover_min_w_e_rad_s=190"]);
     assert!(o.handover_at_s > 1.0 && o.handover_at_s < 1.2, "handed over at {} s", o.handover_at_s);
-    let at = tr.iter().find(|r| (r.t_s - o.handover_at_s).abs() < 1e-9).unwrap();
+    let at = tr.iter().find(|r| (r.time_s - o.handover_at_s).abs() < 1e-9).unwrap();
     assert!(2.0 * at.w_m_hat_rad_s.abs() >= 190.0, "|ω̂_e| = {} at the hand-over", 2.0 * at.w_m_hat_rad_s);
-    let before = tr.iter().rev().find(|r| r.t_s < o.handover_at_s - 1e-9).unwrap();
+    let before = tr.iter().rev().find(|r| r.time_s < o.handover_at_s - 1e-9).unwrap();
     assert!(2.0 * before.w_m_hat_rad_s.abs() < 190.0, "the sample before had already reached it");
     // a threshold never reached: "never" is the result
     let o = run(&cfg("paper-working", &["trid.method=off", "controller.handover_min_w_e_rad_s=1000"]));
@@ -142,7 +142,7 @@ fn under_t_r_mismatch_the_loaded_estimation_error_is_the_slip_error() {
     let (o, tr) = traced(&["trid.method=off", "nominal.t_r_hat0_s=0.1792"]);
     assert!(!o.diverged);
     let (l_m, t_r, p) = (0.297, 0.319 / 3.56, 2.0);
-    let late: Vec<&TraceRow> = tr.iter().filter(|r| r.t_s > 2.7).collect();
+    let late: Vec<&TraceRow> = tr.iter().filter(|r| r.time_s > 2.7).collect();
     let n = late.len() as f64;
     let slip = late
         .iter()

@@ -31,7 +31,9 @@ pub type Replay = Vec<(u32, f64, f64)>;
 /// A decimated trace row (f64 whatever the instance's float type).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct TraceRow {
-    pub t_s: f64,
+    /// Time of the row (trace.csv's `t_s`).
+    #[serde(rename = "t_s")]
+    pub time_s: f64,
     pub w_ref_rad_s: f64,
     pub w_m_rad_s: f64,
     pub w_m_hat_rad_s: f64,
@@ -313,7 +315,7 @@ impl<T: Real> Instance<T> {
         let x = &self.x_sample;
         let psi_s = stator_flux(&self.plant, x);
         TraceRow {
-            t_s: self.k.saturating_sub(1) as f64 * self.t_s_s,
+            time_s: self.k.saturating_sub(1) as f64 * self.t_s_s,
             w_ref_rad_s: f(self.w_ref),
             w_m_rad_s: f(x.w_m),
             w_m_hat_rad_s: f(self.w_m_hat()),

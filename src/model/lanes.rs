@@ -126,14 +126,6 @@ impl<S: Real<Mask = bool, Word = u32>, const N: usize> Real for Lanes<S, N> {
         Self([S::lit(x); N])
     }
     #[inline(always)]
-    fn from_lanes(mut f: impl FnMut(usize) -> f64) -> Self {
-        let mut out = [S::default(); N];
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = S::lit(f(i));
-        }
-        Self(out)
-    }
-    #[inline(always)]
     fn lane(self, i: usize) -> f64 {
         self.0[i].as_f64()
     }

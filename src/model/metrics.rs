@@ -45,16 +45,16 @@ pub struct MetricAcc<T: Real> {
     pub win_ref_abs: [T; MAX_WINDOWS],
     pub win_flux_err: [T; MAX_WINDOWS],
     pub win_n: [u32; MAX_WINDOWS],
-    /// The window being filled (windows are disjoint and in time order), its sample range, and its
+    /// The open window (the one being filled; windows are disjoint and in time order), its sample range, and its
     /// running sums — scalars, so the per-sample path indexes no array; flushed when it ends.
-    pub win_cur: u32,
-    pub cur_start: u32,
-    pub cur_end: u32,
-    pub cur_speed_err: T,
-    pub cur_est_err: T,
-    pub cur_ref_abs: T,
-    pub cur_flux_err: T,
-    pub cur_n: u32,
+    pub win_open: u32,
+    pub open_start: u32,
+    pub open_end: u32,
+    pub open_speed_err: T,
+    pub open_est_err: T,
+    pub open_ref_abs: T,
+    pub open_flux_err: T,
+    pub open_n: u32,
     pub startup_step: u32,
     pub n_after: u32,
     pub speed_err_sq: T,
@@ -106,14 +106,14 @@ impl<T: Real> MetricAcc<T> {
             win_ref_abs: [T::zero(); MAX_WINDOWS],
             win_flux_err: [T::zero(); MAX_WINDOWS],
             win_n: [0; MAX_WINDOWS],
-            win_cur: 0,
-            cur_start: u32::MAX,
-            cur_end: u32::MAX,
-            cur_speed_err: T::zero(),
-            cur_est_err: T::zero(),
-            cur_ref_abs: T::zero(),
-            cur_flux_err: T::zero(),
-            cur_n: 0,
+            win_open: 0,
+            open_start: u32::MAX,
+            open_end: u32::MAX,
+            open_speed_err: T::zero(),
+            open_est_err: T::zero(),
+            open_ref_abs: T::zero(),
+            open_flux_err: T::zero(),
+            open_n: 0,
             startup_step: step(cfg.metrics.startup_s),
             n_after: 0,
             speed_err_sq: T::zero(),
@@ -140,8 +140,8 @@ impl<T: Real> MetricAcc<T> {
             acc.n_windows = w + 1;
         }
         if acc.n_windows > 0 {
-            acc.cur_start = acc.win_start[0];
-            acc.cur_end = acc.win_end[0];
+            acc.open_start = acc.win_start[0];
+            acc.open_end = acc.win_end[0];
         }
         acc
     }
@@ -185,13 +185,13 @@ impl<T: Real> MetricAcc<T> {
         let flux_err = (s.psi_v - s.psi_plant).abs();
         // the sample counters count the block's samples; a stopped lane's own counts follow from
         // `diverged_step` (see `outcome`)
-        if k >= self.cur_start {
-            self.cur_speed_err = add(self.cur_speed_err, speed_err);
-            self.cur_est_err = add(self.cur_est_err, est_err);
-            self.cur_ref_abs = add(self.cur_ref_abs, s.w_ref.abs());
-            self.cur_flux_err = add(self.cur_flux_err, flux_err);
-            self.cur_n += 1;
-            if k + 1 >= self.cur_end {
+        if k >= self.open_start {
+            self.open_speed_err = add(self.open_speed_err, speed_err);
+            self.open_est_err = add(self.open_est_err, est_err);
+            self.open_ref_abs = add(self.open_ref_abs, s.w_ref.abs());
+            self.open_flux_err = add(self.open_flux_err, flux_err);
+            self.open_n += 1;
+            if k + 1 >= self.open_end {
                 self.flush_window();
             }
         }
@@ -210,24 +210,24 @@ impl<T: Real> MetricAcc<T> {
 impl<T: Real> MetricAcc<T> {
     /// Stores the finished window's sums and moves on to the next window (rare: once per window).
     pub fn flush_window(&mut self) {
-        let w = self.win_cur as usize;
-        self.win_speed_err[w] = self.cur_speed_err;
-        self.win_est_err[w] = self.cur_est_err;
-        self.win_ref_abs[w] = self.cur_ref_abs;
-        self.win_flux_err[w] = self.cur_flux_err;
-        self.win_n[w] = self.cur_n;
-        self.cur_speed_err = T::zero();
-        self.cur_est_err = T::zero();
-        self.cur_ref_abs = T::zero();
-        self.cur_flux_err = T::zero();
-        self.cur_n = 0;
-        self.win_cur += 1;
-        if (self.win_cur as usize) < self.n_windows {
-            self.cur_start = self.win_start[self.win_cur as usize];
-            self.cur_end = self.win_end[self.win_cur as usize];
+        let w = self.win_open as usize;
+        self.win_speed_err[w] = self.open_speed_err;
+        self.win_est_err[w] = self.open_est_err;
+        self.win_ref_abs[w] = self.open_ref_abs;
+        self.win_flux_err[w] = self.open_flux_err;
+        self.win_n[w] = self.open_n;
+        self.open_speed_err = T::zero();
+        self.open_est_err = T::zero();
+        self.open_ref_abs = T::zero();
+        self.open_flux_err = T::zero();
+        self.open_n = 0;
+        self.win_open += 1;
+        if (self.win_open as usize) < self.n_windows {
+            self.open_start = self.win_start[self.win_open as usize];
+            self.open_end = self.win_end[self.win_open as usize];
         } else {
-            self.cur_start = u32::MAX;
-            self.cur_end = u32::MAX;
+            self.open_start = u32::MAX;
+            self.open_end = u32::MAX;
         }
     }
 }

@@ -27,7 +27,7 @@ impl<T: Real> Profile<T> {
         };
         let mut prev = initial;
         for (n, c) in changes.iter().take(MAX_CHANGES).enumerate() {
-            p.start_step[n] = (c.t_s / t_s_s).round() as u32;
+            p.start_step[n] = (c.at_s / t_s_s).round() as u32;
             p.ramp_steps[n] = (c.ramp_s / t_s_s).round() as u32;
             p.from_value[n] = T::lit(prev);
             p.to_value[n] = T::lit(c.to);

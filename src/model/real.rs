@@ -66,8 +66,6 @@ pub trait Real:
 
     /// A constant or parameter from the f64 configuration, the same in every lane.
     fn lit(x: f64) -> Self;
-    /// Lane by lane: lane i holds `f(i)`.
-    fn from_lanes(f: impl FnMut(usize) -> f64) -> Self;
     /// Lane i, widened to f64 (for metrics, traces and reports).
     fn lane(self, i: usize) -> f64;
     /// The value of a one-instance float, widened to f64.
@@ -141,10 +139,6 @@ macro_rules! scalar_real {
             #[inline(always)]
             fn lit(x: f64) -> Self {
                 x as $t
-            }
-            #[inline(always)]
-            fn from_lanes(mut f: impl FnMut(usize) -> f64) -> Self {
-                f(0) as $t
             }
             #[inline(always)]
             fn lane(self, _: usize) -> f64 {

@@ -68,8 +68,8 @@ pub fn lowest_w_e_after(cfg: &Config, t0_s: f64) -> f64 {
     let mut pts = vec![(0.0, s.speed_initial_rad_s)];
     let mut prev = s.speed_initial_rad_s;
     for c in &s.speed_changes {
-        pts.push((c.t_s, prev));
-        pts.push((c.t_s + c.ramp_s, c.to));
+        pts.push((c.at_s, prev));
+        pts.push((c.at_s + c.ramp_s, c.to));
         prev = c.to;
     }
     pts.push((t_end.max(t0_s), prev));

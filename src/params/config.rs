@@ -299,12 +299,13 @@ pub struct TrId {
     pub corr_gate_pct: f64,
 }
 
-/// One change of a piecewise profile: from `t_s` the value ramps linearly to `to` over `ramp_s`
-/// (a step when `ramp_s = 0`).
+/// One change of a piecewise profile: from `at_s` (written `t_s` in files) the value ramps linearly
+/// to `to` over `ramp_s` (a step when `ramp_s = 0`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Change {
-    pub t_s: f64,
+    #[serde(rename = "t_s")]
+    pub at_s: f64,
     pub to: f64,
     #[serde(default)]
     pub ramp_s: f64,
@@ -465,9 +466,9 @@ impl Default for Scenario {
     fn default() -> Self {
         Self {
             speed_initial_rad_s: 80.0,
-            speed_changes: vec![Change { t_s: 1.0, to: 100.0, ramp_s: 0.0 }],
+            speed_changes: vec![Change { at_s: 1.0, to: 100.0, ramp_s: 0.0 }],
             load_initial_nm: 0.0,
-            load_changes: vec![Change { t_s: 2.0, to: Machine::default().rated_torque_nm, ramp_s: 0.0 }],
+            load_changes: vec![Change { at_s: 2.0, to: Machine::default().rated_torque_nm, ramp_s: 0.0 }],
         }
     }
 }

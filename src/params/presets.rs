@@ -70,9 +70,9 @@ pub fn experiment() -> Config {
     let rpm = std::f64::consts::PI / 30.0;
     c.sim.t_end_s = 4.5;
     c.scenario.speed_initial_rad_s = 540.0 * rpm;
-    c.scenario.speed_changes = vec![Change { t_s: 1.5, to: 800.0 * rpm, ramp_s: 0.5 }];
+    c.scenario.speed_changes = vec![Change { at_s: 1.5, to: 800.0 * rpm, ramp_s: 0.5 }];
     c.scenario.load_initial_nm = 0.0;
-    c.scenario.load_changes = vec![Change { t_s: 3.0, to: 0.5 * c.machine.rated_torque_nm, ramp_s: 0.0 }];
+    c.scenario.load_changes = vec![Change { at_s: 3.0, to: 0.5 * c.machine.rated_torque_nm, ramp_s: 0.0 }];
     c.sensors.u_noise_std_v = 1.0;
     c.sensors.i_noise_std_a = 0.01;
     c

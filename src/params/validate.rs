@@ -53,16 +53,16 @@ fn check_changes(path: &str, changes: &[Change], to_min: f64, to_max: f64, t_end
                 allowed: "[0, t_end_s]".into(),
             });
         }
-        if !c.t_s.is_finite() || c.t_s < t_prev || c.t_s + c.ramp_s >= t_end {
+        if !c.at_s.is_finite() || c.at_s < t_prev || c.at_s + c.ramp_s >= t_end {
             return Err(ConfigError::Inconsistent {
                 path: format!("{p}.t_s"),
-                value: c.t_s.to_string(),
+                value: c.at_s.to_string(),
                 why: format!(
                     "changes must start at or after the previous one ends ({t_prev} s) and end before sim.t_end_s = {t_end} s"
                 ),
             });
         }
-        t_prev = c.t_s + c.ramp_s;
+        t_prev = c.at_s + c.ramp_s;
     }
     Ok(())
 }
@@ -257,7 +257,7 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
 
 /// The ends of the steady-state windows: every distinct change time (speed or load) and the end.
 pub fn change_times(cfg: &Config) -> Vec<f64> {
-    let mut t: Vec<f64> = cfg.scenario.speed_changes.iter().chain(&cfg.scenario.load_changes).map(|c| c.t_s).collect();
+    let mut t: Vec<f64> = cfg.scenario.speed_changes.iter().chain(&cfg.scenario.load_changes).map(|c| c.at_s).collect();
     t.push(cfg.sim.t_end_s);
     t.sort_by(f64::total_cmp);
     t.dedup_by(|a, b| (*a - *b).abs() < 1e-12);

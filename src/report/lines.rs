@@ -193,10 +193,4 @@ impl Image {
         }
         Ok(out)
     }
-
-    /// Fraction of pixels that are not white.
-    pub fn ink_fraction(&self) -> f64 {
-        let n = self.rgb.chunks(3).filter(|p| p.iter().any(|&c| c < 250)).count();
-        n as f64 / (self.width * self.height) as f64
-    }
 }

@@ -1,4 +1,6 @@
-//! Figures and tables from results (reads results only).
+//! Figures, tables and summaries: a study folder's report from its results and manifest
+//! (`study_report`, `sensitivity`), single-run figures (`sim_figures`), and the paper's figure set,
+//! which runs its own studies (`paper_report`).
 
 pub mod bars;
 pub mod distribution;

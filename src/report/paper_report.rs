@@ -45,14 +45,14 @@ fn traced(c: &Config) -> (Outcome, Vec<TraceRow>) {
 }
 
 fn window(t: &[TraceRow], from: f64, to: f64) -> Vec<&TraceRow> {
-    t.iter().filter(|r| r.t_s >= from && r.t_s <= to).collect()
+    t.iter().filter(|r| r.time_s >= from && r.time_s <= to).collect()
 }
 
 /// A curve of a time chart: legend name, the trace column, dashed?
 type Curve<'a> = (&'a str, fn(&TraceRow) -> f64, bool);
 
 fn chart(title: &str, y_label: &str, rows: &[&TraceRow], curves: &[Curve]) -> Result<Image, String> {
-    let x: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
+    let x: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
     let ys: Vec<Vec<f64>> = curves.iter().map(|c| rows.iter().map(|r| (c.1)(r)).collect()).collect();
     let series: Vec<Series> =
         curves.iter().zip(&ys).map(|(c, y)| Series { name: c.0, x: &x, y, dashed: c.2 }).collect();
@@ -148,7 +148,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let drift6 = {
         let w = window(&t6, 0.5, o6.diverged_at_s.min(3.0));
         let (a, b) = (w.first().unwrap(), w.last().unwrap());
-        ((b.psi_s_vm_beta_wb - b.psi_s_beta_wb) - (a.psi_s_vm_beta_wb - a.psi_s_beta_wb)) / (b.t_s - a.t_s)
+        ((b.psi_s_vm_beta_wb - b.psi_s_beta_wb) - (a.psi_s_vm_beta_wb - a.psi_s_beta_wb)) / (b.time_s - a.time_s)
     };
     md += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n![](fig06_flux_pure.png)\n\n![](fig07_flux_neuron.png)\n\n";
     md += &format!(
@@ -293,7 +293,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     )?;
     {
         let (xp, xc): (Vec<f64>, Vec<f64>) =
-            (t11p.iter().map(|r| r.t_s).collect(), t11c.iter().map(|r| r.t_s).collect());
+            (t11p.iter().map(|r| r.time_s).collect(), t11c.iter().map(|r| r.time_s).collect());
         let yp: Vec<f64> = t11p.iter().map(|r| r.t_r_hat_s).collect();
         let yc: Vec<f64> = t11c.iter().map(|r| r.t_r_hat_s).collect();
         let ya: Vec<f64> = t11c.iter().map(|r| r.t_r_s).collect();

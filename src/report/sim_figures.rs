@@ -6,7 +6,7 @@ use crate::model::TraceRow;
 /// (file name, image) for each figure of a `mrasweep sim` run.
 pub fn sim_figures(label: &str, trace: &[TraceRow]) -> Result<Vec<(&'static str, Image)>, String> {
     let col = |f: fn(&TraceRow) -> f64| trace.iter().map(f).collect::<Vec<f64>>();
-    let t = col(|r| r.t_s);
+    let t = col(|r| r.time_s);
     let s = |name, y: &Vec<f64>, dashed| (name, y.clone(), dashed);
     let draw = |title: String, y_label: &str, curves: Vec<(&str, Vec<f64>, bool)>| {
         let series: Vec<Series> = curves.iter().map(|(n, y, d)| Series { name: n, x: &t, y, dashed: *d }).collect();

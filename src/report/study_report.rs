@@ -68,7 +68,6 @@ fn unique_png(stem: String, used: &mut std::collections::BTreeSet<String>) -> St
     name
 }
 
-/// Writes `figures/*.png` and `summary.md` into `out`; returns the figure file names.
 /// A figure a study report wrote, with the caption that states its numbers (empty for distributions).
 pub struct Figure {
     pub name: String,

@@ -131,7 +131,7 @@ pub const NO_TRACE: u32 = u32::MAX;
 
 /// The trace buffer's columns, declared once: (`TraceRow` field, the WGSL expression the generated
 /// `write_trace_row` stores, over its arguments). The shader's column order, [`TRACE_COLS`] and the
-/// host's reader ([`trace_row`]) follow from it; `TraceRow`'s own `t_s` and `t_r_s` come from the host.
+/// host's reader ([`trace_row`]) follow from it; `TraceRow`'s own `time_s` and `t_r_s` come from the host.
 pub const TRACE: &[(&str, &str)] = &[
     ("w_ref_rad_s", "w_ref"),
     ("w_m_rad_s", "x.w_m"),
@@ -166,12 +166,12 @@ pub const TRACE_COLS: usize = TRACE.len();
 /// the private `S`, `L` and the shader's functions).
 const TRACE_ARGS: &str = "base: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi_v: vec2<f32>, psi_i: vec2<f32>, psi_s: vec2<f32>, u: vec2<f32>";
 
-/// One trace row read from the shader's columns `c` ([`TRACE`] order), at time `t_s` with the plant's
+/// One trace row read from the shader's columns `c` ([`TRACE`] order), at time `time_s` with the plant's
 /// rotor time constant `t_r_s`.
-pub fn trace_row(c: &[f32], t_s: f64, t_r_s: f64) -> crate::model::TraceRow {
+pub fn trace_row(c: &[f32], time_s: f64, t_r_s: f64) -> crate::model::TraceRow {
     let col = |name: &str| c[TRACE.iter().position(|t| t.0 == name).expect("a TRACE column")] as f64;
     crate::model::TraceRow {
-        t_s,
+        time_s,
         w_ref_rad_s: col("w_ref_rad_s"),
         w_m_rad_s: col("w_m_rad_s"),
         w_m_hat_rad_s: col("w_m_hat_rad_s"),
@@ -369,8 +369,8 @@ gpu_struct! {
     pub speed_kp: f32,
     pub speed_ki: f32,
     pub speed_limit: f32,
-    pub cur_kp: f32,
-    pub cur_ki: f32,
+    pub current_kp: f32,
+    pub current_ki: f32,
     pub i_m_ref_a: f32,
     pub inj_amp_a: f32,
     pub psi_ref_wb: f32,
@@ -463,14 +463,14 @@ gpu_struct! {
     pub speed_err_max: f32,
     pub est_err_max: f32,
     pub peak_ratio: f32,
-    pub win_cur: u32,
-    pub cur_start: u32,
-    pub cur_end: u32,
-    pub cur_speed_err: f32,
-    pub cur_est_err: f32,
-    pub cur_ref_abs: f32,
-    pub cur_flux_err: f32,
-    pub cur_n: u32,
+    pub win_open: u32,
+    pub open_start: u32,
+    pub open_end: u32,
+    pub open_speed_err: f32,
+    pub open_est_err: f32,
+    pub open_ref_abs: f32,
+    pub open_flux_err: f32,
+    pub open_n: u32,
     pub win_speed_err: [f32; MAX_WINDOWS],
     pub win_est_err: [f32; MAX_WINDOWS],
     pub win_ref_abs: [f32; MAX_WINDOWS],
@@ -598,8 +598,8 @@ impl GpuParams {
             speed_kp: c.speed_pi.kp,
             speed_ki: c.speed_pi.ki,
             speed_limit: c.speed_pi.limit,
-            cur_kp: c.m_pi.kp,
-            cur_ki: c.m_pi.ki,
+            current_kp: c.m_pi.kp,
+            current_ki: c.m_pi.ki,
             i_m_ref_a: c.i_m_ref_a,
             inj_amp_a: c.inj_amp_a,
             psi_ref_wb: c.psi_ref_wb,
@@ -643,9 +643,9 @@ impl GpuState {
         s.i_meas_prev_alpha = m.i_meas_prev.a;
         s.i_meas_prev_beta = m.i_meas_prev.b;
         s.w_m = m.x.w_m;
-        s.win_cur = m.metrics.win_cur;
-        s.cur_start = m.metrics.cur_start;
-        s.cur_end = m.metrics.cur_end;
+        s.win_open = m.metrics.win_open;
+        s.open_start = m.metrics.open_start;
+        s.open_end = m.metrics.open_end;
         s.handover_step = m.startup.handover_step;
         s.release_step = m.startup.release_step;
         s
