@@ -46,24 +46,16 @@ pub fn verify(a: VerifyArgs) -> Result<(), CliError> {
     let mut gpu = gpu::GpuEngine::new()?;
     eprintln!("reference: cpu (f64); under test: {}", gpu.describe());
     let total = crate::engine::total_steps(&jobs);
-    let bar = crate::progress::steps_bar("cpu", total);
-    let reference: Vec<_> = crate::engine::cpu::CpuEngine::<f64>::new()
-        .run(&jobs, 0, &mut |d, _| bar.set_position(d))?
-        .into_iter()
-        .map(|r| r.outcome)
-        .collect();
-    bar.finish_and_clear();
+    let outcomes = |engine: &mut dyn Engine, label: &str| -> Result<Vec<crate::model::Outcome>, CliError> {
+        let bar = crate::progress::steps_bar(label, total);
+        let out = engine.run(&jobs, 0, &mut |d, _| bar.set_position(d))?.into_iter().map(|r| r.outcome).collect();
+        bar.finish_and_clear();
+        Ok(out)
+    };
+    let reference = outcomes(&mut crate::engine::cpu::CpuEngine::<f64>::new(), "cpu")?;
     // the GPU's arithmetic on the CPU: where it too leaves a tolerance, f32 rounding moves the instance
-    let bar = crate::progress::steps_bar("cpu-f32", total);
-    let twin: Vec<_> = crate::engine::cpu::CpuEngine::<f32>::new()
-        .run(&jobs, 0, &mut |d, _| bar.set_position(d))?
-        .into_iter()
-        .map(|r| r.outcome)
-        .collect();
-    bar.finish_and_clear();
-    let bar = crate::progress::steps_bar("gpu", total);
-    let tested: Vec<_> = gpu.run(&jobs, 0, &mut |d, _| bar.set_position(d))?.into_iter().map(|r| r.outcome).collect();
-    bar.finish_and_clear();
+    let twin = outcomes(&mut crate::engine::cpu::CpuEngine::<f32>::new(), "cpu-f32")?;
+    let tested = outcomes(&mut gpu, "gpu")?;
     let report = compare(&reference, &tested, Some(&twin));
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);

@@ -32,15 +32,12 @@ fn fmt(x: f64) -> String {
 
 /// An axis label with its unit: the derived parameters' names, else the path and its catalogue unit.
 fn axis_label(param: &str) -> String {
-    match param {
-        "tr_ratio" => "T_r mismatch T̂_r0/T_r (1)".into(),
-        "t_r_actual_s" => "actual T_r (s)".into(),
-        "u_offset_v" => "DC offset on u_α and u_β (V)".into(),
-        "l_m_scale" => "L_m scale (1)".into(),
-        p => match crate::params::spec::find(p) {
-            Some(s) if !s.unit.is_empty() => format!("{p} ({})", s.unit),
-            _ => p.to_string(),
-        },
+    if let Some(d) = crate::study::expand::derived(param) {
+        return d.label.into();
+    }
+    match crate::params::spec::find(param) {
+        Some(s) if !s.unit.is_empty() => format!("{param} ({})", s.unit),
+        _ => param.to_string(),
     }
 }
 

@@ -252,17 +252,10 @@ pub fn check_plot(
 /// Why a derived parameter may not be drawn with `relative = true` (`t_r_actual_s` may: the draw
 /// multiplies the base's actual T_r).
 pub fn relative_refused(param: &str) -> Option<&'static str> {
-    match param {
-        "tr_ratio" => Some("tr_ratio is already a ratio to the actual T_r; draw it absolutely (relative = false)"),
-        "l_m_scale" => Some("l_m_scale is already a factor on the base L_m; draw it absolutely (relative = false)"),
-        "u_offset_v" => Some(
-            "u_offset_v sets both offsets to the drawn value and has no single base value; draw sensors.u_offset_alpha_v with relative = true instead",
-        ),
-        _ => None,
-    }
+    super::expand::derived(param).and_then(|d| d.not_relative)
 }
 
 /// Whether `param` names a derived parameter ([`DERIVED`]).
 pub fn is_derived(param: &str) -> bool {
-    DERIVED.iter().any(|d| d.0 == param)
+    DERIVED.iter().any(|d| d.name == param)
 }

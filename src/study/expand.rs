@@ -22,13 +22,67 @@ use crate::sensitivity::Saltelli;
 use crate::sensitivity::design::{MAX_FACTORS, MAX_N};
 use thiserror::Error;
 
-/// Parameters a study may vary that are not configuration fields.
-pub const DERIVED: &[(&str, &str, f64, f64)] = &[
-    ("tr_ratio", "T̂_r0/T_r: the observer's initial rotor time constant over the actual one", 0.05, 20.0),
-    ("t_r_actual_s", "actual rotor time constant (s); sets machine.r_r_ohm = L_r/T_r", 1e-3, 100.0),
-    ("u_offset_v", "DC offset on both measured u_α and u_β (V)", -100.0, 100.0),
-    ("l_m_scale", "plant L_m × this, leakages kept (L_s, L_r move with L_m), as saturation does", 0.2, 5.0),
+/// A parameter a study may vary that is not a configuration field, declared once: its meaning,
+/// unit, axis label, allowed range and whether a draw may be relative.
+pub struct Derived {
+    pub name: &'static str,
+    pub meaning: &'static str,
+    pub unit: &'static str,
+    /// The axis label of figures, with the unit.
+    pub label: &'static str,
+    pub min: f64,
+    pub max: f64,
+    /// Why `relative = true` is refused on it (None: a factor on the variant's value is meaningful).
+    pub not_relative: Option<&'static str>,
+}
+
+/// The derived parameters, in the order an instance applies them (`Plan::instance`): the offsets,
+/// L_m, the actual T_r, then T̂_r0/T_r (which needs the actual T_r).
+pub const DERIVED: &[Derived] = &[
+    Derived {
+        name: "u_offset_v",
+        meaning: "DC offset on both measured u_α and u_β (V)",
+        unit: "V",
+        label: "DC offset on u_α and u_β (V)",
+        min: -100.0,
+        max: 100.0,
+        not_relative: Some(
+            "u_offset_v sets both offsets to the drawn value and has no single base value; draw sensors.u_offset_alpha_v with relative = true instead",
+        ),
+    },
+    Derived {
+        name: "l_m_scale",
+        meaning: "plant L_m × this, leakages kept (L_s, L_r move with L_m), as saturation does",
+        unit: "1",
+        label: "L_m scale (1)",
+        min: 0.2,
+        max: 5.0,
+        not_relative: Some("l_m_scale is already a factor on the base L_m; draw it absolutely (relative = false)"),
+    },
+    Derived {
+        name: "t_r_actual_s",
+        meaning: "actual rotor time constant (s); sets machine.r_r_ohm = L_r/T_r",
+        unit: "s",
+        label: "actual T_r (s)",
+        min: 1e-3,
+        max: 100.0,
+        not_relative: None,
+    },
+    Derived {
+        name: "tr_ratio",
+        meaning: "T̂_r0/T_r: the observer's initial rotor time constant over the actual one",
+        unit: "1",
+        label: "T_r mismatch T̂_r0/T_r (1)",
+        min: 0.05,
+        max: 20.0,
+        not_relative: Some("tr_ratio is already a ratio to the actual T_r; draw it absolutely (relative = false)"),
+    },
 ];
+
+/// The derived parameter called `name`.
+pub fn derived(name: &str) -> Option<&'static Derived> {
+    DERIVED.iter().find(|d| d.name == name)
+}
 
 /// Above this many instances a study needs `--force`.
 pub const MAX_INSTANCES_WITHOUT_FORCE: u64 = 1_000_000;
@@ -167,15 +221,18 @@ fn check_param(path: &str, field_name: &str) -> Result<Option<Kind>, StudyError>
         None => Err(field(
             field_name,
             path,
-            "unknown parameter path (see `mrasweep params`; derived: tr_ratio, t_r_actual_s, u_offset_v, l_m_scale)",
+            format!(
+                "unknown parameter path (see `mrasweep params`; derived: {})",
+                DERIVED.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
+            ),
         )),
     }
 }
 
 /// The allowed range of a numeric parameter (derived ones included) and whether it is an integer.
 fn num_range(path: &str) -> Option<(f64, f64, bool, bool)> {
-    if let Some(d) = DERIVED.iter().find(|d| d.0 == path) {
-        return Some((d.2, d.3, false, false));
+    if let Some(d) = derived(path) {
+        return Some((d.min, d.max, false, false));
     }
     match find(path)?.kind {
         Kind::Num { min, max, min_open, integer } => Some((min, max, min_open, integer)),
@@ -796,7 +853,7 @@ impl Plan {
             field(format!("instance {id}"), "…", e.message().split_whitespace().collect::<Vec<_>>().join(" "))
         })?;
         let rel_of = |name: &str| self.mc.iter().find(|p| p.param == name).is_some_and(|p| p.relative);
-        for name in ["u_offset_v", "l_m_scale", "t_r_actual_s", "tr_ratio"] {
+        for name in DERIVED.iter().map(|d| d.name) {
             if let Some((_, x)) = derived.iter().find(|d| d.0 == name) {
                 let x = *x;
                 match name {
@@ -817,7 +874,8 @@ impl Plan {
                         let t_r = if rel_of(name) { x * vcfg.machine.t_r_s() } else { x };
                         cfg.machine.r_r_ohm = cfg.machine.l_r_h / t_r;
                     }
-                    _ => cfg.nominal.t_r_hat0_s = x * cfg.machine.t_r_s(),
+                    "tr_ratio" => cfg.nominal.t_r_hat0_s = x * cfg.machine.t_r_s(),
+                    other => unreachable!("the derived parameter {other} has no definition here"),
                 }
             }
         }

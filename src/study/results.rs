@@ -298,13 +298,8 @@ pub fn column(name: &str) -> Column {
     {
         return c(F, "1", format!("relative draw: {p} = this × the variant's value"));
     }
-    if let Some(d) = super::expand::DERIVED.iter().find(|d| d.0 == name) {
-        let unit = match name {
-            "t_r_actual_s" => "s",
-            "u_offset_v" => "V",
-            _ => "1",
-        };
-        return c(F, unit, format!("input: {}", d.1));
+    if let Some(d) = super::expand::derived(name) {
+        return c(F, d.unit, format!("input: {}", d.meaning));
     }
     match find(name) {
         Some(s) => {
