@@ -275,3 +275,21 @@ fn bad_sensitivity_designs_are_refused_with_the_field() {
         assert!(e.to_string().starts_with(want), "{to}: {e}");
     }
 }
+
+/// A shard that holds one variant's whole design but not the other's is not analysed either: its
+/// summary asks for the merge instead of reporting some variants as if they were the study.
+#[test]
+fn a_shard_with_whole_variants_is_not_analysed_as_the_study() {
+    let dir = crate::support::fresh_dir("sens", "variants");
+    let two = SMALL.replace("n = 16\n", "n = 4\n").replace(
+        "[sensitivity]",
+        "[[variant]]\nname = \"a\"\n[[variant]]\nname = \"b\"\nset = { \"observer.integrator\" = \"lpf\" }\n[sensitivity]",
+    );
+    let study = dir.join("s.toml");
+    std::fs::write(&study, two).unwrap();
+    run(&study, &dir.join("shard0"), &["--shard", "0/2"]);
+    let rows = std::fs::read_to_string(dir.join("shard0/results.csv")).unwrap().lines().count() - 1;
+    assert_eq!(rows, 4 * 6, "shard 0 is variant a's whole design");
+    let s = std::fs::read_to_string(dir.join("shard0/summary.md")).unwrap();
+    assert!(s.contains("1 of the study's 2 variants") && !dir.join("shard0/sensitivity.csv").exists(), "{s}");
+}

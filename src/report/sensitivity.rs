@@ -50,6 +50,13 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
         variants[v].0 = row[vc].clone();
         variants[v].1[s] = Some(r);
     }
+    let expected = study.variant.len().max(1);
+    if variants.len() < expected || variants.iter().any(|v| v.0.is_empty()) {
+        let have = variants.iter().filter(|v| !v.0.is_empty()).count();
+        return Err(format!(
+            "the results hold instances of {have} of the study's {expected} variants; the indices need all of them (merge every shard first)"
+        ));
+    }
     let opt = Options { resamples: sa.resamples, confidence: sa.confidence, seed: study.seed };
     let mut outputs = Vec::new();
     for (variant, rows) in &variants {
