@@ -52,8 +52,7 @@ fn run_typed(dir: &Path, extra: &[&str]) -> (PathBuf, std::process::Output) {
     let study = dir.join("study.toml");
     std::fs::write(&study, TYPED).unwrap();
     let out = dir.join("out");
-    let st = bin().arg("run").arg(&study).args(["--backend", "cpu", "--out"]).arg(&out).args(extra).output().unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let st = crate::support::run_cpu(&study, &out, extra);
     (out, st)
 }
 

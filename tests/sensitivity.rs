@@ -167,15 +167,8 @@ max = 2.5
 "#;
 
 fn run(study: &std::path::Path, out: &std::path::Path, args: &[&str]) {
-    let st = crate::support::bin()
-        .arg("run")
-        .arg(study)
-        .args(["--backend", "cpu", "--progress", "none", "--out"])
-        .arg(out)
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(st.status.success(), "{args:?}: {}", String::from_utf8_lossy(&st.stderr));
+    let args: Vec<&str> = ["--progress", "none"].into_iter().chain(args.iter().copied()).collect();
+    crate::support::run_cpu(study, out, &args);
 }
 
 /// sensitivity.csv as (metric, parameter) → (S1, S1_conf, ST, ST_conf).

@@ -55,8 +55,7 @@ fn write_study(dir: &Path, text: &str) -> PathBuf {
 }
 
 fn run_ok(args: &[&str], study: &Path, out: &Path) -> String {
-    let st = bin().arg("run").arg(study).args(["--backend", "cpu", "--out"]).arg(out).args(args).output().unwrap();
-    assert!(st.status.success(), "{args:?}: {}", String::from_utf8_lossy(&st.stderr));
+    crate::support::run_cpu(study, out, args);
     std::fs::read_to_string(out.join("results.csv")).unwrap()
 }
 

@@ -29,3 +29,10 @@ pub fn fresh_dir(prefix: &str, name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// `mrasweep run STUDY --backend cpu --out OUT EXTRA...`, which must succeed.
+pub fn run_cpu(study: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let st = bin().arg("run").arg(study).args(["--backend", "cpu", "--out"]).arg(out).args(extra).output().unwrap();
+    assert!(st.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&st.stderr));
+    st
+}

@@ -10,6 +10,7 @@
 //! lowered to it. The summary says how many instances that concerns.
 
 use super::bars::{FactorBars, index_bars};
+use super::study_report::fmt;
 use crate::sensitivity::{Indices, Options, sobol_indices};
 use crate::study::expand::SensitivityPlan;
 use crate::study::file::StudyFile;
@@ -122,10 +123,6 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
         }
     }
     Ok(Some(Analysis { factors: sp.factors, outputs }))
-}
-
-fn fmt(x: f64) -> String {
-    if x.abs() >= 1000.0 || (x != 0.0 && x.abs() < 0.001) { format!("{x:.3e}") } else { format!("{x:.4}") }
 }
 
 /// `sensitivity.csv`: metric, variant, parameter, S1, S1_conf, ST, ST_conf (empty cells where an

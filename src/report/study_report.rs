@@ -20,7 +20,7 @@ pub fn percentile(values: &[f64], p: f64) -> f64 {
     v[rank.min(v.len()) - 1]
 }
 
-fn fmt(x: f64) -> String {
+pub(super) fn fmt(x: f64) -> String {
     if x.is_nan() {
         "—".into()
     } else if x.abs() >= 1000.0 || (x != 0.0 && x.abs() < 0.001) {
