@@ -20,9 +20,10 @@ fn limit_voltage(u: vec2<f32>) -> vec3<f32> {
     return vec3<f32>(u, 0.0);
 }
 
-// if_on: an I-f start drives this instance (field if_field, frequency if_w_e, i_sT* = if_i_t_a)
-fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t_r_hat_s: f32, inj_sin: f32, t_s: f32,
-                  if_on: bool, if_field: vec2<f32>, if_w_e: f32, if_i_t_a: f32) -> vec2<f32> {
+// if_on: an I-f start drives this instance (field if_field, frequency if_w_e, i_sT* = if_i_t_a);
+// speed_hold: the speed loop idles (premagnetisation)
+fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t_r_hat_s: f32, inj_sin: f32,
+                  speed_hold: bool, t_s: f32, if_on: bool, if_field: vec2<f32>, if_w_e: f32, if_i_t_a: f32) -> vec2<f32> {
     let psi_mag = length(psi_field);
     var field = vec2<f32>(1.0, 0.0);
     if (psi_mag > 1e-6) {
@@ -34,7 +35,7 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
     let i_mt = to_frame(i_s, field);
     let i_m_ref = P.i_m_ref_a + P.inj_amp_a * inj_sin;
     var i_t_ref = 0.0;
-    if (psi_mag >= P.flux_ready_wb && !if_on) {
+    if (psi_mag >= P.flux_ready_wb && !speed_hold && !if_on) {
         var integ = S.speed_integral;
         i_t_ref = pi_step(&integ, P.speed_kp, P.speed_ki, P.speed_limit, w_ref - w_fb, t_s);
         S.speed_integral = integ;

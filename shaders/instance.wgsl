@@ -55,8 +55,35 @@ struct Live {
     win_ref_abs: array<f32, 8>,
     win_flux_err: array<f32, 8>,
     win_n: array<u32, 8>,
+    win_err_sum: array<f32, 8>,
+    win_r_min: array<f32, 8>,
+    win_r_max: array<f32, 8>,
+    last_est_max_early: f32,
+    last_est_max_late: f32,
+    last_w_sum: f32,
+    last_ref_sum: f32,
+    last_cross_n: f32,
+    last_cross_first: f32,
+    last_cross_last: f32,
+    open_mid: u32,
+    open_err_sum: f32,
+    open_r_min: f32,
+    open_r_max: f32,
+    open_est_max_early: f32,
+    open_est_max_late: f32,
+    open_w_sum: f32,
+    open_ref_sum: f32,
+    open_cross_n: f32,
+    open_cross_first: f32,
+    open_cross_last: f32,
+    hp_lp: f32,
+    schmitt: f32,
+    tr_active_n: f32,
     handover_step: u32,
     release_step: u32,
+    check_step: u32,
+    agree_n: f32,
+    ramp_w: f32,
     if_w_e: f32,
     if_angle: f32,
 }
@@ -166,27 +193,47 @@ fn instance_step() -> bool {
     let w_e_hat_prev = S.w_e_hat;
     let t_r_hat_prev = S.t_r_hat_s;
     let i_mean = (S.i_meas_prev + i_meas) * 0.5;
-    var w_f = 0.0;
-    if (comp_kind() != COMP_OFF) {
-        w_f = flux_frequency(w_e_hat_prev, t_r_hat_prev, S.cm_psi, S.i_meas_prev);
+    let comp_on = comp_kind() != COMP_OFF;
+    let hold_start = P.hold_start != 0u;
+    // ω̂_f: the compensation's frequency, the release of a held start and the I-f hand-over check
+    var w_sync = 0.0;
+    if (comp_on || hold_start || startup_kind() == STARTUP_IF) {
+        w_sync = flux_frequency(w_e_hat_prev, t_r_hat_prev, S.cm_psi, S.i_meas_prev);
     }
+    let w_f = select(0.0, w_sync, comp_on);
     let psi_v = voltage_model_step(S.u_meas_prev, S.i_meas_prev, i_meas, w_f);
     S.cm_psi = current_model_step(S.cm_psi, i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
     let psi_i = S.cm_psi;
     speed_mras_step(psi_i, psi_v, t_s);
-    if (startup_kind() == STARTUP_IF && if_holding()) {
-        speed_mras_hold(S.if_w_e);
+    if (startup_kind() == STARTUP_IF) {
+        if (observer_held()) {
+            speed_mras_hold(S.if_w_e);
+        }
+    } else if (hold_start) {
+        observer_release(k, w_sync);
+        if (observer_held()) {
+            speed_mras_hold_estimate(select(0.0, P.pole_pairs * S.x.w_m, startup_kind() == STARTUP_SENSORED));
+            if (integrator_kind() == INTEGRATOR_PURE) {
+                S.integ_x = i_meas * P.vm_sigma_l_s_h + psi_i * (1.0 / P.vm_l_r_over_l_m);
+            }
+        }
     }
-    let w_ref = profile_value(&SPEED_REF, k);
+    var w_ref = 0.0;
+    if (P.start_active != 0u && k < P.t0_step) {
+        w_ref = start_reference(k, SPEED_REF.initial);
+    } else {
+        w_ref = profile_value(&SPEED_REF, k);
+    }
     let t_load = profile_value(&LOAD, k);
     let field_obs = unit_or_alpha(psi_i);
     let w_err = w_ref - S.w_e_hat / P.pole_pairs;
-    tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, w_err, t_s);
+    let tr_active = tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, w_err, t_s);
     let w_m_hat = S.w_e_hat / P.pole_pairs;
     // 3. metrics
     let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(psi_v)
         && is_finite_v(psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.t_r_hat_s);
-    let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(psi_v), length(psi_i), length(S.x.i_s), finite);
+    let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(psi_v), length(psi_i), length(S.x.i_s), finite,
+                        start_stop(k), tr_active);
     if (!metrics_step(k, sample)) {
         return false;
     }
@@ -203,7 +250,7 @@ fn instance_step() -> bool {
             on_aid = true;
         } else if (startup_kind() == STARTUP_SENSORED) {
             sensored = true;
-            on_aid = sensored_step(k, S.w_e_hat);
+            on_aid = sensored_step(k, S.w_e_hat, P.pole_pairs * S.x.w_m, w_ref);
         }
         var w_fb = w_m_hat;
         var t_r_ctl = S.t_r_hat_s;
@@ -228,17 +275,19 @@ fn instance_step() -> bool {
         var if_w = 0.0;
         var if_i_t = 0.0;
         if (startup_kind() == STARTUP_IF && aided()) {
-            let st = if_step(k);
+            let st = if_step(k, w_sync, w_ref);
             theta = if_field();
             if (st.x) {
                 if_handover(i_meas, theta, unit_or_alpha(psi_field));
             }
             if_on = st.y;
             if_w = S.if_w_e;
-            if_i_t = select(P.if_i_t_a, -P.if_i_t_a, w_ref < 0.0);
+            // premagnetising, the magnetising current alone
+            if_i_t = select(select(P.if_i_t_a, -P.if_i_t_a, w_ref < 0.0), 0.0, P.start_active != 0u && premagnetising(k));
             if_advance(if_on, P.pole_pairs * w_ref, t_s);
         }
-        u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, t_s, if_on, theta, if_w, if_i_t);
+        let speed_hold = P.start_active != 0u && premagnetising(k);
+        u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, speed_hold, t_s, if_on, theta, if_w, if_i_t);
     } else if (mode() == MODE_VHZ) {
         u = vhz_control(w_ref, t_s);
     } else {
@@ -259,8 +308,9 @@ fn instance_step() -> bool {
     S.u_meas_prev = measure_voltage(u, k);
     S.i_meas_prev = i_meas;
     // 5. plant
+    let brake = braked(k);
     for (var n = 0u; n < P.substeps; n = n + 1u) {
-        S.x = plant_rk4_step(S.x, u, t_load, P.h_plant);
+        S.x = plant_rk4_step(S.x, u, t_load, P.h_plant, brake);
     }
     S.k = k + 1u;
     return true;

@@ -10,11 +10,12 @@ fn torque(x: PlantState) -> f32 {
     return P.torque_gain * cross(x.psi_r, x.i_s);
 }
 
-fn plant_derivatives(x: PlantState, u_s: vec2<f32>, t_load_nm: f32) -> PlantState {
+// braked: a holding brake keeps ω_m
+fn plant_derivatives(x: PlantState, u_s: vec2<f32>, t_load_nm: f32, braked: bool) -> PlantState {
     let w_e = P.pole_pairs * x.w_m;
     let d_psi_r = x.i_s * P.l_m_over_t_r - x.psi_r * P.inv_t_r + j(x.psi_r) * w_e;
     let d_i_s = (u_s - x.i_s * P.r_s_ohm - d_psi_r * P.l_m_over_l_r) * P.inv_sigma_l_s;
-    let d_w_m = (torque(x) - t_load_nm - P.b_nms * x.w_m) * P.inv_j;
+    let d_w_m = select((torque(x) - t_load_nm - P.b_nms * x.w_m) * P.inv_j, 0.0, braked);
     return PlantState(d_i_s, d_psi_r, d_w_m);
 }
 
@@ -22,12 +23,12 @@ fn axpy(x: PlantState, h: f32, d: PlantState) -> PlantState {
     return PlantState(x.i_s + d.i_s * h, x.psi_r + d.psi_r * h, x.w_m + d.w_m * h);
 }
 
-fn plant_rk4_step(x: PlantState, u_s: vec2<f32>, t_load_nm: f32, h: f32) -> PlantState {
+fn plant_rk4_step(x: PlantState, u_s: vec2<f32>, t_load_nm: f32, h: f32, braked: bool) -> PlantState {
     let half = h * 0.5;
-    let k1 = plant_derivatives(x, u_s, t_load_nm);
-    let k2 = plant_derivatives(axpy(x, half, k1), u_s, t_load_nm);
-    let k3 = plant_derivatives(axpy(x, half, k2), u_s, t_load_nm);
-    let k4 = plant_derivatives(axpy(x, h, k3), u_s, t_load_nm);
+    let k1 = plant_derivatives(x, u_s, t_load_nm, braked);
+    let k2 = plant_derivatives(axpy(x, half, k1), u_s, t_load_nm, braked);
+    let k3 = plant_derivatives(axpy(x, half, k2), u_s, t_load_nm, braked);
+    let k4 = plant_derivatives(axpy(x, h, k3), u_s, t_load_nm, braked);
     let sixth = h / 6.0;
     return PlantState(
         x.i_s + (k1.i_s + k2.i_s * 2.0 + k3.i_s * 2.0 + k4.i_s) * sixth,

@@ -16,3 +16,9 @@ fn speed_mras_hold(w_e: f32) {
     S.mras_integral = w_e;
     S.w_e_hat = P.mras_kp * L.mras_e1 + w_e;
 }
+
+// holds the estimate itself, and its integral, at w_e (a held premagnetise start)
+fn speed_mras_hold_estimate(w_e: f32) {
+    S.mras_integral = w_e;
+    S.w_e_hat = w_e;
+}

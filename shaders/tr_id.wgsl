@@ -1,9 +1,11 @@
 // Twin of src/model/tr_id.rs: T_r identification, law (21) (paper, paper_literal), the coupled baseline
 // and the correlation law (tr_correlation.wgsl).
 
+// returns whether T̂_r adapted at this sample
 fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32,
-              w_f: f32, w_err: f32, t_s: f32) -> f32 {
+              w_f: f32, w_err: f32, t_s: f32) -> bool {
     let learning = k >= P.tr_start_step;
+    var adapted = false;
     if (tr_method() == TRID_PAPER || tr_method() == TRID_PAPER_LITERAL) {
         // eq (8), exact for i_sM held over the sample
         let i_sm = dot(i_s, field);
@@ -14,6 +16,7 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s
             psi_ref = psi_ref + P.tr_literal_amp_wb * inj_sin;
         }
         if (learning && psi_ref > P.tr_freeze_flux_wb && S.psi_mag_hat_wb > P.tr_freeze_flux_wb) {
+            adapted = true;
             let eps = 1.0 / psi_ref - 1.0 / S.psi_mag_hat_wb;
             S.tr_integral = S.tr_integral + P.tr_ki * eps * t_s;
             S.tr_integral = min(max(S.tr_integral, P.tr_t_r_min_s - P.tr_t_r_hat0_s), P.tr_t_r_max_s - P.tr_t_r_hat0_s);
@@ -24,12 +27,14 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s
         let enabled = learning && norm2(psi_v) > floor && norm2(psi_i) > floor;
         let r = correlation_step(psi_v, psi_i, i_mean, i_s, w_f, w_err, S.t_r_hat_s, t_s, P.tr_l_m_h, enabled);
         if (r.y != 0.0) {
+            adapted = true;
             S.t_r_hat_s = min(max(S.t_r_hat_s + r.x, P.tr_t_r_min_s), P.tr_t_r_max_s);
         }
     } else if (tr_method() == TRID_COUPLED) {
         let psi_i2 = norm2(psi_i);
         let floor = P.tr_freeze_flux_wb * P.tr_freeze_flux_wb;
         if (learning && psi_i2 > floor && norm2(psi_v) > floor) {
+            adapted = true;
             let err = dot(psi_v - psi_i, psi_i - i_s * P.tr_l_m_h) / psi_i2;
             let rho0 = 1.0 / P.tr_t_r_hat0_s;
             let rho_min = 1.0 / P.tr_t_r_max_s;
@@ -40,7 +45,7 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s
             S.t_r_hat_s = 1.0 / rho;
         }
     }
-    return S.t_r_hat_s;
+    return adapted;
 }
 
 // eˣ for the small x = −T_s/T̂_r of eq (8): 1 + x·(1 + x/2! + … + x⁷/8!) below |x| = 1/32, else exp

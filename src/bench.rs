@@ -47,7 +47,7 @@ pub fn run_bench(
     log: &mut dyn FnMut(&BenchRow),
 ) -> Result<Vec<BenchRow>, EngineError> {
     let cfg = bench_config(t_end_s).map_err(|e| EngineError::Unsupported(e.to_string()))?;
-    let steps = cfg.sim.n_steps();
+    let steps = crate::model::start_sequence::run_steps(&cfg);
     let empty = Replay::new();
     let mut engines: Vec<(Backend, Box<dyn Engine>)> = Vec::new();
     for &b in backends {
@@ -123,7 +123,7 @@ pub fn probe_rates(gpu: &mut GpuEngine) -> Result<(f64, f64), EngineError> {
     let empty = Replay::new();
     let warm = [Job { cfg: &cfg, replay: &empty, trace: false }];
     let jobs: Vec<Job> = (0..1024).map(|_| Job { cfg: &cfg, replay: &empty, trace: false }).collect();
-    let total = (jobs.len() as u64 * cfg.sim.n_steps()) as f64;
+    let total = (jobs.len() as u64 * crate::model::start_sequence::run_steps(&cfg)) as f64;
     let mut cpu = CpuEngine::<f64>::new();
     let rate = |e: &mut dyn Engine| -> Result<f64, EngineError> {
         e.run(&warm, 0, &mut |_, _| {})?;

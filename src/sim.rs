@@ -136,12 +136,19 @@ pub fn run_sim(
             "[{}] {}: {}{handover}",
             n + 1,
             p.label,
-            if outcome.diverged {
-                format!("DIVERGED ({:?}) at {:.4} s", outcome.diverged_reason, outcome.diverged_at_s)
+            if outcome.diverged
+                || outcome.outcome == crate::model::OutcomeClass::NoHandover
+                || outcome.outcome == crate::model::OutcomeClass::StartFailed
+            {
+                outcome.headline().replacen(outcome.outcome.name(), &outcome.outcome.name().to_uppercase(), 1)
             } else {
                 format!(
-                    "ss speed error ≤ {:.3} %, estimation error ≤ {:.3} %, T̂_r = {:.4} s",
-                    outcome.ss_speed_err_max_pct, outcome.ss_est_err_max_pct, outcome.t_r_hat_final_s
+                    "{}; ss speed error ≤ {:.3} % (mean {:.3} %), estimation error ≤ {:.3} %, T̂_r = {:.4} s",
+                    outcome.headline(),
+                    outcome.ss_speed_err_max_pct,
+                    outcome.ss_speed_err_mean_pct,
+                    outcome.ss_est_err_max_pct,
+                    outcome.t_r_hat_final_s
                 )
             }
         );

@@ -18,6 +18,10 @@
 //! More generally, where the f32 CPU twin (the GPU's arithmetic, in Rust) itself leaves a tolerance
 //! against f64, no f32 implementation can be held to it: such a rounding-sensitive instance (a poorly
 //! damped limit cycle, a run-away's last windows) is judged by its divergence flag only, and listed.
+//!
+//! The outcome class (settled, limit_cycle, runaway, tripped, no_handover, start_failed) must be
+//! the reference's exactly, except where the f32 twin itself gives another class (listed: f32
+//! rounding decides there, e.g. a ripple at the level) or the divergence flags may differ near a bound.
 
 use crate::model::{Outcome, Replay};
 use crate::params::{self, Config, ConfigError, ControlMode};
@@ -46,7 +50,7 @@ pub fn tolerances() -> Vec<Tolerance> {
     use crate::study::results::{END_COLUMNS, METRIC_COLUMNS, WINDOW_METRICS};
     let windows = WINDOW_METRICS.iter().map(|w| Tolerance {
         metric: w.name,
-        unit: "%",
+        unit: if w.of == "mean |ω*|" { "%" } else { "% of rated speed" },
         abs: w.tol.abs,
         rel: w.tol.rel,
         judged_when_diverged: w.tol.judged_when_diverged,
@@ -117,6 +121,8 @@ pub struct MetricReport {
 #[derive(Clone, Debug, Serialize)]
 pub struct VerifyReport {
     pub instances: usize,
+    /// The reference's outcome classes: (class, instances).
+    pub classes: Vec<(&'static str, usize)>,
     /// Instances compared metric by metric (both diverged or both not).
     pub compared: usize,
     pub metrics: Vec<MetricReport>,
@@ -130,6 +136,10 @@ pub struct VerifyReport {
     pub failure_class_mismatches: Vec<usize>,
     /// Instances on which the f32 CPU twin itself leaves the tolerance (judged by divergence only).
     pub rounding_sensitive: Vec<usize>,
+    /// Instances whose outcome class differs from the reference's (where the twin's does not).
+    pub outcome_mismatches: Vec<usize>,
+    /// Instances whose class differs where the f32 twin's too differs from the reference's (allowed).
+    pub outcome_twin_differs: Vec<usize>,
     pub pass: bool,
 }
 
@@ -181,11 +191,19 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
         .collect();
     let (mut mismatch, mut near, mut compared) = (Vec::new(), Vec::new(), 0);
     let (mut failed, mut class_mismatch, mut sensitive) = (0, Vec::new(), Vec::new());
+    let (mut outcome_mismatch, mut outcome_twin) = (Vec::new(), Vec::new());
     for (n, (r, t)) in reference.iter().zip(test).enumerate() {
+        let near_bound = (r.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
+            || (t.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN;
+        if r.outcome != t.outcome {
+            if twin.is_some_and(|tw| tw[n].outcome != r.outcome) {
+                outcome_twin.push(n);
+            } else if !(near_bound && r.diverged != t.diverged) {
+                outcome_mismatch.push(n);
+            }
+        }
         if r.diverged != t.diverged {
-            if (r.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
-                || (t.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
-            {
+            if near_bound {
                 near.push(n);
             } else {
                 mismatch.push(n);
@@ -224,9 +242,17 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
             }
         }
     }
-    let pass = mismatch.is_empty() && class_mismatch.is_empty() && metrics.iter().all(|m| m.outside == 0);
+    let pass = mismatch.is_empty()
+        && class_mismatch.is_empty()
+        && outcome_mismatch.is_empty()
+        && metrics.iter().all(|m| m.outside == 0);
+    let classes = crate::model::OutcomeClass::ALL
+        .iter()
+        .map(|c| (c.name(), reference.iter().filter(|o| o.outcome == *c).count()))
+        .collect();
     VerifyReport {
         instances: reference.len(),
+        classes,
         compared,
         metrics,
         divergence_mismatches: mismatch,
@@ -234,6 +260,8 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
         failed_on_reference: failed,
         failure_class_mismatches: class_mismatch,
         rounding_sensitive: sensitive,
+        outcome_mismatches: outcome_mismatch,
+        outcome_twin_differs: outcome_twin,
         pass,
     }
 }
@@ -275,6 +303,15 @@ impl VerifyReport {
             "rounding-sensitive (the f32 CPU twin too leaves the tolerance; judged by divergence only): {} {:?}\n",
             self.rounding_sensitive.len(),
             self.rounding_sensitive
+        );
+        let counts: Vec<String> = self.classes.iter().map(|(c, n)| format!("{c} {n}")).collect();
+        s += &format!(
+            "outcome classes on the reference: {}; {} differ from the reference {:?}; {} differ where the f32 CPU twin's class differs too (allowed) {:?}\n",
+            counts.join(", "),
+            self.outcome_mismatches.len(),
+            self.outcome_mismatches,
+            self.outcome_twin_differs.len(),
+            self.outcome_twin_differs
         );
         s += &format!(
             "{}: {} instances, {} compared metric by metric\n",
@@ -428,7 +465,7 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
 /// The replayed voltage of the verification batch's replay instances: a rotating vector ramping from
 /// 10 V, 0 Hz to 120 V, 30 Hz over the run, one row per sample.
 pub fn replay_ramp(c: &Config) -> Replay {
-    let n = c.sim.n_steps() as u32;
+    let n = crate::model::start_sequence::run_steps(c) as u32;
     let t_s = c.sim.t_s_s;
     let mut angle = 0.0f64;
     (0..n)

@@ -379,6 +379,10 @@ fn check_labels(plan: &Plan, id: u64) -> Result<(), String> {
                 close(spec.cfg.machine.t_r_s(), want)
             }
             ("l_m_scale", AxisValue::Num(x)) => close(spec.cfg.machine.l_m_h / base_cfg.machine.l_m_h, *x),
+            ("load_step_nm", AxisValue::Num(x)) => {
+                let want = if relative { x * base_cfg.scenario.load_changes[0].to } else { *x };
+                spec.cfg.scenario.load_changes.first().is_some_and(|c| c.to == want)
+            }
             (path, AxisValue::Num(x)) => {
                 let used = num(get(&tree, path)).ok_or(format!("{path} not in the configuration"))?;
                 let want = if relative { x * num(get(&base, path)).unwrap() } else { *x };

@@ -33,7 +33,9 @@ fn sim_writes_trace_metrics_and_figures() {
         .unwrap();
     assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
     let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
-    assert_eq!(trace.lines().count(), 1 + 30_000 / 20, "header + one row per 20 samples over 3 s (unless diverged)");
+    // paper-working premagnetises and ramps first: the scenario's 3 s follow its t0 (4·T̂_r0 = 0.358 s
+    // of premagnetisation and 80/252 s of ramp, rounded up to 0.7 s)
+    assert_eq!(trace.lines().count(), 1 + 37_000 / 20, "header + one row per 20 samples over 3.7 s (unless diverged)");
     assert!(trace.lines().next().unwrap().starts_with("t_s,w_ref_rad_s,w_m_rad_s,w_m_hat_rad_s"));
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
@@ -107,6 +109,10 @@ fn replay_mode_drives_the_plant_from_a_csv() {
             "scenario.speed_initial_rad_s=0",
             "--set",
             "sim.t_end_s=1.5",
+            // 10 V DC fluxes the machine to L_m·10/R_s = 0.68 Wb, above the saturation trip at 1.5·ψ_r*:
+            // the test is of the replay, so the machine's protection is off
+            "--set",
+            "protection.psi_max_wb=0",
             "--trace-every",
             "100",
             "--out",

@@ -2,7 +2,7 @@
 //! convergence, drift with a pure integrator, and the f32 twin against f64.
 
 use crate::support::{cfg, rel};
-use mrasweep::model::{Divergence, Outcome, run_instance};
+use mrasweep::model::{Outcome, OutcomeClass, Stop, run_instance};
 use mrasweep::params::Config;
 
 fn run(c: &Config) -> Outcome {
@@ -71,7 +71,7 @@ fn pure_integrator_with_offset_drifts_and_is_flagged_without_crashing() {
     let (o, trace) = run_instance::<f64>(&c, vec![], 100);
     // observer-only: the plant stays healthy while the voltage model drifts by U_0·t (L_r/L_m scaled)
     assert!(o.diverged, "drift of 0.5 V·t must cross 3·ψ_r* within 3 s: {o:?}");
-    assert_eq!(o.diverged_reason, Divergence::Flux);
+    assert_eq!((o.stop, o.outcome), (Stop::Flux, OutcomeClass::Runaway));
     // the drift rate of ψ_v's DC part: (L_r/L_m)·U_0 per second on each axis
     let late: Vec<_> = trace.iter().filter(|r| r.time_s > 0.5).collect();
     let (r0, r1) = (late.first().unwrap(), late.last().unwrap());
@@ -147,11 +147,11 @@ fn every_preset_runs_to_a_consistent_outcome() {
     for p in ["paper-working", "paper", "experiment", "default"] {
         let c = cfg(p, &[]);
         let o = run(&c);
-        let n = c.sim.n_steps();
+        let n = mrasweep::model::start_sequence::run_steps(&c);
         assert_eq!(o.diverged, o.diverged_at_s.is_finite(), "{p}: {o:?}");
-        assert_eq!(o.diverged, o.diverged_reason != Divergence::None, "{p}: {o:?}");
-        if o.diverged {
-            assert!(o.steps_run < n && (o.diverged_at_s - o.steps_run as f64 * c.sim.t_s_s).abs() < 1e-9, "{p}: {o:?}");
+        assert_eq!(o.diverged, matches!(o.outcome, OutcomeClass::Runaway | OutcomeClass::Tripped), "{p}: {o:?}");
+        if o.stop != Stop::None {
+            assert!(o.steps_run < n && (o.outcome_at_s - o.steps_run as f64 * c.sim.t_s_s).abs() < 1e-9, "{p}: {o:?}");
         } else {
             assert_eq!(o.steps_run, n, "{p}");
             assert!(o.windows.iter().all(|w| w.speed_err_pct.is_finite()), "{p}: {o:?}");

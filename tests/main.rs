@@ -9,6 +9,7 @@ mod cli;
 mod closed_loop;
 mod gpu;
 mod observer;
+mod outcome;
 mod params;
 mod plant;
 mod report;

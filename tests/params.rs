@@ -144,6 +144,7 @@ fn each_catalogue_enumeration_lists_exactly_its_enum_variants() {
     let cases: Vec<(&str, Vec<String>)> = vec![
         ("controller.mode", serde_names::<ControlMode>()),
         ("controller.startup", serde_names::<Startup>()),
+        ("controller.start", serde_names::<StartKind>()),
         ("controller.field_angle", serde_names::<FieldAngle>()),
         ("observer.neuron_comp", serde_names::<NeuronComp>()),
         ("observer.lpf_comp", serde_names::<LpfComp>()),

@@ -30,7 +30,7 @@ fn steady_state_current_equals_the_t_circuit_phasor() {
         for k in 0..n {
             // voltage sampled at the step's midpoint: the held sequence then has no phase delay
             let t_mid = (k as f64 + 0.5) * h;
-            x = plant_rk4_step(&p, &x, Vec2::new(u * (w * t_mid).cos(), u * (w * t_mid).sin()), 0.0, h);
+            x = plant_rk4_step(&p, &x, Vec2::new(u * (w * t_mid).cos(), u * (w * t_mid).sin()), 0.0, h, false);
         }
         let t = n as f64 * h;
         let i = phasor_current(&m, u, w, 2.0 * w_m) * Complex::new((w * t).cos(), (w * t).sin());
@@ -44,7 +44,7 @@ fn start_up(h: f64, t_end: f64) -> PlantState<f64> {
     let mut x = PlantState::default();
     let n = (t_end / h).round() as usize;
     for _ in 0..n {
-        x = plant_rk4_step(&p, &x, Vec2::new(60.0, 20.0), 0.5, h);
+        x = plant_rk4_step(&p, &x, Vec2::new(60.0, 20.0), 0.5, h, false);
     }
     x
 }
@@ -89,7 +89,7 @@ fn power_balance_holds_along_a_trajectory() {
         let t = k as f64 * h;
         let u = Vec2::new(120.0 * (150.0 * t).cos(), 120.0 * (150.0 * t).sin());
         let (pi0, po0) = power(&x, u);
-        x = plant_rk4_step(&p, &x, u, 1.0 + t, h);
+        x = plant_rk4_step(&p, &x, u, 1.0 + t, h, false);
         let (pi1, po1) = power(&x, u);
         e_in += 0.5 * h * (pi0 + pi1);
         e_out += 0.5 * h * (po0 + po1);

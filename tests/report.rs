@@ -38,7 +38,7 @@ fn quick_report_writes_every_figure_table_and_claim() {
     }
     let heatmaps: Vec<_> =
         std::fs::read_dir(out.join("studies/paper-tr-dc/figures")).unwrap().map(|e| e.unwrap().path()).collect();
-    assert_eq!(heatmaps.len(), 60, "5 observers × 4 T_r variants × 3 metrics");
+    assert_eq!(heatmaps.len(), 80, "5 observers × 4 T_r variants × (3 metrics + the outcome map)");
     for p in &heatmaps {
         let (_, _, ink) = png_ink(p);
         assert!(ink > 0.3, "{}: heatmap mostly blank", p.display());

@@ -315,7 +315,8 @@ fn verify_judges_the_columns_that_state_a_tolerance() {
             assert_eq!(column(t.metric).unit, t.unit, "{}", t.metric);
         }
     }
-    // the ten metrics verify has judged since the GPU engine landed
+    // the ten metrics verify has judged since the GPU engine landed, and the speed error's offset and
+    // ripple per window since the outcome classes
     for m in [
         "ss_speed_err_pct",
         "est_err_rms_rad_s",
@@ -323,8 +324,10 @@ fn verify_judges_the_columns_that_state_a_tolerance() {
         "t_r_hat_final_s",
         "diverged_at_s",
         "handover_at_s",
+        "ss_speed_err_mean_pct",
+        "ss_speed_ripple_pp_pct",
     ] {
         assert!(with_tol.contains(&m), "{m}");
     }
-    assert_eq!(tols.len(), 10);
+    assert_eq!(tols.len(), 12);
 }

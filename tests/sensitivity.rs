@@ -144,7 +144,7 @@ name = "sens-small"
 seed = 4
 [base]
 preset = "paper-working"
-set = { "sim.t_end_s" = 0.8, "metrics.startup_s" = 0.5, "metrics.ss_window_s" = 0.2, "scenario.speed_changes" = [], "scenario.load_changes" = [], "trid.method" = "off", "sensors.u_noise_std_v" = 0.5 }
+set = { "controller.start" = "immediate", "sim.t_end_s" = 0.8, "metrics.startup_s" = 0.5, "metrics.ss_window_s" = 0.2, "scenario.speed_changes" = [], "scenario.load_changes" = [], "trid.method" = "off", "sensors.u_noise_std_v" = 0.5 }
 [sensitivity]
 n = 16
 metrics = ["ss_speed_err_max_pct", "est_err_rms_rad_s"]

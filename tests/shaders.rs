@@ -146,15 +146,22 @@ fn trace_columns_match_trace_row_by_name_and_order() {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.serialize(mrasweep::model::TraceRow::default()).unwrap();
     let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
-    let fields: Vec<String> =
-        text.lines().next().unwrap().split(',').filter(|k| *k != "t_s" && *k != "t_r_s").map(String::from).collect();
+    let fields: Vec<String> = text
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .filter(|k| !["t_s", "t_r_s", "t_scenario_s"].contains(k))
+        .map(String::from)
+        .collect();
     let names: Vec<String> = TRACE.iter().map(|t| t.0.to_string()).collect();
     assert_eq!(names, fields, "TRACE vs TraceRow's fields");
     assert_eq!(TRACE_COLS, TRACE.len());
     let cols: Vec<f32> = (0..TRACE_COLS).map(|i| i as f32 + 0.5).collect();
-    let back = serde_json::to_value(trace_row(&cols, -1.0, -2.0)).unwrap();
+    let back = serde_json::to_value(trace_row(&cols, -1.0, 0.5, -2.0)).unwrap();
     for (i, name) in names.iter().enumerate() {
         assert_eq!(back[name].as_f64(), Some(i as f64 + 0.5), "{name} reads column {i}");
     }
     assert_eq!((back["t_s"].as_f64(), back["t_r_s"].as_f64()), (Some(-1.0), Some(-2.0)));
+    assert_eq!(back["t_scenario_s"].as_f64(), Some(-1.5), "scenario time = t − t0");
 }

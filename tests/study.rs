@@ -223,7 +223,7 @@ fn the_default_study_runs_end_to_end() {
     assert_eq!(m["complete"], true);
     assert_eq!(m["instances_total"], results.lines().count() as u64 - 1);
     let figs: Vec<_> = std::fs::read_dir(out.join("figures")).unwrap().map(|e| e.unwrap().path()).collect();
-    assert_eq!(figs.len(), 14, "7 variants × 2 metrics");
+    assert_eq!(figs.len(), 21, "7 variants × (2 metrics + the outcome map)");
     for f in &figs {
         let bytes = std::fs::read(f).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
@@ -231,6 +231,10 @@ fn the_default_study_runs_end_to_end() {
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(
         summary.contains("| working+paper |") && summary.contains("| working+correlation |") && summary.contains("p95")
+    );
+    assert!(
+        summary.contains("| settled | limit_cycle | runaway | tripped | no_handover | start_failed |"),
+        "{summary}"
     );
     std::fs::remove_dir_all(&out).unwrap();
 }

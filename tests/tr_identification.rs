@@ -23,16 +23,17 @@ fn run(t_r: f64, sets: &[&str]) -> (Outcome, Vec<TraceRow>) {
 }
 
 /// Relative T̂_r error (%) at time t.
+/// The T̂_r error (%) at scenario time `t` (from the end of the start sequence).
 fn err_at(trace: &[TraceRow], t: f64) -> f64 {
-    let r = trace.iter().min_by(|a, b| (a.time_s - t).abs().total_cmp(&(b.time_s - t).abs())).unwrap();
+    let r = trace.iter().min_by(|a, b| (a.t_scenario_s - t).abs().total_cmp(&(b.t_scenario_s - t).abs())).unwrap();
     100.0 * (r.t_r_hat_s / r.t_r_s - 1.0)
 }
 
-/// The largest |T̂_r error| (%) over [t0, t1].
+/// The largest |T̂_r error| (%) over [t0, t1] of scenario time.
 fn worst_err(trace: &[TraceRow], t0: f64, t1: f64) -> f64 {
     trace
         .iter()
-        .filter(|r| r.time_s >= t0 && r.time_s <= t1)
+        .filter(|r| r.t_scenario_s >= t0 && r.t_scenario_s <= t1)
         .map(|r| (100.0 * (r.t_r_hat_s / r.t_r_s - 1.0)).abs())
         .fold(0.0, f64::max)
 }

@@ -35,7 +35,11 @@ fn the_working_configuration_meets_0_05_percent_at_0_0_5_and_5_volts_of_offset()
                 w.est_err_pct
             );
         }
-        assert_eq!(o.handover_at_s, 0.3, "{u} V: handed over at the first sample at 0.3 s");
+        // premagnetised for 4·T̂_r0 = 0.358 s, ramped to 80 rad/s at T_N/(2J) = 252 rad/s² (0.317 s),
+        // the scenario from t0 = 0.7 s: the observer, held until |ω̂_f| ≥ 1.5·ω_c, hands over once it
+        // agrees, during the ramp or just after it
+        assert!(o.handover_at_s > 0.3584 && o.handover_at_s < 0.8, "{u} V: handed over at {} s", o.handover_at_s);
+        assert!((o.scenario_t0_s - 0.7).abs() < 1e-12, "{u} V: t0 = {}", o.scenario_t0_s);
     }
 }
 
@@ -45,11 +49,23 @@ fn the_literal_paper_still_diverges_where_it_did_and_each_addition_alone_is_not_
     let o = run(&cfg("paper", &[]));
     assert!(o.diverged && (o.diverged_at_s - 0.0665).abs() < 1e-9, "{o:?}");
     assert_eq!(o.handover_at_s, 0.0, "closed on ω̂ from the start");
-    for only in [&["trid.method=off", "observer.neuron_comp=off"][..], &["trid.method=off", "controller.startup=none"]]
-    {
+    assert_eq!(o.outcome, mrasweep::model::OutcomeClass::Runaway, "{o:?}");
+    // without compensation the chain's estimate is 12 % off: the checked hand-over never trusts it
+    // (no_handover); without a start-up aid the observer is closed on from the brake's release and
+    // runs away
+    for (only, class) in [
+        (&["trid.method=off", "observer.neuron_comp=off"][..], mrasweep::model::OutcomeClass::NoHandover),
+        (&["trid.method=off", "controller.startup=none"], mrasweep::model::OutcomeClass::Tripped),
+    ] {
         let o = run(&cfg("paper-working", only));
-        assert!(o.diverged, "{only:?} alone should not hold: {o:?}");
+        assert_eq!(o.outcome, class, "{only:?} alone should not hold: {o:?}");
     }
+    // …and with the hand-over of before (unchecked), the uncompensated chain is handed over and breaks
+    let o = run(&cfg(
+        "paper-working",
+        &["trid.method=off", "observer.neuron_comp=off", "controller.start=immediate", "controller.handover_agree_s=0"],
+    ));
+    assert!(o.diverged, "{o:?}");
 }
 
 #[test]
@@ -111,9 +127,13 @@ fn traced(sets: &[&str]) -> (Outcome, Vec<TraceRow>) {
     run_instance::<f64>(&cfg("paper-working", sets), vec![], 1)
 }
 
+/// The hand-over as it was before it checked the observer: an immediate start, at the earliest time
+/// and threshold.
+const UNCHECKED: [&str; 3] = ["trid.method=off", "controller.start=immediate", "controller.handover_agree_s=0"];
+
 #[test]
 fn the_sensored_hand_over_is_bumpless_and_waits_for_the_speed_threshold() {
-    let (o, tr) = traced(&["trid.method=off"]);
+    let (o, tr) = traced(&UNCHECKED);
     let k = tr.iter().position(|r| r.time_s >= o.handover_at_s - 1e-9).expect("hand-over in the trace");
     // Bumpless: the PI integrals are kept, so i_T* moves only by the speed PI's proportional answer
     // to the feedback switching from ω to ω̂, −K_p·(ω̂ − ω) with K_p = 2ω_n·J/k_t, within 0.01 A
@@ -125,15 +145,39 @@ fn the_sensored_hand_over_is_bumpless_and_waits_for_the_speed_threshold() {
     assert!((step - expected).abs() < 0.01, "i_T* moves by {step:.4} A at the hand-over, expected {expected:.4} A");
     assert!(step.abs() < 0.2, "i_T* jumps by {step:.4} A at the hand-over");
     // a threshold above 2·80 rad/s (electrical) holds the hand-over until the speed step at 1 s
-    let (o, tr) = traced(&["trid.method=off", "controller.handover_min_w_e_rad_s=190"]);
+    let (o, tr) = traced(&[&UNCHECKED[..], &["controller.handover_min_w_e_rad_s=190"]].concat());
     assert!(o.handover_at_s > 1.0 && o.handover_at_s < 1.2, "handed over at {} s", o.handover_at_s);
     let at = tr.iter().find(|r| (r.time_s - o.handover_at_s).abs() < 1e-9).unwrap();
     assert!(2.0 * at.w_m_hat_rad_s.abs() >= 190.0, "|ω̂_e| = {} at the hand-over", 2.0 * at.w_m_hat_rad_s);
     let before = tr.iter().rev().find(|r| r.time_s < o.handover_at_s - 1e-9).unwrap();
     assert!(2.0 * before.w_m_hat_rad_s.abs() < 190.0, "the sample before had already reached it");
     // a threshold never reached: "never" is the result
-    let o = run(&cfg("paper-working", &["trid.method=off", "controller.handover_min_w_e_rad_s=1000"]));
+    let o = run(&cfg("paper-working", &[&UNCHECKED[..], &["controller.handover_min_w_e_rad_s=1000"]].concat()));
     assert!(o.handover_at_s.is_nan(), "{o:?}");
+    // …and the start ends there: the window never opened by the timeout, 1 s after the earliest hand-over
+    assert_eq!(o.outcome, mrasweep::model::OutcomeClass::StartFailed, "{o:?}");
+    assert!((o.outcome_at_s - 1.3).abs() < 1e-9, "{o:?}");
+}
+
+#[test]
+fn the_checked_hand_over_waits_until_the_estimate_agrees_for_50_ms() {
+    // premagnetised, ramped, the observer held until its valid frequency: the hand-over comes once
+    // |ω̂_e − ω_e| ≤ 5 % of p·|ω*| with the same sign has held for 50 ms (500 samples)
+    let (o, tr) = traced(&["trid.method=off"]);
+    let k = tr.iter().position(|r| (r.time_s - o.handover_at_s).abs() < 1e-9).expect("hand-over in the trace");
+    let agrees = |r: &TraceRow| {
+        let (est, truth) = (2.0 * r.w_m_hat_rad_s, 2.0 * r.w_m_rad_s);
+        (est - truth).abs() <= 0.05 * 2.0 * r.w_ref_rad_s.abs().max(0.01 * 146.608) && est * truth > 0.0
+    };
+    assert!(k > 500 && tr[k - 499..=k].iter().all(agrees), "the 500 samples before the hand-over agree");
+    // the estimate lags the accelerating rotor during the ramp: the check is what delayed the hand-over
+    let ramping: Vec<&TraceRow> = tr.iter().filter(|r| r.time_s > 0.45 && r.time_s < 0.6).collect();
+    assert!(ramping.iter().any(|r| !agrees(r)), "during the ramp the estimate disagrees somewhere");
+    // an agreement longer than the time left before the timeout (1 s after the end of the start
+    // sequence, t0 = 0.7 s): the window opens, the check never passes, the run ends as no_handover
+    let o = run(&cfg("paper-working", &["trid.method=off", "controller.handover_agree_s=2"]));
+    assert_eq!(o.outcome, mrasweep::model::OutcomeClass::NoHandover, "{o:?}");
+    assert!((o.outcome_at_s - 1.7).abs() < 1e-9 && o.handover_at_s.is_nan(), "{o:?}");
 }
 
 #[test]
@@ -142,7 +186,7 @@ fn under_t_r_mismatch_the_loaded_estimation_error_is_the_slip_error() {
     let (o, tr) = traced(&["trid.method=off", "nominal.t_r_hat0_s=0.1792"]);
     assert!(!o.diverged);
     let (l_m, t_r, p) = (0.297, 0.319 / 3.56, 2.0);
-    let late: Vec<&TraceRow> = tr.iter().filter(|r| r.time_s > 2.7).collect();
+    let late: Vec<&TraceRow> = tr.iter().filter(|r| r.t_scenario_s > 2.7).collect();
     let n = late.len() as f64;
     let slip = late
         .iter()
@@ -159,7 +203,10 @@ fn under_t_r_mismatch_the_loaded_estimation_error_is_the_slip_error() {
 
 #[test]
 fn an_i_f_start_hands_over_and_runs_at_the_nominal_t_r() {
-    let o = run(&cfg("paper-working", &["trid.method=off", "controller.startup=if"]));
+    // the immediate start (the I-f vector of 2.5 A left on an unloaded machine fluxes it to
+    // L_m·|i_s| = 0.74 Wb, beyond the saturation trip, within a few T_r; the unchecked hand-over
+    // comes before)
+    let o = run(&cfg("paper-working", &[&UNCHECKED[..], &["controller.startup=if"]].concat()));
     assert!(!o.diverged, "{o:?}");
     // released when ω_if reaches 120 rad/s at 800 rad/s² (0.15 s), handed over 0.1 s later
     assert!((o.handover_at_s - 0.25).abs() < 0.002, "handed over at {} s", o.handover_at_s);

@@ -99,5 +99,5 @@ pub fn engine_for(backend: Backend) -> Result<Box<dyn Engine>, EngineError> {
 
 /// Total instance-steps of a batch (for progress and throughput).
 pub fn total_steps(jobs: &[Job]) -> u64 {
-    jobs.iter().map(|j| j.cfg.sim.n_steps()).sum()
+    jobs.iter().map(|j| crate::model::start_sequence::run_steps(&j.cfg)).sum()
 }

@@ -17,6 +17,7 @@ use super::profile::Profile;
 use super::real::{Real, Vec2};
 use super::sensors::Sensors;
 use super::speed_mras::SpeedMras;
+use super::start_sequence::StartSequence;
 use super::startup::StartupAid;
 use super::tr_correlation::{BandPass, Correlation, MatchedPath};
 use super::tr_id::TrId;
@@ -49,6 +50,14 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
         x.vm.comp.kind as u64,
         x.vm.comp.squared as u64,
         x.startup.kind as u64,
+        x.startup.hold_start as u64,
+        x.start.active as u64,
+        x.start.brake as u64,
+        x.start.t0_step as u64,
+        x.metrics.replay as u64,
+        x.ripple_level_rad_s.to_bits(),
+        x.rated_speed_rad_s.to_bits(),
+        m.open_mid as u64,
         x.startup.handover_step_min as u64,
         x.startup.if_delay_steps as u64,
         x.ctl.if_start as u64,
@@ -199,10 +208,31 @@ fn startup<S: Real<Mask = bool, Word = u32>, const N: usize>(g: Gather<StartupAi
         if_ramp_per_step: g.f(|a| a.if_ramp_per_step),
         if_release_w_e: g.f(|a| a.if_release_w_e),
         if_delay_steps: g.same(|a| a.if_delay_steps),
+        hold_start: g.same(|a| a.hold_start),
+        valid_w_e: g.f(|a| a.valid_w_e),
+        agree_frac: g.f(|a| a.agree_frac),
+        agree_floor_rad_s: g.f(|a| a.agree_floor_rad_s),
+        agree_steps: g.f(|a| a.agree_steps),
+        timeout_step: g.word(|a| a.timeout_step),
         handover_step: g.word(|a| a.handover_step),
         release_step: g.word(|a| a.release_step),
+        check_step: g.word(|a| a.check_step),
+        agree_n: g.f(|a| a.agree_n),
         if_w_e: g.f(|a| a.if_w_e),
         if_angle: g.f(|a| a.if_angle),
+    }
+}
+
+fn start_sequence<S: Real<Mask = bool, Word = u32>, const N: usize>(
+    g: Gather<StartSequence<S>, N>,
+) -> StartSequence<Lanes<S, N>> {
+    StartSequence {
+        active: g.same(|s| s.active),
+        brake: g.same(|s| s.brake),
+        t0_step: g.same(|s| s.t0_step),
+        premag_step: g.word(|s| s.premag_step),
+        ramp_per_step: g.f(|s| s.ramp_per_step),
+        ramp_w: g.f(|s| s.ramp_w),
     }
 }
 
@@ -322,6 +352,16 @@ fn metrics<S: Real<Mask = bool, Word = u32>, const N: usize>(g: Gather<MetricAcc
         win_ref_abs: g.arr(|m| m.win_ref_abs),
         win_flux_err: g.arr(|m| m.win_flux_err),
         win_n: g.same(|m| m.win_n),
+        win_err_sum: g.arr(|m| m.win_err_sum),
+        win_r_min: g.arr(|m| m.win_r_min),
+        win_r_max: g.arr(|m| m.win_r_max),
+        last_est_max_early: g.f(|m| m.last_est_max_early),
+        last_est_max_late: g.f(|m| m.last_est_max_late),
+        last_w_sum: g.f(|m| m.last_w_sum),
+        last_ref_sum: g.f(|m| m.last_ref_sum),
+        last_cross_n: g.f(|m| m.last_cross_n),
+        last_cross_first: g.f(|m| m.last_cross_first),
+        last_cross_last: g.f(|m| m.last_cross_last),
         win_open: g.same(|m| m.win_open),
         open_start: g.same(|m| m.open_start),
         open_end: g.same(|m| m.open_end),
@@ -330,6 +370,23 @@ fn metrics<S: Real<Mask = bool, Word = u32>, const N: usize>(g: Gather<MetricAcc
         open_ref_abs: g.f(|m| m.open_ref_abs),
         open_flux_err: g.f(|m| m.open_flux_err),
         open_n: g.same(|m| m.open_n),
+        open_mid: g.same(|m| m.open_mid),
+        open_err_sum: g.f(|m| m.open_err_sum),
+        open_r_min: g.f(|m| m.open_r_min),
+        open_r_max: g.f(|m| m.open_r_max),
+        open_est_max_early: g.f(|m| m.open_est_max_early),
+        open_est_max_late: g.f(|m| m.open_est_max_late),
+        open_w_sum: g.f(|m| m.open_w_sum),
+        open_ref_sum: g.f(|m| m.open_ref_sum),
+        open_cross_n: g.f(|m| m.open_cross_n),
+        open_cross_first: g.f(|m| m.open_cross_first),
+        open_cross_last: g.f(|m| m.open_cross_last),
+        replay: g.same(|m| m.replay),
+        hp_lp: g.f(|m| m.hp_lp),
+        hp_rate: g.f(|m| m.hp_rate),
+        schmitt: g.f(|m| m.schmitt),
+        hysteresis: g.f(|m| m.hysteresis),
+        tr_active_n: g.f(|m| m.tr_active_n),
         startup_step: g.same(|m| m.startup_step),
         n_after: g.same(|m| m.n_after),
         speed_err_sq: g.f(|m| m.speed_err_sq),
@@ -344,6 +401,8 @@ fn metrics<S: Real<Mask = bool, Word = u32>, const N: usize>(g: Gather<MetricAcc
         inv_bound_flux: g.f(|m| m.inv_bound_flux),
         inv_bound_current: g.f(|m| m.inv_bound_current),
         peak_ratio: g.f(|m| m.peak_ratio),
+        i_trip: g.f(|m| m.i_trip),
+        psi_max: g.f(|m| m.psi_max),
         ref_floor: g.f(|m| m.ref_floor),
         alive: g.mask(|m| m.alive),
         diverged: g.word(|m| m.diverged),
@@ -376,6 +435,7 @@ pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<
         mras: speed_mras(g.sub(|x| &x.mras)),
         trid: tr_id(g.sub(|x| &x.trid)),
         ctl: controller(g.sub(|x| &x.ctl)),
+        start: start_sequence(g.sub(|x| &x.start)),
         startup: startup(g.sub(|x| &x.startup)),
         speed_ref: profile(g.sub(|x| &x.speed_ref)),
         load: profile(g.sub(|x| &x.load)),
@@ -384,6 +444,8 @@ pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<
         t_r_hat0_s: g.f(|x| x.t_r_hat0_s),
         // per lane in the callers' configurations; the block keeps lane 0's for its snapshot
         t_r_actual_s: xs[0].t_r_actual_s,
+        ripple_level_rad_s: f64::from_bits(g.same(|x| x.ripple_level_rad_s.to_bits())),
+        rated_speed_rad_s: f64::from_bits(g.same(|x| x.rated_speed_rad_s.to_bits())),
         u_applied: g.v(|x| x.u_applied),
         u_meas_prev: g.v(|x| x.u_meas_prev),
         i_meas_prev: g.v(|x| x.i_meas_prev),

@@ -50,6 +50,8 @@ pub struct ControlInput<T: Real> {
     pub t_r_hat_s: T,
     /// Sine of the injection phase at this sample.
     pub inj_sin: T,
+    /// The speed loop idles (i_sT* = 0, integral held): premagnetisation.
+    pub speed_hold: T::Mask,
     /// I-f start: the instances on it, their field phasor, frequency (electrical) and i_sT*.
     pub if_on: T::Mask,
     pub if_field: Vec2<T>,
@@ -145,7 +147,7 @@ impl<T: Real> Controller<T> {
             inp.psi_field.scale(T::one() / psi_mag),
             Vec2::new(T::one(), T::zero()),
         );
-        let mut speed_run = psi_mag.ge(self.flux_ready_wb);
+        let mut speed_run = psi_mag.ge(self.flux_ready_wb) & !inp.speed_hold;
         if self.if_start {
             self.field = Vec2::select(inp.if_on, inp.if_field, self.field);
             speed_run = speed_run & !inp.if_on;

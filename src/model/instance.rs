@@ -8,7 +8,11 @@
 //!    I-f frequency during an I-f start) and the T_r identification;
 //! 3. metrics and divergence on the state at k;
 //! 4. start-up aid (hand-over), controller → voltage `u_k`, measured for the observer's next sample;
-//! 5. plant RK4 over `[k, k+1]` with `u_k` and the load torque of sample k held.
+//! 5. plant RK4 over `[k, k+1]` with `u_k` and the load torque of sample k held (a holding brake, while
+//!    it holds, keeps ω_m).
+//!
+//! With a `premagnetise` start ([`super::start_sequence`]) the speed reference of the first `t0`
+//! samples is the start's (0, then ramped), and every scenario time counts from t0.
 
 use super::compensation::CompKind;
 use super::controller::{ControlInput, Controller};
@@ -19,10 +23,11 @@ use super::profile::Profile;
 use super::real::{Mask, Real, Vec2};
 use super::sensors::{Sensors, unit_phasor};
 use super::speed_mras::SpeedMras;
+use super::start_sequence::{StartSequence, implied_stator_flux};
 use super::startup::{NEVER, StartupAid};
 use super::tr_id::TrId;
 use super::voltage_model::VoltageModel;
-use crate::params::{Config, ControlMode, FieldAngle, Startup, TrIdMethod};
+use crate::params::{Config, ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
 use serde::Serialize;
 
 /// A prescribed αβ voltage sequence for `replay` mode: (first sample it applies at, u_α, u_β).
@@ -34,6 +39,8 @@ pub struct TraceRow {
     /// Time of the row (trace.csv's `t_s`).
     #[serde(rename = "t_s")]
     pub time_s: f64,
+    /// The same in scenario time: from the end of the start sequence (negative during it).
+    pub t_scenario_s: f64,
     pub w_ref_rad_s: f64,
     pub w_m_rad_s: f64,
     pub w_m_hat_rad_s: f64,
@@ -84,6 +91,7 @@ pub struct Instance<T: Real> {
     pub mras: SpeedMras<T>,
     pub trid: TrId<T>,
     pub ctl: Controller<T>,
+    pub start: StartSequence<T>,
     pub startup: StartupAid<T>,
     pub speed_ref: Profile<T>,
     pub load: Profile<T>,
@@ -92,6 +100,9 @@ pub struct Instance<T: Real> {
     pub inj_phase_inc: u32,
     pub t_r_hat0_s: T,
     pub t_r_actual_s: f64,
+    /// The ripple level and the rated speed (mechanical rad/s), for the outcome class.
+    pub ripple_level_rad_s: f64,
+    pub rated_speed_rad_s: f64,
     pub u_applied: Vec2<T>,
     pub u_meas_prev: Vec2<T>,
     pub i_meas_prev: Vec2<T>,
@@ -132,9 +143,10 @@ fn inj_phase_inc(cfg: &Config) -> u32 {
 impl<T: Real> Instance<T> {
     pub fn new(cfg: &Config, replay: Replay) -> Self {
         let t_s = cfg.sim.t_s_s;
+        let t0 = super::start_sequence::offset_s(cfg);
         let substeps = cfg.sim.plant_substeps.max(1);
         let mut inst = Self {
-            n_steps: cfg.sim.n_steps() as u32,
+            n_steps: super::start_sequence::run_steps(cfg) as u32,
             k: 0,
             t_s: T::lit(t_s),
             t_s_s: t_s,
@@ -152,13 +164,16 @@ impl<T: Real> Instance<T> {
             mras: SpeedMras::new(cfg),
             trid: TrId::new(cfg),
             ctl: Controller::new(cfg),
+            start: StartSequence::new(cfg),
             startup: StartupAid::new(cfg),
-            speed_ref: Profile::new(cfg.scenario.speed_initial_rad_s, &cfg.scenario.speed_changes, t_s),
-            load: Profile::new(cfg.scenario.load_initial_nm, &cfg.scenario.load_changes, t_s),
+            speed_ref: Profile::new(cfg.scenario.speed_initial_rad_s, &cfg.scenario.speed_changes, t0, t_s),
+            load: Profile::new(cfg.scenario.load_initial_nm, &cfg.scenario.load_changes, t0, t_s),
             metrics: MetricAcc::new(cfg),
             inj_phase_inc: inj_phase_inc(cfg),
             t_r_hat0_s: T::lit(cfg.nominal.t_r_hat0_s),
             t_r_actual_s: cfg.machine.t_r_s(),
+            ripple_level_rad_s: super::metrics::ripple_level_rad_s(cfg),
+            rated_speed_rad_s: cfg.machine.rated_speed_rad_s,
             u_applied: Vec2::zero(),
             u_meas_prev: Vec2::zero(),
             i_meas_prev: Vec2::zero(),
@@ -200,23 +215,43 @@ impl<T: Real> Instance<T> {
         let w_e_hat_prev = self.mras.w_e_hat;
         let t_r_hat_prev = self.trid.t_r_hat_s;
         let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
-        let w_f = if self.vm.comp.kind == CompKind::Off {
-            T::zero()
-        } else {
+        let comp_on = self.vm.comp.kind != CompKind::Off;
+        let sync_needed = comp_on || self.startup.hold_start || self.startup.kind == Startup::If;
+        // ω̂_f, the observer's synchronous-frequency estimate: the compensation's frequency, the
+        // release of a held start and the I-f hand-over check
+        let w_sync = if sync_needed {
             self.vm.comp.flux_frequency(w_e_hat_prev, t_r_hat_prev, self.cm.psi_r, self.i_meas_prev)
+        } else {
+            T::zero()
         };
+        let w_f = if comp_on { w_sync } else { T::zero() };
         let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, w_f);
         let psi_i = self.cm.current_model_step(i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
         self.mras.speed_mras_step(psi_i, psi_v, t_s);
         if self.startup.kind == Startup::If {
-            self.mras.speed_mras_hold(self.startup.if_holding(), self.startup.if_w_e);
+            self.mras.speed_mras_hold(self.startup.observer_held(), self.startup.if_w_e);
+        } else if self.startup.hold_start {
+            self.startup.observer_release(k, self.start.premagnetising(k), w_sync, live);
+            let held = self.startup.observer_held();
+            let w_hold =
+                if self.startup.kind == Startup::Sensored { self.plant.pole_pairs * self.x.w_m } else { T::zero() };
+            self.mras.speed_mras_hold_estimate(held, w_hold);
+            if self.vm.integrator.kind == IntegratorKind::Pure && held.any() {
+                let seed = implied_stator_flux(self.vm.sigma_l_s_h, self.vm.l_r_over_l_m, self.i_meas, psi_i);
+                self.vm.integrator.x = Vec2::select(held, seed, self.vm.integrator.x);
+            }
         }
-        self.w_ref = self.speed_ref.profile_value(k);
+        self.w_ref = if self.start.active && k < self.start.t0_step {
+            self.start.start_reference(k, self.speed_ref.initial)
+        } else {
+            self.speed_ref.profile_value(k)
+        };
         self.t_load_nm = self.load.profile_value(k);
         let field_obs = unit_or_alpha(psi_i);
         let w_err = self.w_ref - self.w_m_hat();
         let vm = &self.vm;
-        self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, w_err, t_s);
+        let tr_active =
+            self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, w_err, t_s);
         let w_m_hat = self.w_m_hat();
         // 3. metrics
         let sample = Sample {
@@ -233,6 +268,8 @@ impl<T: Real> Instance<T> {
                 & psi_i.is_finite()
                 & w_m_hat.is_finite()
                 & self.trid.t_r_hat_s.is_finite(),
+            start_stop: self.startup.start_stop(k),
+            tr_active,
         };
         // (in a block, lanes that diverged run on but are no longer measured)
         if !self.metrics.metrics_step(k, &sample).any() {
@@ -246,7 +283,8 @@ impl<T: Real> Instance<T> {
                 let (sensored, aided) = match (self.mode, self.startup.kind) {
                     (ControlMode::ObserverOnly, _) => (true, T::Mask::splat(true)),
                     (_, Startup::Sensored) => {
-                        (true, self.startup.sensored_step(k, self.mras.w_e_hat, self.metrics.alive))
+                        let w_e = self.plant.pole_pairs * self.x.w_m;
+                        (true, self.startup.sensored_step(k, self.mras.w_e_hat, w_e, self.w_ref, self.metrics.alive))
                     }
                     _ => (false, T::Mask::splat(false)),
                 };
@@ -267,13 +305,14 @@ impl<T: Real> Instance<T> {
                     psi_field,
                     t_r_hat_s: t_r_ctl,
                     inj_sin: inj,
+                    speed_hold: if self.start.active { self.start.premagnetising(k) } else { T::Mask::splat(false) },
                     if_on: T::Mask::splat(false),
                     if_field: Vec2::new(T::one(), T::zero()),
                     if_w_e: T::zero(),
                     if_i_t_a: T::zero(),
                 };
                 if self.startup.kind == Startup::If && self.startup.aided().any() {
-                    let (now, on) = self.startup.if_step(k, self.metrics.alive);
+                    let (now, on) = self.startup.if_step(k, w_sync, self.w_ref, self.metrics.alive);
                     let theta = self.startup.if_field();
                     if now.any() {
                         self.ctl.if_handover(now, self.i_meas, theta, unit_or_alpha(psi_field));
@@ -281,7 +320,10 @@ impl<T: Real> Instance<T> {
                     inp.if_on = on;
                     inp.if_field = theta;
                     inp.if_w_e = self.startup.if_w_e;
-                    inp.if_i_t_a = T::select(self.w_ref.lt(T::zero()), -self.startup.if_i_t_a, self.startup.if_i_t_a);
+                    // premagnetising, the I-f vector is the magnetising current alone (its full vector
+                    // would flux the braked rotor to L_m·|i|, beyond saturation)
+                    let i_t = T::select(self.w_ref.lt(T::zero()), -self.startup.if_i_t_a, self.startup.if_i_t_a);
+                    inp.if_i_t_a = T::select(inp.speed_hold, T::zero(), i_t);
                     self.startup.if_advance(on, self.plant.pole_pairs * self.w_ref, t_s);
                 }
                 self.ctl.vector_control(&inp, t_s)
@@ -302,8 +344,9 @@ impl<T: Real> Instance<T> {
         self.i_meas_prev = self.i_meas;
         // 5. plant
         self.x_sample = self.x;
+        let braked = self.start.braked(k);
         for _ in 0..self.substeps {
-            self.x = plant_rk4_step(&self.plant, &self.x, u, self.t_load_nm, self.h_plant);
+            self.x = plant_rk4_step(&self.plant, &self.x, u, self.t_load_nm, self.h_plant, braked);
         }
         self.k += 1;
         true
@@ -314,8 +357,10 @@ impl<T: Real> Instance<T> {
         let f = |x: T| x.as_f64();
         let x = &self.x_sample;
         let psi_s = stator_flux(&self.plant, x);
+        let time_s = self.k.saturating_sub(1) as f64 * self.t_s_s;
         TraceRow {
-            time_s: self.k.saturating_sub(1) as f64 * self.t_s_s,
+            time_s,
+            t_scenario_s: time_s - self.start.t0_step as f64 * self.t_s_s,
             w_ref_rad_s: f(self.w_ref),
             w_m_rad_s: f(x.w_m),
             w_m_hat_rad_s: f(self.w_m_hat()),
@@ -351,9 +396,18 @@ impl<T: Real> Instance<T> {
 
     /// The outcome of the instance in lane `lane`, whose true T_r is `t_r_actual_s`.
     pub fn lane_outcome(&self, lane: usize, t_r_actual_s: f64) -> Outcome {
-        let mut o = self.metrics.outcome(lane, self.t_s_s, t_r_actual_s, self.trid.t_r_hat_s.lane(lane), self.k);
+        let mut o = self.metrics.outcome(
+            lane,
+            self.t_s_s,
+            t_r_actual_s,
+            self.trid.t_r_hat_s.lane(lane),
+            self.k,
+            self.ripple_level_rad_s,
+            self.rated_speed_rad_s,
+        );
         let h = T::word_lane(self.startup.handover_step, lane);
         o.handover_at_s = if h == NEVER { f64::NAN } else { h as f64 * self.t_s_s };
+        o.scenario_t0_s = self.start.t0_step as f64 * self.t_s_s;
         o.keep_applicable(self.mode);
         o
     }

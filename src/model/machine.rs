@@ -5,7 +5,8 @@
 //! - `di_s/dt = (u_s − R_s·i_s − (L_m/L_r)·dψ_r/dt) / (σ L_s)`
 //! - `T_e = 1.5·p·(L_m/L_r)·(ψ_rα i_sβ − ψ_rβ i_sα)`, `J dω_m/dt = T_e − T_L − B·ω_m`
 //!
-//! Integrated with classic RK4, voltage and load torque held over the step (ZOH).
+//! Integrated with classic RK4, voltage and load torque held over the step (ZOH). A holding brake,
+//! while it holds, keeps ω_m (dω_m/dt = 0 whatever the torques).
 
 use super::real::{Real, Vec2};
 use crate::params::Machine;
@@ -94,15 +95,22 @@ pub fn magnetic_energy<T: Real>(p: &PlantParams<T>, x: &PlantState<T>) -> T {
 
 /// The right-hand side of the machine equations.
 #[inline(always)]
-pub fn plant_derivatives<T: Real>(p: &PlantParams<T>, x: &PlantState<T>, u_s: Vec2<T>, t_load_nm: T) -> PlantState<T> {
+pub fn plant_derivatives<T: Real>(
+    p: &PlantParams<T>,
+    x: &PlantState<T>,
+    u_s: Vec2<T>,
+    t_load_nm: T,
+    braked: T::Mask,
+) -> PlantState<T> {
     let w_e = p.pole_pairs * x.w_m;
     let d_psi_r = x.i_s.scale(p.l_m_over_t_r).sub(x.psi_r.scale(p.inv_t_r)).add(x.psi_r.j().scale(w_e));
     let d_i_s = u_s.sub(x.i_s.scale(p.r_s_ohm)).sub(d_psi_r.scale(p.l_m_over_l_r)).scale(p.inv_sigma_l_s);
     let d_w_m = if p.fixed_speed { T::zero() } else { (torque(p, x) - t_load_nm - p.b_nms * x.w_m) * p.inv_j };
+    let d_w_m = T::select(braked, T::zero(), d_w_m);
     PlantState { i_s: d_i_s, psi_r: d_psi_r, w_m: d_w_m }
 }
 
-/// One classic RK4 step of length `h`, `u_s` and `t_load_nm` held over it.
+/// One classic RK4 step of length `h`, `u_s` and `t_load_nm` held over it; `braked`: the brake holds ω_m.
 #[inline(always)]
 pub fn plant_rk4_step<T: Real>(
     p: &PlantParams<T>,
@@ -110,12 +118,13 @@ pub fn plant_rk4_step<T: Real>(
     u_s: Vec2<T>,
     t_load_nm: T,
     h: T,
+    braked: T::Mask,
 ) -> PlantState<T> {
     let half = h * T::lit(0.5);
-    let k1 = plant_derivatives(p, x, u_s, t_load_nm);
-    let k2 = plant_derivatives(p, &x.axpy(half, k1), u_s, t_load_nm);
-    let k3 = plant_derivatives(p, &x.axpy(half, k2), u_s, t_load_nm);
-    let k4 = plant_derivatives(p, &x.axpy(h, k3), u_s, t_load_nm);
+    let k1 = plant_derivatives(p, x, u_s, t_load_nm, braked);
+    let k2 = plant_derivatives(p, &x.axpy(half, k1), u_s, t_load_nm, braked);
+    let k3 = plant_derivatives(p, &x.axpy(half, k2), u_s, t_load_nm, braked);
+    let k4 = plant_derivatives(p, &x.axpy(h, k3), u_s, t_load_nm, braked);
     let sixth = h / T::lit(6.0);
     PlantState {
         i_s: x.i_s.add(k1.i_s.add(k2.i_s.scale(T::lit(2.0))).add(k3.i_s.scale(T::lit(2.0))).add(k4.i_s).scale(sixth)),

@@ -4,6 +4,7 @@
 //! Nothing here knows about files, GPUs or plots.
 
 pub mod block;
+pub mod classify;
 pub mod compensation;
 pub mod controller;
 pub mod current_model;
@@ -16,11 +17,12 @@ pub mod profile;
 pub mod real;
 pub mod sensors;
 pub mod speed_mras;
+pub mod start_sequence;
 pub mod startup;
 pub mod tr_correlation;
 pub mod tr_id;
 pub mod voltage_model;
 
 pub use instance::{Instance, Replay, TraceRow, run_instance};
-pub use metrics::{Divergence, Outcome, WindowMetrics};
+pub use metrics::{Outcome, OutcomeClass, Reason, Stop, WindowMetrics};
 pub use real::{Mask, Real, Vec2};

@@ -1,5 +1,6 @@
 //! Piecewise speed and load profiles: an initial value and changes (steps or linear ramps), each
-//! located by its sample index so the CPU and the GPU switch at the same sample.
+//! located by its sample index so the CPU and the GPU switch at the same sample. Change times are
+//! scenario times, offset by the start sequence's t0.
 
 use super::real::Real;
 use crate::params::Change;
@@ -16,7 +17,7 @@ pub struct Profile<T> {
 }
 
 impl<T: Real> Profile<T> {
-    pub fn new(initial: f64, changes: &[Change], t_s_s: f64) -> Self {
+    pub fn new(initial: f64, changes: &[Change], t0_s: f64, t_s_s: f64) -> Self {
         let mut p = Self {
             initial: T::lit(initial),
             count: changes.len().min(MAX_CHANGES),
@@ -27,7 +28,7 @@ impl<T: Real> Profile<T> {
         };
         let mut prev = initial;
         for (n, c) in changes.iter().take(MAX_CHANGES).enumerate() {
-            p.start_step[n] = (c.at_s / t_s_s).round() as u32;
+            p.start_step[n] = ((t0_s + c.at_s) / t_s_s).round() as u32;
             p.ramp_steps[n] = (c.ramp_s / t_s_s).round() as u32;
             p.from_value[n] = T::lit(prev);
             p.to_value[n] = T::lit(c.to);

@@ -177,4 +177,13 @@ impl<T: Real> SpeedMras<T> {
         self.integral = T::select(hold, w_e, self.integral);
         self.w_e_hat = T::select(hold, self.kp * self.e1 + w_e, self.w_e_hat);
     }
+
+    /// Holds the estimate itself, and its integral, at `w_e` for the instances in `hold` (a held
+    /// `premagnetise` start: the current model then runs at the speed the aid knows, whatever e_1 —
+    /// meaningless below the voltage model's valid frequency — says).
+    #[inline(always)]
+    pub fn speed_mras_hold_estimate(&mut self, hold: T::Mask, w_e: T) {
+        self.integral = T::select(hold, w_e, self.integral);
+        self.w_e_hat = T::select(hold, w_e, self.w_e_hat);
+    }
 }

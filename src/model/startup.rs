@@ -4,20 +4,37 @@
 //! - `none`: closed on ω̂ from t = 0 (the paper).
 //! - `sensored` (idealised): until the hand-over the controller runs as `observer_only` does — speed
 //!   loop on the plant's speed, field from a current model fed that speed and T̂_r0 — while the
-//!   observer runs from t = 0 unchanged. The hand-over happens at the first sample with
-//!   `t ≥ handover_t_s` and `|ω̂_e| ≥ handover_min_w_e_rad_s`; from then on the loop closes on ω̂ and
-//!   orients on the observer's flux. Bumpless: every PI integral is kept as it is.
+//!   observer runs from t = 0. The hand-over window opens at the first sample with
+//!   `t ≥ handover_t_s` and `|ω̂_e| ≥ handover_min_w_e_rad_s`; the loop closes on ω̂ (and orients on
+//!   the observer's flux) once `|ω̂_e − ω_e| ≤ handover_agree_pct` % of the reference, with the same
+//!   sign, has held for `handover_agree_s` (0: at once, as before the check). Bumpless: every PI
+//!   integral is kept as it is.
 //! - `if`: the current vector (`i_M* = ψ_r*/L_m`, `i_T* = if_i_t_a`) sits on an angle `θ = ∫ω_if dt`,
 //!   ω_if ramped at `if_ramp_rad_s2` toward `p·ω*`, through the same current PIs and decoupling. The
 //!   observer's speed integral is held at ω_if while `|ω_if| < if_release_w_e_rad_s`; the hand-over
-//!   follows the release by `if_handover_delay_s`: the speed-PI integral is set to the measured i_T in
-//!   the observer's flux frame, the current-PI integral vector is rotated from the θ frame into it.
+//!   window opens `if_handover_delay_s` after the release, and the agreement checked is the
+//!   observer's synchronous frequency ω̂_f against ω_if (an I-f drive has no speed sensor): then the
+//!   speed-PI integral is set to the measured i_T in the observer's flux frame, the current-PI
+//!   integral vector is rotated from the θ frame into it.
+//!
+//! A start that has not handed over by `handover_timeout_s` ends the run: `no_handover` when the
+//! window opened but the observer never agreed, `start_failed` when the drive never reached it.
+//!
+//! With a `premagnetise` start ([`super::start_sequence`]) the observer's speed integral is also held
+//! under `sensored` (at p·ω_m, the sensor's speed) and `none` (at 0) until premagnetisation has
+//! ended and the stator frequency |ω̂_f| is inside the observer's valid range ([`valid_w_e`]);
+//! meanwhile a pure integrator, which never forgets, is seeded each sample with the stator flux the
+//! current model implies (the LPF and the neuron chain forget what they integrated at zero
+//! frequency within a few 1/ω_c and run on). Without it the observer free-runs at zero stator
+//! frequency, where the neuron voltage model means nothing (measured: ω̂ drifts to −330 rad/s
+//! while the brake holds the rotor).
 //!
 //! The hand-over sample is recorded (`NEVER` until it happens) and reported as `handover_at_s`.
 
-use super::integrator::{neuron_corner_rad_s, neuron_t1};
+use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
+use super::metrics::Stop;
 use super::real::{Real, Vec2, wrap_angle};
-use crate::params::{Config, ControlMode, IntegratorKind, Startup};
+use crate::params::{Config, ControlMode, IntegratorKind, StartKind, Startup};
 
 /// A step word that no sample reaches: not (yet) released or handed over.
 pub const NEVER: u32 = u32::MAX;
@@ -38,6 +55,36 @@ pub fn handover_min_w_e(cfg: &Config) -> f64 {
         }
         _ => 0.0,
     }
+}
+
+/// The lowest stator frequency |ω_s| (electrical rad/s) the observer is valid at, where a held
+/// observer is released: 1.5·ω_c of the DC-blocking corner — the neuron chain's or the LPF's, where
+/// the compensation has faded in and the pole rule keeps its margin — and 0 for the pure integrator,
+/// valid at any frequency but zero.
+pub fn valid_w_e(cfg: &Config) -> f64 {
+    let o = &cfg.observer;
+    let t_s = cfg.sim.t_s_s;
+    let w_c = match o.integrator {
+        IntegratorKind::Neuron => neuron_corner_rad_s(neuron_t1(o, t_s), t_s),
+        IntegratorKind::Lpf => lpf_coefficients(o, t_s).0,
+        IntegratorKind::Pure => 0.0,
+    };
+    crate::model::speed_mras::RULE_W_MIN_PER_W_C * w_c
+}
+
+/// When a start that has not handed over ends the run (s): as set, or 1 s after the earliest
+/// hand-over or the end of the start sequence, whichever is later. `None` without an aid.
+pub fn handover_timeout_s(cfg: &Config) -> Option<f64> {
+    let kind = startup_kind(cfg);
+    if kind == Startup::None {
+        return None;
+    }
+    let c = &cfg.controller;
+    if c.handover_timeout_s >= 0.0 {
+        return Some(c.handover_timeout_s);
+    }
+    let earliest = earliest_handover_s(cfg).unwrap_or(0.0);
+    Some(earliest.max(crate::model::start_sequence::offset_s(cfg)) + 1.0)
 }
 
 /// The start-up aid in force: `none` outside sensorless mode.
@@ -102,10 +149,25 @@ pub struct StartupAid<T: Real> {
     pub if_ramp_per_step: T,
     pub if_release_w_e: T,
     pub if_delay_steps: u32,
+    /// `sensored`/`none` with a `premagnetise` start: the observer is held until released.
+    pub hold_start: bool,
+    /// The |ω̂_f| a held observer is released at (electrical rad/s, [`valid_w_e`]).
+    pub valid_w_e: T,
+    /// The hand-over check: the tolerance (electrical rad/s) per mechanical rad/s of |ω*|, |ω*|'s
+    /// floor (1 % of rated speed), and the samples the agreement must last.
+    pub agree_frac: T,
+    pub agree_floor_rad_s: T,
+    pub agree_steps: T,
+    /// The sample a start that has not handed over ends the run at ([`NEVER`]: no aid).
+    pub timeout_step: T::Word,
     /// The sample the loop closed on ω̂ at ([`NEVER`] before; 0 without an aid).
     pub handover_step: T::Word,
-    /// `if`: the sample the observer's speed integral was released at ([`NEVER`] before).
+    /// The sample the observer's speed integral was released at ([`NEVER`] while held; 0 when it is
+    /// never held).
     pub release_step: T::Word,
+    /// The first sample of the hand-over window ([`NEVER`] before), and the agreeing samples in a row.
+    pub check_step: T::Word,
+    pub agree_n: T,
     /// `if`: the I-f frequency ω_if (electrical rad/s) and angle θ (kept in [−π, π]).
     pub if_w_e: T,
     pub if_angle: T,
@@ -117,6 +179,11 @@ impl<T: Real> StartupAid<T> {
         let t_s = cfg.sim.t_s_s;
         let kind = startup_kind(cfg);
         let sensorless_from_start = cfg.controller.mode == ControlMode::Sensorless && kind == Startup::None;
+        let hold_start = c.start == StartKind::Premagnetise
+            && cfg.controller.mode == ControlMode::Sensorless
+            && matches!(kind, Startup::Sensored | Startup::None);
+        let held = hold_start || kind == Startup::If;
+        let timeout = handover_timeout_s(cfg).map_or(NEVER, |t| (t / t_s).round() as u32);
         Self {
             kind,
             handover_step_min: (c.handover_t_s / t_s).round() as u32,
@@ -125,8 +192,16 @@ impl<T: Real> StartupAid<T> {
             if_ramp_per_step: T::lit(c.if_ramp_rad_s2 * t_s),
             if_release_w_e: T::lit(c.if_release_w_e_rad_s),
             if_delay_steps: (c.if_handover_delay_s / t_s).round() as u32,
+            hold_start,
+            valid_w_e: T::lit(valid_w_e(cfg)),
+            agree_frac: T::lit(0.01 * c.handover_agree_pct * cfg.machine.pole_pairs),
+            agree_floor_rad_s: T::lit(0.01 * cfg.machine.rated_speed_rad_s),
+            agree_steps: T::lit((c.handover_agree_s / t_s).round()),
+            timeout_step: T::words(|_| timeout),
             handover_step: T::words(|_| if sensorless_from_start { 0 } else { NEVER }),
-            release_step: T::words(|_| NEVER),
+            release_step: T::words(|_| if held { NEVER } else { 0 }),
+            check_step: T::words(|_| NEVER),
+            agree_n: T::zero(),
             if_w_e: T::zero(),
             if_angle: T::zero(),
         }
@@ -144,39 +219,76 @@ impl<T: Real> StartupAid<T> {
         self.handover_step = T::select_word(now, T::words(|_| k), self.handover_step);
     }
 
-    /// `sensored`: hands over the aided instances whose time has come and whose |ω̂_e| has reached the
-    /// threshold; returns the instances still aided. Only `live` instances hand over (in a block, a
-    /// lane that has stopped runs on unmeasured).
+    /// Whether the observer's speed integral is still held (an I-f start before its release, or a
+    /// held `premagnetise` start).
     #[inline(always)]
-    pub fn sensored_step(&mut self, k: u32, w_e_hat: T, live: T::Mask) -> T::Mask {
+    pub fn observer_held(&self) -> T::Mask {
+        T::word_mask(self.release_step, |s| s == NEVER)
+    }
+
+    /// A held `premagnetise` start: releases the observer of the `live` instances once
+    /// premagnetisation has ended (`premag` false) and |ω̂_f| ≥ the valid frequency.
+    #[inline(always)]
+    pub fn observer_release(&mut self, k: u32, premag: T::Mask, w_f: T, live: T::Mask) {
+        let release = self.observer_held() & live & !premag & w_f.abs().ge(self.valid_w_e);
+        self.release_step = T::select_word(release, T::words(|_| k), self.release_step);
+    }
+
+    /// The hand-over check at sample `k` for the instances whose window is open: counts the samples
+    /// in a row at which `est` agrees with `truth` (electrical; within the tolerance of the reference
+    /// |`w_ref`|, mechanical, and of the same sign) and returns those that have agreed long enough.
+    #[inline(always)]
+    fn agreed(&mut self, k: u32, window: T::Mask, est: T, truth: T, w_ref: T) -> T::Mask {
+        let first = window & T::word_mask(self.check_step, |s| s == NEVER);
+        self.check_step = T::select_word(first, T::words(|_| k), self.check_step);
+        let tol = self.agree_frac * w_ref.abs().max(self.agree_floor_rad_s);
+        let agree = tol.ge((est - truth).abs()) & (est * truth).gt(T::zero());
+        self.agree_n = T::select(window & agree, self.agree_n + T::one(), T::zero());
+        window & self.agree_n.ge(self.agree_steps)
+    }
+
+    /// `sensored`: hands over the aided instances whose window is open (time, |ω̂_e|, observer released)
+    /// once ω̂_e has agreed with the plant's ω_e long enough; returns the instances still aided.
+    /// `w_ref` is the reference ω* (mechanical). Only `live` instances hand over (in a block, a lane
+    /// that has stopped runs on unmeasured).
+    #[inline(always)]
+    pub fn sensored_step(&mut self, k: u32, w_e_hat: T, w_e: T, w_ref: T, live: T::Mask) -> T::Mask {
         let aided = self.aided();
         if k >= self.handover_step_min {
-            let now = aided & live & w_e_hat.abs().ge(self.handover_min_w_e);
+            let window = aided & live & !self.observer_held() & w_e_hat.abs().ge(self.handover_min_w_e);
+            let now = self.agreed(k, window, w_e_hat, w_e, w_ref);
             self.hand_over(now, k);
             return aided & !now;
         }
         aided
     }
 
-    /// `if`: whether the observer's speed integral is still held at ω_if.
-    #[inline(always)]
-    pub fn if_holding(&self) -> T::Mask {
-        T::word_mask(self.release_step, |s| s == NEVER)
-    }
-
     /// `if`, at sample `k` before the controller runs: releases the observer once |ω_if| has reached
-    /// the release frequency and hands over `if_delay_steps` later. Returns (instances handed over at
-    /// this sample, instances still on I-f). Only `live` instances are released or hand over.
+    /// the release frequency; `if_delay_steps` later the window opens and the instances whose
+    /// synchronous-frequency estimate `w_f` has agreed with ω_if long enough hand over. Returns
+    /// (instances handed over at this sample, instances still on I-f). Only `live` instances are
+    /// released or hand over.
     #[inline(always)]
-    pub fn if_step(&mut self, k: u32, live: T::Mask) -> (T::Mask, T::Mask) {
+    pub fn if_step(&mut self, k: u32, w_f: T, w_ref: T, live: T::Mask) -> (T::Mask, T::Mask) {
         let aided = self.aided();
-        let release = aided & live & self.if_holding() & self.if_w_e.abs().ge(self.if_release_w_e);
+        let release = aided & live & self.observer_held() & self.if_w_e.abs().ge(self.if_release_w_e);
         self.release_step = T::select_word(release, T::words(|_| k), self.release_step);
         let delay = self.if_delay_steps;
         let due = T::word_mask(self.release_step, |r| r != NEVER && k >= r.saturating_add(delay));
-        let now = aided & live & due;
+        let now = self.agreed(k, aided & live & due, w_f, self.if_w_e, w_ref);
         self.hand_over(now, k);
         (now, aided & !now)
+    }
+
+    /// The stop code at sample `k` of the instances whose start has not handed over by the timeout:
+    /// [`Stop::NoHandover`] where the window opened, [`Stop::StartFailed`] where it never did, else
+    /// [`Stop::None`].
+    #[inline(always)]
+    pub fn start_stop(&self, k: u32) -> T::Word {
+        let code = |s: Stop| T::words(|_| s as u32);
+        let out = self.aided() & T::word_mask(self.timeout_step, |t| k >= t);
+        let checked = T::word_mask(self.check_step, |s| s != NEVER);
+        T::select_word(out, T::select_word(checked, code(Stop::NoHandover), code(Stop::StartFailed)), code(Stop::None))
     }
 
     /// `if`: the unit phasor of θ at this sample.

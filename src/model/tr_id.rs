@@ -58,7 +58,8 @@ impl<T: Real> TrId<T> {
             t_r_min_s: T::lit(t.t_r_min_s),
             t_r_max_s: T::lit(t.t_r_max_s),
             freeze_flux_wb: T::lit(t.freeze_flux_wb),
-            start_step: (t.start_s / cfg.sim.t_s_s).round() as u32,
+            // scenario time: from the end of the start sequence
+            start_step: ((super::start_sequence::offset_s(cfg) + t.start_s) / cfg.sim.t_s_s).round() as u32,
             literal_amp_wb: T::lit(t.literal_amp_wb),
             integral: T::zero(),
             t_r_hat_s: T::lit(cfg.nominal.t_r_hat0_s),
@@ -70,7 +71,7 @@ impl<T: Real> TrId<T> {
     /// One identification step at sample `k`. `field` is the unit phasor of the field axis, `inj` the
     /// injection phasor's sine at this sample; `i_mean` the sample's trapezoidal mean current, `vm`
     /// the voltage model and `w_f` the ω̂_f its compensation was evaluated at, `w_err` the speed
-    /// loop's tracking error ω* − ω̂_m (correlation law).
+    /// loop's tracking error ω* − ω̂_m (correlation law). Returns the instances whose T̂_r adapted.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the WGSL twin takes the same flat argument list
     pub fn tr_id_step(
@@ -86,10 +87,11 @@ impl<T: Real> TrId<T> {
         w_f: T,
         w_err: T,
         t_s: T,
-    ) -> T {
+    ) -> T::Mask {
         let learning = k >= self.start_step;
+        let none = T::Mask::splat(false);
         match self.method {
-            TrIdMethod::Off => {}
+            TrIdMethod::Off => none,
             TrIdMethod::Paper | TrIdMethod::PaperLiteral => {
                 // eq (8), exact for i_sM held over the sample
                 let i_sm = i_s.dot(field);
@@ -100,7 +102,10 @@ impl<T: Real> TrId<T> {
                     psi_ref = psi_ref + self.literal_amp_wb * inj_sin;
                 }
                 let adapt = psi_ref.gt(self.freeze_flux_wb) & self.psi_mag_hat_wb.gt(self.freeze_flux_wb);
-                if learning && adapt.any() {
+                if !learning {
+                    return none;
+                }
+                if adapt.any() {
                     let eps = T::one() / psi_ref - T::one() / self.psi_mag_hat_wb;
                     // bound T̂_r and the integral with it (anti-windup)
                     let integral = (self.integral + self.ki * eps * t_s)
@@ -110,6 +115,7 @@ impl<T: Real> TrId<T> {
                     self.integral = T::select(adapt, integral, self.integral);
                     self.t_r_hat_s = T::select(adapt, t_r_hat, self.t_r_hat_s);
                 }
+                adapt
             }
             TrIdMethod::Correlation => {
                 let floor = self.freeze_flux_wb * self.freeze_flux_wb;
@@ -129,12 +135,16 @@ impl<T: Real> TrId<T> {
                 );
                 let t_r_hat = (self.t_r_hat_s + step).max(self.t_r_min_s).min(self.t_r_max_s);
                 self.t_r_hat_s = T::select(adapt, t_r_hat, self.t_r_hat_s);
+                adapt
             }
             TrIdMethod::Coupled => {
                 let psi_i2 = psi_i.norm2();
                 let floor = self.freeze_flux_wb * self.freeze_flux_wb;
                 let adapt = psi_i2.gt(floor) & psi_v.norm2().gt(floor);
-                if learning && adapt.any() {
+                if !learning {
+                    return none;
+                }
+                if adapt.any() {
                     let err = psi_v.sub(psi_i).dot(psi_i.sub(i_s.scale(self.l_m_h))) / psi_i2;
                     let rho0 = T::one() / self.t_r_hat0_s;
                     let rho_min = T::one() / self.t_r_max_s;
@@ -144,9 +154,9 @@ impl<T: Real> TrId<T> {
                     self.integral = T::select(adapt, integral, self.integral);
                     self.t_r_hat_s = T::select(adapt, T::one() / rho, self.t_r_hat_s);
                 }
+                adapt
             }
         }
-        self.t_r_hat_s
     }
 }
 

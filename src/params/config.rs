@@ -16,6 +16,7 @@ pub struct Config {
     pub sim: Sim,
     pub sensors: Sensors,
     pub controller: Controller,
+    pub protection: Protection,
     pub observer: Observer,
     pub trid: TrId,
     pub scenario: Scenario,
@@ -127,6 +128,18 @@ pub enum Startup {
     If,
 }
 
+/// How a run begins (docs/method.md §4.2; not in the paper).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartKind {
+    /// The scenario from t = 0: reference and load as given, no flux yet (the paper).
+    Immediate,
+    /// What drives do: premagnetise at standstill (a holding brake keeps the rotor still meanwhile),
+    /// ramp the speed reference, hold the observer's speed integral until the stator frequency is in
+    /// its valid range; the scenario's times then count from the end of this sequence.
+    Premagnetise,
+}
+
 /// Which flux gives the controller its field angle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -170,6 +183,36 @@ pub struct Controller {
     pub if_release_w_e_rad_s: f64,
     /// `if`: the hand-over follows the release after this long.
     pub if_handover_delay_s: f64,
+    /// How the run begins: the scenario from t = 0, or premagnetisation, brake and ramp first.
+    pub start: StartKind,
+    /// `premagnetise`: time at rated flux and zero speed; negative = automatic, 4·T̂_r0 (98 % flux).
+    pub premag_s: f64,
+    /// `premagnetise`: the speed reference's ramp to its initial value (mechanical rad/s²); negative =
+    /// automatic, half the rated torque on the nominal inertia, `T_N/(2·J)`.
+    pub speed_ramp_rad_s2: f64,
+    /// `premagnetise`: a holding brake keeps the rotor at standstill until premagnetisation ends.
+    pub brake: bool,
+    /// Sensored and I-f starts hand over only once the estimate agrees within this share of the
+    /// reference (%), with the same sign, for `handover_agree_s`.
+    pub handover_agree_pct: f64,
+    /// How long the agreement must last (0 = no check: hand over at the earliest time and threshold).
+    pub handover_agree_s: f64,
+    /// A start that has not handed over by this time ends the run (`no_handover` or `start_failed`);
+    /// negative = automatic, 1 s after the earliest hand-over or the end of the start sequence.
+    pub handover_timeout_s: f64,
+}
+
+/// The drive's protection: what stops a real drive long before the simulator's divergence bounds
+/// (docs/method.md §6). A trip ends the run with outcome `tripped`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Protection {
+    /// Over-current trip on |i_s| (A, peak); negative = automatic, 2.5 × the rated peak current
+    /// √((ψ_r*/L_m)² + (T_N/k_t)²) but at least 1.2 × the controller's own current limit; 0 = off.
+    pub i_trip_a: f64,
+    /// Trip on the machine's rotor flux |ψ_r| (Wb), where a real machine saturates and the linear
+    /// model stops holding; negative = automatic, 1.5·ψ_r*; 0 = off.
+    pub psi_max_wb: f64,
 }
 
 /// Compensation of the neuron chain's gain and phase at the estimated synchronous frequency.
@@ -333,6 +376,9 @@ pub struct Metrics {
     pub div_speed_factor: f64,
     pub div_flux_factor: f64,
     pub div_current_a: f64,
+    /// A run that ends bounded is a limit cycle when the speed error's peak-to-peak in its last window
+    /// exceeds this share of the rated speed (%), else settled.
+    pub ripple_pct: f64,
 }
 
 impl Default for Machine {
@@ -416,7 +462,20 @@ impl Default for Controller {
             if_ramp_rad_s2: 800.0,
             if_release_w_e_rad_s: 120.0,
             if_handover_delay_s: 0.1,
+            start: StartKind::Immediate,
+            premag_s: -1.0,
+            speed_ramp_rad_s2: -1.0,
+            brake: true,
+            handover_agree_pct: 5.0,
+            handover_agree_s: 0.05,
+            handover_timeout_s: -1.0,
         }
+    }
+}
+
+impl Default for Protection {
+    fn default() -> Self {
+        Self { i_trip_a: -1.0, psi_max_wb: -1.0 }
     }
 }
 
@@ -475,7 +534,14 @@ impl Default for Scenario {
 
 impl Default for Metrics {
     fn default() -> Self {
-        Self { ss_window_s: 0.3, startup_s: 0.5, div_speed_factor: 3.0, div_flux_factor: 3.0, div_current_a: 50.0 }
+        Self {
+            ss_window_s: 0.3,
+            startup_s: 0.5,
+            div_speed_factor: 3.0,
+            div_flux_factor: 3.0,
+            div_current_a: 50.0,
+            ripple_pct: 1.0,
+        }
     }
 }
 

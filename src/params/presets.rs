@@ -1,12 +1,12 @@
 //! Named starting points: the paper's scenarios (docs/method.md §5).
 
-use super::config::{Change, Config, IntegratorKind, NeuronComp, Startup, TrIdMethod};
+use super::config::{Change, Config, IntegratorKind, NeuronComp, StartKind, Startup, TrIdMethod};
 use super::error::ConfigError;
 
 pub const PRESETS: &[(&str, &str)] = &[
     (
         "paper-working",
-        "paper + the working point: sensored start handed over at 0.3 s, exact neuron compensation, pole rule",
+        "paper + the working point: premagnetise, ramp, sensored start handed over once the observer agrees, exact neuron compensation, pole rule",
     ),
     (
         "paper-working-corr",
@@ -40,11 +40,14 @@ pub fn paper() -> Config {
 }
 
 /// The paper's configuration at a working point: the smallest standard set of additions with which
-/// its observer runs at T_s = 100 µs — a sensored start handed over at 0.3 s, exact compensation of
-/// the neuron chain at ω̂_f, and the speed-adaptation pole from the compensation-loop rule. The T_r law
-/// is the paper's, as in `paper`.
+/// its observer runs at T_s = 100 µs — a sensored start handed over once the observer agrees (from
+/// 0.3 s), exact compensation of the neuron chain at ω̂_f, and the speed-adaptation pole from the
+/// compensation-loop rule — started as a drive starts: premagnetised, the reference ramped, the
+/// observer held below its valid frequency, the paper's scenario after that. The T_r law is the
+/// paper's, as in `paper`.
 pub fn paper_working() -> Config {
     let mut c = paper();
+    c.controller.start = StartKind::Premagnetise;
     c.controller.startup = Startup::Sensored;
     c.observer.neuron_comp = NeuronComp::Exact;
     c.observer.speed_pole_auto = true;

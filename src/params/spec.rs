@@ -74,6 +74,7 @@ pub const INTEGRATORS: &[&str] = &["pure", "lpf", "neuron"];
 pub const TRID_METHODS: &[&str] = &["off", "paper", "paper_literal", "coupled", "correlation"];
 pub const CORR_AXES: &[&str] = &["voltage", "current"];
 pub const STARTUPS: &[&str] = &["none", "sensored", "if"];
+pub const START_KINDS: &[&str] = &["immediate", "premagnetise"];
 pub const NEURON_COMPS: &[&str] = &["off", "exact", "continuous"];
 pub const LPF_COMPS: &[&str] = &["off", "exact"];
 
@@ -139,6 +140,50 @@ pub const SPECS: &[Spec] = &[
         "I-f start: ω̂ held at the I-f frequency below this",
     ),
     s("controller.if_handover_delay_s", "s", nonneg(3600.0), "I-f start: hand-over this long after the release"),
+    s(
+        "controller.start",
+        "",
+        Kind::Enum(START_KINDS),
+        "how a run begins: the scenario at t = 0, or premagnetise, brake and ramp first (scenario times then count from its end)",
+    ),
+    s("controller.premag_s", "s", span(-1.0, 3600.0), "premagnetise: time at rated flux and standstill; -1 = 4·T̂_r0"),
+    s(
+        "controller.speed_ramp_rad_s2",
+        "rad/s² (mech)",
+        span(-1.0, 1e7),
+        "premagnetise: ramp of the speed reference to its initial value; -1 = T_N/(2·J) (half the rated torque)",
+    ),
+    s("controller.brake", "", Kind::Bool, "premagnetise: a holding brake keeps the rotor still until it ends"),
+    s(
+        "controller.handover_agree_pct",
+        "%",
+        pos(1e3),
+        "sensored/I-f start: hand over once |ω̂_e − ω_e| ≤ this share of the reference, same sign, for handover_agree_s",
+    ),
+    s(
+        "controller.handover_agree_s",
+        "s",
+        nonneg(3600.0),
+        "sensored/I-f start: how long the agreement must last (0 = no check)",
+    ),
+    s(
+        "controller.handover_timeout_s",
+        "s",
+        span(-1.0, 3600.0),
+        "sensored/I-f start: no hand-over by this time ends the run (no_handover, start_failed); -1 = 1 s after the earliest hand-over",
+    ),
+    s(
+        "protection.i_trip_a",
+        "A",
+        span(-1.0, 1e5),
+        "over-current trip on |i_s| (peak); -1 = max(2.5 × rated peak, 1.2 × the controller's current limit); 0 = off",
+    ),
+    s(
+        "protection.psi_max_wb",
+        "Wb",
+        span(-1.0, 100.0),
+        "trip on the machine's |ψ_r| (saturation); -1 = 1.5·ψ_r*; 0 = off",
+    ),
     s("observer.integrator", "", Kind::Enum(INTEGRATORS), "voltage-model integrator"),
     s("observer.lpf_corner_hz", "Hz", pos(1e4), "corner of the lpf integrator"),
     s(
@@ -206,6 +251,12 @@ pub const SPECS: &[Spec] = &[
         "diverged when |ψ| > this × ψ_r*",
     ),
     s("metrics.div_current_a", "A", pos(1e5), "diverged when |i_s| > this"),
+    s(
+        "metrics.ripple_pct",
+        "%",
+        pos(100.0),
+        "limit cycle when the speed error's peak-to-peak in the last window exceeds this share of rated speed",
+    ),
 ];
 
 pub fn find(path: &str) -> Option<&'static Spec> {

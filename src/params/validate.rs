@@ -154,7 +154,7 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             format!("the run (sim.t_end_s = {}) must hold at least 10 samples", sim.t_end_s),
         ));
     }
-    if sim.n_steps() > u32::MAX as u64 {
+    if crate::model::start_sequence::run_steps(cfg) > u32::MAX as u64 {
         return Err(inc("sim.t_end_s", sim.t_end_s, "more than 2^32 samples".into()));
     }
     // RK4 stability of the plant at the fastest speed the run can reach before it is flagged.
@@ -203,13 +203,40 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             format!("must lie within [trid.t_r_min_s, trid.t_r_max_s] = [{}, {}]", t.t_r_min_s, t.t_r_max_s),
         ));
     }
-    let hm = cfg.controller.handover_min_w_e_rad_s;
-    if hm < 0.0 && hm != -1.0 {
-        return Err(inc(
+    let c = &cfg.controller;
+    let p = &cfg.protection;
+    for (path, x, auto, zero_ok) in [
+        (
             "controller.handover_min_w_e_rad_s",
-            hm,
-            "must be -1 (automatic: 1.5·ω_c of the neuron chain, 0 for the other integrators) or ≥ 0".into(),
-        ));
+            c.handover_min_w_e_rad_s,
+            "1.5·ω_c of the neuron chain, 0 for the other integrators",
+            true,
+        ),
+        ("controller.premag_s", c.premag_s, "4·T̂_r0", false),
+        (
+            "controller.speed_ramp_rad_s2",
+            c.speed_ramp_rad_s2,
+            "T_N/(2·J), half the rated torque on the nominal inertia",
+            false,
+        ),
+        ("controller.handover_timeout_s", c.handover_timeout_s, "1 s after the earliest hand-over", true),
+        ("protection.i_trip_a", p.i_trip_a, "max(2.5 × rated peak current, 1.2 × the current limit); 0 = off", true),
+        ("protection.psi_max_wb", p.psi_max_wb, "1.5·ψ_r*; 0 = off", true),
+    ] {
+        if (x < 0.0 && x != -1.0) || (x == 0.0 && !zero_ok) {
+            let lowest = if zero_ok { "≥ 0" } else { "> 0" };
+            return Err(inc(path, x, format!("must be -1 (automatic: {auto}) or {lowest}")));
+        }
+    }
+    if c.handover_timeout_s >= 0.0 {
+        let earliest = crate::model::startup::earliest_handover_s(cfg).unwrap_or(0.0);
+        if c.handover_timeout_s <= earliest {
+            return Err(inc(
+                "controller.handover_timeout_s",
+                c.handover_timeout_s,
+                format!("must come after the earliest hand-over at {earliest} s"),
+            ));
+        }
     }
     if cfg.controller.mode == ControlMode::Replay && cfg.controller.replay_csv.is_empty() {
         return Err(ConfigError::Inconsistent {

@@ -3,6 +3,7 @@
 //! which runs its own studies (`paper_report`).
 
 pub mod bars;
+pub mod class_map;
 pub mod distribution;
 pub mod heatmap;
 pub mod lines;

@@ -44,19 +44,21 @@ fn traced(c: &Config) -> (Outcome, Vec<TraceRow>) {
     run_instance::<f64>(c, Vec::new(), 10)
 }
 
+/// The trace rows from `from` to `to` in scenario time (from the end of the start sequence, so the
+/// paper's times line up whatever the start; the start sequence is negative time).
 fn window(t: &[TraceRow], from: f64, to: f64) -> Vec<&TraceRow> {
-    t.iter().filter(|r| r.time_s >= from && r.time_s <= to).collect()
+    t.iter().filter(|r| r.t_scenario_s >= from && r.t_scenario_s <= to).collect()
 }
 
 /// A curve of a time chart: legend name, the trace column, dashed?
 type Curve<'a> = (&'a str, fn(&TraceRow) -> f64, bool);
 
 fn chart(title: &str, y_label: &str, rows: &[&TraceRow], curves: &[Curve]) -> Result<Image, String> {
-    let x: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
+    let x: Vec<f64> = rows.iter().map(|r| r.t_scenario_s).collect();
     let ys: Vec<Vec<f64>> = curves.iter().map(|c| rows.iter().map(|r| (c.1)(r)).collect()).collect();
     let series: Vec<Series> =
         curves.iter().zip(&ys).map(|(c, y)| Series { name: c.0, x: &x, y, dashed: c.2 }).collect();
-    line_chart(title, "time (s)", y_label, &series)
+    line_chart(title, "scenario time (s; the start sequence before 0)", y_label, &series)
 }
 
 fn pct(x: f64) -> String {
@@ -65,7 +67,7 @@ fn pct(x: f64) -> String {
 
 fn windows_text(o: &Outcome) -> String {
     if o.diverged {
-        return format!("diverged ({:?} bound) at {:.3} s", o.diverged_reason, o.diverged_at_s).to_lowercase();
+        return o.headline();
     }
     let w: Vec<String> =
         o.windows.iter().map(|w| format!("{} / {}", pct(w.speed_err_pct), pct(w.est_err_pct))).collect();
@@ -100,7 +102,7 @@ fn run_and_draw(
     }
     let bar = crate::progress::steps_bar(
         &p.file.name,
-        p.n_instances * p.variants.iter().map(|v| v.1.sim.n_steps()).max().unwrap_or(0),
+        p.n_instances * p.variants.iter().map(|v| crate::model::start_sequence::run_steps(&v.1)).max().unwrap_or(0),
     );
     let mut m = run_study(&p, Shard::WHOLE, 4096, dir, engine, &mut |p| bar.set_position(p.steps_done), None)
         .map_err(|e| e.to_string())?;
@@ -148,17 +150,20 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let drift6 = {
         let w = window(&t6, 0.5, o6.diverged_at_s.min(3.0));
         let (a, b) = (w.first().unwrap(), w.last().unwrap());
-        ((b.psi_s_vm_beta_wb - b.psi_s_beta_wb) - (a.psi_s_vm_beta_wb - a.psi_s_beta_wb)) / (b.time_s - a.time_s)
+        ((b.psi_s_vm_beta_wb - b.psi_s_beta_wb) - (a.psi_s_vm_beta_wb - a.psi_s_beta_wb))
+            / (b.t_scenario_s - a.t_scenario_s)
     };
     md += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n![](fig06_flux_pure.png)\n\n![](fig07_flux_neuron.png)\n\n";
     md += &format!(
         "*Fig. 6: speed loop closed on the true speed (observer alongside), so the pure integrator is seen alone: the stator-flux \
          error grows at {drift6:.3} Wb/s (U_0 = 0.5 V) until the flux bound at {:.2} s. Fig. 7: the paper's neuron chain at the working \
-         point — sensored start handed over at {:.2} s, exact compensation of both neurons at ω̂_f, speed-adaptation pole {} rad/s from the \
+         point — premagnetised and ramped, scenario from t0 = {:.1} s, sensored start handed over at {:.2} s (scenario time {:+.2} s), exact compensation of both neurons at ω̂_f, speed-adaptation pole {} rad/s from the \
          compensation-loop rule — sensorless: bounded (max |ψ_r| {max7:.3} Wb over 2–3 s), mean ψ_sα {mean7:.4} Wb — no DC drift, as the \
          paper's Fig. 7 shows; {}.*\n\n",
         o6.diverged_at_s,
+        o7.scenario_t0_s,
         o7.handover_at_s,
+        o7.handover_at_s - o7.scenario_t0_s,
         crate::model::speed_mras::speed_pole(&f7),
         windows_text(&o7)
     );
@@ -190,7 +195,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         chart(
             "Fig. 8 — working point (sensored start, compensation, pole rule; 0.5 V, T_r law)",
             "speed (rad/s, mech.)",
-            &window(&t8w, 0.0, 3.0),
+            &window(&t8w, -o8w.scenario_t0_s, 3.0),
             &speeds,
         )?,
     )?;
@@ -210,21 +215,25 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     save(
         "fig09_startup_error.png",
         chart(
-            "Fig. 9 — start-up errors at the working point (hand-over at 0.3 s)",
+            "Fig. 9 — start-up errors at the working point (premagnetise, ramp, checked hand-over)",
             "error (rad/s, mech.)",
-            &window(&t8w, 0.0, 0.8),
+            &window(&t8w, -o8w.scenario_t0_s, 0.8),
             &errs,
         )?,
     )?;
     let after_handover = |t: &[TraceRow], from: f64| {
-        window(t, from, from + 0.5).iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max)
+        t.iter()
+            .filter(|r| r.time_s >= from && r.time_s <= from + 0.5)
+            .map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs())
+            .fold(0.0, f64::max)
     };
     md += "## Fig. 8/9 — the paper's scenario\n\n![](fig08_paper_config.png)\n\n![](fig08_working.png)\n\n![](fig08_reference.png)\n\n![](fig09_startup_error.png)\n\n";
     md += &format!(
         "*80 rad/s from standstill, 100 rad/s from 1 s, rated load (2.52 N·m) from 2 s, 0.5 V offset, the paper's T_r law (21). \
          The literal paper: {}: the neurons (corner 12.7 Hz at T_s = 100 µs) remove the DC flux of the standstill start and the \
-         sensorless loop runs away. At the working point (the three additions, each named in Fig. 7's caption): {}, handed over \
-         at {:.2} s; the largest |estimation error| in the 0.5 s after the hand-over is {:.3} rad/s. The remaining error under load \
+         sensorless loop runs away. At the working point (the three additions, each named in Fig. 7's caption; premagnetised for \
+         4·T̂_r0 and ramped at T_N/(2J), the scenario's times counted from the end of that): {}, handed over \
+         at {:.2} s once the estimate agreed; the largest |estimation error| in the 0.5 s after the hand-over is {:.3} rad/s. The remaining error under load \
          is the T_r law's: it drifts T̂_r to {:.4} s ({:+.1} %), see the T_r sections. Pure integrator without offset: {}.*\n\n",
         windows_text(&o8p),
         windows_text(&o8w),
@@ -293,7 +302,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     )?;
     {
         let (xp, xc): (Vec<f64>, Vec<f64>) =
-            (t11p.iter().map(|r| r.time_s).collect(), t11c.iter().map(|r| r.time_s).collect());
+            (t11p.iter().map(|r| r.t_scenario_s).collect(), t11c.iter().map(|r| r.t_scenario_s).collect());
         let yp: Vec<f64> = t11p.iter().map(|r| r.t_r_hat_s).collect();
         let yc: Vec<f64> = t11c.iter().map(|r| r.t_r_hat_s).collect();
         let ya: Vec<f64> = t11c.iter().map(|r| r.t_r_s).collect();
@@ -306,7 +315,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             "fig11_t_r_laws.png",
             line_chart(
                 "Estimated T_r, working point: law (21) and the correlation law",
-                "time (s)",
+                "scenario time (s; the start sequence before 0)",
                 "rotor time constant (s)",
                 &series,
             )?,
@@ -460,9 +469,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         50.0,
     );
     md += "## The paper's claims against these measurements\n\n";
-    md += "*\"With the additions\" means the working point: a sensored start handed over at 0.3 s, exact compensation of both neurons \
-           at the estimated synchronous frequency, and the speed-adaptation pole from the compensation-loop rule. None of the three is \
-           in the paper.*\n\n| claim | measured here | verdict |\n|---|---|---|\n";
+    md += "*\"With the additions\" means the working point: a sensored start handed over once the observer agrees, exact compensation of \
+           both neurons at the estimated synchronous frequency, and the speed-adaptation pole from the compensation-loop rule, after a \
+           drive's start sequence (premagnetisation, ramp; the scenario's times count from its end). None of these is in the paper.*\n\n| claim | measured here | verdict |\n|---|---|---|\n";
     md += &format!(
         "| steady-state speed error < 0.2 % (Sect. 3) | literal paper: {}; with the additions, T_r known: {}; with the additions and the paper's T_r law: {} | only with the additions, and only with T_r known or identified: the literal configuration does not start |\n",
         windows_text(&o8p),

@@ -1,8 +1,10 @@
 //! A study's figures and `summary.md`, from its results table and manifest only.
 
+use super::class_map::{ClassMapSpec, class_map, majority};
 use super::distribution::distribution_figures;
 use super::heatmap::{Cell, HeatmapSpec, heatmap};
 use crate::io::write_atomic;
+use crate::model::OutcomeClass;
 use crate::study::file::StudyFile;
 use crate::study::results::{Table, unit_of};
 use crate::study::run::Manifest;
@@ -115,6 +117,12 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         }
     }
     let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "1").collect();
+    // the outcome class of each row (results before schema 3 have none: then not diverged = settled)
+    let classes: Vec<OutcomeClass> = match table.col("outcome") {
+        Some(c) => table.rows.iter().map(|r| OutcomeClass::from_name(&r[c]).unwrap_or(OutcomeClass::Runaway)).collect(),
+        None => diverged.iter().map(|&d| if d { OutcomeClass::Runaway } else { OutcomeClass::Settled }).collect(),
+    };
+    let settled: Vec<bool> = classes.iter().map(|c| *c == OutcomeClass::Settled).collect();
     let mut figures = Vec::new();
     let mut used = std::collections::BTreeSet::new();
     let mut captions: BTreeMap<String, String> = BTreeMap::new();
@@ -139,6 +147,56 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             v
         };
         let (xs, ys) = (uniq(xc), uniq(yc));
+        // the outcome map of each variant × combination of the other axes
+        let mut cases: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
+        for (n, r) in table.rows.iter().enumerate() {
+            let key: Vec<String> = others.iter().map(|&c| format!("{}={}", table.header[c], r[c])).collect();
+            cases.entry((r[vcol].clone(), key.join(","))).or_default().push(n);
+        }
+        for ((variant, other), rows) in &cases {
+            let mut bucket: BTreeMap<(usize, usize), Vec<OutcomeClass>> = BTreeMap::new();
+            for &n in rows {
+                let r = &table.rows[n];
+                let (Ok(xv), Ok(yv)) = (r[xc].parse::<f64>(), r[yc].parse::<f64>()) else { continue };
+                let i = xs.iter().position(|v| *v == xv).unwrap();
+                let j = ys.iter().position(|v| *v == yv).unwrap();
+                bucket.entry((j, i)).or_default().push(classes[n]);
+            }
+            let mut cells = vec![vec![None; xs.len()]; ys.len()];
+            for ((j, i), cl) in &bucket {
+                cells[*j][*i] = majority(cl);
+            }
+            let case = match (variant.as_str(), other.is_empty()) {
+                ("base", false) => other.clone(),
+                (_, true) => variant.clone(),
+                _ => format!("{variant}, {other}"),
+            };
+            let (xl, yl) = (axis_label(x), axis_label(y));
+            let title = format!("outcome — {case}");
+            let img = class_map(&ClassMapSpec {
+                title: &title,
+                x_label: &xl,
+                y_label: &yl,
+                x_values: &xs,
+                y_values: &ys,
+                cells: &cells,
+            })?;
+            let short = case.replace("observer.integrator=", "").replace("trid.method=", "trid-");
+            let name = unique_png(format!("outcome_{}", safe(&short)), &mut used);
+            save(&name, img)?;
+            let counts: Vec<String> = OutcomeClass::ALL
+                .iter()
+                .filter_map(|c| {
+                    let k = cells.iter().flatten().filter(|x| **x == Some(*c)).count();
+                    (k > 0).then(|| format!("{k} {}", c.name()))
+                })
+                .collect();
+            captions.insert(
+                name.clone(),
+                format!("{case}: outcome class per cell (its instances' majority): {}", counts.join(", ")),
+            );
+            figures.push(name);
+        }
         for metric in &study.plot.metrics {
             let mcol = table.col(metric).ok_or(format!("plot.metrics: `{metric}` is not a results column"))?;
             let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
@@ -213,7 +271,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                 .map(|v| {
                     (
                         v.clone(),
-                        (0..table.rows.len()).filter(|&n| &groups[n] == v && !diverged[n]).map(|n| vals[n]).collect(),
+                        (0..table.rows.len()).filter(|&n| &groups[n] == v && settled[n]).map(|n| vals[n]).collect(),
                     )
                 })
                 .collect();
@@ -222,19 +280,13 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                 .iter()
                 .zip(&per)
                 .filter(|(_, (_, x))| x.iter().all(|v| !v.is_finite()))
-                .map(|(v, _)| {
-                    format!(
-                        "{v} ({} of {} diverged)",
-                        (0..table.rows.len()).filter(|&n| &groups[n] == v && diverged[n]).count(),
-                        groups.iter().filter(|g| *g == v).count()
-                    )
-                })
+                .map(|(v, _)| format!("{v} (none of {} settled)", groups.iter().filter(|g| *g == v).count()))
                 .collect();
             let (h, e) = distribution_figures(metric, &unit_of(metric), &per)?;
             for (kind, img) in [("hist", h), ("ecdf", e)] {
                 let name = unique_png(format!("{kind}_{}", safe(metric)), &mut used);
                 let what = if kind == "hist" { "distribution" } else { "empirical CDF" };
-                let mut caption = format!("{what} of {metric} over the instances that did not diverge");
+                let mut caption = format!("{what} of {metric} over the settled instances");
                 if !empty.is_empty() {
                     caption += &format!("; not drawn: {}", empty.join(", "));
                 }
@@ -315,25 +367,57 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             );
         }
     }
-    md += "Percentiles over the instances that did not diverge; diverged instances are counted apart.\n\n";
-    md += "| variant | instances | diverged |";
+    // the T_r law that never adapted: rows whose law (a `trid.method` axis, else the variant's) is on
+    if let Some(active) = table.numbers("t_r_law_active_s") {
+        let plan = crate::study::expand::plan(study.clone(), true).ok();
+        let law_col = table.col("trid.method");
+        let law_on = |n: usize| -> bool {
+            match (law_col, &plan) {
+                (Some(c), _) => table.rows[n][c] != "off",
+                (None, Some(p)) => p
+                    .variants
+                    .iter()
+                    .find(|v| v.0 == table.rows[n][vcol])
+                    .is_some_and(|v| v.1.trid.method != crate::params::TrIdMethod::Off),
+                (None, None) => false,
+            }
+        };
+        let mut lines = Vec::new();
+        for v in &variants {
+            let idx: Vec<usize> = (0..table.rows.len()).filter(|&n| &groups[n] == v && law_on(n)).collect();
+            let never = idx.iter().filter(|&&n| active[n] == 0.0 && !diverged[n]).count();
+            if never > 0 {
+                lines.push(format!("{v}: {never} of {}", idx.len()));
+            }
+        }
+        if !lines.is_empty() {
+            md += &format!(
+                "**The T_r law never adapted** (`t_r_law_active_s` = 0; its gate stayed shut, so T̂_r stayed T̂_r0) in: {}.\n\n",
+                lines.join("; ")
+            );
+        }
+    }
+    md += "Outcome classes (docs/method.md §6.1): settled, limit_cycle (ripple above `metrics.ripple_pct`), runaway, tripped (protection), no_handover, start_failed. Percentiles over the settled instances.\n\n";
+    md += "| variant | instances | settled | limit_cycle | runaway | tripped | no_handover | start_failed |";
     // (groups: variant and categorical axes)
     for m in &study.plot.metrics {
         md += &format!(" {m} p50 | p95 | max |");
     }
-    md += "\n|---|---|---|";
+    md += "\n|---|---|---|---|---|---|---|---|";
     for _ in &study.plot.metrics {
         md += "---|---|---|";
     }
     md += "\n";
     for v in &variants {
         let idx: Vec<usize> = (0..table.rows.len()).filter(|&n| &groups[n] == v).collect();
-        let ndiv = idx.iter().filter(|&&n| diverged[n]).count();
-        md += &format!("| {v} | {} | {ndiv} |", idx.len());
+        md += &format!("| {v} | {} |", idx.len());
+        for c in OutcomeClass::ALL {
+            md += &format!(" {} |", idx.iter().filter(|&&n| classes[n] == c).count());
+        }
         for m in &study.plot.metrics {
             let vals = table.numbers(m).unwrap_or_default();
             let ok: Vec<f64> =
-                idx.iter().filter(|&&n| !diverged[n]).map(|&n| vals.get(n).copied().unwrap_or(f64::NAN)).collect();
+                idx.iter().filter(|&&n| settled[n]).map(|&n| vals.get(n).copied().unwrap_or(f64::NAN)).collect();
             md += &format!(
                 " {} | {} | {} |",
                 fmt(percentile(&ok, 50.0)),

@@ -45,7 +45,7 @@ pub struct DryRun {
 pub fn max_steps_sampled(plan: &Plan, lo: u64, hi: u64) -> u64 {
     (lo..hi)
         .step_by(((hi - lo) / 64).max(1) as usize)
-        .map(|id| plan.instance(id).map(|s| s.cfg.sim.n_steps()).unwrap_or(0))
+        .map(|id| plan.instance(id).map(|s| crate::model::start_sequence::run_steps(&s.cfg)).unwrap_or(0))
         .max()
         .unwrap_or(0)
 }

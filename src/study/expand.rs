@@ -37,7 +37,7 @@ pub struct Derived {
 }
 
 /// The derived parameters, in the order an instance applies them (`Plan::instance`): the offsets,
-/// L_m, the actual T_r, then T̂_r0/T_r (which needs the actual T_r).
+/// L_m, the actual T_r, then T̂_r0/T_r (which needs the actual T_r), then the load after the start.
 pub const DERIVED: &[Derived] = &[
     Derived {
         name: "u_offset_v",
@@ -76,6 +76,15 @@ pub const DERIVED: &[Derived] = &[
         min: 0.05,
         max: 20.0,
         not_relative: Some("tr_ratio is already a ratio to the actual T_r; draw it absolutely (relative = false)"),
+    },
+    Derived {
+        name: "load_step_nm",
+        meaning: "the torque of the first load change, scenario.load_changes[0].to (N·m): a load applied after the start, at the time the variant's first change gives",
+        unit: "N·m",
+        label: "load after the start (N·m)",
+        min: -1e5,
+        max: 1e5,
+        not_relative: None,
     },
 ];
 
@@ -708,6 +717,7 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
     };
     let replay_keys = plan.validate_all()?;
     plan.read_replays(replay_keys)?;
+    plan.notes.extend(plan.load_at_start_notes());
     if folder_name(&plan.file.name) != plan.file.name {
         plan.notes.push(format!(
             "the study's name `{}` is written `{}` in folder names",
@@ -719,6 +729,30 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
 }
 
 impl Plan {
+    /// One note per variant that applies an active load from t = 0 (`scenario.load_initial_nm`, set or
+    /// varied): its start is a start under load, which a drive meets only with a holding brake and
+    /// premagnetisation.
+    fn load_at_start_notes(&self) -> Vec<String> {
+        let varied = self.axes.iter().any(|a| a.param == "scenario.load_initial_nm")
+            || self.mc.iter().any(|p| p.param == "scenario.load_initial_nm");
+        self.variants
+            .iter()
+            .filter(|(_, c)| varied || c.scenario.load_initial_nm != 0.0)
+            .map(|(name, c)| {
+                let how = if crate::model::start_sequence::start_plan(c).is_some() {
+                    if c.controller.brake {
+                        "premagnetised with the holding brake on, the load pulls from its release"
+                    } else {
+                        "premagnetised without a brake: the load turns the rotor while it premagnetises"
+                    }
+                } else {
+                    "an immediate start: the load pulls at standstill before any flux exists"
+                };
+                format!("variant `{name}` starts under load (scenario.load_initial_nm from t = 0; {how})")
+            })
+            .collect()
+    }
+
     /// Column names of the varied inputs, in results order. A relative draw is a factor on the
     /// variant's value, and its column says so: `machine.r_s_ohm_factor`.
     pub fn input_columns(&self) -> Vec<String> {
@@ -875,6 +909,21 @@ impl Plan {
                         cfg.machine.r_r_ohm = cfg.machine.l_r_h / t_r;
                     }
                     "tr_ratio" => cfg.nominal.t_r_hat0_s = x * cfg.machine.t_r_s(),
+                    "load_step_nm" => {
+                        let base = vcfg.scenario.load_changes.first().map(|c| c.to);
+                        match (cfg.scenario.load_changes.first_mut(), base) {
+                            (Some(c), Some(b)) => c.to = if rel_of(name) { x * b } else { x },
+                            _ => {
+                                let at = inputs.iter().position(|i| i.0 == name).unwrap_or(0);
+                                return Err(field(
+                                    self.input_field(at),
+                                    x,
+                                    "load_step_nm sets the first load change's torque, and this variant has no \
+                                     scenario.load_changes: give one (its t_s and ramp_s) in the base or the variant",
+                                ));
+                            }
+                        }
+                    }
                     other => unreachable!("the derived parameter {other} has no definition here"),
                 }
             }

@@ -13,8 +13,10 @@ use crate::params::spec::{Kind, find};
 use crate::params::validate::MAX_WINDOWS;
 use serde::Serialize;
 
-/// The version of this table's layout, recorded in manifest.json (2: booleans 0/1, `_factor` columns).
-pub const SCHEMA_VERSION: u32 = 2;
+/// The version of this table's layout, recorded in manifest.json (2: booleans 0/1, `_factor` columns;
+/// 3: outcome classes, `diverged` = runaway or tripped, mean error and ripple apart, the T_r law's
+/// active time, the scenario's t0).
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// The type of a results column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -129,6 +131,22 @@ pub const METRIC_COLUMNS: &[MetricColumn] = &[
         None,
     ),
     m(
+        "ss_speed_err_mean_pct",
+        F,
+        "%",
+        "worst steady-state window's |mean(ω_m − ω*)| (the offset without the ripple) in % of mean |ω*|",
+        Out(|o| Cell::Float(o.ss_speed_err_mean_pct)),
+        None,
+    ),
+    m(
+        "ss_speed_ripple_pp_pct",
+        F,
+        "% of rated speed",
+        "worst steady-state window's peak-to-peak of ω_m − ω* in % of the rated speed",
+        Out(|o| Cell::Float(o.ss_speed_ripple_pp_pct)),
+        None,
+    ),
+    m(
         "speed_err_rms_rad_s",
         F,
         "rad/s",
@@ -180,6 +198,14 @@ pub const METRIC_COLUMNS: &[MetricColumn] = &[
     m("t_r_err_pct", F, "%", "(T̂_r − T_r)/T_r at the end", Out(|o| Cell::Float(o.t_r_err_pct)), None),
     m("t_r_abs_err_pct", F, "%", "|T̂_r − T_r|/T_r at the end", Out(|o| Cell::Float(o.t_r_err_pct.abs())), None),
     m(
+        "t_r_law_active_s",
+        F,
+        "s",
+        "how long the T_r law adapted (0: it never did, or it is off)",
+        Out(|o| Cell::Float(o.t_r_law_active_s)),
+        None,
+    ),
+    m(
         "peak_bound_ratio",
         F,
         "1",
@@ -203,31 +229,64 @@ pub const METRIC_COLUMNS: &[MetricColumn] = &[
         Cfg(|c| Cell::Float(AdaptationDesign::of(c).comp_loop_gain)),
         None,
     ),
+    m(
+        "scenario_t0_s",
+        F,
+        "s",
+        "when the scenario began: the end of the start sequence (0: an immediate start); scenario times count from it",
+        Out(|o| Cell::Float(o.scenario_t0_s)),
+        None,
+    ),
 ];
 
 /// The columns after the windows.
 pub const END_COLUMNS: &[MetricColumn] = &[
     m(
-        "diverged",
-        B,
+        "outcome",
+        T,
         "",
-        "the instance crossed a divergence bound or went non-finite, and was stopped",
-        Out(|o| Cell::Bool(o.diverged)),
+        "settled, limit_cycle, runaway, tripped, no_handover or start_failed (docs/method.md §6.1)",
+        Out(|o| Cell::Text(o.outcome.name().into())),
         None,
     ),
+    m(
+        "outcome_reason",
+        T,
+        "",
+        "why: ripple (limit_cycle); nonfinite, speed, flux, current (a bound), reversed, growing (runaway); over_current, over_flux (tripped); observer_disagreed, window_not_reached",
+        Out(|o| Cell::Text(o.outcome_reason.name().into())),
+        None,
+    ),
+    m(
+        "outcome_at_s",
+        F,
+        "s",
+        "when the outcome was decided: the stop, or the end of the run",
+        Out(|o| Cell::Float(o.outcome_at_s)),
+        None,
+    ),
+    m(
+        "ripple_freq_hz",
+        F,
+        "Hz",
+        "a limit cycle's dominant frequency in the last window (empty: not a limit cycle, or slower than the window)",
+        Out(|o| Cell::Float(o.ripple_freq_hz)),
+        None,
+    ),
+    m("diverged", B, "", "the run broke: outcome runaway or tripped", Out(|o| Cell::Bool(o.diverged)), None),
     m(
         "diverged_reason",
         T,
         "",
-        "none, nonfinite, speed, flux or current",
-        Out(|o| Cell::Text(format!("{:?}", o.diverged_reason).to_lowercase())),
+        "none, or the outcome_reason of a runaway or trip (nonfinite, speed, flux, current, reversed, growing, over_current, over_flux)",
+        Out(|o| Cell::Text(if o.diverged { o.outcome_reason.name() } else { "none" }.into())),
         None,
     ),
     m(
         "diverged_at_s",
         F,
         "s",
-        "time of the first out-of-bound sample (empty: not diverged)",
+        "when it broke: the stop, or the end of the run for a runaway judged by its trend (empty: not diverged)",
         Out(|o| Cell::Float(o.diverged_at_s)),
         tol(0.05, 0.05),
     ),
@@ -241,6 +300,8 @@ pub struct WindowMetric {
     /// The column suffix after `wK_`.
     pub suffix: &'static str,
     pub what: &'static str,
+    /// What the value is a percentage of.
+    pub of: &'static str,
     pub value: fn(&crate::model::WindowMetrics) -> f64,
     pub tol: Tol,
 }
@@ -252,6 +313,7 @@ pub const WINDOW_METRICS: &[WindowMetric] = &[
         name: "ss_speed_err_pct",
         suffix: "speed_err_pct",
         what: "mean |ω_m − ω*|",
+        of: "mean |ω*|",
         value: |w| w.speed_err_pct,
         tol: Tol { abs: 0.02, rel: 0.05, judged_when_diverged: true },
     },
@@ -259,8 +321,25 @@ pub const WINDOW_METRICS: &[WindowMetric] = &[
         name: "ss_est_err_pct",
         suffix: "est_err_pct",
         what: "mean |ω̂_m − ω_m|",
+        of: "mean |ω*|",
         value: |w| w.est_err_pct,
         tol: Tol { abs: 0.02, rel: 0.05, judged_when_diverged: true },
+    },
+    WindowMetric {
+        name: "ss_speed_err_mean_pct",
+        suffix: "speed_err_mean_pct",
+        what: "|mean(ω_m − ω*)|",
+        of: "mean |ω*|",
+        value: |w| w.speed_err_mean_pct,
+        tol: Tol { abs: 0.02, rel: 0.05, judged_when_diverged: true },
+    },
+    WindowMetric {
+        name: "ss_speed_ripple_pp_pct",
+        suffix: "speed_ripple_pp_pct",
+        what: "peak-to-peak of ω_m − ω*",
+        of: "the rated speed",
+        value: |w| w.speed_ripple_pp_pct,
+        tol: Tol { abs: 0.05, rel: 0.1, judged_when_diverged: true },
     },
 ];
 
@@ -291,7 +370,8 @@ pub fn column(name: &str) -> Column {
         return c(mc.ty, mc.unit, mc.meaning.into());
     }
     if let Some((_, w, m)) = window_columns().find(|w| w.0 == name) {
-        return c(F, "%", format!("steady-state window {}: {} in % of mean |ω*| (empty: not reached)", w + 1, m.what));
+        let unit = if m.of == "mean |ω*|" { "%" } else { "% of rated speed" };
+        return c(F, unit, format!("steady-state window {}: {} in % of {} (empty: not reached)", w + 1, m.what, m.of));
     }
     if let Some(p) = name.strip_suffix("_factor")
         && (find(p).is_some() || super::check::is_derived(p))

@@ -249,7 +249,7 @@ pub fn run_study(
     let (lo, hi) = shard.range(plan.n_instances);
     let n_batches = (hi - lo).div_ceil(batch_size);
     std::fs::create_dir_all(out.join("batches")).map_err(|e| out_err(out, e))?;
-    let steps_max = plan.variants.iter().map(|v| v.1.sim.n_steps()).max().unwrap_or(0);
+    let steps_max = plan.variants.iter().map(|v| crate::model::start_sequence::run_steps(&v.1)).max().unwrap_or(0);
     let mut manifest = Manifest {
         schema_version: super::results::SCHEMA_VERSION,
         study: plan.file.clone(),
@@ -306,7 +306,7 @@ pub fn run_study(
         }
         let p = batch_path(out, b);
         write_atomic(&p, text.as_bytes()).map_err(|e| out_err(&p, e))?;
-        done_steps += jobs.iter().map(|j| j.cfg.sim.n_steps()).sum::<u64>();
+        done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(&j.cfg)).sum::<u64>();
         manifest.batches_done = b + 1;
         write_manifest(&manifest)?;
         progress(at(done_steps.min(total_steps), true, z - lo));

@@ -9,7 +9,7 @@
 
 use crate::model::Instance;
 use crate::model::compensation::CompKind;
-use crate::model::metrics::Divergence;
+use crate::model::metrics::Stop;
 use crate::model::profile::Profile;
 use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
 use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
@@ -118,12 +118,16 @@ codes! {
         Continuous => COMP_CONTINUOUS = CompKind::Continuous as u32,
     }
     /// Why an instance stopped (the model's own discriminants)
-    fn divergence_code(Divergence) {
-        None => DIV_NONE = Divergence::None as u32,
-        NonFinite => DIV_NON_FINITE = Divergence::NonFinite as u32,
-        Speed => DIV_SPEED = Divergence::Speed as u32,
-        Flux => DIV_FLUX = Divergence::Flux as u32,
-        Current => DIV_CURRENT = Divergence::Current as u32,
+    fn stop_code(Stop) {
+        None => STOP_NONE = Stop::None as u32,
+        NonFinite => STOP_NON_FINITE = Stop::NonFinite as u32,
+        Speed => STOP_SPEED = Stop::Speed as u32,
+        Flux => STOP_FLUX = Stop::Flux as u32,
+        Current => STOP_CURRENT = Stop::Current as u32,
+        OverCurrent => STOP_OVER_CURRENT = Stop::OverCurrent as u32,
+        OverFlux => STOP_OVER_FLUX = Stop::OverFlux as u32,
+        NoHandover => STOP_NO_HANDOVER = Stop::NoHandover as u32,
+        StartFailed => STOP_START_FAILED = Stop::StartFailed as u32,
     }
 }
 
@@ -166,12 +170,13 @@ pub const TRACE_COLS: usize = TRACE.len();
 /// the private `S`, `L` and the shader's functions).
 const TRACE_ARGS: &str = "base: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi_v: vec2<f32>, psi_i: vec2<f32>, psi_s: vec2<f32>, u: vec2<f32>";
 
-/// One trace row read from the shader's columns `c` ([`TRACE`] order), at time `time_s` with the plant's
-/// rotor time constant `t_r_s`.
-pub fn trace_row(c: &[f32], time_s: f64, t_r_s: f64) -> crate::model::TraceRow {
+/// One trace row read from the shader's columns `c` ([`TRACE`] order), at time `time_s` (scenario time
+/// from `t0_s`) with the plant's rotor time constant `t_r_s`.
+pub fn trace_row(c: &[f32], time_s: f64, t0_s: f64, t_r_s: f64) -> crate::model::TraceRow {
     let col = |name: &str| c[TRACE.iter().position(|t| t.0 == name).expect("a TRACE column")] as f64;
     crate::model::TraceRow {
         time_s,
+        t_scenario_s: time_s - t0_s,
         w_ref_rad_s: col("w_ref_rad_s"),
         w_m_rad_s: col("w_m_rad_s"),
         w_m_hat_rad_s: col("w_m_hat_rad_s"),
@@ -225,6 +230,7 @@ pub fn f32_constants() -> Vec<(&'static str, f64)> {
         ("NORM_FLOOR_WB2", crate::model::speed_mras::NORM_FLOOR_WB2),
         ("NORM_FLOOR", crate::model::tr_correlation::NORM_FLOOR),
         ("GATE_POWER_RATIO", crate::model::tr_correlation::GATE_POWER_RATIO),
+        ("OFF_BOUND", crate::model::metrics::OFF_BOUND),
     ]
 }
 
@@ -389,6 +395,17 @@ gpu_struct! {
     pub if_ramp_per_step: f32,
     pub if_release_w_e: f32,
     pub if_delay_steps: u32,
+    pub hold_start: u32,
+    pub valid_w_e: f32,
+    pub agree_frac: f32,
+    pub agree_floor_rad_s: f32,
+    pub agree_steps: f32,
+    pub timeout_step: u32,
+    pub start_active: u32,
+    pub brake: u32,
+    pub t0_step: u32,
+    pub premag_step: u32,
+    pub ramp_per_step: f32,
     pub speed_ref: GpuProfile,
     pub load: GpuProfile,
     pub n_windows: u32,
@@ -401,6 +418,10 @@ gpu_struct! {
     pub inv_bound_speed: f32,
     pub inv_bound_flux: f32,
     pub inv_bound_current: f32,
+    pub i_trip: f32,
+    pub psi_max: f32,
+    pub hp_rate: f32,
+    pub hysteresis: f32,
     pub trace_slot: u32,}
 }
 
@@ -476,8 +497,35 @@ gpu_struct! {
     pub win_ref_abs: [f32; MAX_WINDOWS],
     pub win_flux_err: [f32; MAX_WINDOWS],
     pub win_n: [u32; MAX_WINDOWS],
+    pub win_err_sum: [f32; MAX_WINDOWS],
+    pub win_r_min: [f32; MAX_WINDOWS],
+    pub win_r_max: [f32; MAX_WINDOWS],
+    pub last_est_max_early: f32,
+    pub last_est_max_late: f32,
+    pub last_w_sum: f32,
+    pub last_ref_sum: f32,
+    pub last_cross_n: f32,
+    pub last_cross_first: f32,
+    pub last_cross_last: f32,
+    pub open_mid: u32,
+    pub open_err_sum: f32,
+    pub open_r_min: f32,
+    pub open_r_max: f32,
+    pub open_est_max_early: f32,
+    pub open_est_max_late: f32,
+    pub open_w_sum: f32,
+    pub open_ref_sum: f32,
+    pub open_cross_n: f32,
+    pub open_cross_first: f32,
+    pub open_cross_last: f32,
+    pub hp_lp: f32,
+    pub schmitt: f32,
+    pub tr_active_n: f32,
     pub handover_step: u32,
     pub release_step: u32,
+    pub check_step: u32,
+    pub agree_n: f32,
+    pub ramp_w: f32,
     pub if_w_e: f32,
     pub if_angle: f32,}
 }
@@ -618,6 +666,17 @@ impl GpuParams {
             if_ramp_per_step: st.if_ramp_per_step,
             if_release_w_e: st.if_release_w_e,
             if_delay_steps: st.if_delay_steps,
+            hold_start: st.hold_start as u32,
+            valid_w_e: st.valid_w_e,
+            agree_frac: st.agree_frac,
+            agree_floor_rad_s: st.agree_floor_rad_s,
+            agree_steps: st.agree_steps,
+            timeout_step: st.timeout_step,
+            start_active: m.start.active as u32,
+            brake: m.start.brake as u32,
+            t0_step: m.start.t0_step,
+            premag_step: m.start.premag_step,
+            ramp_per_step: m.start.ramp_per_step,
             speed_ref: profile(&m.speed_ref),
             load: profile(&m.load),
             n_windows: me.n_windows as u32,
@@ -630,6 +689,10 @@ impl GpuParams {
             inv_bound_speed: me.inv_bound_speed,
             inv_bound_flux: me.inv_bound_flux,
             inv_bound_current: me.inv_bound_current,
+            i_trip: me.i_trip,
+            psi_max: me.psi_max,
+            hp_rate: me.hp_rate,
+            hysteresis: me.hysteresis,
             trace_slot,
         }
     }
@@ -643,11 +706,18 @@ impl GpuState {
         s.i_meas_prev_alpha = m.i_meas_prev.a;
         s.i_meas_prev_beta = m.i_meas_prev.b;
         s.w_m = m.x.w_m;
-        s.win_open = m.metrics.win_open;
-        s.open_start = m.metrics.open_start;
-        s.open_end = m.metrics.open_end;
+        let me = &m.metrics;
+        s.win_open = me.win_open;
+        s.open_start = me.open_start;
+        s.open_end = me.open_end;
+        s.open_mid = me.open_mid;
+        s.win_r_min = me.win_r_min;
+        s.win_r_max = me.win_r_max;
+        s.open_r_min = me.open_r_min;
+        s.open_r_max = me.open_r_max;
         s.handover_step = m.startup.handover_step;
         s.release_step = m.startup.release_step;
+        s.check_step = m.startup.check_step;
         s
     }
 
@@ -666,11 +736,23 @@ impl GpuState {
         me.speed_err_max = self.speed_err_max;
         me.est_err_max = self.est_err_max;
         me.peak_ratio = self.peak_ratio;
+        me.win_err_sum = self.win_err_sum;
+        me.win_r_min = self.win_r_min;
+        me.win_r_max = self.win_r_max;
+        me.last_est_max_early = self.last_est_max_early;
+        me.last_est_max_late = self.last_est_max_late;
+        me.last_w_sum = self.last_w_sum;
+        me.last_ref_sum = self.last_ref_sum;
+        me.last_cross_n = self.last_cross_n;
+        me.last_cross_first = self.last_cross_first;
+        me.last_cross_last = self.last_cross_last;
+        me.tr_active_n = self.tr_active_n;
         me.diverged = self.diverged;
         me.t_r_hat_at_stop = self.t_r_hat_s;
         me.diverged_step = self.diverged_step;
         m.trid.t_r_hat_s = self.t_r_hat_s;
         m.startup.handover_step = self.handover_step;
+        m.startup.check_step = self.check_step;
         m.k = self.k;
         m.done = self.done != 0;
     }

@@ -573,7 +573,12 @@ fn trace_rows_of(trace: &[f32], slot: u32, rows: u32, every: u32, m: &Instance<f
             break;
         }
         let b = ((slot * rows + r) as usize) * TRACE_COLS;
-        out.push(layout::trace_row(&trace[b..b + TRACE_COLS], k as f64 * t_s, m.t_r_actual_s));
+        out.push(layout::trace_row(
+            &trace[b..b + TRACE_COLS],
+            k as f64 * t_s,
+            m.start.t0_step as f64 * t_s,
+            m.t_r_actual_s,
+        ));
     }
     out
 }

@@ -1,0 +1,331 @@
+//! Outcome classes and the start sequence (docs/method.md §4.1, §4.2, §6.1), each against what the
+//! trace shows — computed here from the plant's own samples, not by the classifier's code path.
+
+use crate::support::{bin, cfg, fresh_dir};
+use mrasweep::model::{Outcome, OutcomeClass, Reason, TraceRow, run_instance};
+
+/// Rated speed (mechanical rad/s) and the ripple level, 1 % of it.
+const RATED: f64 = 1400.0 * std::f64::consts::PI / 30.0;
+const LEVEL: f64 = 0.01 * RATED;
+
+fn traced(preset: &str, sets: &[&str]) -> (Outcome, Vec<TraceRow>) {
+    run_instance::<f64>(&cfg(preset, sets), vec![], 1)
+}
+
+/// The rows of the last 0.3 s window before the end (samples k with t ∈ [t_end − 0.3, t_end)).
+fn last_window(tr: &[TraceRow], t_end: f64) -> Vec<&TraceRow> {
+    tr.iter().filter(|r| r.time_s >= t_end - 0.3 - 1e-9 && r.time_s < t_end - 1e-9).collect()
+}
+
+/// Peak-to-peak of ω_m − ω* over rows.
+fn ripple_pp(rows: &[&TraceRow]) -> f64 {
+    let e: Vec<f64> = rows.iter().map(|r| r.w_m_rad_s - r.w_ref_rad_s).collect();
+    e.iter().copied().fold(f64::MIN, f64::max) - e.iter().copied().fold(f64::MAX, f64::min)
+}
+
+/// The power of a Hann-windowed DFT of ω_m − ω* (mean removed) at `f_hz`, and its largest value over
+/// 1 … 50 Hz (scanned in 0.05 Hz steps).
+fn spectrum_at_and_max(rows: &[&TraceRow], t_s: f64, f_hz: f64) -> (f64, f64) {
+    let e: Vec<f64> = rows.iter().map(|r| r.w_m_rad_s - r.w_ref_rad_s).collect();
+    let mean = e.iter().sum::<f64>() / e.len() as f64;
+    let n = e.len() as f64;
+    let power = |f: f64| {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (k, x) in e.iter().enumerate() {
+            let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / n).cos();
+            let ph = 2.0 * std::f64::consts::PI * f * k as f64 * t_s;
+            re += w * (x - mean) * ph.cos();
+            im -= w * (x - mean) * ph.sin();
+        }
+        re * re + im * im
+    };
+    (power(f_hz), (20..=1000).map(|i| power(i as f64 * 0.05)).fold(0.0, f64::max))
+}
+
+#[test]
+fn a_limit_cycle_is_classified_with_its_own_frequency_and_ripple() {
+    // T̂_r0/T_r = 0.5 with T_r known to no law: the working point sits in a limit cycle that the tool
+    // used to report as a "9.5 % steady-state error"
+    for sets in [
+        &["trid.method=off", "nominal.t_r_hat0_s=0.0448"][..],
+        &[
+            "trid.method=off",
+            "nominal.t_r_hat0_s=0.0448",
+            "controller.start=immediate",
+            "controller.handover_agree_s=0",
+        ],
+    ] {
+        let (o, tr) = traced("paper-working", sets);
+        assert_eq!(o.outcome, OutcomeClass::LimitCycle, "{sets:?}: {o:?}");
+        let t_end = o.outcome_at_s;
+        let w = last_window(&tr, t_end);
+        assert_eq!(w.len(), 3000, "{sets:?}");
+        let pp = ripple_pp(&w);
+        assert!(pp > LEVEL, "{sets:?}: a limit cycle swings more than the level: {pp}");
+        let column = o.windows.last().unwrap().speed_ripple_pp_pct * RATED / 100.0;
+        assert!((column - pp).abs() < 1e-9 * pp, "{sets:?}: ripple column {column} against the trace's {pp}");
+        // the reported frequency carries (nearly) the largest spectral power of the trace's window: a
+        // cycle like this is not one sinusoid (with the premagnetised start its spectrum has peaks
+        // of nearly equal power at 5.5, 7.1 and 10.7 Hz), so "dominant" means one of its top peaks
+        let (at, max) = spectrum_at_and_max(&w, 1e-4, o.ripple_freq_hz);
+        assert!(
+            at >= 0.8 * max,
+            "{sets:?}: {:.2} Hz carries {:.0} % of the largest spectral power",
+            o.ripple_freq_hz,
+            100.0 * at / max
+        );
+    }
+}
+
+#[test]
+fn a_rotor_turning_backwards_is_a_runaway_not_a_percentage() {
+    // an instance of the sensitivity study as it ran before the start sequence (immediate start, the
+    // hand-over unchecked, no protection; correlation law, load from t = 0): the rotor reverses while
+    // ω̂ reads forward, and no divergence bound is crossed within the run
+    let sets = [
+        "machine.r_s_ohm=3.6195170134132724",
+        "machine.r_r_ohm=2.737982650176015",
+        "machine.l_s_h=0.3078542875889194",
+        "machine.l_r_h=0.3078542875889194",
+        "machine.l_m_h=0.2858542875889194",
+        "machine.j_kgm2=0.005419238063225727",
+        "nominal.t_r_hat0_s=0.09405146215612599",
+        "sim.seed=5",
+        "sim.instance_id=1",
+        "sensors.u_offset_alpha_v=0.0",
+        "sensors.u_offset_beta_v=0.0",
+        "sensors.u_offset_a_v=-0.27048486371094166",
+        "sensors.u_offset_b_v=-0.22694221371438592",
+        "sensors.u_offset_c_v=-0.1258320499337583",
+        "sensors.u_noise_std_v=0.7382856509478389",
+        "sensors.i_noise_std_a=0.007211313318390389",
+        "controller.start=immediate",
+        "controller.handover_agree_s=0.0",
+        "protection.i_trip_a=0.0",
+        "protection.psi_max_wb=0.0",
+        "trid.method=correlation",
+        "trid.inj_amp_a=0.1",
+        "trid.inj_freq_hz=10.0",
+        "scenario.load_initial_nm=0.6697743127005791",
+    ];
+    let (o, tr) = traced("paper-working", &sets);
+    assert!(o.peak_bound_ratio < 1.0, "no bound crossed: {o:?}");
+    let w = last_window(&tr, 3.0);
+    let mean_w = w.iter().map(|r| r.w_m_rad_s).sum::<f64>() / w.len() as f64;
+    assert!(mean_w < -LEVEL, "the trace's last window: mean ω_m {mean_w} against ω* = +100");
+    assert_eq!((o.outcome, o.outcome_reason), (OutcomeClass::Runaway, Reason::Reversed), "{o:?}");
+    assert!(o.diverged && (o.diverged_at_s - 3.0).abs() < 1e-9, "{o:?}");
+}
+
+/// An instance of studies/start-under-load.toml (variant `immediate`): rated-ish load from t = 0 on an
+/// unfluxed machine.
+const UNDER_LOAD: [&str; 16] = [
+    "machine.r_s_ohm=5.206584428630832",
+    "machine.r_r_ohm=2.427597280282624",
+    "machine.l_s_h=0.33996585565272874",
+    "machine.l_r_h=0.33996585565272874",
+    "machine.l_m_h=0.3179658556527287",
+    "machine.j_kgm2=0.005063351106791838",
+    "nominal.t_r_hat0_s=0.08356956777784988",
+    "sim.seed=11",
+    "sim.instance_id=408",
+    "sensors.u_offset_alpha_v=0.0",
+    "sensors.u_offset_beta_v=0.0",
+    "sensors.u_offset_a_v=-0.3818204370779806",
+    "sensors.u_offset_b_v=0.2027432555615967",
+    "sensors.u_offset_c_v=-0.27931334391588075",
+    "trid.inj_amp_a=0.1",
+    "scenario.load_initial_nm=2.3348332138817858",
+];
+
+#[test]
+fn a_wrong_sign_estimate_at_the_hand_over_time_ends_in_no_handover() {
+    let immediate: Vec<&str> = UNDER_LOAD.iter().copied().chain(["controller.start=immediate"]).collect();
+    let (o, tr) = traced("paper-working", &immediate);
+    // at the earliest hand-over (0.3 s) the estimate has the wrong sign: ω forward, ω̂ backward
+    let at = tr.iter().find(|r| r.time_s >= 0.3 - 1e-9).unwrap();
+    assert!(at.w_m_rad_s > 0.0 && at.w_m_hat_rad_s < 0.0, "ω {} ω̂ {} at 0.3 s", at.w_m_rad_s, at.w_m_hat_rad_s);
+    assert_eq!((o.outcome, o.outcome_reason), (OutcomeClass::NoHandover, Reason::ObserverDisagreed), "{o:?}");
+    assert!((o.outcome_at_s - 1.3).abs() < 1e-9 && o.handover_at_s.is_nan(), "the timeout 1 s after 0.3 s: {o:?}");
+    // the hand-over of before, unchecked, closes the loop on that estimate and breaks
+    let unchecked: Vec<&str> = immediate.iter().copied().chain(["controller.handover_agree_s=0"]).collect();
+    let o = run_instance::<f64>(&cfg("paper-working", &unchecked), vec![], 0).0;
+    assert!((o.handover_at_s - 0.3).abs() < 1e-9 && o.diverged, "{o:?}");
+}
+
+#[test]
+fn premagnetise_with_the_brake_then_ramp_settles_under_rated_load_from_t_0() {
+    // nominal machine, rated load pulling from the first instant
+    let (o, tr) = traced("paper-working", &["trid.method=off", "scenario.load_initial_nm=2.52"]);
+    assert_eq!(o.outcome, OutcomeClass::Settled, "{o:?}");
+    assert!(!o.diverged && o.ss_speed_err_max_pct < 0.05, "{o:?}");
+    // the brake held the rotor at standstill through premagnetisation (4·T̂_r0 = 0.358 s), whatever
+    // the load; the flux was built meanwhile (98 % of ψ_r* = 0.45 Wb by its end)
+    let premag = 4.0 * 0.319 / 3.56;
+    let held = tr.iter().filter(|r| r.time_s < premag - 1e-4);
+    assert!(held.clone().all(|r| r.w_m_rad_s == 0.0 && r.t_load_nm == 2.52), "the rotor moved under the brake");
+    let end = tr.iter().rev().find(|r| r.time_s < premag - 1e-4).unwrap();
+    assert!(end.psi_r_mag_wb > 0.96 * 0.45 && end.psi_r_mag_wb < 1.02 * 0.45, "|ψ_r| = {}", end.psi_r_mag_wb);
+    // the scenario's speed step at 1 s and load step at 2 s come at t0 + 1, t0 + 2 (t0 = 0.7 s)
+    let step = tr.iter().find(|r| r.w_ref_rad_s == 100.0).unwrap();
+    assert!((step.time_s - 1.7).abs() < 1e-9 && (step.t_scenario_s - 1.0).abs() < 1e-9, "{}", step.time_s);
+    // the start of before (immediate, unchecked, no protection) breaks on the same machine and load
+    let o = run_instance::<f64>(
+        &cfg(
+            "paper-working",
+            &[
+                "trid.method=off",
+                "scenario.load_initial_nm=2.52",
+                "controller.start=immediate",
+                "controller.handover_agree_s=0",
+                "protection.i_trip_a=0",
+                "protection.psi_max_wb=0",
+            ],
+        ),
+        vec![],
+        0,
+    )
+    .0;
+    assert!(o.diverged, "{o:?}");
+}
+
+#[test]
+fn the_paper_literal_configuration_is_the_runaway_it_always_was() {
+    // no start sequence, no check: diverged at 0.0665 s on the speed bound (measured before the
+    // additions existed), now classified as what it is
+    let (o, tr) = traced("paper", &[]);
+    assert_eq!((o.outcome, o.outcome_reason), (OutcomeClass::Runaway, Reason::SpeedBound), "{o:?}");
+    assert!((o.outcome_at_s - 0.0665).abs() < 1e-9 && o.scenario_t0_s == 0.0, "{o:?}");
+    assert!(tr.iter().all(|r| r.t_scenario_s == r.time_s), "no start sequence: scenario time is time");
+}
+
+/// A Monte Carlo study of the working point, small: the paper scenario with the load after the
+/// start, the shipped study's distributions, two T_r laws.
+const SMALL_MC: &str = r#"
+name = "mc-small"
+seed = 3
+[base]
+preset = "paper-working"
+set = { "sensors.u_offset_alpha_v" = 0.0, "sensors.u_offset_beta_v" = 0.0, "sensors.u_noise_std_v" = 0.5, "sensors.i_noise_std_a" = 0.005, "trid.inj_amp_a" = 0.1, "scenario.load_changes" = [{ t_s = 0.5, to = 0.0, ramp_s = 0.2 }, { t_s = 2.0, to = 2.52 }] }
+[[variant]]
+name = "working+off"
+set = { "trid.method" = "off" }
+[[variant]]
+name = "working+correlation"
+set = { "trid.method" = "correlation", "trid.inj_freq_hz" = 10.0 }
+[[variant]]
+name = "working+paper"
+set = { "trid.method" = "paper" }
+[monte_carlo]
+n = 24
+[[monte_carlo.param]]
+param = "t_r_actual_s"
+dist = "uniform"
+min = 0.8
+max = 1.8
+relative = true
+[[monte_carlo.param]]
+param = "load_step_nm"
+dist = "uniform"
+min = 0.0
+max = 2.52
+[[monte_carlo.param]]
+param = "machine.r_s_ohm"
+dist = "uniform"
+min = 0.8
+max = 1.2
+relative = true
+"#;
+
+#[test]
+fn every_instance_of_a_study_is_classified_as_its_trace_shows() {
+    let dir = fresh_dir("outcome", "mc");
+    let study = dir.join("mc.toml");
+    std::fs::write(&study, SMALL_MC).unwrap();
+    let out = dir.join("run");
+    crate::support::run_cpu(&study, &out, &["--progress", "none"]);
+    let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let table = mrasweep::study::results::Table::parse(&text).unwrap();
+    let (vc, oc, dc) = (table.col("variant").unwrap(), table.col("outcome").unwrap(), table.col("diverged").unwrap());
+    let mut classes = std::collections::BTreeMap::<(String, String), usize>::new();
+    for r in &table.rows {
+        let class = OutcomeClass::from_name(&r[oc]).unwrap_or_else(|| panic!("unclassified: {r:?}"));
+        assert_eq!(r[dc] == "1", class.diverged(), "diverged = runaway or tripped: {r:?}");
+        *classes.entry((r[vc].clone(), r[oc].clone())).or_default() += 1;
+    }
+    // with T_r known or identified, the observer at its working point does not break
+    for v in ["working+off", "working+correlation"] {
+        let broke: usize =
+            classes.iter().filter(|((w, c), _)| w == v && (c == "runaway" || c == "tripped")).map(|x| x.1).sum();
+        assert_eq!(broke, 0, "{v}: {classes:?}");
+    }
+    // the class of bounded instances follows from their own trace: the ripple of ω_m − ω* in the
+    // last window against the level (the run replayed alone, traced at every sample; the first ten of
+    // each variant)
+    let mut checked = std::collections::BTreeMap::<String, usize>::new();
+    for (n, r) in table.rows.iter().enumerate() {
+        let class = OutcomeClass::from_name(&r[oc]).unwrap();
+        let seen = checked.entry(r[vc].clone()).or_default();
+        if !matches!(class, OutcomeClass::Settled | OutcomeClass::LimitCycle) || *seen >= 10 {
+            continue;
+        }
+        *seen += 1;
+        let sim = dir.join(format!("sim{n}"));
+        let st = bin()
+            .args(["sim", "--results"])
+            .arg(&out)
+            .args(["--id", &n.to_string(), "--trace-every", "1", "--out"])
+            .arg(&sim)
+            .output()
+            .unwrap();
+        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        let mut rd = csv::Reader::from_path(sim.join("trace.csv")).unwrap();
+        let rows: Vec<TraceRow> = rd
+            .records()
+            .map(|rec| {
+                let rec = rec.unwrap();
+                let f = |i: usize| rec[i].parse::<f64>().unwrap();
+                TraceRow { time_s: f(0), w_ref_rad_s: f(1), w_m_rad_s: f(2), w_m_hat_rad_s: f(3), ..Default::default() }
+            })
+            .collect();
+        let t_end = rows.last().unwrap().time_s + 1e-4;
+        let pp = ripple_pp(&last_window(&rows, t_end));
+        match class {
+            OutcomeClass::Settled => assert!(pp <= LEVEL * (1.0 + 1e-6), "id {n} settled with a ripple of {pp} rad/s"),
+            _ => assert!(pp > LEVEL, "id {n} a limit cycle with a ripple of {pp} rad/s"),
+        }
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("| settled | limit_cycle |"), "{summary}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_t_r_law_that_never_ran_is_counted() {
+    // the correlation law at T̂_r0/T_r = 0.5 sits in a limit cycle whose tracking error holds its gate
+    // shut: it never adapts; at T̂_r0/T_r = 1 it does
+    let dir = fresh_dir("outcome", "never");
+    let study = dir.join("s.toml");
+    std::fs::write(
+        &study,
+        r#"
+name = "never-adapted"
+[base]
+preset = "paper-working-corr"
+[[axis]]
+param = "tr_ratio"
+values = [0.5, 1.0]
+"#,
+    )
+    .unwrap();
+    let out = dir.join("run");
+    crate::support::run_cpu(&study, &out, &["--progress", "none"]);
+    let table =
+        mrasweep::study::results::Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
+    let active = table.numbers("t_r_law_active_s").unwrap();
+    assert_eq!(active[0], 0.0, "T̂_r0/T_r = 0.5: the gate stayed shut");
+    assert!(active[1] > 1.0, "T̂_r0/T_r = 1: the law adapted for {} s", active[1]);
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("**The T_r law never adapted**") && summary.contains("base: 1 of 2"), "{summary}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
