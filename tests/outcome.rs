@@ -169,24 +169,21 @@ fn premagnetise_with_the_brake_then_ramp_settles_under_rated_load_from_t_0() {
     // the scenario's speed step at 1 s and load step at 2 s come at t0 + 1, t0 + 2 (t0 = 0.7 s)
     let step = tr.iter().find(|r| r.w_ref_rad_s == 100.0).unwrap();
     assert!((step.time_s - 1.7).abs() < 1e-9 && (step.t_scenario_s - 1.0).abs() < 1e-9, "{}", step.time_s);
-    // the start of before (immediate, unchecked, no protection) breaks on the same machine and load
-    let o = run_instance::<f64>(
-        &cfg(
-            "paper-working",
-            &[
-                "trid.method=off",
-                "scenario.load_initial_nm=2.52",
-                "controller.start=immediate",
-                "controller.handover_agree_s=0",
-                "protection.i_trip_a=0",
-                "protection.psi_max_wb=0",
-            ],
-        ),
-        vec![],
-        0,
-    )
-    .0;
-    assert!(o.diverged, "{o:?}");
+    // the start of before (immediate, the hand-over unchecked) on the same machine and load: pulled
+    // backwards and handed over a wrong estimate, it drives the machine into saturation (the flux trip);
+    // without the protection it recovers only after a window of 45 % error
+    let before = [
+        "trid.method=off",
+        "scenario.load_initial_nm=2.52",
+        "controller.start=immediate",
+        "controller.handover_agree_s=0",
+    ];
+    let o = run_instance::<f64>(&cfg("paper-working", &before), vec![], 0).0;
+    assert_eq!((o.outcome, o.outcome_reason), (OutcomeClass::Tripped, Reason::OverFlux), "{o:?}");
+    let unprotected: Vec<&str> =
+        before.iter().copied().chain(["protection.i_trip_a=0", "protection.psi_max_wb=0"]).collect();
+    let o = run_instance::<f64>(&cfg("paper-working", &unprotected), vec![], 0).0;
+    assert!(o.windows[0].speed_err_pct > 10.0, "{o:?}");
 }
 
 #[test]

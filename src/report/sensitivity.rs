@@ -186,6 +186,14 @@ pub fn summary(a: &Analysis, n: u32, resamples: u32, confidence: f64) -> String 
             md += &format!("{}.\n\n", o.note);
             continue;
         };
+        if ix.iter().all(|i| i.st.is_nan()) {
+            md += &format!(
+                "the rows of A and B hold one value (the few instances that differ all lie in the A_B rows): no variance to \
+                 apportion at this n. {}.\n\n",
+                o.note
+            );
+            continue;
+        }
         let mut order: Vec<usize> = (0..ix.len()).collect();
         order.sort_by(|&p, &q| ix[q].st.total_cmp(&ix[p].st));
         let (some, none): (Vec<usize>, Vec<usize>) = order.iter().partition(|&&j| !holds_zero(ix[j].st, ix[j].st_conf));

@@ -61,7 +61,11 @@ fn point(s: &Split, rows: &[usize]) -> Vec<(f64, f64)> {
         sq += s.a[j] * s.a[j] + s.b[j] * s.b[j];
     }
     let mean = sum / (2.0 * m);
-    let var = sq / (2.0 * m) - mean * mean;
+    let mean_sq = sq / (2.0 * m);
+    // a variance at the rounding level of the mean square is none: A and B hold one value (rare
+    // outcomes, e.g. two diverged instances of 14336, may all fall in the A_B rows)
+    let var = mean_sq - mean * mean;
+    let var = if var > 1e-9 * mean_sq { var } else { 0.0 };
     s.ab.iter()
         .map(|ab| {
             let (mut first, mut total) = (0.0, 0.0);
