@@ -215,7 +215,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     save(
         "fig09_startup_error.png",
         chart(
-            "Fig. 9 — start-up errors at the working point (premagnetise, ramp, checked hand-over)",
+            "Fig. 9 — start-up errors, working point (premagnetised, ramped)",
             "error (rad/s, mech.)",
             &window(&t8w, -o8w.scenario_t0_s, 0.8),
             &errs,
