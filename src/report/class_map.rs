@@ -2,8 +2,9 @@
 //! most of a cell's instances have), one fixed colour per class (Okabe–Ito, readable with the common
 //! colour-vision deficiencies), a legend of the classes present with their cell counts.
 
+use super::heatmap::grid_chart;
 use super::lines::Image;
-use super::style::{FONT_NAME, LABEL_PX, TICK_PX, TITLE_PX, ensure_font};
+use super::style::{FONT_NAME, TICK_PX, ensure_font};
 use crate::model::OutcomeClass;
 use plotters::prelude::*;
 
@@ -40,48 +41,14 @@ pub fn majority(classes: &[OutcomeClass]) -> Option<OutcomeClass> {
         .map(|(_, c)| c)
 }
 
-fn tick(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if v.abs() >= 100.0 || v.abs() < 0.01 {
-        format!("{v:.1e}")
-    } else {
-        format!("{:.3}", v).trim_end_matches('0').trim_end_matches('.').to_string()
-    }
-}
-
 pub fn class_map(s: &ClassMapSpec) -> Result<Image, String> {
     ensure_font();
     Image::render(|root| draw(root, s), |root| draw(root, s))
 }
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, plotters::coord::Shift>, s: &ClassMapSpec) -> Result<(), String> {
-    let (nx, ny) = (s.x_values.len(), s.y_values.len());
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let xs = s.x_values.to_vec();
-    let ys = s.y_values.to_vec();
-    let mut chart = ChartBuilder::on(root)
-        .caption(s.title, (FONT_NAME, TITLE_PX))
-        .margin(10)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0f64..nx as f64, 0f64..ny as f64)
-        .map_err(|e| e.to_string())?;
-    let xlab = move |v: &f64| xs.get(v.floor() as usize).map(|x| tick(*x)).unwrap_or_default();
-    let ylab = move |v: &f64| ys.get(v.floor() as usize).map(|y| tick(*y)).unwrap_or_default();
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(s.x_label)
-        .y_desc(s.y_label)
-        .x_labels(nx.min(8))
-        .y_labels(ny.min(8))
-        .x_label_formatter(&xlab)
-        .y_label_formatter(&ylab)
-        .axis_desc_style((FONT_NAME, LABEL_PX))
-        .label_style((FONT_NAME, TICK_PX))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = grid_chart(root, s.title, s.x_label, s.y_label, s.x_values, s.y_values)?;
     for (j, row) in s.cells.iter().enumerate() {
         for (i, c) in row.iter().enumerate() {
             let color = c.map_or(WHITE, class_rgb);

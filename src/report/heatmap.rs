@@ -56,6 +56,46 @@ pub fn cell_color(v: f64, (lo, hi, log): (f64, f64, bool)) -> RGBColor {
     ViridisRGB::get_color(t.clamp(0.0, 1.0))
 }
 
+/// A chart of cells over two grid axes (cell i spans [i, i + 1]), titled, its axes labelled with
+/// the grid values: what the heatmaps and the outcome maps draw on.
+pub fn grid_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    x_values: &[f64],
+    y_values: &[f64],
+) -> Result<
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    String,
+> {
+    let (nx, ny) = (x_values.len(), y_values.len());
+    let (xs, ys) = (x_values.to_vec(), y_values.to_vec());
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT_NAME, TITLE_PX))
+        .margin(10)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0f64..nx as f64, 0f64..ny as f64)
+        .map_err(|e| e.to_string())?;
+    let xlab = move |v: &f64| xs.get(v.floor() as usize).map(|x| tick(*x)).unwrap_or_default();
+    let ylab = move |v: &f64| ys.get(v.floor() as usize).map(|y| tick(*y)).unwrap_or_default();
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_labels(nx.min(8))
+        .y_labels(ny.min(8))
+        .x_label_formatter(&xlab)
+        .y_label_formatter(&ylab)
+        .axis_desc_style((FONT_NAME, LABEL_PX))
+        .label_style((FONT_NAME, TICK_PX))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
 pub fn heatmap(s: &HeatmapSpec) -> Result<Image, String> {
     ensure_font();
     Image::render(|root| draw_heatmap(root, s), |root| draw_heatmap(root, s))
@@ -71,30 +111,7 @@ fn draw_heatmap<DB: DrawingBackend>(
     {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (main, bar) = root.split_horizontally(w - 130);
-        let xs = s.x_values.to_vec();
-        let ys = s.y_values.to_vec();
-        let mut chart = ChartBuilder::on(&main)
-            .caption(s.title, (FONT_NAME, TITLE_PX))
-            .margin(10)
-            .x_label_area_size(48)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0f64..nx as f64, 0f64..ny as f64)
-            .map_err(|e| e.to_string())?;
-        let xlab = move |v: &f64| xs.get(v.floor() as usize).map(|x| tick(*x)).unwrap_or_default();
-        let ylab = move |v: &f64| ys.get(v.floor() as usize).map(|y| tick(*y)).unwrap_or_default();
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(s.x_label)
-            .y_desc(s.y_label)
-            .x_labels(nx.min(8))
-            .y_labels(ny.min(8))
-            .x_label_formatter(&xlab)
-            .y_label_formatter(&ylab)
-            .axis_desc_style((FONT_NAME, LABEL_PX))
-            .label_style((FONT_NAME, TICK_PX))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        let mut chart = grid_chart(&main, s.title, s.x_label, s.y_label, s.x_values, s.y_values)?;
         for (j, row) in s.cells.iter().enumerate() {
             for (i, c) in row.iter().enumerate() {
                 let (x0, y0, x1, y1) = (i as f64, j as f64, i as f64 + 1.0, j as f64 + 1.0);

@@ -47,6 +47,21 @@ fn safe(s: &str) -> String {
     crate::study::check::file_stem(s)
 }
 
+/// The case a figure shows: its variant and the values of the other axes (the unnamed variant
+/// "base" is left out when axes tell the case).
+fn case_name(variant: &str, other: &str) -> String {
+    match (variant, other.is_empty()) {
+        ("base", false) => other.to_string(),
+        (_, true) => variant.to_string(),
+        _ => format!("{variant}, {other}"),
+    }
+}
+
+/// A case shortened for a file name.
+fn short_case(case: &str) -> String {
+    safe(&case.replace("observer.integrator=", "").replace("trid.method=", "trid-"))
+}
+
 /// Longest figure file name stem (file systems allow 255 bytes).
 const MAX_STEM: usize = 160;
 
@@ -166,11 +181,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             for ((j, i), cl) in &bucket {
                 cells[*j][*i] = majority(cl);
             }
-            let case = match (variant.as_str(), other.is_empty()) {
-                ("base", false) => other.clone(),
-                (_, true) => variant.clone(),
-                _ => format!("{variant}, {other}"),
-            };
+            let case = case_name(variant, other);
             let (xl, yl) = (axis_label(x), axis_label(y));
             let title = format!("outcome — {case}");
             let img = class_map(&ClassMapSpec {
@@ -181,8 +192,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                 y_values: &ys,
                 cells: &cells,
             })?;
-            let short = case.replace("observer.integrator=", "").replace("trid.method=", "trid-");
-            let name = unique_png(format!("outcome_{}", safe(&short)), &mut used);
+            let name = unique_png(format!("outcome_{}", short_case(&case)), &mut used);
             save(&name, img)?;
             let counts: Vec<String> = OutcomeClass::ALL
                 .iter()
@@ -222,12 +232,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                     cells[j][i] = Cell { value: percentile(&vals, 50.0), diverged: 2 * div > count };
                 }
                 let unit = unit_of(metric);
-                // the unnamed variant ("base") is left out of titles and names when axes tell the case
-                let case = match (variant.as_str(), other.is_empty()) {
-                    ("base", false) => other.clone(),
-                    (_, true) => variant.clone(),
-                    _ => format!("{variant}, {other}"),
-                };
+                let case = case_name(&variant, &other);
                 let title = format!("{metric} — {case}");
                 let label = format!("{metric} ({unit})");
                 let (xl, yl) = (axis_label(x), axis_label(y));
@@ -241,8 +246,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                     metric_label: &label,
                     contour: study.plot.contour,
                 })?;
-                let short = case.replace("observer.integrator=", "").replace("trid.method=", "trid-");
-                let name = unique_png(format!("heatmap_{}_{}", safe(metric), safe(&short)), &mut used);
+                let name = unique_png(format!("heatmap_{}_{}", safe(metric), short_case(&case)), &mut used);
                 save(&name, img)?;
                 // the caption's numbers: cells diverged, cells within the contour, range of the rest
                 let flat: Vec<&Cell> = cells.iter().flatten().filter(|c| c.diverged || c.value.is_finite()).collect();
