@@ -163,3 +163,32 @@ fn each_catalogue_enumeration_lists_exactly_its_enum_variants() {
     let enums = SPECS.iter().filter(|s| matches!(s.kind, Kind::Enum(_))).count();
     assert_eq!(enums, cases.len(), "an enumeration of the catalogue without a case here");
 }
+
+/// The typed field table (what studies set and validation reads, without a TOML tree) holds exactly
+/// the catalogue's numeric paths, and each entry reads and writes the field the TOML form names.
+#[test]
+fn each_numeric_parameter_has_a_typed_field_that_reads_and_writes_its_toml_value() {
+    use mrasweep::params::fields::{NUM_FIELDS, num_field};
+    use mrasweep::params::spec::Kind;
+    let numeric: Vec<&str> = SPECS.iter().filter(|s| matches!(s.kind, Kind::Num { .. })).map(|s| s.path).collect();
+    let table: Vec<&str> = NUM_FIELDS.iter().map(|(p, _)| *p).collect();
+    assert_eq!(table, numeric, "the typed table and the catalogue's numeric paths, in order");
+    let cfg = params::load(Some("paper-working"), None, &[]).unwrap().remove(0).1;
+    let at = |c: &Config, path: &str| {
+        let tree = toml::Value::try_from(c).unwrap();
+        let v = path.split('.').try_fold(&tree, |v, k| v.get(k)).unwrap().clone();
+        v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap()
+    };
+    for (k, path) in numeric.iter().enumerate() {
+        let f = num_field(path).unwrap();
+        assert_eq!((f.get)(&cfg), at(&cfg, path), "{path} reads its field");
+        let mut c = cfg.clone();
+        let x = 3.0 + k as f64; // whole: integer fields take it too
+        (f.set)(&mut c, x);
+        assert_eq!(at(&c, path), x, "{path} writes its field");
+        // and only its field
+        let mut d = c.clone();
+        (f.set)(&mut d, (f.get)(&cfg));
+        assert_eq!(toml::to_string(&d).unwrap(), toml::to_string(&cfg).unwrap(), "{path} touches nothing else");
+    }
+}

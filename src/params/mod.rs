@@ -2,6 +2,7 @@
 
 pub mod config;
 pub mod error;
+pub mod fields;
 pub mod load;
 pub mod presets;
 pub mod spec;

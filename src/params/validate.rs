@@ -2,7 +2,8 @@
 
 use super::config::{Change, Config, ControlMode, TrIdMethod};
 use super::error::ConfigError;
-use super::spec::{Kind, SPECS};
+use super::fields::{NumField, num_field};
+use super::spec::{Kind, SPECS, Spec};
 use nalgebra::Matrix4;
 
 /// Largest profile changes per profile and steady-state windows per instance (fixed-size arrays, as
@@ -13,8 +14,12 @@ pub const MAX_WINDOWS: usize = 8;
 /// RK4's stability region reaches |hλ| ≈ 2.8 on both axes; we keep a margin.
 pub const RK4_STABLE_H_LAMBDA: f64 = 2.5;
 
-fn lookup<'a>(v: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
-    path.split('.').try_fold(v, |v, k| v.get(k))
+/// Each catalogue entry with the typed field of a numeric one, looked up once.
+fn catalogue_fields() -> &'static [(&'static Spec, Option<NumField>)] {
+    static FIELDS: std::sync::OnceLock<Vec<(&'static Spec, Option<NumField>)>> = std::sync::OnceLock::new();
+    FIELDS.get_or_init(|| {
+        SPECS.iter().map(|s| (s, matches!(s.kind, Kind::Num { .. }).then(|| num_field(s.path)).flatten())).collect()
+    })
 }
 
 fn out_of_range(path: &str, value: impl ToString, kind: &Kind) -> ConfigError {
@@ -68,7 +73,25 @@ fn check_changes(path: &str, changes: &[Change], to_min: f64, to_max: f64, t_end
 }
 
 /// Spectral radius of the plant's electrical system (states i_s, ψ_r) at electrical speed `w_e`.
+/// The last answer is kept per thread: a study's instances mostly share the machine, and the
+/// eigenvalues are most of what validating one costs.
 pub fn plant_spectral_radius(cfg: &Config, w_e: f64) -> f64 {
+    let m = &cfg.machine;
+    let key = [m.r_s_ohm, m.r_r_ohm, m.l_s_h, m.l_r_h, m.l_m_h, w_e].map(f64::to_bits);
+    thread_local! {
+        static LAST: std::cell::Cell<Option<([u64; 6], f64)>> = const { std::cell::Cell::new(None) };
+    }
+    if let Some((k, r)) = LAST.get()
+        && k == key
+    {
+        return r;
+    }
+    let r = spectral_radius_uncached(cfg, w_e);
+    LAST.set(Some((key, r)));
+    r
+}
+
+fn spectral_radius_uncached(cfg: &Config, w_e: f64) -> f64 {
     let m = &cfg.machine;
     let t_r = m.t_r_s();
     let sls = m.sigma() * m.l_s_h;
@@ -98,12 +121,10 @@ pub fn plant_spectral_radius(cfg: &Config, w_e: f64) -> f64 {
 
 /// Checks every parameter against its range, then the relations between parameters.
 pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
-    let tree = toml::Value::try_from(cfg).expect("a Config always serialises");
-    for spec in SPECS {
-        let Some(v) = lookup(&tree, spec.path) else { continue };
+    for (spec, num) in catalogue_fields() {
         match spec.kind {
             Kind::Num { .. } => {
-                let x = v.as_float().or_else(|| v.as_integer().map(|i| i as f64)).unwrap_or(f64::NAN);
+                let x = num.map_or(f64::NAN, |f| (f.get)(cfg));
                 check_num(spec.path, x, &spec.kind)?;
             }
             Kind::Enum(_) | Kind::Bool | Kind::Path => {}
