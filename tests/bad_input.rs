@@ -417,7 +417,11 @@ fn check_labels(plan: &Plan, id: u64) -> Result<(), String> {
 fn shipped_small() -> Vec<(String, toml::Table)> {
     let mut out = Vec::new();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
     files.sort();
     for f in files {
         let mut t: toml::Table = toml::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
@@ -685,9 +689,10 @@ metrics = ["est_err_rms_rad_s"]
         assert!(err.contains("u-dc.csv: 1 of 3 rows exceed"), "the clamped row is said once: {err}");
         let table =
             mrasweep::study::results::Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
-        assert_eq!(table.rows.len(), 4);
+        let rows = table.to_rows();
+        assert_eq!(rows.len(), 4);
         let col = |r: &Vec<String>, c: &str| r[table.col(c).unwrap()].clone();
-        for r in &table.rows {
+        for r in &rows {
             let (id, csv, j) = (col(r, "id"), col(r, "controller.replay_csv"), col(r, "machine.j_kgm2"));
             assert!(csvs.iter().any(|c| c.display().to_string() == csv), "the path read back whole: {csv}");
             assert_eq!(col(r, "ss_speed_err_max_pct"), "", "no speed error under replay");

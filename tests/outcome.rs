@@ -243,9 +243,10 @@ fn every_instance_of_a_study_is_classified_as_its_trace_shows() {
     crate::support::run_cpu(&study, &out, &["--progress", "none"]);
     let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let table = mrasweep::study::results::Table::parse(&text).unwrap();
+    let rows = table.to_rows();
     let (vc, oc, dc) = (table.col("variant").unwrap(), table.col("outcome").unwrap(), table.col("diverged").unwrap());
     let mut classes = std::collections::BTreeMap::<(String, String), usize>::new();
-    for r in &table.rows {
+    for r in &rows {
         let class = OutcomeClass::from_name(&r[oc]).unwrap_or_else(|| panic!("unclassified: {r:?}"));
         assert_eq!(r[dc] == "1", class.diverged(), "diverged = runaway or tripped: {r:?}");
         *classes.entry((r[vc].clone(), r[oc].clone())).or_default() += 1;
@@ -260,7 +261,7 @@ fn every_instance_of_a_study_is_classified_as_its_trace_shows() {
     // last window against the level (the run replayed alone, traced at every sample; the first ten of
     // each variant)
     let mut checked = std::collections::BTreeMap::<String, usize>::new();
-    for (n, r) in table.rows.iter().enumerate() {
+    for (n, r) in rows.iter().enumerate() {
         let class = OutcomeClass::from_name(&r[oc]).unwrap();
         let seen = checked.entry(r[vc].clone()).or_default();
         if !matches!(class, OutcomeClass::Settled | OutcomeClass::LimitCycle) || *seen >= 10 {

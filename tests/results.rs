@@ -61,17 +61,18 @@ fn csv_parquet_and_schema_carry_the_same_typed_columns() {
     let dir = scratch("typed");
     let (out, st) = run_typed(&dir, &["--progress", "jsonl", "--json", "--batch-size", "10"]);
     let table = Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
-    assert_eq!(table.rows.len(), 32);
+    let rows = table.to_rows();
+    assert_eq!(rows.len(), 32);
     // the quoted paths read back whole
     let c = table.col("controller.replay_csv").unwrap();
-    let mut paths: Vec<&str> = table.rows.iter().map(|r| r[c].as_str()).collect();
+    let mut paths: Vec<&str> = rows.iter().map(|r| r[c].as_str()).collect();
     paths.sort();
     paths.dedup();
     assert_eq!(paths, vec!["a,b.csv", "say \"c\".csv"]);
     // booleans are 0/1
     for name in ["observer.normalise", "diverged"] {
         let c = table.col(name).unwrap();
-        assert!(table.rows.iter().all(|r| r[c] == "0" || r[c] == "1"), "{name}");
+        assert!(rows.iter().all(|r| r[c] == "0" || r[c] == "1"), "{name}");
     }
     assert!(table.col("machine.r_s_ohm_factor").is_some());
     // the schema lists exactly the columns written, in order, with their types
@@ -93,7 +94,7 @@ fn csv_parquet_and_schema_carry_the_same_typed_columns() {
         let row = row.unwrap();
         for (k, (name, field)) in row.get_column_iter().enumerate() {
             assert_eq!(name, &table.header[k]);
-            let cell = &table.rows[i][k];
+            let cell = &rows[i][k];
             let ty = column(name).ty;
             let same = match (ty, field) {
                 (_, Field::Null) => cell.is_empty(),
@@ -157,6 +158,7 @@ fn one_study_cell_reruns_alone_to_the_same_metrics() {
     let dir = scratch("rerun");
     let (out, _) = run_typed(&dir, &[]);
     let table = Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
+    let rows = table.to_rows();
     for id in [5u64, 22] {
         for how in ["--study", "--results"] {
             let sim_out = dir.join(format!("sim{id}{how}"));
@@ -172,7 +174,7 @@ fn one_study_cell_reruns_alone_to_the_same_metrics() {
             let m: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(sim_out.join("metrics.json")).unwrap()).unwrap();
             assert!(sim_out.join("trace.csv").exists() && sim_out.join("speed.png").exists());
-            let row = &table.rows[id as usize];
+            let row = &rows[id as usize];
             for k in ["ss_speed_err_max_pct", "est_err_rms_rad_s", "est_err_max_rad_s", "flux_err_rms_wb", "steps_run"]
             {
                 let cell = &row[table.col(k).unwrap()];
@@ -221,14 +223,21 @@ fn json_outputs_parse_and_auto_picks_the_faster_engine_here() {
     let real_gpu = mrasweep::engine::gpu::GpuEngine::new()
         .map(|g| g.adapter_info().device_type != wgpu::DeviceType::Cpu)
         .unwrap_or(false);
-    let st = bin()
-        .arg("run")
-        .arg(&study)
-        .args(["--backend", "auto", "--json", "--progress", "none", "--out"])
-        .arg(dir.join("auto"))
-        .output()
-        .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let cache = dir.join("cache");
+    let auto = |out: &str| {
+        let st = bin()
+            .arg("run")
+            .arg(&study)
+            .args(["--backend", "auto", "--json", "--progress", "none", "--out"])
+            .arg(dir.join(out))
+            .env("XDG_CACHE_HOME", &cache)
+            .env_remove("MRASWEEP_AUTO_CACHE")
+            .output()
+            .unwrap();
+        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        st
+    };
+    let st = auto("auto");
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     let engine = v["engine"].as_str().unwrap();
     let err = String::from_utf8_lossy(&st.stderr);
@@ -244,6 +253,16 @@ fn json_outputs_parse_and_auto_picks_the_faster_engine_here() {
         let (cpu, adapter) = (rate("CPU engine = "), rate("adapter = "));
         assert_eq!(engine.starts_with("cpu"), cpu >= adapter, "{engine} after {}", notice[0]);
         eprintln!("{}", notice[0]);
+        // a CPU choice is remembered: the next run on this build and these drivers skips the probe
+        let again = auto("auto-again");
+        let err = String::from_utf8_lossy(&again.stderr);
+        let v: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+        if engine.starts_with("cpu") {
+            assert!(err.contains("chose it before") && err.contains("cached in"), "{err}");
+            assert!(v["engine"].as_str().unwrap().starts_with("cpu"));
+        } else {
+            assert!(err.contains("probe in instance-steps/s"), "an adapter choice is probed again: {err}");
+        }
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -150,10 +150,29 @@ fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
     let st = run_batched(&study, "cpu", &out, Some("2"));
     assert_eq!(st.status.code(), Some(1), "the hook stops the run");
     assert!(!out.join("results.csv").exists());
-    let batches = std::fs::read_dir(out.join("batches")).unwrap().count();
-    assert_eq!(batches, 2, "two complete batches, nothing half-written");
+    let part = std::fs::read_to_string(out.join("results.csv.part")).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["batches_done"], 2);
+    assert_eq!(m["results_bytes"].as_u64(), Some(part.len() as u64), "the manifest counts what is durable");
+    assert_eq!(part.lines().count(), 1 + 20, "the header and two complete batches, nothing half-written");
+    // a half-written third batch (a kill between the append and the manifest) is cut off on resume
+    std::fs::write(out.join("results.csv.part"), format!("{part}99,half a row")).unwrap();
     let resumed = run_ok(&["--batch-size", "10"], &study, &out);
     assert_eq!(resumed, whole);
+    let names: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(!names.iter().any(|n| n.ends_with(".part") || n == "batches"), "no second copy of the rows: {names:?}");
+    // the Parquet table, rebuilt from the part on resume, holds the same rows as the whole run's
+    let rows = |d: &Path| {
+        let f = std::fs::File::open(d.join("results.parquet")).unwrap();
+        let r = parquet::file::reader::SerializedFileReader::new(f).unwrap();
+        parquet::file::reader::FileReader::get_row_iter(&r, None)
+            .unwrap()
+            .map(|r| r.unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(rows(&out), rows(&dir.join("whole")));
     // a changed study refuses to resume into the old folder
     let changed = write_study(&dir.join("changed"), &SMALL.replace("seed = 7", "seed = 8"));
     let st = run_batched(&changed, "cpu", &out, None);
@@ -272,7 +291,8 @@ fn bad_studies_exit_2_name_the_field_and_create_nothing() {
         (base.replace("preset = \"paper\"", "preset = \"nope\""), vec![], "nope"),
         (base.replace("name = \"small\"", "name = \"\""), vec![], "name"),
         (base.replace("param = \"u_offset_v\"", "param = \"tr_ratio\""), vec![], "twice"),
-        (base.replace("n = 3", "n = 3000000"), vec![], "--force"),
+        // 2 × 3 × 2 × 10^7 instances of 2000 samples: hours on any engine here
+        (base.replace("n = 3", "n = 10000000"), vec![], "more than 1.0 h; pass --force"),
         (base.replace("values = [0.8, 1.0, 1.25]", "values = [\"a\", \"b\"]"), vec![], "axis[0].values[0]"),
         (
             base.replace(
@@ -319,4 +339,110 @@ fn normal_quantile_inverts_the_normal_cdf() {
         let x = k as f64 / 10.0;
         assert!((normal_quantile(normal_cdf(x)) - x).abs() < 1e-5 * (1.0 + x.abs()), "x = {x}");
     }
+}
+
+/// The typed expansion (a template per variant and categorical values, numbers set through typed
+/// fields) builds for every instance the configuration the TOML route builds: categorical, boolean
+/// and integer axes, a derived axis, relative, absolute and derived draws.
+#[test]
+fn the_typed_expansion_builds_what_the_toml_tree_builds() {
+    let text = r#"
+name = "mixed"
+seed = 3
+[base]
+preset = "paper-working"
+set = { "sim.t_end_s" = 0.5, "metrics.startup_s" = 0.1, "metrics.ss_window_s" = 0.1, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
+[[variant]]
+name = "law21"
+set = { "trid.method" = "paper" }
+[[variant]]
+name = "off"
+set = { "trid.method" = "off" }
+[[axis]]
+param = "observer.integrator"
+values = ["pure", "lpf", "neuron"]
+[[axis]]
+param = "controller.brake"
+values = [true, false]
+[[axis]]
+param = "sim.plant_substeps"
+values = [2, 3]
+[[axis]]
+param = "tr_ratio"
+values = [0.8, 1.2]
+[monte_carlo]
+n = 3
+[[monte_carlo.param]]
+param = "machine.r_s_ohm"
+dist = "uniform"
+min = 0.9
+max = 1.1
+relative = true
+[[monte_carlo.param]]
+param = "scenario.load_initial_nm"
+dist = "uniform"
+min = 0.0
+max = 1.0
+[[monte_carlo.param]]
+param = "t_r_actual_s"
+dist = "uniform"
+min = 0.9
+max = 1.1
+relative = true
+[[monte_carlo.param]]
+param = "l_m_scale"
+dist = "uniform"
+min = 0.95
+max = 1.05
+"#;
+    let p = plan_from_str(text, "mixed", false).unwrap();
+    assert_eq!(p.n_instances, 2 * 3 * 2 * 2 * 2 * 3);
+    let mut integrators = std::collections::BTreeSet::new();
+    for id in 0..p.n_instances {
+        let (a, b) = (p.instance(id).unwrap(), p.instance_via_toml(id).unwrap());
+        assert_eq!(toml::to_string(&a.cfg).unwrap(), toml::to_string(&b.cfg).unwrap(), "instance {id}");
+        assert_eq!((a.inputs, a.variant), (b.inputs, b.variant));
+        integrators.insert(format!("{:?}", a.cfg.observer.integrator));
+    }
+    assert_eq!(integrators.len(), 3, "the categorical axis reaches the configurations");
+}
+
+/// A folder belongs to one run: a second run into a held folder exits 2 at once, naming the holder;
+/// the folder's files are created with the process's umask.
+#[cfg(unix)]
+#[test]
+fn a_held_folder_is_refused_and_results_follow_the_umask() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("lock");
+    let study = write_study(&dir, SMALL);
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // hold the lock as a running run would
+    let held =
+        std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(out.join(".mrasweep.lock")).unwrap();
+    held.try_lock().unwrap();
+    std::fs::write(out.join(".mrasweep.lock"), "pid 4242 on node17, since then").unwrap();
+    let t0 = std::time::Instant::now();
+    let st = run_batched(&study, "cpu", &out, None);
+    assert_eq!(st.status.code(), Some(2));
+    assert!(t0.elapsed().as_secs_f64() < 5.0, "refused at once");
+    let msg = String::from_utf8_lossy(&st.stderr);
+    assert!(msg.contains("in use by another run") && msg.contains("pid 4242 on node17"), "{msg}");
+    assert!(!out.join("manifest.json").exists(), "refused: nothing written");
+    drop(held);
+    // released (as when the holder ends): the run proceeds; under umask 022 its files are 0644
+    let st = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(r#"umask 022; exec "$0" run "$1" --backend cpu --out "$2""#)
+        .arg(env!("CARGO_BIN_EXE_mrasweep"))
+        .arg(&study)
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    for f in ["results.csv", "results.parquet", "results.schema.json", "manifest.json", "summary.md"] {
+        let mode = std::fs::metadata(out.join(f)).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o644, "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -97,10 +97,12 @@ pub struct RunArgs {
     /// Shard count for Kubernetes Indexed Jobs (with JOB_COMPLETION_INDEX).
     #[arg(long)]
     pub shard_count: Option<u32>,
-    /// Instances per results batch (each batch is written atomically; resume granularity).
-    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    pub batch_size: u64,
-    /// Run studies above 1,000,000 instances.
+    /// Instances per results batch (each batch is made durable before the manifest counts it: resume
+    /// granularity). Default: the engine's (the CPU from its threads and lanes, a GPU 2^18), or the
+    /// folder's when resuming.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub batch_size: Option<u64>,
+    /// Run a study estimated to take more than an hour on the chosen engine.
     #[arg(long)]
     pub force: bool,
     /// Progress on stderr: auto (a bar on a terminal, else one JSON line per batch), bar, jsonl, none.

@@ -7,16 +7,30 @@ use crate::engine::engine_for;
 use crate::io::{check_out_folder, timestamp};
 use crate::report::study_report::report_study;
 use crate::study::check::folder_name;
-use crate::study::estimate::{dry_run, max_steps_sampled};
+use crate::study::estimate::{cost_check, dry_run, max_steps_sampled};
 use crate::study::{self, run::run_study};
 use std::path::PathBuf;
 
 pub fn run(a: RunArgs) -> Result<(), CliError> {
-    let plan = match &a.study {
-        Some(p) => study::plan_from_path(p, a.force)?,
-        None => study::plan_from_str(study::DEFAULT_STUDY, "built-in default study (studies/default.toml)", a.force)?,
-    };
+    let started = std::time::Instant::now();
     let shard = resolve_shard(&a).map_err(CliError::bad)?;
+    // the engine first: without --force, the run's estimated time on it decides whether it may run
+    let mut engine = if a.dry_run { None } else { Some(engine_for(a.backend)?) };
+    let mut gate = |p: &study::Plan| match engine.as_mut() {
+        Some(e) if !a.force => {
+            let (lo, hi) = shard.range(p.n_instances);
+            cost_check(p, lo, hi, e.as_mut())
+        }
+        _ => Ok(()),
+    };
+    let plan = match &a.study {
+        Some(p) => study::expand::plan_from_path_gated(p, &mut gate)?,
+        None => study::expand::plan_from_str_gated(
+            study::DEFAULT_STUDY,
+            "built-in default study (studies/default.toml)",
+            &mut gate,
+        )?,
+    };
     if let Some(out) = &a.out {
         check_out_folder(out).map_err(CliError::bad)?;
     }
@@ -28,7 +42,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", folder_name(&plan.file.name), timestamp())));
     if a.dry_run {
-        let d = dry_run(&plan, a.study.as_deref(), shard, a.batch_size, &out)?;
+        let d = dry_run(&plan, a.study.as_deref(), shard, a.batch_size.unwrap_or(1 << 18), &out)?;
         if a.json {
             println!("{}", serde_json::to_string_pretty(&d)?);
         } else {
@@ -38,10 +52,11 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     }
     let (lo, hi) = shard.range(plan.n_instances);
     let steps = max_steps_sampled(&plan, lo, hi);
-    let mut engine = engine_for(a.backend)?;
+    let mut engine = engine.expect("an engine unless a dry run");
+    let (batch, batch_from) = crate::study::run::choose_batch_size(a.batch_size, &out, engine.as_ref());
     let (threads, from) = crate::threads::chosen();
     eprintln!(
-        "{}: {} instances (shard {}/{}) on {} ({threads} CPU threads, from {from}) → {}",
+        "{}: {} instances (shard {}/{}) on {} ({threads} CPU threads, from {from}) in batches of {batch} ({batch_from}) → {}",
         plan.file.name,
         hi - lo,
         shard.index,
@@ -49,20 +64,29 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         engine.describe(),
         out.display()
     );
+    let plan_s = started.elapsed().as_secs_f64();
     let abort_after = std::env::var("MRASWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
     let reporter = crate::progress::Reporter::new(a.progress, "run", (hi - lo) * steps);
-    let mut manifest =
-        run_study(&plan, shard, a.batch_size, &out, engine.as_mut(), &mut |p| reporter.update(&p), abort_after)?;
+    let (mut manifest, _lock) = run_study(
+        &plan,
+        shard,
+        (batch, &batch_from),
+        &out,
+        engine.as_mut(),
+        &mut |p| reporter.update(&p),
+        abort_after,
+    )?;
     reporter.finish();
+    manifest.timings.plan_s = plan_s;
     let (table, figures) = report_study(&out, &mut manifest).map_err(CliError::failure)?;
     let t = &manifest.timings;
-    let wall = t.expand_s + t.simulate_s + t.write_s + t.figures_s;
+    let wall = t.plan_s + t.expand_s + t.simulate_s + t.write_s + t.figures_s;
     if a.json {
-        let diverged = table.col("diverged").map_or(0, |c| table.rows.iter().filter(|r| r[c] == "1").count());
+        let diverged = table.col("diverged").map_or(0, |c| (0..table.len()).filter(|&n| table.is_true(n, c)).count());
         let v = serde_json::json!({
             "study": plan.file.name,
             "out": out.display().to_string(),
-            "instances": table.rows.len(),
+            "instances": table.len(),
             "diverged": diverged,
             "engine": manifest.engine,
             "timings": manifest.timings,
@@ -74,8 +98,9 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         return Ok(());
     }
     println!(
-        "{} instances in {wall:.2} s (simulate {:.2} s, figures {:.2} s): {}/results.csv (and .parquet), {} figures, {}/summary.md",
-        table.rows.len(),
+        "{} instances in {wall:.2} s (plan {:.2} s, simulate {:.2} s, figures {:.2} s): {}/results.csv (and .parquet), {} figures, {}/summary.md",
+        table.len(),
+        t.plan_s,
         t.simulate_s,
         t.figures_s,
         out.display(),
@@ -98,7 +123,7 @@ pub fn merge(a: MergeArgs) -> Result<(), CliError> {
     if a.json {
         let v = serde_json::json!({
             "shards": a.dirs.len(),
-            "instances": merged.rows.len(),
+            "instances": merged.instances(),
             "out": out.display().to_string(),
             "engine": manifest.engine,
             "figures": figures.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
@@ -109,7 +134,7 @@ pub fn merge(a: MergeArgs) -> Result<(), CliError> {
     println!(
         "merged {} shard folder(s), {} instances: {}/results.csv (and .parquet), {} figures",
         a.dirs.len(),
-        merged.rows.len(),
+        merged.instances(),
         out.display(),
         figures.len()
     );

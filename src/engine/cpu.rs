@@ -211,6 +211,19 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
         format!("cpu (f{bits}, rayon, {} threads{lanes})", rayon::current_num_threads())
     }
 
+    /// 256 blocks of lanes per worker thread (at least 4096, at most 65,536 instances): each thread
+    /// has many blocks, so the batch's tail — the last blocks still running — is a small part of it,
+    /// and the batch's fixed cost (a manifest write and two syncs) is small beside its simulation.
+    fn batch_hint(&self) -> (u64, String) {
+        let lanes = match self.simd {
+            Some(level) if T::BLOCKS => level.lanes(),
+            _ => 1,
+        };
+        let threads = rayon::current_num_threads();
+        let n = (threads * lanes * 256).clamp(4096, 65_536) as u64;
+        (n, format!("cpu: 256 blocks of {lanes} lanes per thread × {threads} threads (within 4096–65536)"))
+    }
+
     /// The float alone: thread count and blocks do not change a bit (tests/blocks.rs).
     fn numerics(&self) -> String {
         format!("cpu f{}", std::mem::size_of::<T>() * 8)

@@ -104,10 +104,20 @@ fn run_and_draw(
         &p.file.name,
         p.n_instances * p.variants.iter().map(|v| crate::model::start_sequence::run_steps(&v.1)).max().unwrap_or(0),
     );
-    let mut m = run_study(&p, Shard::WHOLE, 4096, dir, engine, &mut |p| bar.set_position(p.steps_done), None)
-        .map_err(|e| e.to_string())?;
+    let (mut m, _lock) = run_study(
+        &p,
+        Shard::WHOLE,
+        (4096, "the paper report's"),
+        dir,
+        engine,
+        &mut |p| bar.set_position(p.steps_done),
+        None,
+    )
+    .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
-    let (table, figs) = report_study(dir, &mut m)?;
+    let (_, figs) = report_study(dir, &mut m)?;
+    // the report's claims read columns the study's own report does not keep: the whole table
+    let table = Table::read(&dir.join("results.csv"), &|_| true)?;
     Ok((table, figs))
 }
 
@@ -421,7 +431,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     md += &format!(
         "*Actual T_r = 0.127 s, T̂_r0 = 0.0896 s, sensorless, pure integrator, no offset: law (21)'s integral gain against the i_sM* injection amplitude. \
          {g_ok} of {} cells end within 5 % of the actual T_r, none with K_i below {} Wb; at the default K_i = {} Wb (not tuned) the law ends at {:+.1} % (Fig. 11).*\n\n",
-        gt.rows.len(),
+        gt.len(),
         if min_ki.is_finite() { format!("{min_ki:.3}") } else { "—".into() },
         f6.trid.paper_ki,
         o11.t_r_err_pct
@@ -433,13 +443,13 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     // claims against measurements
     // rows of a results table whose columns hold the given values
     let select = |t: &Table, keys: &[(&str, &str)]| -> Vec<usize> {
-        (0..t.rows.len()).filter(|&n| keys.iter().all(|(c, v)| t.col(c).is_some_and(|c| t.rows[n][c] == *v))).collect()
+        (0..t.len()).filter(|&n| keys.iter().all(|(c, v)| t.col(c).is_some_and(|c| t.cell(n, c) == *v))).collect()
     };
     let diverged_of =
-        |t: &Table, rows: &[usize]| rows.iter().filter(|&&n| t.rows[n][t.col("diverged").unwrap()] == "1").count();
+        |t: &Table, rows: &[usize]| rows.iter().filter(|&&n| t.is_true(n, t.col("diverged").unwrap())).count();
     let within = |t: &Table, rows: &[usize], level: f64| {
         let m = t.col("ss_speed_err_max_pct").unwrap();
-        rows.iter().filter(|&&n| t.rows[n][m].parse::<f64>().is_ok_and(|x| x <= level)).count()
+        rows.iter().filter(|&&n| t.num(n, m) <= level).count()
     };
     let literal = select(&dt, &[("variant", "paper"), ("trid.method", "paper")]);
     let (pd, pn) = (diverged_of(&dt, &literal), literal.len());
@@ -451,7 +461,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let (mwd, mwn) = (diverged_of(&mt, &mc_working), mc_working.len());
     let pure_paper = select(&dt, &[("variant", "pure"), ("trid.method", "paper")]);
     let pw = within(&dt, &pure_paper, 0.2);
-    let any_within = within(&dt, &(0..dt.rows.len()).collect::<Vec<_>>(), 0.2);
+    let any_within = within(&dt, &(0..dt.len()).collect::<Vec<_>>(), 0.2);
     let final_of =
         |r: &super::table2::Table2Row, m: crate::params::TrIdMethod| r.law(m).map_or(f64::NAN, |l| l.t_r_hat_s);
     let t2_paper: Vec<String> =
@@ -482,7 +492,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         "| Table 2: the proposed law finds T_r (0.083 / 0.095 / 0.119 / 0.153 s) | paper law at the default gains: {} (printed {}); median absolute error {med_err:.1} %; gain map: {g_ok} of {} cells within 5 % for T_r = 0.127 s | not at all at the default gains; {} |\n",
         t2_paper.join(" / "),
         t2_printed.join(" / "),
-        gt.rows.len(),
+        gt.len(),
         if g_ok > 0 {
             format!(
                 "the law's T̂_r lands within 5 % with K_i ≥ {min_ki:.3} Wb, {:.0}× the default (gain map; carried by transients)",
@@ -515,7 +525,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     md += &format!(
         "| (not claimed) where each meets 0.2 % | with the additions, T_r law off: {ww} of {wn} grid cells (near T̂_r0 = T_r, any offset); pure integrator with the paper's law: {pw} of {} cells; all variants: {any_within} of {} | with the additions the offset no longer matters; the T_r mismatch does |\n",
         pure_paper.len(),
-        dt.rows.len()
+        dt.len()
     );
     // with SVG only, the links name the .svg files
     if super::style::figure_format() == super::style::FigureFormat::Svg {

@@ -42,13 +42,17 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
     let (idc, vc, dc) = (col("id")?, col("variant")?, col("diverged")?);
     // each variant's rows in design order (ids: variant × design point)
     let mut variants: Vec<(String, Vec<Option<usize>>)> = Vec::new();
-    for (r, row) in table.rows.iter().enumerate() {
-        let id: u64 = row[idc].parse().map_err(|_| format!("results: bad id {}", row[idc]))?;
+    for r in 0..table.len() {
+        let id = table.num(r, idc);
+        if !(id >= 0.0 && id.fract() == 0.0) {
+            return Err(format!("results: bad id {}", table.cell(r, idc)));
+        }
+        let id = id as u64;
         let (v, s) = ((id / points) as usize, (id % points) as usize);
         while variants.len() <= v {
             variants.push((String::new(), vec![None; points as usize]));
         }
-        variants[v].0 = row[vc].clone();
+        variants[v].0 = table.cell(r, vc).into_owned();
         variants[v].1[s] = Some(r);
     }
     let expected = study.variant.len().max(1);
@@ -68,7 +72,7 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
             ));
         }
         let rows: Vec<usize> = rows.iter().map(|r| r.unwrap()).collect();
-        let diverged: Vec<bool> = rows.iter().map(|&r| table.rows[r][dc] == "1").collect();
+        let diverged: Vec<bool> = rows.iter().map(|&r| table.is_true(r, dc)).collect();
         let ndiv = diverged.iter().filter(|d| **d).count();
         let y: Vec<f64> = diverged.iter().map(|&d| d as u8 as f64).collect();
         let constant = ndiv == 0 || ndiv == rows.len();
@@ -84,7 +88,7 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
         });
         for metric in sa.metrics(&study.plot) {
             let c = col(metric)?;
-            let v: Vec<f64> = rows.iter().map(|&r| table.rows[r][c].parse().unwrap_or(f64::NAN)).collect();
+            let v: Vec<f64> = rows.iter().map(|&r| table.num(r, c)).collect();
             let missing = (0..v.len()).filter(|&i| !diverged[i] && !v[i].is_finite()).count();
             let base =
                 OutputIndices { output: metric.clone(), variant: variant.clone(), indices: None, note: String::new() };

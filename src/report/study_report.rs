@@ -91,14 +91,37 @@ pub struct Figure {
 /// Reads `out/results.csv`, draws the figures, writes `summary.md` and the manifest with the figure
 /// time recorded: the one way a finished study folder (run, shard merge, report) gets its report.
 pub fn report_study(out: &Path, manifest: &mut Manifest) -> Result<(Table, Vec<Figure>), String> {
-    let p = out.join("results.csv");
-    let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-    let table = Table::parse(&text)?;
+    let needed = report_columns(&manifest.study);
+    let table = Table::read(&out.join("results.csv"), &|name| needed(name))?;
     let figures = write_report(out, &table, manifest)?;
     let mp = out.join("manifest.json");
     write_atomic(&mp, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())
         .map_err(|e| format!("{}: {e}", mp.display()))?;
     Ok((table, figures))
+}
+
+/// The results columns a study's report reads: the variant, the outcome, divergence and the summary's
+/// own columns; the metrics it plots or analyses; the categorical axes (they name the groups), every
+/// axis when it draws heatmaps, and the id of a sensitivity design. The rest stays on disk.
+pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
+    let mut wanted: std::collections::HashSet<String> =
+        ["variant", "diverged", "outcome", "comp_loop_gain", "t_r_law_active_s"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    wanted.extend(study.plot.metrics.iter().cloned());
+    let heatmaps = study.plot.x.is_some() && study.plot.y.is_some();
+    for a in &study.axis {
+        let categorical = a.values.as_ref().is_some_and(|v| v.iter().any(|x| x.is_str() || x.is_bool()));
+        if heatmaps || categorical {
+            wanted.insert(a.param.clone());
+        }
+    }
+    if let Some(sa) = &study.sensitivity {
+        wanted.insert("id".into());
+        wanted.extend(sa.metrics(&study.plot).iter().cloned());
+    }
+    move |name: &str| wanted.contains(name)
 }
 
 /// Draws the figures and writes `summary.md`; the figure time goes into `manifest.timings.figures_s`
@@ -117,24 +140,32 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         .filter(|a| a.values.as_ref().is_some_and(|v| v.iter().any(|x| x.is_str() || x.is_bool())))
         .filter_map(|a| table.col(&a.param))
         .collect();
-    let group_of = |r: &Vec<String>| {
-        let mut g = r[vcol].clone();
+    let group_of = |n: usize| {
+        let mut g = table.cell(n, vcol).into_owned();
         for &c in &cat_cols {
-            g += &format!(", {}={}", table.header[c], r[c]);
+            g += &format!(", {}={}", table.header[c], table.cell(n, c));
         }
         g
     };
-    let groups: Vec<String> = table.rows.iter().map(group_of).collect();
+    // each row's group as an index into `variants` (the groups in order of first appearance)
     let mut variants: Vec<String> = Vec::new();
-    for g in &groups {
-        if !variants.contains(g) {
-            variants.push(g.clone());
-        }
-    }
-    let diverged: Vec<bool> = table.rows.iter().map(|r| r[dcol] == "1").collect();
+    let mut index: std::collections::HashMap<String, u32> = Default::default();
+    let groups: Vec<u32> = (0..table.len())
+        .map(|n| {
+            let g = group_of(n);
+            *index.entry(g).or_insert_with_key(|g| {
+                variants.push(g.clone());
+                variants.len() as u32 - 1
+            })
+        })
+        .collect();
+    let in_group = |n: usize, v: &String| variants[groups[n] as usize] == *v;
+    let diverged: Vec<bool> = (0..table.len()).map(|n| table.is_true(n, dcol)).collect();
     // the outcome class of each row (results before schema 3 have none: then not diverged = settled)
     let classes: Vec<OutcomeClass> = match table.col("outcome") {
-        Some(c) => table.rows.iter().map(|r| OutcomeClass::from_name(&r[c]).unwrap_or(OutcomeClass::Runaway)).collect(),
+        Some(c) => (0..table.len())
+            .map(|n| OutcomeClass::from_name(&table.cell(n, c)).unwrap_or(OutcomeClass::Runaway))
+            .collect(),
         None => diverged.iter().map(|&d| if d { OutcomeClass::Runaway } else { OutcomeClass::Settled }).collect(),
     };
     let settled: Vec<bool> = classes.iter().map(|c| *c == OutcomeClass::Settled).collect();
@@ -156,30 +187,39 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         let others: Vec<usize> =
             axis_names.iter().filter(|a| *a != x && *a != y).filter_map(|a| table.col(a)).collect();
         let uniq = |c: usize| {
-            let mut v: Vec<f64> = table.rows.iter().filter_map(|r| r[c].parse::<f64>().ok()).collect();
+            let mut v: Vec<f64> = (0..table.len()).map(|n| table.num(n, c)).filter(|x| !x.is_nan()).collect();
             v.sort_by(f64::total_cmp);
             v.dedup();
             v
         };
         let (xs, ys) = (uniq(xc), uniq(yc));
+        // row n's cell of the grid (xs and ys are sorted)
+        let at = |n: usize| -> Option<(usize, usize)> {
+            let (xv, yv) = (table.num(n, xc), table.num(n, yc));
+            let i = xs.binary_search_by(|v| v.total_cmp(&xv)).ok()?;
+            let j = ys.binary_search_by(|v| v.total_cmp(&yv)).ok()?;
+            Some((i, j))
+        };
+        // each row's case: its variant and the values of the other axes
+        let case_of = |n: usize| -> (String, String) {
+            let key: Vec<String> =
+                others.iter().map(|&c| format!("{}={}", table.header[c], table.cell(n, c))).collect();
+            (table.cell(n, vcol).into_owned(), key.join(","))
+        };
         // the outcome map of each variant × combination of the other axes
         let mut cases: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
-        for (n, r) in table.rows.iter().enumerate() {
-            let key: Vec<String> = others.iter().map(|&c| format!("{}={}", table.header[c], r[c])).collect();
-            cases.entry((r[vcol].clone(), key.join(","))).or_default().push(n);
+        for n in 0..table.len() {
+            cases.entry(case_of(n)).or_default().push(n);
         }
         for ((variant, other), rows) in &cases {
-            let mut bucket: BTreeMap<(usize, usize), Vec<OutcomeClass>> = BTreeMap::new();
+            let mut bucket: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
             for &n in rows {
-                let r = &table.rows[n];
-                let (Ok(xv), Ok(yv)) = (r[xc].parse::<f64>(), r[yc].parse::<f64>()) else { continue };
-                let i = xs.iter().position(|v| *v == xv).unwrap();
-                let j = ys.iter().position(|v| *v == yv).unwrap();
-                bucket.entry((j, i)).or_default().push(classes[n]);
+                let Some((i, j)) = at(n) else { continue };
+                bucket[j * xs.len() + i].push(classes[n]);
             }
             let mut cells = vec![vec![None; xs.len()]; ys.len()];
-            for ((j, i), cl) in &bucket {
-                cells[*j][*i] = majority(cl);
+            for (k, cl) in bucket.iter().enumerate() {
+                cells[k / xs.len()][k % xs.len()] = majority(cl);
             }
             let case = case_name(variant, other);
             let (xl, yl) = (axis_label(x), axis_label(y));
@@ -209,27 +249,23 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         }
         for metric in &study.plot.metrics {
             let mcol = table.col(metric).ok_or(format!("plot.metrics: `{metric}` is not a results column"))?;
-            let mut groups: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
-            for (n, r) in table.rows.iter().enumerate() {
-                let key: Vec<String> = others.iter().map(|&c| format!("{}={}", table.header[c], r[c])).collect();
-                groups.entry((r[vcol].clone(), key.join(","))).or_default().push(n);
-            }
-            for ((variant, other), rows) in groups {
+            for ((variant, other), rows) in &cases {
+                let (variant, other) = (variant.clone(), other.clone());
                 // each cell: median over its instances (Monte Carlo samples), diverged when most diverged
                 let mut cells = vec![vec![Cell { value: f64::NAN, diverged: false }; xs.len()]; ys.len()];
-                let mut bucket: BTreeMap<(usize, usize), (Vec<f64>, usize, usize)> = BTreeMap::new();
-                for &n in &rows {
-                    let r = &table.rows[n];
-                    let (Ok(xv), Ok(yv)) = (r[xc].parse::<f64>(), r[yc].parse::<f64>()) else { continue };
-                    let i = xs.iter().position(|v| *v == xv).unwrap();
-                    let j = ys.iter().position(|v| *v == yv).unwrap();
-                    let e = bucket.entry((j, i)).or_default();
-                    e.0.push(r[mcol].parse().unwrap_or(f64::NAN));
+                let mut bucket: Vec<(Vec<f64>, usize, usize)> = vec![(Vec::new(), 0, 0); xs.len() * ys.len()];
+                for &n in rows {
+                    let Some((i, j)) = at(n) else { continue };
+                    let e = &mut bucket[j * xs.len() + i];
+                    e.0.push(table.num(n, mcol));
                     e.1 += diverged[n] as usize;
                     e.2 += 1;
                 }
-                for ((j, i), (vals, div, count)) in bucket {
-                    cells[j][i] = Cell { value: percentile(&vals, 50.0), diverged: 2 * div > count };
+                for (k, (vals, div, count)) in bucket.into_iter().enumerate() {
+                    if count > 0 {
+                        cells[k / xs.len()][k % xs.len()] =
+                            Cell { value: percentile(&vals, 50.0), diverged: 2 * div > count };
+                    }
                 }
                 let unit = unit_of(metric);
                 let case = case_name(&variant, &other);
@@ -273,10 +309,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             let per: Vec<(String, Vec<f64>)> = variants
                 .iter()
                 .map(|v| {
-                    (
-                        v.clone(),
-                        (0..table.rows.len()).filter(|&n| &groups[n] == v && settled[n]).map(|n| vals[n]).collect(),
-                    )
+                    (v.clone(), (0..table.len()).filter(|&n| in_group(n, v) && settled[n]).map(|n| vals[n]).collect())
                 })
                 .collect();
             // variants with nothing to draw are named in the caption
@@ -284,7 +317,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                 .iter()
                 .zip(&per)
                 .filter(|(_, (_, x))| x.iter().all(|v| !v.is_finite()))
-                .map(|(v, _)| format!("{v} (none of {} settled)", groups.iter().filter(|g| *g == v).count()))
+                .map(|(v, _)| format!("{v} (none of {} settled)", (0..table.len()).filter(|&n| in_group(n, v)).count()))
                 .collect();
             let (h, e) = distribution_figures(metric, &unit_of(metric), &per)?;
             for (kind, img) in [("hist", h), ("ecdf", e)] {
@@ -338,7 +371,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     md += &format!(
         "- instances: {} ({} in this folder: ids {}–{}), seed {}\n- engine: {}\n- time: expand {:.2} s, simulate {:.2} s, write {:.2} s, figures {:.2} s\n- fingerprint {}, mrasweep {} ({})\n- varied: {}\n\n",
         manifest.instances_total,
-        table.rows.len(),
+        table.len(),
         manifest.ids.0,
         manifest.ids.1.saturating_sub(1),
         study.seed,
@@ -373,22 +406,22 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     }
     // the T_r law that never adapted: rows whose law (a `trid.method` axis, else the variant's) is on
     if let Some(active) = table.numbers("t_r_law_active_s") {
-        let plan = crate::study::expand::plan(study.clone(), true).ok();
+        let plan = crate::study::expand::plan_unvalidated(study.clone()).ok();
         let law_col = table.col("trid.method");
         let law_on = |n: usize| -> bool {
             match (law_col, &plan) {
-                (Some(c), _) => table.rows[n][c] != "off",
+                (Some(c), _) => table.cell(n, c) != "off",
                 (None, Some(p)) => p
                     .variants
                     .iter()
-                    .find(|v| v.0 == table.rows[n][vcol])
+                    .find(|v| v.0 == table.cell(n, vcol))
                     .is_some_and(|v| v.1.trid.method != crate::params::TrIdMethod::Off),
                 (None, None) => false,
             }
         };
         let mut lines = Vec::new();
         for v in &variants {
-            let idx: Vec<usize> = (0..table.rows.len()).filter(|&n| &groups[n] == v && law_on(n)).collect();
+            let idx: Vec<usize> = (0..table.len()).filter(|&n| in_group(n, v) && law_on(n)).collect();
             let never = idx.iter().filter(|&&n| active[n] == 0.0 && !diverged[n]).count();
             if never > 0 {
                 lines.push(format!("{v}: {never} of {}", idx.len()));
@@ -413,7 +446,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     }
     md += "\n";
     for v in &variants {
-        let idx: Vec<usize> = (0..table.rows.len()).filter(|&n| &groups[n] == v).collect();
+        let idx: Vec<usize> = (0..table.len()).filter(|&n| in_group(n, v)).collect();
         md += &format!("| {v} | {} |", idx.len());
         for c in OutcomeClass::ALL {
             md += &format!(" {} |", idx.iter().filter(|&&n| classes[n] == c).count());

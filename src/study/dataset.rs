@@ -1,10 +1,15 @@
-//! A finished results table on disk: `results.csv`, `results.parquet` (typed columns: INT64, DOUBLE,
-//! BOOLEAN, UTF-8 strings; missing values null) and `results.schema.json` (each column's type, unit and
+//! A results table on disk: `results.csv`, `results.parquet` (typed columns: INT64, DOUBLE, BOOLEAN,
+//! UTF-8 strings; missing values null) and `results.schema.json` (each column's type, unit and
 //! meaning), all from the one column table of [`super::results`]. The Parquet file carries the schema
 //! and the units as file key-value metadata (`mrasweep.schema`, `mrasweep.units`): Parquet itself has
 //! no per-field metadata without Arrow's embedded schema, which needs the `arrow` feature (heavy).
+//!
+//! [`ResultsWriter`] streams: a run appends each batch's rows to `results.csv.part` (synced before
+//! the manifest counts them) and its typed cells to `results.parquet.part` (a row group each
+//! [`ROW_GROUP`] rows); [`ResultsWriter::finish`] closes the Parquet footer and renames both. Memory
+//! holds one row group's typed columns, whatever the study's size.
 
-use super::results::{ColType, Column, Table, column, schema_json};
+use super::results::{Cell, ColType, Column, Table, schema_json};
 use crate::io::write_atomic;
 use parquet::basic::{LogicalType, Repetition, Type as Physical};
 use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
@@ -12,29 +17,303 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
-use std::path::Path;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Rows per Parquet row group.
 const ROW_GROUP: usize = 65_536;
 
-/// Writes `results.csv` (the text as given), `results.parquet` and `results.schema.json` into `out`.
-pub fn write_results(out: &Path, csv_text: &str) -> Result<(), String> {
-    let table = Table::parse(csv_text)?;
-    let columns: Vec<Column> = table.header.iter().map(|h| column(h)).collect();
-    let p = out.join("results.csv");
-    write_atomic(&p, csv_text.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
-    let p = out.join("results.schema.json");
-    let schema = schema_json(&columns);
-    write_atomic(&p, serde_json::to_string_pretty(&schema).expect("serialisable").as_bytes())
-        .map_err(|e| format!("{}: {e}", p.display()))?;
-    let p = out.join("results.parquet");
-    let bytes = parquet_bytes(&table, &columns, &schema).map_err(|e| format!("{}: {e}", p.display()))?;
-    write_atomic(&p, &bytes).map_err(|e| format!("{}: {e}", p.display()))
+/// The files a run writes into while it is not complete.
+pub const CSV_PART: &str = "results.csv.part";
+pub const PARQUET_PART: &str = "results.parquet.part";
+
+fn perr(e: parquet::errors::ParquetError) -> String {
+    e.to_string()
 }
 
-fn parquet_bytes(table: &Table, columns: &[Column], schema: &serde_json::Value) -> Result<Vec<u8>, String> {
-    let err = |e: parquet::errors::ParquetError| e.to_string();
+/// One column's values of the row group being gathered, with Parquet's definition levels (0: null).
+enum Buffer {
+    Int(Vec<i64>),
+    Float(Vec<f64>),
+    Bool(Vec<bool>),
+    Text(Vec<ByteArray>),
+}
+
+struct ColumnBuffer {
+    values: Buffer,
+    def: Vec<i16>,
+}
+
+impl ColumnBuffer {
+    fn new(ty: ColType) -> Self {
+        let values = match ty {
+            ColType::Int => Buffer::Int(Vec::new()),
+            ColType::Float => Buffer::Float(Vec::new()),
+            ColType::Bool => Buffer::Bool(Vec::new()),
+            ColType::Text => Buffer::Text(Vec::new()),
+        };
+        Self { values, def: Vec::new() }
+    }
+
+    /// A cell as its CSV text reads back: an empty cell is null, whatever the column's type.
+    fn push_text(&mut self, name: &str, c: &str) -> Result<(), String> {
+        if c.is_empty() {
+            self.def.push(0);
+            return Ok(());
+        }
+        let bad = |ty: &str| format!("column {name}: `{c}` is not {ty}");
+        match &mut self.values {
+            Buffer::Int(v) => v.push(c.parse().map_err(|_| bad("an integer"))?),
+            Buffer::Float(v) => v.push(c.parse().map_err(|_| bad("a number"))?),
+            Buffer::Bool(v) => v.push(match c {
+                "1" | "true" => true,
+                "0" | "false" => false,
+                _ => return Err(bad("0 or 1")),
+            }),
+            Buffer::Text(v) => v.push(ByteArray::from(c)),
+        }
+        self.def.push(1);
+        Ok(())
+    }
+
+    /// A typed cell, taking the value its CSV text would read back as.
+    fn push_cell(&mut self, name: &str, cell: &Cell) -> Result<(), String> {
+        match (&mut self.values, cell) {
+            (Buffer::Float(v), Cell::Float(x)) if !x.is_nan() => v.push(*x),
+            (Buffer::Float(_), Cell::Float(_)) => {
+                self.def.push(0);
+                return Ok(());
+            }
+            (Buffer::Int(v), Cell::Int(i)) => v.push(*i),
+            (Buffer::Bool(v), Cell::Bool(b)) => v.push(*b),
+            (Buffer::Text(v), Cell::Text(t)) if !t.is_empty() => v.push(ByteArray::from(t.as_str())),
+            _ => return self.push_text(name, &cell.csv()),
+        }
+        self.def.push(1);
+        Ok(())
+    }
+
+    fn write(&mut self, col: &mut parquet::file::writer::SerializedColumnWriter<'_>) -> Result<(), String> {
+        let def = Some(self.def.as_slice());
+        match &mut self.values {
+            Buffer::Int(v) => col.typed::<Int64Type>().write_batch(v, def, None).map(|_| v.clear()),
+            Buffer::Float(v) => col.typed::<DoubleType>().write_batch(v, def, None).map(|_| v.clear()),
+            Buffer::Bool(v) => col.typed::<BoolType>().write_batch(v, def, None).map(|_| v.clear()),
+            Buffer::Text(v) => col.typed::<ByteArrayType>().write_batch(v, def, None).map(|_| v.clear()),
+        }
+        .map_err(perr)?;
+        self.def.clear();
+        Ok(())
+    }
+}
+
+/// Writes a results table as it comes: CSV text appended, Parquet row groups from typed cells.
+pub struct ResultsWriter {
+    out: PathBuf,
+    columns: Vec<Column>,
+    csv: BufWriter<File>,
+    csv_bytes: u64,
+    parquet: SerializedFileWriter<File>,
+    buffers: Vec<ColumnBuffer>,
+    buffered: usize,
+    /// One row's CSV record and one cell's text, reused.
+    line: Vec<u8>,
+    cell: String,
+}
+
+impl ResultsWriter {
+    /// Starts the tables in `out` (any earlier parts are replaced); the CSV part holds the header.
+    pub fn create(out: &Path, columns: Vec<Column>, header: &str) -> Result<Self, String> {
+        let p = out.join(CSV_PART);
+        let file = File::create(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let mut w = Self::open(out, columns, file, 0)?;
+        w.csv_line(header)?;
+        Ok(w)
+    }
+
+    /// Continues the tables of an interrupted run: the CSV part is cut back to `csv_bytes` (the rows
+    /// its manifest counts) and the Parquet part, which has no footer after an interruption, is
+    /// rebuilt from those rows.
+    pub fn resume(out: &Path, columns: Vec<Column>, header: &str, csv_bytes: u64) -> Result<Self, String> {
+        let p = out.join(CSV_PART);
+        let err = |e: std::io::Error| format!("{}: {e}", p.display());
+        let mut file = std::fs::OpenOptions::new().read(true).write(true).open(&p).map_err(err)?;
+        let len = file.metadata().map_err(err)?.len();
+        if len < csv_bytes {
+            return Err(format!(
+                "{}: {len} bytes, fewer than the {csv_bytes} its manifest counts: the folder is damaged; choose another --out",
+                p.display()
+            ));
+        }
+        file.set_len(csv_bytes).map_err(err)?;
+        let mut text = String::new();
+        file.rewind().map_err(err)?;
+        std::io::Read::read_to_string(&mut file, &mut text).map_err(err)?;
+        if text.lines().next() != Some(header) {
+            return Err(format!("{} has another header: the folder mixes studies", p.display()));
+        }
+        file.seek(std::io::SeekFrom::End(0)).map_err(err)?;
+        let mut w = Self::open(out, columns, file, csv_bytes)?;
+        let mut r = csv::ReaderBuilder::new().has_headers(true).from_reader(text.as_bytes());
+        for (i, rec) in r.records().enumerate() {
+            let rec = rec.map_err(|e| format!("{} row {}: {e}", p.display(), i + 2))?;
+            w.parquet_row(|k, b, name| b.push_text(name, &rec[k]))?;
+        }
+        Ok(w)
+    }
+
+    fn open(out: &Path, columns: Vec<Column>, csv: File, csv_bytes: u64) -> Result<Self, String> {
+        let p = out.join(PARQUET_PART);
+        let file = File::create(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let parquet = parquet_writer(file, &columns)?;
+        let buffers = columns.iter().map(|c| ColumnBuffer::new(c.ty)).collect();
+        Ok(Self {
+            out: out.into(),
+            columns,
+            csv: BufWriter::with_capacity(1 << 20, csv),
+            csv_bytes,
+            parquet,
+            buffers,
+            buffered: 0,
+            line: Vec::new(),
+            cell: String::new(),
+        })
+    }
+
+    fn csv_line(&mut self, line: &str) -> Result<(), String> {
+        let p = self.out.join(CSV_PART);
+        self.csv
+            .write_all(line.as_bytes())
+            .and_then(|_| self.csv.write_all(b"\n"))
+            .map_err(|e| format!("{}: {e}", p.display()))?;
+        self.csv_bytes += line.len() as u64 + 1;
+        Ok(())
+    }
+
+    fn parquet_row(
+        &mut self,
+        mut push: impl FnMut(usize, &mut ColumnBuffer, &str) -> Result<(), String>,
+    ) -> Result<(), String> {
+        for (k, b) in self.buffers.iter_mut().enumerate() {
+            push(k, b, &self.columns[k].name)?;
+        }
+        self.buffered += 1;
+        if self.buffered == ROW_GROUP {
+            self.flush_row_group()?;
+        }
+        Ok(())
+    }
+
+    /// Appends one row: its CSV line (as [`super::results::csv_line`] writes it: the same quoting, the
+    /// cells as [`Cell::csv`] writes them) and its cells.
+    pub fn push(&mut self, cells: &[Cell]) -> Result<(), String> {
+        use std::fmt::Write as _;
+        self.line.clear();
+        {
+            let mut row = csv::WriterBuilder::new()
+                .buffer_capacity(1024)
+                .terminator(csv::Terminator::Any(b'\n'))
+                .from_writer(&mut self.line);
+            for c in cells {
+                self.cell.clear();
+                match c {
+                    Cell::Int(i) => write!(self.cell, "{i}").expect("to a String"),
+                    Cell::Float(x) if x.is_nan() => {}
+                    Cell::Float(x) => write!(self.cell, "{x}").expect("to a String"),
+                    Cell::Bool(b) => self.cell.push(if *b { '1' } else { '0' }),
+                    Cell::Text(t) => self.cell.push_str(t),
+                }
+                row.write_field(&self.cell).map_err(|e| e.to_string())?;
+            }
+            row.write_record(None::<&[u8]>).map_err(|e| e.to_string())?;
+            row.flush().map_err(|e| e.to_string())?;
+        }
+        let p = self.out.join(CSV_PART);
+        self.csv.write_all(&self.line).map_err(|e| format!("{}: {e}", p.display()))?;
+        self.csv_bytes += self.line.len() as u64;
+        self.parquet_row(|k, b, name| b.push_cell(name, &cells[k]))
+    }
+
+    /// Appends one row given as CSV text (a merge's rows, as the shards wrote them).
+    pub fn push_line(&mut self, line: &str) -> Result<(), String> {
+        self.csv_line(line)?;
+        let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(line.as_bytes());
+        let rec = r.records().next().ok_or("an empty row")?.map_err(|e| e.to_string())?;
+        if rec.len() != self.columns.len() {
+            return Err(format!("a row of {} fields, the header {}", rec.len(), self.columns.len()));
+        }
+        self.parquet_row(|k, b, name| b.push_text(name, &rec[k]))
+    }
+
+    fn flush_row_group(&mut self) -> Result<(), String> {
+        if self.buffered == 0 {
+            return Ok(());
+        }
+        let mut rg = self.parquet.next_row_group().map_err(perr)?;
+        let mut k = 0;
+        while let Some(mut col) = rg.next_column().map_err(perr)? {
+            self.buffers[k].write(&mut col)?;
+            col.close().map_err(perr)?;
+            k += 1;
+        }
+        rg.close().map_err(perr)?;
+        self.buffered = 0;
+        Ok(())
+    }
+
+    /// The CSV part made durable; returns its length, which a manifest may now count.
+    pub fn sync(&mut self) -> Result<u64, String> {
+        let p = self.out.join(CSV_PART);
+        let err = |e: std::io::Error| format!("{}: {e}", p.display());
+        self.csv.flush().map_err(err)?;
+        self.csv.get_ref().sync_data().map_err(err)?;
+        Ok(self.csv_bytes)
+    }
+
+    /// Closes both tables, renames them into place and writes `results.schema.json`.
+    pub fn finish(mut self) -> Result<(), String> {
+        self.sync()?;
+        self.flush_row_group()?;
+        let file = self.parquet.into_inner().map_err(perr)?;
+        let pq = self.out.join(PARQUET_PART);
+        file.sync_all().map_err(|e| format!("{}: {e}", pq.display()))?;
+        let p = self.out.join("results.schema.json");
+        write_atomic(&p, serde_json::to_string_pretty(&schema_json(&self.columns)).expect("serialisable").as_bytes())
+            .map_err(|e| format!("{}: {e}", p.display()))?;
+        for (from, to) in [(CSV_PART, "results.csv"), (PARQUET_PART, "results.parquet")] {
+            std::fs::rename(self.out.join(from), self.out.join(to))
+                .map_err(|e| format!("{} → {to}: {e}", self.out.join(from).display()))?;
+        }
+        // the renames are durable once the folder is
+        if let Ok(d) = File::open(&self.out) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+impl ResultsWriter {
+    /// Starts the tables in `out` for rows under this CSV header (the columns as [`super::results::column`] names them).
+    pub fn for_header(out: &Path, header: &str) -> Result<Self, String> {
+        let names = Table::parse(&format!("{header}\n"))?.header;
+        let columns: Vec<Column> = names.iter().map(|h| super::results::column(h)).collect();
+        Self::create(out, columns, header)
+    }
+}
+
+/// Writes `results.csv` (the text as given), `results.parquet` and `results.schema.json` into `out`.
+pub fn write_results(out: &Path, csv_text: &str) -> Result<(), String> {
+    let mut lines = csv_text.lines();
+    let mut w = ResultsWriter::for_header(out, lines.next().ok_or("empty results")?)?;
+    for l in lines.filter(|l| !l.is_empty()) {
+        w.push_line(l)?;
+    }
+    w.finish()
+}
+
+fn parquet_writer(file: File, columns: &[Column]) -> Result<SerializedFileWriter<File>, String> {
     let fields = columns
         .iter()
         .map(|c| {
@@ -51,54 +330,16 @@ fn parquet_bytes(table: &Table, columns: &[Column], schema: &serde_json::Value) 
                 .map(Arc::new)
         })
         .collect::<Result<Vec<_>, _>>()
-        .map_err(err)?;
-    let message = Arc::new(Type::group_type_builder("results").with_fields(fields).build().map_err(err)?);
+        .map_err(perr)?;
+    let message = Arc::new(Type::group_type_builder("results").with_fields(fields).build().map_err(perr)?);
     let units: serde_json::Map<String, serde_json::Value> =
         columns.iter().map(|c| (c.name.clone(), c.unit.clone().into())).collect();
     let props = WriterProperties::builder()
         .set_created_by(format!("mrasweep {}", env!("CARGO_PKG_VERSION")))
         .set_key_value_metadata(Some(vec![
-            KeyValue::new("mrasweep.schema".into(), schema.to_string()),
+            KeyValue::new("mrasweep.schema".into(), schema_json(columns).to_string()),
             KeyValue::new("mrasweep.units".into(), serde_json::Value::Object(units).to_string()),
         ]))
         .build();
-    let mut w = SerializedFileWriter::new(Vec::new(), message, Arc::new(props)).map_err(err)?;
-    for rows in table.rows.chunks(ROW_GROUP) {
-        let mut rg = w.next_row_group().map_err(err)?;
-        let mut k = 0;
-        while let Some(mut col) = rg.next_column().map_err(err)? {
-            let cells: Vec<&str> = rows.iter().map(|r| r[k].as_str()).collect();
-            let def: Vec<i16> = cells.iter().map(|c| !c.is_empty() as i16).collect();
-            let present = cells.iter().filter(|c| !c.is_empty());
-            let bad = |c: &str| format!("column {}: `{c}` is not a {:?}", columns[k].name, columns[k].ty);
-            match columns[k].ty {
-                ColType::Int => {
-                    let v: Vec<i64> = present.map(|c| c.parse().map_err(|_| bad(c))).collect::<Result<_, _>>()?;
-                    col.typed::<Int64Type>().write_batch(&v, Some(&def), None).map_err(err)?;
-                }
-                ColType::Float => {
-                    let v: Vec<f64> = present.map(|c| c.parse().map_err(|_| bad(c))).collect::<Result<_, _>>()?;
-                    col.typed::<DoubleType>().write_batch(&v, Some(&def), None).map_err(err)?;
-                }
-                ColType::Bool => {
-                    let v: Vec<bool> = present
-                        .map(|c| match *c {
-                            "1" | "true" => Ok(true),
-                            "0" | "false" => Ok(false),
-                            _ => Err(bad(c)),
-                        })
-                        .collect::<Result<_, _>>()?;
-                    col.typed::<BoolType>().write_batch(&v, Some(&def), None).map_err(err)?;
-                }
-                ColType::Text => {
-                    let v: Vec<ByteArray> = present.map(|c| ByteArray::from(*c)).collect();
-                    col.typed::<ByteArrayType>().write_batch(&v, Some(&def), None).map_err(err)?;
-                }
-            }
-            col.close().map_err(err)?;
-            k += 1;
-        }
-        rg.close().map_err(err)?;
-    }
-    w.into_inner().map_err(err)
+    SerializedFileWriter::new(file, message, Arc::new(props)).map_err(perr)
 }

@@ -50,6 +50,82 @@ pub fn max_steps_sampled(plan: &Plan, lo: u64, hi: u64) -> u64 {
         .unwrap_or(0)
 }
 
+/// Above this estimated time a run needs `--force`.
+pub const MAX_SECONDS_WITHOUT_FORCE: f64 = 3600.0;
+
+/// Below this many instance-steps a run is not timed: an hour even for an engine of 2.8e5
+/// instance-steps/s, a hundredth of this machine's f64 CPU engine.
+pub const TIMED_ABOVE_STEPS: u64 = 1_000_000_000;
+
+/// Times `engine` on a spread sample of ids [lo, hi), each shortened to `samples` samples (probes
+/// that are not valid configurations are left out: the plan's validation names them). Returns the
+/// rate in instance-steps/s and the number of probes.
+pub fn probe_rate(
+    plan: &Plan,
+    lo: u64,
+    hi: u64,
+    probes: u64,
+    samples: f64,
+    engine: &mut dyn Engine,
+) -> Result<(f64, u64), crate::engine::EngineError> {
+    let n = probes.min(hi - lo);
+    let cfgs: Vec<crate::params::Config> = (0..n)
+        .filter_map(|j| {
+            let mut c = plan.instance(lo + j * (hi - lo) / n).ok()?.cfg;
+            c.sim.t_end_s = (samples * c.sim.t_s_s).max(10.0 * c.sim.t_s_s);
+            c.metrics.startup_s = 0.0;
+            c.metrics.ss_window_s = c.sim.t_end_s / 2.0;
+            c.scenario.speed_changes.clear();
+            c.scenario.load_changes.clear();
+            crate::params::validate(&c).is_ok().then_some(c)
+        })
+        .collect();
+    let jobs: Vec<Job> = cfgs.iter().map(|cfg| Job { cfg, replay: plan.replay_for(cfg), trace: false }).collect();
+    let t0 = std::time::Instant::now();
+    engine.run(&jobs, 0, &mut |_, _| {})?;
+    Ok((total_steps(&jobs) as f64 / t0.elapsed().as_secs_f64(), jobs.len() as u64))
+}
+
+/// Refuses a run of ids [lo, hi) on `engine` estimated to take more than
+/// [`MAX_SECONDS_WITHOUT_FORCE`]: the instance-steps over the rate `engine` reaches on a sample of
+/// the instances here (256 of 1000 samples on a CPU engine, 16384 of 250 on a GPU, which needs a
+/// large dispatch to show its rate).
+pub fn cost_check(plan: &Plan, lo: u64, hi: u64, engine: &mut dyn Engine) -> Result<(), super::StudyError> {
+    let steps = (hi - lo).saturating_mul(max_steps_sampled(plan, lo, hi));
+    if steps < TIMED_ABOVE_STEPS {
+        return Ok(());
+    }
+    let cpu = engine.describe().starts_with("cpu");
+    let (probes, samples) = if cpu { (256, 1000.0) } else { (16384, 250.0) };
+    let (rate, probes) =
+        probe_rate(plan, lo, hi, probes, samples, engine).map_err(|e| super::StudyError::Engine(e.to_string()))?;
+    let estimate_s = steps as f64 / rate;
+    if estimate_s <= MAX_SECONDS_WITHOUT_FORCE {
+        return Ok(());
+    }
+    Err(super::StudyError::TooCostly {
+        estimate: duration_words(estimate_s),
+        engine: engine.describe(),
+        steps: steps as f64,
+        rate,
+        probes,
+        limit: duration_words(MAX_SECONDS_WITHOUT_FORCE),
+    })
+}
+
+/// A duration as people say it: `42 s`, `12.5 min`, `3.2 h`, `2.1 days`.
+pub fn duration_words(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 3600.0 {
+        format!("{:.1} min", s / 60.0)
+    } else if s < 172_800.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.1} days", s / 86400.0)
+    }
+}
+
 /// Plans a dry run: times the f64 CPU engine on 256 of the shard's instances, each shortened to
 /// 1000 samples, on this machine.
 pub fn dry_run(
@@ -63,22 +139,8 @@ pub fn dry_run(
     let steps = max_steps_sampled(plan, lo, hi);
     let batch = batch_size.min(hi - lo);
     let gpu_bytes = batch * (std::mem::size_of::<GpuParams>() + 2 * std::mem::size_of::<GpuState>()) as u64;
-    let probes: Vec<crate::params::Config> = (0..if hi > lo { 256u64 } else { 0 })
-        .map(|j| {
-            let mut c = plan.instance(lo + j * (hi - lo) / 256)?.cfg;
-            c.sim.t_end_s = (1000.0 * c.sim.t_s_s).max(10.0 * c.sim.t_s_s);
-            c.metrics.startup_s = 0.0;
-            c.metrics.ss_window_s = c.sim.t_end_s / 2.0;
-            c.scenario.speed_changes.clear();
-            c.scenario.load_changes.clear();
-            Ok(c)
-        })
-        .collect::<Result<_, super::StudyError>>()?;
-    let jobs: Vec<Job> = probes.iter().map(|cfg| Job { cfg, replay: plan.replay_for(cfg), trace: false }).collect();
     let mut cpu = CpuEngine::<f64>::new();
-    let t0 = std::time::Instant::now();
-    cpu.run(&jobs, 0, &mut |_, _| {})?;
-    let rate = total_steps(&jobs) as f64 / t0.elapsed().as_secs_f64();
+    let rate = if hi > lo { probe_rate(plan, lo, hi, 256, 1000.0, &mut cpu)?.0 } else { f64::NAN };
     let total = (hi - lo) * steps;
     Ok(DryRun {
         study: plan.file.name.clone(),
@@ -125,7 +187,7 @@ impl DryRun {
             self.cpu_rate_steps_per_s,
             self.cpu_engine,
             self.outputs.iter().map(|o| format!("{out}/{o}")).collect::<Vec<_>>().join(", ")
-                + &format!(" (batches in {out}/batches/)"),
+                + &format!(" (results.csv.part and results.parquet.part in {out}/ until complete)"),
         )
     }
 }

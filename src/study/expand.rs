@@ -16,6 +16,7 @@ use super::file::{Dist, McParam, NoiseFactor, Sampling, StudyFile};
 use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform, normal_cdf, normal_quantile};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
+use crate::params::fields::{NumField, num_field};
 use crate::params::spec::{Kind, find};
 use crate::params::{Config, ConfigError, ControlMode, load, toml_error_line, validate};
 use crate::sensitivity::Saltelli;
@@ -93,8 +94,10 @@ pub fn derived(name: &str) -> Option<&'static Derived> {
     DERIVED.iter().find(|d| d.name == name)
 }
 
-/// Above this many instances a study needs `--force`.
-pub const MAX_INSTANCES_WITHOUT_FORCE: u64 = 1_000_000;
+/// What a plan asks once it knows the study's size and before it validates every instance: whether
+/// the study may run (`mrasweep run` checks its estimated time on the chosen engine, see
+/// [`super::estimate::cost_check`]).
+pub type Gate<'a> = &'a mut dyn FnMut(&Plan) -> Result<(), StudyError>;
 
 #[derive(Debug, Error)]
 pub enum StudyError {
@@ -104,8 +107,13 @@ pub enum StudyError {
     Field { field: String, value: String, why: String },
     #[error("{context}: {source}")]
     Config { context: String, source: ConfigError },
-    #[error("the study has {n} instances, more than {limit}; pass --force to run it anyway")]
-    TooMany { n: u64, limit: u64 },
+    #[error(
+        "this run would take ≈ {estimate} on {engine} ({steps:.2e} instance-steps at {rate:.2e}/s, measured on {probes} of \
+         its instances here), more than {limit}; pass --force to run it anyway (--dry-run prints the plan)"
+    )]
+    TooCostly { estimate: String, engine: String, steps: f64, rate: f64, probes: u64, limit: String },
+    #[error("--backend: {0}")]
+    Engine(String),
     #[error("cannot read {path}: {message}")]
     Io { path: String, message: String },
 }
@@ -181,6 +189,57 @@ pub struct Plan {
     pub replays: Vec<(ReplayKey, Replay)>,
     /// Things the user should know before the run (printed by `mrasweep run`).
     pub notes: Vec<String>,
+    /// The axes of categorical values (names, booleans, paths), in axis order.
+    cat_axes: Vec<usize>,
+    /// How many combinations of their values there are.
+    cat_combos: usize,
+    /// Per variant, per combination of categorical values: the configuration an instance starts from.
+    templates: Vec<Config>,
+    /// Per input (axes, then draws): the typed field a numeric, non-derived input sets.
+    input_fields: Vec<Option<NumField>>,
+}
+
+/// At most this many combinations of categorical axis values (each is a configuration the plan builds).
+const MAX_CATEGORICAL_COMBOS: usize = 1 << 16;
+
+/// The configuration each variant × combination of categorical axis values starts from, built the way
+/// the study file reads (a TOML tree, each value set as a leaf).
+fn build_templates(
+    variants: &[(String, Config)],
+    axes: &[ResolvedAxis],
+    cat_axes: &[usize],
+    combos: usize,
+) -> Result<Vec<Config>, StudyError> {
+    let mut out = Vec::with_capacity(variants.len() * combos);
+    for (vname, vcfg) in variants {
+        for combo in 0..combos {
+            let mut tree = toml::Value::try_from(vcfg).expect("serialisable");
+            let mut rest = combo;
+            let mut what = Vec::new();
+            for &k in cat_axes.iter().rev() {
+                let a = &axes[k];
+                let v = &a.values[rest % a.values.len()];
+                rest /= a.values.len();
+                let leaf = match v {
+                    AxisValue::Text(t) if matches!(find(&a.param).map(|s| s.kind), Some(Kind::Bool)) => {
+                        toml::Value::Boolean(t == "true")
+                    }
+                    _ => v.to_toml(),
+                };
+                set_leaf(&mut tree, &a.param, leaf);
+                what.push(format!("{} = {v}", a.param));
+            }
+            let cfg: Config = tree.try_into().map_err(|e: toml::de::Error| {
+                field(
+                    format!("variant {vname} with {}", what.join(", ")),
+                    "…",
+                    e.message().split_whitespace().collect::<Vec<_>>().join(" "),
+                )
+            })?;
+            out.push(cfg);
+        }
+    }
+    Ok(out)
 }
 
 /// A sensitivity study's design: Saltelli's over its parameters and, when the noise is a factor,
@@ -259,16 +318,35 @@ fn describe_range((lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> String 
 }
 
 /// Reads and validates a study file's text. `name` is used in messages (a path or "built-in default").
+/// Without `force`, a study whose run would take more than an hour on the f64 CPU engine here is
+/// refused ([`super::estimate::cost_check`]).
 pub fn plan_from_str(text: &str, name: &str, force: bool) -> Result<Plan, StudyError> {
-    let file: StudyFile = toml::from_str(text)
-        .map_err(|e| StudyError::Parse { file: name.into(), message: toml_error_line(text, &e) })?;
-    plan(file, force)
+    plan_from_str_gated(text, name, &mut force_gate(force))
 }
 
 pub fn plan_from_path(path: &std::path::Path, force: bool) -> Result<Plan, StudyError> {
+    plan_from_path_gated(path, &mut force_gate(force))
+}
+
+fn force_gate(force: bool) -> impl FnMut(&Plan) -> Result<(), StudyError> {
+    move |p: &Plan| {
+        if force {
+            return Ok(());
+        }
+        super::estimate::cost_check(p, 0, p.n_instances, &mut crate::engine::cpu::CpuEngine::<f64>::new())
+    }
+}
+
+pub fn plan_from_str_gated(text: &str, name: &str, gate: Gate) -> Result<Plan, StudyError> {
+    let file: StudyFile = toml::from_str(text)
+        .map_err(|e| StudyError::Parse { file: name.into(), message: toml_error_line(text, &e) })?;
+    plan_gated(file, gate)
+}
+
+pub fn plan_from_path_gated(path: &std::path::Path, gate: Gate) -> Result<Plan, StudyError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| StudyError::Io { path: path.display().to_string(), message: e.to_string() })?;
-    plan_from_str(&text, &path.display().to_string(), force)
+    plan_from_str_gated(&text, &path.display().to_string(), gate)
 }
 
 /// A `set` table checked value by value: known paths, not set by the study itself, values of the
@@ -600,8 +678,24 @@ impl SensitivityPlan {
 }
 
 /// Validates the study and resolves its axes; validates every instance it expands to. Nothing is
-/// created: every check a run could fail on later runs here.
+/// created: every check a run could fail on later runs here. Without `force` a study that would run
+/// more than an hour on the f64 CPU engine is refused.
 pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
+    plan_gated(file, &mut force_gate(force))
+}
+
+/// [`plan`], asking `gate` before the instances are validated.
+pub fn plan_gated(file: StudyFile, gate: Gate) -> Result<Plan, StudyError> {
+    plan_checked(file, gate, true)
+}
+
+/// A finished study's plan for its report: its variants, axes and draws, without validating every
+/// instance again (the run did) nor reading replay files.
+pub fn plan_unvalidated(file: StudyFile) -> Result<Plan, StudyError> {
+    plan_checked(file, &mut |_| Ok(()), false)
+}
+
+fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result<Plan, StudyError> {
     check_name("name", &file.name)?;
     let preset = file.base.preset.clone().unwrap_or_else(|| "paper".into());
     let base_list =
@@ -684,9 +778,6 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
             "more than 2^64 instances: shrink the axes or the samples",
         ));
     };
-    if n_instances > MAX_INSTANCES_WITHOUT_FORCE && !force {
-        return Err(StudyError::TooMany { n: n_instances, limit: MAX_INSTANCES_WITHOUT_FORCE });
-    }
     if n_instances > u32::MAX as u64 {
         return Err(field(
             "study",
@@ -700,6 +791,26 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
         }
         _ => Vec::new(),
     };
+    let cat_axes: Vec<usize> =
+        (0..axes.len()).filter(|&k| axes[k].values.iter().any(|v| matches!(v, AxisValue::Text(_)))).collect();
+    let cat_combos = cat_axes
+        .iter()
+        .try_fold(1usize, |n, &k| n.checked_mul(axes[k].values.len()))
+        .filter(|&n| n.saturating_mul(variants.len()) <= MAX_CATEGORICAL_COMBOS);
+    let Some(cat_combos) = cat_combos else {
+        return Err(field(
+            "study",
+            "variants × categorical axis lengths",
+            format!("more than {MAX_CATEGORICAL_COMBOS} combinations of variants and categorical values"),
+        ));
+    };
+    let templates = build_templates(&variants, &axes, &cat_axes, cat_combos)?;
+    let input_fields = axes
+        .iter()
+        .map(|a| &a.param)
+        .chain(mc.iter().map(|p| &p.param))
+        .map(|p| if is_derived(p) { None } else { num_field(p) })
+        .collect();
     let canonical = serde_json::to_string(&file).expect("serialisable");
     let fingerprint = fnv1a_hex(format!("{}\n{canonical}", env!("CARGO_PKG_VERSION")).as_bytes());
     let mut plan = Plan {
@@ -714,7 +825,15 @@ pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
         fingerprint,
         replays: Vec::new(),
         notes: Vec::new(),
+        cat_axes,
+        cat_combos,
+        templates,
+        input_fields,
     };
+    gate(&plan)?;
+    if !validate_instances {
+        return Ok(plan);
+    }
     let replay_keys = plan.validate_all()?;
     plan.read_replays(replay_keys)?;
     plan.notes.extend(plan.load_at_start_notes());
@@ -790,8 +909,8 @@ impl Plan {
         }
     }
 
-    /// The instance with this id (0 ≤ id < n_instances).
-    pub fn instance(&self, id: u64) -> Result<InstanceSpec, StudyError> {
+    /// Which variant, which value of each axis and which sample instance `id` is.
+    fn decompose(&self, id: u64) -> (usize, Vec<usize>, u32) {
         let mut rest = id;
         let s = (rest % self.mc_n as u64) as u32;
         rest /= self.mc_n as u64;
@@ -800,12 +919,72 @@ impl Plan {
             picks[k] = (rest % a.values.len() as u64) as usize;
             rest /= a.values.len() as u64;
         }
-        let (vname, vcfg) = &self.variants[rest as usize];
+        (rest as usize, picks, s)
+    }
+
+    /// (column, value) of every varied input: the axes' picked values, then the draws.
+    fn inputs_of(&self, id: u64, picks: &[usize], s: u32) -> Vec<(String, AxisValue)> {
         let mut inputs: Vec<(String, AxisValue)> =
-            self.axes.iter().zip(&picks).map(|(a, &p)| (a.param.clone(), a.values[p].clone())).collect();
+            self.axes.iter().zip(picks).map(|(a, &p)| (a.param.clone(), a.values[p].clone())).collect();
         for j in 0..self.mc.len() {
             inputs.push((self.mc[j].param.clone(), AxisValue::Num(self.draw(id, s, j))));
         }
+        inputs
+    }
+
+    /// The template an instance starts from: its variant with its categorical axes' values set.
+    fn template_index(&self, variant: usize, picks: &[usize]) -> usize {
+        let combo = self.cat_axes.iter().fold(0, |c, &k| c * self.axes[k].values.len() + picks[k]);
+        variant * self.cat_combos + combo
+    }
+
+    /// The instance with this id (0 ≤ id < n_instances): a copy of its template (variant and
+    /// categorical values, built once by the plan), each numeric input set through its typed field,
+    /// then the derived parameters. The same configuration as [`Plan::instance_via_toml`], without a
+    /// TOML tree per instance.
+    pub fn instance(&self, id: u64) -> Result<InstanceSpec, StudyError> {
+        let (v, picks, s) = self.decompose(id);
+        let (vname, vcfg) = &self.variants[v];
+        let inputs = self.inputs_of(id, &picks, s);
+        let mut cfg = self.templates[self.template_index(v, &picks)].clone();
+        let mut derived: Vec<(String, f64)> = Vec::new();
+        for (n, (name, v)) in inputs.iter().enumerate() {
+            let relative = n >= self.axes.len() && self.mc[n - self.axes.len()].relative;
+            if is_derived(name) {
+                derived.push((name.clone(), v.as_f64().unwrap()));
+                continue;
+            }
+            let AxisValue::Num(x) = *v else { continue }; // a categorical value: in the template
+            let f = self.input_fields[n].expect("a numeric input names a numeric field (checked by the plan)");
+            let r = num_range(name);
+            let applied = if relative { x * (f.get)(vcfg) } else { x };
+            if let Some(r) = r
+                && !in_range(applied, r)
+            {
+                let value = if relative { format!("{x} × base {} = {applied}", (f.get)(vcfg)) } else { x.to_string() };
+                return Err(field(
+                    self.input_field(n),
+                    value,
+                    format!(
+                        "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
+                        describe_range(r)
+                    ),
+                ));
+            }
+            (f.set)(&mut cfg, applied);
+        }
+        self.check_derived(id, &inputs, &derived)?;
+        self.apply_derived(&mut cfg, vcfg, &inputs, &derived)?;
+        self.finish(id, s, vname, inputs, cfg)
+    }
+
+    /// The instance with this id built as a TOML tree (the variant's, every input set as a leaf, read
+    /// back), as the study file reads: the reference [`Plan::instance`] is tested against.
+    #[doc(hidden)]
+    pub fn instance_via_toml(&self, id: u64) -> Result<InstanceSpec, StudyError> {
+        let (v, picks, s) = self.decompose(id);
+        let (vname, vcfg) = &self.variants[v];
+        let inputs = self.inputs_of(id, &picks, s);
         // plain paths first, derived ones after (in a fixed order)
         let mut tree = toml::Value::try_from(vcfg).expect("serialisable");
         let base_value = |path: &str| -> f64 {
@@ -865,6 +1044,24 @@ impl Plan {
             };
             plain.push((name.clone(), v));
         }
+        self.check_derived(id, &inputs, &derived)?;
+        for (path, v) in plain {
+            set_leaf(&mut tree, &path, v);
+        }
+        let mut cfg: Config = tree.try_into().map_err(|e: toml::de::Error| {
+            field(format!("instance {id}"), "…", e.message().split_whitespace().collect::<Vec<_>>().join(" "))
+        })?;
+        self.apply_derived(&mut cfg, vcfg, &inputs, &derived)?;
+        self.finish(id, s, vname, inputs, cfg)
+    }
+
+    /// Each derived input within its range (a relative draw is checked where it applies).
+    fn check_derived(
+        &self,
+        id: u64,
+        inputs: &[(String, AxisValue)],
+        derived: &[(String, f64)],
+    ) -> Result<(), StudyError> {
         for (n, (name, x)) in derived.iter().enumerate() {
             let r = num_range(name).expect("derived parameters are ranged");
             let rel = self.mc.iter().find(|p| &p.param == name).is_some_and(|p| p.relative);
@@ -880,12 +1077,17 @@ impl Plan {
                 ));
             }
         }
-        for (path, v) in plain {
-            set_leaf(&mut tree, &path, v);
-        }
-        let mut cfg: Config = tree.try_into().map_err(|e: toml::de::Error| {
-            field(format!("instance {id}"), "…", e.message().split_whitespace().collect::<Vec<_>>().join(" "))
-        })?;
+        Ok(())
+    }
+
+    /// Sets the derived parameters, in [`DERIVED`]'s order.
+    fn apply_derived(
+        &self,
+        cfg: &mut Config,
+        vcfg: &Config,
+        inputs: &[(String, AxisValue)],
+        derived: &[(String, f64)],
+    ) -> Result<(), StudyError> {
         let rel_of = |name: &str| self.mc.iter().find(|p| p.param == name).is_some_and(|p| p.relative);
         for name in DERIVED.iter().map(|d| d.name) {
             if let Some((_, x)) = derived.iter().find(|d| d.0 == name) {
@@ -928,6 +1130,18 @@ impl Plan {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The noise keys, and the spec.
+    fn finish(
+        &self,
+        id: u64,
+        s: u32,
+        vname: &str,
+        inputs: Vec<(String, AxisValue)>,
+        mut cfg: Config,
+    ) -> Result<InstanceSpec, StudyError> {
         cfg.sim.seed = self.file.seed;
         // the noise stream's key: the instance, or in a sensitivity design the realisation its row
         // of A or B names (one shared realisation when the noise is common)
@@ -936,7 +1150,7 @@ impl Plan {
             Some(sp) if sp.noise_factor => sp.design.realisation(s as u64, sp.design.k - 1),
             Some(_) => 0,
         };
-        Ok(InstanceSpec { id, variant: vname.clone(), inputs, cfg })
+        Ok(InstanceSpec { id, variant: vname.to_string(), inputs, cfg })
     }
 
     /// Expands and validates every instance (in parallel); the first bad one is reported. Returns

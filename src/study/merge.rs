@@ -7,8 +7,22 @@ use std::path::{Path, PathBuf};
 pub struct Merged {
     pub manifest: Manifest,
     pub header: String,
-    /// Rows in id order.
-    pub rows: Vec<String>,
+    /// The shard folders in id order: their rows, one after another, are the study's in id order.
+    shards: Vec<PathBuf>,
+    instances: u64,
+}
+
+/// A results file's lines after its header, read one at a time.
+fn rows_of(p: &Path) -> Result<(String, impl Iterator<Item = Result<String, String>> + use<>), String> {
+    use std::io::BufRead;
+    let f = std::fs::File::open(p).map_err(|e| format!("{}: {e}", p.display()))?;
+    let mut lines = std::io::BufReader::with_capacity(1 << 20, f).lines();
+    let shown = p.display().to_string();
+    let header = lines.next().ok_or_else(|| format!("{shown}: empty"))?.map_err(|e| format!("{shown}: {e}"))?;
+    Ok((
+        header,
+        lines.map(move |l| l.map_err(|e| format!("{shown}: {e}"))).filter(|l| !matches!(l, Ok(l) if l.is_empty())),
+    ))
 }
 
 fn read_manifest(dir: &Path) -> Result<Manifest, String> {
@@ -43,14 +57,14 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
             ));
         }
     }
-    let n = first.instances_total as usize;
-    let mut seen: Vec<Option<String>> = vec![None; n];
+    // each shard's rows once through: ids within the study, each once, ascending within a shard
+    let n = first.instances_total;
+    let mut seen = vec![0u64; n.div_ceil(64) as usize];
     let mut header: Option<String> = None;
+    let mut firsts: Vec<(u64, PathBuf)> = Vec::new();
     for d in dirs {
         let p = d.join("results.csv");
-        let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-        let mut lines = text.lines();
-        let h = lines.next().ok_or_else(|| format!("{}: empty", p.display()))?.to_string();
+        let (h, rows) = rows_of(&p)?;
         if let Some(h0) = &header {
             if &h != h0 {
                 return Err(format!("{}: another header than the first shard's", p.display()));
@@ -58,8 +72,10 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
         } else {
             header = Some(h);
         }
-        for l in lines.filter(|l| !l.is_empty()) {
-            let id: usize = l
+        let mut last: Option<u64> = None;
+        for l in rows {
+            let l = l?;
+            let id: u64 = l
                 .split(',')
                 .next()
                 .and_then(|x| x.parse().ok())
@@ -67,17 +83,32 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
             if id >= n {
                 return Err(format!("{}: instance {id} beyond the study's {n}", p.display()));
             }
-            if seen[id].is_some() {
+            let (w, bit) = ((id / 64) as usize, 1u64 << (id % 64));
+            if seen[w] & bit != 0 {
                 return Err(format!("instance {id} appears twice (again in {})", p.display()));
             }
-            seen[id] = Some(l.to_string());
+            seen[w] |= bit;
+            if last.is_some_and(|x| x >= id) {
+                return Err(format!(
+                    "{}: instance {id} after instance {}: rows out of id order",
+                    p.display(),
+                    last.unwrap()
+                ));
+            }
+            if last.is_none() {
+                firsts.push((id, d.clone()));
+            }
+            last = Some(id);
         }
     }
-    let missing: Vec<usize> = seen.iter().enumerate().filter(|(_, r)| r.is_none()).map(|(i, _)| i).take(10).collect();
-    if !missing.is_empty() {
-        let count = seen.iter().filter(|r| r.is_none()).count();
+    let missing_ids = (0..n).filter(|&id| seen[(id / 64) as usize] & (1 << (id % 64)) == 0);
+    let count = missing_ids.clone().count();
+    if count > 0 {
+        let missing: Vec<u64> = missing_ids.take(10).collect();
         return Err(format!("{count} instance(s) missing, e.g. {missing:?}: a shard is absent"));
     }
+    // shards hold contiguous id ranges: in order of their first ids, their rows are in id order
+    firsts.sort();
     let mut manifest = first.clone();
     manifest.shard = super::run::Shard::WHOLE;
     manifest.ids = (0, n as u64);
@@ -99,22 +130,41 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
     manifest.timings.simulate_s = manifests.iter().map(|m| m.timings.simulate_s).sum();
     manifest.timings.expand_s = manifests.iter().map(|m| m.timings.expand_s).sum();
     manifest.timings.write_s = manifests.iter().map(|m| m.timings.write_s).sum();
-    Ok(Merged { manifest, header: header.unwrap_or_default(), rows: seen.into_iter().map(|r| r.unwrap()).collect() })
+    Ok(Merged {
+        manifest,
+        header: header.unwrap_or_default(),
+        shards: firsts.into_iter().map(|f| f.1).collect(),
+        instances: n,
+    })
 }
 
 impl Merged {
+    /// The number of instances merged.
+    pub fn instances(&self) -> u64 {
+        self.instances
+    }
+
     /// Writes the merged results (results.csv, .parquet, .schema.json) into `out`, which must be
-    /// absent or empty: a merge never mixes with another folder's files.
+    /// absent or empty: a merge never mixes with another folder's files. The shards' rows are
+    /// streamed through, in id order, as they were written.
     pub fn write(&self, out: &Path) -> Result<(), String> {
         empty_out(out)?;
         std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
-        let mut text = self.header.clone();
-        text.push('\n');
-        for r in &self.rows {
-            text.push_str(r);
-            text.push('\n');
+        let mut w = super::dataset::ResultsWriter::for_header(out, &self.header)?;
+        let mut next = 0u64;
+        for d in &self.shards {
+            let (_, rows) = rows_of(&d.join("results.csv"))?;
+            for l in rows {
+                let l = l?;
+                let id: u64 = l.split(',').next().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
+                if id != next {
+                    return Err(format!("{}: instance {id} where {next} belongs: the shards overlap", d.display()));
+                }
+                w.push_line(&l)?;
+                next += 1;
+            }
         }
-        super::dataset::write_results(out, &text)
+        w.finish()
     }
 }
 

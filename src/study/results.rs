@@ -353,7 +353,7 @@ impl MetricColumn {
 }
 
 /// The window columns: (name, window index, the per-window metric).
-fn window_columns() -> impl Iterator<Item = (String, usize, &'static WindowMetric)> {
+pub fn window_columns() -> impl Iterator<Item = (String, usize, &'static WindowMetric)> {
     (0..MAX_WINDOWS).flat_map(|w| WINDOW_METRICS.iter().map(move |m| (format!("w{}_{}", w + 1, m.suffix), w, m)))
 }
 
@@ -478,37 +478,135 @@ pub fn schema_json(columns: &[Column]) -> serde_json::Value {
     })
 }
 
-/// A results table read back (for reports and merges): header and rows as strings.
+/// A results table read back (for reports): the columns it was asked for, each stored compactly —
+/// numbers (integers, floats, 0/1 booleans) as `f64`, NaN for an empty cell; text as codes into the
+/// column's distinct values. A cell reads back as the CSV wrote it ([`Table::cell`]: a float's
+/// shortest form is its CSV text), so a report of 2^20 rows holds megabytes, not the gigabytes of a
+/// string per cell.
 pub struct Table {
+    /// The names of the columns held, in the file's order.
     pub header: Vec<String>,
-    pub rows: Vec<Vec<String>>,
+    cols: Vec<TableColumn>,
+    len: usize,
+}
+
+enum TableColumn {
+    Num(Vec<f64>),
+    Text { values: Vec<String>, codes: Vec<u32>, index: std::collections::HashMap<String, u32> },
+}
+
+impl TableColumn {
+    fn of(name: &str) -> Self {
+        match column(name).ty {
+            T => TableColumn::Text { values: Vec::new(), codes: Vec::new(), index: Default::default() },
+            _ => TableColumn::Num(Vec::new()),
+        }
+    }
+
+    fn push(&mut self, name: &str, row: usize, cell: &str) -> Result<(), String> {
+        match self {
+            TableColumn::Num(v) if cell.is_empty() => v.push(f64::NAN),
+            TableColumn::Num(v) => {
+                v.push(cell.parse().map_err(|_| format!("row {}: column {name}: `{cell}` is not a number", row + 2))?)
+            }
+            TableColumn::Text { values, codes, index } => {
+                let code = match index.get(cell) {
+                    Some(&c) => c,
+                    None => {
+                        values.push(cell.to_string());
+                        index.insert(cell.to_string(), values.len() as u32 - 1);
+                        values.len() as u32 - 1
+                    }
+                };
+                codes.push(code);
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Table {
+    /// Every column of a results file's text.
     pub fn parse(text: &str) -> Result<Self, String> {
         if text.trim().is_empty() {
             return Err("empty results file".into());
         }
-        let mut r = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(text.as_bytes());
-        let header: Vec<String> = r.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
-        let mut rows = Vec::new();
-        for (i, rec) in r.records().enumerate() {
-            let rec = rec.map_err(|e| format!("row {}: {e}", i + 2))?;
-            if rec.len() != header.len() {
-                return Err(format!("row {} has {} fields, the header {}", i + 2, rec.len(), header.len()));
-            }
-            rows.push(rec.iter().map(String::from).collect());
+        Self::read_from(text.as_bytes(), &|_| true)
+    }
+
+    /// The columns of `path` that `keep` names, read row by row (the file is never held whole).
+    pub fn read(path: &std::path::Path, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
+        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        if f.metadata().map(|m| m.len() == 0).unwrap_or(false) {
+            return Err(format!("{}: empty results file", path.display()));
         }
-        Ok(Self { header, rows })
+        Self::read_from(std::io::BufReader::with_capacity(1 << 20, f), keep)
+            .map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    fn read_from(from: impl std::io::Read, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
+        let mut r = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(from);
+        let all: Vec<String> = r.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
+        let kept: Vec<usize> = (0..all.len()).filter(|&k| keep(&all[k])).collect();
+        let header: Vec<String> = kept.iter().map(|&k| all[k].clone()).collect();
+        let mut cols: Vec<TableColumn> = header.iter().map(|h| TableColumn::of(h)).collect();
+        let mut rec = csv::StringRecord::new();
+        let mut len = 0;
+        while r.read_record(&mut rec).map_err(|e| format!("row {}: {e}", len + 2))? {
+            if rec.len() != all.len() {
+                return Err(format!("row {} has {} fields, the header {}", len + 2, rec.len(), all.len()));
+            }
+            for (c, &k) in kept.iter().enumerate() {
+                cols[c].push(&header[c], len, &rec[k])?;
+            }
+            len += 1;
+        }
+        Ok(Self { header, cols, len })
+    }
+
+    /// The number of rows.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
     }
 
     pub fn col(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
 
+    /// Row `n`'s cell of column `c` as the CSV wrote it (empty for a missing number).
+    pub fn cell(&self, n: usize, c: usize) -> std::borrow::Cow<'_, str> {
+        match &self.cols[c] {
+            TableColumn::Num(v) if v[n].is_nan() => "".into(),
+            TableColumn::Num(v) => format!("{}", v[n]).into(),
+            TableColumn::Text { values, codes, .. } => values[codes[n] as usize].as_str().into(),
+        }
+    }
+
+    /// Row `n`'s cell of column `c` as a number (NaN when empty or not a number).
+    pub fn num(&self, n: usize, c: usize) -> f64 {
+        match &self.cols[c] {
+            TableColumn::Num(v) => v[n],
+            TableColumn::Text { values, codes, .. } => values[codes[n] as usize].parse().unwrap_or(f64::NAN),
+        }
+    }
+
+    /// Whether row `n`'s cell of column `c` is a true boolean (1).
+    pub fn is_true(&self, n: usize, c: usize) -> bool {
+        self.num(n, c) == 1.0
+    }
+
+    /// Every cell as its text, row by row: for small tables (tests, tools), a string per cell.
+    pub fn to_rows(&self) -> Vec<Vec<String>> {
+        (0..self.len).map(|n| (0..self.cols.len()).map(|c| self.cell(n, c).into_owned()).collect()).collect()
+    }
+
     /// A numeric column (NaN for empty or non-numeric cells).
     pub fn numbers(&self, name: &str) -> Option<Vec<f64>> {
         let c = self.col(name)?;
-        Some(self.rows.iter().map(|r| r[c].parse().unwrap_or(f64::NAN)).collect())
+        Some((0..self.len).map(|n| self.num(n, c)).collect())
     }
 }

@@ -1,13 +1,16 @@
-//! Running a study: this shard's instances in batches, each batch's results written atomically, so
-//! a rerun into the same folder continues after the last complete batch (after checking the
-//! fingerprint). Results stream to disk; memory holds one batch.
+//! Running a study: this shard's instances in batches, each batch's rows appended to the results
+//! parts and made durable before the manifest counts them, so a rerun into the same folder continues
+//! after the last complete batch (after checking the fingerprint). Memory holds one batch and one
+//! Parquet row group.
 
+use super::dataset::ResultsWriter;
+use super::expand::InstanceSpec;
 use super::expand::{Plan, StudyError};
-use super::results::{header, row};
-use crate::engine::{Engine, EngineError, Job};
+use super::results::{cells, columns, header};
+use crate::engine::{Engine, EngineError, Job, JobResult};
 use crate::io::write_atomic;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// Which part of the study this process runs: ids `[lo, hi)` for shard `index` of `count`.
@@ -40,6 +43,10 @@ impl Shard {
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Timings {
+    /// Reading, checking and validating the study before the run, and choosing the engine (0 in
+    /// manifests before it was recorded; not part of a merge's sums).
+    #[serde(default)]
+    pub plan_s: f64,
     pub expand_s: f64,
     pub simulate_s: f64,
     pub write_s: f64,
@@ -65,7 +72,14 @@ pub struct Manifest {
     pub shard: Shard,
     pub ids: (u64, u64),
     pub batch_size: u64,
+    /// Where the batch size came from: `--batch-size`, the folder being resumed, or the engine's rule.
+    #[serde(default)]
+    pub batch_size_from: String,
     pub batches_done: u64,
+    /// The length of `results.csv.part` after those batches: what a resumed run keeps of it (0 in
+    /// manifests before the results streamed).
+    #[serde(default)]
+    pub results_bytes: u64,
     pub complete: bool,
     pub timings: Timings,
     pub steps_per_instance_max: u64,
@@ -166,27 +180,116 @@ fn out_err(p: &Path, e: impl ToString) -> RunError {
     RunError::Output { path: p.display().to_string(), message: e.to_string() }
 }
 
-pub fn batch_path(out: &Path, b: u64) -> PathBuf {
-    out.join("batches").join(format!("batch-{b:06}.csv"))
+/// The output folder's lock file: an exclusive advisory lock (`flock`) held for the whole run, so two
+/// runs into one folder (a requeued Slurm task beside a running one) never both write it. The OS
+/// releases it when the process ends, however it ends: a killed run never leaves the folder stuck.
+/// The file holds the holder's pid, host and start time, for the refusal's message.
+pub const LOCK_FILE: &str = ".mrasweep.lock";
+
+/// A held output-folder lock; dropping it releases the folder.
+#[derive(Debug)]
+pub struct FolderLock {
+    _file: std::fs::File,
+}
+
+impl FolderLock {
+    /// Creates `out` if needed and takes its lock, or refuses at once, naming the holder.
+    pub fn acquire(out: &Path) -> Result<Self, RunError> {
+        use std::io::{Read, Seek, Write};
+        if out.exists() && !out.is_dir() {
+            return Err(RunError::Refused(format!(
+                "--out {} exists and is not a folder: give a folder",
+                out.display()
+            )));
+        }
+        std::fs::create_dir_all(out).map_err(|e| out_err(out, e))?;
+        let p = out.join(LOCK_FILE);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&p)
+            .map_err(|e| out_err(&p, e))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                let holder = holder.trim();
+                return Err(RunError::Refused(format!(
+                    "--out {} is in use by another run ({}): wait for it, or choose another --out",
+                    out.display(),
+                    if holder.is_empty() { "holder unknown" } else { holder }
+                )));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(out_err(&p, e)),
+        }
+        let who = format!("pid {} on {}, since {}", std::process::id(), crate::io::host_name(), crate::io::utc_iso());
+        file.set_len(0)
+            .and_then(|_| file.rewind())
+            .and_then(|_| file.write_all(who.as_bytes()))
+            .map_err(|e| out_err(&p, e))?;
+        Ok(Self { _file: file })
+    }
+}
+
+/// The batch size a run into `out` uses: `--batch-size` when given; else the folder's, when it holds
+/// a manifest (a resume keeps its batches whatever the engine); else the engine's rule.
+pub fn choose_batch_size(given: Option<u64>, out: &Path, engine: &dyn Engine) -> (u64, String) {
+    if let Some(n) = given {
+        return (n, "--batch-size".into());
+    }
+    let folder = std::fs::read_to_string(out.join("manifest.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Manifest>(&t).ok())
+        .filter(|m| m.batch_size > 0);
+    match folder {
+        Some(m) => (
+            m.batch_size,
+            format!(
+                "the folder's ({})",
+                if m.batch_size_from.is_empty() { "as it was started" } else { &m.batch_size_from }
+            ),
+        ),
+        None => engine.batch_hint(),
+    }
+}
+
+/// Where a run into a folder starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Resume {
+    /// Nothing there yet.
+    Fresh,
+    /// An interrupted run: this many batches are done and the results part holds this many bytes.
+    After { batches: u64, results_bytes: u64 },
+    /// The folder holds the whole shard's results already.
+    Complete,
 }
 
 /// Reads an existing manifest in `out` and decides whether this run may continue there: the same
 /// study, shard and batch size, and — once a batch is done — the same mrasweep build and engine
 /// numerics, so one folder never mixes results of two builds or of f32 and f64.
-/// Returns the number of complete batches to skip.
-pub fn resume_point(out: &Path, plan: &Plan, shard: Shard, batch_size: u64, numerics: &str) -> Result<u64, RunError> {
+pub fn resume_point(
+    out: &Path,
+    plan: &Plan,
+    shard: Shard,
+    batch_size: u64,
+    numerics: &str,
+) -> Result<Resume, RunError> {
     if out.exists() && !out.is_dir() {
         return Err(RunError::Refused(format!("--out {} exists and is not a folder: give a folder", out.display())));
     }
     let mpath = out.join("manifest.json");
     if !mpath.exists() {
-        if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false) {
+        let holds_more = |d: std::fs::ReadDir| d.flatten().any(|e| e.file_name() != LOCK_FILE);
+        if out.exists() && std::fs::read_dir(out).map(holds_more).unwrap_or(false) {
             return Err(RunError::Refused(format!(
                 "--out {} exists, is not empty and holds no manifest.json: choose another folder",
                 out.display()
             )));
         }
-        return Ok(0);
+        return Ok(Resume::Fresh);
     }
     let text = std::fs::read_to_string(&mpath).map_err(|e| out_err(&mpath, e))?;
     let m: Manifest = serde_json::from_str(&text).map_err(|e| {
@@ -212,11 +315,8 @@ pub fn resume_point(out: &Path, plan: &Plan, shard: Shard, batch_size: u64, nume
             batch_size
         )));
     }
-    // count consecutive complete batch files from the start
-    let mut done = 0;
-    while batch_path(out, done).exists() {
-        done += 1;
-    }
+    let complete = m.complete && out.join("results.csv").exists();
+    let done = if complete || out.join(super::dataset::CSV_PART).exists() { m.batches_done } else { 0 };
     let then = (m.tool_version.as_str(), m.git_revision.as_str(), m.numerics.as_str());
     let now = (env!("CARGO_PKG_VERSION"), GIT_REVISION, numerics);
     if done > 0 && then != now {
@@ -231,24 +331,41 @@ pub fn resume_point(out: &Path, plan: &Plan, shard: Shard, batch_size: u64, nume
             show(now)
         )));
     }
-    Ok(done)
+    Ok(if complete {
+        Resume::Complete
+    } else if done > 0 {
+        Resume::After { batches: done, results_bytes: m.results_bytes }
+    } else {
+        Resume::Fresh
+    })
 }
 
-/// Runs the shard into `out`. `progress(done, total)` counts instance-steps; `abort_after` (tests)
+/// Runs the shard into `out`, holding its [`FolderLock`] (returned, so the caller can keep the folder
+/// while it writes the report). `progress(done, total)` counts instance-steps; `abort_after` (tests)
 /// stops the process after that many new batches, as an interruption would.
 pub fn run_study(
     plan: &Plan,
     shard: Shard,
-    batch_size: u64,
+    (batch_size, batch_size_from): (u64, &str),
     out: &Path,
     engine: &mut dyn Engine,
     progress: &mut dyn FnMut(RunProgress),
     abort_after: Option<u64>,
-) -> Result<Manifest, RunError> {
-    let skip = resume_point(out, plan, shard, batch_size, &engine.numerics())?;
+) -> Result<(Manifest, FolderLock), RunError> {
+    let lock = FolderLock::acquire(out)?;
+    let resume = resume_point(out, plan, shard, batch_size, &engine.numerics())?;
     let (lo, hi) = shard.range(plan.n_instances);
     let n_batches = (hi - lo).div_ceil(batch_size);
-    std::fs::create_dir_all(out.join("batches")).map_err(|e| out_err(out, e))?;
+    let mpath = out.join("manifest.json");
+    if resume == Resume::Complete {
+        let text = std::fs::read_to_string(&mpath).map_err(|e| out_err(&mpath, e))?;
+        let m: Manifest = serde_json::from_str(&text).map_err(|e| out_err(&mpath, e))?;
+        return Ok((m, lock));
+    }
+    let skip = match resume {
+        Resume::After { batches, .. } => batches.min(n_batches),
+        _ => 0,
+    };
     let steps_max = plan.variants.iter().map(|v| crate::model::start_sequence::run_steps(&v.1)).max().unwrap_or(0);
     let mut manifest = Manifest {
         schema_version: super::results::SCHEMA_VERSION,
@@ -262,82 +379,135 @@ pub fn run_study(
         shard,
         ids: (lo, hi),
         batch_size,
+        batch_size_from: batch_size_from.to_string(),
         batches_done: skip,
+        results_bytes: 0,
         complete: false,
         timings: Timings::default(),
         steps_per_instance_max: steps_max,
         provenance: Provenance::now(),
     };
     let write_manifest = |m: &Manifest| {
-        let p = out.join("manifest.json");
-        write_atomic(&p, serde_json::to_string_pretty(m).expect("serialisable").as_bytes()).map_err(|e| out_err(&p, e))
+        write_atomic(&mpath, serde_json::to_string_pretty(m).expect("serialisable").as_bytes())
+            .map_err(|e| out_err(&mpath, e))
     };
-    write_manifest(&manifest)?;
     let head = header(plan);
+    let results_err = |e: String| RunError::Output { path: out.display().to_string(), message: e };
+    let t_open = Instant::now();
+    let mut results = match resume {
+        Resume::After { results_bytes, .. } => ResultsWriter::resume(out, columns(plan), &head, results_bytes),
+        _ => ResultsWriter::create(out, columns(plan), &head),
+    }
+    .map_err(results_err)?;
+    manifest.results_bytes = results.sync().map_err(results_err)?;
+    write_manifest(&manifest)?;
+    manifest.timings.write_s += t_open.elapsed().as_secs_f64();
     let total_steps: u64 = (hi - lo) * steps_max;
-    let mut done_steps = skip.min(n_batches) * batch_size * steps_max;
+    let instances_total = hi - lo;
+    let at = |steps_done: u64, batch_written, instances_done| RunProgress {
+        steps_done: steps_done.min(total_steps),
+        steps_total: total_steps,
+        batch_written,
+        instances_done,
+        instances_total,
+    };
+    let ids = |b: u64| (lo + b * batch_size, (lo + (b + 1) * batch_size).min(hi));
+    // a batch's instances, expanded in parallel
+    let expand = |b: u64| -> Result<(Vec<InstanceSpec>, f64), StudyError> {
+        use rayon::prelude::*;
+        let t = Instant::now();
+        let (a, z) = ids(b);
+        let specs = (a..z).into_par_iter().map(|id| plan.instance(id)).collect::<Result<Vec<_>, _>>()?;
+        Ok((specs, t.elapsed().as_secs_f64()))
+    };
+    // The pipeline: while batch k simulates, batch k + 1 is expanded (a scoped thread) and batch
+    // k − 1 is written (the writer thread: rows appended and synced, then acknowledged; the manifest
+    // counts a batch only once it is acknowledged). At most one batch waits for the writer. The test
+    // hook `abort_after` waits for each acknowledgement, so an aborted run has written exactly that
+    // many batches.
+    let mut done_steps = skip * batch_size * steps_max;
     let mut new_batches = 0;
-    for b in skip..n_batches {
-        let (a, z) = (lo + b * batch_size, (lo + (b + 1) * batch_size).min(hi));
-        let t0 = Instant::now();
-        let specs = (a..z).map(|id| plan.instance(id)).collect::<Result<Vec<_>, _>>()?;
-        manifest.timings.expand_s += t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-        let jobs: Vec<Job> =
-            specs.iter().map(|s| Job { cfg: &s.cfg, replay: plan.replay_for(&s.cfg), trace: false }).collect();
-        let before = done_steps;
-        let instances_total = hi - lo;
-        let at = |steps_done, batch_written, instances_done| RunProgress {
-            steps_done,
-            steps_total: total_steps,
-            batch_written,
-            instances_done,
-            instances_total,
+    let finished = std::thread::scope(|scope| -> Result<ResultsWriter, RunError> {
+        let (to_writer, batches) = std::sync::mpsc::sync_channel::<(u64, Vec<InstanceSpec>, Vec<JobResult>)>(1);
+        let (to_main, acks) = std::sync::mpsc::channel::<Result<(u64, u64, f64), String>>();
+        let writer = scope.spawn(move || {
+            for (b, specs, outcomes) in batches {
+                let t = Instant::now();
+                let wrote = specs
+                    .iter()
+                    .zip(&outcomes)
+                    .try_for_each(|(s, r)| results.push(&cells(s, &r.outcome)))
+                    .and_then(|_| results.sync());
+                let failed = wrote.is_err();
+                if to_main.send(wrote.map(|bytes| (b, bytes, t.elapsed().as_secs_f64()))).is_err() || failed {
+                    break;
+                }
+            }
+            results
+        });
+        // a written batch: counted in the manifest, reported, and the abort hook asked
+        let written = |ack: Result<(u64, u64, f64), String>,
+                       manifest: &mut Manifest,
+                       done_steps: u64,
+                       progress: &mut dyn FnMut(RunProgress),
+                       new_batches: &mut u64|
+         -> Result<(), RunError> {
+            let (b, bytes, write_s) = ack.map_err(results_err)?;
+            manifest.timings.write_s += write_s;
+            manifest.results_bytes = bytes;
+            manifest.batches_done = b + 1;
+            write_manifest(manifest)?;
+            progress(at(done_steps, true, ids(b).1 - lo));
+            *new_batches += 1;
+            if abort_after == Some(*new_batches) && b + 1 < n_batches {
+                return Err(RunError::Aborted(*new_batches));
+            }
+            Ok(())
         };
-        let results = engine.run(&jobs, 0, &mut |d, _| progress(at(before + d, false, a - lo)))?;
-        manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
-        let t2 = Instant::now();
-        let mut text = String::with_capacity(specs.len() * 400 + head.len() + 1);
-        text.push_str(&head);
-        text.push('\n');
-        for (s, r) in specs.iter().zip(&results) {
-            text.push_str(&row(s, &r.outcome));
-            text.push('\n');
+        let mut next = (skip < n_batches).then(|| expand(skip)).transpose()?;
+        for b in skip..n_batches {
+            let (specs, expand_s) = next.take().expect("expanded ahead");
+            manifest.timings.expand_s += expand_s;
+            let (a, _) = ids(b);
+            let ahead = (b + 1 < n_batches).then(|| scope.spawn(move || expand(b + 1)));
+            let t1 = Instant::now();
+            let jobs: Vec<Job> =
+                specs.iter().map(|s| Job { cfg: &s.cfg, replay: plan.replay_for(&s.cfg), trace: false }).collect();
+            let before = done_steps;
+            let outcomes = engine.run(&jobs, 0, &mut |d, _| progress(at(before + d, false, a - lo)))?;
+            manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
+            done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(&j.cfg)).sum::<u64>();
+            drop(jobs);
+            if let Some(h) = ahead {
+                next = Some(h.join().expect("the expansion thread")?);
+            }
+            if to_writer.send((b, specs, outcomes)).is_err() {
+                break; // the writer stopped on an error: its acknowledgement says which
+            }
+            if abort_after.is_some() {
+                let ack = acks.recv().unwrap_or_else(|_| Err("the results writer stopped".into()));
+                written(ack, &mut manifest, done_steps, &mut *progress, &mut new_batches)?;
+            }
+            while let Ok(ack) = acks.try_recv() {
+                written(ack, &mut manifest, done_steps, &mut *progress, &mut new_batches)?;
+            }
         }
-        let p = batch_path(out, b);
-        write_atomic(&p, text.as_bytes()).map_err(|e| out_err(&p, e))?;
-        done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(&j.cfg)).sum::<u64>();
-        manifest.batches_done = b + 1;
-        write_manifest(&manifest)?;
-        progress(at(done_steps.min(total_steps), true, z - lo));
-        manifest.timings.write_s += t2.elapsed().as_secs_f64();
-        new_batches += 1;
-        if abort_after == Some(new_batches) && b + 1 < n_batches {
-            return Err(RunError::Aborted(new_batches));
+        drop(to_writer);
+        let results = writer.join().expect("the results writer");
+        while let Ok(ack) = acks.recv() {
+            written(ack, &mut manifest, done_steps, &mut *progress, &mut new_batches)?;
         }
-    }
-    // the shard's results.csv: all batches, one header
+        if manifest.batches_done < n_batches {
+            return Err(results_err(format!("{} of {n_batches} batches written", manifest.batches_done)));
+        }
+        Ok(results)
+    })?;
+    let results = finished;
     let t3 = Instant::now();
-    let mut all = String::new();
-    all.push_str(&head);
-    all.push('\n');
-    for b in 0..n_batches {
-        let p = batch_path(out, b);
-        let text = std::fs::read_to_string(&p).map_err(|e| out_err(&p, e))?;
-        let mut lines = text.lines();
-        if lines.next() != Some(head.as_str()) {
-            return Err(RunError::Refused(format!("{} has another header: the folder mixes studies", p.display())));
-        }
-        for l in lines {
-            all.push_str(l);
-            all.push('\n');
-        }
-    }
-    super::dataset::write_results(out, &all)
-        .map_err(|e| RunError::Output { path: out.display().to_string(), message: e })?;
+    results.finish().map_err(results_err)?;
     manifest.timings.write_s += t3.elapsed().as_secs_f64();
     manifest.complete = true;
     manifest.provenance.finished_utc = crate::io::utc_iso();
     write_manifest(&manifest)?;
-    Ok(manifest)
+    Ok((manifest, lock))
 }

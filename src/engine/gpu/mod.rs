@@ -456,6 +456,16 @@ impl Engine for GpuEngine {
         self.last_kernel_s
     }
 
+    /// 2^18 instances per batch on a real GPU (an H100 holds ≈ 2.7e5 threads at once: one batch
+    /// fills it), 2^14 on a CPU adapter (its threads are the host's cores); within the device's limits.
+    fn batch_hint(&self) -> (u64, String) {
+        let cpu = self.info.device_type == wgpu::DeviceType::Cpu;
+        let want: usize = if cpu { 1 << 14 } else { 1 << 18 };
+        let n = want.min(self.max_batch()) as u64;
+        let why = if cpu { "a CPU adapter: 2^14" } else { "a GPU: 2^18, one dispatch fills the device" };
+        (n, format!("gpu: {why}{}", if (n as usize) < want { ", cut to the device's limits" } else { "" }))
+    }
+
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
         // the shader binds one replay sequence per dispatch: jobs replaying different sequences run
         // as one sub-run per sequence (those replaying none go with the first)
