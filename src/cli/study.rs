@@ -14,6 +14,10 @@ use std::path::PathBuf;
 pub fn run(a: RunArgs) -> Result<(), CliError> {
     let started = std::time::Instant::now();
     let shard = resolve_shard(&a).map_err(CliError::bad)?;
+    // a folder another run holds is refused before the study is planned
+    if let Some(out) = a.out.as_deref().filter(|_| !a.dry_run) {
+        crate::study::run::FolderLock::check_free(out)?;
+    }
     // the engine first: without --force, the run's estimated time on it decides whether it may run
     let mut engine = if a.dry_run { None } else { Some(engine_for(a.backend)?) };
     let mut gate = |p: &study::Plan| match engine.as_mut() {

@@ -193,9 +193,18 @@ pub struct FolderLock {
 }
 
 impl FolderLock {
+    /// Refuses at once when another run holds `out`, creating nothing (a run checks this before it
+    /// plans the study, which at millions of instances takes seconds; it takes the lock itself later).
+    pub fn check_free(out: &Path) -> Result<(), RunError> {
+        match std::fs::OpenOptions::new().read(true).write(true).open(out.join(LOCK_FILE)) {
+            Ok(file) => Self::take(out, file).map(drop),
+            Err(_) => Ok(()), // no lock file: nobody holds the folder
+        }
+    }
+
     /// Creates `out` if needed and takes its lock, or refuses at once, naming the holder.
     pub fn acquire(out: &Path) -> Result<Self, RunError> {
-        use std::io::{Read, Seek, Write};
+        use std::io::{Seek, Write};
         if out.exists() && !out.is_dir() {
             return Err(RunError::Refused(format!(
                 "--out {} exists and is not a folder: give a folder",
@@ -204,33 +213,37 @@ impl FolderLock {
         }
         std::fs::create_dir_all(out).map_err(|e| out_err(out, e))?;
         let p = out.join(LOCK_FILE);
-        let mut file = std::fs::OpenOptions::new()
+        let file = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
             .create(true)
             .truncate(false)
             .open(&p)
             .map_err(|e| out_err(&p, e))?;
+        let mut lock = Self::take(out, file)?;
+        let who = format!("pid {} on {}, since {}", std::process::id(), crate::io::host_name(), crate::io::utc_iso());
+        let f = &mut lock._file;
+        f.set_len(0).and_then(|_| f.rewind()).and_then(|_| f.write_all(who.as_bytes())).map_err(|e| out_err(&p, e))?;
+        Ok(lock)
+    }
+
+    /// Takes the lock of the open lock file, or refuses naming its holder.
+    fn take(out: &Path, mut file: std::fs::File) -> Result<Self, RunError> {
+        use std::io::Read;
         match file.try_lock() {
-            Ok(()) => {}
+            Ok(()) => Ok(Self { _file: file }),
             Err(std::fs::TryLockError::WouldBlock) => {
                 let mut holder = String::new();
                 let _ = file.read_to_string(&mut holder);
                 let holder = holder.trim();
-                return Err(RunError::Refused(format!(
+                Err(RunError::Refused(format!(
                     "--out {} is in use by another run ({}): wait for it, or choose another --out",
                     out.display(),
                     if holder.is_empty() { "holder unknown" } else { holder }
-                )));
+                )))
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(out_err(&p, e)),
+            Err(std::fs::TryLockError::Error(e)) => Err(out_err(&out.join(LOCK_FILE), e)),
         }
-        let who = format!("pid {} on {}, since {}", std::process::id(), crate::io::host_name(), crate::io::utc_iso());
-        file.set_len(0)
-            .and_then(|_| file.rewind())
-            .and_then(|_| file.write_all(who.as_bytes()))
-            .map_err(|e| out_err(&p, e))?;
-        Ok(Self { _file: file })
     }
 }
 
