@@ -224,6 +224,10 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
         (n, format!("cpu: 256 blocks of {lanes} lanes per thread × {threads} threads (within 4096–65536)"))
     }
 
+    fn uses_host_threads(&self) -> bool {
+        true
+    }
+
     /// The float alone: thread count and blocks do not change a bit (tests/blocks.rs).
     fn numerics(&self) -> String {
         format!("cpu f{}", std::mem::size_of::<T>() * 8)

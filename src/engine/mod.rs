@@ -65,6 +65,11 @@ pub trait Engine {
     fn batch_hint(&self) -> (u64, String) {
         (4096, "the default for an engine without a rule".into())
     }
+    /// Whether the engine computes on the host's worker threads (rayon): then host work beside it
+    /// (formatting results) runs on its own thread rather than in parallel.
+    fn uses_host_threads(&self) -> bool {
+        false
+    }
     /// Device kernel time of the last `run`, where the engine can measure it apart from setup.
     fn kernel_seconds(&self) -> Option<f64> {
         None

@@ -206,33 +206,20 @@ impl ResultsWriter {
         Ok(())
     }
 
-    /// Appends one row: its CSV line (as [`super::results::csv_line`] writes it: the same quoting, the
-    /// cells as [`Cell::csv`] writes them) and its cells.
+    /// Appends one row: its CSV line ([`format_row`]) and its cells.
     pub fn push(&mut self, cells: &[Cell]) -> Result<(), String> {
-        use std::fmt::Write as _;
-        self.line.clear();
-        {
-            let mut row = csv::WriterBuilder::new()
-                .buffer_capacity(1024)
-                .terminator(csv::Terminator::Any(b'\n'))
-                .from_writer(&mut self.line);
-            for c in cells {
-                self.cell.clear();
-                match c {
-                    Cell::Int(i) => write!(self.cell, "{i}").expect("to a String"),
-                    Cell::Float(x) if x.is_nan() => {}
-                    Cell::Float(x) => write!(self.cell, "{x}").expect("to a String"),
-                    Cell::Bool(b) => self.cell.push(if *b { '1' } else { '0' }),
-                    Cell::Text(t) => self.cell.push_str(t),
-                }
-                row.write_field(&self.cell).map_err(|e| e.to_string())?;
-            }
-            row.write_record(None::<&[u8]>).map_err(|e| e.to_string())?;
-            row.flush().map_err(|e| e.to_string())?;
-        }
+        let mut line = std::mem::take(&mut self.line);
+        format_row(cells, &mut line, &mut self.cell)?;
+        let pushed = self.push_formatted(&line, cells);
+        self.line = line;
+        pushed
+    }
+
+    /// Appends one row whose CSV line [`format_row`] made (rows can be formatted in parallel).
+    pub fn push_formatted(&mut self, line: &[u8], cells: &[Cell]) -> Result<(), String> {
         let p = self.out.join(CSV_PART);
-        self.csv.write_all(&self.line).map_err(|e| format!("{}: {e}", p.display()))?;
-        self.csv_bytes += self.line.len() as u64;
+        self.csv.write_all(line).map_err(|e| format!("{}: {e}", p.display()))?;
+        self.csv_bytes += line.len() as u64;
         self.parquet_row(|k, b, name| b.push_cell(name, &cells[k]))
     }
 
@@ -301,6 +288,28 @@ impl ResultsWriter {
         let columns: Vec<Column> = names.iter().map(|h| super::results::column(h)).collect();
         Self::create(out, columns, header)
     }
+}
+
+/// One row's CSV line with its line end, into `line` (cleared first; `cell` is scratch): the quoting
+/// of [`super::results::csv_line`], the cells as [`Cell::csv`] writes them.
+pub fn format_row(cells: &[Cell], line: &mut Vec<u8>, cell: &mut String) -> Result<(), String> {
+    use std::fmt::Write as _;
+    line.clear();
+    let mut row =
+        csv::WriterBuilder::new().buffer_capacity(1024).terminator(csv::Terminator::Any(b'\n')).from_writer(line);
+    for c in cells {
+        cell.clear();
+        match c {
+            Cell::Int(i) => write!(cell, "{i}").expect("to a String"),
+            Cell::Float(x) if x.is_nan() => {}
+            Cell::Float(x) => write!(cell, "{x}").expect("to a String"),
+            Cell::Bool(b) => cell.push(if *b { '1' } else { '0' }),
+            Cell::Text(t) => cell.push_str(t),
+        }
+        row.write_field(&*cell).map_err(|e| e.to_string())?;
+    }
+    row.write_record(None::<&[u8]>).map_err(|e| e.to_string())?;
+    row.flush().map_err(|e| e.to_string())
 }
 
 /// Writes `results.csv` (the text as given), `results.parquet` and `results.schema.json` into `out`.

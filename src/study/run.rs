@@ -6,7 +6,7 @@
 use super::dataset::ResultsWriter;
 use super::expand::InstanceSpec;
 use super::expand::{Plan, StudyError};
-use super::results::{cells, columns, header};
+use super::results::{Cell, cells, columns, header};
 use crate::engine::{Engine, EngineError, Job, JobResult};
 use crate::io::write_atomic;
 use serde::{Deserialize, Serialize};
@@ -443,14 +443,28 @@ pub fn run_study(
     let finished = std::thread::scope(|scope| -> Result<ResultsWriter, RunError> {
         let (to_writer, batches) = std::sync::mpsc::sync_channel::<(u64, Vec<InstanceSpec>, Vec<JobResult>)>(1);
         let (to_main, acks) = std::sync::mpsc::channel::<Result<(u64, u64, f64), String>>();
+        // beside a GPU the host's cores are free: rows are formatted in parallel, in chunks; beside
+        // the CPU engine the writer is one thread sharing the cores with the simulation
+        let parallel = !engine.uses_host_threads();
         let writer = scope.spawn(move || {
+            use rayon::prelude::*;
+            let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), String> {
+                let c = cells(s, &r.outcome);
+                let (mut line, mut scratch) = (Vec::with_capacity(512), String::new());
+                super::dataset::format_row(&c, &mut line, &mut scratch)?;
+                Ok((line, c))
+            };
             for (b, specs, outcomes) in batches {
                 let t = Instant::now();
-                let wrote = specs
-                    .iter()
-                    .zip(&outcomes)
-                    .try_for_each(|(s, r)| results.push(&cells(s, &r.outcome)))
-                    .and_then(|_| results.sync());
+                let wrote = if parallel {
+                    specs.chunks(4096).zip(outcomes.chunks(4096)).try_for_each(|(s, o)| {
+                        let rows: Vec<_> = s.par_iter().zip(o).map(format).collect::<Result<_, _>>()?;
+                        rows.iter().try_for_each(|(line, c)| results.push_formatted(line, c))
+                    })
+                } else {
+                    specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome)))
+                }
+                .and_then(|_| results.sync());
                 let failed = wrote.is_err();
                 if to_main.send(wrote.map(|bytes| (b, bytes, t.elapsed().as_secs_f64()))).is_err() || failed {
                     break;
