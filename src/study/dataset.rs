@@ -148,18 +148,24 @@ impl ResultsWriter {
             ));
         }
         file.set_len(csv_bytes).map_err(err)?;
-        let mut text = String::new();
-        file.rewind().map_err(err)?;
-        std::io::Read::read_to_string(&mut file, &mut text).map_err(err)?;
-        if text.lines().next() != Some(header) {
+        // the kept rows, read back a row at a time (the part may hold gigabytes)
+        let mut kept = std::io::BufReader::with_capacity(1 << 20, File::open(&p).map_err(err)?);
+        let mut first = String::new();
+        std::io::BufRead::read_line(&mut kept, &mut first).map_err(err)?;
+        if first.strip_suffix('\n') != Some(header) {
             return Err(format!("{} has another header: the folder mixes studies", p.display()));
         }
         file.seek(std::io::SeekFrom::End(0)).map_err(err)?;
         let mut w = Self::open(out, columns, file, csv_bytes)?;
-        let mut r = csv::ReaderBuilder::new().has_headers(true).from_reader(text.as_bytes());
-        for (i, rec) in r.records().enumerate() {
-            let rec = rec.map_err(|e| format!("{} row {}: {e}", p.display(), i + 2))?;
+        let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(kept);
+        let mut rec = csv::StringRecord::new();
+        let mut row = 2;
+        while r.read_record(&mut rec).map_err(|e| format!("{} row {row}: {e}", p.display()))? {
+            if rec.len() != w.columns.len() {
+                return Err(format!("{} row {row}: {} fields, the header {}", p.display(), rec.len(), w.columns.len()));
+            }
             w.parquet_row(|k, b, name| b.push_text(name, &rec[k]))?;
+            row += 1;
         }
         Ok(w)
     }
