@@ -15,3 +15,10 @@ pub mod sim;
 pub mod study;
 pub mod threads;
 pub mod verify;
+
+/// The git revision this binary was built from (`MRASWEEP_GIT_REVISION` at build time), recorded in
+/// manifests and keying `--backend auto`'s cache.
+pub const GIT_REVISION: &str = match option_env!("MRASWEEP_GIT_REVISION") {
+    Some(r) => r,
+    None => "unknown",
+};

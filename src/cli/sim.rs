@@ -20,7 +20,7 @@ fn study_instance(a: &SimArgs, id: u64) -> Result<Prepared, CliError> {
             let bad = |e: &dyn std::fmt::Display| CliError::bad(format!("--results {}: {e}", p.display()));
             let text = std::fs::read_to_string(&p).map_err(|e| bad(&e))?;
             let m: crate::study::run::Manifest = serde_json::from_str(&text).map_err(|e| bad(&e))?;
-            crate::study::expand::plan(m.study, true)?
+            crate::study::plan(m.study, true)?
         }
         (None, None) => return Err(CliError::bad("--id needs --study FILE or --results DIR")),
     };

@@ -169,7 +169,7 @@ mod auto_choice {
         let mut k = format!(
             "mrasweep {} {} {}\n",
             env!("CARGO_PKG_VERSION"),
-            crate::study::run::GIT_REVISION,
+            crate::GIT_REVISION,
             if cfg!(debug_assertions) { "debug" } else { "release" }
         );
         for v in VARS {

@@ -10,8 +10,8 @@ use crate::io::{trace_csv, write_atomic};
 use crate::model::{Outcome, TraceRow, run_instance};
 use crate::params::{Config, load, presets};
 use crate::sim::SimResult;
-use crate::study::expand::plan;
 use crate::study::file::StudyFile;
+use crate::study::plan;
 use crate::study::results::Table;
 use crate::study::run::{Shard, run_study};
 

@@ -113,6 +113,17 @@ pub fn cost_check(plan: &Plan, lo: u64, hi: u64, engine: &mut dyn Engine) -> Res
     })
 }
 
+/// The gate of a plan outside `mrasweep run`: nothing with `force`, else the cost check on the f64
+/// CPU engine here.
+pub fn force_gate(force: bool) -> impl FnMut(&Plan) -> Result<(), super::StudyError> {
+    move |p: &Plan| {
+        if force {
+            return Ok(());
+        }
+        cost_check(p, 0, p.n_instances, &mut CpuEngine::<f64>::new())
+    }
+}
+
 /// A duration as people say it: `42 s`, `12.5 min`, `3.2 h`, `2.1 days`.
 pub fn duration_words(s: f64) -> String {
     if s < 120.0 {

@@ -318,25 +318,6 @@ fn describe_range((lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> String 
 }
 
 /// Reads and validates a study file's text. `name` is used in messages (a path or "built-in default").
-/// Without `force`, a study whose run would take more than an hour on the f64 CPU engine here is
-/// refused ([`super::estimate::cost_check`]).
-pub fn plan_from_str(text: &str, name: &str, force: bool) -> Result<Plan, StudyError> {
-    plan_from_str_gated(text, name, &mut force_gate(force))
-}
-
-pub fn plan_from_path(path: &std::path::Path, force: bool) -> Result<Plan, StudyError> {
-    plan_from_path_gated(path, &mut force_gate(force))
-}
-
-fn force_gate(force: bool) -> impl FnMut(&Plan) -> Result<(), StudyError> {
-    move |p: &Plan| {
-        if force {
-            return Ok(());
-        }
-        super::estimate::cost_check(p, 0, p.n_instances, &mut crate::engine::cpu::CpuEngine::<f64>::new())
-    }
-}
-
 pub fn plan_from_str_gated(text: &str, name: &str, gate: Gate) -> Result<Plan, StudyError> {
     let file: StudyFile = toml::from_str(text)
         .map_err(|e| StudyError::Parse { file: name.into(), message: toml_error_line(text, &e) })?;
@@ -677,14 +658,9 @@ impl SensitivityPlan {
     }
 }
 
-/// Validates the study and resolves its axes; validates every instance it expands to. Nothing is
-/// created: every check a run could fail on later runs here. Without `force` a study that would run
-/// more than an hour on the f64 CPU engine is refused.
-pub fn plan(file: StudyFile, force: bool) -> Result<Plan, StudyError> {
-    plan_gated(file, &mut force_gate(force))
-}
-
-/// [`plan`], asking `gate` before the instances are validated.
+/// Validates the study and resolves its axes; asks `gate` (the cost check of
+/// [`super::estimate::cost_check`], or nothing) once the study's size is known; validates every
+/// instance it expands to. Nothing is created: every check a run could fail on later runs here.
 pub fn plan_gated(file: StudyFile, gate: Gate) -> Result<Plan, StudyError> {
     plan_checked(file, gate, true)
 }

@@ -10,7 +10,24 @@ pub mod results;
 pub mod run;
 pub mod sample;
 
-pub use expand::{InstanceSpec, Plan, StudyError, plan_from_path, plan_from_str};
+pub use expand::{InstanceSpec, Plan, StudyError};
+
+/// Reads and validates a study file's text (`name` is used in messages: a path or "built-in
+/// default"). Without `force`, a study whose run would take more than an hour on the f64 CPU engine
+/// here is refused ([`estimate::cost_check`]).
+pub fn plan_from_str(text: &str, name: &str, force: bool) -> Result<Plan, StudyError> {
+    expand::plan_from_str_gated(text, name, &mut estimate::force_gate(force))
+}
+
+/// [`plan_from_str`] of a file.
+pub fn plan_from_path(path: &std::path::Path, force: bool) -> Result<Plan, StudyError> {
+    expand::plan_from_path_gated(path, &mut estimate::force_gate(force))
+}
+
+/// [`plan_from_str`] of a parsed study file.
+pub fn plan(file: file::StudyFile, force: bool) -> Result<Plan, StudyError> {
+    expand::plan_gated(file, &mut estimate::force_gate(force))
+}
 
 /// The built-in default study (`studies/default.toml`, embedded in the binary).
 pub const DEFAULT_STUDY: &str = include_str!("../../studies/default.toml");

@@ -156,10 +156,7 @@ pub struct RunProgress {
     pub instances_total: u64,
 }
 
-pub const GIT_REVISION: &str = match option_env!("MRASWEEP_GIT_REVISION") {
-    Some(r) => r,
-    None => "unknown",
-};
+pub use crate::GIT_REVISION;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
