@@ -250,7 +250,6 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         for metric in &study.plot.metrics {
             let mcol = table.col(metric).ok_or(format!("plot.metrics: `{metric}` is not a results column"))?;
             for ((variant, other), rows) in &cases {
-                let (variant, other) = (variant.clone(), other.clone());
                 // each cell: median over its instances (Monte Carlo samples), diverged when most diverged
                 let mut cells = vec![vec![Cell { value: f64::NAN, diverged: false }; xs.len()]; ys.len()];
                 let mut bucket: Vec<(Vec<f64>, usize, usize)> = vec![(Vec::new(), 0, 0); xs.len() * ys.len()];
@@ -268,7 +267,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                     }
                 }
                 let unit = unit_of(metric);
-                let case = case_name(&variant, &other);
+                let case = case_name(variant, other);
                 let title = format!("{metric} — {case}");
                 let label = format!("{metric} ({unit})");
                 let (xl, yl) = (axis_label(x), axis_label(y));

@@ -188,14 +188,17 @@ impl ResultsWriter {
         })
     }
 
-    fn csv_line(&mut self, line: &str) -> Result<(), String> {
-        let p = self.out.join(CSV_PART);
-        self.csv
-            .write_all(line.as_bytes())
-            .and_then(|_| self.csv.write_all(b"\n"))
-            .map_err(|e| format!("{}: {e}", p.display()))?;
-        self.csv_bytes += line.len() as u64 + 1;
+    /// Appends bytes to the CSV part, counting them.
+    fn append(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.csv.write_all(bytes).map_err(|e| format!("{}: {e}", self.out.join(CSV_PART).display()))?;
+        self.csv_bytes += bytes.len() as u64;
         Ok(())
+    }
+
+    /// Appends one line of CSV text and its line end.
+    fn csv_line(&mut self, line: &str) -> Result<(), String> {
+        self.append(line.as_bytes())?;
+        self.append(b"\n")
     }
 
     fn parquet_row(
@@ -223,9 +226,7 @@ impl ResultsWriter {
 
     /// Appends one row whose CSV line [`format_row`] made (rows can be formatted in parallel).
     pub fn push_formatted(&mut self, line: &[u8], cells: &[Cell]) -> Result<(), String> {
-        let p = self.out.join(CSV_PART);
-        self.csv.write_all(line).map_err(|e| format!("{}: {e}", p.display()))?;
-        self.csv_bytes += line.len() as u64;
+        self.append(line)?;
         self.parquet_row(|k, b, name| b.push_cell(name, &cells[k]))
     }
 
@@ -316,16 +317,6 @@ pub fn format_row(cells: &[Cell], line: &mut Vec<u8>, cell: &mut String) -> Resu
     }
     row.write_record(None::<&[u8]>).map_err(|e| e.to_string())?;
     row.flush().map_err(|e| e.to_string())
-}
-
-/// Writes `results.csv` (the text as given), `results.parquet` and `results.schema.json` into `out`.
-pub fn write_results(out: &Path, csv_text: &str) -> Result<(), String> {
-    let mut lines = csv_text.lines();
-    let mut w = ResultsWriter::for_header(out, lines.next().ok_or("empty results")?)?;
-    for l in lines.filter(|l| !l.is_empty()) {
-        w.push_line(l)?;
-    }
-    w.finish()
 }
 
 fn parquet_writer(file: File, columns: &[Column]) -> Result<SerializedFileWriter<File>, String> {

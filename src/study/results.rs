@@ -427,23 +427,30 @@ pub fn csv_line(cells: &[String]) -> String {
     line
 }
 
-/// The cells of one instance's row, in [`columns`] order.
-pub fn cells(spec: &InstanceSpec, o: &Outcome) -> Vec<Cell> {
+/// The types of a plan's input columns, in results order (what [`cells`] needs of them, looked up
+/// once per run rather than once per row).
+pub fn input_types(plan: &Plan) -> Vec<ColType> {
+    plan.input_columns().iter().map(|n| column(n).ty).collect()
+}
+
+/// The cells of one instance's row, in [`columns`] order; `input_types` from [`input_types`].
+pub fn cells(spec: &InstanceSpec, o: &Outcome, input_types: &[ColType]) -> Vec<Cell> {
     let mut f: Vec<Cell> = vec![Cell::Int(spec.id as i64), Cell::Text(spec.variant.clone())];
-    f.extend(spec.inputs.iter().map(|(name, v)| match v {
-        AxisValue::Num(x) if column(name).ty == I => Cell::Int(*x as i64),
+    f.extend(spec.inputs.iter().zip(input_types).map(|((_, v), ty)| match v {
+        AxisValue::Num(x) if *ty == I => Cell::Int(*x as i64),
         AxisValue::Num(x) => Cell::Float(*x),
-        AxisValue::Text(t) if column(name).ty == B => Cell::Bool(t == "true"),
+        AxisValue::Text(t) if *ty == B => Cell::Bool(t == "true"),
         AxisValue::Text(t) => Cell::Text(t.clone()),
     }));
     f.extend(METRIC_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
-    f.extend(window_columns().map(|(_, w, m)| Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value))));
+    // the window columns in window_columns()'s order, without building their names
+    f.extend(
+        (0..MAX_WINDOWS)
+            .flat_map(|w| WINDOW_METRICS.iter().map(move |m| (w, m)))
+            .map(|(w, m)| Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value))),
+    );
     f.extend(END_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
     f
-}
-
-pub fn row(spec: &InstanceSpec, o: &Outcome) -> String {
-    csv_line(&cells(spec, o).iter().map(Cell::csv).collect::<Vec<_>>())
 }
 
 /// `results.schema.json`: a JSON Schema of one row, with each column's unit and meaning, in order.

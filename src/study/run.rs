@@ -443,10 +443,11 @@ pub fn run_study(
         // beside a GPU the host's cores are free: rows are formatted in parallel, in chunks; beside
         // the CPU engine the writer is one thread sharing the cores with the simulation
         let parallel = !engine.uses_host_threads();
+        let types = super::results::input_types(plan);
         let writer = scope.spawn(move || {
             use rayon::prelude::*;
             let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), String> {
-                let c = cells(s, &r.outcome);
+                let c = cells(s, &r.outcome, &types);
                 let (mut line, mut scratch) = (Vec::with_capacity(512), String::new());
                 super::dataset::format_row(&c, &mut line, &mut scratch)?;
                 Ok((line, c))
@@ -459,7 +460,7 @@ pub fn run_study(
                         rows.iter().try_for_each(|(line, c)| results.push_formatted(line, c))
                     })
                 } else {
-                    specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome)))
+                    specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome, &types)))
                 }
                 .and_then(|_| results.sync());
                 let failed = wrote.is_err();
