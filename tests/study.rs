@@ -255,6 +255,35 @@ fn the_default_study_runs_end_to_end() {
         summary.contains("| settled | limit_cycle | runaway | tripped | no_handover | start_failed |"),
         "{summary}"
     );
+    // the summary's rows, recounted here from results.csv: instances per class and the settled
+    // instances' nearest-rank p50 and maximum of the first metric, per variant
+    let mut rd = csv::Reader::from_path(out.join("results.csv")).unwrap();
+    let head = rd.headers().unwrap().clone();
+    let col = |n: &str| head.iter().position(|h| h == n).unwrap();
+    let (v, o, m) = (col("variant"), col("outcome"), col("ss_speed_err_max_pct"));
+    let classes = ["settled", "limit_cycle", "runaway", "tripped", "no_handover", "start_failed"];
+    let mut per: std::collections::BTreeMap<String, ([usize; 6], Vec<f64>)> = Default::default();
+    for rec in rd.records() {
+        let rec = rec.unwrap();
+        let e = per.entry(rec[v].to_string()).or_default();
+        e.0[classes.iter().position(|c| *c == &rec[o]).unwrap()] += 1;
+        if &rec[o] == "settled"
+            && let Ok(x) = rec[m].parse::<f64>()
+        {
+            e.1.push(x);
+        }
+    }
+    assert_eq!(per.len(), 7);
+    for (variant, (counts, mut vals)) in per {
+        vals.sort_by(f64::total_cmp);
+        let rank = |p: f64| vals[((p * vals.len() as f64).ceil() as usize).max(1) - 1];
+        let stat = |p: f64| if vals.is_empty() { "—".to_string() } else { format!("{:.4}", rank(p)) };
+        let n: usize = counts.iter().sum();
+        let cells: Vec<String> = counts.iter().map(|c| c.to_string()).collect();
+        let row =
+            format!("| {variant} | {n} | {} | {} | {} | {} |", cells.join(" | "), stat(0.5), stat(0.95), stat(1.0));
+        assert!(summary.contains(&row), "{row} not in\n{summary}");
+    }
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -82,20 +82,19 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     )?;
     reporter.finish();
     manifest.timings.plan_s = plan_s;
-    let (table, figures) = report_study(&out, &mut manifest).map_err(CliError::failure)?;
+    let report = report_study(&out, &mut manifest).map_err(CliError::failure)?;
     let t = &manifest.timings;
     let wall = t.plan_s + t.expand_s + t.simulate_s + t.write_s + t.figures_s;
     if a.json {
-        let diverged = table.col("diverged").map_or(0, |c| (0..table.len()).filter(|&n| table.is_true(n, c)).count());
         let v = serde_json::json!({
             "study": plan.file.name,
             "out": out.display().to_string(),
-            "instances": table.len(),
-            "diverged": diverged,
+            "instances": report.rows,
+            "diverged": report.diverged,
             "engine": manifest.engine,
             "timings": manifest.timings,
             "wall_s": wall,
-            "figures": figures.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+            "figures": report.figures.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
             "fingerprint": manifest.fingerprint,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -103,12 +102,12 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     }
     println!(
         "{} instances in {wall:.2} s (plan {:.2} s, simulate {:.2} s, figures {:.2} s): {}/results.csv (and .parquet), {} figures, {}/summary.md",
-        table.len(),
+        report.rows,
         t.plan_s,
         t.simulate_s,
         t.figures_s,
         out.display(),
-        figures.len(),
+        report.figures.len(),
         out.display()
     );
     Ok(())
@@ -123,7 +122,7 @@ pub fn merge(a: MergeArgs) -> Result<(), CliError> {
     study::merge::empty_out(&out).map_err(CliError::bad)?;
     merged.write(&out).map_err(CliError::failure)?;
     let mut manifest = merged.manifest.clone();
-    let (_, figures) = report_study(&out, &mut manifest).map_err(CliError::failure)?;
+    let figures = report_study(&out, &mut manifest).map_err(CliError::failure)?.figures;
     if a.json {
         let v = serde_json::json!({
             "shards": a.dirs.len(),

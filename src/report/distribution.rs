@@ -28,11 +28,11 @@ pub fn histogram(values: &[f64], lo: f64, hi: f64, bins: usize) -> (Vec<f64>, Ve
 pub fn distribution_figures(
     metric: &str,
     unit: &str,
-    per_variant: &[(String, Vec<f64>)],
+    per_variant: &[(&str, &[f64])],
 ) -> Result<(Image, Image), String> {
     let ecdfs: Vec<(Vec<f64>, Vec<f64>)> = per_variant.iter().map(|(_, v)| ecdf(v)).collect();
     let series: Vec<Series> =
-        per_variant.iter().zip(&ecdfs).map(|((n, _), (x, y))| Series { name: n, x, y, dashed: false }).collect();
+        per_variant.iter().zip(&ecdfs).map(|(&(name, _), (x, y))| Series { name, x, y, dashed: false }).collect();
     let xl = format!("{metric} ({unit})");
     let e = line_chart(&format!("Empirical CDF of {metric}"), &xl, "fraction of instances ≤ x", &series)?;
     let all: Vec<f64> = per_variant.iter().flat_map(|(_, v)| v.iter().copied()).filter(|x| x.is_finite()).collect();
@@ -41,7 +41,7 @@ pub fn distribution_figures(
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
     let hists: Vec<(Vec<f64>, Vec<f64>)> = per_variant.iter().map(|(_, v)| histogram(v, lo, hi, 40)).collect();
     let series: Vec<Series> =
-        per_variant.iter().zip(&hists).map(|((n, _), (x, y))| Series { name: n, x, y, dashed: false }).collect();
+        per_variant.iter().zip(&hists).map(|(&(name, _), (x, y))| Series { name, x, y, dashed: false }).collect();
     let h = line_chart(&format!("Distribution of {metric}"), &xl, "fraction of instances per bin", &series)?;
     Ok((h, e))
 }

@@ -2,6 +2,7 @@
 //! (`study_report`, `sensitivity`), single-run figures (`sim_figures`), and the paper's figure set,
 //! which runs its own studies (`paper_report`).
 
+pub mod aggregate;
 pub mod bars;
 pub mod class_map;
 pub mod distribution;

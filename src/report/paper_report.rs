@@ -115,7 +115,7 @@ fn run_and_draw(
     )
     .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
-    let (_, figs) = report_study(dir, &mut m)?;
+    let figs = report_study(dir, &mut m)?.figures;
     // the report's claims read columns the study's own report does not keep: the whole table
     let table = Table::read(&dir.join("results.csv"), &|_| true)?;
     Ok((table, figs))

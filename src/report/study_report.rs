@@ -1,5 +1,6 @@
-//! A study's figures and `summary.md`, from its results table and manifest only.
+//! A study's figures and `summary.md`, from its results and manifest only.
 
+use super::aggregate::{Aggregates, aggregate, report_columns};
 use super::class_map::{ClassMapSpec, class_map, majority};
 use super::distribution::distribution_figures;
 use super::heatmap::{Cell, HeatmapSpec, heatmap};
@@ -88,87 +89,34 @@ pub struct Figure {
     pub caption: String,
 }
 
-/// Reads `out/results.csv`, draws the figures, writes `summary.md` and the manifest with the figure
-/// time recorded: the one way a finished study folder (run, shard merge, report) gets its report.
-pub fn report_study(out: &Path, manifest: &mut Manifest) -> Result<(Table, Vec<Figure>), String> {
-    let needed = report_columns(&manifest.study);
-    let table = Table::read(&out.join("results.csv"), &|name| needed(name))?;
-    let figures = write_report(out, &table, manifest)?;
+/// What a study report wrote: the rows it read, how many diverged, and its figures.
+pub struct Report {
+    pub rows: usize,
+    pub diverged: usize,
+    pub figures: Vec<Figure>,
+}
+
+/// Reads `out/results.csv` (one pass, [`aggregate`]), draws the figures, writes `summary.md` and the
+/// manifest with the figure time recorded: the one way a finished study folder (run, shard merge,
+/// report) gets its report.
+pub fn report_study(out: &Path, manifest: &mut Manifest) -> Result<Report, String> {
+    let started = std::time::Instant::now();
+    let agg = aggregate(&out.join("results.csv"), &manifest.study)?;
+    manifest.timings.figures_s = started.elapsed().as_secs_f64();
+    let figures = write_report(out, &agg, manifest)?;
     let mp = out.join("manifest.json");
     write_atomic(&mp, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())
         .map_err(|e| format!("{}: {e}", mp.display()))?;
-    Ok((table, figures))
+    Ok(Report { rows: agg.rows, diverged: agg.diverged, figures })
 }
 
-/// The results columns a study's report reads: the variant, the outcome, divergence and the summary's
-/// own columns; the metrics it plots or analyses; the categorical axes (they name the groups), every
-/// axis when it draws heatmaps, and the id of a sensitivity design. The rest stays on disk.
-pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
-    let mut wanted: std::collections::HashSet<String> =
-        ["variant", "diverged", "outcome", "comp_loop_gain", "t_r_law_active_s"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-    wanted.extend(study.plot.metrics.iter().cloned());
-    let heatmaps = study.plot.x.is_some() && study.plot.y.is_some();
-    for a in &study.axis {
-        let categorical = a.values.as_ref().is_some_and(|v| v.iter().any(|x| x.is_str() || x.is_bool()));
-        if heatmaps || categorical {
-            wanted.insert(a.param.clone());
-        }
-    }
-    if let Some(sa) = &study.sensitivity {
-        wanted.insert("id".into());
-        wanted.extend(sa.metrics(&study.plot).iter().cloned());
-    }
-    move |name: &str| wanted.contains(name)
-}
-
-/// Draws the figures and writes `summary.md`; the figure time goes into `manifest.timings.figures_s`
-/// (and into the summary) — figures are drawn once.
-pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Result<Vec<Figure>, String> {
+/// Draws the figures and writes `summary.md`; the figure time is added to `manifest.timings.figures_s`
+/// (which holds the time the results were read in) and goes into the summary — figures are drawn once.
+pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Result<Vec<Figure>, String> {
     let started = std::time::Instant::now();
     let study: &StudyFile = &manifest.study;
     let figdir = out.join("figures");
     std::fs::create_dir_all(&figdir).map_err(|e| format!("{}: {e}", figdir.display()))?;
-    let vcol = table.col("variant").ok_or("results without a variant column")?;
-    let dcol = table.col("diverged").ok_or("results without a diverged column")?;
-    // summary groups: the variant plus every categorical axis's value
-    let cat_cols: Vec<usize> = study
-        .axis
-        .iter()
-        .filter(|a| a.values.as_ref().is_some_and(|v| v.iter().any(|x| x.is_str() || x.is_bool())))
-        .filter_map(|a| table.col(&a.param))
-        .collect();
-    let group_of = |n: usize| {
-        let mut g = table.cell(n, vcol).into_owned();
-        for &c in &cat_cols {
-            g += &format!(", {}={}", table.header[c], table.cell(n, c));
-        }
-        g
-    };
-    // each row's group as an index into `variants` (the groups in order of first appearance)
-    let mut variants: Vec<String> = Vec::new();
-    let mut index: std::collections::HashMap<String, u32> = Default::default();
-    let groups: Vec<u32> = (0..table.len())
-        .map(|n| {
-            let g = group_of(n);
-            *index.entry(g).or_insert_with_key(|g| {
-                variants.push(g.clone());
-                variants.len() as u32 - 1
-            })
-        })
-        .collect();
-    let in_group = |n: usize, v: &String| variants[groups[n] as usize] == *v;
-    let diverged: Vec<bool> = (0..table.len()).map(|n| table.is_true(n, dcol)).collect();
-    // the outcome class of each row (results before schema 3 have none: then not diverged = settled)
-    let classes: Vec<OutcomeClass> = match table.col("outcome") {
-        Some(c) => (0..table.len())
-            .map(|n| OutcomeClass::from_name(&table.cell(n, c)).unwrap_or(OutcomeClass::Runaway))
-            .collect(),
-        None => diverged.iter().map(|&d| if d { OutcomeClass::Runaway } else { OutcomeClass::Settled }).collect(),
-    };
-    let settled: Vec<bool> = classes.iter().map(|c| *c == OutcomeClass::Settled).collect();
     let mut figures = Vec::new();
     let mut used = std::collections::BTreeSet::new();
     let mut captions: BTreeMap<String, String> = BTreeMap::new();
@@ -179,43 +127,19 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     let sensitivity_names: Vec<String> =
         study.sensitivity.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
     // heatmaps: each variant × metric × combination of the other axes
-    if let (Some(x), Some(y)) = (&study.plot.x, &study.plot.y) {
-        let (xc, yc) = (
-            table.col(x).ok_or(format!("plot.x = {x} is not a results column"))?,
-            table.col(y).ok_or(format!("plot.y = {y} is not a results column"))?,
-        );
-        let others: Vec<usize> =
-            axis_names.iter().filter(|a| *a != x && *a != y).filter_map(|a| table.col(a)).collect();
-        let uniq = |c: usize| {
-            let mut v: Vec<f64> = (0..table.len()).map(|n| table.num(n, c)).filter(|x| !x.is_nan()).collect();
-            v.sort_by(f64::total_cmp);
-            v.dedup();
-            v
-        };
-        let (xs, ys) = (uniq(xc), uniq(yc));
-        // row n's cell of the grid (xs and ys are sorted)
-        let at = |n: usize| -> Option<(usize, usize)> {
-            let (xv, yv) = (table.num(n, xc), table.num(n, yc));
+    if let (Some((xs, ys, cases)), Some(x), Some(y)) = (&agg.grid, &study.plot.x, &study.plot.y) {
+        // a row's cell of the grid (xs and ys are sorted)
+        let at = |xv: f64, yv: f64| -> Option<usize> {
             let i = xs.binary_search_by(|v| v.total_cmp(&xv)).ok()?;
             let j = ys.binary_search_by(|v| v.total_cmp(&yv)).ok()?;
-            Some((i, j))
-        };
-        // each row's case: its variant and the values of the other axes
-        let case_of = |n: usize| -> (String, String) {
-            let key: Vec<String> =
-                others.iter().map(|&c| format!("{}={}", table.header[c], table.cell(n, c))).collect();
-            (table.cell(n, vcol).into_owned(), key.join(","))
+            Some(j * xs.len() + i)
         };
         // the outcome map of each variant × combination of the other axes
-        let mut cases: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
-        for n in 0..table.len() {
-            cases.entry(case_of(n)).or_default().push(n);
-        }
-        for ((variant, other), rows) in &cases {
+        for ((variant, other), case) in cases {
             let mut bucket: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
-            for &n in rows {
-                let Some((i, j)) = at(n) else { continue };
-                bucket[j * xs.len() + i].push(classes[n]);
+            for n in 0..case.x.len() {
+                let Some(k) = at(case.x[n], case.y[n]) else { continue };
+                bucket[k].push(case.class[n]);
             }
             let mut cells = vec![vec![None; xs.len()]; ys.len()];
             for (k, cl) in bucket.iter().enumerate() {
@@ -228,8 +152,8 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
                 title: &title,
                 x_label: &xl,
                 y_label: &yl,
-                x_values: &xs,
-                y_values: &ys,
+                x_values: xs,
+                y_values: ys,
                 cells: &cells,
             })?;
             let name = unique_png(format!("outcome_{}", short_case(&case)), &mut used);
@@ -247,17 +171,16 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             );
             figures.push(name);
         }
-        for metric in &study.plot.metrics {
-            let mcol = table.col(metric).ok_or(format!("plot.metrics: `{metric}` is not a results column"))?;
-            for ((variant, other), rows) in &cases {
+        for (m, metric) in study.plot.metrics.iter().enumerate() {
+            for ((variant, other), case) in cases {
                 // each cell: median over its instances (Monte Carlo samples), diverged when most diverged
                 let mut cells = vec![vec![Cell { value: f64::NAN, diverged: false }; xs.len()]; ys.len()];
                 let mut bucket: Vec<(Vec<f64>, usize, usize)> = vec![(Vec::new(), 0, 0); xs.len() * ys.len()];
-                for &n in rows {
-                    let Some((i, j)) = at(n) else { continue };
-                    let e = &mut bucket[j * xs.len() + i];
-                    e.0.push(table.num(n, mcol));
-                    e.1 += diverged[n] as usize;
+                for n in 0..case.x.len() {
+                    let Some(k) = at(case.x[n], case.y[n]) else { continue };
+                    let e = &mut bucket[k];
+                    e.0.push(case.metric[m][n]);
+                    e.1 += case.diverged[n] as usize;
                     e.2 += 1;
                 }
                 for (k, (vals, div, count)) in bucket.into_iter().enumerate() {
@@ -303,20 +226,17 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     }
     // Monte Carlo distributions per variant
     if !mc_names.is_empty() {
-        for metric in &study.plot.metrics {
-            let Some(vals) = table.numbers(metric) else { continue };
-            let per: Vec<(String, Vec<f64>)> = variants
-                .iter()
-                .map(|v| {
-                    (v.clone(), (0..table.len()).filter(|&n| in_group(n, v) && settled[n]).map(|n| vals[n]).collect())
-                })
-                .collect();
+        for (m, metric) in study.plot.metrics.iter().enumerate() {
+            if !agg.metric_present[m] {
+                continue;
+            }
+            let per: Vec<(&str, &[f64])> = agg.groups.iter().map(|g| (g.name.as_str(), &g.settled[m][..])).collect();
             // variants with nothing to draw are named in the caption
-            let empty: Vec<String> = variants
+            let empty: Vec<String> = agg
+                .groups
                 .iter()
-                .zip(&per)
-                .filter(|(_, (_, x))| x.iter().all(|v| !v.is_finite()))
-                .map(|(v, _)| format!("{v} (none of {} settled)", (0..table.len()).filter(|&n| in_group(n, v)).count()))
+                .filter(|g| g.settled[m].iter().all(|v| !v.is_finite()))
+                .map(|g| format!("{} (none of {} settled)", g.name, g.instances))
                 .collect();
             let (h, e) = distribution_figures(metric, &unit_of(metric), &per)?;
             for (kind, img) in [("hist", h), ("ecdf", e)] {
@@ -335,7 +255,9 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     // a sensitivity design: its indices, their table and bar charts
     let mut sensitivity_md = String::new();
     if let Some(sa) = &study.sensitivity {
-        match super::sensitivity::analyse(table, study) {
+        // the design's analysis reads its rows together (a design is N·(k + 2) rows)
+        let table = Table::read(&out.join("results.csv"), &report_columns(study))?;
+        match super::sensitivity::analyse(&table, study) {
             Ok(Some(a)) => {
                 let p = out.join("sensitivity.csv");
                 write_atomic(&p, &super::sensitivity::csv(&a)?).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -360,7 +282,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
             Err(why) => sensitivity_md = format!("## Sensitivity\n\nNot analysed in this folder: {why}.\n\n"),
         }
     }
-    manifest.timings.figures_s = started.elapsed().as_secs_f64();
+    manifest.timings.figures_s += started.elapsed().as_secs_f64();
     // summary.md
     let mut md = format!("# Study `{}`\n\n", study.name);
     if !study.description.is_empty() {
@@ -370,7 +292,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
     md += &format!(
         "- instances: {} ({} in this folder: ids {}–{}), seed {}\n- engine: {}\n- time: expand {:.2} s, simulate {:.2} s, write {:.2} s, figures {:.2} s\n- fingerprint {}, mrasweep {} ({})\n- varied: {}\n\n",
         manifest.instances_total,
-        table.len(),
+        agg.rows,
         manifest.ids.0,
         manifest.ids.1.saturating_sub(1),
         study.seed,
@@ -389,9 +311,7 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         },
     );
     // the compensation loop's linear stability (K_p·g < 1), per the results column
-    if let Some(gain) = table.numbers("comp_loop_gain") {
-        let over = gain.iter().filter(|g| **g >= 1.0).count();
-        let with = gain.iter().filter(|g| g.is_finite()).count();
+    if let Some((over, with)) = agg.comp_gain {
         if over > 0 {
             md += &format!(
                 "**{over} of {with} compensated instances have K_p·g ≥ 1 at their lowest speed after the hand-over** \
@@ -404,28 +324,13 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         }
     }
     // the T_r law that never adapted: rows whose law (a `trid.method` axis, else the variant's) is on
-    if let Some(active) = table.numbers("t_r_law_active_s") {
-        let plan = crate::study::expand::plan_unvalidated(study.clone()).ok();
-        let law_col = table.col("trid.method");
-        let law_on = |n: usize| -> bool {
-            match (law_col, &plan) {
-                (Some(c), _) => table.cell(n, c) != "off",
-                (None, Some(p)) => p
-                    .variants
-                    .iter()
-                    .find(|v| v.0 == table.cell(n, vcol))
-                    .is_some_and(|v| v.1.trid.method != crate::params::TrIdMethod::Off),
-                (None, None) => false,
-            }
-        };
-        let mut lines = Vec::new();
-        for v in &variants {
-            let idx: Vec<usize> = (0..table.len()).filter(|&n| in_group(n, v) && law_on(n)).collect();
-            let never = idx.iter().filter(|&&n| active[n] == 0.0 && !diverged[n]).count();
-            if never > 0 {
-                lines.push(format!("{v}: {never} of {}", idx.len()));
-            }
-        }
+    if agg.has_law_active {
+        let lines: Vec<String> = agg
+            .groups
+            .iter()
+            .filter(|g| g.never_adapted > 0)
+            .map(|g| format!("{}: {} of {}", g.name, g.never_adapted, g.law_on))
+            .collect();
         if !lines.is_empty() {
             md += &format!(
                 "**The T_r law never adapted** (`t_r_law_active_s` = 0; its gate stayed shut, so T̂_r stayed T̂_r0) in: {}.\n\n",
@@ -444,21 +349,17 @@ pub fn write_report(out: &Path, table: &Table, manifest: &mut Manifest) -> Resul
         md += "---|---|---|";
     }
     md += "\n";
-    for v in &variants {
-        let idx: Vec<usize> = (0..table.len()).filter(|&n| in_group(n, v)).collect();
-        md += &format!("| {v} | {} |", idx.len());
-        for c in OutcomeClass::ALL {
-            md += &format!(" {} |", idx.iter().filter(|&&n| classes[n] == c).count());
+    for g in &agg.groups {
+        md += &format!("| {} | {} |", g.name, g.instances);
+        for k in &g.classes {
+            md += &format!(" {k} |");
         }
-        for m in &study.plot.metrics {
-            let vals = table.numbers(m).unwrap_or_default();
-            let ok: Vec<f64> =
-                idx.iter().filter(|&&n| settled[n]).map(|&n| vals.get(n).copied().unwrap_or(f64::NAN)).collect();
+        for settled in &g.settled {
             md += &format!(
                 " {} | {} | {} |",
-                fmt(percentile(&ok, 50.0)),
-                fmt(percentile(&ok, 95.0)),
-                fmt(percentile(&ok, 100.0))
+                fmt(percentile(settled, 50.0)),
+                fmt(percentile(settled, 95.0)),
+                fmt(percentile(settled, 100.0))
             );
         }
         md += "\n";

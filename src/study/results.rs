@@ -532,6 +532,89 @@ impl TableColumn {
     }
 }
 
+/// A results file's rows one at a time, each projected to the columns `keep` names: what reads a
+/// study's results without holding them (the report's single pass, and [`Table`]).
+pub struct Rows<R: std::io::Read> {
+    /// The names of the columns kept, in the file's order.
+    pub header: Vec<String>,
+    kept: Vec<usize>,
+    width: usize,
+    reader: csv::Reader<R>,
+    record: csv::StringRecord,
+    n: usize,
+}
+
+impl Rows<std::io::BufReader<std::fs::File>> {
+    /// The rows of the file at `path`.
+    pub fn open(path: &std::path::Path, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
+        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        if f.metadata().map(|m| m.len() == 0).unwrap_or(false) {
+            return Err(format!("{}: empty results file", path.display()));
+        }
+        Rows::new(std::io::BufReader::with_capacity(1 << 20, f), keep).map_err(|e| format!("{}: {e}", path.display()))
+    }
+}
+
+impl<R: std::io::Read> Rows<R> {
+    pub fn new(from: R, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
+        let mut reader = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(from);
+        let all: Vec<String> = reader.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
+        let kept: Vec<usize> = (0..all.len()).filter(|&k| keep(&all[k])).collect();
+        let header = kept.iter().map(|&k| all[k].clone()).collect();
+        Ok(Self { header, kept, width: all.len(), reader, record: csv::StringRecord::new(), n: 0 })
+    }
+
+    /// The kept column called `name`, if the file has it.
+    pub fn col(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    /// The next row (None at the end), its cells in the order of `header`.
+    pub fn next_row(&mut self) -> Result<Option<Row<'_>>, String> {
+        let line = self.n + 2;
+        if !self.reader.read_record(&mut self.record).map_err(|e| format!("row {line}: {e}"))? {
+            return Ok(None);
+        }
+        if self.record.len() != self.width {
+            return Err(format!("row {line} has {} fields, the header {}", self.record.len(), self.width));
+        }
+        self.n += 1;
+        Ok(Some(Row { record: &self.record, kept: &self.kept, line }))
+    }
+}
+
+/// One row of [`Rows`].
+pub struct Row<'a> {
+    record: &'a csv::StringRecord,
+    kept: &'a [usize],
+    /// Its line in the file (the header is line 1).
+    pub line: usize,
+}
+
+impl Row<'_> {
+    /// Kept column `c`'s cell as the file holds it.
+    pub fn cell(&self, c: usize) -> &str {
+        &self.record[self.kept[c]]
+    }
+
+    /// Kept column `c`'s cell as a number (NaN when empty or not a number).
+    pub fn num(&self, c: usize) -> f64 {
+        self.cell(c).parse().unwrap_or(f64::NAN)
+    }
+
+    /// Kept column `c`'s cell as [`Table::cell`] gives it: a number column's value printed again
+    /// (so that `1e-7` and `0.0000001` name the same group), text as it is.
+    pub fn key(&self, c: usize, name: &str) -> String {
+        match column(name).ty {
+            T => self.cell(c).to_string(),
+            _ => match self.num(c) {
+                x if x.is_nan() => String::new(),
+                x => format!("{x}"),
+            },
+        }
+    }
+}
+
 impl Table {
     /// Every column of a results file's text.
     pub fn parse(text: &str) -> Result<Self, String> {
@@ -543,28 +626,20 @@ impl Table {
 
     /// The columns of `path` that `keep` names, read row by row (the file is never held whole).
     pub fn read(path: &std::path::Path, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
-        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        if f.metadata().map(|m| m.len() == 0).unwrap_or(false) {
-            return Err(format!("{}: empty results file", path.display()));
-        }
-        Self::read_from(std::io::BufReader::with_capacity(1 << 20, f), keep)
-            .map_err(|e| format!("{}: {e}", path.display()))
+        Self::gather(Rows::open(path, keep)?).map_err(|e| format!("{}: {e}", path.display()))
     }
 
     fn read_from(from: impl std::io::Read, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
-        let mut r = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(from);
-        let all: Vec<String> = r.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
-        let kept: Vec<usize> = (0..all.len()).filter(|&k| keep(&all[k])).collect();
-        let header: Vec<String> = kept.iter().map(|&k| all[k].clone()).collect();
+        Self::gather(Rows::new(from, keep)?)
+    }
+
+    fn gather(mut rows: Rows<impl std::io::Read>) -> Result<Self, String> {
+        let header = rows.header.clone();
         let mut cols: Vec<TableColumn> = header.iter().map(|h| TableColumn::of(h)).collect();
-        let mut rec = csv::StringRecord::new();
         let mut len = 0;
-        while r.read_record(&mut rec).map_err(|e| format!("row {}: {e}", len + 2))? {
-            if rec.len() != all.len() {
-                return Err(format!("row {} has {} fields, the header {}", len + 2, rec.len(), all.len()));
-            }
-            for (c, &k) in kept.iter().enumerate() {
-                cols[c].push(&header[c], len, &rec[k])?;
+        while let Some(row) = rows.next_row()? {
+            for (c, col) in cols.iter_mut().enumerate() {
+                col.push(&header[c], len, row.cell(c))?;
             }
             len += 1;
         }

@@ -50,6 +50,7 @@ pub struct Timings {
     pub expand_s: f64,
     pub simulate_s: f64,
     pub write_s: f64,
+    /// The report: reading the results back (one pass) and drawing the figures and summary.
     pub figures_s: f64,
 }
 

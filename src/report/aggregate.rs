@@ -1,0 +1,224 @@
+//! One pass over a study's results: what its summary and figures need, gathered row by row. The
+//! report's memory grows with its groups and with the values it draws (a plotted metric's settled
+//! values, a heatmap's points), not with every row's columns: a study with no plotted metric and no
+//! heatmap is reported in memory independent of its size.
+
+use crate::model::OutcomeClass;
+use crate::study::file::StudyFile;
+use crate::study::results::Rows;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+/// A summary group: a variant plus the value of every categorical axis ("v, trid.method=off").
+pub struct Group {
+    pub name: String,
+    /// Its variant's name.
+    pub variant: String,
+    pub instances: usize,
+    /// Instances per outcome class, in the order of [`OutcomeClass::ALL`].
+    pub classes: [usize; OutcomeClass::ALL.len()],
+    /// Per plotted metric: the settled instances' values, in row order (NaN kept: not reached).
+    pub settled: Vec<Vec<f64>>,
+    /// Instances whose T_r law is on, and of them those not diverged whose law never adapted.
+    pub law_on: usize,
+    pub never_adapted: usize,
+}
+
+/// The rows of one heatmap case (a variant and one combination of the other axes), the columns a
+/// heatmap reads.
+#[derive(Default)]
+pub struct Case {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub class: Vec<OutcomeClass>,
+    pub diverged: Vec<bool>,
+    /// Per plotted metric, one value per row.
+    pub metric: Vec<Vec<f64>>,
+}
+
+/// What a report reads from a study's results.
+pub struct Aggregates {
+    pub rows: usize,
+    pub diverged: usize,
+    /// The groups in order of first appearance.
+    pub groups: Vec<Group>,
+    /// Whether each plotted metric is a results column.
+    pub metric_present: Vec<bool>,
+    /// `comp_loop_gain`: instances with K_p·g ≥ 1, and with a finite gain (None without the column).
+    pub comp_gain: Option<(usize, usize)>,
+    /// Whether the results have `t_r_law_active_s`.
+    pub has_law_active: bool,
+    /// With `[plot] x` and `y`: the distinct values of each (sorted) and each case's rows, keyed by
+    /// (variant, the other axes' `name=value` joined by commas).
+    pub grid: Option<(Vec<f64>, Vec<f64>, BTreeMap<(String, String), Case>)>,
+}
+
+fn is_categorical(a: &crate::study::file::Axis) -> bool {
+    a.values.as_ref().is_some_and(|v| v.iter().any(|x| x.is_str() || x.is_bool()))
+}
+
+/// The results columns a study's report reads: the variant, the outcome, divergence and the summary's
+/// own columns; the metrics it plots or analyses; the categorical axes (they name the groups), every
+/// axis when it draws heatmaps, and the id of a sensitivity design. The rest stays on disk.
+pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
+    let mut wanted: std::collections::HashSet<String> =
+        ["variant", "diverged", "outcome", "comp_loop_gain", "t_r_law_active_s"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    wanted.extend(study.plot.metrics.iter().cloned());
+    let heatmaps = study.plot.x.is_some() && study.plot.y.is_some();
+    for a in &study.axis {
+        if heatmaps || is_categorical(a) {
+            wanted.insert(a.param.clone());
+        }
+    }
+    if let Some(sa) = &study.sensitivity {
+        wanted.insert("id".into());
+        wanted.extend(sa.metrics(&study.plot).iter().cloned());
+    }
+    move |name: &str| wanted.contains(name)
+}
+
+/// Reads `path` (a results CSV) once and gathers what the report of `study` needs.
+pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
+    let needed = report_columns(study);
+    let mut rows = Rows::open(path, &needed)?;
+    let at = |e: String| format!("{}: {e}", path.display());
+    let vcol = rows.col("variant").ok_or("results without a variant column").map_err(|e| at(e.into()))?;
+    let dcol = rows.col("diverged").ok_or("results without a diverged column").map_err(|e| at(e.into()))?;
+    let ocol = rows.col("outcome");
+    let cat: Vec<(usize, String)> = study
+        .axis
+        .iter()
+        .filter(|a| is_categorical(a))
+        .filter_map(|a| Some((rows.col(&a.param)?, a.param.clone())))
+        .collect();
+    let metrics: Vec<Option<usize>> = study.plot.metrics.iter().map(|m| rows.col(m)).collect();
+    let gain_col = rows.col("comp_loop_gain");
+    let active_col = rows.col("t_r_law_active_s");
+    let law_col = rows.col("trid.method");
+    // the T_r law of each variant, for results without a `trid.method` axis
+    let plan = crate::study::expand::plan_unvalidated(study.clone()).ok();
+    let law_of_variant = |v: &str| {
+        plan.as_ref().is_some_and(|p| {
+            p.variants.iter().find(|x| x.0 == v).is_some_and(|x| x.1.trid.method != crate::params::TrIdMethod::Off)
+        })
+    };
+    let grid_cols = match (&study.plot.x, &study.plot.y) {
+        (Some(x), Some(y)) => Some((
+            rows.col(x).ok_or(format!("plot.x = {x} is not a results column")).map_err(&at)?,
+            rows.col(y).ok_or(format!("plot.y = {y} is not a results column")).map_err(&at)?,
+            study
+                .axis
+                .iter()
+                .filter(|a| a.param != *x && a.param != *y)
+                .filter_map(|a| Some((rows.col(&a.param)?, a.param.clone())))
+                .collect::<Vec<_>>(),
+        )),
+        _ => None,
+    };
+    if grid_cols.is_some()
+        && let Some(m) = study.plot.metrics.iter().zip(&metrics).find(|(_, c)| c.is_none())
+    {
+        return Err(at(format!("plot.metrics: `{}` is not a results column", m.0)));
+    }
+    let mut agg = Aggregates {
+        rows: 0,
+        diverged: 0,
+        groups: Vec::new(),
+        metric_present: metrics.iter().map(Option::is_some).collect(),
+        comp_gain: gain_col.map(|_| (0, 0)),
+        has_law_active: active_col.is_some(),
+        grid: None,
+    };
+    let mut index: HashMap<String, usize> = HashMap::new();
+    let mut law_on_of_variant: HashMap<String, bool> = HashMap::new();
+    let (mut xs, mut ys) = (std::collections::HashSet::<u64>::new(), std::collections::HashSet::<u64>::new());
+    let mut cases: BTreeMap<(String, String), Case> = BTreeMap::new();
+    while let Some(row) = rows.next_row().map_err(&at)? {
+        agg.rows += 1;
+        let variant = row.cell(vcol);
+        let mut name = variant.to_string();
+        for (c, param) in &cat {
+            name += &format!(", {param}={}", row.key(*c, param));
+        }
+        let g = match index.get(&name) {
+            Some(&g) => g,
+            None => {
+                agg.groups.push(Group {
+                    name: name.clone(),
+                    variant: variant.to_string(),
+                    instances: 0,
+                    classes: [0; OutcomeClass::ALL.len()],
+                    settled: vec![Vec::new(); metrics.len()],
+                    law_on: 0,
+                    never_adapted: 0,
+                });
+                index.insert(name, agg.groups.len() - 1);
+                agg.groups.len() - 1
+            }
+        };
+        let diverged = row.num(dcol) == 1.0;
+        agg.diverged += diverged as usize;
+        // results before schema 3 have no outcome column: then not diverged = settled
+        let class = match ocol {
+            Some(c) => OutcomeClass::from_name(row.cell(c)).unwrap_or(OutcomeClass::Runaway),
+            None if diverged => OutcomeClass::Runaway,
+            None => OutcomeClass::Settled,
+        };
+        let values: Vec<f64> = metrics.iter().map(|c| c.map_or(f64::NAN, |c| row.num(c))).collect();
+        let group = &mut agg.groups[g];
+        group.instances += 1;
+        group.classes[OutcomeClass::ALL.iter().position(|c| *c == class).expect("a class")] += 1;
+        if class == OutcomeClass::Settled {
+            for (s, v) in group.settled.iter_mut().zip(&values) {
+                s.push(*v);
+            }
+        }
+        if let (Some(c), Some(count)) = (gain_col, agg.comp_gain.as_mut()) {
+            let gain = row.num(c);
+            count.0 += (gain >= 1.0) as usize;
+            count.1 += gain.is_finite() as usize;
+        }
+        if let Some(c) = active_col {
+            let on = match law_col {
+                Some(l) => row.cell(l) != "off",
+                None => *law_on_of_variant.entry(variant.to_string()).or_insert_with(|| law_of_variant(variant)),
+            };
+            if on {
+                group.law_on += 1;
+                group.never_adapted += (row.num(c) == 0.0 && !diverged) as usize;
+            }
+        }
+        if let Some((xc, yc, others)) = &grid_cols {
+            let key: Vec<String> = others.iter().map(|(c, p)| format!("{p}={}", row.key(*c, p))).collect();
+            let case = cases.entry((variant.to_string(), key.join(","))).or_default();
+            let (x, y) = (row.num(*xc), row.num(*yc));
+            if !x.is_nan() {
+                xs.insert(x.to_bits());
+            }
+            if !y.is_nan() {
+                ys.insert(y.to_bits());
+            }
+            case.x.push(x);
+            case.y.push(y);
+            case.class.push(class);
+            case.diverged.push(diverged);
+            case.metric.resize(values.len(), Vec::new());
+            for (m, v) in case.metric.iter_mut().zip(&values) {
+                m.push(*v);
+            }
+        }
+    }
+    if grid_cols.is_some() {
+        let sorted = |s: std::collections::HashSet<u64>| {
+            let mut v: Vec<f64> = s.into_iter().map(f64::from_bits).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        agg.grid = Some((sorted(xs), sorted(ys), cases));
+    }
+    Ok(agg)
+}
