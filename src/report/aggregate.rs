@@ -48,9 +48,16 @@ pub struct Aggregates {
     pub comp_gain: Option<(usize, usize)>,
     /// Whether the results have `t_r_law_active_s`.
     pub has_law_active: bool,
-    /// With `[plot] x` and `y`: the distinct values of each (sorted) and each case's rows, keyed by
-    /// (variant, the other axes' `name=value` joined by commas).
-    pub grid: Option<(Vec<f64>, Vec<f64>, BTreeMap<(String, String), Case>)>,
+    /// With `[plot] x` and `y`: the heatmaps' grid.
+    pub grid: Option<Grid>,
+}
+
+/// The distinct values of `[plot] x` and `y` (sorted) and each case's rows, keyed by (variant, the
+/// other axes' `name=value` joined by commas).
+pub struct Grid {
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    pub cases: BTreeMap<(String, String), Case>,
 }
 
 fn is_categorical(a: &crate::study::file::Axis) -> bool {
@@ -218,7 +225,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             v.dedup();
             v
         };
-        agg.grid = Some((sorted(xs), sorted(ys), cases));
+        agg.grid = Some(Grid { xs: sorted(xs), ys: sorted(ys), cases });
     }
     Ok(agg)
 }

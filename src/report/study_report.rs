@@ -1,6 +1,6 @@
 //! A study's figures and `summary.md`, from its results and manifest only.
 
-use super::aggregate::{Aggregates, aggregate, report_columns};
+use super::aggregate::{Aggregates, Grid, aggregate, report_columns};
 use super::class_map::{ClassMapSpec, class_map, majority};
 use super::distribution::distribution_figures;
 use super::heatmap::{Cell, HeatmapSpec, heatmap};
@@ -127,7 +127,7 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     let sensitivity_names: Vec<String> =
         study.sensitivity.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
     // heatmaps: each variant × metric × combination of the other axes
-    if let (Some((xs, ys, cases)), Some(x), Some(y)) = (&agg.grid, &study.plot.x, &study.plot.y) {
+    if let (Some(Grid { xs, ys, cases }), Some(x), Some(y)) = (&agg.grid, &study.plot.x, &study.plot.y) {
         // a row's cell of the grid (xs and ys are sorted)
         let at = |xv: f64, yv: f64| -> Option<usize> {
             let i = xs.binary_search_by(|v| v.total_cmp(&xv)).ok()?;
@@ -198,8 +198,8 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
                     title: &title,
                     x_label: &xl,
                     y_label: &yl,
-                    x_values: &xs,
-                    y_values: &ys,
+                    x_values: xs,
+                    y_values: ys,
                     cells: &cells,
                     metric_label: &label,
                     contour: study.plot.contour,
