@@ -4,7 +4,7 @@
 //! seeded property test over mutated shipped studies, and a replay study against `sim`.
 
 use crate::support::{bin, fresh_dir};
-use mrasweep::study::expand::AxisValue;
+use mrasweep::study::axes::AxisValue;
 use mrasweep::study::{Plan, plan_from_str};
 use std::path::{Path, PathBuf};
 use std::process::Output;

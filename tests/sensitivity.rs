@@ -3,7 +3,7 @@
 //! depend on, and sharded against unsharded analysis.
 
 use mrasweep::sensitivity::{Options, Saltelli, sobol_indices};
-use mrasweep::study::expand::quantile;
+use mrasweep::study::draws::quantile;
 use mrasweep::study::file::{Dist, McParam};
 
 fn uniform(min: f64, max: f64) -> McParam {

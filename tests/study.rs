@@ -2,7 +2,7 @@
 //! interruption, refusal to resume a changed study, and bad study files.
 
 use crate::support::bin;
-use mrasweep::study::expand::AxisValue;
+use mrasweep::study::axes::AxisValue;
 use mrasweep::study::plan_from_str;
 use std::path::{Path, PathBuf};
 

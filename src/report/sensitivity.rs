@@ -12,7 +12,7 @@
 use super::bars::{FactorBars, index_bars};
 use super::study_report::fmt;
 use crate::sensitivity::{Indices, Options, sobol_indices};
-use crate::study::expand::SensitivityPlan;
+use crate::study::draws::SensitivityPlan;
 use crate::study::file::StudyFile;
 use crate::study::results::{Table, unit_of};
 

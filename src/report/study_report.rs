@@ -35,7 +35,7 @@ pub(super) fn fmt(x: f64) -> String {
 
 /// An axis label with its unit: the derived parameters' names, else the path and its catalogue unit.
 fn axis_label(param: &str) -> String {
-    if let Some(d) = crate::study::expand::derived(param) {
+    if let Some(d) = crate::study::derived::derived(param) {
         return d.label.into();
     }
     match crate::params::spec::find(param) {

@@ -2,7 +2,8 @@
 //! override values and `[plot]`. Each refusal names the field the user wrote, its value and what is
 //! allowed ([`StudyError::Field`]).
 
-use super::expand::{DERIVED, StudyError, field};
+use super::derived::DERIVED;
+use super::expand::{StudyError, field};
 use super::file::Plot;
 use crate::params::spec::{Kind, find};
 use crate::params::validate::MAX_WINDOWS;
@@ -252,7 +253,7 @@ pub fn check_plot(
 /// Why a derived parameter may not be drawn with `relative = true` (`t_r_actual_s` may: the draw
 /// multiplies the base's actual T_r).
 pub fn relative_refused(param: &str) -> Option<&'static str> {
-    super::expand::derived(param).and_then(|d| d.not_relative)
+    super::derived::derived(param).and_then(|d| d.not_relative)
 }
 
 /// Whether `param` names a derived parameter ([`DERIVED`]).

@@ -1,4 +1,5 @@
-//! A study file → a validated plan → per-instance configurations.
+//! A study file → a validated plan → per-instance configurations. The plan's parts live beside it:
+//! the axes (`axes`), the sampled parameters (`draws`) and the derived parameters (`derived`).
 //!
 //! Instance ids enumerate variant × grid axes (in file order, the last fastest) × Monte Carlo sample.
 //! Overrides apply in order: preset, `base.set`, the variant's `set`, grid axes and Monte Carlo draws
@@ -8,91 +9,22 @@
 // `!(a < b)` on floats is meant: it also refuses NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use super::axes::{AxisValue, ResolvedAxis};
+use super::axes::{describe_range, in_range, num_range, resolve_axis};
 use super::check::{
-    check_metrics, check_name, check_plot, check_set_value, file_stem, finite, flatten_sets, folder_name, is_derived,
-    not_managed, relative_refused,
+    check_name, check_plot, check_set_value, file_stem, flatten_sets, folder_name, is_derived, not_managed,
 };
-use super::file::{Dist, McParam, NoiseFactor, Sampling, StudyFile};
-use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform, normal_cdf, normal_quantile};
+use super::derived::DERIVED;
+use super::draws::{SensitivityPlan, quantile};
+use super::draws::{check_mc_param, check_sensitivity};
+use super::file::{McParam, Sampling, StudyFile};
+use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
 use crate::params::fields::{NumField, num_field};
 use crate::params::spec::{Kind, find};
 use crate::params::{Config, ConfigError, ControlMode, load, toml_error_line, validate};
-use crate::sensitivity::Saltelli;
-use crate::sensitivity::design::{MAX_FACTORS, MAX_N};
 use thiserror::Error;
-
-/// A parameter a study may vary that is not a configuration field, declared once: its meaning,
-/// unit, axis label, allowed range and whether a draw may be relative.
-pub struct Derived {
-    pub name: &'static str,
-    pub meaning: &'static str,
-    pub unit: &'static str,
-    /// The axis label of figures, with the unit.
-    pub label: &'static str,
-    pub min: f64,
-    pub max: f64,
-    /// Why `relative = true` is refused on it (None: a factor on the variant's value is meaningful).
-    pub not_relative: Option<&'static str>,
-}
-
-/// The derived parameters, in the order an instance applies them (`Plan::instance`): the offsets,
-/// L_m, the actual T_r, then T̂_r0/T_r (which needs the actual T_r), then the load after the start.
-pub const DERIVED: &[Derived] = &[
-    Derived {
-        name: "u_offset_v",
-        meaning: "DC offset on both measured u_α and u_β (V)",
-        unit: "V",
-        label: "DC offset on u_α and u_β (V)",
-        min: -100.0,
-        max: 100.0,
-        not_relative: Some(
-            "u_offset_v sets both offsets to the drawn value and has no single base value; draw sensors.u_offset_alpha_v with relative = true instead",
-        ),
-    },
-    Derived {
-        name: "l_m_scale",
-        meaning: "plant L_m × this, leakages kept (L_s, L_r move with L_m), as saturation does",
-        unit: "1",
-        label: "L_m scale (1)",
-        min: 0.2,
-        max: 5.0,
-        not_relative: Some("l_m_scale is already a factor on the base L_m; draw it absolutely (relative = false)"),
-    },
-    Derived {
-        name: "t_r_actual_s",
-        meaning: "actual rotor time constant (s); sets machine.r_r_ohm = L_r/T_r",
-        unit: "s",
-        label: "actual T_r (s)",
-        min: 1e-3,
-        max: 100.0,
-        not_relative: None,
-    },
-    Derived {
-        name: "tr_ratio",
-        meaning: "T̂_r0/T_r: the observer's initial rotor time constant over the actual one",
-        unit: "1",
-        label: "T_r mismatch T̂_r0/T_r (1)",
-        min: 0.05,
-        max: 20.0,
-        not_relative: Some("tr_ratio is already a ratio to the actual T_r; draw it absolutely (relative = false)"),
-    },
-    Derived {
-        name: "load_step_nm",
-        meaning: "the torque of the first load change, scenario.load_changes[0].to (N·m): a load applied after the start, at the time the variant's first change gives",
-        unit: "N·m",
-        label: "load after the start (N·m)",
-        min: -1e5,
-        max: 1e5,
-        not_relative: None,
-    },
-];
-
-/// The derived parameter called `name`.
-pub fn derived(name: &str) -> Option<&'static Derived> {
-    DERIVED.iter().find(|d| d.name == name)
-}
 
 /// What a plan asks once it knows the study's size and before it validates every instance: whether
 /// the study may run (`mrasweep run` checks its estimated time on the chosen engine, see
@@ -128,44 +60,6 @@ pub(super) fn field(field: impl Into<String>, value: impl ToString, why: impl In
         .collect();
     let value = if value.chars().count() > 80 { value.chars().take(77).chain("…".chars()).collect() } else { value };
     StudyError::Field { field: field.into(), value, why: why.into() }
-}
-
-/// A value an axis takes.
-#[derive(Clone, Debug, PartialEq)]
-pub enum AxisValue {
-    Num(f64),
-    Text(String),
-}
-
-impl AxisValue {
-    pub fn as_f64(&self) -> Option<f64> {
-        match self {
-            AxisValue::Num(x) => Some(*x),
-            AxisValue::Text(_) => None,
-        }
-    }
-    fn to_toml(&self) -> toml::Value {
-        match self {
-            AxisValue::Num(x) => toml::Value::Float(*x),
-            AxisValue::Text(s) => toml::Value::String(s.clone()),
-        }
-    }
-}
-
-impl std::fmt::Display for AxisValue {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            AxisValue::Num(x) => write!(f, "{x}"),
-            AxisValue::Text(s) => write!(f, "{s}"),
-        }
-    }
-}
-
-#[derive(Clone, Debug)]
-pub struct ResolvedAxis {
-    pub param: String,
-    pub values: Vec<AxisValue>,
-    pub categorical: bool,
 }
 
 /// A validated study, ready to expand.
@@ -242,19 +136,6 @@ fn build_templates(
     Ok(out)
 }
 
-/// A sensitivity study's design: Saltelli's over its parameters and, when the noise is a factor,
-/// the noise realisation as the last factor.
-#[derive(Clone, Debug)]
-pub struct SensitivityPlan {
-    pub design: Saltelli,
-    /// The factors' names, in design order: the parameters' paths, then `noise_realisation`.
-    pub factors: Vec<String>,
-    pub noise_factor: bool,
-}
-
-/// The name of the noise-realisation factor in sensitivity results.
-pub const NOISE_FACTOR: &str = "noise_realisation";
-
 /// A replay sequence is read per file and sample time (rows are mapped to sample indices).
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct ReplayKey {
@@ -277,44 +158,6 @@ pub struct InstanceSpec {
     /// (column name, value) of every varied input: axes, then Monte Carlo parameters.
     pub inputs: Vec<(String, AxisValue)>,
     pub cfg: Config,
-}
-
-fn check_param(path: &str, field_name: &str) -> Result<Option<Kind>, StudyError> {
-    if is_derived(path) {
-        return Ok(None);
-    }
-    not_managed(field_name, path)?;
-    match find(path) {
-        Some(s) => Ok(Some(s.kind)),
-        None => Err(field(
-            field_name,
-            path,
-            format!(
-                "unknown parameter path (see `mrasweep params`; derived: {})",
-                DERIVED.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
-            ),
-        )),
-    }
-}
-
-/// The allowed range of a numeric parameter (derived ones included) and whether it is an integer.
-fn num_range(path: &str) -> Option<(f64, f64, bool, bool)> {
-    if let Some(d) = derived(path) {
-        return Some((d.min, d.max, false, false));
-    }
-    match find(path)?.kind {
-        Kind::Num { min, max, min_open, integer } => Some((min, max, min_open, integer)),
-        _ => None,
-    }
-}
-
-fn in_range(x: f64, (lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> bool {
-    let below = if lo_open { x <= lo } else { x < lo };
-    x.is_finite() && !below && x <= hi && !(integer && x.fract() != 0.0)
-}
-
-fn describe_range((lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> String {
-    format!("{}{lo}, {hi}]{}", if lo_open { "(" } else { "[" }, if integer { " integer" } else { "" })
 }
 
 /// Reads and validates a study file's text. `name` is used in messages (a path or "built-in default").
@@ -365,296 +208,6 @@ fn set_leaf(tree: &mut toml::Value, path: &str, v: toml::Value) {
     }
     if let Some(t) = node.as_table_mut() {
         t.insert(parts[parts.len() - 1].to_string(), v);
-    }
-}
-
-/// One axis's values, each checked where it is read: finite, whole for integer parameters, in the
-/// parameter's range; booleans for booleans, listed names for names, printable paths.
-fn resolve_axis(i: usize, a: &super::file::Axis) -> Result<ResolvedAxis, StudyError> {
-    let f = format!("axis[{i}]");
-    let kind = check_param(&a.param, &format!("{f}.param"))?;
-    if let Some(Kind::Changes { .. }) = kind {
-        return Err(field(
-            format!("{f}.param"),
-            &a.param,
-            "is a list of changes and cannot be an axis: give each whole list in a [[variant]]'s set",
-        ));
-    }
-    let given = [a.values.is_some(), a.linspace.is_some(), a.logspace.is_some()].iter().filter(|x| **x).count();
-    if given != 1 {
-        return Err(field(&f, &a.param, "give exactly one of values, linspace, logspace"));
-    }
-    let categorical = matches!(kind, Some(Kind::Enum(_)) | Some(Kind::Bool) | Some(Kind::Path));
-    let range = num_range(&a.param);
-    let values: Vec<AxisValue> = if let Some(vs) = &a.values {
-        if vs.is_empty() {
-            return Err(field(format!("{f}.values"), "[]", "empty list"));
-        }
-        let mut out = Vec::with_capacity(vs.len());
-        for (j, v) in vs.iter().enumerate() {
-            let key = format!("{f}.values[{j}]");
-            out.push(match (kind, v) {
-                (Some(Kind::Bool), toml::Value::Boolean(b)) => AxisValue::Text(b.to_string()),
-                (Some(Kind::Bool), other) => return Err(field(key, other, "expected true or false")),
-                (Some(Kind::Enum(names)), toml::Value::String(s)) if names.contains(&s.as_str()) => {
-                    AxisValue::Text(s.clone())
-                }
-                (Some(Kind::Enum(names)), other) => {
-                    return Err(field(key, other, format!("not one of {}", names.join(", "))));
-                }
-                (Some(Kind::Path), toml::Value::String(s)) => {
-                    check_set_value(&key, &a.param, v)?;
-                    AxisValue::Text(s.clone())
-                }
-                (Some(Kind::Path), other) => return Err(field(key, other, "expected a file path (a string)")),
-                (_, toml::Value::Float(x)) => AxisValue::Num(finite(&key, *x)?),
-                (_, toml::Value::Integer(x)) => AxisValue::Num(*x as f64),
-                (_, other) => return Err(field(key, other, "expected a number")),
-            });
-        }
-        let mut seen: Vec<&AxisValue> = Vec::new();
-        for (j, v) in out.iter().enumerate() {
-            if seen.contains(&v) {
-                return Err(field(format!("{f}.values[{j}]"), v, "repeats a value of this axis"));
-            }
-            seen.push(v);
-        }
-        out
-    } else {
-        if categorical {
-            return Err(field(&f, &a.param, "linspace/logspace on a categorical parameter; list its values"));
-        }
-        let (from, to, n, log) =
-            a.linspace.map(|(a, b, n)| (a, b, n, false)).or(a.logspace.map(|(a, b, n)| (a, b, n, true))).unwrap();
-        let which = if log { "logspace" } else { "linspace" };
-        let key = format!("{f}.{which}");
-        finite(&format!("{key}[0]"), from)?;
-        finite(&format!("{key}[1]"), to)?;
-        if !(2..=100_000).contains(&n) {
-            return Err(field(format!("{key}[2]"), n, "needs 2 to 100000 points"));
-        }
-        if !(from < to) {
-            return Err(field(key, format!("[{from}, {to}, {n}]"), "empty or reversed range (from must be below to)"));
-        }
-        if log && from <= 0.0 {
-            return Err(field(format!("{key}[0]"), from, "logspace needs from > 0"));
-        }
-        (0..n)
-            .map(|j| {
-                let f = j as f64 / (n - 1) as f64;
-                AxisValue::Num(if log { (from.ln() + f * (to.ln() - from.ln())).exp() } else { from + f * (to - from) })
-            })
-            .collect()
-    };
-    if let Some(r) = range {
-        for (j, v) in values.iter().enumerate() {
-            if let Some(x) = v.as_f64()
-                && !in_range(x, r)
-            {
-                let key = if a.values.is_some() { format!("{f}.values[{j}]") } else { format!("{f} point {j}") };
-                return Err(field(key, x, format!("{} allows {}", a.param, describe_range(r))));
-            }
-        }
-    }
-    Ok(ResolvedAxis { param: a.param.clone(), values, categorical })
-}
-
-/// The probability interval a (truncated) normal draw inverts, on the side of the mean where it is
-/// accurate: `(p_lo, p_hi, mirrored)`; mirrored draws negate z. `None` when the truncation holds no
-/// probability mass in f64.
-fn truncation(z_lo: f64, z_hi: f64) -> Option<(f64, f64, bool)> {
-    // both bounds above the mean: invert the upper tail through Φ(−z), which keeps its digits
-    let (p_lo, p_hi, mirrored) = if z_lo > 0.0 {
-        (normal_cdf(-z_hi), normal_cdf(-z_lo), true)
-    } else {
-        (normal_cdf(z_lo), normal_cdf(z_hi), false)
-    };
-    (p_hi > p_lo && p_hi - p_lo > 1e-300).then_some((p_lo, p_hi, mirrored))
-}
-
-/// One Monte Carlo parameter's fields, each checked where it is read.
-fn check_mc_param(
-    section: &str,
-    j: usize,
-    p: &McParam,
-    axes: &[ResolvedAxis],
-    earlier: &[McParam],
-) -> Result<(), StudyError> {
-    let f = format!("{section}.param[{j}]");
-    let kind = check_param(&p.param, &format!("{f}.param"))?;
-    match kind {
-        Some(Kind::Changes { .. }) => {
-            return Err(field(
-                format!("{f}.param"),
-                &p.param,
-                "is a list of changes and cannot be drawn: give each whole list in a [[variant]]'s set",
-            ));
-        }
-        Some(Kind::Enum(_)) | Some(Kind::Bool) | Some(Kind::Path) => {
-            return Err(field(
-                format!("{f}.dist"),
-                format!("{:?}", p.dist).to_lowercase(),
-                format!(
-                    "{} is not a number: a distribution needs a numeric parameter (use an axis with values)",
-                    p.param
-                ),
-            ));
-        }
-        Some(Kind::Num { integer: true, .. }) => {
-            return Err(field(
-                format!("{f}.param"),
-                &p.param,
-                "is an integer and a distribution draws real numbers: give it an axis with values",
-            ));
-        }
-        _ => {}
-    }
-    if axes.iter().any(|a| a.param == p.param) || earlier.iter().any(|q| q.param == p.param) {
-        return Err(field(format!("{f}.param"), &p.param, "varied twice"));
-    }
-    if p.relative
-        && let Some(why) = relative_refused(&p.param)
-    {
-        return Err(field(format!("{f}.relative"), "true", why));
-    }
-    for (k, x) in [("min", p.min), ("max", p.max), ("mean", p.mean), ("std", p.std)] {
-        if let Some(x) = x {
-            finite(&format!("{f}.{k}"), x)?;
-        }
-    }
-    match p.dist {
-        Dist::Uniform => {
-            let (Some(lo), Some(hi)) = (p.min, p.max) else {
-                return Err(field(&f, &p.param, "uniform needs min and max"));
-            };
-            if !(lo < hi) {
-                return Err(field(format!("{f}.min"), lo, format!("empty or reversed range (max = {hi})")));
-            }
-        }
-        Dist::Normal | Dist::Lognormal => {
-            let (Some(m), Some(sd)) = (p.mean, p.std) else {
-                return Err(field(&f, &p.param, "normal and lognormal need mean and std"));
-            };
-            if !(sd > 0.0) {
-                return Err(field(format!("{f}.std"), sd, "the standard deviation must be > 0"));
-            }
-            if let (Some(lo), Some(hi)) = (p.min, p.max)
-                && !(lo < hi)
-            {
-                return Err(field(format!("{f}.min"), lo, format!("empty or reversed truncation (max = {hi})")));
-            }
-            let log = p.dist == Dist::Lognormal;
-            for (k, b) in [("min", p.min), ("max", p.max)] {
-                if let Some(b) = b
-                    && log
-                    && b <= 0.0
-                {
-                    return Err(field(
-                        format!("{f}.{k}"),
-                        b,
-                        "a lognormal draw is > 0: its truncation bounds must be > 0 (or left out)",
-                    ));
-                }
-            }
-            let z = |b: f64| ((if log { b.ln() } else { b }) - m) / sd;
-            let (z_lo, z_hi) = (p.min.map_or(f64::NEG_INFINITY, z), p.max.map_or(f64::INFINITY, z));
-            if truncation(z_lo, z_hi).is_none() {
-                return Err(field(
-                    format!("{f}.{}", if p.min.is_some() { "min" } else { "max" }),
-                    p.min.or(p.max).unwrap_or(f64::NAN),
-                    format!(
-                        "the truncation lies {:.0} standard deviations from the mean and holds no probability mass in f64: move it or the mean",
-                        z_lo.abs().min(z_hi.abs())
-                    ),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// The value of a checked distribution at probability `u` in (0, 1): its (truncated) quantile.
-/// Monte Carlo draws and sensitivity designs both map their unit numbers through it.
-pub fn quantile(p: &McParam, u: f64) -> f64 {
-    let x = match p.dist {
-        Dist::Uniform => p.min.unwrap() + u * (p.max.unwrap() - p.min.unwrap()),
-        Dist::Normal | Dist::Lognormal => {
-            let log = p.dist == Dist::Lognormal;
-            let (m, sd) = (p.mean.unwrap(), p.std.unwrap());
-            let z = |b: f64| ((if log { b.ln() } else { b }) - m) / sd;
-            let (z_lo, z_hi) = (p.min.map_or(f64::NEG_INFINITY, z), p.max.map_or(f64::INFINITY, z));
-            // truncation by inverting the CDF on [Φ(a), Φ(b)] (checked to hold mass at planning)
-            let (p_lo, p_hi, mirrored) = truncation(z_lo, z_hi).expect("truncation checked in plan");
-            let z = normal_quantile(p_lo + u * (p_hi - p_lo));
-            let z = if mirrored { -z } else { z }.clamp(z_lo, z_hi);
-            if log { (m + sd * z).exp() } else { m + sd * z }
-        }
-    };
-    // the quantile's last digits must not carry a draw past its bounds
-    x.clamp(p.min.unwrap_or(f64::NEG_INFINITY), p.max.unwrap_or(f64::INFINITY))
-}
-
-/// `[sensitivity]`'s fields, each checked where it is read; its design.
-fn check_sensitivity(file: &StudyFile, axes: &[ResolvedAxis]) -> Result<Option<SensitivityPlan>, StudyError> {
-    let Some(sa) = &file.sensitivity else { return Ok(None) };
-    if file.monte_carlo.is_some() {
-        return Err(field(
-            "sensitivity",
-            "[sensitivity] and [monte_carlo]",
-            "a study has one sampling design: keep one of them",
-        ));
-    }
-    if let Some(a) = axes.first() {
-        return Err(field(
-            "axis[0].param",
-            &a.param,
-            "a sensitivity study has no grid axes (indices are estimated per variant): give the cases as [[variant]]s",
-        ));
-    }
-    if !(4..=MAX_N).contains(&sa.n) || !sa.n.is_power_of_two() {
-        return Err(field("sensitivity.n", sa.n, format!("base samples are a power of two from 4 to {MAX_N}")));
-    }
-    let most = MAX_FACTORS as usize - (sa.noise == NoiseFactor::Factor) as usize;
-    if sa.param.is_empty() || sa.param.len() > most {
-        return Err(field(
-            "sensitivity.param",
-            format!("{} parameters", sa.param.len()),
-            format!("a design needs 1 to {most} parameters"),
-        ));
-    }
-    for (j, p) in sa.param.iter().enumerate() {
-        check_mc_param("sensitivity", j, p, axes, &sa.param[..j])?;
-    }
-    let metrics = sa.metrics(&file.plot);
-    check_metrics(if sa.metrics.is_some() { "sensitivity.metrics" } else { "plot.metrics" }, metrics)?;
-    for (m, &c) in &sa.cap {
-        let key = format!("sensitivity.cap.{m}");
-        if !metrics.contains(m) {
-            return Err(field(key, m, format!("is not an analysed metric ({})", metrics.join(", "))));
-        }
-        finite(&key, c)?;
-    }
-    if !(10..=100_000).contains(&sa.resamples) {
-        return Err(field("sensitivity.resamples", sa.resamples, "needs 10 to 100000 bootstrap resamples"));
-    }
-    if !(sa.confidence > 0.0 && sa.confidence < 1.0) {
-        return Err(field("sensitivity.confidence", sa.confidence, "a confidence level lies in (0, 1), e.g. 0.95"));
-    }
-    Ok(SensitivityPlan::of(file))
-}
-
-impl SensitivityPlan {
-    /// The design a study's `[sensitivity]` describes (None without one); the fields are checked
-    /// by [`plan`].
-    pub fn of(file: &StudyFile) -> Option<Self> {
-        let sa = file.sensitivity.as_ref()?;
-        let noise_factor = sa.noise == NoiseFactor::Factor;
-        let mut factors: Vec<String> = sa.param.iter().map(|p| p.param.clone()).collect();
-        if noise_factor {
-            factors.push(NOISE_FACTOR.into());
-        }
-        let design = Saltelli { n: sa.n, k: factors.len() as u32, seed: file.seed };
-        Some(SensitivityPlan { design, factors, noise_factor })
     }
 }
 
@@ -1064,46 +617,13 @@ impl Plan {
         inputs: &[(String, AxisValue)],
         derived: &[(String, f64)],
     ) -> Result<(), StudyError> {
-        let rel_of = |name: &str| self.mc.iter().find(|p| p.param == name).is_some_and(|p| p.relative);
-        for name in DERIVED.iter().map(|d| d.name) {
-            if let Some((_, x)) = derived.iter().find(|d| d.0 == name) {
-                let x = *x;
-                match name {
-                    "u_offset_v" => {
-                        cfg.sensors.u_offset_alpha_v = x;
-                        cfg.sensors.u_offset_beta_v = x;
-                    }
-                    "l_m_scale" => {
-                        let m = &mut cfg.machine;
-                        let (l_ls, l_lr) = (m.l_s_h - m.l_m_h, m.l_r_h - m.l_m_h);
-                        m.l_m_h *= x;
-                        m.l_s_h = l_ls + m.l_m_h;
-                        m.l_r_h = l_lr + m.l_m_h;
-                        // R_r is kept: the actual T_r = L_r/R_r moves with L_r
-                    }
-                    "t_r_actual_s" => {
-                        // relative: a factor on the variant's actual T_r, whatever else this instance varies
-                        let t_r = if rel_of(name) { x * vcfg.machine.t_r_s() } else { x };
-                        cfg.machine.r_r_ohm = cfg.machine.l_r_h / t_r;
-                    }
-                    "tr_ratio" => cfg.nominal.t_r_hat0_s = x * cfg.machine.t_r_s(),
-                    "load_step_nm" => {
-                        let base = vcfg.scenario.load_changes.first().map(|c| c.to);
-                        match (cfg.scenario.load_changes.first_mut(), base) {
-                            (Some(c), Some(b)) => c.to = if rel_of(name) { x * b } else { x },
-                            _ => {
-                                let at = inputs.iter().position(|i| i.0 == name).unwrap_or(0);
-                                return Err(field(
-                                    self.input_field(at),
-                                    x,
-                                    "load_step_nm sets the first load change's torque, and this variant has no \
-                                     scenario.load_changes: give one (its t_s and ramp_s) in the base or the variant",
-                                ));
-                            }
-                        }
-                    }
-                    other => unreachable!("the derived parameter {other} has no definition here"),
-                }
+        for d in DERIVED {
+            if let Some((_, x)) = derived.iter().find(|(n, _)| n == d.name) {
+                let relative = self.mc.iter().find(|p| p.param == d.name).is_some_and(|p| p.relative);
+                (d.apply)(cfg, *x, vcfg, relative).map_err(|why| {
+                    let at = inputs.iter().position(|i| i.0 == d.name).unwrap_or(0);
+                    field(self.input_field(at), x, why)
+                })?;
             }
         }
         Ok(())

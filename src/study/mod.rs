@@ -1,7 +1,10 @@
 //! Studies: a study file → instances (grid × Monte Carlo, ids, seeds, shards) → results on disk.
 
+pub mod axes;
 pub mod check;
 pub mod dataset;
+pub mod derived;
+pub mod draws;
 pub mod estimate;
 pub mod expand;
 pub mod file;

@@ -5,7 +5,8 @@
 //! quote is quoted and read back as written. Booleans are written 0/1 and missing values (a window not
 //! reached, a metric that does not apply) as empty cells, so MATLAB, R and pandas read numbers.
 
-use super::expand::{AxisValue, InstanceSpec, Plan};
+use super::axes::AxisValue;
+use super::expand::{InstanceSpec, Plan};
 use crate::model::Outcome;
 use crate::model::speed_mras::AdaptationDesign;
 use crate::params::Config;
@@ -378,7 +379,7 @@ pub fn column(name: &str) -> Column {
     {
         return c(F, "1", format!("relative draw: {p} = this × the variant's value"));
     }
-    if let Some(d) = super::expand::derived(name) {
+    if let Some(d) = super::derived::derived(name) {
         return c(F, d.unit, format!("input: {}", d.meaning));
     }
     match find(name) {
