@@ -182,7 +182,7 @@ fn class_2_truncated_normals_in_a_tail_draw_within_their_bounds() {
         .collect();
     assert!(xs.iter().all(|x| (1.08..=1.1).contains(x)), "{xs:?}");
     // a relative draw is a factor, and its column says so
-    let head = mrasweep::study::results::header(&plan);
+    let head = mrasweep::study::row::header(&plan);
     assert!(head.contains(",machine.r_s_ohm_factor,") && !head.contains(",machine.r_s_ohm,"), "{head}");
     // and they follow the truncated density: most mass near the lower bound (the exact conditional
     // median of N(1, 0.02) on [1.08, 1.1] is ≈ 1.0834)

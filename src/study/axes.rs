@@ -4,9 +4,9 @@
 // `!(a < b)` on floats is meant: it also refuses NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use super::check::{check_set_value, finite, is_derived, not_managed};
-use super::derived::{DERIVED, derived};
-use super::expand::{StudyError, field};
+use super::check::{check_set_value, finite, not_managed};
+use super::derived::{DERIVED, derived, is_derived};
+use super::error::{StudyError, field};
 use crate::params::spec::{Kind, find};
 
 /// A value an axis takes.

@@ -2,8 +2,7 @@
 //! override values and `[plot]`. Each refusal names the field the user wrote, its value and what is
 //! allowed ([`StudyError::Field`]).
 
-use super::derived::DERIVED;
-use super::expand::{StudyError, field};
+use super::error::{StudyError, field};
 use super::file::Plot;
 use crate::params::spec::{Kind, find};
 use crate::params::validate::MAX_WINDOWS;
@@ -254,9 +253,4 @@ pub fn check_plot(
 /// multiplies the base's actual T_r).
 pub fn relative_refused(param: &str) -> Option<&'static str> {
     super::derived::derived(param).and_then(|d| d.not_relative)
-}
-
-/// Whether `param` names a derived parameter ([`DERIVED`]).
-pub fn is_derived(param: &str) -> bool {
-    DERIVED.iter().any(|d| d.name == param)
 }

@@ -109,6 +109,11 @@ pub const DERIVED: &[Derived] = &[
     },
 ];
 
+/// Whether `param` names a derived parameter ([`DERIVED`]).
+pub fn is_derived(param: &str) -> bool {
+    derived(param).is_some()
+}
+
 /// The derived parameter called `name`.
 pub fn derived(name: &str) -> Option<&'static Derived> {
     DERIVED.iter().find(|d| d.name == name)

@@ -6,7 +6,7 @@
 
 use super::axes::{ResolvedAxis, check_param};
 use super::check::{check_metrics, finite, relative_refused};
-use super::expand::{StudyError, field};
+use super::error::{StudyError, field};
 use super::file::{Dist, McParam, NoiseFactor, StudyFile};
 use super::sample::{normal_cdf, normal_quantile};
 use crate::params::spec::Kind;

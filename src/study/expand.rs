@@ -11,56 +11,24 @@
 
 use super::axes::{AxisValue, ResolvedAxis};
 use super::axes::{describe_range, in_range, num_range, resolve_axis};
-use super::check::{
-    check_name, check_plot, check_set_value, file_stem, flatten_sets, folder_name, is_derived, not_managed,
-};
-use super::derived::DERIVED;
+use super::check::{check_name, check_plot, check_set_value, file_stem, flatten_sets, folder_name, not_managed};
+use super::derived::{DERIVED, is_derived};
 use super::draws::{SensitivityPlan, quantile};
 use super::draws::{check_mc_param, check_sensitivity};
+use super::error::StudyError;
+use super::error::field;
 use super::file::{McParam, Sampling, StudyFile};
 use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
 use crate::params::fields::{NumField, num_field};
 use crate::params::spec::{Kind, find};
-use crate::params::{Config, ConfigError, ControlMode, load, toml_error_line, validate};
-use thiserror::Error;
+use crate::params::{Config, ControlMode, load, toml_error_line, validate};
 
 /// What a plan asks once it knows the study's size and before it validates every instance: whether
 /// the study may run (`mrasweep run` checks its estimated time on the chosen engine, see
 /// [`super::estimate::cost_check`]).
 pub type Gate<'a> = &'a mut dyn FnMut(&Plan) -> Result<(), StudyError>;
-
-#[derive(Debug, Error)]
-pub enum StudyError {
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{field} = {value}: {why}")]
-    Field { field: String, value: String, why: String },
-    #[error("{context}: {source}")]
-    Config { context: String, source: ConfigError },
-    #[error(
-        "this run would take ≈ {estimate} on {engine} ({steps:.2e} instance-steps at {rate:.2e}/s, measured on {probes} of \
-         its instances here), more than {limit}; pass --force to run it anyway (--dry-run prints the plan)"
-    )]
-    TooCostly { estimate: String, engine: String, steps: f64, rate: f64, probes: u64, limit: String },
-    #[error("--backend: {0}")]
-    Engine(String),
-    #[error("cannot read {path}: {message}")]
-    Io { path: String, message: String },
-}
-
-/// A refusal naming the field; the value is shown on one line (control characters escaped) and at
-/// most 80 characters long.
-pub(super) fn field(field: impl Into<String>, value: impl ToString, why: impl Into<String>) -> StudyError {
-    let value: String = value
-        .to_string()
-        .chars()
-        .flat_map(|c| if c.is_control() { c.escape_default().collect() } else { vec![c] })
-        .collect();
-    let value = if value.chars().count() > 80 { value.chars().take(77).chain("…".chars()).collect() } else { value };
-    StudyError::Field { field: field.into(), value, why: why.into() }
-}
 
 /// A validated study, ready to expand.
 #[derive(Clone, Debug)]

@@ -5,15 +5,18 @@ pub mod check;
 pub mod dataset;
 pub mod derived;
 pub mod draws;
+pub mod error;
 pub mod estimate;
 pub mod expand;
 pub mod file;
 pub mod merge;
 pub mod results;
+pub mod row;
 pub mod run;
 pub mod sample;
 
-pub use expand::{InstanceSpec, Plan, StudyError};
+pub use error::StudyError;
+pub use expand::{InstanceSpec, Plan};
 
 /// Reads and validates a study file's text (`name` is used in messages: a path or "built-in
 /// default"). Without `force`, a study whose run would take more than an hour on the f64 CPU engine

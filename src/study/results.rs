@@ -5,8 +5,6 @@
 //! quote is quoted and read back as written. Booleans are written 0/1 and missing values (a window not
 //! reached, a metric that does not apply) as empty cells, so MATLAB, R and pandas read numbers.
 
-use super::axes::AxisValue;
-use super::expand::{InstanceSpec, Plan};
 use crate::model::Outcome;
 use crate::model::speed_mras::AdaptationDesign;
 use crate::params::Config;
@@ -375,7 +373,7 @@ pub fn column(name: &str) -> Column {
         return c(F, unit, format!("steady-state window {}: {} in % of {} (empty: not reached)", w + 1, m.what, m.of));
     }
     if let Some(p) = name.strip_suffix("_factor")
-        && (find(p).is_some() || super::check::is_derived(p))
+        && (find(p).is_some() || super::derived::is_derived(p))
     {
         return c(F, "1", format!("relative draw: {p} = this × the variant's value"));
     }
@@ -396,26 +394,8 @@ pub fn column(name: &str) -> Column {
     }
 }
 
-/// The columns of a plan's results, in order.
-pub fn columns(plan: &Plan) -> Vec<Column> {
-    column_names(plan).iter().map(|n| column(n)).collect()
-}
-
-fn column_names(plan: &Plan) -> Vec<String> {
-    let mut cols: Vec<String> = vec!["id".into(), "variant".into()];
-    cols.extend(plan.input_columns());
-    cols.extend(METRIC_COLUMNS.iter().map(|m| m.name.to_string()));
-    cols.extend(window_columns().map(|w| w.0));
-    cols.extend(END_COLUMNS.iter().map(|m| m.name.to_string()));
-    cols
-}
-
 pub fn unit_of(name: &str) -> String {
     column(name).unit
-}
-
-pub fn header(plan: &Plan) -> String {
-    csv_line(&column_names(plan))
 }
 
 /// One CSV record (quoted where a cell needs it), without the line end.
@@ -426,32 +406,6 @@ pub fn csv_line(cells: &[String]) -> String {
     let mut line = String::from_utf8(bytes).expect("cells are UTF-8");
     line.pop();
     line
-}
-
-/// The types of a plan's input columns, in results order (what [`cells`] needs of them, looked up
-/// once per run rather than once per row).
-pub fn input_types(plan: &Plan) -> Vec<ColType> {
-    plan.input_columns().iter().map(|n| column(n).ty).collect()
-}
-
-/// The cells of one instance's row, in [`columns`] order; `input_types` from [`input_types`].
-pub fn cells(spec: &InstanceSpec, o: &Outcome, input_types: &[ColType]) -> Vec<Cell> {
-    let mut f: Vec<Cell> = vec![Cell::Int(spec.id as i64), Cell::Text(spec.variant.clone())];
-    f.extend(spec.inputs.iter().zip(input_types).map(|((_, v), ty)| match v {
-        AxisValue::Num(x) if *ty == I => Cell::Int(*x as i64),
-        AxisValue::Num(x) => Cell::Float(*x),
-        AxisValue::Text(t) if *ty == B => Cell::Bool(t == "true"),
-        AxisValue::Text(t) => Cell::Text(t.clone()),
-    }));
-    f.extend(METRIC_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
-    // the window columns in window_columns()'s order, without building their names
-    f.extend(
-        (0..MAX_WINDOWS)
-            .flat_map(|w| WINDOW_METRICS.iter().map(move |m| (w, m)))
-            .map(|(w, m)| Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value))),
-    );
-    f.extend(END_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
-    f
 }
 
 /// `results.schema.json`: a JSON Schema of one row, with each column's unit and meaning, in order.

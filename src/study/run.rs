@@ -4,9 +4,11 @@
 //! Parquet row group.
 
 use super::dataset::ResultsWriter;
+use super::error::StudyError;
 use super::expand::InstanceSpec;
-use super::expand::{Plan, StudyError};
-use super::results::{Cell, cells, columns, header};
+use super::expand::Plan;
+use super::results::Cell;
+use super::row::{cells, columns, header};
 use crate::engine::{Engine, EngineError, Job, JobResult};
 use crate::io::write_atomic;
 use serde::{Deserialize, Serialize};
@@ -444,7 +446,7 @@ pub fn run_study(
         // beside a GPU the host's cores are free: rows are formatted in parallel, in chunks; beside
         // the CPU engine the writer is one thread sharing the cores with the simulation
         let parallel = !engine.uses_host_threads();
-        let types = super::results::input_types(plan);
+        let types = super::row::input_types(plan);
         let writer = scope.spawn(move || {
             use rayon::prelude::*;
             let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), String> {
