@@ -124,7 +124,14 @@ fn run_and_draw(
 /// Writes the report into `out`; returns report.md's text.
 pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let save = |name: &str, img: Image| img.write(out, name);
+    // a figure of the report: written, and its Markdown link gathered for the section that shows it
+    // (each name written once here, and in REPORT_FIGURES, the list the report promises)
+    let save = |name: &str, img: Image| -> Result<String, String> {
+        debug_assert!(REPORT_FIGURES.contains(&name), "{name} is not in REPORT_FIGURES");
+        img.write(out, name)?;
+        Ok(format!("![]({name})\n\n"))
+    };
+    let mut shown = String::new();
     let mut md = String::from("# The seed paper, redone\n\n");
     md += "Che, Li, Huo & Wu, *Speed Measurement of Induction Motor Based on On-Line Correction of Rotor Time Constant*, \
            Electric Machines & Control Application 2019(1):101–107 — the corrected seed machine (inductances in H, 2 pole pairs), \
@@ -141,11 +148,11 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         ("ψ_sα (voltage model)", (|r: &TraceRow| r.psi_s_vm_alpha_wb) as fn(&TraceRow) -> f64, false),
         ("ψ_sβ (voltage model)", |r| r.psi_s_vm_beta_wb, false),
     ];
-    save(
+    shown += &save(
         "fig06_flux_pure.png",
         chart("Fig. 6 — stator flux, pure integrator, 0.5 V offset", "flux (Wb)", &window(&t6, 0.0, 3.0), &psi_s)?,
     )?;
-    save(
+    shown += &save(
         "fig07_flux_neuron.png",
         chart(
             "Fig. 7 — stator flux, compensated neuron chain (working point), 0.5 V offset",
@@ -163,7 +170,8 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         ((b.psi_s_vm_beta_wb - b.psi_s_beta_wb) - (a.psi_s_vm_beta_wb - a.psi_s_beta_wb))
             / (b.t_scenario_s - a.t_scenario_s)
     };
-    md += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n![](fig06_flux_pure.png)\n\n![](fig07_flux_neuron.png)\n\n";
+    md += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n";
+    md += &std::mem::take(&mut shown);
     md += &format!(
         "*Fig. 6: speed loop closed on the true speed (observer alongside), so the pure integrator is seen alone: the stator-flux \
          error grows at {drift6:.3} Wb/s (U_0 = 0.5 V) until the flux bound at {:.2} s. Fig. 7: the paper's neuron chain at the working \
@@ -191,7 +199,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         ("true ω_m", |r| r.w_m_rad_s, false),
         ("estimated ω_m,est", |r| r.w_m_hat_rad_s, false),
     ];
-    save(
+    shown += &save(
         "fig08_paper_config.png",
         chart(
             "Fig. 8 — the literal paper (neuron, 0.5 V, T_r law): diverges",
@@ -200,7 +208,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             &speeds,
         )?,
     )?;
-    save(
+    shown += &save(
         "fig08_working.png",
         chart(
             "Fig. 8 — working point (sensored start, compensation, pole rule; 0.5 V, T_r law)",
@@ -209,7 +217,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             &speeds,
         )?,
     )?;
-    save(
+    shown += &save(
         "fig08_reference.png",
         chart(
             "Fig. 8 — pure integrator, no offset, T_r law",
@@ -222,7 +230,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         ("estimation ω_m,est − ω_m", (|r: &TraceRow| r.w_m_hat_rad_s - r.w_m_rad_s) as fn(&TraceRow) -> f64, false),
         ("tracking ω_m − ω*", |r| r.w_m_rad_s - r.w_ref_rad_s, false),
     ];
-    save(
+    shown += &save(
         "fig09_startup_error.png",
         chart(
             "Fig. 9 — start-up errors, working point (premagnetised, ramped)",
@@ -237,7 +245,8 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             .map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs())
             .fold(0.0, f64::max)
     };
-    md += "## Fig. 8/9 — the paper's scenario\n\n![](fig08_paper_config.png)\n\n![](fig08_working.png)\n\n![](fig08_reference.png)\n\n![](fig09_startup_error.png)\n\n";
+    md += "## Fig. 8/9 — the paper's scenario\n\n";
+    md += &std::mem::take(&mut shown);
     md += &format!(
         "*80 rad/s from standstill, 100 rad/s from 1 s, rated load (2.52 N·m) from 2 s, 0.5 V offset, the paper's T_r law (21). \
          The literal paper: {}: the neurons (corner 12.7 Hz at T_s = 100 µs) remove the DC flux of the standstill start and the \
@@ -269,7 +278,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     s11.push("trid.method=paper");
     let (o10, t10) = traced(&cfg("paper", &s10)?);
     let (o11, t11) = traced(&cfg("paper", &s11)?);
-    save(
+    shown += &save(
         "fig10_wrong_tr.png",
         chart(
             "Fig. 10 — actual T_r 0.127 s, estimate fixed at 0.0896 s",
@@ -278,7 +287,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             &speeds,
         )?,
     )?;
-    save(
+    shown += &save(
         "fig11_tr_identified.png",
         chart(
             "Fig. 11 — actual T_r 0.127 s, paper's T_r law",
@@ -287,7 +296,8 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             &speeds,
         )?,
     )?;
-    md += "## Fig. 10/11 — a wrong rotor time constant, without and with identification\n\n![](fig10_wrong_tr.png)\n\n![](fig11_tr_identified.png)\n\n";
+    md += "## Fig. 10/11 — a wrong rotor time constant, without and with identification\n\n";
+    md += &std::mem::take(&mut shown);
     md += &format!(
         "*Actual T_r = 0.127 s (R_r = 2.512 Ω), T̂_r0 = 0.0896 s, pure integrator, no offset, 0.1 A at 20 Hz on i_sM*. Without \
          identification: {}. With the paper's law: {}; final T̂_r = {:.4} s ({:+.1} % of the actual).*\n\n",
@@ -301,7 +311,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let at_127 = ["machine.r_r_ohm=2.512"];
     let (o11p, t11p) = traced(&cfg("paper-working-corr", &[at_127[0], "trid.method=paper"])?);
     let (o11c, t11c) = traced(&cfg("paper-working-corr", &[at_127[0], "trid.method=correlation"])?);
-    save(
+    shown += &save(
         "fig11_correlation.png",
         chart(
             "Fig. 11 (working point) — actual T_r 0.127 s, correlation T_r law",
@@ -321,7 +331,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             Series { name: "estimate, law (21)", x: &xp, y: &yp, dashed: false },
             Series { name: "estimate, correlation law", x: &xc, y: &yc, dashed: false },
         ];
-        save(
+        shown += &save(
             "fig11_t_r_laws.png",
             line_chart(
                 "Estimated T_r, working point: law (21) and the correlation law",
@@ -331,7 +341,8 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             )?,
         )?;
     }
-    md += "### Fig. 11 at the working point — law (21) against the correlation law\n\n![](fig11_correlation.png)\n\n![](fig11_t_r_laws.png)\n\n";
+    md += "### Fig. 11 at the working point — law (21) against the correlation law\n\n";
+    md += &std::mem::take(&mut shown);
     md += &format!(
         "*Working point (neuron integrator, 0.5 V, sensored start, exact compensation, pole rule), actual T_r = 0.127 s, \
          T̂_r0 = 0.0896 s, 0.1 A at 10 Hz on i_sM*. Law (21): final T̂_r {:.4} s ({:+.1} %), moved only by the start-up and the \
@@ -349,7 +360,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     // T_r known (the T_r law's own drift is the subject of the T_r sections)
     let w12 = cfg("paper-working", &["trid.method=off"])?;
     let (o12, t12) = traced(&w12);
-    save(
+    shown += &save(
         "fig12_speed_change_error.png",
         chart(
             "Fig. 12 — errors around the speed change (working point, T_r known)",
@@ -358,7 +369,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             &errs,
         )?,
     )?;
-    save(
+    shown += &save(
         "fig13_steady_error.png",
         chart(
             "Fig. 13 — errors in steady state, rated load (working point, T_r known)",
@@ -369,7 +380,8 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     )?;
     let ss13 = window(&t12, 2.7, 3.0);
     let max13 = ss13.iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max);
-    md += "## Fig. 12/13 — speed error at the speed change and in steady state\n\n![](fig12_speed_change_error.png)\n\n![](fig13_steady_error.png)\n\n";
+    md += "## Fig. 12/13 — speed error at the speed change and in steady state\n\n";
+    md += &std::mem::take(&mut shown);
     md += &format!(
         "*Working point (sensored start, exact neuron compensation, pole rule), 0.5 V offset, T_r known: {}. Largest |estimation \
          error| within 0.4 s after the change: {:.3} rad/s; in the last 0.3 s under rated load: {max13:.4} rad/s ({:.4} % of 100 rad/s).*\n\n",
@@ -527,6 +539,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         pure_paper.len(),
         dt.len()
     );
+    debug_assert!(shown.is_empty(), "figures saved but not shown: {shown}");
     // with SVG only, the links name the .svg files
     if super::style::figure_format() == super::style::FigureFormat::Svg {
         md = md.replace(".png)", ".svg)");
