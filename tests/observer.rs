@@ -150,7 +150,7 @@ fn current_model_exact_discretisation_matches_fine_rk4() {
 
 #[test]
 fn the_eq8_decay_series_equals_the_library_exponential() {
-    use mrasweep::model::tr_id::exp_small;
+    use mrasweep::model::real::exp_small;
     let mut worst = (0.0f64, 0.0f32);
     for n in -4000..=4000 {
         // x over ±1/16: the series inside ±1/32, the library function outside

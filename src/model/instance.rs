@@ -20,7 +20,7 @@ use super::current_model::CurrentModel;
 use super::machine::{PlantParams, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{MetricAcc, Outcome, Sample};
 use super::profile::Profile;
-use super::real::{Mask, Real, Vec2};
+use super::real::{Mask, Real, Vec2, unit_or_alpha};
 use super::sensors::{Sensors, unit_phasor};
 use super::speed_mras::SpeedMras;
 use super::start_sequence::{StartSequence, implied_stator_flux};
@@ -112,13 +112,6 @@ pub struct Instance<T: Real> {
     pub replay: Replay,
     pub replay_idx: usize,
     pub done: bool,
-}
-
-/// The unit phasor of `v`, or the α axis while `v` is (nearly) zero — before any flux exists.
-#[inline(always)]
-pub fn unit_or_alpha<T: Real>(v: Vec2<T>) -> Vec2<T> {
-    let m = v.norm();
-    Vec2::select(m.gt(T::lit(1e-6)), v.scale(T::one() / m), Vec2::new(T::one(), T::zero()))
 }
 
 /// Sine of the integer phase `k·inc` (2^-32 turns), by the noise generator's polynomial phasor

@@ -308,3 +308,26 @@ pub fn wrap_angle<T: Real>(x: T) -> T {
     let y = T::select(x.gt(T::PI()), x - two_pi, x);
     T::select(y.lt(-T::PI()), y + two_pi, y)
 }
+
+/// The unit phasor of `v`, or the α axis while `v` is (nearly) zero — before any flux exists.
+#[inline(always)]
+pub fn unit_or_alpha<T: Real>(v: Vec2<T>) -> Vec2<T> {
+    let m = v.norm();
+    Vec2::select(m.gt(T::lit(1e-6)), v.scale(T::one() / m), Vec2::new(T::one(), T::zero()))
+}
+
+/// `eˣ` for the small `x = −T_s/T̂_r` of eq (8): `1 + x·(1 + x/2! + … + x⁷/8!)`, exact to rounding in
+/// f64 for |x| < 1/32 (truncation below 3e-18); the library exponential beyond (T̂_r < 32·T_s).
+#[inline(always)]
+pub fn exp_small<T: Real>(x: T) -> T {
+    let small = x.abs().lt(T::lit(1.0 / 32.0));
+    let mut phi = T::one();
+    for n in (2..=8).rev() {
+        phi = T::one() + phi * x * (T::one() / T::lit(n as f64));
+    }
+    let e = T::one() + x * phi;
+    if small.all() {
+        return e;
+    }
+    T::select(small, e, x.exp())
+}

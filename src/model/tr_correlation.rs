@@ -233,10 +233,10 @@ impl<T: Real> Correlation<T> {
         l_m_h: T,
         enabled: T::Mask,
     ) -> (T, T::Mask) {
-        let axis = super::instance::unit_or_alpha(if self.axis_voltage { psi_v } else { psi_i });
+        let axis = super::real::unit_or_alpha(if self.axis_voltage { psi_v } else { psi_i });
         // 1. eq (8) and its sensitivity, the same zero-order hold
         let l_m_i_sm = l_m_h * i_mean.dot(axis);
-        let d = super::tr_id::exp_small(-t_s / t_r_hat);
+        let d = super::real::exp_small(-t_s / t_r_hat);
         self.s = d * self.s + d * (t_s / (t_r_hat * t_r_hat)) * (self.p - l_m_i_sm);
         self.p = d * self.p + (T::one() - d) * l_m_i_sm;
         // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them

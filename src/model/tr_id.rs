@@ -16,7 +16,7 @@
 //! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
 //! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
 
-use super::real::{Mask, Real, Vec2};
+use super::real::{Mask, Real, Vec2, exp_small};
 use super::tr_correlation::Correlation;
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, TrIdMethod};
@@ -158,20 +158,4 @@ impl<T: Real> TrId<T> {
             }
         }
     }
-}
-
-/// `eˣ` for the small `x = −T_s/T̂_r` of eq (8): `1 + x·(1 + x/2! + … + x⁷/8!)`, exact to rounding in
-/// f64 for |x| < 1/32 (truncation below 3e-18); the library exponential beyond (T̂_r < 32·T_s).
-#[inline(always)]
-pub fn exp_small<T: Real>(x: T) -> T {
-    let small = x.abs().lt(T::lit(1.0 / 32.0));
-    let mut phi = T::one();
-    for n in (2..=8).rev() {
-        phi = T::one() + phi * x * (T::one() / T::lit(n as f64));
-    }
-    let e = T::one() + x * phi;
-    if small.all() {
-        return e;
-    }
-    T::select(small, e, x.exp())
 }

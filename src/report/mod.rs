@@ -8,6 +8,7 @@ pub mod class_map;
 pub mod distribution;
 pub mod heatmap;
 pub mod lines;
+pub mod numbers;
 pub mod paper_report;
 pub mod sensitivity;
 pub mod sim_figures;

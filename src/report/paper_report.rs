@@ -3,7 +3,8 @@
 //! measures. Single instances run on the f64 reference; the studies on the chosen engine.
 
 use super::lines::{Image, Series, line_chart};
-use super::study_report::{percentile, report_study};
+use super::numbers::percentile;
+use super::study_report::report_study;
 use super::table2::{table2_csv, table2_markdown, table2_rows};
 use crate::engine::Engine;
 use crate::io::{trace_csv, write_atomic};

@@ -10,7 +10,7 @@
 //! lowered to it. The summary says how many instances that concerns.
 
 use super::bars::{FactorBars, index_bars};
-use super::study_report::fmt;
+use super::numbers::fmt;
 use crate::sensitivity::{Indices, Options, sobol_indices};
 use crate::study::draws::SensitivityPlan;
 use crate::study::file::StudyFile;

@@ -4,6 +4,7 @@ use super::aggregate::{Aggregates, Grid, aggregate, report_columns};
 use super::class_map::{ClassMapSpec, class_map, majority};
 use super::distribution::distribution_figures;
 use super::heatmap::{Cell, HeatmapSpec, heatmap};
+use super::numbers::{fmt, percentile};
 use crate::io::write_atomic;
 use crate::model::OutcomeClass;
 use crate::study::file::StudyFile;
@@ -11,27 +12,6 @@ use crate::study::results::{Table, unit_of};
 use crate::study::run::Manifest;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-/// Nearest-rank percentile of the finite values (NaN when none).
-pub fn percentile(values: &[f64], p: f64) -> f64 {
-    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let rank = ((p / 100.0) * v.len() as f64).ceil().max(1.0) as usize;
-    v[rank.min(v.len()) - 1]
-}
-
-pub(super) fn fmt(x: f64) -> String {
-    if x.is_nan() {
-        "—".into()
-    } else if x.abs() >= 1000.0 || (x != 0.0 && x.abs() < 0.001) {
-        format!("{x:.3e}")
-    } else {
-        format!("{x:.4}")
-    }
-}
 
 /// An axis label with its unit: the derived parameters' names, else the path and its catalogue unit.
 fn axis_label(param: &str) -> String {
