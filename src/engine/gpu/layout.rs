@@ -206,6 +206,10 @@ pub fn trace_row(c: &[f32], time_s: f64, t0_s: f64, t_r_s: f64) -> crate::model:
     }
 }
 
+/// The override value that makes the shader read a choice per instance from its Params (a kernel
+/// variant's field, `variant::Variant`, that is not specialised).
+pub const DYNAMIC: u32 = u32::MAX;
+
 /// The shader's other integer constants: limits, sentinels and noise streams, from their Rust homes.
 pub fn u32_constants() -> Vec<(&'static str, u32)> {
     vec![
@@ -213,7 +217,7 @@ pub fn u32_constants() -> Vec<(&'static str, u32)> {
         ("MAX_CHANGES", MAX_CHANGES as u32),
         ("NO_TRACE", NO_TRACE),
         ("TRACE_COLS", TRACE_COLS as u32),
-        ("DYNAMIC", super::variant::DYNAMIC),
+        ("DYNAMIC", DYNAMIC),
         ("NEVER", crate::model::startup::NEVER),
         ("STREAM_VOLTAGE", crate::model::sensors::STREAM_VOLTAGE),
         ("STREAM_CURRENT", crate::model::sensors::STREAM_CURRENT),

@@ -10,10 +10,7 @@
 //! (and a GPU pays for divergence and register pressure). The constants' names are those of
 //! `shaders/instance.wgsl`.
 
-use super::layout::GpuParams;
-
-/// The override value that makes the shader read a choice per instance from its Params.
-pub const DYNAMIC: u32 = u32::MAX;
+use super::layout::{DYNAMIC, GpuParams};
 
 /// Below this much work (instance-samples) a group runs on the generic pipeline: a compilation costs
 /// ≈ 1 s on lavapipe, which specialisation (≈ 1.7× there) wins back only above ≈ 5e7 samples.
