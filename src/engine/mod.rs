@@ -3,6 +3,7 @@
 
 pub mod cpu;
 pub mod gpu;
+pub mod rate_probe;
 
 use crate::model::{Outcome, Replay, TraceRow};
 use crate::params::Config;
@@ -97,7 +98,7 @@ pub fn engine_for(backend: Backend) -> Result<Box<dyn Engine>, EngineError> {
                 // native engine uses: a short probe decides which of the two is faster in this build
                 Ok(mut g) if g.adapter_info().device_type == wgpu::DeviceType::Cpu => {
                     let name = g.adapter_info().name.clone();
-                    let (cpu_rate, gpu_rate) = crate::bench::probe_rates(&mut g)?;
+                    let (cpu_rate, gpu_rate) = rate_probe::probe_rates(&mut g)?;
                     let use_cpu = cpu_rate >= gpu_rate;
                     eprintln!(
                         "notice: the only GPU adapter is a CPU adapter ({name}); probe in instance-steps/s: native f64 CPU \
