@@ -20,8 +20,42 @@
 //! - `settled`: bounded with the ripple below the level. Its mean error may still be large (a T_r
 //!   mismatch's slip error): the metrics say how large.
 
-use super::metrics::Stop;
 use serde::{Deserialize, Serialize};
+
+/// Why an instance was stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    None = 0,
+    /// Divergence bounds (`metrics.div_*`) and non-finite states: the simulation has run away.
+    NonFinite = 1,
+    Speed = 2,
+    Flux = 3,
+    Current = 4,
+    /// The drive's protection (`protection.*`).
+    OverCurrent = 5,
+    OverFlux = 6,
+    /// The start did not hand over by its timeout: the window opened but the observer never agreed,
+    /// or the drive never reached the window.
+    NoHandover = 7,
+    StartFailed = 8,
+}
+
+impl Stop {
+    pub fn from_code(c: u32) -> Self {
+        match c {
+            1 => Self::NonFinite,
+            2 => Self::Speed,
+            3 => Self::Flux,
+            4 => Self::Current,
+            5 => Self::OverCurrent,
+            6 => Self::OverFlux,
+            7 => Self::NoHandover,
+            8 => Self::StartFailed,
+            _ => Self::None,
+        }
+    }
+}
 
 /// The late half's largest estimation error must exceed the early half's by this factor to count as
 /// growing.

@@ -17,41 +17,6 @@ use crate::params::Config;
 use crate::params::validate::{MAX_WINDOWS, change_times};
 use serde::{Deserialize, Serialize};
 
-/// Why an instance was stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Stop {
-    None = 0,
-    /// Divergence bounds (`metrics.div_*`) and non-finite states: the simulation has run away.
-    NonFinite = 1,
-    Speed = 2,
-    Flux = 3,
-    Current = 4,
-    /// The drive's protection (`protection.*`).
-    OverCurrent = 5,
-    OverFlux = 6,
-    /// The start did not hand over by its timeout: the window opened but the observer never agreed,
-    /// or the drive never reached the window.
-    NoHandover = 7,
-    StartFailed = 8,
-}
-
-impl Stop {
-    pub fn from_code(c: u32) -> Self {
-        match c {
-            1 => Self::NonFinite,
-            2 => Self::Speed,
-            3 => Self::Flux,
-            4 => Self::Current,
-            5 => Self::OverCurrent,
-            6 => Self::OverFlux,
-            7 => Self::NoHandover,
-            8 => Self::StartFailed,
-            _ => Self::None,
-        }
-    }
-}
-
 /// A threshold that is off: no f32 value a state reaches (finite, as WGSL may assume).
 pub const OFF_BOUND: f64 = 1e30;
 
@@ -635,4 +600,4 @@ impl<T: Real> MetricAcc<T> {
     }
 }
 
-pub use super::classify::{OutcomeClass, Reason};
+pub use super::classify::{OutcomeClass, Reason, Stop};

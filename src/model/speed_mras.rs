@@ -25,14 +25,11 @@
 
 use super::compensation::compensated_stages;
 use super::real::{Real, Vec2};
+use super::startup::RULE_W_MIN_PER_W_C;
 use crate::params::Config;
 
 /// Flux product below which normalisation divides by this floor instead (Wb²).
 pub const NORM_FLOOR_WB2: f64 = 1e-4;
-
-/// The lowest electrical frequency the pole rule keeps its margin down to, as a multiple of ω_c
-/// (the automatic hand-over threshold, [`crate::model::startup::handover_min_w_e`]).
-pub const RULE_W_MIN_PER_W_C: f64 = 1.5;
 
 /// The pole rule's largest pole (rad/s) for `n` compensated stages of corner `w_c_rad_s`: `K_p·g ≤ 1/2`
 /// at `ω_e,min = 1.5·ω_c`, i.e. `a ≤ (ω_e,min² + ω_c²)/(4n·ω_c) + 1/(2T̂_r0)`, rounded down to a whole

@@ -31,13 +31,19 @@
 //!
 //! The hand-over sample is recorded (`NEVER` until it happens) and reported as `handover_at_s`.
 
+use super::classify::Stop;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
-use super::metrics::Stop;
 use super::real::{Real, Vec2, wrap_angle};
 use crate::params::{Config, ControlMode, IntegratorKind, StartKind, Startup};
 
 /// A step word that no sample reaches: not (yet) released or handed over.
 pub const NEVER: u32 = u32::MAX;
+
+/// The lowest electrical frequency the observer is trusted at, as a multiple of the DC-blocking
+/// corner ω_c: the automatic hand-over threshold ([`handover_min_w_e`]), the release of a held
+/// observer ([`valid_w_e`]) and the frequency the speed adaptation's pole rule keeps its margin down
+/// to (`speed_mras::pole_rule_rad_s`).
+pub const RULE_W_MIN_PER_W_C: f64 = 1.5;
 
 /// The hand-over's speed threshold |ω̂_e| (electrical rad/s) of a sensored start: as set, or for the
 /// automatic value (negative) 1.5·ω_c of the neuron chain with the neuron integrator, 0 otherwise.
@@ -50,8 +56,7 @@ pub fn handover_min_w_e(cfg: &Config) -> f64 {
     }
     match cfg.observer.integrator {
         IntegratorKind::Neuron => {
-            crate::model::speed_mras::RULE_W_MIN_PER_W_C
-                * neuron_corner_rad_s(neuron_t1(&cfg.observer, cfg.sim.t_s_s), cfg.sim.t_s_s)
+            RULE_W_MIN_PER_W_C * neuron_corner_rad_s(neuron_t1(&cfg.observer, cfg.sim.t_s_s), cfg.sim.t_s_s)
         }
         _ => 0.0,
     }
@@ -69,7 +74,7 @@ pub fn valid_w_e(cfg: &Config) -> f64 {
         IntegratorKind::Lpf => lpf_coefficients(o, t_s).0,
         IntegratorKind::Pure => 0.0,
     };
-    crate::model::speed_mras::RULE_W_MIN_PER_W_C * w_c
+    RULE_W_MIN_PER_W_C * w_c
 }
 
 /// When a start that has not handed over ends the run (s): as set, or 1 s after the earliest

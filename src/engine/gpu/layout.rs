@@ -8,8 +8,8 @@
 //! model, so the derived constants exist once.
 
 use crate::model::Instance;
+use crate::model::classify::Stop;
 use crate::model::compensation::CompKind;
-use crate::model::metrics::Stop;
 use crate::model::profile::Profile;
 use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
 use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
