@@ -10,6 +10,7 @@ pub mod model;
 pub mod params;
 pub mod progress;
 pub mod report;
+pub mod sample;
 pub mod sensitivity;
 pub mod sim;
 pub mod study;

@@ -360,7 +360,7 @@ fn bad_studies_exit_2_name_the_field_and_create_nothing() {
 
 #[test]
 fn normal_quantile_inverts_the_normal_cdf() {
-    use mrasweep::study::sample::{normal_cdf, normal_quantile};
+    use mrasweep::sample::{normal_cdf, normal_quantile};
     // Φ(1.959964) = 0.975 (tables)
     assert!((normal_cdf(1.959964) - 0.975).abs() < 2e-7);
     assert!((normal_quantile(0.975) - 1.959964).abs() < 1e-5);

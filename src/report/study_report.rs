@@ -50,7 +50,7 @@ const MAX_STEM: usize = 160;
 /// whole) when long, a counter added when two cases map to the same name.
 fn unique_png(stem: String, used: &mut std::collections::BTreeSet<String>) -> String {
     let stem = if stem.len() > MAX_STEM {
-        format!("{}-{}", &stem[..MAX_STEM - 17], crate::study::sample::fnv1a_hex(stem.as_bytes()))
+        format!("{}-{}", &stem[..MAX_STEM - 17], crate::sample::fnv1a_hex(stem.as_bytes()))
     } else {
         stem
     };

@@ -8,7 +8,7 @@
 //! state. Points are ordered as SALib orders them, row by row: A_j, A_B^(1)_j … A_B^(k)_j, B_j — so a
 //! results column in id order is what SALib's `sobol.analyze(…, calc_second_order=False)` reads.
 
-use crate::study::sample::sobol_jitter;
+use crate::sample::sobol_jitter;
 
 /// The most base samples: `sobol_burley` supports 2^16 points per sequence.
 pub const MAX_N: u32 = 1 << 16;

@@ -13,7 +13,7 @@
 //! and `ST_conf`.
 
 use super::design::Saltelli;
-use crate::study::sample::{bootstrap_uniform, normal_quantile};
+use crate::sample::{bootstrap_uniform, normal_quantile};
 
 /// One factor's indices and their confidence half widths.
 #[derive(Clone, Copy, Debug, PartialEq)]

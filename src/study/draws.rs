@@ -8,8 +8,8 @@ use super::axes::{ResolvedAxis, check_param};
 use super::check::{check_metrics, finite, relative_refused};
 use super::error::{StudyError, field};
 use super::file::{Dist, McParam, NoiseFactor, StudyFile};
-use super::sample::{normal_cdf, normal_quantile};
 use crate::params::spec::Kind;
+use crate::sample::{normal_cdf, normal_quantile};
 use crate::sensitivity::Saltelli;
 use crate::sensitivity::design::{MAX_FACTORS, MAX_N};
 

@@ -18,12 +18,12 @@ use super::draws::{check_mc_param, check_sensitivity};
 use super::error::StudyError;
 use super::error::field;
 use super::file::{McParam, Sampling, StudyFile};
-use super::sample::{fnv1a_hex, lhs_permutation, mc_uniform};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
 use crate::params::fields::{NumField, num_field};
 use crate::params::spec::{Kind, find};
 use crate::params::{Config, ControlMode, load, toml_error_line, validate};
+use crate::sample::{fnv1a_hex, lhs_permutation, mc_uniform};
 
 /// What a plan asks once it knows the study's size and before it validates every instance: whether
 /// the study may run (`mrasweep run` checks its estimated time on the chosen engine, see

@@ -13,7 +13,6 @@ pub mod merge;
 pub mod results;
 pub mod row;
 pub mod run;
-pub mod sample;
 
 pub use error::StudyError;
 pub use expand::{InstanceSpec, Plan};
