@@ -182,6 +182,31 @@ fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A folder whose CSV part is shorter than its manifest counts (damaged outside the tool) is refused
+/// with the file named and left as it was: the run does not guess which rows are missing.
+#[test]
+fn a_damaged_folder_is_refused_and_left_as_it_was() {
+    let dir = scratch("damaged");
+    let study = write_study(&dir, SMALL);
+    let out = dir.join("interrupted");
+    let st = run_batched(&study, "cpu", &out, Some("2"));
+    assert_eq!(st.status.code(), Some(1), "the hook stops the run");
+    let part = std::fs::read_to_string(out.join("results.csv.part")).unwrap();
+    let cut = &part[..part.len() - 40];
+    std::fs::write(out.join("results.csv.part"), cut).unwrap();
+    let st = run_batched(&study, "cpu", &out, None);
+    assert_eq!(st.status.code(), Some(1), "a failure, not a refusal of the input");
+    let msg = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        msg.contains("results.csv.part")
+            && msg.contains(&format!("{} bytes, fewer than the {}", cut.len(), part.len())),
+        "{msg}"
+    );
+    assert_eq!(std::fs::read_to_string(out.join("results.csv.part")).unwrap(), cut, "the part is not touched");
+    assert!(!out.join("results.csv").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `--dry-run` prints the plan and a measured time estimate, and creates nothing.
 #[test]
 fn a_dry_run_prints_the_plan_and_a_time_estimate_and_writes_nothing() {

@@ -29,8 +29,26 @@ const ROW_GROUP: usize = 65_536;
 pub const CSV_PART: &str = "results.csv.part";
 pub const PARQUET_PART: &str = "results.parquet.part";
 
-fn perr(e: parquet::errors::ParquetError) -> String {
-    e.to_string()
+/// Why the results tables could not be written (or a resumed part read back).
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// A file of the folder.
+    #[error("{}: {source}", path.display())]
+    File { path: PathBuf, source: std::io::Error },
+    /// A part renamed into place.
+    #[error("{} → {to}: {source}", from.display())]
+    Rename { from: PathBuf, to: &'static str, source: std::io::Error },
+    /// The Parquet writer.
+    #[error(transparent)]
+    Parquet(#[from] parquet::errors::ParquetError),
+    /// A row that does not fit the table: a resumed part's or a merged shard's.
+    #[error("{0}")]
+    Row(String),
+}
+
+/// The error of an I/O call on the file at `path`.
+fn file_err(path: &Path) -> impl Fn(std::io::Error) -> DatasetError + '_ {
+    move |source| DatasetError::File { path: path.to_path_buf(), source }
 }
 
 /// One column's values of the row group being gathered, with Parquet's definition levels (0: null).
@@ -58,12 +76,12 @@ impl ColumnBuffer {
     }
 
     /// A cell as its CSV text reads back: an empty cell is null, whatever the column's type.
-    fn push_text(&mut self, name: &str, c: &str) -> Result<(), String> {
+    fn push_text(&mut self, name: &str, c: &str) -> Result<(), DatasetError> {
         if c.is_empty() {
             self.def.push(0);
             return Ok(());
         }
-        let bad = |ty: &str| format!("column {name}: `{c}` is not {ty}");
+        let bad = |ty: &str| DatasetError::Row(format!("column {name}: `{c}` is not {ty}"));
         match &mut self.values {
             Buffer::Int(v) => v.push(c.parse().map_err(|_| bad("an integer"))?),
             Buffer::Float(v) => v.push(c.parse().map_err(|_| bad("a number"))?),
@@ -79,7 +97,7 @@ impl ColumnBuffer {
     }
 
     /// A typed cell, taking the value its CSV text would read back as.
-    fn push_cell(&mut self, name: &str, cell: &Cell) -> Result<(), String> {
+    fn push_cell(&mut self, name: &str, cell: &Cell) -> Result<(), DatasetError> {
         match (&mut self.values, cell) {
             (Buffer::Float(v), Cell::Float(x)) if !x.is_nan() => v.push(*x),
             (Buffer::Float(_), Cell::Float(_)) => {
@@ -95,15 +113,14 @@ impl ColumnBuffer {
         Ok(())
     }
 
-    fn write(&mut self, col: &mut parquet::file::writer::SerializedColumnWriter<'_>) -> Result<(), String> {
+    fn write(&mut self, col: &mut parquet::file::writer::SerializedColumnWriter<'_>) -> Result<(), DatasetError> {
         let def = Some(self.def.as_slice());
         match &mut self.values {
             Buffer::Int(v) => col.typed::<Int64Type>().write_batch(v, def, None).map(|_| v.clear()),
             Buffer::Float(v) => col.typed::<DoubleType>().write_batch(v, def, None).map(|_| v.clear()),
             Buffer::Bool(v) => col.typed::<BoolType>().write_batch(v, def, None).map(|_| v.clear()),
             Buffer::Text(v) => col.typed::<ByteArrayType>().write_batch(v, def, None).map(|_| v.clear()),
-        }
-        .map_err(perr)?;
+        }?;
         self.def.clear();
         Ok(())
     }
@@ -125,9 +142,9 @@ pub struct ResultsWriter {
 
 impl ResultsWriter {
     /// Starts the tables in `out` (any earlier parts are replaced); the CSV part holds the header.
-    pub fn create(out: &Path, columns: Vec<Column>, header: &str) -> Result<Self, String> {
+    pub fn create(out: &Path, columns: Vec<Column>, header: &str) -> Result<Self, DatasetError> {
         let p = out.join(CSV_PART);
-        let file = File::create(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let file = File::create(&p).map_err(file_err(&p))?;
         let mut w = Self::open(out, columns, file, 0)?;
         w.csv_line(header)?;
         Ok(w)
@@ -136,33 +153,38 @@ impl ResultsWriter {
     /// Continues the tables of an interrupted run: the CSV part is cut back to `csv_bytes` (the rows
     /// its manifest counts) and the Parquet part, which has no footer after an interruption, is
     /// rebuilt from those rows.
-    pub fn resume(out: &Path, columns: Vec<Column>, header: &str, csv_bytes: u64) -> Result<Self, String> {
+    pub fn resume(out: &Path, columns: Vec<Column>, header: &str, csv_bytes: u64) -> Result<Self, DatasetError> {
         let p = out.join(CSV_PART);
-        let err = |e: std::io::Error| format!("{}: {e}", p.display());
-        let mut file = std::fs::OpenOptions::new().read(true).write(true).open(&p).map_err(err)?;
-        let len = file.metadata().map_err(err)?.len();
+        let err = file_err(&p);
+        let mut file = std::fs::OpenOptions::new().read(true).write(true).open(&p).map_err(&err)?;
+        let len = file.metadata().map_err(&err)?.len();
         if len < csv_bytes {
-            return Err(format!(
+            return Err(DatasetError::Row(format!(
                 "{}: {len} bytes, fewer than the {csv_bytes} its manifest counts: the folder is damaged; choose another --out",
                 p.display()
-            ));
+            )));
         }
-        file.set_len(csv_bytes).map_err(err)?;
+        file.set_len(csv_bytes).map_err(&err)?;
         // the kept rows, read back a row at a time (the part may hold gigabytes)
-        let mut kept = std::io::BufReader::with_capacity(1 << 20, File::open(&p).map_err(err)?);
+        let mut kept = std::io::BufReader::with_capacity(1 << 20, File::open(&p).map_err(&err)?);
         let mut first = String::new();
-        std::io::BufRead::read_line(&mut kept, &mut first).map_err(err)?;
+        std::io::BufRead::read_line(&mut kept, &mut first).map_err(&err)?;
         if first.strip_suffix('\n') != Some(header) {
-            return Err(format!("{} has another header: the folder mixes studies", p.display()));
+            return Err(DatasetError::Row(format!("{} has another header: the folder mixes studies", p.display())));
         }
-        file.seek(std::io::SeekFrom::End(0)).map_err(err)?;
+        file.seek(std::io::SeekFrom::End(0)).map_err(&err)?;
         let mut w = Self::open(out, columns, file, csv_bytes)?;
         let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(kept);
         let mut rec = csv::StringRecord::new();
         let mut row = 2;
-        while r.read_record(&mut rec).map_err(|e| format!("{} row {row}: {e}", p.display()))? {
+        while r.read_record(&mut rec).map_err(|e| DatasetError::Row(format!("{} row {row}: {e}", p.display())))? {
             if rec.len() != w.columns.len() {
-                return Err(format!("{} row {row}: {} fields, the header {}", p.display(), rec.len(), w.columns.len()));
+                return Err(DatasetError::Row(format!(
+                    "{} row {row}: {} fields, the header {}",
+                    p.display(),
+                    rec.len(),
+                    w.columns.len()
+                )));
             }
             w.parquet_row(|k, b, name| b.push_text(name, &rec[k]))?;
             row += 1;
@@ -170,9 +192,9 @@ impl ResultsWriter {
         Ok(w)
     }
 
-    fn open(out: &Path, columns: Vec<Column>, csv: File, csv_bytes: u64) -> Result<Self, String> {
+    fn open(out: &Path, columns: Vec<Column>, csv: File, csv_bytes: u64) -> Result<Self, DatasetError> {
         let p = out.join(PARQUET_PART);
-        let file = File::create(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let file = File::create(&p).map_err(file_err(&p))?;
         let parquet = parquet_writer(file, &columns)?;
         let buffers = columns.iter().map(|c| ColumnBuffer::new(c.ty)).collect();
         Ok(Self {
@@ -189,22 +211,22 @@ impl ResultsWriter {
     }
 
     /// Appends bytes to the CSV part, counting them.
-    fn append(&mut self, bytes: &[u8]) -> Result<(), String> {
-        self.csv.write_all(bytes).map_err(|e| format!("{}: {e}", self.out.join(CSV_PART).display()))?;
+    fn append(&mut self, bytes: &[u8]) -> Result<(), DatasetError> {
+        self.csv.write_all(bytes).map_err(file_err(&self.out.join(CSV_PART)))?;
         self.csv_bytes += bytes.len() as u64;
         Ok(())
     }
 
     /// Appends one line of CSV text and its line end.
-    fn csv_line(&mut self, line: &str) -> Result<(), String> {
+    fn csv_line(&mut self, line: &str) -> Result<(), DatasetError> {
         self.append(line.as_bytes())?;
         self.append(b"\n")
     }
 
     fn parquet_row(
         &mut self,
-        mut push: impl FnMut(usize, &mut ColumnBuffer, &str) -> Result<(), String>,
-    ) -> Result<(), String> {
+        mut push: impl FnMut(usize, &mut ColumnBuffer, &str) -> Result<(), DatasetError>,
+    ) -> Result<(), DatasetError> {
         for (k, b) in self.buffers.iter_mut().enumerate() {
             push(k, b, &self.columns[k].name)?;
         }
@@ -216,7 +238,7 @@ impl ResultsWriter {
     }
 
     /// Appends one row: its CSV line ([`format_row`]) and its cells.
-    pub fn push(&mut self, cells: &[Cell]) -> Result<(), String> {
+    pub fn push(&mut self, cells: &[Cell]) -> Result<(), DatasetError> {
         let mut line = std::mem::take(&mut self.line);
         format_row(cells, &mut line, &mut self.cell)?;
         let pushed = self.push_formatted(&line, cells);
@@ -225,60 +247,66 @@ impl ResultsWriter {
     }
 
     /// Appends one row whose CSV line [`format_row`] made (rows can be formatted in parallel).
-    pub fn push_formatted(&mut self, line: &[u8], cells: &[Cell]) -> Result<(), String> {
+    pub fn push_formatted(&mut self, line: &[u8], cells: &[Cell]) -> Result<(), DatasetError> {
         self.append(line)?;
         self.parquet_row(|k, b, name| b.push_cell(name, &cells[k]))
     }
 
     /// Appends one row given as CSV text (a merge's rows, as the shards wrote them).
-    pub fn push_line(&mut self, line: &str) -> Result<(), String> {
+    pub fn push_line(&mut self, line: &str) -> Result<(), DatasetError> {
         self.csv_line(line)?;
         let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(line.as_bytes());
-        let rec = r.records().next().ok_or("an empty row")?.map_err(|e| e.to_string())?;
+        let rec = r
+            .records()
+            .next()
+            .ok_or_else(|| DatasetError::Row("an empty row".into()))?
+            .map_err(|e| DatasetError::Row(e.to_string()))?;
         if rec.len() != self.columns.len() {
-            return Err(format!("a row of {} fields, the header {}", rec.len(), self.columns.len()));
+            return Err(DatasetError::Row(format!("a row of {} fields, the header {}", rec.len(), self.columns.len())));
         }
         self.parquet_row(|k, b, name| b.push_text(name, &rec[k]))
     }
 
-    fn flush_row_group(&mut self) -> Result<(), String> {
+    fn flush_row_group(&mut self) -> Result<(), DatasetError> {
         if self.buffered == 0 {
             return Ok(());
         }
-        let mut rg = self.parquet.next_row_group().map_err(perr)?;
+        let mut rg = self.parquet.next_row_group()?;
         let mut k = 0;
-        while let Some(mut col) = rg.next_column().map_err(perr)? {
+        while let Some(mut col) = rg.next_column()? {
             self.buffers[k].write(&mut col)?;
-            col.close().map_err(perr)?;
+            col.close()?;
             k += 1;
         }
-        rg.close().map_err(perr)?;
+        rg.close()?;
         self.buffered = 0;
         Ok(())
     }
 
     /// The CSV part made durable; returns its length, which a manifest may now count.
-    pub fn sync(&mut self) -> Result<u64, String> {
+    pub fn sync(&mut self) -> Result<u64, DatasetError> {
         let p = self.out.join(CSV_PART);
-        let err = |e: std::io::Error| format!("{}: {e}", p.display());
-        self.csv.flush().map_err(err)?;
-        self.csv.get_ref().sync_data().map_err(err)?;
+        self.csv.flush().map_err(file_err(&p))?;
+        self.csv.get_ref().sync_data().map_err(file_err(&p))?;
         Ok(self.csv_bytes)
     }
 
     /// Closes both tables, renames them into place and writes `results.schema.json`.
-    pub fn finish(mut self) -> Result<(), String> {
+    pub fn finish(mut self) -> Result<(), DatasetError> {
         self.sync()?;
         self.flush_row_group()?;
-        let file = self.parquet.into_inner().map_err(perr)?;
+        let file = self.parquet.into_inner()?;
         let pq = self.out.join(PARQUET_PART);
-        file.sync_all().map_err(|e| format!("{}: {e}", pq.display()))?;
+        file.sync_all().map_err(file_err(&pq))?;
         let p = self.out.join("results.schema.json");
         write_atomic(&p, serde_json::to_string_pretty(&schema_json(&self.columns)).expect("serialisable").as_bytes())
-            .map_err(|e| format!("{}: {e}", p.display()))?;
+            .map_err(file_err(&p))?;
         for (from, to) in [(CSV_PART, "results.csv"), (PARQUET_PART, "results.parquet")] {
-            std::fs::rename(self.out.join(from), self.out.join(to))
-                .map_err(|e| format!("{} → {to}: {e}", self.out.join(from).display()))?;
+            std::fs::rename(self.out.join(from), self.out.join(to)).map_err(|source| DatasetError::Rename {
+                from: self.out.join(from),
+                to,
+                source,
+            })?;
         }
         // the renames are durable once the folder is
         if let Ok(d) = File::open(&self.out) {
@@ -290,8 +318,8 @@ impl ResultsWriter {
 
 impl ResultsWriter {
     /// Starts the tables in `out` for rows under this CSV header (the columns as [`super::results::column`] names them).
-    pub fn for_header(out: &Path, header: &str) -> Result<Self, String> {
-        let names = Table::parse(&format!("{header}\n"))?.header;
+    pub fn for_header(out: &Path, header: &str) -> Result<Self, DatasetError> {
+        let names = Table::parse(&format!("{header}\n")).map_err(DatasetError::Row)?.header;
         let columns: Vec<Column> = names.iter().map(|h| super::results::column(h)).collect();
         Self::create(out, columns, header)
     }
@@ -299,7 +327,8 @@ impl ResultsWriter {
 
 /// One row's CSV line with its line end, into `line` (cleared first; `cell` is scratch): the quoting
 /// of [`super::results::csv_line`], the cells as [`Cell::csv`] writes them.
-pub fn format_row(cells: &[Cell], line: &mut Vec<u8>, cell: &mut String) -> Result<(), String> {
+pub fn format_row(cells: &[Cell], line: &mut Vec<u8>, cell: &mut String) -> Result<(), DatasetError> {
+    let row_err = |e: csv::Error| DatasetError::Row(e.to_string());
     use std::fmt::Write as _;
     line.clear();
     let mut row =
@@ -313,13 +342,13 @@ pub fn format_row(cells: &[Cell], line: &mut Vec<u8>, cell: &mut String) -> Resu
             Cell::Bool(b) => cell.push(if *b { '1' } else { '0' }),
             Cell::Text(t) => cell.push_str(t),
         }
-        row.write_field(&*cell).map_err(|e| e.to_string())?;
+        row.write_field(&*cell).map_err(row_err)?;
     }
-    row.write_record(None::<&[u8]>).map_err(|e| e.to_string())?;
-    row.flush().map_err(|e| e.to_string())
+    row.write_record(None::<&[u8]>).map_err(row_err)?;
+    row.flush().map_err(|e| DatasetError::Row(e.to_string()))
 }
 
-fn parquet_writer(file: File, columns: &[Column]) -> Result<SerializedFileWriter<File>, String> {
+fn parquet_writer(file: File, columns: &[Column]) -> Result<SerializedFileWriter<File>, DatasetError> {
     let fields = columns
         .iter()
         .map(|c| {
@@ -335,9 +364,8 @@ fn parquet_writer(file: File, columns: &[Column]) -> Result<SerializedFileWriter
                 .build()
                 .map(Arc::new)
         })
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(perr)?;
-    let message = Arc::new(Type::group_type_builder("results").with_fields(fields).build().map_err(perr)?);
+        .collect::<Result<Vec<_>, _>>()?;
+    let message = Arc::new(Type::group_type_builder("results").with_fields(fields).build()?);
     let units: serde_json::Map<String, serde_json::Value> =
         columns.iter().map(|c| (c.name.clone(), c.unit.clone().into())).collect();
     let props = WriterProperties::builder()
@@ -347,5 +375,5 @@ fn parquet_writer(file: File, columns: &[Column]) -> Result<SerializedFileWriter
             KeyValue::new("mrasweep.units".into(), serde_json::Value::Object(units).to_string()),
         ]))
         .build();
-    SerializedFileWriter::new(file, message, Arc::new(props)).map_err(perr)
+    Ok(SerializedFileWriter::new(file, message, Arc::new(props))?)
 }

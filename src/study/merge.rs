@@ -150,7 +150,7 @@ impl Merged {
     pub fn write(&self, out: &Path) -> Result<(), String> {
         empty_out(out)?;
         std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
-        let mut w = super::dataset::ResultsWriter::for_header(out, &self.header)?;
+        let mut w = super::dataset::ResultsWriter::for_header(out, &self.header).map_err(|e| e.to_string())?;
         let mut next = 0u64;
         for d in &self.shards {
             let (_, rows) = rows_of(&d.join("results.csv"))?;
@@ -160,11 +160,11 @@ impl Merged {
                 if id != next {
                     return Err(format!("{}: instance {id} where {next} belongs: the shards overlap", d.display()));
                 }
-                w.push_line(&l)?;
+                w.push_line(&l).map_err(|e| e.to_string())?;
                 next += 1;
             }
         }
-        w.finish()
+        w.finish().map_err(|e| e.to_string())
     }
 }
 

@@ -3,7 +3,7 @@
 //! after the last complete batch (after checking the fingerprint). Memory holds one batch and one
 //! Parquet row group.
 
-use super::dataset::ResultsWriter;
+use super::dataset::{DatasetError, ResultsWriter};
 use super::error::StudyError;
 use super::expand::InstanceSpec;
 use super::expand::Plan;
@@ -171,6 +171,9 @@ pub enum RunError {
     Engine(#[from] EngineError),
     #[error("writing {path}: {message}")]
     Output { path: String, message: String },
+    /// The results tables.
+    #[error("writing {path}: {source}")]
+    Results { path: String, source: super::dataset::DatasetError },
     /// The test hook `MRASWEEP_ABORT_AFTER_BATCHES` stopped the run as an interruption would.
     #[error("aborted after {0} batch(es) (MRASWEEP_ABORT_AFTER_BATCHES)")]
     Aborted(u64),
@@ -405,7 +408,7 @@ pub fn run_study(
             .map_err(|e| out_err(&mpath, e))
     };
     let head = header(plan);
-    let results_err = |e: String| RunError::Output { path: out.display().to_string(), message: e };
+    let results_err = |source| RunError::Results { path: out.display().to_string(), source };
     let t_open = Instant::now();
     let mut results = match resume {
         Resume::After { results_bytes, .. } => ResultsWriter::resume(out, columns(plan), &head, results_bytes),
@@ -442,14 +445,14 @@ pub fn run_study(
     let mut new_batches = 0;
     let finished = std::thread::scope(|scope| -> Result<ResultsWriter, RunError> {
         let (to_writer, batches) = std::sync::mpsc::sync_channel::<(u64, Vec<InstanceSpec>, Vec<JobResult>)>(1);
-        let (to_main, acks) = std::sync::mpsc::channel::<Result<(u64, u64, f64), String>>();
+        let (to_main, acks) = std::sync::mpsc::channel::<Result<(u64, u64, f64), DatasetError>>();
         // beside a GPU the host's cores are free: rows are formatted in parallel, in chunks; beside
         // the CPU engine the writer is one thread sharing the cores with the simulation
         let parallel = !engine.uses_host_threads();
         let types = super::row::input_types(plan);
         let writer = scope.spawn(move || {
             use rayon::prelude::*;
-            let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), String> {
+            let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), DatasetError> {
                 let c = cells(s, &r.outcome, &types);
                 let (mut line, mut scratch) = (Vec::with_capacity(512), String::new());
                 super::dataset::format_row(&c, &mut line, &mut scratch)?;
@@ -474,7 +477,7 @@ pub fn run_study(
             results
         });
         // a written batch: counted in the manifest, reported, and the abort hook asked
-        let written = |ack: Result<(u64, u64, f64), String>,
+        let written = |ack: Result<(u64, u64, f64), DatasetError>,
                        manifest: &mut Manifest,
                        done_steps: u64,
                        progress: &mut dyn FnMut(RunProgress),
@@ -513,7 +516,7 @@ pub fn run_study(
                 break; // the writer stopped on an error: its acknowledgement says which
             }
             if abort_after.is_some() {
-                let ack = acks.recv().unwrap_or_else(|_| Err("the results writer stopped".into()));
+                let ack = acks.recv().map_err(|_| out_err(out, "the results writer stopped"))?;
                 written(ack, &mut manifest, done_steps, &mut *progress, &mut new_batches)?;
             }
             while let Ok(ack) = acks.try_recv() {
@@ -526,7 +529,7 @@ pub fn run_study(
             written(ack, &mut manifest, done_steps, &mut *progress, &mut new_batches)?;
         }
         if manifest.batches_done < n_batches {
-            return Err(results_err(format!("{} of {n_batches} batches written", manifest.batches_done)));
+            return Err(out_err(out, format!("{} of {n_batches} batches written", manifest.batches_done)));
         }
         Ok(results)
     })?;
