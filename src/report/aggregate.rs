@@ -5,7 +5,7 @@
 
 use crate::model::OutcomeClass;
 use crate::study::file::StudyFile;
-use crate::study::results::Rows;
+use crate::study::results::{ColType, Rows, column};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -95,12 +95,11 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     let vcol = rows.col("variant").ok_or("results without a variant column").map_err(|e| at(e.into()))?;
     let dcol = rows.col("diverged").ok_or("results without a diverged column").map_err(|e| at(e.into()))?;
     let ocol = rows.col("outcome");
-    let cat: Vec<(usize, String)> = study
-        .axis
-        .iter()
-        .filter(|a| is_categorical(a))
-        .filter_map(|a| Some((rows.col(&a.param)?, a.param.clone())))
-        .collect();
+    // a key column: (its index, its name, whether its type is text)
+    let key_col = |a: &crate::study::file::Axis| {
+        Some((rows.col(&a.param)?, a.param.clone(), column(&a.param).ty == ColType::Text))
+    };
+    let cat: Vec<(usize, String, bool)> = study.axis.iter().filter(|a| is_categorical(a)).filter_map(key_col).collect();
     let metrics: Vec<Option<usize>> = study.plot.metrics.iter().map(|m| rows.col(m)).collect();
     let gain_col = rows.col("comp_loop_gain");
     let active_col = rows.col("t_r_law_active_s");
@@ -116,12 +115,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
         (Some(x), Some(y)) => Some((
             rows.col(x).ok_or(format!("plot.x = {x} is not a results column")).map_err(&at)?,
             rows.col(y).ok_or(format!("plot.y = {y} is not a results column")).map_err(&at)?,
-            study
-                .axis
-                .iter()
-                .filter(|a| a.param != *x && a.param != *y)
-                .filter_map(|a| Some((rows.col(&a.param)?, a.param.clone())))
-                .collect::<Vec<_>>(),
+            study.axis.iter().filter(|a| a.param != *x && a.param != *y).filter_map(key_col).collect::<Vec<_>>(),
         )),
         _ => None,
     };
@@ -147,8 +141,8 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
         agg.rows += 1;
         let variant = row.cell(vcol);
         let mut name = variant.to_string();
-        for (c, param) in &cat {
-            name += &format!(", {param}={}", row.key(*c, param));
+        for (c, param, text) in &cat {
+            name += &format!(", {param}={}", row.key(*c, *text));
         }
         let g = match index.get(&name) {
             Some(&g) => g,
@@ -199,7 +193,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             }
         }
         if let Some((xc, yc, others)) = &grid_cols {
-            let key: Vec<String> = others.iter().map(|(c, p)| format!("{p}={}", row.key(*c, p))).collect();
+            let key: Vec<String> = others.iter().map(|(c, p, text)| format!("{p}={}", row.key(*c, *text))).collect();
             let case = cases.entry((variant.to_string(), key.join(","))).or_default();
             let (x, y) = (row.num(*xc), row.num(*yc));
             if !x.is_nan() {

@@ -41,9 +41,10 @@ pub enum DatasetError {
     /// The Parquet writer.
     #[error(transparent)]
     Parquet(#[from] parquet::errors::ParquetError),
-    /// A row that does not fit the table: a resumed part's or a merged shard's.
+    /// Content that does not fit the table: a resumed part cut short or of another study, a row or
+    /// cell of a resumed part or a merged shard.
     #[error("{0}")]
-    Row(String),
+    Content(String),
 }
 
 /// The error of an I/O call on the file at `path`.
@@ -81,7 +82,7 @@ impl ColumnBuffer {
             self.def.push(0);
             return Ok(());
         }
-        let bad = |ty: &str| DatasetError::Row(format!("column {name}: `{c}` is not {ty}"));
+        let bad = |ty: &str| DatasetError::Content(format!("column {name}: `{c}` is not {ty}"));
         match &mut self.values {
             Buffer::Int(v) => v.push(c.parse().map_err(|_| bad("an integer"))?),
             Buffer::Float(v) => v.push(c.parse().map_err(|_| bad("a number"))?),
@@ -159,7 +160,7 @@ impl ResultsWriter {
         let mut file = std::fs::OpenOptions::new().read(true).write(true).open(&p).map_err(&err)?;
         let len = file.metadata().map_err(&err)?.len();
         if len < csv_bytes {
-            return Err(DatasetError::Row(format!(
+            return Err(DatasetError::Content(format!(
                 "{}: {len} bytes, fewer than the {csv_bytes} its manifest counts: the folder is damaged; choose another --out",
                 p.display()
             )));
@@ -170,16 +171,16 @@ impl ResultsWriter {
         let mut first = String::new();
         std::io::BufRead::read_line(&mut kept, &mut first).map_err(&err)?;
         if first.strip_suffix('\n') != Some(header) {
-            return Err(DatasetError::Row(format!("{} has another header: the folder mixes studies", p.display())));
+            return Err(DatasetError::Content(format!("{} has another header: the folder mixes studies", p.display())));
         }
         file.seek(std::io::SeekFrom::End(0)).map_err(&err)?;
         let mut w = Self::open(out, columns, file, csv_bytes)?;
         let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(kept);
         let mut rec = csv::StringRecord::new();
         let mut row = 2;
-        while r.read_record(&mut rec).map_err(|e| DatasetError::Row(format!("{} row {row}: {e}", p.display())))? {
+        while r.read_record(&mut rec).map_err(|e| DatasetError::Content(format!("{} row {row}: {e}", p.display())))? {
             if rec.len() != w.columns.len() {
-                return Err(DatasetError::Row(format!(
+                return Err(DatasetError::Content(format!(
                     "{} row {row}: {} fields, the header {}",
                     p.display(),
                     rec.len(),
@@ -259,10 +260,14 @@ impl ResultsWriter {
         let rec = r
             .records()
             .next()
-            .ok_or_else(|| DatasetError::Row("an empty row".into()))?
-            .map_err(|e| DatasetError::Row(e.to_string()))?;
+            .ok_or_else(|| DatasetError::Content("an empty row".into()))?
+            .map_err(|e| DatasetError::Content(e.to_string()))?;
         if rec.len() != self.columns.len() {
-            return Err(DatasetError::Row(format!("a row of {} fields, the header {}", rec.len(), self.columns.len())));
+            return Err(DatasetError::Content(format!(
+                "a row of {} fields, the header {}",
+                rec.len(),
+                self.columns.len()
+            )));
         }
         self.parquet_row(|k, b, name| b.push_text(name, &rec[k]))
     }
@@ -319,7 +324,7 @@ impl ResultsWriter {
 impl ResultsWriter {
     /// Starts the tables in `out` for rows under this CSV header (the columns as [`super::results::column`] names them).
     pub fn for_header(out: &Path, header: &str) -> Result<Self, DatasetError> {
-        let names = Table::parse(&format!("{header}\n")).map_err(DatasetError::Row)?.header;
+        let names = Table::parse(&format!("{header}\n")).map_err(DatasetError::Content)?.header;
         let columns: Vec<Column> = names.iter().map(|h| super::results::column(h)).collect();
         Self::create(out, columns, header)
     }
@@ -328,7 +333,7 @@ impl ResultsWriter {
 /// One row's CSV line with its line end, into `line` (cleared first; `cell` is scratch): the quoting
 /// of [`super::results::csv_line`], the cells as [`Cell::csv`] writes them.
 pub fn format_row(cells: &[Cell], line: &mut Vec<u8>, cell: &mut String) -> Result<(), DatasetError> {
-    let row_err = |e: csv::Error| DatasetError::Row(e.to_string());
+    let row_err = |e: csv::Error| DatasetError::Content(e.to_string());
     use std::fmt::Write as _;
     line.clear();
     let mut row =
@@ -345,7 +350,7 @@ pub fn format_row(cells: &[Cell], line: &mut Vec<u8>, cell: &mut String) -> Resu
         row.write_field(&*cell).map_err(row_err)?;
     }
     row.write_record(None::<&[u8]>).map_err(row_err)?;
-    row.flush().map_err(|e| DatasetError::Row(e.to_string()))
+    row.flush().map_err(|e| DatasetError::Content(e.to_string()))
 }
 
 fn parquet_writer(file: File, columns: &[Column]) -> Result<SerializedFileWriter<File>, DatasetError> {

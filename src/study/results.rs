@@ -557,17 +557,17 @@ impl Row<'_> {
         self.cell(c).parse().unwrap_or(f64::NAN)
     }
 
-    /// Kept column `c`'s cell as [`Table::cell`] gives it: a number column's value printed again
-    /// (so that `1e-7` and `0.0000001` name the same group), text as it is.
-    pub fn key(&self, c: usize, name: &str) -> String {
-        match column(name).ty {
-            T => self.cell(c).to_string(),
-            _ => match self.num(c) {
-                x if x.is_nan() => String::new(),
-                x => format!("{x}"),
-            },
-        }
+    /// Kept column `c`'s cell as [`Table::cell`] gives it: text as it is, a number column's value
+    /// printed again (so that `1e-7` and `0.0000001` name the same group). `text`: the column's type
+    /// is text (`column(name).ty`, looked up once per file, not per row).
+    pub fn key(&self, c: usize, text: bool) -> String {
+        if text { self.cell(c).to_string() } else { number_text(self.num(c)) }
     }
+}
+
+/// A number as [`Table::cell`] and [`Row::key`] print it: empty when missing.
+fn number_text(x: f64) -> String {
+    if x.is_nan() { String::new() } else { format!("{x}") }
 }
 
 impl Table {
@@ -617,8 +617,7 @@ impl Table {
     /// Row `n`'s cell of column `c` as the CSV wrote it (empty for a missing number).
     pub fn cell(&self, n: usize, c: usize) -> std::borrow::Cow<'_, str> {
         match &self.cols[c] {
-            TableColumn::Num(v) if v[n].is_nan() => "".into(),
-            TableColumn::Num(v) => format!("{}", v[n]).into(),
+            TableColumn::Num(v) => number_text(v[n]).into(),
             TableColumn::Text { values, codes, .. } => values[codes[n] as usize].as_str().into(),
         }
     }
