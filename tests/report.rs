@@ -36,24 +36,117 @@ fn quick_report_writes_every_figure_table_and_claim() {
         assert!(ink > 0.05 && ink < 0.95, "{f}: {:.1} % ink", ink * 100.0);
         assert!(md.contains(&format!("]({f})")), "{f} not in report.md");
     }
-    let heatmaps: Vec<_> =
-        std::fs::read_dir(out.join("studies/paper-tr-dc/figures")).unwrap().map(|e| e.unwrap().path()).collect();
-    assert_eq!(heatmaps.len(), 80, "5 observers × 4 T_r variants × (3 metrics + the outcome map)");
-    for p in &heatmaps {
-        let (_, _, ink) = png_ink(p);
-        assert!(ink > 0.3, "{}: heatmap mostly blank", p.display());
+    // the study folders: the outcome map and a map per metric (a panel per observer and T_r law),
+    // the Monte Carlo ECDFs, the gain maps
+    let mut names: Vec<String> = std::fs::read_dir(out.join("studies/paper-tr-dc/figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["map_ss_est_err_max_pct.png", "map_ss_speed_err_max_pct.png", "map_t_r_err_pct.png", "outcome.png"],
+        "the outcome map and one small multiple per metric"
+    );
+    for n in &names {
+        let (w, h, ink) = png_ink(&out.join("studies/paper-tr-dc/figures").join(n));
+        assert!(w > WIDTH && h > 2 * HEIGHT, "{n}: {w}×{h}, 20 panels in 5 rows and 4 columns");
+        assert!(ink > 0.3, "{n}: mostly blank");
     }
-    assert!(out.join("studies/monte-carlo/figures").read_dir().unwrap().count() >= 4);
+    assert!(out.join("studies/monte-carlo/figures/ecdf.png").exists());
+    // the report leads with its findings: the claims, then where each observer breaks, then the
+    // figures; at most 15 inline, the rest linked from the appendix
+    let (claims_at, breaks_at, fig6_at) = (
+        md.find("## The paper's claims").unwrap(),
+        md.find("## Where each observer breaks").unwrap(),
+        md.find("## Fig. 6/7").unwrap(),
+    );
+    assert!(claims_at < breaks_at && breaks_at < fig6_at);
+    assert!(md.matches("![").count() <= 15, "{} figures inline", md.matches("![").count());
+    let appendix = md.split("## Appendix").nth(1).expect("an appendix");
+    for n in &names {
+        assert!(appendix.contains(&format!("(studies/paper-tr-dc/figures/{n})")), "{n} linked in the appendix");
+    }
+    let breaks = md[breaks_at..fig6_at].lines().filter(|l| l.starts_with("| ") && !l.starts_with("| observer")).count();
+    assert_eq!(breaks, 20, "a row per observer and T_r law");
     let t2 = std::fs::read_to_string(out.join("table2.csv")).unwrap();
     assert_eq!(t2.lines().count(), 5, "{t2}");
     for t in ["0.089", "0.094", "0.127", "0.156"] {
         assert!(md.lines().any(|l| l.starts_with(&format!("| {t} |"))), "Table 2 row {t}");
     }
-    let claims = md.split("## The paper's claims").nth(1).expect("claims section");
+    let claims = md[claims_at..breaks_at].split_once('\n').unwrap().1;
     assert!(claims.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| claim")).count() >= 4);
     // every table row keeps its column count (no stray pipes inside cells)
     for l in claims.lines().filter(|l| l.starts_with('|')) {
         assert_eq!(l.matches('|').count(), 4, "claims row with stray pipes: {l}");
     }
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// A study of each shape, none with `[plot] x/y`: the tool chooses its figures, says so in the
+/// summary, and links each figure there under the question it answers. One numeric axis (and a
+/// categorical one): a profile; two: maps; three: maps with a panel per value of the third;
+/// Monte Carlo, or nothing numeric: ECDFs. (A sensitivity design's bar chart: tests/sensitivity.rs.)
+#[test]
+fn every_kind_of_study_draws_a_figure() {
+    use crate::support::{fresh_dir, run_cpu};
+    let base = r#"
+[base]
+preset = "paper-working"
+set = { "controller.start" = "immediate", "sim.t_end_s" = 0.8, "metrics.startup_s" = 0.5, "metrics.ss_window_s" = 0.2, "scenario.speed_changes" = [], "scenario.load_changes" = [], "trid.method" = "off" }
+[[variant]]
+name = "neuron"
+[[variant]]
+name = "pure"
+set = { "observer.integrator" = "pure" }
+"#;
+    let tr = "[[axis]]\nparam = \"tr_ratio\"\nvalues = [0.5, 1.0, 2.0]\n";
+    let off = "[[axis]]\nparam = \"u_offset_v\"\nlinspace = [0.0, 1.0, 2]\n";
+    let rs = "[[axis]]\nparam = \"machine.r_s_ohm\"\nvalues = [4.0, 4.8]\n";
+    let law = "[[axis]]\nparam = \"trid.method\"\nvalues = [\"off\", \"paper\"]\n";
+    let mc = "[monte_carlo]\nn = 3\n[[monte_carlo.param]]\nparam = \"machine.r_s_ohm\"\ndist = \"uniform\"\nmin = 0.8\nmax = 1.2\nrelative = true\n";
+    let dir = fresh_dir("figures", "kinds");
+    let cases: [(&str, String, &[&str], &str); 5] = [
+        ("one-axis", format!("{tr}{law}"), &["profile_ss_speed_err_max_pct.png"], "Profiles along tr_ratio"),
+        ("two-axes", format!("{tr}{off}"), &["outcome.png", "map_ss_speed_err_max_pct.png"], "chosen by the tool"),
+        (
+            "three-axes",
+            format!("{tr}{off}{rs}"),
+            &["outcome.png", "map_ss_speed_err_max_pct.png"],
+            "chosen by the tool",
+        ),
+        ("monte-carlo", mc.to_string(), &["ecdf.png"], "How are the errors spread"),
+        ("categorical", law.to_string(), &["ecdf.png"], "How are the errors spread"),
+    ];
+    for (name, axes, expected, says) in cases {
+        let study = dir.join(format!("{name}.toml"));
+        std::fs::write(&study, format!("name = \"{name}\"\nseed = 3\n{base}{axes}")).unwrap();
+        let out = dir.join(name);
+        run_cpu(&study, &out, &["--progress", "none"]);
+        let mut figs: Vec<String> = std::fs::read_dir(out.join("figures"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into())
+            .collect();
+        figs.sort();
+        let mut want: Vec<String> = expected.iter().map(|s| s.to_string()).collect();
+        want.sort();
+        assert_eq!(figs, want, "{name}");
+        let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+        assert!(summary.contains(says), "{name}: {summary}");
+        // linked in the order drawn, each under its question
+        let mut last = 0;
+        for (k, f) in expected.iter().enumerate() {
+            let at = summary.find(&format!("(figures/{f})")).unwrap_or_else(|| panic!("{name}: {f} not linked"));
+            assert!(at > last, "{name}: {f} out of order");
+            assert!(summary[..at].contains(&format!("**{}. ", k + 1)), "{name}: {f} without its question");
+            last = at;
+            let (w, h, ink) = png_ink(&out.join("figures").join(f));
+            assert!(w >= WIDTH && ink > 0.02 && ink < 0.95, "{name}/{f}: {w}×{h}, {ink}");
+        }
+        if name == "three-axes" {
+            // a panel per variant and value of the third axis, named in the caption
+            assert!(summary.contains("neuron, machine.r_s_ohm=4.8"), "{summary}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

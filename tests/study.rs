@@ -267,7 +267,7 @@ fn the_default_study_runs_end_to_end() {
     assert_eq!(m["complete"], true);
     assert_eq!(m["instances_total"], results.lines().count() as u64 - 1);
     let figs: Vec<_> = std::fs::read_dir(out.join("figures")).unwrap().map(|e| e.unwrap().path()).collect();
-    assert_eq!(figs.len(), 21, "7 variants × (2 metrics + the outcome map)");
+    assert_eq!(figs.len(), 3, "the outcome map and a map per metric, a panel per variant in each");
     for f in &figs {
         let bytes = std::fs::read(f).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");

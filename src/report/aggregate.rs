@@ -52,16 +52,72 @@ pub struct Aggregates {
     pub grid: Option<Grid>,
 }
 
-/// The distinct values of `[plot] x` and `y` (sorted) and each case's rows, keyed by (variant, the
-/// other axes' `name=value` joined by commas).
+/// The distinct values of the drawn axes x and y (sorted; y is `[0]` for a profile) and each case's
+/// rows, keyed by (variant, the other axes' `name=value` joined by commas).
 pub struct Grid {
     pub xs: Vec<f64>,
     pub ys: Vec<f64>,
     pub cases: BTreeMap<(String, String), Case>,
+    /// The variants and the other axes' combinations, in order of first appearance (the plan's).
+    pub variants: Vec<String>,
+    pub others: Vec<String>,
 }
 
 fn is_categorical(a: &crate::study::file::Axis) -> bool {
     a.values.as_ref().is_some_and(|v| v.iter().any(|x| x.is_str() || x.is_bool()))
+}
+
+/// How many values an axis takes.
+fn axis_len(a: &crate::study::file::Axis) -> usize {
+    a.linspace
+        .map(|l| l.2 as usize)
+        .or(a.logspace.map(|l| l.2 as usize))
+        .or(a.values.as_ref().map(Vec::len))
+        .unwrap_or(0)
+}
+
+/// What a study's grid is drawn as: maps over two numeric axes (small multiples over the others), a
+/// profile along one, or nothing (no numeric axis with two values or more).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Layout {
+    Maps { x: String, y: String },
+    Profile { x: String },
+    Nothing,
+}
+
+/// The most values an axis the tool maps by itself may have: a map panel is ≈ 256 pixels wide, so a
+/// finer grid would draw cells smaller than a pixel (and hold every row for it). `[plot] x/y` maps any
+/// grid.
+pub const MAX_AUTO_MAP_VALUES: usize = 256;
+
+/// The numeric grid axes with two values or more, in the study's order.
+fn numeric_axes(study: &StudyFile) -> Vec<&crate::study::file::Axis> {
+    study.axis.iter().filter(|a| !is_categorical(a) && axis_len(a) > 1).collect()
+}
+
+/// Whether the tool drew no map because the first two numeric axes are too fine for one.
+pub fn too_fine_to_map(study: &StudyFile) -> bool {
+    study.plot.x.is_none()
+        && matches!(numeric_axes(study)[..], [x, y, ..] if axis_len(x).max(axis_len(y)) > MAX_AUTO_MAP_VALUES)
+}
+
+/// The layout, and whether the tool chose it (no `[plot] x/y`: the first two numeric axes with two
+/// values or more are x and y, if neither has more than [`MAX_AUTO_MAP_VALUES`]; one such axis is a
+/// profile's x).
+pub fn figure_layout(study: &StudyFile) -> (Layout, bool) {
+    if let (Some(x), Some(y)) = (&study.plot.x, &study.plot.y) {
+        return (Layout::Maps { x: x.clone(), y: y.clone() }, false);
+    }
+    let numeric = numeric_axes(study);
+    let layout = match numeric[..] {
+        [] => Layout::Nothing,
+        [x] => Layout::Profile { x: x.param.clone() },
+        [x, y, ..] if axis_len(x).max(axis_len(y)) <= MAX_AUTO_MAP_VALUES => {
+            Layout::Maps { x: x.param.clone(), y: y.param.clone() }
+        }
+        _ => Layout::Nothing,
+    };
+    (layout, true)
 }
 
 /// The results columns a study's report reads: the variant, the outcome, divergence and the summary's
@@ -74,9 +130,9 @@ pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
             .map(|s| s.to_string())
             .collect();
     wanted.extend(study.plot.metrics.iter().cloned());
-    let heatmaps = study.plot.x.is_some() && study.plot.y.is_some();
+    let drawn = figure_layout(study).0 != Layout::Nothing;
     for a in &study.axis {
-        if heatmaps || is_categorical(a) {
+        if drawn || is_categorical(a) {
             wanted.insert(a.param.clone());
         }
     }
@@ -111,13 +167,27 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             p.variants.iter().find(|x| x.0 == v).is_some_and(|x| x.1.trid.method != crate::params::TrIdMethod::Off)
         })
     };
-    let grid_cols = match (&study.plot.x, &study.plot.y) {
-        (Some(x), Some(y)) => Some((
+    let (layout, _) = figure_layout(study);
+    let (x, y) = match &layout {
+        Layout::Maps { x, y } => (Some(x.as_str()), Some(y.as_str())),
+        Layout::Profile { x } => (Some(x.as_str()), None),
+        Layout::Nothing => (None, None),
+    };
+    let grid_cols = match x {
+        Some(x) => Some((
             rows.col(x).ok_or(format!("plot.x = {x} is not a results column")).map_err(&at)?,
-            rows.col(y).ok_or(format!("plot.y = {y} is not a results column")).map_err(&at)?,
-            study.axis.iter().filter(|a| a.param != *x && a.param != *y).filter_map(key_col).collect::<Vec<_>>(),
+            match y {
+                Some(y) => Some(rows.col(y).ok_or(format!("plot.y = {y} is not a results column")).map_err(&at)?),
+                None => None,
+            },
+            study
+                .axis
+                .iter()
+                .filter(|a| a.param != x && Some(a.param.as_str()) != y)
+                .filter_map(key_col)
+                .collect::<Vec<_>>(),
         )),
-        _ => None,
+        None => None,
     };
     if grid_cols.is_some()
         && let Some(m) = study.plot.metrics.iter().zip(&metrics).find(|(_, c)| c.is_none())
@@ -137,6 +207,8 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     let mut law_on_of_variant: HashMap<String, bool> = HashMap::new();
     let (mut xs, mut ys) = (std::collections::HashSet::<u64>::new(), std::collections::HashSet::<u64>::new());
     let mut cases: BTreeMap<(String, String), Case> = BTreeMap::new();
+    let (mut variants, mut others): (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
+    let mut seen: std::collections::HashSet<(bool, String)> = std::collections::HashSet::new();
     while let Some(row) = rows.next_row().map_err(&at)? {
         agg.rows += 1;
         let variant = row.cell(vcol);
@@ -192,10 +264,18 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
                 group.never_adapted += (row.num(c) == 0.0 && !diverged) as usize;
             }
         }
-        if let Some((xc, yc, others)) = &grid_cols {
-            let key: Vec<String> = others.iter().map(|(c, p, text)| format!("{p}={}", row.key(*c, *text))).collect();
-            let case = cases.entry((variant.to_string(), key.join(","))).or_default();
-            let (x, y) = (row.num(*xc), row.num(*yc));
+        if let Some((xc, yc, other_cols)) = &grid_cols {
+            let key: Vec<String> =
+                other_cols.iter().map(|(c, p, text)| format!("{p}={}", row.key(*c, *text))).collect();
+            let key = key.join(",");
+            if seen.insert((false, variant.to_string())) {
+                variants.push(variant.to_string());
+            }
+            if seen.insert((true, key.clone())) {
+                others.push(key.clone());
+            }
+            let case = cases.entry((variant.to_string(), key)).or_default();
+            let (x, y) = (row.num(*xc), yc.map_or(0.0, |c| row.num(c)));
             if !x.is_nan() {
                 xs.insert(x.to_bits());
             }
@@ -219,7 +299,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             v.dedup();
             v
         };
-        agg.grid = Some(Grid { xs: sorted(xs), ys: sorted(ys), cases });
+        agg.grid = Some(Grid { xs: sorted(xs), ys: sorted(ys), cases, variants, others });
     }
     Ok(agg)
 }

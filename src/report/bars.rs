@@ -1,7 +1,7 @@
 //! Sobol' index bar charts: per factor, S1 and S_T side by side with their confidence whiskers.
 
 use super::lines::Image;
-use super::style::{FONT_NAME, LABEL_PX, PALETTE, TICK_PX, TITLE_PX, ensure_font};
+use super::style::{FONT_NAME, HEIGHT, LABEL_PX, PALETTE, TICK_PX, TITLE_PX, WIDTH, ensure_font};
 use plotters::prelude::*;
 
 /// One factor's bars: (estimate, confidence half width) of S1 and of S_T.
@@ -11,25 +11,61 @@ pub struct FactorBars<'a> {
     pub st: (f64, f64),
 }
 
-/// Horizontal bars (factors down the side, the index along x), the first factor on top.
-pub fn index_bars(title: &str, x_label: &str, factors: &[FactorBars]) -> Result<Image, String> {
+/// A panel of bars: its title (the variant) and its factors.
+pub struct BarPanel<'a> {
+    pub title: String,
+    pub factors: Vec<FactorBars<'a>>,
+}
+
+/// Horizontal bars (factors down the side, the index along x), the first factor on top; one panel
+/// per variant side by side, on one x scale.
+pub fn index_bars(title: &str, x_label: &str, panels: &[BarPanel]) -> Result<Image, String> {
     ensure_font();
-    Image::render(|root| draw_bars(root, title, x_label, factors), |root| draw_bars(root, title, x_label, factors))
+    let size = (WIDTH.max(560 * panels.len() as u32), HEIGHT);
+    Image::render_sized(
+        size,
+        |root| draw_bars(root, title, x_label, panels),
+        |root| draw_bars(root, title, x_label, panels),
+    )
 }
 
 fn draw_bars<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     x_label: &str,
-    factors: &[FactorBars],
+    panels: &[BarPanel],
 ) -> Result<(), String> {
-    let ends = factors.iter().flat_map(|f| [f.s1.0 - f.s1.1, f.s1.0 + f.s1.1, f.st.0 - f.st.1, f.st.0 + f.st.1]);
+    let ends = panels
+        .iter()
+        .flat_map(|p| &p.factors)
+        .flat_map(|f| [f.s1.0 - f.s1.1, f.s1.0 + f.s1.1, f.st.0 - f.st.1, f.st.0 + f.st.1]);
     let (lo, hi) = ends.filter(|v| v.is_finite()).fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-    let (lo, hi) = (lo - 0.02, (hi + 0.05).max(0.1));
+    let range = (lo - 0.02, (hi + 0.05).max(0.1));
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = if panels.len() > 1 {
+        root.titled(title, (FONT_NAME, TITLE_PX)).map_err(|e| e.to_string())?
+    } else {
+        root.clone()
+    };
+    let areas = root.split_evenly((1, panels.len().max(1)));
+    for (p, area) in panels.iter().zip(&areas) {
+        let caption = if panels.len() > 1 { p.title.clone() } else { title.to_string() };
+        draw_panel(area, &caption, x_label, &p.factors, range)?;
+    }
+    root.present().map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    factors: &[FactorBars],
+    (lo, hi): (f64, f64),
+) -> Result<(), String> {
     let k = factors.len();
     let longest = factors.iter().map(|f| f.name.chars().count()).max().unwrap_or(1) as u32;
     {
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT_NAME, TITLE_PX))
             .margin(12)
@@ -105,7 +141,6 @@ fn draw_bars<DB: DrawingBackend>(
             .position(SeriesLabelPosition::LowerRight)
             .draw()
             .map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
     }
     Ok(())
 }

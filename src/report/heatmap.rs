@@ -1,47 +1,57 @@
-//! Heatmaps of a metric over two grid axes: cells coloured by value (log scale when the values span
-//! more than two decades), diverged cells dark grey with a cross, and the contour at a chosen level
-//! drawn along the cell edges that separate "≤ level" from "> level or diverged".
+//! Maps over two grid axes as small multiples: one figure, a panel per case (a variant, and a value of
+//! each further axis), one colour scale and one legend for all of them. A metric's cells are coloured
+//! by the median of their settled instances (log scale when the values span more than two decades),
+//! cells where most instances did not settle dark grey with a cross, the contour at a chosen level
+//! drawn along the cell edges that separate "≤ level" from "> level or not settled"; an outcome map's
+//! cells by their class, one fixed colour per class. A panel with nothing to compare (no cell settled,
+//! or one value, or one class) is drawn small with its one word instead of taking a full panel.
 
+use super::axis::{Keyed, grid_ticks, tick, tick_label};
+use super::class_map::class_rgb;
 use super::lines::Image;
-use super::style::{FONT_NAME, LABEL_PX, TICK_PX, TITLE_PX, ensure_font};
+use super::style::{FONT_NAME, ensure_font};
+use crate::model::OutcomeClass;
+use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-/// One cell: the metric (NaN when missing), and whether the instance diverged.
+/// One cell: the metric (NaN when missing), and whether its instances did not settle (most of
+/// them: then it has no value worth a colour).
 #[derive(Clone, Copy, Debug)]
 pub struct Cell {
     pub value: f64,
-    pub diverged: bool,
+    pub unsettled: bool,
 }
 
-pub struct HeatmapSpec<'a> {
+/// What the panels' cells show: `[panel][j][i]` for y index j, x index i.
+pub enum Paint<'a> {
+    /// A metric, one colour scale over every panel, and the contour at `contour`.
+    Metric { cells: &'a [Vec<Vec<Cell>>], label: &'a str, contour: Option<f64> },
+    /// Outcome classes (`None` where no instance ran).
+    Classes { cells: &'a [Vec<Vec<Option<OutcomeClass>>>] },
+}
+
+pub struct MapSpec<'a> {
     pub title: &'a str,
     pub x_label: &'a str,
     pub y_label: &'a str,
     pub x_values: &'a [f64],
     pub y_values: &'a [f64],
-    /// `cells[j][i]` for y index j, x index i.
-    pub cells: &'a [Vec<Cell>],
-    pub metric_label: &'a str,
-    pub contour: Option<f64>,
+    /// Each panel's name (its case).
+    pub names: &'a [String],
+    /// Each panel's (row, column) when the cases form a grid (variants × the values of a further
+    /// axis); `None`: a list, wrapped into a near-square grid.
+    pub facets: Option<&'a [(usize, usize)]>,
+    pub paint: Paint<'a>,
 }
 
-pub const DIVERGED_RGB: RGBColor = RGBColor(60, 60, 60);
+pub const UNSETTLED_RGB: RGBColor = RGBColor(60, 60, 60);
 pub const CONTOUR_RGB: RGBColor = RGBColor(230, 30, 30);
 
-fn tick(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if v.abs() >= 100.0 || v.abs() < 0.01 {
-        format!("{v:.1e}")
-    } else {
-        format!("{:.3}", v).trim_end_matches('0').trim_end_matches('.').to_string()
-    }
-}
-
-/// The colour scale: (lo, hi, log?) over the finite, non-diverged values.
-pub fn color_scale(cells: &[Vec<Cell>]) -> (f64, f64, bool) {
+/// The colour scale: (lo, hi, log?) over the finite values of settled cells of every panel.
+pub fn color_scale(panels: &[Vec<Vec<Cell>>]) -> (f64, f64, bool) {
     let vals: Vec<f64> =
-        cells.iter().flatten().filter(|c| !c.diverged && c.value.is_finite()).map(|c| c.value).collect();
+        panels.iter().flatten().flatten().filter(|c| !c.unsettled && c.value.is_finite()).map(|c| c.value).collect();
     if vals.is_empty() {
         return (0.0, 1.0, false);
     }
@@ -56,155 +66,384 @@ pub fn cell_color(v: f64, (lo, hi, log): (f64, f64, bool)) -> RGBColor {
     ViridisRGB::get_color(t.clamp(0.0, 1.0))
 }
 
-/// A chart of cells over two grid axes (cell i spans [i, i + 1]), titled, its axes labelled with
-/// the grid values: what the heatmaps and the outcome maps draw on.
-pub fn grid_chart<'a, DB: DrawingBackend>(
-    area: &'a DrawingArea<DB, plotters::coord::Shift>,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    x_values: &[f64],
-    y_values: &[f64],
-) -> Result<
-    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
-    String,
-> {
-    let (nx, ny) = (x_values.len(), y_values.len());
-    let (xs, ys) = (x_values.to_vec(), y_values.to_vec());
+/// The one word a panel with nothing to compare is shown by: "not settled" (every cell), the one
+/// value or class all its cells have, "empty"; `None` for a panel worth drawing.
+pub fn flat_word(paint: &Paint, k: usize) -> Option<String> {
+    match paint {
+        Paint::Metric { cells, .. } => {
+            let present: Vec<&Cell> =
+                cells[k].iter().flatten().filter(|c| c.unsettled || c.value.is_finite()).collect();
+            if present.is_empty() {
+                Some("empty".into())
+            } else if present.iter().all(|c| c.unsettled) {
+                Some("not settled".into())
+            } else if present.iter().all(|c| !c.unsettled && c.value == present[0].value) {
+                Some(tick(present[0].value))
+            } else {
+                None
+            }
+        }
+        Paint::Classes { cells } => {
+            let present: Vec<OutcomeClass> = cells[k].iter().flatten().filter_map(|c| *c).collect();
+            match present.first() {
+                None => Some("empty".into()),
+                Some(c) if present.iter().all(|x| x == c) => Some(c.name().into()),
+                _ => None,
+            }
+        }
+    }
+}
+
+const PANEL_W: u32 = 300;
+const PANEL_H: u32 = 260;
+/// A row of panels that are all flat: their words only.
+const THIN_H: u32 = 40;
+const TITLE_H: u32 = 44;
+const LEFT: u32 = 30;
+const BOTTOM: u32 = 34;
+const RIGHT: u32 = 210;
+const PANEL_TITLE_PX: u32 = 15;
+const PANEL_TICK_PX: u32 = 13;
+
+/// Where each panel is drawn (pixels: x, y, width, height) and whether it is a flat one, and the
+/// figure's size.
+pub struct Layout {
+    pub width: u32,
+    pub height: u32,
+    pub rects: Vec<(u32, u32, u32, u32)>,
+    pub flat: Vec<Option<String>>,
+}
+
+/// Lays the panels out: facets in their rows and columns, a list wrapped (the panels to draw first,
+/// the flat ones after); a row of only flat panels is thin, a flat panel in a full row a small box.
+pub fn layout(s: &MapSpec) -> Layout {
+    let n = s.names.len();
+    let flat: Vec<Option<String>> = (0..n).map(|k| flat_word(&s.paint, k)).collect();
+    let place: Vec<(usize, usize)> = match s.facets {
+        Some(f) => f.to_vec(),
+        None => {
+            let full = flat.iter().filter(|f| f.is_none()).count();
+            let cols = ((full.max(1) as f64).sqrt().ceil() as usize).max(1);
+            // the flat ones after the full rows, up to three to a thin row
+            let flat_cols = cols.max((n - full).min(3));
+            let full_rows = full.div_ceil(cols);
+            let mut p = vec![(0, 0); n];
+            for (slot, k) in (0..n).filter(|&k| flat[k].is_none()).enumerate() {
+                p[k] = (slot / cols, slot % cols);
+            }
+            for (slot, k) in (0..n).filter(|&k| flat[k].is_some()).enumerate() {
+                p[k] = (full_rows + slot / flat_cols, slot % flat_cols);
+            }
+            p
+        }
+    };
+    let rows = place.iter().map(|p| p.0 + 1).max().unwrap_or(1);
+    let cols = place.iter().map(|p| p.1 + 1).max().unwrap_or(1);
+    let thin: Vec<bool> = (0..rows).map(|r| (0..n).filter(|&k| place[k].0 == r).all(|k| flat[k].is_some())).collect();
+    let mut top = vec![TITLE_H; rows + 1];
+    for r in 0..rows {
+        top[r + 1] = top[r] + if thin[r] { THIN_H } else { PANEL_H };
+    }
+    let width = (LEFT + cols as u32 * PANEL_W + RIGHT).max(super::style::WIDTH);
+    let height = top[rows] + BOTTOM;
+    let rects = place
+        .iter()
+        .map(|&(r, c)| (LEFT + c as u32 * PANEL_W, top[r], PANEL_W, if thin[r] { THIN_H } else { PANEL_H }))
+        .collect();
+    Layout { width, height, rects, flat }
+}
+
+/// Draws the small multiples.
+pub fn maps(s: &MapSpec) -> Result<Image, String> {
+    ensure_font();
+    let l = layout(s);
+    Image::render_sized((l.width, l.height), |root| draw(root, s, &l), |root| draw(root, s, &l))
+}
+
+fn e<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &MapSpec, l: &Layout) -> Result<(), String> {
+    root.fill(&WHITE).map_err(e)?;
+    let title_style = TextStyle::from((FONT_NAME, 22).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+    root.draw_text(s.title, &title_style, ((l.width / 2) as i32, (TITLE_H / 2) as i32)).map_err(e)?;
+    let label_style = TextStyle::from((FONT_NAME, 17).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+    let grid_right = l.rects.iter().map(|r| r.0 + r.2).max().unwrap_or(LEFT);
+    root.draw_text(s.x_label, &label_style, (((LEFT + grid_right) / 2) as i32, (l.height - BOTTOM / 2) as i32))
+        .map_err(e)?;
+    let rotated = label_style.clone().transform(FontTransform::Rotate270);
+    root.draw_text(s.y_label, &rotated, ((LEFT / 2) as i32, ((TITLE_H + l.height - BOTTOM) / 2) as i32)).map_err(e)?;
+    let scale = match &s.paint {
+        Paint::Metric { cells, .. } => color_scale(cells),
+        Paint::Classes { .. } => (0.0, 1.0, false),
+    };
+    for (k, name) in s.names.iter().enumerate() {
+        let (x, y, w, h) = l.rects[k];
+        let area = root.clone().shrink((x, y), (w, h));
+        match &l.flat[k] {
+            Some(word) => flat_panel(&area, name, word, h == THIN_H)?,
+            None => panel(&area, s, k, scale)?,
+        }
+    }
+    let legend =
+        root.clone().shrink((grid_right + 8, TITLE_H), (l.width - grid_right - 8, l.height - TITLE_H - BOTTOM));
+    match &s.paint {
+        Paint::Metric { label, contour, .. } => colour_bar(&legend, scale, label, *contour)?,
+        Paint::Classes { cells } => class_legend(&legend, cells)?,
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// A panel with nothing to compare: its name and its word, in a grey box smaller than a panel.
+fn flat_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    name: &str,
+    word: &str,
+    thin: bool,
+) -> Result<(), String> {
+    let (w, h) = area.dim_in_pixel();
+    let (bw, bh) = if thin { (w - 12, h - 8) } else { (w * 2 / 3, 64) };
+    let (x0, y0) = (((w - bw) / 2) as i32, ((h - bh) / 2) as i32);
+    let fill = if word == "not settled" { UNSETTLED_RGB } else { RGBColor(225, 225, 225) };
+    let ink = if word == "not settled" { WHITE } else { BLACK };
+    area.draw(&Rectangle::new([(x0, y0), (x0 + bw as i32, y0 + bh as i32)], fill.filled())).map_err(e)?;
+    let style =
+        TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font()).color(&ink).pos(Pos::new(HPos::Center, VPos::Center));
+    let text = if thin { format!("{name}: {word}") } else { name.to_string() };
+    let cy = (h / 2) as i32;
+    if thin {
+        area.draw_text(&text, &style, ((w / 2) as i32, cy)).map_err(e)?;
+    } else {
+        area.draw_text(&text, &style, ((w / 2) as i32, cy - 12)).map_err(e)?;
+        let big = TextStyle::from((FONT_NAME, 18).into_font()).color(&ink).pos(Pos::new(HPos::Center, VPos::Center));
+        area.draw_text(word, &big, ((w / 2) as i32, cy + 12)).map_err(e)?;
+    }
+    Ok(())
+}
+
+/// One full panel: the grid's cells, the contour, ticks at the axis values.
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    s: &MapSpec,
+    k: usize,
+    scale: (f64, f64, bool),
+) -> Result<(), String> {
+    let (nx, ny) = (s.x_values.len(), s.y_values.len());
+    let (xt, yt) = (grid_ticks(s.x_values, 6), grid_ticks(s.y_values, 6));
+    let (xr, yr) = (Keyed::new(0.0..nx as f64, &xt), Keyed::new(0.0..ny as f64, &yt));
     let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT_NAME, TITLE_PX))
-        .margin(10)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0f64..nx as f64, 0f64..ny as f64)
-        .map_err(|e| e.to_string())?;
-    let xlab = move |v: &f64| xs.get(v.floor() as usize).map(|x| tick(*x)).unwrap_or_default();
-    let ylab = move |v: &f64| ys.get(v.floor() as usize).map(|y| tick(*y)).unwrap_or_default();
+        .caption(&s.names[k], (FONT_NAME, PANEL_TITLE_PX))
+        .margin(6)
+        .x_label_area_size(24)
+        .y_label_area_size(44)
+        .build_cartesian_2d(xr, yr)
+        .map_err(e)?;
+    let xlab = |v: &f64| tick_label(&xt, *v);
+    let ylab = |v: &f64| tick_label(&yt, *v);
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .x_labels(nx.min(8))
-        .y_labels(ny.min(8))
         .x_label_formatter(&xlab)
         .y_label_formatter(&ylab)
-        .axis_desc_style((FONT_NAME, LABEL_PX))
-        .label_style((FONT_NAME, TICK_PX))
+        .label_style((FONT_NAME, PANEL_TICK_PX))
         .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(chart)
-}
-
-pub fn heatmap(s: &HeatmapSpec) -> Result<Image, String> {
-    ensure_font();
-    Image::render(|root| draw_heatmap(root, s), |root| draw_heatmap(root, s))
-}
-
-fn draw_heatmap<DB: DrawingBackend>(
-    root: &DrawingArea<DB, plotters::coord::Shift>,
-    s: &HeatmapSpec,
-) -> Result<(), String> {
-    let (w, _) = root.dim_in_pixel();
-    let (nx, ny) = (s.x_values.len(), s.y_values.len());
-    let scale = color_scale(s.cells);
-    {
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let (main, bar) = root.split_horizontally(w - 130);
-        let mut chart = grid_chart(&main, s.title, s.x_label, s.y_label, s.x_values, s.y_values)?;
-        for (j, row) in s.cells.iter().enumerate() {
-            for (i, c) in row.iter().enumerate() {
-                let (x0, y0, x1, y1) = (i as f64, j as f64, i as f64 + 1.0, j as f64 + 1.0);
-                let color = if c.diverged {
-                    DIVERGED_RGB
-                } else if c.value.is_finite() {
-                    cell_color(c.value, scale)
-                } else {
-                    RGBColor(255, 255, 255)
+        .map_err(e)?;
+    let rect = |i: usize, j: usize, color: RGBColor| {
+        Rectangle::new([(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)], color.filled())
+    };
+    match &s.paint {
+        Paint::Classes { cells } => {
+            for (j, row) in cells[k].iter().enumerate() {
+                for (i, c) in row.iter().enumerate() {
+                    chart.draw_series(std::iter::once(rect(i, j, c.map_or(WHITE, class_rgb)))).map_err(e)?;
+                }
+            }
+        }
+        Paint::Metric { cells, contour, .. } => {
+            let cells = &cells[k];
+            for (j, row) in cells.iter().enumerate() {
+                for (i, c) in row.iter().enumerate() {
+                    let color = if c.unsettled {
+                        UNSETTLED_RGB
+                    } else if c.value.is_finite() {
+                        cell_color(c.value, scale)
+                    } else {
+                        WHITE
+                    };
+                    chart.draw_series(std::iter::once(rect(i, j, color))).map_err(e)?;
+                    if c.unsettled && nx * ny <= 900 {
+                        let (x0, y0, x1, y1) = (i as f64, j as f64, i as f64 + 1.0, j as f64 + 1.0);
+                        let cross = WHITE.stroke_width(1);
+                        chart
+                            .draw_series([
+                                PathElement::new(vec![(x0 + 0.2, y0 + 0.2), (x1 - 0.2, y1 - 0.2)], cross),
+                                PathElement::new(vec![(x0 + 0.2, y1 - 0.2), (x1 - 0.2, y0 + 0.2)], cross),
+                            ])
+                            .map_err(e)?;
+                    }
+                }
+            }
+            if let Some(level) = contour {
+                let inside = |j: usize, i: usize| {
+                    let c = cells[j][i];
+                    !c.unsettled && c.value.is_finite() && c.value <= *level
                 };
-                chart
-                    .draw_series(std::iter::once(Rectangle::new([(x0, y0), (x1, y1)], color.filled())))
-                    .map_err(|e| e.to_string())?;
-                if c.diverged {
-                    let cross = WHITE.stroke_width(1);
-                    chart
-                        .draw_series([
-                            PathElement::new(vec![(x0 + 0.2, y0 + 0.2), (x1 - 0.2, y1 - 0.2)], cross),
-                            PathElement::new(vec![(x0 + 0.2, y1 - 0.2), (x1 - 0.2, y0 + 0.2)], cross),
-                        ])
-                        .map_err(|e| e.to_string())?;
-                }
-            }
-        }
-        if let Some(level) = s.contour {
-            let inside = |j: usize, i: usize| {
-                let c = s.cells[j][i];
-                !c.diverged && c.value.is_finite() && c.value <= level
-            };
-            let line = CONTOUR_RGB.stroke_width(3);
-            let mut segs = Vec::new();
-            for j in 0..ny {
-                for i in 0..nx {
-                    if i + 1 < nx && inside(j, i) != inside(j, i + 1) {
-                        segs.push(vec![((i + 1) as f64, j as f64), ((i + 1) as f64, (j + 1) as f64)]);
-                    }
-                    if j + 1 < ny && inside(j, i) != inside(j + 1, i) {
-                        segs.push(vec![(i as f64, (j + 1) as f64), ((i + 1) as f64, (j + 1) as f64)]);
+                let line = CONTOUR_RGB.stroke_width(3);
+                let mut segs = Vec::new();
+                for j in 0..ny {
+                    for i in 0..nx {
+                        if i + 1 < nx && inside(j, i) != inside(j, i + 1) {
+                            segs.push(vec![((i + 1) as f64, j as f64), ((i + 1) as f64, (j + 1) as f64)]);
+                        }
+                        if j + 1 < ny && inside(j, i) != inside(j + 1, i) {
+                            segs.push(vec![(i as f64, (j + 1) as f64), ((i + 1) as f64, (j + 1) as f64)]);
+                        }
                     }
                 }
-            }
-            let mut first = true;
-            for seg in segs {
-                let drawn =
-                    chart.draw_series(std::iter::once(PathElement::new(seg, line))).map_err(|e| e.to_string())?;
-                if first {
-                    drawn
-                        .label(format!("{} = {}", s.metric_label, tick(level)))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], line));
-                    first = false;
-                }
-            }
-            // no legend box when no cell crosses the level (nothing drawn to name)
-            if !first {
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .label_font((FONT_NAME, TICK_PX))
-                    .position(SeriesLabelPosition::UpperRight)
-                    .draw()
-                    .map_err(|e| e.to_string())?;
+                chart.draw_series(segs.into_iter().map(|seg| PathElement::new(seg, line))).map_err(e)?;
             }
         }
-        // colour bar
-        let (lo, hi, log) = scale;
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(50)
-            .margin_bottom(58)
-            .margin_right(62)
-            .y_label_area_size(0)
-            .right_y_label_area_size(60)
-            .build_cartesian_2d(0f64..1f64, 0f64..1f64)
-            .map_err(|e| e.to_string())?;
-        let val_at = move |t: f64| if log { (lo.ln() + t * (hi.ln() - lo.ln())).exp() } else { lo + t * (hi - lo) };
-        let fmt = move |t: &f64| tick(val_at(*t));
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_labels(6)
-            .y_label_formatter(&fmt)
-            .y_desc(format!("{}{}", s.metric_label, if log { " (log)" } else { "" }))
-            .axis_desc_style((FONT_NAME, TICK_PX))
-            .label_style((FONT_NAME, TICK_PX))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        let n = 100;
-        cb.draw_series((0..n).map(|k| {
-            let t = k as f64 / n as f64;
-            Rectangle::new([(0.0, t), (1.0, t + 1.0 / n as f64)], ViridisRGB::get_color(t + 0.5 / n as f64).filled())
-        }))
-        .map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+/// The shared colour bar, and the contour's key under it.
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    (lo, hi, log): (f64, f64, bool),
+    label: &str,
+    contour: Option<f64>,
+) -> Result<(), String> {
+    let (_, h) = area.dim_in_pixel();
+    let bar_h = h.saturating_sub(90).clamp(120, 420);
+    let (bar, key) = area.split_vertically(bar_h + 20);
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_top(10)
+        .margin_bottom(10)
+        .margin_right(8)
+        .y_label_area_size(0)
+        .right_y_label_area_size(70)
+        .build_cartesian_2d(0f64..1f64, 0f64..1f64)
+        .map_err(e)?;
+    let val_at = move |t: f64| if log { (lo.ln() + t * (hi.ln() - lo.ln())).exp() } else { lo + t * (hi - lo) };
+    let fmt_t = move |t: &f64| tick(val_at(*t));
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_label_formatter(&fmt_t)
+        .label_style((FONT_NAME, PANEL_TICK_PX))
+        .draw()
+        .map_err(e)?;
+    let n = 100;
+    cb.draw_series((0..n).map(|k| {
+        let t = k as f64 / n as f64;
+        Rectangle::new([(0.0, t), (1.0, t + 1.0 / n as f64)], ViridisRGB::get_color(t + 0.5 / n as f64).filled())
+    }))
+    .map_err(e)?;
+    let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
+    key.draw_text(label, &style, (0, 4)).map_err(e)?;
+    if log {
+        key.draw_text("log scale", &style, (0, 22)).map_err(e)?;
+    }
+    key.draw(&Rectangle::new([(0, 44), (14, 58)], UNSETTLED_RGB.filled())).map_err(e)?;
+    key.draw_text("not settled", &style, (20, 44)).map_err(e)?;
+    if let Some(level) = contour {
+        key.draw(&PathElement::new(vec![(0, 78), (14, 78)], CONTOUR_RGB.stroke_width(3))).map_err(e)?;
+        key.draw_text(&format!("contour {}", tick(level)), &style, (20, 70)).map_err(e)?;
+    }
+    Ok(())
+}
+
+/// The classes present, each with its colour and its cell count over every panel.
+fn class_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    cells: &[Vec<Vec<Option<OutcomeClass>>>],
+) -> Result<(), String> {
+    let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
+    let mut y = 10;
+    area.draw_text("cells per class", &style, (0, y)).map_err(e)?;
+    for c in OutcomeClass::ALL {
+        let n = cells.iter().flatten().flatten().filter(|x| **x == Some(c)).count();
+        if n == 0 {
+            continue;
+        }
+        y += 24;
+        area.draw(&Rectangle::new([(0, y), (14, y + 14)], class_rgb(c).filled())).map_err(e)?;
+        area.draw_text(&format!("{} ({n})", c.name()), &style, (20, y)).map_err(e)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pixels of `rgb` inside a panel's rectangle.
+    fn count(img: &Image, (x, y, w, h): (u32, u32, u32, u32), rgb: RGBColor) -> usize {
+        let mut n = 0;
+        for py in y..y + h {
+            for px in x..x + w {
+                let o = 3 * (py * img.width + px) as usize;
+                n += (img.rgb[o..o + 3] == [rgb.0, rgb.1, rgb.2]) as usize;
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn one_value_has_one_colour_in_every_panel() {
+        let row = |v: [f64; 3]| vec![v.iter().map(|&value| Cell { value, unsettled: false }).collect::<Vec<_>>()];
+        // panel a holds 1, 2, 3 and panel b 3, 4, 5: 3 is the middle of the shared scale, the top of
+        // a's own and the bottom of b's
+        let cells = vec![row([1.0, 2.0, 3.0]), row([3.0, 4.0, 5.0])];
+        let names = vec!["a".to_string(), "b".to_string()];
+        let s = MapSpec {
+            title: "t",
+            x_label: "x",
+            y_label: "y",
+            x_values: &[0.0, 0.5, 1.0],
+            y_values: &[0.0],
+            names: &names,
+            facets: None,
+            paint: Paint::Metric { cells: &cells, label: "m", contour: None },
+        };
+        let img = maps(&s).unwrap();
+        let l = layout(&s);
+        let shared = color_scale(&cells);
+        assert_eq!(shared, (1.0, 5.0, false));
+        let three = cell_color(3.0, shared);
+        let (a, b) = (count(&img, l.rects[0], three), count(&img, l.rects[1], three));
+        assert!(a > 500 && b > 500, "3 drawn in the shared colour in both panels: {a}, {b} pixels");
+        // and a value only one panel has is in that panel only
+        let one = cell_color(1.0, shared);
+        assert!(count(&img, l.rects[0], one) > 500 && count(&img, l.rects[1], one) == 0);
+    }
+
+    #[test]
+    fn a_panel_with_nothing_to_compare_is_drawn_small_with_its_word() {
+        let d = Cell { value: f64::NAN, unsettled: true };
+        let v = |value| Cell { value, unsettled: false };
+        let cells = vec![vec![vec![v(1.0), v(2.0)]], vec![vec![d, d]], vec![vec![v(0.3), v(0.3)]]];
+        let paint = Paint::Metric { cells: &cells, label: "m", contour: None };
+        let words: Vec<Option<String>> = (0..3).map(|k| flat_word(&paint, k)).collect();
+        assert_eq!(words, [None, Some("not settled".into()), Some("0.3".into())]);
+        let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+        let s = MapSpec {
+            title: "t",
+            x_label: "x",
+            y_label: "y",
+            x_values: &[0.0, 1.0],
+            y_values: &[0.0],
+            names: &names,
+            facets: None,
+            paint,
+        };
+        let l = layout(&s);
+        // the one full panel takes a full row; the two flat ones share a thin row below it
+        assert_eq!((l.rects[0].3, l.rects[1].3, l.rects[2].3), (PANEL_H, THIN_H, THIN_H));
+        assert!(l.rects[1].1 > l.rects[0].1);
+    }
 }

@@ -30,7 +30,15 @@ impl Image {
         bitmap: impl FnOnce(&BitmapArea) -> Result<(), String>,
         svg: impl FnOnce(&SvgArea) -> Result<(), String>,
     ) -> Result<Image, String> {
-        let (w, h) = (WIDTH, HEIGHT);
+        Self::render_sized((WIDTH, HEIGHT), bitmap, svg)
+    }
+
+    /// [`Image::render`] at a size of its own (small multiples grow with their panels).
+    pub fn render_sized(
+        (w, h): (u32, u32),
+        bitmap: impl FnOnce(&BitmapArea) -> Result<(), String>,
+        svg: impl FnOnce(&SvgArea) -> Result<(), String>,
+    ) -> Result<Image, String> {
         let mut rgb = vec![255u8; (w * h * 3) as usize];
         bitmap(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
         let svg = if super::style::figure_format() == super::style::FigureFormat::Png {

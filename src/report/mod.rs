@@ -3,8 +3,10 @@
 //! which runs its own studies (`paper_report`).
 
 pub mod aggregate;
+pub mod axis;
 pub mod bars;
 pub mod class_map;
+pub mod curves;
 pub mod distribution;
 pub mod heatmap;
 pub mod lines;

@@ -2,6 +2,7 @@
 //! Monte Carlo distributions the paper could not show, and a table of its claims against what this tool
 //! measures. Single instances run on the f64 reference; the studies on the chosen engine.
 
+use super::axis::tick;
 use super::lines::{Image, Series, line_chart};
 use super::numbers::percentile;
 use super::study_report::report_study;
@@ -139,6 +140,8 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
            T_s = 100 µs, assumptions as in README.md. Single instances: f64 CPU reference. ";
     md += &format!("Studies: {}{}.\n\n", engine.describe(), if quick { ", shrunk by --quick" } else { "" });
 
+    // the paper's figures, Table 2 (after the claims and the map of where each observer breaks)
+    let mut body = String::new();
     // Fig. 6: the pure integrator with 0.5 V offset, loop closed on the true speed so that the voltage
     // model's own drift shows. Fig. 7: the neuron chain at the working point, sensorless, same offset.
     let f6 = cfg("paper", &["observer.integrator=pure", "trid.method=off", "controller.mode=observer_only"])?;
@@ -171,9 +174,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         ((b.psi_s_vm_beta_wb - b.psi_s_beta_wb) - (a.psi_s_vm_beta_wb - a.psi_s_beta_wb))
             / (b.t_scenario_s - a.t_scenario_s)
     };
-    md += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n";
-    md += &std::mem::take(&mut shown);
-    md += &format!(
+    body += "## Fig. 6/7 — voltage-model flux with a 0.5 V DC offset\n\n";
+    body += &std::mem::take(&mut shown);
+    body += &format!(
         "*Fig. 6: speed loop closed on the true speed (observer alongside), so the pure integrator is seen alone: the stator-flux \
          error grows at {drift6:.3} Wb/s (U_0 = 0.5 V) until the flux bound at {:.2} s. Fig. 7: the paper's neuron chain at the working \
          point — premagnetised and ramped, scenario from t0 = {:.1} s, sensored start handed over at {:.2} s (scenario time {:+.2} s), exact compensation of both neurons at ω̂_f, speed-adaptation pole {} rad/s from the \
@@ -246,9 +249,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             .map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs())
             .fold(0.0, f64::max)
     };
-    md += "## Fig. 8/9 — the paper's scenario\n\n";
-    md += &std::mem::take(&mut shown);
-    md += &format!(
+    body += "## Fig. 8/9 — the paper's scenario\n\n";
+    body += &std::mem::take(&mut shown);
+    body += &format!(
         "*80 rad/s from standstill, 100 rad/s from 1 s, rated load (2.52 N·m) from 2 s, 0.5 V offset, the paper's T_r law (21). \
          The literal paper: {}: the neurons (corner 12.7 Hz at T_s = 100 µs) remove the DC flux of the standstill start and the \
          sensorless loop runs away. At the working point (the three additions, each named in Fig. 7's caption; premagnetised for \
@@ -297,9 +300,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             &speeds,
         )?,
     )?;
-    md += "## Fig. 10/11 — a wrong rotor time constant, without and with identification\n\n";
-    md += &std::mem::take(&mut shown);
-    md += &format!(
+    body += "## Fig. 10/11 — a wrong rotor time constant, without and with identification\n\n";
+    body += &std::mem::take(&mut shown);
+    body += &format!(
         "*Actual T_r = 0.127 s (R_r = 2.512 Ω), T̂_r0 = 0.0896 s, pure integrator, no offset, 0.1 A at 20 Hz on i_sM*. Without \
          identification: {}. With the paper's law: {}; final T̂_r = {:.4} s ({:+.1} % of the actual).*\n\n",
         windows_text(&o10),
@@ -342,9 +345,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             )?,
         )?;
     }
-    md += "### Fig. 11 at the working point — law (21) against the correlation law\n\n";
-    md += &std::mem::take(&mut shown);
-    md += &format!(
+    body += "### Fig. 11 at the working point — law (21) against the correlation law\n\n";
+    body += &std::mem::take(&mut shown);
+    body += &format!(
         "*Working point (neuron integrator, 0.5 V, sensored start, exact compensation, pole rule), actual T_r = 0.127 s, \
          T̂_r0 = 0.0896 s, 0.1 A at 10 Hz on i_sM*. Law (21): final T̂_r {:.4} s ({:+.1} %), moved only by the start-up and the \
          steps; {}. The correlation law (not the paper's, docs/method.md §3.5): final T̂_r {:.4} s ({:+.1} %), held while the speed \
@@ -381,9 +384,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     )?;
     let ss13 = window(&t12, 2.7, 3.0);
     let max13 = ss13.iter().map(|r| (r.w_m_hat_rad_s - r.w_m_rad_s).abs()).fold(0.0, f64::max);
-    md += "## Fig. 12/13 — speed error at the speed change and in steady state\n\n";
-    md += &std::mem::take(&mut shown);
-    md += &format!(
+    body += "## Fig. 12/13 — speed error at the speed change and in steady state\n\n";
+    body += &std::mem::take(&mut shown);
+    body += &format!(
         "*Working point (sensored start, exact neuron compensation, pole rule), 0.5 V offset, T_r known: {}. Largest |estimation \
          error| within 0.4 s after the change: {:.3} rad/s; in the last 0.3 s under rated load: {max13:.4} rad/s ({:.4} % of 100 rad/s).*\n\n",
         windows_text(&o12),
@@ -403,34 +406,50 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         .collect();
     let rows = table2_rows(&t2);
     write_atomic(&out.join("table2.csv"), table2_csv(&rows).as_bytes()).map_err(|e| e.to_string())?;
-    md += "## Table 2 — identified rotor time constant\n\n";
-    md += &table2_markdown(&rows);
-    md += "\n*Final T̂_r after 3 s of the paper scenario at the working point (neuron integrator, 0.5 V offset, sensored start, exact \
+    body += "## Table 2 — identified rotor time constant\n\n";
+    body += &table2_markdown(&rows);
+    body += "\n*Final T̂_r after 3 s of the paper scenario at the working point (neuron integrator, 0.5 V offset, sensored start, exact \
            compensation, pole rule), T̂_r0 = 0.0896 s, every law with the same 0.1 A at 10 Hz on i_sM*, laws on from 0.5 s. `coupled` and \
            `paper` (law (21)) cannot see T_r in steady state (docs/method.md §3.5): what they end at is what the start-up and the steps \
            left. `correlation` is this tool's filter-matched MIT-rule law, not the paper's. The last two columns are printed in the \
            paper, not measured here.*\n\n";
 
-    // robustness maps (every integrator × T_r-identification variant) and Monte Carlo
+    // the robustness studies: each study's answer to "where does it break" inline, the rest of its
+    // figures linked in the appendix (and shown in its own summary.md)
+    let mut robust = String::new();
+    let mut appendix = String::from(
+        "## Appendix — every figure of the studies\n\nEach study folder's `summary.md` shows these with their captions; listed here by the question each answers.\n\n",
+    );
+    let mut inline = |dir: &str, figs: &[super::study_report::Figure], shown: &[&str]| -> String {
+        let mut md = String::new();
+        appendix += &format!("**`studies/{dir}`** ([summary](studies/{dir}/summary.md))\n\n");
+        for f in figs {
+            let link = format!("studies/{dir}/figures/{}", f.name);
+            appendix += &format!("- [{}]({link})\n", f.question);
+            if shown.contains(&f.name.as_str()) {
+                md += &format!("*{}*\n\n![]({link})\n\n", f.question);
+                if !f.caption.is_empty() {
+                    md += &format!("*{}.*\n\n", f.caption);
+                }
+            }
+        }
+        appendix += "\n";
+        md
+    };
     let grid: StudyFile = toml::from_str(PAPER_TR_DC).map_err(|e| e.to_string())?;
     let grid = if quick { shrink(grid) } else { grid };
     let (dt, dfigs) = run_and_draw(grid, &out.join("studies/paper-tr-dc"), engine)?;
-    md += "## Robustness maps — T̂_r0/T_r × DC offset, every observer × T_r identification\n\n";
-    md += "*Median steady-state error per cell (worst of the three windows); dark grey crosses: diverged; red: the 0.2 % contour of the paper's claim. Summary: `studies/paper-tr-dc/summary.md`.*\n\n";
-    for f in &dfigs {
-        md += &format!("![](studies/paper-tr-dc/figures/{})\n\n", f.name);
-        if !f.caption.is_empty() {
-            md += &format!("*{}.*\n\n", f.caption);
-        }
-    }
+    robust += "## Robustness maps — T̂_r0/T_r × DC offset, every observer × T_r identification\n\n";
+    robust += "*A row per observer, a column per T_r law. The outcome map says where each settles and how it fails elsewhere; the error map \
+               shows the median steady-state error (worst of the three windows) where it settles, the red line the 0.2 % of the paper's claim. \
+               Summary: `studies/paper-tr-dc/summary.md`.*\n\n";
+    robust += &inline("paper-tr-dc", &dfigs, &["outcome.png", "map_ss_speed_err_max_pct.png"]);
     let mc_text = include_str!("../../studies/monte-carlo.toml");
     let mc: StudyFile = toml::from_str(mc_text).map_err(|e| e.to_string())?;
     let mc = if quick { shrink(mc) } else { mc };
     let (mt, mfigs) = run_and_draw(mc, &out.join("studies/monte-carlo"), engine)?;
-    md += "## Monte Carlo — plant parameters, load, per-phase offsets, noise\n\n*Distributions over the instances that did not diverge; see `studies/monte-carlo/summary.md` for counts.*\n\n";
-    for f in &mfigs {
-        md += &format!("![](studies/monte-carlo/figures/{})\n\n*{}.*\n\n", f.name, f.caption);
-    }
+    robust += "## Monte Carlo — plant parameters, load, per-phase offsets, noise\n\n*See `studies/monte-carlo/summary.md` for the counts per outcome class.*\n\n";
+    robust += &inline("monte-carlo", &mfigs, &["ecdf.png"]);
 
     // what the T_r law's gain and excitation decide
     let gains: StudyFile = toml::from_str(TR_LAW_GAINS).map_err(|e| e.to_string())?;
@@ -440,18 +459,17 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let g_ok = gerr.iter().filter(|e| **e <= 5.0).count();
     let gki = gt.numbers("trid.paper_ki").unwrap_or_default();
     let min_ki = gerr.iter().zip(&gki).filter(|(e, _)| **e <= 5.0).map(|(_, k)| *k).fold(f64::INFINITY, f64::min);
-    md += "## The T_r law's gain and excitation\n\n";
-    md += &format!(
+    robust += "## The T_r law's gain and excitation\n\n";
+    robust += &format!(
         "*Actual T_r = 0.127 s, T̂_r0 = 0.0896 s, sensorless, pure integrator, no offset: law (21)'s integral gain against the i_sM* injection amplitude. \
-         {g_ok} of {} cells end within 5 % of the actual T_r, none with K_i below {} Wb; at the default K_i = {} Wb (not tuned) the law ends at {:+.1} % (Fig. 11).*\n\n",
+         {g_ok} of {} cells end within 5 % of the actual T_r, none with K_i below {} Wb; at the default K_i = {} Wb (not tuned) the law ends at {:+.1} % (Fig. 11). \
+         Maps: the appendix.*\n\n",
         gt.len(),
         if min_ki.is_finite() { format!("{min_ki:.3}") } else { "—".into() },
         f6.trid.paper_ki,
         o11.t_r_err_pct
     );
-    for f in &gfigs {
-        md += &format!("![](studies/tr-law-gains/figures/{})\n\n*{}.*\n\n", f.name, f.caption);
-    }
+    robust += &inline("tr-law-gains", &gfigs, &[]);
 
     // claims against measurements
     // rows of a results table whose columns hold the given values
@@ -491,17 +509,18 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             .collect::<Vec<_>>(),
         50.0,
     );
-    md += "## The paper's claims against these measurements\n\n";
-    md += "*\"With the additions\" means the working point: a sensored start handed over once the observer agrees, exact compensation of \
+    let mut claims = String::new();
+    claims += "## The paper's claims against these measurements\n\n";
+    claims += "*\"With the additions\" means the working point: a sensored start handed over once the observer agrees, exact compensation of \
            both neurons at the estimated synchronous frequency, and the speed-adaptation pole from the compensation-loop rule, after a \
            drive's start sequence (premagnetisation, ramp; the scenario's times count from its end). None of these is in the paper.*\n\n| claim | measured here | verdict |\n|---|---|---|\n";
-    md += &format!(
+    claims += &format!(
         "| steady-state speed error < 0.2 % (Sect. 3) | literal paper: {}; with the additions, T_r known: {}; with the additions and the paper's T_r law: {} | only with the additions, and only with T_r known or identified: the literal configuration does not start |\n",
         windows_text(&o8p),
         windows_text(&o12),
         windows_text(&o8w)
     );
-    md += &format!(
+    claims += &format!(
         "| Table 2: the proposed law finds T_r (0.083 / 0.095 / 0.119 / 0.153 s) | paper law at the default gains: {} (printed {}); median absolute error {med_err:.1} %; gain map: {g_ok} of {} cells within 5 % for T_r = 0.127 s | not at all at the default gains; {} |\n",
         t2_paper.join(" / "),
         t2_printed.join(" / "),
@@ -515,7 +534,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             "no gain on the map finds it".into()
         }
     );
-    md += &format!(
+    claims += &format!(
         "| T_r identified (Table 2) | law (21): blind in steady state (ε → 0 for any T̂_r once the speed MRAS has aligned the fluxes); \
          the correlation law (not the paper's: filter-matched MIT rule on a 0.1 A, 10 Hz injection): {} % | by law (21): no; by the \
          correlation law: {} |\n",
@@ -526,20 +545,27 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
             "not within ±2 % at every T_r"
         }
     );
-    md += &format!(
+    claims += &format!(
         "| the neuron integrator is immune to DC drift (Fig. 7) | flux bounded, no drift (mean ψ_sα {mean7:.4} Wb); literal: diverges in {pd} of {pn} grid cells and {md_} of {mn} Monte Carlo samples; with the additions: {wd} of {wn} grid cells and {mwd} of {mwn} Monte Carlo samples diverge | holds: the chain removes the drift with or without the additions, but only with them does the observer run |\n"
     );
-    md += &format!(
+    claims += &format!(
         "| the observer is not affected by T_r change (Fig. 10/11) | T_r 0.127 s vs 0.0896 s: without ID {}; with the law {} | {} |\n",
         windows_text(&o10),
         windows_text(&o11),
         if o11.ss_speed_err_max_pct < 0.2 { "holds" } else { "not at all: the law leaves the error" }
     );
-    md += &format!(
+    claims += &format!(
         "| (not claimed) where each meets 0.2 % | with the additions, T_r law off: {ww} of {wn} grid cells (near T̂_r0 = T_r, any offset); pure integrator with the paper's law: {pw} of {} cells; all variants: {any_within} of {} | with the additions the offset no longer matters; the T_r mismatch does |\n",
         pure_paper.len(),
         dt.len()
     );
+    // the order a reader wants: the verdicts, where each observer breaks, then the evidence
+    md += &claims;
+    md += "\n";
+    md += &where_each_breaks(&dt);
+    md += &body;
+    md += &robust;
+    md += &appendix;
     debug_assert!(shown.is_empty(), "figures saved but not shown: {shown}");
     // with SVG only, the links name the .svg files
     if super::style::figure_format() == super::style::FigureFormat::Svg {
@@ -548,4 +574,113 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let p = out.join("report.md");
     write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
     Ok(md)
+}
+
+/// The runs of consecutive grid values where `ok` holds, as "a–b" ranges ("nowhere" when none).
+fn runs(xs: &[f64], ok: &[bool]) -> String {
+    let mut parts = Vec::new();
+    let mut start = None;
+    for k in 0..=xs.len() {
+        match (start, ok.get(k).copied().unwrap_or(false)) {
+            (None, true) => start = Some(k),
+            (Some(a), false) => {
+                let b = k - 1;
+                parts.push(if a == b { tick(xs[a]) } else { format!("{}–{}", tick(xs[a]), tick(xs[b])) });
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if parts.is_empty() { "nowhere".into() } else { parts.join(", ") }
+}
+
+/// "Where each observer breaks", from the T̂_r0/T_r × offset grid: per observer and T_r law, the
+/// cells that settle and that meet the paper's 0.2 %, and along the T_r-mismatch axis at the smallest
+/// and the largest offset the ranges where they do.
+fn where_each_breaks(dt: &Table) -> String {
+    let (Some(v), Some(l), Some(x), Some(y), Some(o), Some(m)) = (
+        dt.col("variant"),
+        dt.col("trid.method"),
+        dt.col("tr_ratio"),
+        dt.col("u_offset_v"),
+        dt.col("outcome"),
+        dt.col("ss_speed_err_max_pct"),
+    ) else {
+        return String::new();
+    };
+    let sorted = |c: usize| {
+        let mut v: Vec<f64> = (0..dt.len()).map(|n| dt.num(n, c)).filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (xs, ys) = (sorted(x), sorted(y));
+    let (Some(&y0), Some(&y1)) = (ys.first(), ys.last()) else { return String::new() };
+    let mut cases: Vec<(String, String)> = Vec::new();
+    for n in 0..dt.len() {
+        let key = (dt.cell(n, v).into_owned(), dt.cell(n, l).into_owned());
+        if !cases.contains(&key) {
+            cases.push(key);
+        }
+    }
+    let mut md = String::from("## Where each observer breaks\n\n");
+    md += &format!(
+        "*From the T̂_r0/T_r × DC-offset grid below ({} × {} cells): per observer and T_r law, the cells where it settles and where it \
+         meets the paper's 0.2 %, and along T̂_r0/T_r the ranges where it does at {} V and at {} V offset.*\n\n",
+        xs.len(),
+        ys.len(),
+        tick(y0),
+        tick(y1)
+    );
+    md += &format!(
+        "| observer | T_r law | settles (cells) | ≤ 0.2 % (cells) | settles at {0} V | at {1} V | ≤ 0.2 % at {0} V | at {1} V |\n|---|---|---|---|---|---|---|---|\n",
+        tick(y0),
+        tick(y1)
+    );
+    let mut best: Option<(usize, String)> = None;
+    let mut never = Vec::new();
+    for (variant, law) in &cases {
+        let rows: Vec<usize> = (0..dt.len()).filter(|&n| dt.cell(n, v) == *variant && dt.cell(n, l) == *law).collect();
+        let settled = |n: usize| dt.cell(n, o) == "settled";
+        let within = |n: usize| settled(n) && dt.num(n, m) <= 0.2;
+        let along = |yv: f64, f: &dyn Fn(usize) -> bool| -> Vec<bool> {
+            xs.iter().map(|&xv| rows.iter().any(|&n| dt.num(n, x) == xv && dt.num(n, y) == yv && f(n))).collect()
+        };
+        let (ns, nw) = (rows.iter().filter(|&&n| settled(n)).count(), rows.iter().filter(|&&n| within(n)).count());
+        md += &format!(
+            "| {variant} | {law} | {ns} of {} | {nw} | {} | {} | {} | {} |\n",
+            rows.len(),
+            runs(&xs, &along(y0, &settled)),
+            runs(&xs, &along(y1, &settled)),
+            runs(&xs, &along(y0, &within)),
+            runs(&xs, &along(y1, &within)),
+        );
+        if ns == 0 {
+            never.push(format!("{variant} ({law})"));
+        }
+        if best.as_ref().is_none_or(|b| nw > b.0) {
+            best = Some((nw, format!("{variant} with the T_r law {law}")));
+        }
+    }
+    md += "\n";
+    if let Some((nw, who)) = best {
+        md += &format!("Most cells within 0.2 %: {who}, {nw} of {}. ", xs.len() * ys.len());
+    }
+    if !never.is_empty() {
+        md += &format!("Settles nowhere on the grid: {}. ", never.join(", "));
+    }
+    md += "The outcome map in the robustness section shows each failure's class.\n\n";
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn runs_name_the_ranges_where_a_condition_holds() {
+        let xs = [0.5, 1.0, 2.0];
+        assert_eq!(super::runs(&xs, &[true, true, false]), "0.5–1");
+        assert_eq!(super::runs(&xs, &[false, true, false]), "1");
+        assert_eq!(super::runs(&xs, &[true, false, true]), "0.5, 2");
+        assert_eq!(super::runs(&xs, &[false; 3]), "nowhere");
+    }
 }

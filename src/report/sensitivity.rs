@@ -9,7 +9,7 @@
 //! largest value among the variant's instances that did not diverge — and values above the cap are
 //! lowered to it. The summary says how many instances that concerns.
 
-use super::bars::{FactorBars, index_bars};
+use super::bars::{BarPanel, FactorBars, index_bars};
 use super::numbers::fmt;
 use crate::sensitivity::{Indices, Options, sobol_indices};
 use crate::study::draws::SensitivityPlan;
@@ -151,19 +151,35 @@ pub fn csv(a: &Analysis) -> Result<Vec<u8>, String> {
     w.into_inner().map_err(|e| e.to_string())
 }
 
-/// The bar chart of one analysed output.
-pub fn figure(a: &Analysis, o: &OutputIndices, confidence: f64) -> Result<Option<super::lines::Image>, String> {
-    let Some(ix) = &o.indices else { return Ok(None) };
-    let bars: Vec<FactorBars> = a
-        .factors
+/// The bar chart of one output: a panel per variant that could be analysed, side by side on one
+/// scale (None when none could).
+pub fn figure(a: &Analysis, output: &str, confidence: f64) -> Result<Option<super::lines::Image>, String> {
+    let panels: Vec<BarPanel> = a
+        .outputs
         .iter()
-        .zip(ix)
-        .map(|(name, i)| FactorBars { name, s1: (i.s1, i.s1_conf), st: (i.st, i.st_conf) })
+        .filter(|o| o.output == output)
+        .filter_map(|o| {
+            let ix = o.indices.as_ref()?;
+            let factors = a
+                .factors
+                .iter()
+                .zip(ix)
+                .map(|(name, i)| FactorBars { name, s1: (i.s1, i.s1_conf), st: (i.st, i.st_conf) })
+                .collect();
+            Some(BarPanel { title: o.variant.clone(), factors })
+        })
         .collect();
-    let case = if o.variant == "base" { String::new() } else { format!(" — {}", o.variant) };
-    let title = format!("Sobol' indices of {}{case}", o.output);
+    if panels.is_empty() {
+        return Ok(None);
+    }
+    let case = if panels.len() == 1 && panels[0].title != "base" {
+        format!(" — {}", panels[0].title)
+    } else {
+        String::new()
+    };
+    let title = format!("Sobol' indices of {output}{case}");
     let x = format!("share of the variance (whiskers: {:.0} % intervals)", 100.0 * confidence);
-    index_bars(&title, &x, &bars).map(Some)
+    index_bars(&title, &x, &panels).map(Some)
 }
 
 /// An interval that holds 0 (no detectable effect at this sample size).

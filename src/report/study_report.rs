@@ -1,16 +1,20 @@
 //! A study's figures and `summary.md`, from its results and manifest only.
 
-use super::aggregate::{Aggregates, Grid, aggregate, report_columns};
-use super::class_map::{ClassMapSpec, class_map, majority};
-use super::distribution::distribution_figures;
-use super::heatmap::{Cell, HeatmapSpec, heatmap};
+use super::aggregate::{
+    Aggregates, Grid, Layout, MAX_AUTO_MAP_VALUES, aggregate, figure_layout, report_columns, too_fine_to_map,
+};
+use super::axis::tick;
+use super::class_map::majority;
+use super::curves::{Curve, Panel, curve_panels, wants_log};
+use super::distribution::ecdf_of_all;
+use super::heatmap::{Cell, MapSpec, Paint, flat_word, maps};
 use super::numbers::{fmt, percentile};
 use crate::io::write_atomic;
 use crate::model::OutcomeClass;
 use crate::study::file::StudyFile;
 use crate::study::results::{Table, unit_of};
 use crate::study::run::Manifest;
-use std::collections::BTreeMap;
+use plotters::chart::SeriesLabelPosition;
 use std::path::Path;
 
 /// An axis label with its unit: the derived parameters' names, else the path and its catalogue unit.
@@ -38,11 +42,6 @@ fn case_name(variant: &str, other: &str) -> String {
     }
 }
 
-/// A case shortened for a file name.
-fn short_case(case: &str) -> String {
-    safe(&case.replace("observer.integrator=", "").replace("trid.method=", "trid-"))
-}
-
 /// Longest figure file name stem (file systems allow 255 bytes).
 const MAX_STEM: usize = 160;
 
@@ -63,9 +62,11 @@ fn unique_png(stem: String, used: &mut std::collections::BTreeSet<String>) -> St
     name
 }
 
-/// A figure a study report wrote, with the caption that states its numbers (empty for distributions).
+/// A figure a study report wrote: its file, the question it answers, the caption that states its
+/// numbers.
 pub struct Figure {
     pub name: String,
+    pub question: String,
     pub caption: String,
 }
 
@@ -99,140 +100,290 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     std::fs::create_dir_all(&figdir).map_err(|e| format!("{}: {e}", figdir.display()))?;
     let mut figures = Vec::new();
     let mut used = std::collections::BTreeSet::new();
-    let mut captions: BTreeMap<String, String> = BTreeMap::new();
     let save = |name: &str, img: super::lines::Image| img.write(&figdir, name);
     let axis_names: Vec<String> = study.axis.iter().map(|a| a.param.clone()).collect();
     let mc_names: Vec<String> =
         study.monte_carlo.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
     let sensitivity_names: Vec<String> =
         study.sensitivity.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
-    // heatmaps: each variant × metric × combination of the other axes
-    if let (Some(Grid { xs, ys, cases }), Some(x), Some(y)) = (&agg.grid, &study.plot.x, &study.plot.y) {
+    let (layout, chosen) = figure_layout(study);
+    let axis_of = |p: &str| study.axis.iter().find(|a| a.param == p);
+    // the maps: the outcome map, then one small multiple per metric, a panel per case
+    if let (Some(Grid { xs, ys, cases, variants, others }), Layout::Maps { x, y }) = (&agg.grid, &layout) {
         // a row's cell of the grid (xs and ys are sorted)
         let at = |xv: f64, yv: f64| -> Option<usize> {
             let i = xs.binary_search_by(|v| v.total_cmp(&xv)).ok()?;
             let j = ys.binary_search_by(|v| v.total_cmp(&yv)).ok()?;
             Some(j * xs.len() + i)
         };
-        // the outcome map of each variant × combination of the other axes
-        for ((variant, other), case) in cases {
-            let mut bucket: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
-            for n in 0..case.x.len() {
-                let Some(k) = at(case.x[n], case.y[n]) else { continue };
-                bucket[k].push(case.class[n]);
-            }
-            let mut cells = vec![vec![None; xs.len()]; ys.len()];
-            for (k, cl) in bucket.iter().enumerate() {
-                cells[k / xs.len()][k % xs.len()] = majority(cl);
-            }
-            let case = case_name(variant, other);
-            let (xl, yl) = (axis_label(x), axis_label(y));
-            let title = format!("outcome — {case}");
-            let img = class_map(&ClassMapSpec {
-                title: &title,
+        let keys: Vec<&(String, String)> = cases.keys().collect();
+        let names: Vec<String> = keys.iter().map(|(v, o)| case_name(v, o)).collect();
+        // variants × the other axes' values as a grid of panels, when both vary and it stays readable
+        let place: Vec<(usize, usize)> = keys
+            .iter()
+            .map(|(v, o)| {
+                let r = variants.iter().position(|x| x == v).unwrap_or(0);
+                (r, others.iter().position(|x| x == o).unwrap_or(0))
+            })
+            .collect();
+        let facets = (variants.len() > 1 && (2..=6).contains(&others.len())).then_some(&place[..]);
+        let (xl, yl) = (axis_label(x), axis_label(y));
+        let classes: Vec<Vec<Vec<Option<OutcomeClass>>>> = cases
+            .values()
+            .map(|case| {
+                let mut bucket: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
+                for n in 0..case.x.len() {
+                    let Some(k) = at(case.x[n], case.y[n]) else { continue };
+                    bucket[k].push(case.class[n]);
+                }
+                bucket.chunks(xs.len()).map(|row| row.iter().map(|cl| majority(cl)).collect()).collect()
+            })
+            .collect();
+        let spec = MapSpec {
+            title: &format!("Outcome class per cell — {}", study.name),
+            x_label: &xl,
+            y_label: &yl,
+            x_values: xs,
+            y_values: ys,
+            names: &names,
+            facets,
+            paint: Paint::Classes { cells: &classes },
+        };
+        let name = unique_png("outcome".into(), &mut used);
+        save(&name, maps(&spec)?)?;
+        let counts: Vec<String> = OutcomeClass::ALL
+            .iter()
+            .filter_map(|c| {
+                let k = classes.iter().flatten().flatten().filter(|x| **x == Some(*c)).count();
+                (k > 0).then(|| format!("{k} {}", c.name()))
+            })
+            .collect();
+        let flat: Vec<String> =
+            (0..names.len()).filter_map(|k| flat_word(&spec.paint, k).map(|w| format!("{} ({w})", names[k]))).collect();
+        let mut caption = format!(
+            "{} panels of {} × {} cells, each cell the class most of its instances have; cells per class: {}",
+            names.len(),
+            xs.len(),
+            ys.len(),
+            counts.join(", ")
+        );
+        if !flat.is_empty() {
+            caption += &format!("; one class in every cell: {}", flat.join(", "));
+        }
+        figures.push(Figure {
+            name,
+            question: "Where does each observer work, and how does it fail elsewhere?".into(),
+            caption,
+        });
+        for (m, metric) in study.plot.metrics.iter().enumerate() {
+            // each cell: the median over its settled instances (Monte Carlo samples); not settled when
+            // its majority class is another (the outcome map says which)
+            let cells: Vec<Vec<Vec<Cell>>> = cases
+                .values()
+                .zip(&classes)
+                .map(|(case, class_cells)| {
+                    let mut bucket: Vec<Vec<f64>> = vec![Vec::new(); xs.len() * ys.len()];
+                    for n in 0..case.x.len() {
+                        let Some(k) = at(case.x[n], case.y[n]) else { continue };
+                        if case.class[n] == OutcomeClass::Settled {
+                            bucket[k].push(case.metric[m][n]);
+                        }
+                    }
+                    let cells: Vec<Cell> = bucket
+                        .into_iter()
+                        .zip(class_cells.iter().flatten())
+                        .map(|(vals, class)| match class {
+                            None => Cell { value: f64::NAN, unsettled: false },
+                            Some(OutcomeClass::Settled) => Cell { value: percentile(&vals, 50.0), unsettled: false },
+                            Some(_) => Cell { value: f64::NAN, unsettled: true },
+                        })
+                        .collect();
+                    cells.chunks(xs.len()).map(<[Cell]>::to_vec).collect()
+                })
+                .collect();
+            let unit = unit_of(metric);
+            let label = format!("{metric} ({unit})");
+            let img = maps(&MapSpec {
+                title: &format!("{metric}, median per cell — {}", study.name),
                 x_label: &xl,
                 y_label: &yl,
                 x_values: xs,
                 y_values: ys,
-                cells: &cells,
+                names: &names,
+                facets,
+                paint: Paint::Metric { cells: &cells, label: &label, contour: study.plot.contour },
             })?;
-            let name = unique_png(format!("outcome_{}", short_case(&case)), &mut used);
+            let name = unique_png(format!("map_{}", safe(metric)), &mut used);
             save(&name, img)?;
-            let counts: Vec<String> = OutcomeClass::ALL
+            // the caption's numbers per panel: cells diverged, cells within the contour, range of the rest
+            let per: Vec<String> = names
                 .iter()
-                .filter_map(|c| {
-                    let k = cells.iter().flatten().filter(|x| **x == Some(*c)).count();
-                    (k > 0).then(|| format!("{k} {}", c.name()))
+                .zip(&cells)
+                .map(|(case, cells)| {
+                    let flat: Vec<&Cell> =
+                        cells.iter().flatten().filter(|c| c.unsettled || c.value.is_finite()).collect();
+                    let nun = flat.iter().filter(|c| c.unsettled).count();
+                    let ok: Vec<f64> = flat.iter().filter(|c| !c.unsettled).map(|c| c.value).collect();
+                    let mut t = format!("{case}: {nun} of {} not settled", flat.len());
+                    if let Some(level) = study.plot.contour {
+                        t += &format!(", {} ≤ {}", ok.iter().filter(|v| **v <= level).count(), fmt(level));
+                    }
+                    if !ok.is_empty() {
+                        t += &format!(", {}–{} {unit}", fmt(percentile(&ok, 0.0)), fmt(percentile(&ok, 100.0)));
+                    }
+                    t
                 })
                 .collect();
-            captions.insert(
-                name.clone(),
-                format!("{case}: outcome class per cell (its instances' majority): {}", counts.join(", ")),
-            );
-            figures.push(name);
-        }
-        for (m, metric) in study.plot.metrics.iter().enumerate() {
-            for ((variant, other), case) in cases {
-                // each cell: median over its instances (Monte Carlo samples), diverged when most diverged
-                let mut cells = vec![vec![Cell { value: f64::NAN, diverged: false }; xs.len()]; ys.len()];
-                let mut bucket: Vec<(Vec<f64>, usize, usize)> = vec![(Vec::new(), 0, 0); xs.len() * ys.len()];
-                for n in 0..case.x.len() {
-                    let Some(k) = at(case.x[n], case.y[n]) else { continue };
-                    let e = &mut bucket[k];
-                    e.0.push(case.metric[m][n]);
-                    e.1 += case.diverged[n] as usize;
-                    e.2 += 1;
+            let question = match study.plot.contour {
+                Some(level) => {
+                    format!("How large is {metric} where each observer settles, and where does it meet {}?", fmt(level))
                 }
-                for (k, (vals, div, count)) in bucket.into_iter().enumerate() {
-                    if count > 0 {
-                        cells[k / xs.len()][k % xs.len()] =
-                            Cell { value: percentile(&vals, 50.0), diverged: 2 * div > count };
-                    }
-                }
-                let unit = unit_of(metric);
-                let case = case_name(variant, other);
-                let title = format!("{metric} — {case}");
-                let label = format!("{metric} ({unit})");
-                let (xl, yl) = (axis_label(x), axis_label(y));
-                let img = heatmap(&HeatmapSpec {
-                    title: &title,
-                    x_label: &xl,
-                    y_label: &yl,
-                    x_values: xs,
-                    y_values: ys,
-                    cells: &cells,
-                    metric_label: &label,
-                    contour: study.plot.contour,
-                })?;
-                let name = unique_png(format!("heatmap_{}_{}", safe(metric), short_case(&case)), &mut used);
-                save(&name, img)?;
-                // the caption's numbers: cells diverged, cells within the contour, range of the rest
-                let flat: Vec<&Cell> = cells.iter().flatten().filter(|c| c.diverged || c.value.is_finite()).collect();
-                let ndiv = flat.iter().filter(|c| c.diverged).count();
-                let ok: Vec<f64> = flat.iter().filter(|c| !c.diverged).map(|c| c.value).collect();
-                let mut caption = format!("{case}: {ndiv} of {} cells diverged", flat.len());
-                if let Some(level) = study.plot.contour {
-                    caption +=
-                        &format!(", {} within {metric} ≤ {}", ok.iter().filter(|v| **v <= level).count(), fmt(level));
-                }
-                if !ok.is_empty() {
-                    caption +=
-                        &format!(", the others {}–{} {unit}", fmt(percentile(&ok, 0.0)), fmt(percentile(&ok, 100.0)));
-                }
-                captions.insert(name.clone(), caption);
-                figures.push(name);
-            }
+                None => format!("How large is {metric} where each observer settles?"),
+            };
+            figures.push(Figure { name, question, caption: per.join("; ") });
         }
     }
-    // Monte Carlo distributions per variant
-    if !mc_names.is_empty() {
+    // the profile along the one numeric axis: a curve per case, its median and p5–p95 band over the
+    // instances that settled at each value (Monte Carlo draws, further categorical axes)
+    if let (Some(Grid { xs, cases, .. }), Layout::Profile { x }) = (&agg.grid, &layout) {
+        let log_x = axis_of(x).is_some_and(|a| a.logspace.is_some());
         for (m, metric) in study.plot.metrics.iter().enumerate() {
-            if !agg.metric_present[m] {
-                continue;
+            let (mut curves, mut shares) = (Vec::new(), Vec::new());
+            let mut unsettled = Vec::new();
+            for ((variant, other), case) in cases {
+                let (mut med, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new());
+                let mut share = Vec::new();
+                let mut none_at = Vec::new();
+                for &xv in xs {
+                    let at_x = (0..case.x.len()).filter(|&n| case.x[n] == xv);
+                    let (all, ok) =
+                        at_x.fold((0, 0), |(a, o), n| (a + 1, o + (case.class[n] == OutcomeClass::Settled) as usize));
+                    share.push(if all > 0 { 100.0 * ok as f64 / all as f64 } else { f64::NAN });
+                    let vals: Vec<f64> = (0..case.x.len())
+                        .filter(|&n| case.x[n] == xv && case.class[n] == OutcomeClass::Settled)
+                        .map(|n| case.metric[m][n])
+                        .filter(|v| v.is_finite())
+                        .collect();
+                    if vals.is_empty() && case.x.contains(&xv) {
+                        none_at.push(tick(xv));
+                    }
+                    med.push(percentile(&vals, 50.0));
+                    lo.push(percentile(&vals, 5.0));
+                    hi.push(percentile(&vals, 95.0));
+                }
+                let name = case_name(variant, other);
+                if !none_at.is_empty() {
+                    unsettled.push(format!("{name} at {}", none_at.join(", ")));
+                }
+                shares.push(Curve { name: name.clone(), x: xs.clone(), y: share, band: None, markers: true });
+                curves.push(Curve { name, x: xs.clone(), y: med, band: Some((lo, hi)), markers: true });
             }
-            let per: Vec<(&str, &[f64])> = agg.groups.iter().map(|g| (g.name.as_str(), &g.settled[m][..])).collect();
-            // variants with nothing to draw are named in the caption
+            let log_y = wants_log(curves.iter().flat_map(|c| c.y.iter().copied()));
+            let unit = unit_of(metric);
+            let panels = [
+                Panel {
+                    title: format!("{metric} where settled"),
+                    x_label: axis_label(x),
+                    y_label: format!("{metric} ({unit})"),
+                    log_x,
+                    log_y,
+                    x_ticks: Some(xs.clone()),
+                    y_range: None,
+                    curves,
+                    legend: Some(SeriesLabelPosition::UpperRight),
+                },
+                Panel {
+                    title: "instances settled".into(),
+                    x_label: axis_label(x),
+                    y_label: "share settled (%)".into(),
+                    log_x,
+                    log_y: false,
+                    x_ticks: Some(xs.clone()),
+                    y_range: Some((-3.0, 103.0)),
+                    curves: shares,
+                    legend: None,
+                },
+            ];
+            let img = curve_panels(&format!("{metric} along {x} — {}", study.name), &panels)?;
+            let name = unique_png(format!("profile_{}", safe(metric)), &mut used);
+            save(&name, img)?;
+            let mut caption =
+                "left: the median of the settled instances at each value, the band their 5th–95th percentile; \
+                               right: the share of the instances that settled"
+                    .to_string();
+            if !unsettled.is_empty() {
+                caption += &format!("; no instance settled: {}", unsettled.join("; "));
+            }
+            figures.push(Figure {
+                name,
+                question: format!("How does {metric} change along {x}, and where does each case stop settling?"),
+                caption,
+            });
+        }
+    }
+    // the distributions: Monte Carlo draws (or, with nothing else to draw, whatever varies), one
+    // panel per metric, a curve per group; an instance that did not settle never counts as ≤ x
+    let ecdf_wanted = !mc_names.is_empty() || (layout == Layout::Nothing && study.sensitivity.is_none());
+    if ecdf_wanted {
+        let panels: Vec<Panel> = study
+            .plot
+            .metrics
+            .iter()
+            .enumerate()
+            .filter(|(m, _)| agg.metric_present[*m])
+            .map(|(m, metric)| {
+                let curves: Vec<Curve> = agg
+                    .groups
+                    .iter()
+                    .map(|g| {
+                        let (x, f) = ecdf_of_all(&g.settled[m], g.instances);
+                        let not = 100.0 * (g.instances - g.classes[0]) as f64 / g.instances.max(1) as f64;
+                        Curve {
+                            name: format!("{} ({not:.0} % not settled)", g.name),
+                            x,
+                            y: f,
+                            band: None,
+                            markers: false,
+                        }
+                    })
+                    .collect();
+                Panel {
+                    title: metric.clone(),
+                    x_label: format!("{metric} ({})", unit_of(metric)),
+                    y_label: "fraction of all instances ≤ x".into(),
+                    log_x: wants_log(agg.groups.iter().flat_map(|g| g.settled[m].iter().copied())),
+                    log_y: false,
+                    x_ticks: None,
+                    y_range: Some((0.0, 1.03)),
+                    curves,
+                    legend: (m == 0).then_some(SeriesLabelPosition::LowerRight),
+                }
+            })
+            .collect();
+        if !panels.is_empty() {
+            let name = unique_png("ecdf".into(), &mut used);
+            save(&name, curve_panels(&format!("Empirical CDFs — {}", study.name), &panels)?)?;
             let empty: Vec<String> = agg
                 .groups
                 .iter()
-                .filter(|g| g.settled[m].iter().all(|v| !v.is_finite()))
+                .filter(|g| g.classes[0] == 0)
                 .map(|g| format!("{} (none of {} settled)", g.name, g.instances))
                 .collect();
-            let (h, e) = distribution_figures(metric, &unit_of(metric), &per)?;
-            for (kind, img) in [("hist", h), ("ecdf", e)] {
-                let name = unique_png(format!("{kind}_{}", safe(metric)), &mut used);
-                let what = if kind == "hist" { "distribution" } else { "empirical CDF" };
-                let mut caption = format!("{what} of {metric} over the settled instances");
-                if !empty.is_empty() {
-                    caption += &format!("; not drawn: {}", empty.join(", "));
-                }
-                captions.insert(name.clone(), caption);
-                save(&name, img)?;
-                figures.push(name);
+            let mut caption = "each curve: the fraction of a group's instances that settled with the metric ≤ x; \
+                               it ends below 1 by the share that did not settle"
+                .to_string();
+            if !empty.is_empty() {
+                caption += &format!("; no curve: {}", empty.join(", "));
             }
+            figures.push(Figure {
+                name,
+                question: "How are the errors spread over the draws, and how often does each variant fail to settle?"
+                    .into(),
+                caption,
+            });
         }
     }
-    // a sensitivity design: its indices, their table and bar charts
+    // a sensitivity design: its indices, their table and bar charts (a panel per variant)
     let mut sensitivity_md = String::new();
     if let Some(sa) = &study.sensitivity {
         // the design's analysis reads its rows together (a design is N·(k + 2) rows)
@@ -241,20 +392,27 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
             Ok(Some(a)) => {
                 let p = out.join("sensitivity.csv");
                 write_atomic(&p, &super::sensitivity::csv(&a)?).map_err(|e| format!("{}: {e}", p.display()))?;
+                let mut outputs: Vec<&str> = Vec::new();
                 for o in &a.outputs {
-                    let Some(img) = super::sensitivity::figure(&a, o, sa.confidence)? else { continue };
-                    let stem = if o.variant == "base" {
-                        format!("sensitivity_{}", safe(&o.output))
-                    } else {
-                        format!("sensitivity_{}_{}", safe(&o.output), safe(&o.variant))
-                    };
-                    let name = unique_png(stem, &mut used);
+                    if !outputs.contains(&o.output.as_str()) {
+                        outputs.push(&o.output);
+                    }
+                }
+                for output in outputs {
+                    let Some(img) = super::sensitivity::figure(&a, output, sa.confidence)? else { continue };
+                    let name = unique_png(format!("sensitivity_{}", safe(output)), &mut used);
                     save(&name, img)?;
-                    captions.insert(
-                        name.clone(),
-                        format!("Sobol' indices of {}, variant {}: {}", o.output, o.variant, o.note),
-                    );
-                    figures.push(name);
+                    let notes: Vec<String> = a
+                        .outputs
+                        .iter()
+                        .filter(|o| o.output == output)
+                        .map(|o| format!("{}: {}", o.variant, o.note))
+                        .collect();
+                    figures.push(Figure {
+                        name,
+                        question: format!("Which uncertain parameter drives {output}?"),
+                        caption: format!("Sobol' indices, a panel per variant; {}", notes.join("; ")),
+                    });
                 }
                 sensitivity_md = super::sensitivity::summary(&a, sa.n, sa.resamples, sa.confidence);
             }
@@ -348,26 +506,36 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
         md += "\n";
         md += &sensitivity_md;
     }
-    if !figures.is_empty() {
-        md += "\n## Figures\n\n";
-        if let Some(level) = study.plot.contour {
-            md += &format!(
-                "Heatmaps: colour = median of the metric per cell; dark grey cells with a cross diverged; the red line is the contour at {} (cells inside it meet that level).\n\n",
-                fmt(level)
-            );
+    md += "\n## Figures\n\n";
+    md += &match (&layout, chosen) {
+        (Layout::Maps { x, y }, c) => format!(
+            "Maps over {x} × {y}{}: a panel per case, one colour scale per figure; a metric's cell is the median of its settled instances, dark grey where most of them did not settle (the outcome map says how){}.\n\n",
+            if c { " (chosen by the tool: the first two numeric axes; set `[plot] x/y` to choose)" } else { "" },
+            study.plot.contour.map_or(String::new(), |l| format!(
+                ", the red line is the contour at {} (cells inside it meet that level)",
+                fmt(l)
+            ))
+        ),
+        (Layout::Profile { x }, _) => {
+            format!("Profiles along {x} (chosen by the tool: the study's one numeric axis).\n\n")
         }
-        for f in &figures {
-            let link = super::style::figure_link(f);
-            md += &format!("![{link}](figures/{link})\n\n");
-            if let Some(c) = captions.get(f) {
-                md += &format!("*{c}.*\n\n");
-            }
+        (Layout::Nothing, _) if too_fine_to_map(study) => format!(
+            "No map chosen: the grid has more than {MAX_AUTO_MAP_VALUES} values on an axis (cells smaller than a pixel); \
+             `[plot] x/y` draws it anyway.\n\n"
+        ),
+        (Layout::Nothing, _) => String::new(),
+    };
+    if figures.is_empty() {
+        md += "No figure: nothing in this folder could be drawn.\n";
+    }
+    for (k, f) in figures.iter().enumerate() {
+        let link = super::style::figure_link(&f.name);
+        md += &format!("**{}. {}**\n\n![{link}](figures/{link})\n\n", k + 1, f.question);
+        if !f.caption.is_empty() {
+            md += &format!("*{}.*\n\n", f.caption);
         }
     }
     let p = out.join("summary.md");
     write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
-    Ok(figures
-        .into_iter()
-        .map(|name| Figure { caption: captions.get(&name).cloned().unwrap_or_default(), name })
-        .collect())
+    Ok(figures)
 }

@@ -1,0 +1,116 @@
+//! Axis ticks: numbers as tick labels, the ticks of a grid axis at its cells' centres labelled with
+//! its values, and [`Keyed`], a linear axis whose ticks are exactly the given positions.
+
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
+use std::ops::Range;
+
+/// A number as a tick label: three significant digits, trailing zeros dropped; powers of ten
+/// outside 1e-3 … 1e4.
+pub fn tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return if v == 0.0 { "0".into() } else { format!("{v}") };
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-3..4).contains(&mag) {
+        let s = format!("{v:.2e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+        return format!("{m}e{e}");
+    }
+    let decimals = (2 - mag).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+}
+
+/// The ticks of a grid axis: at the centres of its cells (cell i spans [i, i + 1]), labelled with
+/// the axis values themselves; every k-th value when there are more than `max`.
+pub fn grid_ticks(values: &[f64], max: usize) -> Vec<(f64, String)> {
+    let step = values.len().div_ceil(max.max(1)).max(1);
+    values.iter().enumerate().filter(|(i, _)| i % step == 0).map(|(i, v)| (i as f64 + 0.5, tick(*v))).collect()
+}
+
+/// The label a tick position gets (empty off the ticks): what the chart prints there.
+pub fn tick_label(ticks: &[(f64, String)], at: f64) -> String {
+    ticks.iter().find(|(p, _)| (p - at).abs() < 1e-9).map(|(_, s)| s.clone()).unwrap_or_default()
+}
+
+/// "Nice" ticks over [lo, hi]: multiples of 1, 2 or 5 × 10^k, at most about `max` of them.
+pub fn nice_ticks(lo: f64, hi: f64, max: usize) -> Vec<(f64, String)> {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) || !lo.is_finite() || !hi.is_finite() {
+        return vec![(lo, tick(lo))];
+    }
+    let raw = (hi - lo) / max.max(2) as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    // a tick's label from its multiple (no float noise: 0.30000000000000004 prints as 0.3)
+    (first..=last).map(|k| k as f64 * step).map(|v| (v, tick(if v.abs() < step * 1e-9 { 0.0 } else { v }))).collect()
+}
+
+/// A linear axis over `range` whose ticks (and mesh lines) are exactly `keys`.
+pub struct Keyed {
+    pub range: Range<f64>,
+    pub keys: Vec<f64>,
+}
+
+impl Keyed {
+    pub fn new(range: Range<f64>, ticks: &[(f64, String)]) -> Keyed {
+        Keyed { range, keys: ticks.iter().map(|t| t.0).collect() }
+    }
+}
+
+impl Ranged for Keyed {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let (lo, hi) = (self.range.start, self.range.end);
+        if hi == lo {
+            return (limit.0 + limit.1) / 2;
+        }
+        let t = (v - lo) / (hi - lo);
+        limit.0 + ((limit.1 - limit.0) as f64 * t + 1e-3).floor() as i32
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, _hint: Hint) -> Vec<f64> {
+        self.keys.clone()
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.range.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_ticks_sit_at_the_cell_centres_and_read_the_axis_values() {
+        let t = grid_ticks(&[0.0, 0.5, 1.0], 6);
+        let at: Vec<String> = [0.5, 1.5, 2.5, 1.0].iter().map(|p| tick_label(&t, *p)).collect();
+        assert_eq!(at, ["0", "0.5", "1", ""]);
+        let t = grid_ticks(&[0.8, 1.0, 1.25], 6);
+        assert_eq!(t.iter().map(|x| x.1.as_str()).collect::<Vec<_>>(), ["0.8", "1", "1.25"]);
+        // more values than labels: every k-th, each at its own cell
+        let v: Vec<f64> = (0..21).map(|k| k as f64 * 0.05).collect();
+        let t = grid_ticks(&v, 6);
+        assert_eq!(t.iter().map(|x| x.1.as_str()).collect::<Vec<_>>(), ["0", "0.2", "0.4", "0.6", "0.8", "1"]);
+        assert_eq!(t[1].0, 4.5);
+    }
+
+    #[test]
+    fn nice_ticks_step_by_one_two_or_five() {
+        let t: Vec<String> = nice_ticks(-0.03, 1.04, 6).into_iter().map(|t| t.1).collect();
+        assert_eq!(t, ["0", "0.2", "0.4", "0.6", "0.8", "1"]);
+        let t: Vec<String> = nice_ticks(-66.0, 424.0, 7).into_iter().map(|t| t.1).collect();
+        assert_eq!(t, ["0", "100", "200", "300", "400"]);
+    }
+
+    #[test]
+    fn tick_labels_keep_three_significant_digits() {
+        let got: Vec<String> = [0.5946, 150.0, 12.34, 0.0896, 2.0, 1e-5, 25000.0].iter().map(|v| tick(*v)).collect();
+        assert_eq!(got, ["0.595", "150", "12.3", "0.0896", "2", "1e-5", "2.5e4"]);
+    }
+}

@@ -1,0 +1,241 @@
+//! Curves over a numeric axis in one or more panels side by side, each curve with an optional band,
+//! on linear or logarithmic axes: what a metric's profile along one grid axis and the Monte Carlo
+//! ECDFs are drawn with. A log axis is drawn as log10 of the values on a linear axis, its ticks at
+//! 1-2-5 steps of each decade, or at the given axis values.
+
+use super::axis::{Keyed, nice_ticks, tick, tick_label};
+use super::lines::Image;
+use super::style::{FONT_NAME, HEIGHT, LABEL_PX, PALETTE, TICK_PX, WIDTH, ensure_font};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+/// One curve: points (non-finite ones break it), and a band (lower, upper) at the same x.
+pub struct Curve {
+    pub name: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub band: Option<(Vec<f64>, Vec<f64>)>,
+    /// Circles at the points (a curve over grid values).
+    pub markers: bool,
+}
+
+/// One panel: its axes and curves.
+pub struct Panel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log_x: bool,
+    pub log_y: bool,
+    /// Ticks at these x values (a grid axis's values) instead of the default ones.
+    pub x_ticks: Option<Vec<f64>>,
+    /// The y range, when fixed (a fraction's 0 … 1); else the data's, padded.
+    pub y_range: Option<(f64, f64)>,
+    pub curves: Vec<Curve>,
+    /// Where this panel draws the curves' legend (`None`: no legend).
+    pub legend: Option<SeriesLabelPosition>,
+}
+
+const PANEL_W: u32 = 460;
+const PANEL_H: u32 = 420;
+const TITLE_H: u32 = 40;
+
+fn e<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Whether values (the positive, finite ones) call for a log axis: all positive, over more than two
+/// decades.
+pub fn wants_log(values: impl Iterator<Item = f64>) -> bool {
+    let (mut lo, mut hi, mut any_nonpositive) = (f64::INFINITY, 0.0f64, false);
+    for v in values.filter(|v| v.is_finite()) {
+        if v <= 0.0 {
+            any_nonpositive = true;
+        }
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    !any_nonpositive && lo.is_finite() && hi / lo > 100.0
+}
+
+/// 1-2-5 ticks of each decade between lo and hi (log10 units), at most about eight.
+fn decade_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let steps: &[f64] = if hi - lo > 4.0 {
+        &[1.0]
+    } else if hi - lo > 2.0 {
+        &[1.0, 3.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
+    let mut t = Vec::new();
+    for d in (lo.floor() as i32)..=(hi.ceil() as i32) {
+        for s in steps {
+            let u = (s * 10f64.powi(d)).log10();
+            if u >= lo - 1e-9 && u <= hi + 1e-9 {
+                t.push(u);
+            }
+        }
+    }
+    t
+}
+
+/// Padded [min, max] of the finite values (a unit span around a constant).
+fn span(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) =
+        vals.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo { 0.04 * (hi - lo) } else { 0.5 * lo.abs().max(1e-3) };
+    (lo - pad, hi + pad)
+}
+
+/// Draws the panels side by side under one title.
+pub fn curve_panels(title: &str, panels: &[Panel]) -> Result<Image, String> {
+    ensure_font();
+    let size = if panels.len() <= 1 { (WIDTH, HEIGHT) } else { (PANEL_W * panels.len() as u32, PANEL_H + TITLE_H) };
+    Image::render_sized(size, |root| draw(root, title, panels), |root| draw(root, title, panels))
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: &[Panel]) -> Result<(), String> {
+    root.fill(&WHITE).map_err(e)?;
+    let (w, _) = root.dim_in_pixel();
+    let style = TextStyle::from((FONT_NAME, 22).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+    root.draw_text(title, &style, ((w / 2) as i32, (TITLE_H / 2) as i32)).map_err(e)?;
+    let (_, body) = root.split_vertically(TITLE_H);
+    let areas = body.split_evenly((1, panels.len().max(1)));
+    for (p, area) in panels.iter().zip(&areas) {
+        panel(area, p)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), String> {
+    let tx = |v: f64| if p.log_x { if v > 0.0 { v.log10() } else { f64::NAN } } else { v };
+    let ty = |v: f64| if p.log_y { if v > 0.0 { v.log10() } else { f64::NAN } } else { v };
+    let (x0, x1) = span(p.curves.iter().flat_map(|c| c.x.iter().map(|v| tx(*v))));
+    let ys = p.curves.iter().flat_map(|c| {
+        let band = c.band.iter().flat_map(|(lo, hi)| lo.iter().chain(hi));
+        c.y.iter().chain(band).map(|v| ty(*v))
+    });
+    let (y0, y1) = p.y_range.unwrap_or_else(|| span(ys));
+    // ticks: the grid values, or 1-2-5 per decade on a log axis, else the chart's own
+    let xt: Option<Vec<(f64, String)>> = match (&p.x_ticks, p.log_x) {
+        (Some(v), _) => {
+            let step = v.len().div_ceil(8).max(1);
+            Some(v.iter().step_by(step).map(|x| (tx(*x), tick(*x))).collect())
+        }
+        (None, true) => Some(decade_ticks(x0, x1).into_iter().map(|u| (u, tick(10f64.powf(u)))).collect()),
+        (None, false) => Some(nice_ticks(x0, x1, 7)),
+    };
+    let yt: Option<Vec<(f64, String)>> = Some(if p.log_y {
+        decade_ticks(y0, y1).into_iter().map(|u| (u, tick(10f64.powf(u)))).collect()
+    } else {
+        nice_ticks(y0, y1, 6)
+    });
+    let key = |t: &Option<Vec<(f64, String)>>, lo: f64, hi: f64| match t {
+        Some(t) => Keyed::new(lo..hi, t),
+        None => Keyed { range: lo..hi, keys: (0..=6).map(|k| lo + (hi - lo) * k as f64 / 6.0).collect() },
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, (FONT_NAME, LABEL_PX))
+        .margin(10)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(key(&xt, x0, x1), key(&yt, y0, y1))
+        .map_err(e)?;
+    let label_of = |t: &Option<Vec<(f64, String)>>, v: f64| match t {
+        Some(t) => tick_label(t, v),
+        None => tick(v),
+    };
+    let xlab = |v: &f64| label_of(&xt, *v);
+    let ylab = |v: &f64| label_of(&yt, *v);
+    chart
+        .configure_mesh()
+        .x_desc(&p.x_label)
+        .y_desc(&p.y_label)
+        .x_label_formatter(&xlab)
+        .y_label_formatter(&ylab)
+        .axis_desc_style((FONT_NAME, TICK_PX + 1))
+        .label_style((FONT_NAME, TICK_PX - 2))
+        .bold_line_style(RGBColor(230, 230, 230))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(e)?;
+    for (n, c) in p.curves.iter().enumerate() {
+        let color = PALETTE[n % PALETTE.len()];
+        // the band: one polygon per run of points where both ends are finite
+        if let Some((lo, hi)) = &c.band {
+            let mut run: Vec<(f64, f64, f64)> = Vec::new();
+            let mut runs = Vec::new();
+            for k in 0..c.x.len() {
+                let (x, a, b) = (tx(c.x[k]), ty(lo[k]), ty(hi[k]));
+                if x.is_finite() && a.is_finite() && b.is_finite() {
+                    run.push((x, a, b));
+                } else if !run.is_empty() {
+                    runs.push(std::mem::take(&mut run));
+                }
+            }
+            runs.push(run);
+            for r in runs.into_iter().filter(|r| r.len() > 1) {
+                let poly: Vec<(f64, f64)> =
+                    r.iter().map(|p| (p.0, p.1)).chain(r.iter().rev().map(|p| (p.0, p.2))).collect();
+                chart.draw_series(std::iter::once(Polygon::new(poly, color.mix(0.18).filled()))).map_err(e)?;
+            }
+        }
+        let style = color.stroke_width(2);
+        let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+        for (&x, &y) in c.x.iter().zip(&c.y) {
+            let (x, y) = (tx(x), ty(y));
+            if x.is_finite() && y.is_finite() {
+                segments.last_mut().unwrap().push((x, y));
+            } else if !segments.last().unwrap().is_empty() {
+                segments.push(Vec::new());
+            }
+        }
+        let mut named = false;
+        for seg in segments.into_iter().filter(|s| !s.is_empty()) {
+            if c.markers {
+                chart.draw_series(seg.iter().map(|&pt| Circle::new(pt, 3, color.filled()))).map_err(e)?;
+            }
+            let drawn = chart.draw_series(LineSeries::new(seg, style)).map_err(e)?;
+            if !named {
+                drawn.label(c.name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                named = true;
+            }
+        }
+        if !named {
+            // a curve with no point still names itself in the legend
+            chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(e)?
+                .label(c.name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        }
+    }
+    if let (Some(at), false) = (&p.legend, p.curves.is_empty()) {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT_NAME, TICK_PX - 2))
+            .position(at.clone())
+            .draw()
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_axes_tick_at_one_two_five_and_only_over_two_decades() {
+        let t: Vec<String> = decade_ticks(-1.0, 1.0).into_iter().map(|u| tick(10f64.powf(u))).collect();
+        assert_eq!(t, ["0.1", "0.2", "0.5", "1", "2", "5", "10"]);
+        assert!(wants_log([0.01, 5.0].into_iter()) && !wants_log([0.1, 5.0].into_iter()));
+        assert!(!wants_log([0.0, 0.01, 5.0].into_iter()), "a zero: no log axis");
+    }
+}
