@@ -24,6 +24,13 @@ pub struct Group {
     pub never_adapted: usize,
 }
 
+impl Group {
+    /// Its instances of class `c`.
+    pub fn count(&self, c: OutcomeClass) -> usize {
+        self.classes[OutcomeClass::ALL.iter().position(|x| *x == c).expect("a class")]
+    }
+}
+
 /// The rows of one heatmap case (a variant and one combination of the other axes), the columns a
 /// heatmap reads.
 #[derive(Default)]
@@ -61,6 +68,16 @@ pub struct Grid {
     /// The variants and the other axes' combinations, in order of first appearance (the plan's).
     pub variants: Vec<String>,
     pub others: Vec<String>,
+}
+
+impl Grid {
+    /// The cases in the plan's order: by variant, then by the other axes' values.
+    pub fn ordered(&self) -> Vec<(&(String, String), &Case)> {
+        let pos = |list: &[String], x: &str| list.iter().position(|v| v == x).unwrap_or(usize::MAX);
+        let mut v: Vec<(&(String, String), &Case)> = self.cases.iter().collect();
+        v.sort_by_key(|((variant, other), _)| (pos(&self.variants, variant), pos(&self.others, other)));
+        v
+    }
 }
 
 fn is_categorical(a: &crate::study::file::Axis) -> bool {

@@ -46,6 +46,10 @@ pub struct MapSpec<'a> {
 }
 
 pub const UNSETTLED_RGB: RGBColor = RGBColor(60, 60, 60);
+/// The box of a panel with one value in every cell.
+const FLAT_RGB: RGBColor = RGBColor(225, 225, 225);
+/// The word of a metric panel none of whose cells settled.
+const NOT_SETTLED: &str = "not settled";
 pub const CONTOUR_RGB: RGBColor = RGBColor(230, 30, 30);
 
 /// The colour scale: (lo, hi, log?) over the finite values of settled cells of every panel.
@@ -76,7 +80,7 @@ pub fn flat_word(paint: &Paint, k: usize) -> Option<String> {
             if present.is_empty() {
                 Some("empty".into())
             } else if present.iter().all(|c| c.unsettled) {
-                Some("not settled".into())
+                Some(NOT_SETTLED.into())
             } else if present.iter().all(|c| !c.unsettled && c.value == present[0].value) {
                 Some(tick(present[0].value))
             } else {
@@ -182,7 +186,15 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &MapSpec, l: &Layo
         let (x, y, w, h) = l.rects[k];
         let area = root.clone().shrink((x, y), (w, h));
         match &l.flat[k] {
-            Some(word) => flat_panel(&area, name, word, h == THIN_H)?,
+            Some(word) => {
+                // a one-class panel in its class's colour, one not settled in the not-settled grey
+                let fill = match &s.paint {
+                    Paint::Classes { .. } => OutcomeClass::from_name(word).map_or(FLAT_RGB, class_rgb),
+                    Paint::Metric { .. } if word == NOT_SETTLED => UNSETTLED_RGB,
+                    Paint::Metric { .. } => FLAT_RGB,
+                };
+                flat_panel(&area, name, word, fill, h == THIN_H)?
+            }
             None => panel(&area, s, k, scale)?,
         }
     }
@@ -201,13 +213,14 @@ fn flat_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     name: &str,
     word: &str,
+    fill: RGBColor,
     thin: bool,
 ) -> Result<(), String> {
     let (w, h) = area.dim_in_pixel();
     let (bw, bh) = if thin { (w - 12, h - 8) } else { (w * 2 / 3, 64) };
     let (x0, y0) = (((w - bw) / 2) as i32, ((h - bh) / 2) as i32);
-    let fill = if word == "not settled" { UNSETTLED_RGB } else { RGBColor(225, 225, 225) };
-    let ink = if word == "not settled" { WHITE } else { BLACK };
+    // dark fills carry white words
+    let ink = if (fill.0 as u32 + fill.1 as u32 + fill.2 as u32) < 300 { WHITE } else { BLACK };
     area.draw(&Rectangle::new([(x0, y0), (x0 + bw as i32, y0 + bh as i32)], fill.filled())).map_err(e)?;
     let style =
         TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font()).color(&ink).pos(Pos::new(HPos::Center, VPos::Center));
@@ -429,7 +442,7 @@ mod tests {
         let cells = vec![vec![vec![v(1.0), v(2.0)]], vec![vec![d, d]], vec![vec![v(0.3), v(0.3)]]];
         let paint = Paint::Metric { cells: &cells, label: "m", contour: None };
         let words: Vec<Option<String>> = (0..3).map(|k| flat_word(&paint, k)).collect();
-        assert_eq!(words, [None, Some("not settled".into()), Some("0.3".into())]);
+        assert_eq!(words, [None, Some(NOT_SETTLED.into()), Some("0.3".into())]);
         let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
         let s = MapSpec {
             title: "t",

@@ -177,8 +177,13 @@ pub fn figure(a: &Analysis, output: &str, confidence: f64) -> Result<Option<supe
     } else {
         String::new()
     };
-    let title = format!("Sobol' indices of {output}{case}");
-    let x = format!("share of the variance (whiskers: {:.0} % intervals)", 100.0 * confidence);
+    let whiskers = format!("whiskers: {:.0} % intervals", 100.0 * confidence);
+    // beside each other the panels are narrow: the whiskers' note goes into the title
+    let (title, x) = if panels.len() > 1 {
+        (format!("Sobol' indices of {output} ({whiskers})"), "share of the variance".to_string())
+    } else {
+        (format!("Sobol' indices of {output}{case}"), format!("share of the variance ({whiskers})"))
+    };
     index_bars(&title, &x, &panels).map(Some)
 }
 

@@ -109,14 +109,15 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     let (layout, chosen) = figure_layout(study);
     let axis_of = |p: &str| study.axis.iter().find(|a| a.param == p);
     // the maps: the outcome map, then one small multiple per metric, a panel per case
-    if let (Some(Grid { xs, ys, cases, variants, others }), Layout::Maps { x, y }) = (&agg.grid, &layout) {
+    if let (Some(grid @ Grid { xs, ys, variants, others, .. }), Layout::Maps { x, y }) = (&agg.grid, &layout) {
+        let cases = grid.ordered();
         // a row's cell of the grid (xs and ys are sorted)
         let at = |xv: f64, yv: f64| -> Option<usize> {
             let i = xs.binary_search_by(|v| v.total_cmp(&xv)).ok()?;
             let j = ys.binary_search_by(|v| v.total_cmp(&yv)).ok()?;
             Some(j * xs.len() + i)
         };
-        let keys: Vec<&(String, String)> = cases.keys().collect();
+        let keys: Vec<&(String, String)> = cases.iter().map(|c| c.0).collect();
         let names: Vec<String> = keys.iter().map(|(v, o)| case_name(v, o)).collect();
         // variants × the other axes' values as a grid of panels, when both vary and it stays readable
         let place: Vec<(usize, usize)> = keys
@@ -129,8 +130,8 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
         let facets = (variants.len() > 1 && (2..=6).contains(&others.len())).then_some(&place[..]);
         let (xl, yl) = (axis_label(x), axis_label(y));
         let classes: Vec<Vec<Vec<Option<OutcomeClass>>>> = cases
-            .values()
-            .map(|case| {
+            .iter()
+            .map(|(_, case)| {
                 let mut bucket: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
                 for n in 0..case.x.len() {
                     let Some(k) = at(case.x[n], case.y[n]) else { continue };
@@ -179,9 +180,9 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
             // each cell: the median over its settled instances (Monte Carlo samples); not settled when
             // its majority class is another (the outcome map says which)
             let cells: Vec<Vec<Vec<Cell>>> = cases
-                .values()
+                .iter()
                 .zip(&classes)
-                .map(|(case, class_cells)| {
+                .map(|((_, case), class_cells)| {
                     let mut bucket: Vec<Vec<f64>> = vec![Vec::new(); xs.len() * ys.len()];
                     for n in 0..case.x.len() {
                         let Some(k) = at(case.x[n], case.y[n]) else { continue };
@@ -226,7 +227,7 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
                     let ok: Vec<f64> = flat.iter().filter(|c| !c.unsettled).map(|c| c.value).collect();
                     let mut t = format!("{case}: {nun} of {} not settled", flat.len());
                     if let Some(level) = study.plot.contour {
-                        t += &format!(", {} ≤ {}", ok.iter().filter(|v| **v <= level).count(), fmt(level));
+                        t += &format!(", {} ≤ {}", ok.iter().filter(|v| **v <= level).count(), tick(level));
                     }
                     if !ok.is_empty() {
                         t += &format!(", {}–{} {unit}", fmt(percentile(&ok, 0.0)), fmt(percentile(&ok, 100.0)));
@@ -245,12 +246,12 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     }
     // the profile along the one numeric axis: a curve per case, its median and p5–p95 band over the
     // instances that settled at each value (Monte Carlo draws, further categorical axes)
-    if let (Some(Grid { xs, cases, .. }), Layout::Profile { x }) = (&agg.grid, &layout) {
+    if let (Some(grid @ Grid { xs, .. }), Layout::Profile { x }) = (&agg.grid, &layout) {
         let log_x = axis_of(x).is_some_and(|a| a.logspace.is_some());
         for (m, metric) in study.plot.metrics.iter().enumerate() {
             let (mut curves, mut shares) = (Vec::new(), Vec::new());
             let mut unsettled = Vec::new();
-            for ((variant, other), case) in cases {
+            for ((variant, other), case) in grid.ordered() {
                 let (mut med, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new());
                 let mut share = Vec::new();
                 let mut none_at = Vec::new();
@@ -337,9 +338,12 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
                     .iter()
                     .map(|g| {
                         let (x, f) = ecdf_of_all(&g.settled[m], g.instances);
-                        let not = 100.0 * (g.instances - g.classes[0]) as f64 / g.instances.max(1) as f64;
+                        let share = |k: usize| 100.0 * k as f64 / g.instances.max(1) as f64;
+                        let count = |c| g.count(c);
+                        let not = share(g.instances - count(OutcomeClass::Settled));
+                        let diverged = share(count(OutcomeClass::Runaway) + count(OutcomeClass::Tripped));
                         Curve {
-                            name: format!("{} ({not:.0} % not settled)", g.name),
+                            name: format!("{}: {not:.1} % not settled, {diverged:.1} % diverged", g.name),
                             x,
                             y: f,
                             band: None,
@@ -366,7 +370,7 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
             let empty: Vec<String> = agg
                 .groups
                 .iter()
-                .filter(|g| g.classes[0] == 0)
+                .filter(|g| g.count(OutcomeClass::Settled) == 0)
                 .map(|g| format!("{} (none of {} settled)", g.name, g.instances))
                 .collect();
             let mut caption = "each curve: the fraction of a group's instances that settled with the metric ≤ x; \
