@@ -14,6 +14,7 @@ pub mod numbers;
 pub mod paper_report;
 pub mod sensitivity;
 pub mod sim_figures;
+pub mod study_figures;
 pub mod study_report;
 pub mod style;
 pub mod table2;
