@@ -32,8 +32,6 @@ pub struct Panel {
     /// The y range, when fixed (a fraction's 0 … 1); else the data's, padded.
     pub y_range: Option<(f64, f64)>,
     pub curves: Vec<Curve>,
-    /// Where this panel draws the curves' legend (`None`: no legend).
-    pub legend: Option<SeriesLabelPosition>,
 }
 
 const PANEL_W: u32 = 460;
@@ -90,22 +88,51 @@ fn span(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Draws the panels side by side under one title.
+/// One row of a legend below the panels.
+const LEGEND_ROW_H: u32 = 22;
+
+/// Draws the panels side by side under one title; the first panel's curves are named once, in rows
+/// under the panels (where no curve can hide behind the legend; every panel draws the same cases).
 pub fn curve_panels(title: &str, panels: &[Panel]) -> Result<Image, String> {
     ensure_font();
-    let size = if panels.len() <= 1 { (WIDTH, HEIGHT) } else { (PANEL_W * panels.len() as u32, PANEL_H + TITLE_H) };
-    Image::render_sized(size, |root| draw(root, title, panels), |root| draw(root, title, panels))
+    let entries: Vec<&str> =
+        panels.first().map(|p| p.curves.iter().map(|c| c.name.as_str()).collect()).unwrap_or_default();
+    let (w, h) = if panels.len() <= 1 { (WIDTH, HEIGHT) } else { (PANEL_W * panels.len() as u32, PANEL_H + TITLE_H) };
+    // two entries to a row when the figure is wide enough
+    let per_row = if w >= 1000 { 2 } else { 1 };
+    let legend_h = if entries.is_empty() { 0 } else { LEGEND_ROW_H * entries.len().div_ceil(per_row) as u32 + 10 };
+    Image::render_sized(
+        (w, h + legend_h),
+        |root| draw(root, title, panels, h, &entries, per_row),
+        |root| draw(root, title, panels, h, &entries, per_row),
+    )
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: &[Panel]) -> Result<(), String> {
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[Panel],
+    h: u32,
+    entries: &[&str],
+    per_row: usize,
+) -> Result<(), String> {
     root.fill(&WHITE).map_err(e)?;
     let (w, _) = root.dim_in_pixel();
     let style = TextStyle::from((FONT_NAME, 22).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
     root.draw_text(title, &style, ((w / 2) as i32, (TITLE_H / 2) as i32)).map_err(e)?;
-    let (_, body) = root.split_vertically(TITLE_H);
+    let (upper, below) = root.split_vertically(h);
+    let (_, body) = upper.split_vertically(TITLE_H);
     let areas = body.split_evenly((1, panels.len().max(1)));
     for (p, area) in panels.iter().zip(&areas) {
         panel(area, p)?;
+    }
+    let text = TextStyle::from((FONT_NAME, TICK_PX - 2).into_font());
+    for (k, name) in entries.iter().enumerate() {
+        let (col, row) = ((k % per_row) as i32, (k / per_row) as i32);
+        let (x, y) = (40 + col * (w as i32 / per_row as i32), 4 + row * LEGEND_ROW_H as i32);
+        let color = PALETTE[k % PALETTE.len()];
+        below.draw(&PathElement::new(vec![(x, y + 8), (x + 24, y + 8)], color.stroke_width(3))).map_err(e)?;
+        below.draw_text(name, &text, (x + 32, y)).map_err(e)?;
     }
     root.present().map_err(e)?;
     Ok(())
@@ -194,35 +221,12 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result
                 segments.push(Vec::new());
             }
         }
-        let mut named = false;
         for seg in segments.into_iter().filter(|s| !s.is_empty()) {
             if c.markers {
                 chart.draw_series(seg.iter().map(|&pt| Circle::new(pt, 3, color.filled()))).map_err(e)?;
             }
-            let drawn = chart.draw_series(LineSeries::new(seg, style)).map_err(e)?;
-            if !named {
-                drawn.label(c.name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                named = true;
-            }
+            chart.draw_series(LineSeries::new(seg, style)).map_err(e)?;
         }
-        if !named {
-            // a curve with no point still names itself in the legend
-            chart
-                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-                .map_err(e)?
-                .label(c.name.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-        }
-    }
-    if let (Some(at), false) = (&p.legend, p.curves.is_empty()) {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT_NAME, TICK_PX - 2))
-            .position(at.clone())
-            .draw()
-            .map_err(e)?;
     }
     Ok(())
 }

@@ -100,6 +100,9 @@ pub fn flat_word(paint: &Paint, k: usize) -> Option<String> {
 
 const PANEL_W: u32 = 300;
 const PANEL_H: u32 = 260;
+/// A figure of one full panel draws it this large.
+const SOLE_W: u32 = 560;
+const SOLE_H: u32 = 420;
 /// A row of panels that are all flat: their words only.
 const THIN_H: u32 = 40;
 const TITLE_H: u32 = 44;
@@ -144,16 +147,16 @@ pub fn layout(s: &MapSpec) -> Layout {
     let rows = place.iter().map(|p| p.0 + 1).max().unwrap_or(1);
     let cols = place.iter().map(|p| p.1 + 1).max().unwrap_or(1);
     let thin: Vec<bool> = (0..rows).map(|r| (0..n).filter(|&k| place[k].0 == r).all(|k| flat[k].is_some())).collect();
+    let (pw, ph) =
+        if cols == 1 && thin.iter().filter(|t| !**t).count() == 1 { (SOLE_W, SOLE_H) } else { (PANEL_W, PANEL_H) };
     let mut top = vec![TITLE_H; rows + 1];
     for r in 0..rows {
-        top[r + 1] = top[r] + if thin[r] { THIN_H } else { PANEL_H };
+        top[r + 1] = top[r] + if thin[r] { THIN_H } else { ph };
     }
-    let width = (LEFT + cols as u32 * PANEL_W + RIGHT).max(super::style::WIDTH);
+    let width = LEFT + cols as u32 * pw + RIGHT;
     let height = top[rows] + BOTTOM;
-    let rects = place
-        .iter()
-        .map(|&(r, c)| (LEFT + c as u32 * PANEL_W, top[r], PANEL_W, if thin[r] { THIN_H } else { PANEL_H }))
-        .collect();
+    let rects =
+        place.iter().map(|&(r, c)| (LEFT + c as u32 * pw, top[r], pw, if thin[r] { THIN_H } else { ph })).collect();
     Layout { width, height, rects, flat }
 }
 

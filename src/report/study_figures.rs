@@ -14,7 +14,6 @@ use super::numbers::{fmt, percentile};
 use crate::model::OutcomeClass;
 use crate::study::file::StudyFile;
 use crate::study::results::unit_of;
-use plotters::chart::SeriesLabelPosition;
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -282,7 +281,6 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
                 x_ticks: Some(xs.clone()),
                 y_range: None,
                 curves,
-                legend: Some(SeriesLabelPosition::UpperRight),
             },
             Panel {
                 title: "instances settled".into(),
@@ -293,7 +291,6 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
                 x_ticks: Some(xs.clone()),
                 y_range: Some((-3.0, 103.0)),
                 curves: shares,
-                legend: None,
             },
         ];
         let img = curve_panels(&format!("{metric} along {x} — {}", study.name), &panels)?;
@@ -352,7 +349,6 @@ pub fn ecdfs(figs: &mut Figures, study: &StudyFile, agg: &Aggregates) -> Result<
                 x_ticks: None,
                 y_range: Some((0.0, 1.03)),
                 curves,
-                legend: (m == 0).then_some(SeriesLabelPosition::LowerRight),
             }
         })
         .collect();
