@@ -1,5 +1,6 @@
 //! Sobol' index bar charts: per factor, S1 and S_T side by side with their confidence whiskers.
 
+use super::draw_error::DrawError;
 use super::lines::Image;
 use super::style::{FONT_NAME, HEIGHT, LABEL_PX, PALETTE, TICK_PX, TITLE_PX, WIDTH, ensure_font};
 use plotters::prelude::*;
@@ -19,7 +20,7 @@ pub struct BarPanel<'a> {
 
 /// Horizontal bars (factors down the side, the index along x), the first factor on top; one panel
 /// per variant side by side, on one x scale.
-pub fn index_bars(title: &str, x_label: &str, panels: &[BarPanel]) -> Result<Image, String> {
+pub fn index_bars(title: &str, x_label: &str, panels: &[BarPanel]) -> Result<Image, DrawError> {
     ensure_font();
     let size = (WIDTH.max(560 * panels.len() as u32), HEIGHT);
     Image::render_sized(
@@ -34,25 +35,21 @@ fn draw_bars<DB: DrawingBackend>(
     title: &str,
     x_label: &str,
     panels: &[BarPanel],
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let ends = panels
         .iter()
         .flat_map(|p| &p.factors)
         .flat_map(|f| [f.s1.0 - f.s1.1, f.s1.0 + f.s1.1, f.st.0 - f.st.1, f.st.0 + f.st.1]);
     let (lo, hi) = ends.filter(|v| v.is_finite()).fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let range = (lo - 0.02, (hi + 0.05).max(0.1));
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let root = if panels.len() > 1 {
-        root.titled(title, (FONT_NAME, TITLE_PX)).map_err(|e| e.to_string())?
-    } else {
-        root.clone()
-    };
+    root.fill(&WHITE)?;
+    let root = if panels.len() > 1 { root.titled(title, (FONT_NAME, TITLE_PX))? } else { root.clone() };
     let areas = root.split_evenly((1, panels.len().max(1)));
     for (p, area) in panels.iter().zip(&areas) {
         let caption = if panels.len() > 1 { p.title.clone() } else { title.to_string() };
         draw_panel(area, &caption, x_label, &p.factors, range)?;
     }
-    root.present().map_err(|e| e.to_string())?;
+    root.present()?;
     Ok(())
 }
 
@@ -62,7 +59,7 @@ fn draw_panel<DB: DrawingBackend>(
     x_label: &str,
     factors: &[FactorBars],
     (lo, hi): (f64, f64),
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let k = factors.len();
     let longest = factors.iter().map(|f| f.name.chars().count()).max().unwrap_or(1) as u32;
     {
@@ -71,8 +68,7 @@ fn draw_panel<DB: DrawingBackend>(
             .margin(12)
             .x_label_area_size(48)
             .y_label_area_size((longest * TICK_PX * 6 / 10 + 16).clamp(60, 320))
-            .build_cartesian_2d(lo..hi, 0f64..k as f64)
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(lo..hi, 0f64..k as f64)?;
         // row r (from the top) spans [k − r − 1, k − r)
         let names: Vec<String> = factors.iter().map(|f| f.name.to_string()).collect();
         let ylab = move |v: &f64| {
@@ -93,8 +89,7 @@ fn draw_panel<DB: DrawingBackend>(
             .label_style((FONT_NAME, TICK_PX))
             .bold_line_style(RGBColor(225, 225, 225))
             .light_line_style(WHITE)
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         let whisker = |top: f64, (v, c): (f64, f64)| -> Vec<PathElement<(f64, f64)>> {
             // the whisker: a line across the interval with end ticks
             let y = top + 0.2;
@@ -120,27 +115,24 @@ fn draw_panel<DB: DrawingBackend>(
                 })
                 .collect();
             chart
-                .draw_series(rects)
-                .map_err(|e| e.to_string())?
+                .draw_series(rects)?
                 .label(label)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 16, y + 6)], color.filled()));
         }
         for (r, f) in factors.iter().enumerate() {
             let base = (k - r - 1) as f64;
-            chart.draw_series(whisker(base + 0.5, f.s1)).map_err(|e| e.to_string())?;
-            chart.draw_series(whisker(base + 0.1, f.st)).map_err(|e| e.to_string())?;
+            chart.draw_series(whisker(base + 0.5, f.s1))?;
+            chart.draw_series(whisker(base + 0.1, f.st))?;
         }
         chart
-            .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (0.0, k as f64)], BLACK.stroke_width(1))))
-            .map_err(|e| e.to_string())?;
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (0.0, k as f64)], BLACK.stroke_width(1))))?;
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font((FONT_NAME, TICK_PX))
             .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
     }
     Ok(())
 }

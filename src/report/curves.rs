@@ -4,6 +4,7 @@
 //! 1-2-5 steps of each decade, or at the given axis values.
 
 use super::axis::{Keyed, nice_ticks, tick, tick_label};
+use super::draw_error::DrawError;
 use super::lines::Image;
 use super::style::{FONT_NAME, HEIGHT, LABEL_PX, PALETTE, TICK_PX, WIDTH, ensure_font};
 use plotters::coord::Shift;
@@ -37,10 +38,6 @@ pub struct Panel {
 const PANEL_W: u32 = 460;
 const PANEL_H: u32 = 420;
 const TITLE_H: u32 = 40;
-
-fn e<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
 
 /// Whether values (the positive, finite ones) call for a log axis: all positive, over more than two
 /// decades.
@@ -93,7 +90,7 @@ const LEGEND_ROW_H: u32 = 22;
 
 /// Draws the panels side by side under one title; the first panel's curves are named once, in rows
 /// under the panels (where no curve can hide behind the legend; every panel draws the same cases).
-pub fn curve_panels(title: &str, panels: &[Panel]) -> Result<Image, String> {
+pub fn curve_panels(title: &str, panels: &[Panel]) -> Result<Image, DrawError> {
     ensure_font();
     let entries: Vec<&str> =
         panels.first().map(|p| p.curves.iter().map(|c| c.name.as_str()).collect()).unwrap_or_default();
@@ -115,11 +112,11 @@ fn draw<DB: DrawingBackend>(
     h: u32,
     entries: &[&str],
     per_row: usize,
-) -> Result<(), String> {
-    root.fill(&WHITE).map_err(e)?;
+) -> Result<(), DrawError> {
+    root.fill(&WHITE)?;
     let (w, _) = root.dim_in_pixel();
     let style = TextStyle::from((FONT_NAME, 22).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
-    root.draw_text(title, &style, ((w / 2) as i32, (TITLE_H / 2) as i32)).map_err(e)?;
+    root.draw_text(title, &style, ((w / 2) as i32, (TITLE_H / 2) as i32))?;
     let (upper, below) = root.split_vertically(h);
     let (_, body) = upper.split_vertically(TITLE_H);
     let areas = body.split_evenly((1, panels.len().max(1)));
@@ -131,14 +128,14 @@ fn draw<DB: DrawingBackend>(
         let (col, row) = ((k % per_row) as i32, (k / per_row) as i32);
         let (x, y) = (40 + col * (w as i32 / per_row as i32), 4 + row * LEGEND_ROW_H as i32);
         let color = PALETTE[k % PALETTE.len()];
-        below.draw(&PathElement::new(vec![(x, y + 8), (x + 24, y + 8)], color.stroke_width(3))).map_err(e)?;
-        below.draw_text(name, &text, (x + 32, y)).map_err(e)?;
+        below.draw(&PathElement::new(vec![(x, y + 8), (x + 24, y + 8)], color.stroke_width(3)))?;
+        below.draw_text(name, &text, (x + 32, y))?;
     }
-    root.present().map_err(e)?;
+    root.present()?;
     Ok(())
 }
 
-fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), String> {
+fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), DrawError> {
     let tx = |v: f64| if p.log_x { if v > 0.0 { v.log10() } else { f64::NAN } } else { v };
     let ty = |v: f64| if p.log_y { if v > 0.0 { v.log10() } else { f64::NAN } } else { v };
     let (x0, x1) = span(p.curves.iter().flat_map(|c| c.x.iter().map(|v| tx(*v))));
@@ -170,8 +167,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result
         .margin(10)
         .x_label_area_size(48)
         .y_label_area_size(64)
-        .build_cartesian_2d(key(&xt, x0, x1), key(&yt, y0, y1))
-        .map_err(e)?;
+        .build_cartesian_2d(key(&xt, x0, x1), key(&yt, y0, y1))?;
     let label_of = |t: &Option<Vec<(f64, String)>>, v: f64| match t {
         Some(t) => tick_label(t, v),
         None => tick(v),
@@ -188,8 +184,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result
         .label_style((FONT_NAME, TICK_PX - 2))
         .bold_line_style(RGBColor(230, 230, 230))
         .light_line_style(WHITE)
-        .draw()
-        .map_err(e)?;
+        .draw()?;
     for (n, c) in p.curves.iter().enumerate() {
         let color = PALETTE[n % PALETTE.len()];
         // the band: one polygon per run of points where both ends are finite
@@ -208,7 +203,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result
             for r in runs.into_iter().filter(|r| r.len() > 1) {
                 let poly: Vec<(f64, f64)> =
                     r.iter().map(|p| (p.0, p.1)).chain(r.iter().rev().map(|p| (p.0, p.2))).collect();
-                chart.draw_series(std::iter::once(Polygon::new(poly, color.mix(0.18).filled()))).map_err(e)?;
+                chart.draw_series(std::iter::once(Polygon::new(poly, color.mix(0.18).filled())))?;
             }
         }
         let style = color.stroke_width(2);
@@ -223,9 +218,9 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result
         }
         for seg in segments.into_iter().filter(|s| !s.is_empty()) {
             if c.markers {
-                chart.draw_series(seg.iter().map(|&pt| Circle::new(pt, 3, color.filled()))).map_err(e)?;
+                chart.draw_series(seg.iter().map(|&pt| Circle::new(pt, 3, color.filled())))?;
             }
-            chart.draw_series(LineSeries::new(seg, style)).map_err(e)?;
+            chart.draw_series(LineSeries::new(seg, style))?;
         }
     }
     Ok(())

@@ -8,6 +8,7 @@
 
 use super::axis::{Keyed, grid_ticks, tick, tick_label};
 use super::class_map::class_rgb;
+use super::draw_error::DrawError;
 use super::lines::Image;
 use super::style::{FONT_NAME, ensure_font};
 use crate::model::OutcomeClass;
@@ -161,26 +162,21 @@ pub fn layout(s: &MapSpec) -> Layout {
 }
 
 /// Draws the small multiples.
-pub fn maps(s: &MapSpec) -> Result<Image, String> {
+pub fn maps(s: &MapSpec) -> Result<Image, DrawError> {
     ensure_font();
     let l = layout(s);
     Image::render_sized((l.width, l.height), |root| draw(root, s, &l), |root| draw(root, s, &l))
 }
 
-fn e<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
-
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &MapSpec, l: &Layout) -> Result<(), String> {
-    root.fill(&WHITE).map_err(e)?;
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &MapSpec, l: &Layout) -> Result<(), DrawError> {
+    root.fill(&WHITE)?;
     let title_style = TextStyle::from((FONT_NAME, 22).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
-    root.draw_text(s.title, &title_style, ((l.width / 2) as i32, (TITLE_H / 2) as i32)).map_err(e)?;
+    root.draw_text(s.title, &title_style, ((l.width / 2) as i32, (TITLE_H / 2) as i32))?;
     let label_style = TextStyle::from((FONT_NAME, 17).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
     let grid_right = l.rects.iter().map(|r| r.0 + r.2).max().unwrap_or(LEFT);
-    root.draw_text(s.x_label, &label_style, (((LEFT + grid_right) / 2) as i32, (l.height - BOTTOM / 2) as i32))
-        .map_err(e)?;
+    root.draw_text(s.x_label, &label_style, (((LEFT + grid_right) / 2) as i32, (l.height - BOTTOM / 2) as i32))?;
     let rotated = label_style.clone().transform(FontTransform::Rotate270);
-    root.draw_text(s.y_label, &rotated, ((LEFT / 2) as i32, ((TITLE_H + l.height - BOTTOM) / 2) as i32)).map_err(e)?;
+    root.draw_text(s.y_label, &rotated, ((LEFT / 2) as i32, ((TITLE_H + l.height - BOTTOM) / 2) as i32))?;
     let scale = match &s.paint {
         Paint::Metric { cells, .. } => color_scale(cells),
         Paint::Classes { .. } => (0.0, 1.0, false),
@@ -207,7 +203,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &MapSpec, l: &Layo
         Paint::Metric { label, contour, .. } => colour_bar(&legend, scale, label, *contour)?,
         Paint::Classes { cells } => class_legend(&legend, cells)?,
     }
-    root.present().map_err(e)?;
+    root.present()?;
     Ok(())
 }
 
@@ -218,23 +214,23 @@ fn flat_panel<DB: DrawingBackend>(
     word: &str,
     fill: RGBColor,
     thin: bool,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let (w, h) = area.dim_in_pixel();
     let (bw, bh) = if thin { (w - 12, h - 8) } else { (w * 2 / 3, 64) };
     let (x0, y0) = (((w - bw) / 2) as i32, ((h - bh) / 2) as i32);
     // dark fills carry white words
     let ink = if (fill.0 as u32 + fill.1 as u32 + fill.2 as u32) < 300 { WHITE } else { BLACK };
-    area.draw(&Rectangle::new([(x0, y0), (x0 + bw as i32, y0 + bh as i32)], fill.filled())).map_err(e)?;
+    area.draw(&Rectangle::new([(x0, y0), (x0 + bw as i32, y0 + bh as i32)], fill.filled()))?;
     let style =
         TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font()).color(&ink).pos(Pos::new(HPos::Center, VPos::Center));
     let text = if thin { format!("{name}: {word}") } else { name.to_string() };
     let cy = (h / 2) as i32;
     if thin {
-        area.draw_text(&text, &style, ((w / 2) as i32, cy)).map_err(e)?;
+        area.draw_text(&text, &style, ((w / 2) as i32, cy))?;
     } else {
-        area.draw_text(&text, &style, ((w / 2) as i32, cy - 12)).map_err(e)?;
+        area.draw_text(&text, &style, ((w / 2) as i32, cy - 12))?;
         let big = TextStyle::from((FONT_NAME, 18).into_font()).color(&ink).pos(Pos::new(HPos::Center, VPos::Center));
-        area.draw_text(word, &big, ((w / 2) as i32, cy + 12)).map_err(e)?;
+        area.draw_text(word, &big, ((w / 2) as i32, cy + 12))?;
     }
     Ok(())
 }
@@ -245,7 +241,7 @@ fn panel<DB: DrawingBackend>(
     s: &MapSpec,
     k: usize,
     scale: (f64, f64, bool),
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let (nx, ny) = (s.x_values.len(), s.y_values.len());
     let (xt, yt) = (grid_ticks(s.x_values, 6), grid_ticks(s.y_values, 6));
     let (xr, yr) = (Keyed::new(0.0..nx as f64, &xt), Keyed::new(0.0..ny as f64, &yt));
@@ -254,8 +250,7 @@ fn panel<DB: DrawingBackend>(
         .margin(6)
         .x_label_area_size(24)
         .y_label_area_size(44)
-        .build_cartesian_2d(xr, yr)
-        .map_err(e)?;
+        .build_cartesian_2d(xr, yr)?;
     let xlab = |v: &f64| tick_label(&xt, *v);
     let ylab = |v: &f64| tick_label(&yt, *v);
     chart
@@ -264,8 +259,7 @@ fn panel<DB: DrawingBackend>(
         .x_label_formatter(&xlab)
         .y_label_formatter(&ylab)
         .label_style((FONT_NAME, PANEL_TICK_PX))
-        .draw()
-        .map_err(e)?;
+        .draw()?;
     let rect = |i: usize, j: usize, color: RGBColor| {
         Rectangle::new([(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)], color.filled())
     };
@@ -273,7 +267,7 @@ fn panel<DB: DrawingBackend>(
         Paint::Classes { cells } => {
             for (j, row) in cells[k].iter().enumerate() {
                 for (i, c) in row.iter().enumerate() {
-                    chart.draw_series(std::iter::once(rect(i, j, c.map_or(WHITE, class_rgb)))).map_err(e)?;
+                    chart.draw_series(std::iter::once(rect(i, j, c.map_or(WHITE, class_rgb))))?;
                 }
             }
         }
@@ -288,16 +282,14 @@ fn panel<DB: DrawingBackend>(
                     } else {
                         WHITE
                     };
-                    chart.draw_series(std::iter::once(rect(i, j, color))).map_err(e)?;
+                    chart.draw_series(std::iter::once(rect(i, j, color)))?;
                     if c.unsettled && nx * ny <= 900 {
                         let (x0, y0, x1, y1) = (i as f64, j as f64, i as f64 + 1.0, j as f64 + 1.0);
                         let cross = WHITE.stroke_width(1);
-                        chart
-                            .draw_series([
-                                PathElement::new(vec![(x0 + 0.2, y0 + 0.2), (x1 - 0.2, y1 - 0.2)], cross),
-                                PathElement::new(vec![(x0 + 0.2, y1 - 0.2), (x1 - 0.2, y0 + 0.2)], cross),
-                            ])
-                            .map_err(e)?;
+                        chart.draw_series([
+                            PathElement::new(vec![(x0 + 0.2, y0 + 0.2), (x1 - 0.2, y1 - 0.2)], cross),
+                            PathElement::new(vec![(x0 + 0.2, y1 - 0.2), (x1 - 0.2, y0 + 0.2)], cross),
+                        ])?;
                     }
                 }
             }
@@ -318,7 +310,7 @@ fn panel<DB: DrawingBackend>(
                         }
                     }
                 }
-                chart.draw_series(segs.into_iter().map(|seg| PathElement::new(seg, line))).map_err(e)?;
+                chart.draw_series(segs.into_iter().map(|seg| PathElement::new(seg, line)))?;
             }
         }
     }
@@ -331,7 +323,7 @@ fn colour_bar<DB: DrawingBackend>(
     (lo, hi, log): (f64, f64, bool),
     label: &str,
     contour: Option<f64>,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let (_, h) = area.dim_in_pixel();
     let bar_h = h.saturating_sub(90).clamp(120, 420);
     let (bar, key) = area.split_vertically(bar_h + 20);
@@ -341,8 +333,7 @@ fn colour_bar<DB: DrawingBackend>(
         .margin_right(8)
         .y_label_area_size(0)
         .right_y_label_area_size(70)
-        .build_cartesian_2d(0f64..1f64, 0f64..1f64)
-        .map_err(e)?;
+        .build_cartesian_2d(0f64..1f64, 0f64..1f64)?;
     let val_at = move |t: f64| if log { (lo.ln() + t * (hi.ln() - lo.ln())).exp() } else { lo + t * (hi - lo) };
     let fmt_t = move |t: &f64| tick(val_at(*t));
     cb.configure_mesh()
@@ -351,24 +342,22 @@ fn colour_bar<DB: DrawingBackend>(
         .y_labels(6)
         .y_label_formatter(&fmt_t)
         .label_style((FONT_NAME, PANEL_TICK_PX))
-        .draw()
-        .map_err(e)?;
+        .draw()?;
     let n = 100;
     cb.draw_series((0..n).map(|k| {
         let t = k as f64 / n as f64;
         Rectangle::new([(0.0, t), (1.0, t + 1.0 / n as f64)], ViridisRGB::get_color(t + 0.5 / n as f64).filled())
-    }))
-    .map_err(e)?;
+    }))?;
     let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
-    key.draw_text(label, &style, (0, 4)).map_err(e)?;
+    key.draw_text(label, &style, (0, 4))?;
     if log {
-        key.draw_text("log scale", &style, (0, 22)).map_err(e)?;
+        key.draw_text("log scale", &style, (0, 22))?;
     }
-    key.draw(&Rectangle::new([(0, 44), (14, 58)], UNSETTLED_RGB.filled())).map_err(e)?;
-    key.draw_text("not settled", &style, (20, 44)).map_err(e)?;
+    key.draw(&Rectangle::new([(0, 44), (14, 58)], UNSETTLED_RGB.filled()))?;
+    key.draw_text("not settled", &style, (20, 44))?;
     if let Some(level) = contour {
-        key.draw(&PathElement::new(vec![(0, 78), (14, 78)], CONTOUR_RGB.stroke_width(3))).map_err(e)?;
-        key.draw_text(&format!("contour {}", tick(level)), &style, (20, 70)).map_err(e)?;
+        key.draw(&PathElement::new(vec![(0, 78), (14, 78)], CONTOUR_RGB.stroke_width(3)))?;
+        key.draw_text(&format!("contour {}", tick(level)), &style, (20, 70))?;
     }
     Ok(())
 }
@@ -377,18 +366,18 @@ fn colour_bar<DB: DrawingBackend>(
 fn class_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     cells: &[Vec<Vec<Option<OutcomeClass>>>],
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
     let mut y = 10;
-    area.draw_text("cells per class", &style, (0, y)).map_err(e)?;
+    area.draw_text("cells per class", &style, (0, y))?;
     for c in OutcomeClass::ALL {
         let n = cells.iter().flatten().flatten().filter(|x| **x == Some(c)).count();
         if n == 0 {
             continue;
         }
         y += 24;
-        area.draw(&Rectangle::new([(0, y), (14, y + 14)], class_rgb(c).filled())).map_err(e)?;
-        area.draw_text(&format!("{} ({n})", c.name()), &style, (20, y)).map_err(e)?;
+        area.draw(&Rectangle::new([(0, y), (14, y + 14)], class_rgb(c).filled()))?;
+        area.draw_text(&format!("{} ({n})", c.name()), &style, (20, y))?;
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! Line charts (time series) into an in-memory RGB image.
 
+use super::draw_error::DrawError;
 use super::style::{FONT_NAME, HEIGHT, LABEL_PX, PALETTE, TICK_PX, TITLE_PX, WIDTH, ensure_font};
 use plotters::prelude::*;
 
@@ -27,18 +28,18 @@ type SvgArea<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 impl Image {
     /// Draws a figure on the bitmap, and with the same drawing code on SVG when SVG is wanted.
     pub fn render(
-        bitmap: impl FnOnce(&BitmapArea) -> Result<(), String>,
-        svg: impl FnOnce(&SvgArea) -> Result<(), String>,
-    ) -> Result<Image, String> {
+        bitmap: impl FnOnce(&BitmapArea) -> Result<(), DrawError>,
+        svg: impl FnOnce(&SvgArea) -> Result<(), DrawError>,
+    ) -> Result<Image, DrawError> {
         Self::render_sized((WIDTH, HEIGHT), bitmap, svg)
     }
 
     /// [`Image::render`] at a size of its own (small multiples grow with their panels).
     pub fn render_sized(
         (w, h): (u32, u32),
-        bitmap: impl FnOnce(&BitmapArea) -> Result<(), String>,
-        svg: impl FnOnce(&SvgArea) -> Result<(), String>,
-    ) -> Result<Image, String> {
+        bitmap: impl FnOnce(&BitmapArea) -> Result<(), DrawError>,
+        svg: impl FnOnce(&SvgArea) -> Result<(), DrawError>,
+    ) -> Result<Image, DrawError> {
         let mut rgb = vec![255u8; (w * h * 3) as usize];
         bitmap(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
         let svg = if super::style::figure_format() == super::style::FigureFormat::Png {
@@ -53,12 +54,12 @@ impl Image {
 
     /// Writes the figure named `name` (`….png`) into `dir` in the chosen format: the PNG, the SVG
     /// (`….svg`) or both.
-    pub fn write(&self, dir: &std::path::Path, name: &str) -> Result<(), String> {
+    pub fn write(&self, dir: &std::path::Path, name: &str) -> Result<(), DrawError> {
         use super::style::FigureFormat;
         let format = super::style::figure_format();
         let path = dir.join(name);
         let put = |p: &std::path::Path, bytes: &[u8]| {
-            crate::io::write_atomic(p, bytes).map_err(|e| format!("{}: {e}", p.display()))
+            crate::io::write_atomic(p, bytes).map_err(|source| DrawError::File { path: p.to_path_buf(), source })
         };
         if format != FigureFormat::Svg {
             put(&path, &self.to_png()?)?;
@@ -113,7 +114,7 @@ fn emptiest_corner(series: &[Series], (x0, x1): (f64, f64), (y0, y1): (f64, f64)
 }
 
 /// Draws `series` against a shared x axis. Non-finite points break the curve.
-pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<Image, String> {
+pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<Image, DrawError> {
     ensure_font();
     Image::render(
         |root| draw_lines(root, title, x_label, y_label, series),
@@ -127,9 +128,9 @@ fn draw_lines<DB: DrawingBackend>(
     x_label: &str,
     y_label: &str,
     series: &[Series],
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     {
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
         let (x0, x1) = range_of(series.iter().flat_map(|s| s.x.iter()));
         let (y0, y1) = range_of(series.iter().flat_map(|s| s.y.iter()));
         let mut chart = ChartBuilder::on(root)
@@ -137,8 +138,7 @@ fn draw_lines<DB: DrawingBackend>(
             .margin(12)
             .x_label_area_size(48)
             .y_label_area_size(72)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(x0..x1, y0..y1)?;
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -146,8 +146,7 @@ fn draw_lines<DB: DrawingBackend>(
             .axis_desc_style((FONT_NAME, LABEL_PX))
             .label_style((FONT_NAME, TICK_PX))
             .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         for (n, s) in series.iter().enumerate() {
             let color = PALETTE[n % PALETTE.len()];
             let style =
@@ -167,8 +166,7 @@ fn draw_lines<DB: DrawingBackend>(
                     chart.draw_series(DashedLineSeries::new(seg, 6, 4, style))
                 } else {
                     chart.draw_series(LineSeries::new(seg, style))
-                }
-                .map_err(|e| e.to_string())?;
+                }?;
                 if first {
                     drawn.label(s.name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
                     first = false;
@@ -181,23 +179,22 @@ fn draw_lines<DB: DrawingBackend>(
             .border_style(BLACK)
             .label_font((FONT_NAME, TICK_PX))
             .position(emptiest_corner(series, (x0, x1), (y0, y1)))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
+            .draw()?;
+        root.present()?;
     }
     Ok(())
 }
 
 impl Image {
     /// PNG bytes of the image.
-    pub fn to_png(&self) -> Result<Vec<u8>, String> {
+    pub fn to_png(&self) -> Result<Vec<u8>, DrawError> {
         let mut out = Vec::new();
         {
             let mut enc = png::Encoder::new(&mut out, self.width, self.height);
             enc.set_color(png::ColorType::Rgb);
             enc.set_depth(png::BitDepth::Eight);
-            let mut wr = enc.write_header().map_err(|e| e.to_string())?;
-            wr.write_image_data(&self.rgb).map_err(|e| e.to_string())?;
+            let mut wr = enc.write_header()?;
+            wr.write_image_data(&self.rgb)?;
         }
         Ok(out)
     }

@@ -8,6 +8,7 @@ pub mod bars;
 pub mod class_map;
 pub mod curves;
 pub mod distribution;
+pub mod draw_error;
 pub mod heatmap;
 pub mod lines;
 pub mod numbers;

@@ -3,6 +3,7 @@
 //! measures. Single instances run on the f64 reference; the studies on the chosen engine.
 
 use super::axis::tick;
+use super::draw_error::DrawError;
 use super::lines::{Image, Series, line_chart};
 use super::numbers::percentile;
 use super::study_report::report_study;
@@ -55,7 +56,7 @@ fn window(t: &[TraceRow], from: f64, to: f64) -> Vec<&TraceRow> {
 /// A curve of a time chart: legend name, the trace column, dashed?
 type Curve<'a> = (&'a str, fn(&TraceRow) -> f64, bool);
 
-fn chart(title: &str, y_label: &str, rows: &[&TraceRow], curves: &[Curve]) -> Result<Image, String> {
+fn chart(title: &str, y_label: &str, rows: &[&TraceRow], curves: &[Curve]) -> Result<Image, DrawError> {
     let x: Vec<f64> = rows.iter().map(|r| r.t_scenario_s).collect();
     let ys: Vec<Vec<f64>> = curves.iter().map(|c| rows.iter().map(|r| (c.1)(r)).collect()).collect();
     let series: Vec<Series> =

@@ -153,7 +153,11 @@ pub fn csv(a: &Analysis) -> Result<Vec<u8>, String> {
 
 /// The bar chart of one output: a panel per variant that could be analysed, side by side on one
 /// scale (None when none could).
-pub fn figure(a: &Analysis, output: &str, confidence: f64) -> Result<Option<super::lines::Image>, String> {
+pub fn figure(
+    a: &Analysis,
+    output: &str,
+    confidence: f64,
+) -> Result<Option<super::lines::Image>, super::draw_error::DrawError> {
     let panels: Vec<BarPanel> = a
         .outputs
         .iter()

@@ -8,6 +8,7 @@ use super::axis::tick;
 use super::class_map::majority;
 use super::curves::{Curve, Panel, curve_panels, wants_log};
 use super::distribution::ecdf_of_all;
+use super::draw_error::DrawError;
 use super::heatmap::{Cell, MapSpec, Paint, flat_word, maps as draw_maps};
 use super::lines::Image;
 use super::numbers::{fmt, percentile};
@@ -42,7 +43,7 @@ impl<'a> Figures<'a> {
         unique_png(stem, &mut self.used)
     }
 
-    pub fn save(&self, name: &str, img: Image) -> Result<(), String> {
+    pub fn save(&self, name: &str, img: Image) -> Result<(), DrawError> {
         img.write(self.dir, name)
     }
 }
@@ -94,7 +95,7 @@ fn unique_png(stem: String, used: &mut BTreeSet<String>) -> String {
 
 /// The outcome map, then one small multiple per metric: a panel per case (variant × the other axes'
 /// values), rows by variant and columns by the other axes when both vary.
-pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str) -> Result<(), String> {
+pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str) -> Result<(), DrawError> {
     let Grid { xs, ys, variants, others, .. } = grid;
     let cases = grid.ordered();
     // a row's cell of the grid (xs and ys are sorted)
@@ -234,7 +235,7 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
 /// The profile along the one numeric axis: a curve per case, its median and p5–p95 band over the
 /// instances that settled at each value (Monte Carlo draws, further categorical axes), beside the
 /// share that settled.
-pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> Result<(), String> {
+pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> Result<(), DrawError> {
     let xs = &grid.xs;
     let axis_of = |p: &str| study.axis.iter().find(|a| a.param == p);
     let log_x = axis_of(x).is_some_and(|a| a.logspace.is_some());
@@ -314,7 +315,7 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
 
 /// The distributions, one panel per metric, a curve per summary group; an instance that did not
 /// settle never counts as ≤ x.
-pub fn ecdfs(figs: &mut Figures, study: &StudyFile, agg: &Aggregates) -> Result<(), String> {
+pub fn ecdfs(figs: &mut Figures, study: &StudyFile, agg: &Aggregates) -> Result<(), DrawError> {
     let panels: Vec<Panel> = study
         .plot
         .metrics
