@@ -62,6 +62,18 @@ fn draw_panel<DB: DrawingBackend>(
 ) -> Result<(), DrawError> {
     let k = factors.len();
     let longest = factors.iter().map(|f| f.name.chars().count()).max().unwrap_or(1) as u32;
+    if factors.iter().all(|f| !f.s1.0.is_finite() && !f.st.0.is_finite()) {
+        // no index to draw (the output did not vary: the summary says why)
+        let (w, h) = root.dim_in_pixel();
+        let centre = plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Center,
+        );
+        let style = TextStyle::from((FONT_NAME, TITLE_PX).into_font()).pos(centre);
+        root.draw_text(title, &style, ((w / 2) as i32, 24))?;
+        root.draw_text("no variance: no index", &style.clone(), ((w / 2) as i32, (h / 2) as i32))?;
+        return Ok(());
+    }
     {
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT_NAME, TITLE_PX))

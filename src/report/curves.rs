@@ -147,8 +147,16 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result
     // ticks: the grid values, or 1-2-5 per decade on a log axis, else the chart's own
     let xt: Option<Vec<(f64, String)>> = match (&p.x_ticks, p.log_x) {
         (Some(v), _) => {
-            let step = v.len().div_ceil(8).max(1);
-            Some(v.iter().step_by(step).map(|x| (tx(*x), tick(*x))).collect())
+            // the grid values, each at least a twelfth of the axis from the one before (two close
+            // values would print over each other)
+            let gap = (x1 - x0) / 12.0;
+            let mut kept: Vec<(f64, String)> = Vec::new();
+            for x in v {
+                if kept.last().is_none_or(|k| tx(*x) - k.0 >= gap) {
+                    kept.push((tx(*x), tick(*x)));
+                }
+            }
+            Some(kept)
         }
         (None, true) => Some(decade_ticks(x0, x1).into_iter().map(|u| (u, tick(10f64.powf(u)))).collect()),
         (None, false) => Some(nice_ticks(x0, x1, 7)),
