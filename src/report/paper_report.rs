@@ -634,10 +634,11 @@ fn where_each_breaks(dt: &Table) -> String {
         tick(y1)
     );
     md += &format!(
-        "| observer | T_r law | settles (cells) | ≤ 0.2 % (cells) | settles at {0} V | at {1} V | ≤ 0.2 % at {0} V | at {1} V |\n|---|---|---|---|---|---|---|---|\n",
+        "| observer | T_r law | settles (cells) | ≤ 0.2 % (cells) | settles at {0} V | at {1} V | ≤ 0.2 % at {0} V | at {1} V | final T̂_r error, settled at {0} V |\n|---|---|---|---|---|---|---|---|---|\n",
         tick(y0),
         tick(y1)
     );
+    let te = dt.col("t_r_err_pct");
     let mut best: Option<(usize, String)> = None;
     let mut never = Vec::new();
     for (variant, law) in &cases {
@@ -648,8 +649,16 @@ fn where_each_breaks(dt: &Table) -> String {
             xs.iter().map(|&xv| rows.iter().any(|&n| dt.num(n, x) == xv && dt.num(n, y) == yv && f(n))).collect()
         };
         let (ns, nw) = (rows.iter().filter(|&&n| settled(n)).count(), rows.iter().filter(|&&n| within(n)).count());
+        // where the law left T̂_r, over the settled cells at the smallest offset
+        let t_r_err: Vec<f64> = te
+            .map(|c| rows.iter().filter(|&&n| dt.num(n, y) == y0 && settled(n)).map(|&n| dt.num(n, c)).collect())
+            .unwrap_or_default();
+        let t_r_range = match (law.as_str(), t_r_err.is_empty()) {
+            ("off", _) | (_, true) => "—".to_string(),
+            _ => format!("{:+.1} … {:+.1} %", percentile(&t_r_err, 0.0), percentile(&t_r_err, 100.0)),
+        };
         md += &format!(
-            "| {variant} | {law} | {ns} of {} | {nw} | {} | {} | {} | {} |\n",
+            "| {variant} | {law} | {ns} of {} | {nw} | {} | {} | {} | {} | {t_r_range} |\n",
             rows.len(),
             runs(&xs, &along(y0, &settled)),
             runs(&xs, &along(y1, &settled)),
@@ -670,7 +679,10 @@ fn where_each_breaks(dt: &Table) -> String {
     if !never.is_empty() {
         md += &format!("Settles nowhere on the grid: {}. ", never.join(", "));
     }
-    md += "The outcome map in the robustness section shows each failure's class.\n\n";
+    md += "The outcome map in the robustness section shows each failure's class. With a T_r law on, a cell's error is where the law \
+           left T̂_r (the last column): law (21) and its variants are blind in steady state (docs/method.md §3.5) and end where the start \
+           and the steps leave them — with T̂_r0 = T_r they move it away — so their cells within 0.2 % are where that happened to land \
+           near T_r, not a range the law holds (rerun a cell with `sim --results studies/paper-tr-dc --id N` to see its T̂_r).\n\n";
     md
 }
 
