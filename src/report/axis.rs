@@ -48,6 +48,27 @@ pub fn nice_ticks(lo: f64, hi: f64, max: usize) -> Vec<(f64, String)> {
     (first..=last).map(|k| k as f64 * step).map(|v| (v, tick(if v.abs() < step * 1e-9 { 0.0 } else { v }))).collect()
 }
 
+/// 1-2-5 ticks of each decade between lo and hi (log10 units), at most about eight.
+pub fn decade_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let steps: &[f64] = if hi - lo > 4.0 {
+        &[1.0]
+    } else if hi - lo > 2.0 {
+        &[1.0, 3.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
+    let mut t = Vec::new();
+    for d in (lo.floor() as i32)..=(hi.ceil() as i32) {
+        for s in steps {
+            let u = (s * 10f64.powi(d)).log10();
+            if u >= lo - 1e-9 && u <= hi + 1e-9 {
+                t.push(u);
+            }
+        }
+    }
+    t
+}
+
 /// A linear axis over `range` whose ticks (and mesh lines) are exactly `keys`.
 pub struct Keyed {
     pub range: Range<f64>,

@@ -3,7 +3,7 @@
 //! ECDFs are drawn with. A log axis is drawn as log10 of the values on a linear axis, its ticks at
 //! 1-2-5 steps of each decade, or at the given axis values.
 
-use super::axis::{Keyed, nice_ticks, tick, tick_label};
+use super::axis::{Keyed, decade_ticks, nice_ticks, tick, tick_label};
 use super::draw_error::DrawError;
 use super::lines::Image;
 use super::style::{FONT_NAME, HEIGHT, LABEL_PX, PALETTE, TICK_PX, WIDTH, ensure_font};
@@ -51,27 +51,6 @@ pub fn wants_log(values: impl Iterator<Item = f64>) -> bool {
         hi = hi.max(v);
     }
     !any_nonpositive && lo.is_finite() && hi / lo > 100.0
-}
-
-/// 1-2-5 ticks of each decade between lo and hi (log10 units), at most about eight.
-fn decade_ticks(lo: f64, hi: f64) -> Vec<f64> {
-    let steps: &[f64] = if hi - lo > 4.0 {
-        &[1.0]
-    } else if hi - lo > 2.0 {
-        &[1.0, 3.0]
-    } else {
-        &[1.0, 2.0, 5.0]
-    };
-    let mut t = Vec::new();
-    for d in (lo.floor() as i32)..=(hi.ceil() as i32) {
-        for s in steps {
-            let u = (s * 10f64.powi(d)).log10();
-            if u >= lo - 1e-9 && u <= hi + 1e-9 {
-                t.push(u);
-            }
-        }
-    }
-    t
 }
 
 /// Padded [min, max] of the finite values (a unit span around a constant).

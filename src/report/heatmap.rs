@@ -6,7 +6,7 @@
 //! cells by their class, one fixed colour per class. A panel with nothing to compare (no cell settled,
 //! or one value, or one class) is drawn small with its one word instead of taking a full panel.
 
-use super::axis::{Keyed, grid_ticks, tick, tick_label};
+use super::axis::{Keyed, decade_ticks, grid_ticks, nice_ticks, tick, tick_label};
 use super::class_map::class_rgb;
 use super::draw_error::DrawError;
 use super::lines::Image;
@@ -317,6 +317,17 @@ fn panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The colour bar's ticks, at round values of the scale (1-2-5 per decade on a log scale), as
+/// positions 0 … 1 along the bar.
+pub fn bar_ticks((lo, hi, log): (f64, f64, bool)) -> Vec<(f64, String)> {
+    if log {
+        let (a, b) = (lo.log10(), hi.log10());
+        decade_ticks(a, b).into_iter().map(|u| ((u - a) / (b - a), tick(10f64.powf(u)))).collect()
+    } else {
+        nice_ticks(lo, hi, 6).into_iter().map(|(v, s)| ((v - lo) / (hi - lo), s)).collect()
+    }
+}
+
 /// The shared colour bar, and the contour's key under it.
 fn colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -333,13 +344,12 @@ fn colour_bar<DB: DrawingBackend>(
         .margin_right(8)
         .y_label_area_size(0)
         .right_y_label_area_size(70)
-        .build_cartesian_2d(0f64..1f64, 0f64..1f64)?;
-    let val_at = move |t: f64| if log { (lo.ln() + t * (hi.ln() - lo.ln())).exp() } else { lo + t * (hi - lo) };
-    let fmt_t = move |t: &f64| tick(val_at(*t));
+        .build_cartesian_2d(0f64..1f64, Keyed::new(0.0..1.0, &bar_ticks((lo, hi, log))))?;
+    let ticks = bar_ticks((lo, hi, log));
+    let fmt_t = |t: &f64| tick_label(&ticks, *t);
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_labels(6)
         .y_label_formatter(&fmt_t)
         .label_style((FONT_NAME, PANEL_TICK_PX))
         .draw()?;
@@ -425,6 +435,21 @@ mod tests {
         // and a value only one panel has is in that panel only
         let one = cell_color(1.0, shared);
         assert!(count(&img, l.rects[0], one) > 500 && count(&img, l.rects[1], one) == 0);
+    }
+
+    #[test]
+    fn the_colour_bar_ticks_at_round_values() {
+        let labels = |s| bar_ticks(s).into_iter().map(|t| t.1).collect::<Vec<_>>();
+        assert_eq!(labels((0.059, 0.255, false)), ["0.1", "0.15", "0.2", "0.25"]);
+        assert_eq!(labels((0.002, 18.7, true)), ["0.003", "0.01", "0.03", "0.1", "0.3", "1", "3", "10"]);
+        // every position on the bar, and at its value
+        for (p, s) in bar_ticks((0.002, 18.7, true)) {
+            let v: f64 = s.parse().unwrap();
+            assert!(
+                (0.0..=1.0).contains(&p)
+                    && ((v.log10() - 0.002f64.log10()) / (18.7f64.log10() - 0.002f64.log10()) - p).abs() < 1e-9
+            );
+        }
     }
 
     #[test]
