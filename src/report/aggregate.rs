@@ -225,7 +225,9 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     let (mut xs, mut ys) = (std::collections::HashSet::<u64>::new(), std::collections::HashSet::<u64>::new());
     let mut cases: BTreeMap<(String, String), Case> = BTreeMap::new();
     let (mut variants, mut others): (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
-    let mut seen: std::collections::HashSet<(bool, String)> = std::collections::HashSet::new();
+    // (what is already in `variants` and `others`: looked up by &str, a String made only when new)
+    let (mut seen_variants, mut seen_others) =
+        (std::collections::HashSet::<String>::new(), std::collections::HashSet::<String>::new());
     while let Some(row) = rows.next_row().map_err(&at)? {
         agg.rows += 1;
         let variant = row.cell(vcol);
@@ -285,10 +287,12 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             let key: Vec<String> =
                 other_cols.iter().map(|(c, p, text)| format!("{p}={}", row.key(*c, *text))).collect();
             let key = key.join(",");
-            if seen.insert((false, variant.to_string())) {
+            if !seen_variants.contains(variant) {
+                seen_variants.insert(variant.to_string());
                 variants.push(variant.to_string());
             }
-            if seen.insert((true, key.clone())) {
+            if !seen_others.contains(&key) {
+                seen_others.insert(key.clone());
                 others.push(key.clone());
             }
             let case = cases.entry((variant.to_string(), key)).or_default();

@@ -338,14 +338,14 @@ fn colour_bar<DB: DrawingBackend>(
     let (_, h) = area.dim_in_pixel();
     let bar_h = h.saturating_sub(90).clamp(120, 420);
     let (bar, key) = area.split_vertically(bar_h + 20);
+    let ticks = bar_ticks((lo, hi, log));
     let mut cb = ChartBuilder::on(&bar)
         .margin_top(10)
         .margin_bottom(10)
         .margin_right(8)
         .y_label_area_size(0)
         .right_y_label_area_size(70)
-        .build_cartesian_2d(0f64..1f64, Keyed::new(0.0..1.0, &bar_ticks((lo, hi, log))))?;
-    let ticks = bar_ticks((lo, hi, log));
+        .build_cartesian_2d(0f64..1f64, Keyed::new(0.0..1.0, &ticks))?;
     let fmt_t = |t: &f64| tick_label(&ticks, *t);
     cb.configure_mesh()
         .disable_mesh()

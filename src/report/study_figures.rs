@@ -127,8 +127,9 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
             bucket.chunks(xs.len()).map(|row| row.iter().map(|cl| majority(cl)).collect()).collect()
         })
         .collect();
-    let spec = MapSpec {
-        title: &format!("Outcome class per cell — {}", study.name),
+    let title = format!("Outcome class per cell — {}", study.name);
+    let spec_outcome = MapSpec {
+        title: &title,
         x_label: &xl,
         y_label: &yl,
         x_values: xs,
@@ -138,7 +139,7 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
         paint: Paint::Classes { cells: &classes },
     };
     let name = figs.name("outcome".into());
-    figs.save(&name, draw_maps(&spec)?)?;
+    figs.save(&name, draw_maps(&spec_outcome)?)?;
     let counts: Vec<String> = OutcomeClass::ALL
         .iter()
         .filter_map(|c| {
@@ -146,8 +147,9 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
             (k > 0).then(|| format!("{k} {}", c.name()))
         })
         .collect();
-    let flat: Vec<String> =
-        (0..names.len()).filter_map(|k| flat_word(&spec.paint, k).map(|w| format!("{} ({w})", names[k]))).collect();
+    let flat: Vec<String> = (0..names.len())
+        .filter_map(|k| flat_word(&spec_outcome.paint, k).map(|w| format!("{} ({w})", names[k])))
+        .collect();
     let mut caption = format!(
         "{} panels of {} × {} cells, each cell the class most of its instances have; cells per class: {}",
         names.len(),
@@ -191,16 +193,10 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
             .collect();
         let unit = unit_of(metric);
         let label = format!("{metric} ({unit})");
-        let img = draw_maps(&MapSpec {
-            title: &format!("{metric}, median per cell — {}", study.name),
-            x_label: &xl,
-            y_label: &yl,
-            x_values: xs,
-            y_values: ys,
-            names: &names,
-            facets,
-            paint: Paint::Metric { cells: &cells, label: &label, contour: study.plot.contour },
-        })?;
+        // the outcome map's axes, panels and placement, with a title and a paint of its own
+        let title = format!("{metric}, median per cell — {}", study.name);
+        let paint = Paint::Metric { cells: &cells, label: &label, contour: study.plot.contour };
+        let img = draw_maps(&MapSpec { title: &title, paint, ..spec_outcome })?;
         let name = figs.name(format!("map_{}", safe(metric)));
         figs.save(&name, img)?;
         // the caption's numbers per panel: cells diverged, cells within the contour, range of the rest
