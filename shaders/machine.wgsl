@@ -1,10 +1,6 @@
 // Twin of src/model/machine.rs: the plant, RK4 with inputs held over the step.
 
-struct PlantState {
-    i_s: vec2<f32>,
-    psi_r: vec2<f32>,
-    w_m: f32,
-}
+// PlantState (i_s, psi_r: vec2<f32>; w_m) is generated from src/model/machine.rs (`PlantSaved`).
 
 fn torque(x: PlantState) -> f32 {
     return P.torque_gain * cross(x.psi_r, x.i_s);

@@ -1,7 +1,7 @@
 //! The WGSL twin without a GPU: every shader parses and validates with naga, and each shared struct's
 //! size and field offsets equal its Rust mirror's.
 
-use mrasweep::engine::gpu::layout::{GpuDispatch, GpuParams, GpuProfile, GpuReplayRow, GpuState};
+use mrasweep::engine::gpu::layout::STRUCTS;
 use mrasweep::engine::gpu::shader::shader_source;
 
 fn module() -> naga::Module {
@@ -39,11 +39,12 @@ fn check(name: &str, rust_fields: &[(&str, usize)], rust_size: usize) {
 
 #[test]
 fn shared_structs_match_their_rust_mirrors() {
-    check("Params", GpuParams::FIELDS, std::mem::size_of::<GpuParams>());
-    check("State", GpuState::FIELDS, std::mem::size_of::<GpuState>());
-    check("Profile", GpuProfile::FIELDS, std::mem::size_of::<GpuProfile>());
-    check("ReplayRow", GpuReplayRow::FIELDS, std::mem::size_of::<GpuReplayRow>());
-    check("Dispatch", GpuDispatch::FIELDS, std::mem::size_of::<GpuDispatch>());
+    for name in ["Params", "State", "Profile", "ReplayRow", "Dispatch"] {
+        assert!(STRUCTS.iter().any(|st| st.name == name), "{name} is not in layout::STRUCTS");
+    }
+    for st in STRUCTS {
+        check(st.name, st.fields, st.size);
+    }
 }
 
 /// Every constant the shader uses comes from Rust (the generated prelude): no shader file declares
@@ -79,13 +80,12 @@ fn every_override_is_set_by_the_host_and_every_host_constant_exists() {
     assert_eq!(wgsl, host);
 }
 
-/// `load_state`/`store_state` are generated from `State`'s fields through `live_path`: every leaf of
-/// the working state `Live` (scalars, arrays, the x and y of each vec2, recursively through structs) is
-/// loaded and stored by exactly one `State` field, so a `Live` field without a `State` field (or the
-/// reverse) fails here.
+/// The working state `Live` and `load_state`/`store_state` are generated from `State`'s declaration:
+/// every leaf of `Live` (scalars, arrays, the x and y of each vec2, recursively through structs) is
+/// a leaf of `State` (an αβ pair's `[0]` and `[1]`), and the generated load and store copy each leaf
+/// exactly once, so a state field the shader keeps but does not save (or the reverse) fails here.
 #[test]
 fn every_leaf_of_the_working_state_is_saved_between_dispatches() {
-    use mrasweep::engine::gpu::layout::live_path;
     let m = module();
     fn leaves(m: &naga::Module, ty: naga::Handle<naga::Type>, path: String, out: &mut Vec<String>) {
         match &m.types[ty].inner {
@@ -101,18 +101,33 @@ fn every_leaf_of_the_working_state_is_saved_between_dispatches() {
                     out.push(format!("{path}.{c}"));
                 }
             }
+            // an αβ pair in storage: array<f32, 2>
+            naga::TypeInner::Array { size: naga::ArraySize::Constant(n), .. } if n.get() == 2 => {
+                out.push(format!("{path}.x"));
+                out.push(format!("{path}.y"));
+            }
             _ => out.push(path),
         }
     }
-    let (live, _) = m.types.iter().find(|(_, t)| t.name.as_deref() == Some("Live")).expect("struct Live");
-    let mut have = Vec::new();
-    leaves(&m, live, String::new(), &mut have);
-    let mut saved: Vec<String> = GpuState::FIELDS.iter().map(|(f, _)| live_path(f)).collect();
-    have.sort();
-    saved.sort();
-    let dup: Vec<&String> = saved.windows(2).filter(|w| w[0] == w[1]).map(|w| &w[0]).collect();
-    assert!(dup.is_empty(), "State fields saved to the same Live place: {dup:?}");
-    assert_eq!(have, saved, "Live's leaves vs the State fields' live paths");
+    let named = |name: &str| m.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap().0;
+    let (mut live, mut stored) = (Vec::new(), Vec::new());
+    leaves(&m, named("Live"), String::new(), &mut live);
+    leaves(&m, named("State"), String::new(), &mut stored);
+    live.sort();
+    stored.sort();
+    assert_eq!(live, stored, "Live's leaves vs State's");
+    // each top-level field of State is loaded and stored (a nested one through its own fields)
+    let src = shader_source();
+    let body = |f: &str| {
+        let a = src.find(&format!("fn {f}(")).unwrap();
+        src[a..a + src[a..].find("\n}\n").unwrap()].to_string()
+    };
+    let (load, store) = (body("load_state"), body("store_state"));
+    for leaf in &stored {
+        let top = leaf.split('.').next().unwrap();
+        assert!(load.contains(&format!("S.{top}")), "load_state does not load {top}");
+        assert!(store.contains(&format!("s.{top}")), "store_state does not store {top}");
+    }
 }
 
 /// The generated constants hold the Rust values (read back from the parsed module).

@@ -9,6 +9,7 @@
 //! while it holds, keeps ω_m (dω_m/dt = 0 whatever the torques).
 
 use super::real::{Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 use crate::params::Machine;
 
 /// Plant constants, precomputed from [`Machine`].
@@ -132,5 +133,25 @@ pub fn plant_rk4_step<T: Real>(
             .psi_r
             .add(k1.psi_r.add(k2.psi_r.scale(T::lit(2.0))).add(k3.psi_r.scale(T::lit(2.0))).add(k4.psi_r).scale(sixth)),
         w_m: x.w_m + (k1.w_m + T::lit(2.0) * k2.w_m + T::lit(2.0) * k3.w_m + k4.w_m) * sixth,
+    }
+}
+
+gpu_struct! {
+    /// The plant's state as stored between dispatches; the shader works on `PlantState` (vec2s).
+    pub struct PlantSaved as "PlantSaved" live "PlantState" {
+    pub i_s: Vec2<f32>,
+    pub psi_r: Vec2<f32>,
+    pub w_m: f32,}
+}
+
+impl Twin for PlantState<f32> {
+    type Params = ();
+    type State = PlantSaved;
+    fn params(&self) {}
+    fn state(&self) -> PlantSaved {
+        PlantSaved { i_s: self.i_s, psi_r: self.psi_r, w_m: self.w_m }
+    }
+    fn set_state(&mut self, s: &PlantSaved) {
+        *self = PlantState { i_s: s.i_s, psi_r: s.psi_r, w_m: s.w_m };
     }
 }

@@ -21,6 +21,7 @@ pub mod start_sequence;
 pub mod startup;
 pub mod tr_correlation;
 pub mod tr_id;
+pub mod twin;
 pub mod voltage_model;
 
 pub use instance::{Instance, Replay, TraceRow, run_instance};

@@ -225,6 +225,7 @@ scalar_real!(f32);
 
 /// A two-component αβ (or MT) quantity: the space vector of a three-phase machine.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct Vec2<T> {
     pub a: T,
     pub b: T,

@@ -32,6 +32,7 @@
 
 use super::integrator::{lpf_coefficients, neuron_t1};
 use super::real::{Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, CorrAxis, IntegratorKind};
 use std::f64::consts::PI;
@@ -261,5 +262,81 @@ impl<T: Real> Correlation<T> {
         let step = t_s * self.inv_tau * e * g / (self.m + T::lit(NORM_FLOOR));
         let excited = self.m.gt(m_inj * T::lit(1.0 / GATE_POWER_RATIO)) & self.gate_num.gt(T::zero());
         (step, enabled & excited & !held)
+    }
+}
+
+gpu_struct! {
+    /// The law's constants, as WGSL `P.corr` reads them.
+    pub struct CorrParams as "CorrParams" {
+    pub inv_tau: f32,
+    pub stages: u32,
+    pub rate: f32,
+    pub gain: f32,
+    pub axis_voltage: u32,
+    pub bp: [f32; 4],
+    pub m_rate: f32,
+    pub w_inj: f32,
+    pub gate_num: f32,
+    pub gate_w_rad_s: f32,
+    pub hold_s: f32,}
+}
+
+gpu_struct! {
+    /// The law's state, WGSL `S.corr`: the matched paths' stages and each band-pass's (ic1, ic2).
+    pub struct CorrState as "CorrState" live "CorrLive" {
+    pub p: f32,
+    pub s: f32,
+    pub flux_y0: Vec2<f32>,
+    pub flux_y1: Vec2<f32>,
+    pub sens_y0: Vec2<f32>,
+    pub sens_y1: Vec2<f32>,
+    pub e_ic: Vec2<f32>,
+    pub g_ic: Vec2<f32>,
+    pub m: f32,
+    pub hold_left_s: f32,}
+}
+
+impl Twin for Correlation<f32> {
+    type Params = CorrParams;
+    type State = CorrState;
+    fn params(&self) -> CorrParams {
+        CorrParams {
+            inv_tau: self.inv_tau,
+            stages: self.stages,
+            rate: self.rate,
+            gain: self.gain,
+            axis_voltage: self.axis_voltage as u32,
+            bp: self.bp,
+            m_rate: self.m_rate,
+            w_inj: self.w_inj,
+            gate_num: self.gate_num,
+            gate_w_rad_s: self.gate_w_rad_s,
+            hold_s: self.hold_s,
+        }
+    }
+    fn state(&self) -> CorrState {
+        let ic = |b: &BandPass<f32>| Vec2::new(b.ic1, b.ic2);
+        CorrState {
+            p: self.p,
+            s: self.s,
+            flux_y0: self.flux_path.y[0],
+            flux_y1: self.flux_path.y[1],
+            sens_y0: self.sens_path.y[0],
+            sens_y1: self.sens_path.y[1],
+            e_ic: ic(&self.e_bp),
+            g_ic: ic(&self.g_bp),
+            m: self.m,
+            hold_left_s: self.hold_left_s,
+        }
+    }
+    fn set_state(&mut self, st: &CorrState) {
+        self.p = st.p;
+        self.s = st.s;
+        self.flux_path.y = [st.flux_y0, st.flux_y1];
+        self.sens_path.y = [st.sens_y0, st.sens_y1];
+        self.e_bp = BandPass { ic1: st.e_ic.a, ic2: st.e_ic.b };
+        self.g_bp = BandPass { ic1: st.g_ic.a, ic2: st.g_ic.b };
+        self.m = st.m;
+        self.hold_left_s = st.hold_left_s;
     }
 }

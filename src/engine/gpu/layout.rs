@@ -1,9 +1,11 @@
-//! The host side of the shader's shared structs and constants, declared **once**: each struct below
-//! is a `#[repr(C)]` Pod of 4-byte scalars (and arrays of them, so WGSL's storage layout equals
-//! Rust's; a naga test compares every offset) *and* the source of its WGSL declaration; the codes of
-//! the discrete choices and the shared limits become the shader's constants; and `State`'s fields
-//! name their place in the shader's working state `Live`, from which `load_state`/`store_state` are
-//! written. [`wgsl_prelude`] is that generated WGSL, put before `shaders/*.wgsl`
+//! The host side of the shader's shared structs and constants, declared **once**. `Params` and
+//! `State` are made of the components' own twins (`model::twin`: each declared next to its model
+//! code, e.g. `model::tr_correlation::CorrParams`), plus the instance's own fields; each struct is a
+//! `#[repr(C)]` Pod of 4-byte scalars (so WGSL's storage layout equals Rust's; a naga test compares
+//! every offset of every struct in [`STRUCTS`]) *and* the source of its WGSL declaration, and
+//! `State`'s declaration gives the shader's working state `Live` (αβ pairs as `vec2<f32>`) and
+//! `load_state`/`store_state`. The codes of the discrete choices and the shared limits become the
+//! shader's constants. [`wgsl_prelude`] is that generated WGSL, put before `shaders/*.wgsl`
 //! (`engine::gpu::shader`), which declare none of it. Built from (and read back into) the f32
 //! model, so the derived constants exist once.
 
@@ -13,57 +15,11 @@ use crate::model::compensation::CompKind;
 use crate::model::profile::Profile;
 use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
 use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
-use bytemuck::{Pod, Zeroable};
-
-/// A type's WGSL spelling.
-pub trait WgslType {
-    fn wgsl() -> String;
-}
-
-impl WgslType for f32 {
-    fn wgsl() -> String {
-        "f32".into()
-    }
-}
-
-impl WgslType for u32 {
-    fn wgsl() -> String {
-        "u32".into()
-    }
-}
-
-impl<T: WgslType, const N: usize> WgslType for [T; N] {
-    fn wgsl() -> String {
-        format!("array<{}, {N}>", T::wgsl())
-    }
-}
-
-/// Declares a `#[repr(C)]` Pod mirror, its `FIELDS` table (name, byte offset) for the layout test,
-/// and its WGSL declaration (`WGSL_NAME`, `wgsl()`).
-macro_rules! gpu_struct {
-    ($(#[$m:meta])* pub struct $name:ident as $wgsl:literal { $(pub $f:ident : $t:ty,)* }) => {
-        $(#[$m])*
-        #[repr(C)]
-        #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-        pub struct $name { $(pub $f: $t,)* }
-        impl $name {
-            /// (field name, byte offset), in declaration order.
-            pub const FIELDS: &'static [(&'static str, usize)] = &[$((stringify!($f), std::mem::offset_of!($name, $f)),)*];
-            pub const WGSL_NAME: &'static str = $wgsl;
-            /// The WGSL struct declaration.
-            pub fn wgsl_struct() -> String {
-                let mut s = format!("struct {} {{\n", $wgsl);
-                $(s += &format!("    {}: {},\n", stringify!($f), <$t as WgslType>::wgsl());)*
-                s + "}\n"
-            }
-        }
-        impl WgslType for $name {
-            fn wgsl() -> String {
-                $wgsl.into()
-            }
-        }
-    };
-}
+use crate::model::Vec2;
+use crate::model::machine::PlantSaved;
+use crate::model::tr_correlation::{CorrParams, CorrState};
+use crate::model::twin::{StructInfo, Twin, WgslType, gpu_struct};
+use bytemuck::Zeroable;
 
 /// Declares the numeric code of each discrete choice once: the Rust function that encodes it (an
 /// exhaustive `match`: a new variant without a code does not compile) and the WGSL constant the
@@ -238,19 +194,6 @@ pub fn f32_constants() -> Vec<(&'static str, f64)> {
     ]
 }
 
-/// Where each `State` field lives in the shader's working state `Live`: an αβ pair's halves are a
-/// `vec2`'s x and y (`foo_alpha` → `foo.x`), the plant's states sit in `x: PlantState`, anything else
-/// keeps its name.
-pub fn live_path(field: &str) -> String {
-    let (stem, comp) = match (field.strip_suffix("_alpha"), field.strip_suffix("_beta")) {
-        (Some(s), _) => (s, ".x"),
-        (_, Some(s)) => (s, ".y"),
-        _ => (field, ""),
-    };
-    let plant = ["i_s", "psi_r", "w_m"].contains(&stem);
-    format!("{}{stem}{comp}", if plant { "x." } else { "" })
-}
-
 /// The generated WGSL: the shared structs, every constant, `write_trace_row`, and
 /// `load_state`/`store_state`.
 pub fn wgsl_prelude() -> String {
@@ -262,15 +205,13 @@ pub fn wgsl_prelude() -> String {
         s += &format!("const {name}: f32 = {:e};\n", v as f32);
     }
     s += "\n";
-    for decl in [
-        GpuProfile::wgsl_struct(),
-        GpuParams::wgsl_struct(),
-        GpuState::wgsl_struct(),
-        GpuReplayRow::wgsl_struct(),
-        GpuDispatch::wgsl_struct(),
-    ] {
-        s += &decl;
+    for st in STRUCTS {
+        s += &(st.decl)();
         s += "\n";
+        if let Some(live) = st.live_decl {
+            s += &live();
+            s += "\n";
+        }
     }
     s += &format!("fn write_trace_row({TRACE_ARGS}) {{\n");
     for (n, (_, expr)) in TRACE.iter().enumerate() {
@@ -278,15 +219,23 @@ pub fn wgsl_prelude() -> String {
     }
     s += "}\n\n";
     s += "fn load_state(i: u32) {\n    let s = states[i];\n";
-    for (f, _) in GpuState::FIELDS {
-        s += &format!("    S.{} = s.{f};\n", live_path(f));
-    }
+    s += &GpuState::wgsl_copy("S", "s", true);
     s += "}\n\nfn store_state(i: u32) {\n    var s: State;\n";
-    for (f, _) in GpuState::FIELDS {
-        s += &format!("    s.{f} = S.{};\n", live_path(f));
-    }
+    s += &GpuState::wgsl_copy("s", "S", false);
     s + "    states[i] = s;\n}\n"
 }
+
+/// Every shared struct (the prelude declares each, the layout test checks each against naga's).
+pub const STRUCTS: &[StructInfo] = &[
+    GpuProfile::INFO,
+    GpuParams::INFO,
+    GpuState::INFO,
+    GpuReplayRow::INFO,
+    GpuDispatch::INFO,
+    PlantSaved::INFO,
+    CorrParams::INFO,
+    CorrState::INFO,
+];
 
 gpu_struct! {
     /// Twin of WGSL `Profile`.
@@ -359,20 +308,7 @@ gpu_struct! {
     pub tr_freeze_flux_wb: f32,
     pub tr_start_step: u32,
     pub tr_literal_amp_wb: f32,
-    pub corr_inv_tau: f32,
-    pub corr_stages: u32,
-    pub corr_rate: f32,
-    pub corr_gain: f32,
-    pub corr_axis_voltage: u32,
-    pub corr_bp_a1: f32,
-    pub corr_bp_a2: f32,
-    pub corr_bp_a3: f32,
-    pub corr_bp_k: f32,
-    pub corr_m_rate: f32,
-    pub corr_w_inj: f32,
-    pub corr_gate_num: f32,
-    pub corr_gate_w_rad_s: f32,
-    pub corr_hold_s: f32,
+    pub corr: CorrParams,
     pub inj_phase_inc: u32,
     pub mode: u32,
     pub field_angle: u32,
@@ -431,55 +367,29 @@ gpu_struct! {
 
 gpu_struct! {
     /// Twin of WGSL `State`: per-instance state between dispatches.
-    pub struct GpuState as "State" {
+    pub struct GpuState as "State" live "Live" {
     pub k: u32,
     pub done: u32,
     pub diverged: u32,
     pub diverged_step: u32,
-    pub i_s_alpha: f32,
-    pub i_s_beta: f32,
-    pub psi_r_alpha: f32,
-    pub psi_r_beta: f32,
-    pub w_m: f32,
-    pub integ_x_alpha: f32,
-    pub integ_x_beta: f32,
-    pub n1_y_alpha: f32,
-    pub n1_y_beta: f32,
-    pub n2_y_alpha: f32,
-    pub n2_y_beta: f32,
-    pub cm_psi_alpha: f32,
-    pub cm_psi_beta: f32,
-    pub cm_ctl_psi_alpha: f32,
-    pub cm_ctl_psi_beta: f32,
+    pub x: PlantSaved,
+    pub integ_x: Vec2<f32>,
+    pub n1_y: Vec2<f32>,
+    pub n2_y: Vec2<f32>,
+    pub cm_psi: Vec2<f32>,
+    pub cm_ctl_psi: Vec2<f32>,
     pub mras_integral: f32,
     pub w_e_hat: f32,
     pub tr_integral: f32,
     pub t_r_hat_s: f32,
     pub psi_mag_hat_wb: f32,
-    pub corr_p: f32,
-    pub corr_s: f32,
-    pub corr_flux_y0_alpha: f32,
-    pub corr_flux_y0_beta: f32,
-    pub corr_flux_y1_alpha: f32,
-    pub corr_flux_y1_beta: f32,
-    pub corr_sens_y0_alpha: f32,
-    pub corr_sens_y0_beta: f32,
-    pub corr_sens_y1_alpha: f32,
-    pub corr_sens_y1_beta: f32,
-    pub corr_e_ic_alpha: f32,
-    pub corr_e_ic_beta: f32,
-    pub corr_g_ic_alpha: f32,
-    pub corr_g_ic_beta: f32,
-    pub corr_m: f32,
-    pub corr_hold_left_s: f32,
+    pub corr: CorrState,
     pub speed_integral: f32,
     pub m_integral: f32,
     pub t_integral: f32,
     pub vhz_angle: f32,
-    pub u_meas_prev_alpha: f32,
-    pub u_meas_prev_beta: f32,
-    pub i_meas_prev_alpha: f32,
-    pub i_meas_prev_beta: f32,
+    pub u_meas_prev: Vec2<f32>,
+    pub i_meas_prev: Vec2<f32>,
     pub replay_idx: u32,
     pub n_after: u32,
     pub speed_err_sq: f32,
@@ -630,20 +540,7 @@ impl GpuParams {
             tr_freeze_flux_wb: tr.freeze_flux_wb,
             tr_start_step: tr.start_step,
             tr_literal_amp_wb: tr.literal_amp_wb,
-            corr_inv_tau: tr.corr.inv_tau,
-            corr_stages: tr.corr.stages,
-            corr_rate: tr.corr.rate,
-            corr_gain: tr.corr.gain,
-            corr_axis_voltage: tr.corr.axis_voltage as u32,
-            corr_bp_a1: tr.corr.bp[0],
-            corr_bp_a2: tr.corr.bp[1],
-            corr_bp_a3: tr.corr.bp[2],
-            corr_bp_k: tr.corr.bp[3],
-            corr_m_rate: tr.corr.m_rate,
-            corr_w_inj: tr.corr.w_inj,
-            corr_gate_num: tr.corr.gate_num,
-            corr_gate_w_rad_s: tr.corr.gate_w_rad_s,
-            corr_hold_s: tr.corr.hold_s,
+            corr: tr.corr.params(),
             inj_phase_inc: m.inj_phase_inc,
             mode: mode_code(m.mode),
             field_angle: field_angle_code(m.field_angle),
@@ -707,9 +604,9 @@ impl GpuState {
     pub fn from_instance(m: &Instance<f32>) -> Self {
         let mut s = Self::zeroed();
         s.t_r_hat_s = m.trid.t_r_hat_s;
-        s.i_meas_prev_alpha = m.i_meas_prev.a;
-        s.i_meas_prev_beta = m.i_meas_prev.b;
-        s.w_m = m.x.w_m;
+        s.i_meas_prev = m.i_meas_prev;
+        s.x.w_m = m.x.w_m;
+        s.corr = m.trid.corr.state();
         let me = &m.metrics;
         s.win_open = me.win_open;
         s.open_start = me.open_start;
@@ -755,6 +652,7 @@ impl GpuState {
         me.t_r_hat_at_stop = self.t_r_hat_s;
         me.diverged_step = self.diverged_step;
         m.trid.t_r_hat_s = self.t_r_hat_s;
+        m.trid.corr.set_state(&self.corr);
         m.startup.handover_step = self.handover_step;
         m.startup.check_step = self.check_step;
         m.k = self.k;
