@@ -2,7 +2,7 @@
 
 // ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|², previous-sample values
 fn flux_frequency(w_e_hat: f32, t_r_hat_s: f32, psi_i: vec2<f32>, i_s: vec2<f32>) -> f32 {
-    return w_e_hat + P.comp_l_m_h * cross(psi_i, i_s) / (t_r_hat_s * max(norm2(psi_i), P.comp_psi_floor2));
+    return w_e_hat + P.comp.l_m_h * cross(psi_i, i_s) / (t_r_hat_s * max(norm2(psi_i), P.comp.psi_floor2));
 }
 
 // The compensated stator flux C_b(ω̂_f)ⁿ · raw.
@@ -11,17 +11,17 @@ fn compensate(raw: vec2<f32>, w_f: f32) -> vec2<f32> {
     if (comp_kind() == COMP_OFF) {
         return raw;
     } else if (comp_kind() == COMP_EXACT) {
-        var h = w_f * P.comp_half_t_s;
-        h = select(min(h, -P.comp_h_floor), max(h, P.comp_h_floor), h >= 0.0);
-        c = vec2<f32>(P.comp_re, -P.comp_im * cot(h));
+        var h = w_f * P.comp.half_t_s;
+        h = select(min(h, -P.comp.h_floor), max(h, P.comp.h_floor), h >= 0.0);
+        c = vec2<f32>(P.comp.re, -P.comp.im * cot(h));
     } else {
-        let w = select(min(w_f, -P.comp_w_fade), max(w_f, P.comp_w_fade), w_f >= 0.0);
-        c = vec2<f32>(1.0, -P.comp_w_c / w);
+        let w = select(min(w_f, -P.comp.w_fade), max(w_f, P.comp.w_fade), w_f >= 0.0);
+        c = vec2<f32>(1.0, -P.comp.w_c / w);
     }
-    let b = min(max((abs(w_f) - P.comp_w_fade) * P.comp_inv_fade_width, 0.0), 1.0);
+    let b = min(max((abs(w_f) - P.comp.w_fade) * P.comp.inv_fade_width, 0.0), 1.0);
     let one = vec2<f32>(1.0, 0.0);
     var c_n = one + (c - one) * b;
-    if (P.comp_squared != 0u) {
+    if (P.comp.squared != 0u) {
         c_n = cmul(c_n, c_n);
     }
     return cmul(c_n, raw);

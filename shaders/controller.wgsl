@@ -13,8 +13,8 @@ fn pi_step(integral: ptr<function, f32>, kp: f32, ki: f32, limit: f32, e: f32, t
 
 fn limit_voltage(u: vec2<f32>) -> vec3<f32> {
     let m = length(u);
-    if (m > P.u_max_v) {
-        let s = u * (P.u_max_v / m);
+    if (m > P.ctl.u_max_v) {
+        let s = u * (P.ctl.u_max_v / m);
         return vec3<f32>(s, 1.0);
     }
     return vec3<f32>(u, 0.0);
@@ -33,29 +33,29 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
         field = if_field;
     }
     let i_mt = to_frame(i_s, field);
-    let i_m_ref = P.i_m_ref_a + P.inj_amp_a * inj_sin;
+    let i_m_ref = P.ctl.i_m_ref_a + P.ctl.inj_amp_a * inj_sin;
     var i_t_ref = 0.0;
-    if (psi_mag >= P.flux_ready_wb && !speed_hold && !if_on) {
-        var integ = S.speed_integral;
-        i_t_ref = pi_step(&integ, P.speed_kp, P.speed_ki, P.speed_limit, w_ref - w_fb, t_s);
-        S.speed_integral = integ;
+    if (psi_mag >= P.ctl.flux_ready_wb && !speed_hold && !if_on) {
+        var integ = S.ctl.speed_integral;
+        i_t_ref = pi_step(&integ, P.ctl.speed_kp, P.ctl.speed_ki, P.ctl.speed_limit, w_ref - w_fb, t_s);
+        S.ctl.speed_integral = integ;
     }
-    let slip = P.ctl_l_m_h * i_mt.y / (t_r_hat_s * max(psi_mag, 0.1 * P.psi_ref_wb));
-    var w_field = P.ctl_pole_pairs * w_fb + slip;
+    let slip = P.ctl.l_m_h * i_mt.y / (t_r_hat_s * max(psi_mag, 0.1 * P.ctl.psi_ref_wb));
+    var w_field = P.ctl.pole_pairs * w_fb + slip;
     if (if_on) {
         i_t_ref = if_i_t_a;
         w_field = if_w_e;
     }
     let e_m = i_m_ref - i_mt.x;
     let e_t = i_t_ref - i_mt.y;
-    let m_trial = S.m_integral + P.current_ki * e_m * t_s;
-    let t_trial = S.t_integral + P.current_ki * e_t * t_s;
-    let u_m = P.current_kp * e_m + m_trial - w_field * P.ctl_sigma_l_s_h * i_mt.y;
-    let u_t = P.current_kp * e_t + t_trial + w_field * (P.ctl_sigma_l_s_h * i_mt.x + P.ctl_l_m_over_l_r * psi_mag);
+    let m_trial = S.ctl.m_integral + P.ctl.current_ki * e_m * t_s;
+    let t_trial = S.ctl.t_integral + P.ctl.current_ki * e_t * t_s;
+    let u_m = P.ctl.current_kp * e_m + m_trial - w_field * P.ctl.sigma_l_s_h * i_mt.y;
+    let u_t = P.ctl.current_kp * e_t + t_trial + w_field * (P.ctl.sigma_l_s_h * i_mt.x + P.ctl.l_m_over_l_r * psi_mag);
     let lim = limit_voltage(from_frame(vec2<f32>(u_m, u_t), field));
     if (lim.z == 0.0) {
-        S.m_integral = m_trial;
-        S.t_integral = t_trial;
+        S.ctl.m_integral = m_trial;
+        S.ctl.t_integral = t_trial;
     }
     L.i_m_ref = i_m_ref;
     L.i_t_ref = i_t_ref;
@@ -65,17 +65,17 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
 // I-f hand-over (bumpless): speed integral = measured i_T in the new frame (within the limit),
 // current integrals rotated from the I-f frame `from_f` into it
 fn if_handover(i_s: vec2<f32>, from_f: vec2<f32>, to_f: vec2<f32>) {
-    S.speed_integral = min(max(to_frame(i_s, to_f).y, -P.speed_limit), P.speed_limit);
-    let v = to_frame(from_frame(vec2<f32>(S.m_integral, S.t_integral), from_f), to_f);
-    S.m_integral = v.x;
-    S.t_integral = v.y;
+    S.ctl.speed_integral = min(max(to_frame(i_s, to_f).y, -P.ctl.speed_limit), P.ctl.speed_limit);
+    let v = to_frame(from_frame(vec2<f32>(S.ctl.m_integral, S.ctl.t_integral), from_f), to_f);
+    S.ctl.m_integral = v.x;
+    S.ctl.t_integral = v.y;
 }
 
 fn vhz_control(w_ref: f32, t_s: f32) -> vec2<f32> {
-    let w_e = P.ctl_pole_pairs * w_ref;
+    let w_e = P.ctl.pole_pairs * w_ref;
     let f_hz = abs(w_e) / (2.0 * PI);
-    let amp = P.vhz_boost_v + P.vhz_v_per_hz * f_hz;
-    let u = vec2<f32>(amp * cos(S.vhz_angle), amp * sin(S.vhz_angle));
-    S.vhz_angle = wrap_angle(S.vhz_angle + w_e * t_s);
+    let amp = P.ctl.vhz_boost_v + P.ctl.vhz_v_per_hz * f_hz;
+    let u = vec2<f32>(amp * cos(S.ctl.vhz_angle), amp * sin(S.ctl.vhz_angle));
+    S.ctl.vhz_angle = wrap_angle(S.ctl.vhz_angle + w_e * t_s);
     return limit_voltage(u).xy;
 }

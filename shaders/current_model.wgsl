@@ -19,6 +19,6 @@ fn current_model_step(psi: vec2<f32>, i: vec2<f32>, w_e_hat: f32, t_r_hat: f32, 
     let x = vec2<f32>(-t_s / t_r_hat, w_e_hat * t_s);
     let p = phi1(x);
     let e_at = vec2<f32>(1.0, 0.0) + cmul(x, p);
-    let drive = cmul(p, i) * (t_s * P.cm_l_m_h / t_r_hat);
+    let drive = cmul(p, i) * (t_s * P.cm.l_m_h / t_r_hat);
     return cmul(e_at, psi) + drive;
 }

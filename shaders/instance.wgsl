@@ -45,25 +45,25 @@ fn field_angle() -> u32 {
     return select(FIELD_ANGLE, P.field_angle, FIELD_ANGLE == DYNAMIC);
 }
 fn integrator_kind() -> u32 {
-    return select(INTEGRATOR_KIND, P.integrator_kind, INTEGRATOR_KIND == DYNAMIC);
+    return select(INTEGRATOR_KIND, P.integ.kind, INTEGRATOR_KIND == DYNAMIC);
 }
 fn tr_method() -> u32 {
-    return select(TR_METHOD, P.tr_method, TR_METHOD == DYNAMIC);
+    return select(TR_METHOD, P.trid.method, TR_METHOD == DYNAMIC);
 }
 fn mras_normalise() -> bool {
-    return select(MRAS_NORMALISE != 0u, P.mras_normalise != 0u, MRAS_NORMALISE == DYNAMIC);
+    return select(MRAS_NORMALISE != 0u, P.mras.normalise != 0u, MRAS_NORMALISE == DYNAMIC);
 }
 fn u_noise() -> bool {
-    return select(U_NOISE != 0u, P.u_noise_std_v > 0.0, U_NOISE == DYNAMIC);
+    return select(U_NOISE != 0u, P.sensors.u_noise_std_v > 0.0, U_NOISE == DYNAMIC);
 }
 fn i_noise() -> bool {
-    return select(I_NOISE != 0u, P.i_noise_std_a > 0.0, I_NOISE == DYNAMIC);
+    return select(I_NOISE != 0u, P.sensors.i_noise_std_a > 0.0, I_NOISE == DYNAMIC);
 }
 fn startup_kind() -> u32 {
-    return select(STARTUP, P.startup, STARTUP == DYNAMIC);
+    return select(STARTUP, P.startup.kind, STARTUP == DYNAMIC);
 }
 fn comp_kind() -> u32 {
-    return select(COMP_KIND, P.comp_kind, COMP_KIND == DYNAMIC);
+    return select(COMP_KIND, P.comp.kind, COMP_KIND == DYNAMIC);
 }
 fn profile_changes(count: u32) -> u32 {
     return select(PROFILE_CHANGES, count, PROFILE_CHANGES == DYNAMIC);
@@ -94,7 +94,7 @@ fn write_trace(k: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi
         return;
     }
     let base = (P.trace_slot * D.trace_rows + row) * TRACE_COLS;
-    let psi_s = x.i_s * P.sigma_l_s_h + x.psi_r * P.l_m_over_l_r;
+    let psi_s = x.i_s * P.plant.sigma_l_s_h + x.psi_r * P.plant.l_m_over_l_r;
     write_trace_row(base, x, w_ref, w_m_hat, t_load, psi_v, psi_i, psi_s, u);
 }
 
@@ -106,48 +106,48 @@ fn instance_step() -> bool {
     let i_meas = measure_current(S.x.i_s, k);
     let inj_sin = phase_sin(k, P.inj_phase_inc);
     // 2. observer
-    let w_e_hat_prev = S.w_e_hat;
-    let t_r_hat_prev = S.t_r_hat_s;
+    let w_e_hat_prev = S.mras.w_e_hat;
+    let t_r_hat_prev = S.trid.t_r_hat_s;
     let i_mean = (S.i_meas_prev + i_meas) * 0.5;
     let comp_on = comp_kind() != COMP_OFF;
-    let hold_start = P.hold_start != 0u;
+    let hold_start = P.startup.hold_start != 0u;
     // ω̂_f: the compensation's frequency, the release of a held start and the I-f hand-over check
     var w_sync = 0.0;
     if (comp_on || hold_start || startup_kind() == STARTUP_IF) {
-        w_sync = flux_frequency(w_e_hat_prev, t_r_hat_prev, S.cm_psi, S.i_meas_prev);
+        w_sync = flux_frequency(w_e_hat_prev, t_r_hat_prev, S.cm.psi_r, S.i_meas_prev);
     }
     let w_f = select(0.0, w_sync, comp_on);
     let psi_v = voltage_model_step(S.u_meas_prev, S.i_meas_prev, i_meas, w_f);
-    S.cm_psi = current_model_step(S.cm_psi, i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
-    let psi_i = S.cm_psi;
+    S.cm.psi_r = current_model_step(S.cm.psi_r, i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
+    let psi_i = S.cm.psi_r;
     speed_mras_step(psi_i, psi_v, t_s);
     if (startup_kind() == STARTUP_IF) {
         if (observer_held()) {
-            speed_mras_hold(S.if_w_e);
+            speed_mras_hold(S.startup.if_w_e);
         }
     } else if (hold_start) {
         observer_release(k, w_sync);
         if (observer_held()) {
-            speed_mras_hold_estimate(select(0.0, P.pole_pairs * S.x.w_m, startup_kind() == STARTUP_SENSORED));
+            speed_mras_hold_estimate(select(0.0, P.plant.pole_pairs * S.x.w_m, startup_kind() == STARTUP_SENSORED));
             if (integrator_kind() == INTEGRATOR_PURE) {
-                S.integ_x = i_meas * P.vm_sigma_l_s_h + psi_i * (1.0 / P.vm_l_r_over_l_m);
+                S.integ.x = i_meas * P.vm.sigma_l_s_h + psi_i * (1.0 / P.vm.l_r_over_l_m);
             }
         }
     }
     var w_ref = 0.0;
-    if (P.start_active != 0u && k < P.t0_step) {
+    if (P.start.is_active != 0u && k < P.start.t0_step) {
         w_ref = start_reference(k, SPEED_REF.initial);
     } else {
         w_ref = profile_value(&SPEED_REF, k);
     }
     let t_load = profile_value(&LOAD, k);
     let field_obs = unit_or_alpha(psi_i);
-    let w_err = w_ref - S.w_e_hat / P.pole_pairs;
+    let w_err = w_ref - S.mras.w_e_hat / P.plant.pole_pairs;
     let tr_active = tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, w_err, t_s);
-    let w_m_hat = S.w_e_hat / P.pole_pairs;
+    let w_m_hat = S.mras.w_e_hat / P.plant.pole_pairs;
     // 3. metrics
     let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(psi_v)
-        && is_finite_v(psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.t_r_hat_s);
+        && is_finite_v(psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.trid.t_r_hat_s);
     let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(psi_v), length(psi_i), length(S.x.i_s), finite,
                         start_stop(k), tr_active);
     if (!metrics_step(k, sample)) {
@@ -166,17 +166,17 @@ fn instance_step() -> bool {
             on_aid = true;
         } else if (startup_kind() == STARTUP_SENSORED) {
             sensored = true;
-            on_aid = sensored_step(k, S.w_e_hat, P.pole_pairs * S.x.w_m, w_ref);
+            on_aid = sensored_step(k, S.mras.w_e_hat, P.plant.pole_pairs * S.x.w_m, w_ref);
         }
         var w_fb = w_m_hat;
-        var t_r_ctl = S.t_r_hat_s;
+        var t_r_ctl = S.trid.t_r_hat_s;
         var psi_cm = psi_i;
         if (sensored && on_aid) {
-            let w_e = P.pole_pairs * S.x.w_m;
-            S.cm_ctl_psi = current_model_step(S.cm_ctl_psi, i_mean, w_e, P.tr_t_r_hat0_s, t_s);
+            let w_e = P.plant.pole_pairs * S.x.w_m;
+            S.cm_ctl.psi_r = current_model_step(S.cm_ctl.psi_r, i_mean, w_e, P.trid.t_r_hat0_s, t_s);
             w_fb = S.x.w_m;
-            t_r_ctl = P.tr_t_r_hat0_s;
-            psi_cm = S.cm_ctl_psi;
+            t_r_ctl = P.trid.t_r_hat0_s;
+            psi_cm = S.cm_ctl.psi_r;
         }
         var psi_field = psi_cm;
         if (field_angle() == FIELD_VOLTAGE_MODEL) {
@@ -197,12 +197,12 @@ fn instance_step() -> bool {
                 if_handover(i_meas, theta, unit_or_alpha(psi_field));
             }
             if_on = st.y;
-            if_w = S.if_w_e;
+            if_w = S.startup.if_w_e;
             // premagnetising, the magnetising current alone
-            if_i_t = select(select(P.if_i_t_a, -P.if_i_t_a, w_ref < 0.0), 0.0, P.start_active != 0u && premagnetising(k));
-            if_advance(if_on, P.pole_pairs * w_ref, t_s);
+            if_i_t = select(select(P.startup.if_i_t_a, -P.startup.if_i_t_a, w_ref < 0.0), 0.0, P.start.is_active != 0u && premagnetising(k));
+            if_advance(if_on, P.plant.pole_pairs * w_ref, t_s);
         }
-        let speed_hold = P.start_active != 0u && premagnetising(k);
+        let speed_hold = P.start.is_active != 0u && premagnetising(k);
         u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, speed_hold, t_s, if_on, theta, if_w, if_i_t);
     } else if (mode() == MODE_VHZ) {
         u = vhz_control(w_ref, t_s);
@@ -251,7 +251,7 @@ fn run_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
             if (S.k >= end) {
                 break;
             }
-            let seg_end = min(end, max(S.open_end, S.k + 1u));
+            let seg_end = min(end, max(S.metrics.open_end, S.k + 1u));
             var ok = true;
             loop {
                 if (S.k >= seg_end) {
@@ -267,7 +267,7 @@ fn run_chunk(@builtin(global_invocation_id) gid: vec3<u32>) {
                 break;
             }
             // after sample k = S.k − 1: flushed when k ≥ open_start and k + 1 ≥ open_end
-            if (S.k > S.open_start && S.k >= S.open_end) {
+            if (S.k > S.metrics.open_start && S.k >= S.metrics.open_end) {
                 flush_window();
             }
         }

@@ -3,15 +3,15 @@
 // PlantState (i_s, psi_r: vec2<f32>; w_m) is generated from src/model/machine.rs (`PlantSaved`).
 
 fn torque(x: PlantState) -> f32 {
-    return P.torque_gain * cross(x.psi_r, x.i_s);
+    return P.plant.torque_gain * cross(x.psi_r, x.i_s);
 }
 
 // braked: a holding brake keeps ω_m
 fn plant_derivatives(x: PlantState, u_s: vec2<f32>, t_load_nm: f32, braked: bool) -> PlantState {
-    let w_e = P.pole_pairs * x.w_m;
-    let d_psi_r = x.i_s * P.l_m_over_t_r - x.psi_r * P.inv_t_r + j(x.psi_r) * w_e;
-    let d_i_s = (u_s - x.i_s * P.r_s_ohm - d_psi_r * P.l_m_over_l_r) * P.inv_sigma_l_s;
-    let d_w_m = select((torque(x) - t_load_nm - P.b_nms * x.w_m) * P.inv_j, 0.0, braked);
+    let w_e = P.plant.pole_pairs * x.w_m;
+    let d_psi_r = x.i_s * P.plant.l_m_over_t_r - x.psi_r * P.plant.inv_t_r + j(x.psi_r) * w_e;
+    let d_i_s = (u_s - x.i_s * P.plant.r_s_ohm - d_psi_r * P.plant.l_m_over_l_r) * P.plant.inv_sigma_l_s;
+    let d_w_m = select((torque(x) - t_load_nm - P.plant.b_nms * x.w_m) * P.plant.inv_j, 0.0, braked);
     return PlantState(d_i_s, d_psi_r, d_w_m);
 }
 

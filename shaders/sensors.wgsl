@@ -51,17 +51,17 @@ fn gauss_pair(seed: u32, instance_id: u32, step: u32, stream: u32) -> vec2<f32> 
 }
 
 fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
-    var u = u_applied * P.u_gain + vec2<f32>(P.u_offset_alpha_v, P.u_offset_beta_v);
+    var u = u_applied * P.sensors.u_gain + vec2<f32>(P.sensors.u_offset_alpha_v, P.sensors.u_offset_beta_v);
     if (u_noise()) {
-        u = u + gauss_pair(P.seed, P.instance_id, step, STREAM_VOLTAGE) * P.u_noise_std_v;
+        u = u + gauss_pair(P.sensors.seed, P.sensors.instance_id, step, STREAM_VOLTAGE) * P.sensors.u_noise_std_v;
     }
     return u;
 }
 
 fn measure_current(i_true: vec2<f32>, step: u32) -> vec2<f32> {
-    var i = i_true * P.i_gain + vec2<f32>(P.i_offset_alpha_a, P.i_offset_beta_a);
+    var i = i_true * P.sensors.i_gain + vec2<f32>(P.sensors.i_offset_alpha_a, P.sensors.i_offset_beta_a);
     if (i_noise()) {
-        i = i + gauss_pair(P.seed, P.instance_id, step, STREAM_CURRENT) * P.i_noise_std_a;
+        i = i + gauss_pair(P.sensors.seed, P.sensors.instance_id, step, STREAM_CURRENT) * P.sensors.i_noise_std_a;
     }
     return i;
 }

@@ -49,7 +49,7 @@ fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: 
     S.corr.p = d * S.corr.p + (1.0 - d) * l_m_i_sm;
     // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
     //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them)
-    let leak = i_s * (P.vm_l_r_over_l_m * P.vm_sigma_l_s_h);
+    let leak = i_s * (P.vm.l_r_over_l_m * P.vm.sigma_l_s_h);
     let flux = matched_step(S.corr.flux_y0, S.corr.flux_y1, axis * S.corr.p + leak);
     S.corr.flux_y0 = flux.y0;
     S.corr.flux_y1 = flux.y1;

@@ -4,45 +4,45 @@
 // returns whether T̂_r adapted at this sample
 fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, field: vec2<f32>, inj_sin: f32,
               w_f: f32, w_err: f32, t_s: f32) -> bool {
-    let learning = k >= P.tr_start_step;
+    let learning = k >= P.trid.start_step;
     var adapted = false;
     if (tr_method() == TRID_PAPER || tr_method() == TRID_PAPER_LITERAL) {
         // eq (8), exact for i_sM held over the sample
         let i_sm = dot(i_s, field);
-        let decay = exp_small(-t_s / S.t_r_hat_s);
-        S.psi_mag_hat_wb = decay * S.psi_mag_hat_wb + (1.0 - decay) * P.tr_l_m_h * i_sm;
+        let decay = exp_small(-t_s / S.trid.t_r_hat_s);
+        S.trid.psi_mag_hat_wb = decay * S.trid.psi_mag_hat_wb + (1.0 - decay) * P.trid.l_m_h * i_sm;
         var psi_ref = length(psi_v);
         if (tr_method() == TRID_PAPER_LITERAL) {
-            psi_ref = psi_ref + P.tr_literal_amp_wb * inj_sin;
+            psi_ref = psi_ref + P.trid.literal_amp_wb * inj_sin;
         }
-        if (learning && psi_ref > P.tr_freeze_flux_wb && S.psi_mag_hat_wb > P.tr_freeze_flux_wb) {
+        if (learning && psi_ref > P.trid.freeze_flux_wb && S.trid.psi_mag_hat_wb > P.trid.freeze_flux_wb) {
             adapted = true;
-            let eps = 1.0 / psi_ref - 1.0 / S.psi_mag_hat_wb;
-            S.tr_integral = S.tr_integral + P.tr_ki * eps * t_s;
-            S.tr_integral = min(max(S.tr_integral, P.tr_t_r_min_s - P.tr_t_r_hat0_s), P.tr_t_r_max_s - P.tr_t_r_hat0_s);
-            S.t_r_hat_s = min(max(P.tr_t_r_hat0_s + P.tr_kp * eps + S.tr_integral, P.tr_t_r_min_s), P.tr_t_r_max_s);
+            let eps = 1.0 / psi_ref - 1.0 / S.trid.psi_mag_hat_wb;
+            S.trid.integral = S.trid.integral + P.trid.ki * eps * t_s;
+            S.trid.integral = min(max(S.trid.integral, P.trid.t_r_min_s - P.trid.t_r_hat0_s), P.trid.t_r_max_s - P.trid.t_r_hat0_s);
+            S.trid.t_r_hat_s = min(max(P.trid.t_r_hat0_s + P.trid.kp * eps + S.trid.integral, P.trid.t_r_min_s), P.trid.t_r_max_s);
         }
     } else if (tr_method() == TRID_CORRELATION) {
-        let floor = P.tr_freeze_flux_wb * P.tr_freeze_flux_wb;
+        let floor = P.trid.freeze_flux_wb * P.trid.freeze_flux_wb;
         let enabled = learning && norm2(psi_v) > floor && norm2(psi_i) > floor;
-        let r = correlation_step(psi_v, psi_i, i_mean, i_s, w_f, w_err, S.t_r_hat_s, t_s, P.tr_l_m_h, enabled);
+        let r = correlation_step(psi_v, psi_i, i_mean, i_s, w_f, w_err, S.trid.t_r_hat_s, t_s, P.trid.l_m_h, enabled);
         if (r.y != 0.0) {
             adapted = true;
-            S.t_r_hat_s = min(max(S.t_r_hat_s + r.x, P.tr_t_r_min_s), P.tr_t_r_max_s);
+            S.trid.t_r_hat_s = min(max(S.trid.t_r_hat_s + r.x, P.trid.t_r_min_s), P.trid.t_r_max_s);
         }
     } else if (tr_method() == TRID_COUPLED) {
         let psi_i2 = norm2(psi_i);
-        let floor = P.tr_freeze_flux_wb * P.tr_freeze_flux_wb;
+        let floor = P.trid.freeze_flux_wb * P.trid.freeze_flux_wb;
         if (learning && psi_i2 > floor && norm2(psi_v) > floor) {
             adapted = true;
-            let err = dot(psi_v - psi_i, psi_i - i_s * P.tr_l_m_h) / psi_i2;
-            let rho0 = 1.0 / P.tr_t_r_hat0_s;
-            let rho_min = 1.0 / P.tr_t_r_max_s;
-            let rho_max = 1.0 / P.tr_t_r_min_s;
-            S.tr_integral = S.tr_integral - P.tr_ki * err * t_s;
-            S.tr_integral = min(max(S.tr_integral, rho_min - rho0), rho_max - rho0);
-            let rho = min(max(rho0 - P.tr_kp * err + S.tr_integral, rho_min), rho_max);
-            S.t_r_hat_s = 1.0 / rho;
+            let err = dot(psi_v - psi_i, psi_i - i_s * P.trid.l_m_h) / psi_i2;
+            let rho0 = 1.0 / P.trid.t_r_hat0_s;
+            let rho_min = 1.0 / P.trid.t_r_max_s;
+            let rho_max = 1.0 / P.trid.t_r_min_s;
+            S.trid.integral = S.trid.integral - P.trid.ki * err * t_s;
+            S.trid.integral = min(max(S.trid.integral, rho_min - rho0), rho_max - rho0);
+            let rho = min(max(rho0 - P.trid.kp * err + S.trid.integral, rho_min), rho_max);
+            S.trid.t_r_hat_s = 1.0 / rho;
         }
     }
     return adapted;

@@ -20,8 +20,10 @@
 //! ω̂_f is the current-model flux's rotation rate from the previous sample's values:
 //! `ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|²` (the slip the controller uses).
 
+use super::codes::comp_code;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
 use super::real::{Mask, Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, IntegratorKind, LpfComp, NeuronComp};
 
 /// Which compensation runs (the integrator's and its switch together).
@@ -157,4 +159,41 @@ pub fn cot<T: Real>(h: T) -> T {
         return series;
     }
     T::select(small, series, h.cos() / h.sin())
+}
+
+gpu_struct! {
+    /// The compensation's constants, WGSL `P.comp`.
+    pub struct CompParams as "CompParams" {
+    pub kind: u32,
+    pub squared: u32,
+    pub re: f32,
+    pub im: f32,
+    pub w_c: f32,
+    pub w_fade: f32,
+    pub inv_fade_width: f32,
+    pub half_t_s: f32,
+    pub h_floor: f32,
+    pub l_m_h: f32,
+    pub psi_floor2: f32,
+}
+}
+
+impl Twin for Compensation<f32> {
+    type Params = CompParams;
+    type State = ();
+    fn params(&self) -> CompParams {
+        CompParams {
+            kind: comp_code(self.kind),
+            squared: self.squared as u32,
+            re: self.re,
+            im: self.im,
+            w_c: self.w_c,
+            w_fade: self.w_fade,
+            inv_fade_width: self.inv_fade_width,
+            half_t_s: self.half_t_s,
+            h_floor: self.h_floor,
+            l_m_h: self.l_m_h,
+            psi_floor2: self.psi_floor2,
+        }
+    }
 }

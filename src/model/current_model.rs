@@ -5,6 +5,7 @@
 //! φ₁ is summed as a series for small |x| so that f32 (and WGSL) keep full precision.
 
 use super::real::{Mask, Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 
 /// `φ₁(x) = (eˣ − 1)/x` for complex `x` (series for |x| < 0.25: error below 1e-9 relative).
 /// Above that, the closed form; `1 + x·φ₁(x)` is then `eˣ` to rounding either way.
@@ -49,5 +50,33 @@ impl<T: Real> CurrentModel<T> {
         let drive = p.cmul(i).scale(t_s * self.l_m_h / t_r_hat);
         self.psi_r = e_at.cmul(self.psi_r).add(drive);
         self.psi_r
+    }
+}
+
+gpu_struct! {
+    /// The current model's constant, WGSL `P.cm`.
+    pub struct CmParams as "CmParams" {
+    pub l_m_h: f32,
+}
+}
+
+gpu_struct! {
+    /// The current model's flux, WGSL `S.cm` (the observer's) and `S.cm_ctl` (the sensored start's).
+    pub struct CmState as "CmState" live "CmLive" {
+    pub psi_r: Vec2<f32>,
+}
+}
+
+impl Twin for CurrentModel<f32> {
+    type Params = CmParams;
+    type State = CmState;
+    fn params(&self) -> CmParams {
+        CmParams { l_m_h: self.l_m_h }
+    }
+    fn state(&self) -> CmState {
+        CmState { psi_r: self.psi_r }
+    }
+    fn set_state(&mut self, s: &CmState) {
+        self.psi_r = s.psi_r;
     }
 }

@@ -6,7 +6,9 @@
 //!   integrates, neuron 2 removes the drift of its output. One neuron: `y_{k+1} = y_k + 2·t1·(d_k − y_k)`,
 //!   output `z_k = d_k − y_k` — a first-order DC blocker with pole `1 − 2·t1`.
 
+use super::codes::integrator_code;
 use super::real::{Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 use crate::params::{IntegratorKind, Observer};
 
 /// The neuron learning rate t1 of an observer configuration (from t1, or from the corner frequency:
@@ -100,5 +102,45 @@ impl<T: Real> Integrator<T> {
                 self.n2.neuron_step(self.x)
             }
         }
+    }
+}
+
+gpu_struct! {
+    /// The integrator's constants, WGSL `P.integ` (both neurons share one rate).
+    pub struct IntegParams as "IntegParams" {
+    pub kind: u32,
+    pub lpf_decay: f32,
+    pub lpf_gain: f32,
+    pub neuron_rate: f32,
+}
+}
+
+gpu_struct! {
+    /// The integrator's state, WGSL `S.integ`: its output and the two neurons' outputs.
+    pub struct IntegState as "IntegState" live "IntegLive" {
+    pub x: Vec2<f32>,
+    pub n1_y: Vec2<f32>,
+    pub n2_y: Vec2<f32>,
+}
+}
+
+impl Twin for Integrator<f32> {
+    type Params = IntegParams;
+    type State = IntegState;
+    fn params(&self) -> IntegParams {
+        IntegParams {
+            kind: integrator_code(self.kind),
+            lpf_decay: self.lpf_decay,
+            lpf_gain: self.lpf_gain,
+            neuron_rate: self.n1.rate,
+        }
+    }
+    fn state(&self) -> IntegState {
+        IntegState { x: self.x, n1_y: self.n1.y, n2_y: self.n2.y }
+    }
+    fn set_state(&mut self, s: &IntegState) {
+        self.x = s.x;
+        self.n1.y = s.n1_y;
+        self.n2.y = s.n2_y;
     }
 }

@@ -155,3 +155,40 @@ impl Twin for PlantState<f32> {
         *self = PlantState { i_s: s.i_s, psi_r: s.psi_r, w_m: s.w_m };
     }
 }
+
+gpu_struct! {
+    /// The plant's constants, WGSL `P.plant`.
+    pub struct PlantConsts as "PlantConsts" {
+    pub r_s_ohm: f32,
+    pub l_m_h: f32,
+    pub l_m_over_l_r: f32,
+    pub sigma_l_s_h: f32,
+    pub pole_pairs: f32,
+    pub b_nms: f32,
+    pub inv_t_r: f32,
+    pub l_m_over_t_r: f32,
+    pub inv_sigma_l_s: f32,
+    pub inv_j: f32,
+    pub torque_gain: f32,
+}
+}
+
+impl Twin for PlantParams<f32> {
+    type Params = PlantConsts;
+    type State = ();
+    fn params(&self) -> PlantConsts {
+        PlantConsts {
+            r_s_ohm: self.r_s_ohm,
+            l_m_h: self.l_m_h,
+            l_m_over_l_r: self.l_m_over_l_r,
+            sigma_l_s_h: self.sigma_l_s_h,
+            pole_pairs: self.pole_pairs,
+            b_nms: self.b_nms,
+            inv_t_r: self.inv_t_r,
+            l_m_over_t_r: self.l_m_over_t_r,
+            inv_sigma_l_s: self.inv_sigma_l_s,
+            inv_j: self.inv_j,
+            torque_gain: self.torque_gain,
+        }
+    }
+}

@@ -5,6 +5,7 @@
 
 pub mod block;
 pub mod classify;
+pub mod codes;
 pub mod compensation;
 pub mod controller;
 pub mod current_model;

@@ -3,6 +3,7 @@
 //! scenario times, offset by the start sequence's t0.
 
 use super::real::Real;
+use super::twin::{Twin, gpu_struct};
 use crate::params::Change;
 use crate::params::validate::MAX_CHANGES;
 
@@ -53,5 +54,31 @@ impl<T: Real> Profile<T> {
             }
         }
         v
+    }
+}
+
+gpu_struct! {
+    /// A profile as WGSL `Profile` reads it (`P.speed_ref`, `P.load`).
+    pub struct ProfileParams as "Profile" {
+    pub initial: f32,
+    pub count: u32,
+    pub start_step: [u32; MAX_CHANGES],
+    pub ramp_steps: [u32; MAX_CHANGES],
+    pub from_value: [f32; MAX_CHANGES],
+    pub to_value: [f32; MAX_CHANGES],}
+}
+
+impl Twin for Profile<f32> {
+    type Params = ProfileParams;
+    type State = ();
+    fn params(&self) -> ProfileParams {
+        ProfileParams {
+            initial: self.initial,
+            count: self.count as u32,
+            start_step: self.start_step,
+            ramp_steps: self.ramp_steps,
+            from_value: self.from_value,
+            to_value: self.to_value,
+        }
     }
 }

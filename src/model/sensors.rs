@@ -6,6 +6,7 @@
 //! integers.
 
 use super::real::{Mask, Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 use crate::params::Sensors as SensorConfig;
 
 /// Stream numbers of the noise generator.
@@ -137,5 +138,40 @@ impl<T: Real> Sensors<T> {
             i = i.add(gauss_pair::<T>(self.seed, self.instance_id, step, STREAM_CURRENT).scale(self.i_noise_std_a));
         }
         i
+    }
+}
+
+gpu_struct! {
+    /// The sensors' constants, WGSL `P.sensors` (the noise streams' seed and instance id with them).
+    pub struct SensorParams as "SensorParams" {
+    pub u_gain: f32,
+    pub u_offset_alpha_v: f32,
+    pub u_offset_beta_v: f32,
+    pub u_noise_std_v: f32,
+    pub i_gain: f32,
+    pub i_offset_alpha_a: f32,
+    pub i_offset_beta_a: f32,
+    pub i_noise_std_a: f32,
+    pub seed: u32,
+    pub instance_id: u32,
+}
+}
+
+impl Twin for Sensors<f32> {
+    type Params = SensorParams;
+    type State = ();
+    fn params(&self) -> SensorParams {
+        SensorParams {
+            u_gain: self.u_gain,
+            u_offset_alpha_v: self.u_offset_v.a,
+            u_offset_beta_v: self.u_offset_v.b,
+            u_noise_std_v: self.u_noise_std_v,
+            i_gain: self.i_gain,
+            i_offset_alpha_a: self.i_offset_a.a,
+            i_offset_beta_a: self.i_offset_a.b,
+            i_noise_std_a: self.i_noise_std_a,
+            seed: self.seed,
+            instance_id: self.instance_id,
+        }
     }
 }

@@ -20,6 +20,7 @@
 //! ([`super::startup`]).
 
 use super::real::{Mask, Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, StartKind};
 
 /// The scenario starts on this grid (s).
@@ -137,4 +138,43 @@ impl<T: Real> StartSequence<T> {
 #[inline(always)]
 pub fn implied_stator_flux<T: Real>(sigma_l_s_h: T, l_r_over_l_m: T, i_s: Vec2<T>, psi_i: Vec2<T>) -> Vec2<T> {
     i_s.scale(sigma_l_s_h).add(psi_i.scale(T::one() / l_r_over_l_m))
+}
+
+gpu_struct! {
+    /// The start sequence's constants, WGSL `P.start`.
+    pub struct StartParams as "StartParams" {
+    /// `active` is a WGSL reserved word
+    pub is_active: u32,
+    pub brake: u32,
+    pub t0_step: u32,
+    pub premag_step: u32,
+    pub ramp_per_step: f32,
+}
+}
+
+gpu_struct! {
+    /// The start sequence's state, WGSL `S.start`: the speed ramp's value.
+    pub struct StartState as "StartState" live "StartLive" {
+    pub ramp_w: f32,
+}
+}
+
+impl Twin for StartSequence<f32> {
+    type Params = StartParams;
+    type State = StartState;
+    fn params(&self) -> StartParams {
+        StartParams {
+            is_active: self.active as u32,
+            brake: self.brake as u32,
+            t0_step: self.t0_step,
+            premag_step: self.premag_step,
+            ramp_per_step: self.ramp_per_step,
+        }
+    }
+    fn state(&self) -> StartState {
+        StartState { ramp_w: self.ramp_w }
+    }
+    fn set_state(&mut self, s: &StartState) {
+        self.ramp_w = s.ramp_w;
+    }
 }

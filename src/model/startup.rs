@@ -32,8 +32,10 @@
 //! The hand-over sample is recorded (`NEVER` until it happens) and reported as `handover_at_s`.
 
 use super::classify::Stop;
+use super::codes::startup_code;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
 use super::real::{Real, Vec2, wrap_angle};
+use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, ControlMode, IntegratorKind, StartKind, Startup};
 
 /// A step word that no sample reaches: not (yet) released or handed over.
@@ -309,5 +311,76 @@ impl<T: Real> StartupAid<T> {
         let dw = (w_e_target - self.if_w_e).max(-self.if_ramp_per_step).min(self.if_ramp_per_step);
         self.if_angle = T::select(on, angle, self.if_angle);
         self.if_w_e = T::select(on, self.if_w_e + dw, self.if_w_e);
+    }
+}
+
+gpu_struct! {
+    /// The start-up aid's constants, WGSL `P.startup`.
+    pub struct StartupParams as "StartupParams" {
+    pub kind: u32,
+    pub handover_step_min: u32,
+    pub handover_min_w_e: f32,
+    pub if_i_t_a: f32,
+    pub if_ramp_per_step: f32,
+    pub if_release_w_e: f32,
+    pub if_delay_steps: u32,
+    pub hold_start: u32,
+    pub valid_w_e: f32,
+    pub agree_frac: f32,
+    pub agree_floor_rad_s: f32,
+    pub agree_steps: f32,
+    pub timeout_step: u32,
+}
+}
+
+gpu_struct! {
+    /// The start-up aid's state, WGSL `S.startup`: its hand-over, release and check steps, the agreement count, the I-f frequency and angle.
+    pub struct StartupState as "StartupState" live "StartupLive" {
+    pub handover_step: u32,
+    pub release_step: u32,
+    pub check_step: u32,
+    pub agree_n: f32,
+    pub if_w_e: f32,
+    pub if_angle: f32,
+}
+}
+
+impl Twin for StartupAid<f32> {
+    type Params = StartupParams;
+    type State = StartupState;
+    fn params(&self) -> StartupParams {
+        StartupParams {
+            kind: startup_code(self.kind),
+            handover_step_min: self.handover_step_min,
+            handover_min_w_e: self.handover_min_w_e,
+            if_i_t_a: self.if_i_t_a,
+            if_ramp_per_step: self.if_ramp_per_step,
+            if_release_w_e: self.if_release_w_e,
+            if_delay_steps: self.if_delay_steps,
+            hold_start: self.hold_start as u32,
+            valid_w_e: self.valid_w_e,
+            agree_frac: self.agree_frac,
+            agree_floor_rad_s: self.agree_floor_rad_s,
+            agree_steps: self.agree_steps,
+            timeout_step: self.timeout_step,
+        }
+    }
+    fn state(&self) -> StartupState {
+        StartupState {
+            handover_step: self.handover_step,
+            release_step: self.release_step,
+            check_step: self.check_step,
+            agree_n: self.agree_n,
+            if_w_e: self.if_w_e,
+            if_angle: self.if_angle,
+        }
+    }
+    fn set_state(&mut self, s: &StartupState) {
+        self.handover_step = s.handover_step;
+        self.release_step = s.release_step;
+        self.check_step = s.check_step;
+        self.agree_n = s.agree_n;
+        self.if_w_e = s.if_w_e;
+        self.if_angle = s.if_angle;
     }
 }

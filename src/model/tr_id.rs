@@ -16,8 +16,10 @@
 //! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
 //! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
 
+use super::codes::trid_code;
 use super::real::{Mask, Real, Vec2, exp_small};
 use super::tr_correlation::Correlation;
+use super::twin::{Twin, gpu_struct};
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, TrIdMethod};
 
@@ -157,5 +159,57 @@ impl<T: Real> TrId<T> {
                 adapt
             }
         }
+    }
+}
+
+gpu_struct! {
+    /// The T_r law's constants, WGSL `P.trid` (the correlation law's own: `P.corr`).
+    pub struct TrIdParams as "TrIdParams" {
+    pub method: u32,
+    pub kp: f32,
+    pub ki: f32,
+    pub l_m_h: f32,
+    pub t_r_hat0_s: f32,
+    pub t_r_min_s: f32,
+    pub t_r_max_s: f32,
+    pub freeze_flux_wb: f32,
+    pub start_step: u32,
+    pub literal_amp_wb: f32,
+}
+}
+
+gpu_struct! {
+    /// The T_r law's state, WGSL `S.trid`: law (21)'s PI integral, T̂_r and eq (8)'s |ψ̂_r|.
+    pub struct TrIdState as "TrIdState" live "TrIdLive" {
+    pub integral: f32,
+    pub t_r_hat_s: f32,
+    pub psi_mag_hat_wb: f32,
+}
+}
+
+impl Twin for TrId<f32> {
+    type Params = TrIdParams;
+    type State = TrIdState;
+    fn params(&self) -> TrIdParams {
+        TrIdParams {
+            method: trid_code(self.method),
+            kp: self.kp,
+            ki: self.ki,
+            l_m_h: self.l_m_h,
+            t_r_hat0_s: self.t_r_hat0_s,
+            t_r_min_s: self.t_r_min_s,
+            t_r_max_s: self.t_r_max_s,
+            freeze_flux_wb: self.freeze_flux_wb,
+            start_step: self.start_step,
+            literal_amp_wb: self.literal_amp_wb,
+        }
+    }
+    fn state(&self) -> TrIdState {
+        TrIdState { integral: self.integral, t_r_hat_s: self.t_r_hat_s, psi_mag_hat_wb: self.psi_mag_hat_wb }
+    }
+    fn set_state(&mut self, s: &TrIdState) {
+        self.integral = s.integral;
+        self.t_r_hat_s = s.t_r_hat_s;
+        self.psi_mag_hat_wb = s.psi_mag_hat_wb;
     }
 }

@@ -84,11 +84,11 @@ pub struct StructInfo {
 /// `live "Name"` adds the shader's working struct (αβ pairs as `vec2<f32>`, nested states as their
 /// working structs) and makes `load_state`/`store_state` copy field by field.
 macro_rules! gpu_struct {
-    ($(#[$m:meta])* pub struct $name:ident as $wgsl:literal $(live $live:literal)? { $(pub $f:ident : $t:ty,)* }) => {
+    ($(#[$m:meta])* pub struct $name:ident as $wgsl:literal $(live $live:literal)? { $($(#[$fm:meta])* pub $f:ident : $t:ty,)* }) => {
         $(#[$m])*
         #[repr(C)]
         #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-        pub struct $name { $(pub $f: $t,)* }
+        pub struct $name { $($(#[$fm])* pub $f: $t,)* }
         impl $name {
             /// (field name, byte offset), in declaration order.
             pub const FIELDS: &'static [(&'static str, usize)] = &[$((stringify!($f), std::mem::offset_of!($name, $f)),)*];

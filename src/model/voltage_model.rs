@@ -9,6 +9,7 @@
 use super::compensation::Compensation;
 use super::integrator::Integrator;
 use super::real::{Real, Vec2};
+use super::twin::{Twin, gpu_struct};
 use crate::params::Config;
 
 #[derive(Clone, Copy, Debug)]
@@ -47,5 +48,22 @@ impl<T: Real> VoltageModel<T> {
         self.psi_s = self.comp.compensate(self.integrator.integrate(emf), w_f);
         self.psi_r = self.psi_s.sub(i.scale(self.sigma_l_s_h)).scale(self.l_r_over_l_m);
         self.psi_r
+    }
+}
+
+gpu_struct! {
+    /// The voltage model's own constants, WGSL `P.vm` (its integrator's: `P.integ`, its compensation's: `P.comp`).
+    pub struct VmParams as "VmParams" {
+    pub r_s_ohm: f32,
+    pub sigma_l_s_h: f32,
+    pub l_r_over_l_m: f32,
+}
+}
+
+impl Twin for VoltageModel<f32> {
+    type Params = VmParams;
+    type State = ();
+    fn params(&self) -> VmParams {
+        VmParams { r_s_ohm: self.r_s_ohm, sigma_l_s_h: self.sigma_l_s_h, l_r_over_l_m: self.l_r_over_l_m }
     }
 }

@@ -10,82 +10,25 @@
 //! model, so the derived constants exist once.
 
 use crate::model::Instance;
-use crate::model::classify::Stop;
-use crate::model::compensation::CompKind;
-use crate::model::profile::Profile;
-use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
-use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
 use crate::model::Vec2;
-use crate::model::machine::PlantSaved;
+use crate::model::compensation::CompParams;
+use crate::model::controller::{CtlParams, CtlState};
+use crate::model::current_model::{CmParams, CmState};
+use crate::model::integrator::{IntegParams, IntegState};
+use crate::model::machine::{PlantConsts, PlantSaved};
+use crate::model::metrics::{MetricParams, MetricState};
+use crate::model::profile::ProfileParams;
+use crate::model::sensors::SensorParams;
+use crate::model::speed_mras::{MrasParams, MrasState};
+use crate::model::start_sequence::{StartParams, StartState};
+use crate::model::startup::{StartupParams, StartupState};
 use crate::model::tr_correlation::{CorrParams, CorrState};
+use crate::model::tr_id::{TrIdParams, TrIdState};
 use crate::model::twin::{StructInfo, Twin, WgslType, gpu_struct};
-use bytemuck::Zeroable;
+use crate::model::voltage_model::VmParams;
+use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
 
-/// Declares the numeric code of each discrete choice once: the Rust function that encodes it (an
-/// exhaustive `match`: a new variant without a code does not compile) and the WGSL constant the
-/// shader compares against ([`CODES`]).
-macro_rules! codes {
-    ($($(#[$m:meta])* fn $fname:ident($ty:ident) { $($v:ident => $c:ident = $code:expr,)* })*) => {
-        $($(#[$m])* pub fn $fname(v: $ty) -> u32 {
-            match v { $($ty::$v => $code,)* }
-        })*
-        /// (WGSL constant, code) of every discrete choice.
-        pub const CODES: &[(&str, u32)] = &[$($((stringify!($c), $code),)*)*];
-    };
-}
-
-codes! {
-    /// `observer.integrator`
-    fn integrator_code(IntegratorKind) {
-        Pure => INTEGRATOR_PURE = 0,
-        Lpf => INTEGRATOR_LPF = 1,
-        Neuron => INTEGRATOR_NEURON = 2,
-    }
-    /// `trid.method`
-    fn trid_code(TrIdMethod) {
-        Off => TRID_OFF = 0,
-        Paper => TRID_PAPER = 1,
-        PaperLiteral => TRID_PAPER_LITERAL = 2,
-        Coupled => TRID_COUPLED = 3,
-        Correlation => TRID_CORRELATION = 4,
-    }
-    /// `controller.startup`
-    fn startup_code(Startup) {
-        None => STARTUP_NONE = 0,
-        Sensored => STARTUP_SENSORED = 1,
-        If => STARTUP_IF = 2,
-    }
-    /// `controller.mode`
-    fn mode_code(ControlMode) {
-        Sensorless => MODE_SENSORLESS = 0,
-        ObserverOnly => MODE_OBSERVER_ONLY = 1,
-        Vhz => MODE_VHZ = 2,
-        Replay => MODE_REPLAY = 3,
-    }
-    /// `controller.field_angle`
-    fn field_angle_code(FieldAngle) {
-        CurrentModel => FIELD_CURRENT_MODEL = 0,
-        VoltageModel => FIELD_VOLTAGE_MODEL = 1,
-    }
-    /// The compensation of the integrator (the model's own discriminants)
-    fn comp_code(CompKind) {
-        Off => COMP_OFF = CompKind::Off as u32,
-        Exact => COMP_EXACT = CompKind::Exact as u32,
-        Continuous => COMP_CONTINUOUS = CompKind::Continuous as u32,
-    }
-    /// Why an instance stopped (the model's own discriminants)
-    fn stop_code(Stop) {
-        None => STOP_NONE = Stop::None as u32,
-        NonFinite => STOP_NON_FINITE = Stop::NonFinite as u32,
-        Speed => STOP_SPEED = Stop::Speed as u32,
-        Flux => STOP_FLUX = Stop::Flux as u32,
-        Current => STOP_CURRENT = Stop::Current as u32,
-        OverCurrent => STOP_OVER_CURRENT = Stop::OverCurrent as u32,
-        OverFlux => STOP_OVER_FLUX = Stop::OverFlux as u32,
-        NoHandover => STOP_NO_HANDOVER = Stop::NoHandover as u32,
-        StartFailed => STOP_START_FAILED = Stop::StartFailed as u32,
-    }
-}
+pub use crate::model::codes::*;
 
 pub const NO_TRACE: u32 = u32::MAX;
 
@@ -98,7 +41,7 @@ pub const TRACE: &[(&str, &str)] = &[
     ("w_m_hat_rad_s", "w_m_hat"),
     ("t_load_nm", "t_load"),
     ("t_e_nm", "torque(x)"),
-    ("t_r_hat_s", "S.t_r_hat_s"),
+    ("t_r_hat_s", "S.trid.t_r_hat_s"),
     ("psi_r_mag_wb", "length(x.psi_r)"),
     ("psi_v_mag_wb", "length(psi_v)"),
     ("psi_i_mag_wb", "length(psi_i)"),
@@ -227,221 +170,85 @@ pub fn wgsl_prelude() -> String {
 
 /// Every shared struct (the prelude declares each, the layout test checks each against naga's).
 pub const STRUCTS: &[StructInfo] = &[
-    GpuProfile::INFO,
     GpuParams::INFO,
     GpuState::INFO,
     GpuReplayRow::INFO,
     GpuDispatch::INFO,
+    PlantConsts::INFO,
     PlantSaved::INFO,
+    SensorParams::INFO,
+    VmParams::INFO,
+    IntegParams::INFO,
+    IntegState::INFO,
+    CompParams::INFO,
+    CmParams::INFO,
+    CmState::INFO,
+    MrasParams::INFO,
+    MrasState::INFO,
+    TrIdParams::INFO,
+    TrIdState::INFO,
     CorrParams::INFO,
     CorrState::INFO,
+    CtlParams::INFO,
+    CtlState::INFO,
+    StartupParams::INFO,
+    StartupState::INFO,
+    StartParams::INFO,
+    StartState::INFO,
+    ProfileParams::INFO,
+    MetricParams::INFO,
+    MetricState::INFO,
 ];
 
 gpu_struct! {
-    /// Twin of WGSL `Profile`.
-    pub struct GpuProfile as "Profile" {
-    pub initial: f32,
-    pub count: u32,
-    pub start_step: [u32; MAX_CHANGES],
-    pub ramp_steps: [u32; MAX_CHANGES],
-    pub from_value: [f32; MAX_CHANGES],
-    pub to_value: [f32; MAX_CHANGES],}
-}
-
-gpu_struct! {
-    /// Twin of WGSL `Params`: per-instance constants.
+    /// Twin of WGSL `Params`: per-instance constants, a struct per component (each declared with its
+    /// model) and the instance's own.
     pub struct GpuParams as "Params" {
-    pub r_s_ohm: f32,
-    pub l_m_h: f32,
-    pub l_m_over_l_r: f32,
-    pub sigma_l_s_h: f32,
-    pub pole_pairs: f32,
-    pub b_nms: f32,
-    pub inv_t_r: f32,
-    pub l_m_over_t_r: f32,
-    pub inv_sigma_l_s: f32,
-    pub inv_j: f32,
-    pub torque_gain: f32,
+    pub plant: PlantConsts,
+    pub sensors: SensorParams,
+    pub vm: VmParams,
+    pub integ: IntegParams,
+    pub comp: CompParams,
+    pub cm: CmParams,
+    pub mras: MrasParams,
+    pub trid: TrIdParams,
+    pub corr: CorrParams,
+    pub ctl: CtlParams,
+    pub startup: StartupParams,
+    pub start: StartParams,
+    pub speed_ref: ProfileParams,
+    pub load: ProfileParams,
+    pub metrics: MetricParams,
     pub h_plant: f32,
     pub substeps: u32,
     pub n_steps: u32,
     pub t_s: f32,
-    pub u_gain: f32,
-    pub u_offset_alpha_v: f32,
-    pub u_offset_beta_v: f32,
-    pub u_noise_std_v: f32,
-    pub i_gain: f32,
-    pub i_offset_alpha_a: f32,
-    pub i_offset_beta_a: f32,
-    pub i_noise_std_a: f32,
-    pub seed: u32,
-    pub instance_id: u32,
-    pub vm_r_s_ohm: f32,
-    pub vm_sigma_l_s_h: f32,
-    pub vm_l_r_over_l_m: f32,
-    pub integrator_kind: u32,
-    pub lpf_decay: f32,
-    pub lpf_gain: f32,
-    pub neuron_rate: f32,
-    pub comp_kind: u32,
-    pub comp_squared: u32,
-    pub comp_re: f32,
-    pub comp_im: f32,
-    pub comp_w_c: f32,
-    pub comp_w_fade: f32,
-    pub comp_inv_fade_width: f32,
-    pub comp_half_t_s: f32,
-    pub comp_h_floor: f32,
-    pub comp_l_m_h: f32,
-    pub comp_psi_floor2: f32,
-    pub cm_l_m_h: f32,
-    pub mras_kp: f32,
-    pub mras_ki: f32,
-    pub mras_normalise: u32,
-    pub tr_method: u32,
-    pub tr_kp: f32,
-    pub tr_ki: f32,
-    pub tr_l_m_h: f32,
-    pub tr_t_r_hat0_s: f32,
-    pub tr_t_r_min_s: f32,
-    pub tr_t_r_max_s: f32,
-    pub tr_freeze_flux_wb: f32,
-    pub tr_start_step: u32,
-    pub tr_literal_amp_wb: f32,
-    pub corr: CorrParams,
     pub inj_phase_inc: u32,
     pub mode: u32,
     pub field_angle: u32,
-    pub speed_kp: f32,
-    pub speed_ki: f32,
-    pub speed_limit: f32,
-    pub current_kp: f32,
-    pub current_ki: f32,
-    pub i_m_ref_a: f32,
-    pub inj_amp_a: f32,
-    pub psi_ref_wb: f32,
-    pub flux_ready_wb: f32,
-    pub ctl_sigma_l_s_h: f32,
-    pub ctl_l_m_h: f32,
-    pub ctl_l_m_over_l_r: f32,
-    pub ctl_pole_pairs: f32,
-    pub u_max_v: f32,
-    pub vhz_v_per_hz: f32,
-    pub vhz_boost_v: f32,
-    pub startup: u32,
-    pub handover_step_min: u32,
-    pub handover_min_w_e: f32,
-    pub if_i_t_a: f32,
-    pub if_ramp_per_step: f32,
-    pub if_release_w_e: f32,
-    pub if_delay_steps: u32,
-    pub hold_start: u32,
-    pub valid_w_e: f32,
-    pub agree_frac: f32,
-    pub agree_floor_rad_s: f32,
-    pub agree_steps: f32,
-    pub timeout_step: u32,
-    pub start_active: u32,
-    pub brake: u32,
-    pub t0_step: u32,
-    pub premag_step: u32,
-    pub ramp_per_step: f32,
-    pub speed_ref: GpuProfile,
-    pub load: GpuProfile,
-    pub n_windows: u32,
-    pub win_start: [u32; MAX_WINDOWS],
-    pub win_end: [u32; MAX_WINDOWS],
-    pub startup_step: u32,
-    pub bound_speed: f32,
-    pub bound_flux: f32,
-    pub bound_current: f32,
-    pub inv_bound_speed: f32,
-    pub inv_bound_flux: f32,
-    pub inv_bound_current: f32,
-    pub i_trip: f32,
-    pub psi_max: f32,
-    pub hp_rate: f32,
-    pub hysteresis: f32,
     pub trace_slot: u32,}
 }
 
 gpu_struct! {
-    /// Twin of WGSL `State`: per-instance state between dispatches.
+    /// Twin of WGSL `State`: per-instance state between dispatches, a struct per component and the
+    /// instance's own (the sample count, the held measurements, the replay position).
     pub struct GpuState as "State" live "Live" {
     pub k: u32,
     pub done: u32,
-    pub diverged: u32,
-    pub diverged_step: u32,
     pub x: PlantSaved,
-    pub integ_x: Vec2<f32>,
-    pub n1_y: Vec2<f32>,
-    pub n2_y: Vec2<f32>,
-    pub cm_psi: Vec2<f32>,
-    pub cm_ctl_psi: Vec2<f32>,
-    pub mras_integral: f32,
-    pub w_e_hat: f32,
-    pub tr_integral: f32,
-    pub t_r_hat_s: f32,
-    pub psi_mag_hat_wb: f32,
+    pub integ: IntegState,
+    pub cm: CmState,
+    pub cm_ctl: CmState,
+    pub mras: MrasState,
+    pub trid: TrIdState,
     pub corr: CorrState,
-    pub speed_integral: f32,
-    pub m_integral: f32,
-    pub t_integral: f32,
-    pub vhz_angle: f32,
+    pub ctl: CtlState,
+    pub startup: StartupState,
+    pub start: StartState,
+    pub metrics: MetricState,
     pub u_meas_prev: Vec2<f32>,
     pub i_meas_prev: Vec2<f32>,
-    pub replay_idx: u32,
-    pub n_after: u32,
-    pub speed_err_sq: f32,
-    pub est_err_sq: f32,
-    pub flux_err_sq: f32,
-    pub speed_err_max: f32,
-    pub est_err_max: f32,
-    pub peak_ratio: f32,
-    pub win_open: u32,
-    pub open_start: u32,
-    pub open_end: u32,
-    pub open_speed_err: f32,
-    pub open_est_err: f32,
-    pub open_ref_abs: f32,
-    pub open_flux_err: f32,
-    pub open_n: u32,
-    pub win_speed_err: [f32; MAX_WINDOWS],
-    pub win_est_err: [f32; MAX_WINDOWS],
-    pub win_ref_abs: [f32; MAX_WINDOWS],
-    pub win_flux_err: [f32; MAX_WINDOWS],
-    pub win_n: [u32; MAX_WINDOWS],
-    pub win_err_sum: [f32; MAX_WINDOWS],
-    pub win_r_min: [f32; MAX_WINDOWS],
-    pub win_r_max: [f32; MAX_WINDOWS],
-    pub last_est_max_early: f32,
-    pub last_est_max_late: f32,
-    pub last_w_sum: f32,
-    pub last_ref_sum: f32,
-    pub last_cross_n: f32,
-    pub last_cross_first: f32,
-    pub last_cross_last: f32,
-    pub open_mid: u32,
-    pub open_err_sum: f32,
-    pub open_r_min: f32,
-    pub open_r_max: f32,
-    pub open_est_max_early: f32,
-    pub open_est_max_late: f32,
-    pub open_w_sum: f32,
-    pub open_ref_sum: f32,
-    pub open_cross_n: f32,
-    pub open_cross_first: f32,
-    pub open_cross_last: f32,
-    pub hp_lp: f32,
-    pub schmitt: f32,
-    pub tr_active_n: f32,
-    pub handover_step: u32,
-    pub release_step: u32,
-    pub check_step: u32,
-    pub agree_n: f32,
-    pub ramp_w: f32,
-    pub if_w_e: f32,
-    pub if_angle: f32,}
+    pub replay_idx: u32,}
 }
 
 gpu_struct! {
@@ -466,195 +273,78 @@ gpu_struct! {
     pub pad2: u32,}
 }
 
-fn profile(p: &Profile<f32>) -> GpuProfile {
-    GpuProfile {
-        initial: p.initial,
-        count: p.count as u32,
-        start_step: p.start_step,
-        ramp_steps: p.ramp_steps,
-        from_value: p.from_value,
-        to_value: p.to_value,
-    }
-}
-
 impl GpuParams {
     /// The constants of an f32 instance, as the shader reads them.
     pub fn from_instance(m: &Instance<f32>, trace_slot: u32) -> Self {
-        let (p, s, vm, it, tr, c, me) = (&m.plant, &m.sensors, &m.vm, &m.vm.integrator, &m.trid, &m.ctl, &m.metrics);
-        let (cp, st) = (&m.vm.comp, &m.startup);
         Self {
-            r_s_ohm: p.r_s_ohm,
-            l_m_h: p.l_m_h,
-            l_m_over_l_r: p.l_m_over_l_r,
-            sigma_l_s_h: p.sigma_l_s_h,
-            pole_pairs: p.pole_pairs,
-            b_nms: p.b_nms,
-            inv_t_r: p.inv_t_r,
-            l_m_over_t_r: p.l_m_over_t_r,
-            inv_sigma_l_s: p.inv_sigma_l_s,
-            inv_j: p.inv_j,
-            torque_gain: p.torque_gain,
+            plant: m.plant.params(),
+            sensors: m.sensors.params(),
+            vm: m.vm.params(),
+            integ: m.vm.integrator.params(),
+            comp: m.vm.comp.params(),
+            cm: m.cm.params(),
+            mras: m.mras.params(),
+            trid: m.trid.params(),
+            corr: m.trid.corr.params(),
+            ctl: m.ctl.params(),
+            startup: m.startup.params(),
+            start: m.start.params(),
+            speed_ref: m.speed_ref.params(),
+            load: m.load.params(),
+            metrics: m.metrics.params(),
             h_plant: m.h_plant,
             substeps: m.substeps,
             n_steps: m.n_steps,
             t_s: m.t_s,
-            u_gain: s.u_gain,
-            u_offset_alpha_v: s.u_offset_v.a,
-            u_offset_beta_v: s.u_offset_v.b,
-            u_noise_std_v: s.u_noise_std_v,
-            i_gain: s.i_gain,
-            i_offset_alpha_a: s.i_offset_a.a,
-            i_offset_beta_a: s.i_offset_a.b,
-            i_noise_std_a: s.i_noise_std_a,
-            seed: s.seed,
-            instance_id: s.instance_id,
-            vm_r_s_ohm: vm.r_s_ohm,
-            vm_sigma_l_s_h: vm.sigma_l_s_h,
-            vm_l_r_over_l_m: vm.l_r_over_l_m,
-            integrator_kind: integrator_code(it.kind),
-            lpf_decay: it.lpf_decay,
-            lpf_gain: it.lpf_gain,
-            neuron_rate: it.n1.rate,
-            comp_kind: comp_code(cp.kind),
-            comp_squared: cp.squared as u32,
-            comp_re: cp.re,
-            comp_im: cp.im,
-            comp_w_c: cp.w_c,
-            comp_w_fade: cp.w_fade,
-            comp_inv_fade_width: cp.inv_fade_width,
-            comp_half_t_s: cp.half_t_s,
-            comp_h_floor: cp.h_floor,
-            comp_l_m_h: cp.l_m_h,
-            comp_psi_floor2: cp.psi_floor2,
-            cm_l_m_h: m.cm.l_m_h,
-            mras_kp: m.mras.kp,
-            mras_ki: m.mras.ki,
-            mras_normalise: m.mras.normalise as u32,
-            tr_method: trid_code(tr.method),
-            tr_kp: tr.kp,
-            tr_ki: tr.ki,
-            tr_l_m_h: tr.l_m_h,
-            tr_t_r_hat0_s: tr.t_r_hat0_s,
-            tr_t_r_min_s: tr.t_r_min_s,
-            tr_t_r_max_s: tr.t_r_max_s,
-            tr_freeze_flux_wb: tr.freeze_flux_wb,
-            tr_start_step: tr.start_step,
-            tr_literal_amp_wb: tr.literal_amp_wb,
-            corr: tr.corr.params(),
             inj_phase_inc: m.inj_phase_inc,
             mode: mode_code(m.mode),
             field_angle: field_angle_code(m.field_angle),
-            speed_kp: c.speed_pi.kp,
-            speed_ki: c.speed_pi.ki,
-            speed_limit: c.speed_pi.limit,
-            current_kp: c.m_pi.kp,
-            current_ki: c.m_pi.ki,
-            i_m_ref_a: c.i_m_ref_a,
-            inj_amp_a: c.inj_amp_a,
-            psi_ref_wb: c.psi_ref_wb,
-            flux_ready_wb: c.flux_ready_wb,
-            ctl_sigma_l_s_h: c.sigma_l_s_h,
-            ctl_l_m_h: c.l_m_h,
-            ctl_l_m_over_l_r: c.l_m_over_l_r,
-            ctl_pole_pairs: c.pole_pairs,
-            u_max_v: c.u_max_v,
-            vhz_v_per_hz: c.vhz_v_per_hz,
-            vhz_boost_v: c.vhz_boost_v,
-            startup: startup_code(st.kind),
-            handover_step_min: st.handover_step_min,
-            handover_min_w_e: st.handover_min_w_e,
-            if_i_t_a: st.if_i_t_a,
-            if_ramp_per_step: st.if_ramp_per_step,
-            if_release_w_e: st.if_release_w_e,
-            if_delay_steps: st.if_delay_steps,
-            hold_start: st.hold_start as u32,
-            valid_w_e: st.valid_w_e,
-            agree_frac: st.agree_frac,
-            agree_floor_rad_s: st.agree_floor_rad_s,
-            agree_steps: st.agree_steps,
-            timeout_step: st.timeout_step,
-            start_active: m.start.active as u32,
-            brake: m.start.brake as u32,
-            t0_step: m.start.t0_step,
-            premag_step: m.start.premag_step,
-            ramp_per_step: m.start.ramp_per_step,
-            speed_ref: profile(&m.speed_ref),
-            load: profile(&m.load),
-            n_windows: me.n_windows as u32,
-            win_start: me.win_start,
-            win_end: me.win_end,
-            startup_step: me.startup_step,
-            bound_speed: me.bound_speed,
-            bound_flux: me.bound_flux,
-            bound_current: me.bound_current,
-            inv_bound_speed: me.inv_bound_speed,
-            inv_bound_flux: me.inv_bound_flux,
-            inv_bound_current: me.inv_bound_current,
-            i_trip: me.i_trip,
-            psi_max: me.psi_max,
-            hp_rate: me.hp_rate,
-            hysteresis: me.hysteresis,
             trace_slot,
         }
     }
 }
 
 impl GpuState {
-    /// The initial state of an f32 instance.
+    /// The state of an f32 instance (its initial state, before the first dispatch).
     pub fn from_instance(m: &Instance<f32>) -> Self {
-        let mut s = Self::zeroed();
-        s.t_r_hat_s = m.trid.t_r_hat_s;
-        s.i_meas_prev = m.i_meas_prev;
-        s.x.w_m = m.x.w_m;
-        s.corr = m.trid.corr.state();
-        let me = &m.metrics;
-        s.win_open = me.win_open;
-        s.open_start = me.open_start;
-        s.open_end = me.open_end;
-        s.open_mid = me.open_mid;
-        s.win_r_min = me.win_r_min;
-        s.win_r_max = me.win_r_max;
-        s.open_r_min = me.open_r_min;
-        s.open_r_max = me.open_r_max;
-        s.handover_step = m.startup.handover_step;
-        s.release_step = m.startup.release_step;
-        s.check_step = m.startup.check_step;
-        s
+        Self {
+            k: m.k,
+            done: m.done as u32,
+            x: m.x.state(),
+            integ: m.vm.integrator.state(),
+            cm: m.cm.state(),
+            cm_ctl: m.cm_ctl.state(),
+            mras: m.mras.state(),
+            trid: m.trid.state(),
+            corr: m.trid.corr.state(),
+            ctl: m.ctl.state(),
+            startup: m.startup.state(),
+            start: m.start.state(),
+            metrics: m.metrics.state(),
+            u_meas_prev: m.u_meas_prev,
+            i_meas_prev: m.i_meas_prev,
+            replay_idx: m.replay_idx as u32,
+        }
     }
 
-    /// Copies what the outcome needs back into the instance (metrics, T̂_r, step count).
+    /// Puts the state back into the instance after a dispatch (the outcome reads its metrics, T̂_r,
+    /// hand-over step and sample count).
     pub fn write_back(&self, m: &mut Instance<f32>) {
-        let me = &mut m.metrics;
-        me.win_speed_err = self.win_speed_err;
-        me.win_est_err = self.win_est_err;
-        me.win_ref_abs = self.win_ref_abs;
-        me.win_flux_err = self.win_flux_err;
-        me.win_n = self.win_n;
-        me.n_after = self.n_after;
-        me.speed_err_sq = self.speed_err_sq;
-        me.est_err_sq = self.est_err_sq;
-        me.flux_err_sq = self.flux_err_sq;
-        me.speed_err_max = self.speed_err_max;
-        me.est_err_max = self.est_err_max;
-        me.peak_ratio = self.peak_ratio;
-        me.win_err_sum = self.win_err_sum;
-        me.win_r_min = self.win_r_min;
-        me.win_r_max = self.win_r_max;
-        me.last_est_max_early = self.last_est_max_early;
-        me.last_est_max_late = self.last_est_max_late;
-        me.last_w_sum = self.last_w_sum;
-        me.last_ref_sum = self.last_ref_sum;
-        me.last_cross_n = self.last_cross_n;
-        me.last_cross_first = self.last_cross_first;
-        me.last_cross_last = self.last_cross_last;
-        me.tr_active_n = self.tr_active_n;
-        me.diverged = self.diverged;
-        me.t_r_hat_at_stop = self.t_r_hat_s;
-        me.diverged_step = self.diverged_step;
-        m.trid.t_r_hat_s = self.t_r_hat_s;
+        m.x.set_state(&self.x);
+        m.vm.integrator.set_state(&self.integ);
+        m.cm.set_state(&self.cm);
+        m.cm_ctl.set_state(&self.cm_ctl);
+        m.mras.set_state(&self.mras);
+        m.trid.set_state(&self.trid);
         m.trid.corr.set_state(&self.corr);
-        m.startup.handover_step = self.handover_step;
-        m.startup.check_step = self.check_step;
+        m.ctl.set_state(&self.ctl);
+        m.startup.set_state(&self.startup);
+        m.start.set_state(&self.start);
+        m.metrics.set_state(&self.metrics);
+        m.metrics.t_r_hat_at_stop = self.trid.t_r_hat_s;
+        m.u_meas_prev = self.u_meas_prev;
+        m.i_meas_prev = self.i_meas_prev;
+        m.replay_idx = self.replay_idx as usize;
         m.k = self.k;
         m.done = self.done != 0;
     }

@@ -41,14 +41,14 @@ impl Variant {
             tracing,
             mode: p.mode,
             field_angle: p.field_angle,
-            integrator_kind: p.integrator_kind,
-            tr_method: p.tr_method,
-            mras_normalise: (p.mras_normalise != 0) as u32,
-            u_noise: (p.u_noise_std_v > 0.0) as u32,
-            i_noise: (p.i_noise_std_a > 0.0) as u32,
+            integrator_kind: p.integ.kind,
+            tr_method: p.trid.method,
+            mras_normalise: (p.mras.normalise != 0) as u32,
+            u_noise: (p.sensors.u_noise_std_v > 0.0) as u32,
+            i_noise: (p.sensors.i_noise_std_a > 0.0) as u32,
             profile_changes: p.speed_ref.count.max(p.load.count),
-            startup: p.startup,
-            comp_kind: p.comp_kind,
+            startup: p.startup.kind,
+            comp_kind: p.comp.kind,
         }
     }
 
