@@ -20,6 +20,7 @@
 //! ω̂_f is the current-model flux's rotation rate from the previous sample's values:
 //! `ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|²` (the slip the controller uses).
 
+use super::block::gathered;
 use super::codes::comp_code;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
 use super::real::{Mask, Real, Vec2};
@@ -64,6 +65,7 @@ fn comp_kind(cfg: &Config) -> CompKind {
     }
 }
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct Compensation<T> {
     pub kind: CompKind,
@@ -83,6 +85,7 @@ pub struct Compensation<T> {
     /// For ω̂_f: `L_m` and the floor of |ψ̂_i|² ((0.1·ψ_r*)², as the controller's slip).
     pub l_m_h: T,
     pub psi_floor2: T,
+}
 }
 
 impl<T: Real> Compensation<T> {

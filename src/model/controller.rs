@@ -13,10 +13,12 @@
 //! Under an I-f start ([`super::startup`]) the same current loops run on the I-f angle: field θ,
 //! `i_sT*` fixed, decoupling at ω_if, speed PI held.
 
+use super::block::gathered;
 use super::real::{Real, Vec2, wrap_angle};
 use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, ControlMode, Startup};
 
+gathered! {
 /// A PI controller with an output limit and clamping anti-windup.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Pi<T> {
@@ -24,6 +26,7 @@ pub struct Pi<T> {
     pub ki: T,
     pub integral: T,
     pub limit: T,
+}
 }
 
 impl<T: Real> Pi<T> {
@@ -60,6 +63,7 @@ pub struct ControlInput<T: Real> {
     pub if_i_t_a: T,
 }
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct Controller<T> {
     pub mode: ControlMode,
@@ -86,6 +90,7 @@ pub struct Controller<T> {
     pub i_t_ref_last: T,
     /// The unit phasor of the field axis used at the last sample.
     pub field: Vec2<T>,
+}
 }
 
 impl<T: Real> Controller<T> {

@@ -4,6 +4,7 @@
 //! `ψ_{k+1} = e^{aT_s}·ψ_k + T_s·φ₁(aT_s)·(L_m/T̂_r)·i`, `φ₁(x) = (e^x − 1)/x`.
 //! φ₁ is summed as a series for small |x| so that f32 (and WGSL) keep full precision.
 
+use super::block::gathered;
 use super::real::{Mask, Real, Vec2};
 use super::twin::{Twin, gpu_struct};
 
@@ -28,11 +29,13 @@ pub fn phi1<T: Real>(x: Vec2<T>) -> Vec2<T> {
     Vec2::select(small, series, closed)
 }
 
+gathered! {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CurrentModel<T> {
     pub l_m_h: T,
     /// Rotor flux of the current model ψ̂_r (Wb).
     pub psi_r: Vec2<T>,
+}
 }
 
 impl<T: Real> CurrentModel<T> {

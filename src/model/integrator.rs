@@ -6,6 +6,7 @@
 //!   integrates, neuron 2 removes the drift of its output. One neuron: `y_{k+1} = y_k + 2·t1·(d_k − y_k)`,
 //!   output `z_k = d_k − y_k` — a first-order DC blocker with pole `1 − 2·t1`.
 
+use super::block::gathered;
 use super::codes::integrator_code;
 use super::real::{Real, Vec2};
 use super::twin::{Twin, gpu_struct};
@@ -33,6 +34,7 @@ pub fn lpf_coefficients(o: &Observer, t_s_s: f64) -> (f64, f64, f64) {
     (w_c, (-w_c * t_s_s).exp(), -(-w_c * t_s_s).exp_m1() / w_c)
 }
 
+gathered! {
 /// One single-neuron adaptive filter, eq (28), on an αβ signal.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Neuron<T> {
@@ -40,6 +42,7 @@ pub struct Neuron<T> {
     pub y: Vec2<T>,
     /// `2·t1`.
     pub rate: T,
+}
 }
 
 impl<T: Real> Neuron<T> {
@@ -55,6 +58,7 @@ impl<T: Real> Neuron<T> {
     }
 }
 
+gathered! {
 /// The integrator state and constants (one struct for every kind, as the WGSL twin has it).
 #[derive(Clone, Copy, Debug)]
 pub struct Integrator<T> {
@@ -67,6 +71,7 @@ pub struct Integrator<T> {
     pub n1: Neuron<T>,
     pub n2: Neuron<T>,
     pub t_s: T,
+}
 }
 
 impl<T: Real> Integrator<T> {

@@ -8,10 +8,12 @@
 //! Integrated with classic RK4, voltage and load torque held over the step (ZOH). A holding brake,
 //! while it holds, keeps ω_m (dω_m/dt = 0 whatever the torques).
 
+use super::block::gathered;
 use super::real::{Real, Vec2};
 use super::twin::{Twin, gpu_struct};
 use crate::params::Machine;
 
+gathered! {
 /// Plant constants, precomputed from [`Machine`].
 #[derive(Clone, Copy, Debug)]
 pub struct PlantParams<T> {
@@ -31,6 +33,7 @@ pub struct PlantParams<T> {
     pub torque_gain: T,
     /// Hold ω_m constant (a test bench with the rotor driven at a fixed speed).
     pub fixed_speed: bool,
+}
 }
 
 impl<T: Real> PlantParams<T> {
@@ -53,12 +56,14 @@ impl<T: Real> PlantParams<T> {
     }
 }
 
+gathered! {
 /// The plant's state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlantState<T> {
     pub i_s: Vec2<T>,
     pub psi_r: Vec2<T>,
     pub w_m: T,
+}
 }
 
 impl<T: Real> PlantState<T> {

@@ -12,6 +12,7 @@
 //! - stops: the first sample at which a state is non-finite or beyond a divergence bound, the drive's
 //!   protection trips, or a start has not handed over by its timeout; the instance stops there.
 
+use super::block::gathered;
 use super::real::{Mask, Real};
 use super::twin::{Twin, gpu_struct};
 use crate::params::Config;
@@ -70,6 +71,7 @@ pub fn ripple_level_rad_s(cfg: &Config) -> f64 {
 pub const HYSTERESIS_PER_LEVEL: f64 = 0.25;
 pub const HIGH_PASS_TAU_PER_WINDOW: f64 = 1.0 / 3.0;
 
+gathered! {
 /// Running sums, in the instance's float type (the WGSL twin keeps the same).
 #[derive(Clone, Copy, Debug)]
 pub struct MetricAcc<T: Real> {
@@ -150,6 +152,7 @@ pub struct MetricAcc<T: Real> {
     pub diverged: T::Word,
     pub diverged_step: T::Word,
     pub t_r_hat_at_stop: T,
+}
 }
 
 /// One sample's quantities the metrics look at.

@@ -2,11 +2,13 @@
 //! located by its sample index so the CPU and the GPU switch at the same sample. Change times are
 //! scenario times, offset by the start sequence's t0.
 
+use super::block::gathered;
 use super::real::Real;
 use super::twin::{Twin, gpu_struct};
 use crate::params::Change;
 use crate::params::validate::MAX_CHANGES;
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct Profile<T> {
     pub initial: T,
@@ -15,6 +17,7 @@ pub struct Profile<T> {
     pub ramp_steps: [u32; MAX_CHANGES],
     pub from_value: [T; MAX_CHANGES],
     pub to_value: [T; MAX_CHANGES],
+}
 }
 
 impl<T: Real> Profile<T> {

@@ -5,6 +5,7 @@
 //! (seed, instance id, step, stream): only 32-bit integer arithmetic, so the WGSL twin draws the same
 //! integers.
 
+use super::block::gathered;
 use super::real::{Mask, Real, Vec2};
 use super::twin::{Twin, gpu_struct};
 use crate::params::Sensors as SensorConfig;
@@ -90,6 +91,7 @@ pub fn clarke<T: Real>(a: T, b: T, c: T) -> Vec2<T> {
     Vec2::new(T::lit(2.0 / 3.0) * (a - T::lit(0.5) * (b + c)), (b - c) / T::lit(3f64.sqrt()))
 }
 
+gathered! {
 /// Sensor constants of one instance.
 #[derive(Clone, Copy, Debug)]
 pub struct Sensors<T: Real> {
@@ -102,6 +104,7 @@ pub struct Sensors<T: Real> {
     pub i_noise_std_a: T,
     pub seed: T::Word,
     pub instance_id: T::Word,
+}
 }
 
 impl<T: Real> Sensors<T> {

@@ -23,6 +23,7 @@
 //! A faster speed loop narrows the stable range from above too (measured at 80 rad/s: a ∈ [15, 52]
 //! at 5 Hz, [30, 35] at 10 Hz).
 
+use super::block::gathered;
 use super::compensation::compensated_stages;
 use super::real::{Real, Vec2};
 use super::startup::RULE_W_MIN_PER_W_C;
@@ -131,6 +132,7 @@ impl AdaptationDesign {
     }
 }
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct SpeedMras<T> {
     pub kp: T,
@@ -141,6 +143,7 @@ pub struct SpeedMras<T> {
     pub w_e_hat: T,
     /// The last error e_1 (after normalisation).
     pub e1: T,
+}
 }
 
 impl<T: Real> SpeedMras<T> {

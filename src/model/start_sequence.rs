@@ -19,6 +19,7 @@
 //! What the observer does meanwhile (held, released, handed over) is the start-up aid's
 //! ([`super::startup`]).
 
+use super::block::gathered;
 use super::real::{Mask, Real, Vec2};
 use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, StartKind};
@@ -80,6 +81,7 @@ pub fn run_steps(cfg: &Config) -> u64 {
     offset_steps(cfg) as u64 + cfg.sim.n_steps()
 }
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct StartSequence<T: Real> {
     /// A `premagnetise` start.
@@ -93,6 +95,7 @@ pub struct StartSequence<T: Real> {
     pub ramp_per_step: T,
     /// The ramp's |ω*| so far.
     pub ramp_w: T,
+}
 }
 
 impl<T: Real> StartSequence<T> {

@@ -31,6 +31,7 @@
 //!
 //! The hand-over sample is recorded (`NEVER` until it happens) and reported as `handover_at_s`.
 
+use super::block::gathered;
 use super::classify::Stop;
 use super::codes::startup_code;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
@@ -144,6 +145,7 @@ pub fn lowest_w_e_after(cfg: &Config, t0_s: f64) -> f64 {
     cfg.machine.pole_pairs * low
 }
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct StartupAid<T: Real> {
     pub kind: Startup,
@@ -178,6 +180,7 @@ pub struct StartupAid<T: Real> {
     /// `if`: the I-f frequency ω_if (electrical rad/s) and angle θ (kept in [−π, π]).
     pub if_w_e: T,
     pub if_angle: T,
+}
 }
 
 impl<T: Real> StartupAid<T> {

@@ -30,6 +30,7 @@
 //!    periods and slow the law after every step. A speed or load transient excites the band-pass far
 //!    more than the injection does and would otherwise kick T̂_r by tens of per cent. The filters run on while the law holds.
 
+use super::block::gathered;
 use super::integrator::{lpf_coefficients, neuron_t1};
 use super::real::{Real, Vec2};
 use super::twin::{Twin, gpu_struct};
@@ -46,12 +47,14 @@ pub const GATE_POWER_RATIO: f64 = 4.0;
 pub const WINDOW_ABOVE_POLE: f64 = 1.25;
 pub const WINDOW_BELOW_CORNER: f64 = 1.2;
 
+gathered! {
 /// The band-pass: the trapezoidal (topology-preserving) state-variable filter, Simper 2013, at
 /// `H(s) = (s/(Q ω_0)) / (s²/ω_0² + s/(Q ω_0) + 1)`, prewarped to `ω_0`: 0 dB and 0° at the centre.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct BandPass<T> {
     pub ic1: T,
     pub ic2: T,
+}
 }
 
 /// The band-pass coefficients (a1, a2, a3, k) for centre `f0_hz`, quality `q`, sample period `t_s_s`.
@@ -74,11 +77,13 @@ impl<T: Real> BandPass<T> {
     }
 }
 
+gathered! {
 /// The voltage model's integrator path relative to the pure integrator, applied to a flux signal:
 /// `stages` first-order stages `(z − 1)/(z − (1 − rate))` (two neurons; one for the LPF), times `gain`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MatchedPath<T> {
     pub y: [Vec2<T>; 2],
+}
 }
 
 impl<T: Real> MatchedPath<T> {
@@ -142,6 +147,7 @@ pub fn injection_window_note(cfg: &Config) -> Option<String> {
     Some(s)
 }
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct Correlation<T> {
     /// `1/τ_id` (1/s).
@@ -173,6 +179,7 @@ pub struct Correlation<T> {
     pub g_bp: BandPass<T>,
     /// Mean of the band-passed g² ((Wb/s)²).
     pub m: T,
+}
 }
 
 impl<T: Real> Correlation<T> {

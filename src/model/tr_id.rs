@@ -16,6 +16,7 @@
 //! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
 //! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
 
+use super::block::gathered;
 use super::codes::trid_code;
 use super::real::{Mask, Real, Vec2, exp_small};
 use super::tr_correlation::Correlation;
@@ -23,6 +24,7 @@ use super::twin::{Twin, gpu_struct};
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, TrIdMethod};
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct TrId<T> {
     pub method: TrIdMethod,
@@ -42,6 +44,7 @@ pub struct TrId<T> {
     pub psi_mag_hat_wb: T,
     /// The correlation law's constants and filters.
     pub corr: Correlation<T>,
+}
 }
 
 impl<T: Real> TrId<T> {

@@ -6,12 +6,14 @@
 //! With a compensated integrator the stator flux is the integrator's output times `C_b(ω̂_f)ⁿ`
 //! ([`super::compensation`]).
 
+use super::block::gathered;
 use super::compensation::Compensation;
 use super::integrator::Integrator;
 use super::real::{Real, Vec2};
 use super::twin::{Twin, gpu_struct};
 use crate::params::Config;
 
+gathered! {
 #[derive(Clone, Copy, Debug)]
 pub struct VoltageModel<T> {
     pub r_s_ohm: T,
@@ -23,6 +25,7 @@ pub struct VoltageModel<T> {
     pub psi_s: Vec2<T>,
     /// Rotor flux of the voltage model (Wb).
     pub psi_r: Vec2<T>,
+}
 }
 
 impl<T: Real> VoltageModel<T> {
