@@ -24,50 +24,8 @@ var<private> LOAD: Profile;
 // uniform, so an untaken branch costs as much as a taken one there; a GPU diverges less.
 // DYNAMIC (the default) reads the choice per instance from Params instead: the one generic
 // pipeline that small groups share, so they do not pay a compilation each.
-override TRACING: bool = false;
-override MODE: u32 = DYNAMIC;
-override FIELD_ANGLE: u32 = DYNAMIC;
-override INTEGRATOR_KIND: u32 = DYNAMIC;
-override TR_METHOD: u32 = DYNAMIC;
-// 0 or 1
-override MRAS_NORMALISE: u32 = DYNAMIC;
-override U_NOISE: u32 = DYNAMIC;
-override I_NOISE: u32 = DYNAMIC;
-// The most changes either profile of the group has (the profile loop's constant bound).
-override PROFILE_CHANGES: u32 = DYNAMIC;
-override STARTUP: u32 = DYNAMIC;
-override COMP_KIND: u32 = DYNAMIC;
-
-fn mode() -> u32 {
-    return select(MODE, P.mode, MODE == DYNAMIC);
-}
-fn field_angle() -> u32 {
-    return select(FIELD_ANGLE, P.field_angle, FIELD_ANGLE == DYNAMIC);
-}
-fn integrator_kind() -> u32 {
-    return select(INTEGRATOR_KIND, P.integ.kind, INTEGRATOR_KIND == DYNAMIC);
-}
-fn tr_method() -> u32 {
-    return select(TR_METHOD, P.trid.method, TR_METHOD == DYNAMIC);
-}
-fn mras_normalise() -> bool {
-    return select(MRAS_NORMALISE != 0u, P.mras.normalise != 0u, MRAS_NORMALISE == DYNAMIC);
-}
-fn u_noise() -> bool {
-    return select(U_NOISE != 0u, P.sensors.u_noise_std_v > 0.0, U_NOISE == DYNAMIC);
-}
-fn i_noise() -> bool {
-    return select(I_NOISE != 0u, P.sensors.i_noise_std_a > 0.0, I_NOISE == DYNAMIC);
-}
-fn startup_kind() -> u32 {
-    return select(STARTUP, P.startup.kind, STARTUP == DYNAMIC);
-}
-fn comp_kind() -> u32 {
-    return select(COMP_KIND, P.comp.kind, COMP_KIND == DYNAMIC);
-}
-fn profile_changes(count: u32) -> u32 {
-    return select(PROFILE_CHANGES, count, PROFILE_CHANGES == DYNAMIC);
-}
+// The overrides and their accessors (mode(), tr_method(), …, trid_injects()) are generated with the
+// prelude from src/engine/gpu/variant.rs.
 
 // sin of the integer phase k·inc (2^-32 turns)
 fn phase_sin(k: u32, inc: u32) -> f32 {
@@ -183,7 +141,7 @@ fn instance_step() -> bool {
             psi_field = psi_v;
         }
         var inj = 0.0;
-        if (tr_method() == TRID_PAPER || tr_method() == TRID_CORRELATION) {
+        if (trid_injects()) {
             inj = inj_sin;
         }
         var if_on = false;

@@ -56,6 +56,11 @@ fn no_shader_file_declares_a_constant_or_shared_struct_of_its_own() {
         for (n, line) in src.lines().enumerate() {
             let t = line.trim_start();
             assert!(
+                !t.starts_with("override "),
+                "{name}:{}: `{line}`: overrides are generated from Rust (variant.rs)",
+                n + 1
+            );
+            assert!(
                 !t.starts_with("const "),
                 "{name}:{}: `{line}`: constants are generated from Rust (layout.rs)",
                 n + 1

@@ -13,10 +13,26 @@ macro_rules! codes {
     ($($(#[$m:meta])* fn $fname:ident($ty:ident) { $($v:ident => $c:ident = $code:expr,)* })*) => {
         $($(#[$m])* pub fn $fname(v: $ty) -> u32 {
             match v { $($ty::$v => $code,)* }
+        }
+        impl Coded for $ty {
+            const ALL: &'static [(Self, &'static str)] = &[$(($ty::$v, stringify!($c)),)*];
         })*
         /// (WGSL constant, code) of every discrete choice.
         pub const CODES: &[(&str, u32)] = &[$($((stringify!($c), $code),)*)*];
     };
+}
+
+/// A discrete choice with codes: every variant with its WGSL constant's name.
+pub trait Coded: Copy + 'static {
+    const ALL: &'static [(Self, &'static str)];
+}
+
+/// A WGSL predicate `fn name() -> bool` on the choice the accessor `accessor()` returns, true for
+/// the variants `pred` takes: the shader asks the same question as the Rust model, from its answer.
+pub fn wgsl_predicate<E: Coded>(name: &str, accessor: &str, pred: fn(E) -> bool) -> String {
+    let cases: Vec<String> = E::ALL.iter().filter(|(v, _)| pred(*v)).map(|(_, c)| format!("c == {c}")).collect();
+    let cond = if cases.is_empty() { "false".to_string() } else { cases.join(" || ") };
+    format!("fn {name}() -> bool {{\n    let c = {accessor}();\n    return {cond};\n}}\n")
 }
 
 codes! {

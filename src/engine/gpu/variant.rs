@@ -7,8 +7,8 @@
 //!
 //! Why: a CPU adapter such as lavapipe executes both sides of any branch it cannot prove uniform, so
 //! with the choices as runtime data every instance paid for every integrator, law and controller mode
-//! (and a GPU pays for divergence and register pressure). The constants' names are those of
-//! `shaders/instance.wgsl`.
+//! (and a GPU pays for divergence and register pressure). The shader's `override`s and accessors
+//! are generated from [`choices!`]'s table (the prelude, `layout::wgsl_prelude`).
 
 use super::layout::{DYNAMIC, GpuParams};
 
@@ -16,73 +16,80 @@ use super::layout::{DYNAMIC, GpuParams};
 /// ≈ 1 s on lavapipe, which specialisation (≈ 1.7× there) wins back only above ≈ 5e7 samples.
 pub const SPECIALISE_MIN_STEPS: u64 = 50_000_000;
 
-/// The pipeline constants of one kernel; every field but `tracing` may be [`DYNAMIC`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Variant {
-    pub tracing: bool,
-    pub mode: u32,
-    pub field_angle: u32,
-    pub integrator_kind: u32,
-    pub tr_method: u32,
-    /// 0 or 1
-    pub mras_normalise: u32,
-    pub u_noise: u32,
-    pub i_noise: u32,
-    /// The most changes either profile has (the profile loop's bound).
-    pub profile_changes: u32,
-    pub startup: u32,
-    pub comp_kind: u32,
+/// Declares each discrete choice a kernel may be specialised on, once: the `Variant` field (named as
+/// the shader's accessor), its pipeline-overridable constant, the accessor's type (a code, or a
+/// flag for which the constant is 0 or 1), what the accessor returns per instance when the kernel is
+/// generic (a WGSL expression over `P` and the accessor's arguments), and the value an instance's
+/// Params give it. The struct, [`Variant::of`], [`Variant::generic`], [`Variant::constants`] and the
+/// shader's `override` declarations and accessors ([`wgsl_overrides`]) follow from it.
+macro_rules! choices {
+    ($($(#[$m:meta])* $field:ident($($args:literal)?): $name:literal, $kind:ident = $per_instance:literal, $of:expr;)*) => {
+        /// The pipeline constants of one kernel; every field but `tracing` may be [`DYNAMIC`].
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub struct Variant {
+            pub tracing: bool,
+            $($(#[$m])* pub $field: u32,)*
+        }
+
+        impl Variant {
+            /// The specialised variant that runs `p`.
+            pub fn of(p: &GpuParams, tracing: bool) -> Self {
+                Self { tracing, $($field: ($of)(p),)* }
+            }
+
+            /// The generic variant: every choice read per instance.
+            pub fn generic(tracing: bool) -> Self {
+                Self { tracing, $($field: DYNAMIC,)* }
+            }
+
+            /// The pipeline constants, by their WGSL names.
+            pub fn constants(&self) -> Vec<(&'static str, f64)> {
+                vec![("TRACING", if self.tracing { 1.0 } else { 0.0 }), $(($name, self.$field as f64),)*]
+            }
+        }
+
+        /// The shader's `override` declarations and their accessors: the constant where the kernel is
+        /// specialised on it, else the instance's own value.
+        pub fn wgsl_overrides() -> String {
+            let mut s = String::from("override TRACING: bool = false;\n");
+            $(s += &choice_wgsl(stringify!($field), $name, stringify!($kind), choices!(@args $($args)?), $per_instance);)*
+            s
+        }
+    };
+    (@args) => { "" };
+    (@args $a:literal) => { $a };
 }
 
-impl Variant {
-    /// The specialised variant that runs `p`.
-    pub fn of(p: &GpuParams, tracing: bool) -> Self {
-        Self {
-            tracing,
-            mode: p.mode,
-            field_angle: p.field_angle,
-            integrator_kind: p.integ.kind,
-            tr_method: p.trid.method,
-            mras_normalise: (p.mras.normalise != 0) as u32,
-            u_noise: (p.sensors.u_noise_std_v > 0.0) as u32,
-            i_noise: (p.sensors.i_noise_std_a > 0.0) as u32,
-            profile_changes: p.speed_ref.count.max(p.load.count),
-            startup: p.startup.kind,
-            comp_kind: p.comp.kind,
-        }
-    }
+/// One choice's WGSL: `override NAME: u32 = DYNAMIC;` and `fn field(args) -> type`.
+fn choice_wgsl(field: &str, name: &str, kind: &str, args: &str, per_instance: &str) -> String {
+    let (ty, fixed) = match kind {
+        "flag" => ("bool", format!("{name} != 0u")),
+        _ => ("u32", name.to_string()),
+    };
+    format!(
+        "override {name}: u32 = DYNAMIC;\nfn {field}({args}) -> {ty} {{\n    return select({fixed}, {per_instance}, {name} == DYNAMIC);\n}}\n"
+    )
+}
 
-    /// The generic variant: every choice read per instance.
-    pub fn generic(tracing: bool) -> Self {
-        Self {
-            tracing,
-            mode: DYNAMIC,
-            field_angle: DYNAMIC,
-            integrator_kind: DYNAMIC,
-            tr_method: DYNAMIC,
-            mras_normalise: DYNAMIC,
-            u_noise: DYNAMIC,
-            i_noise: DYNAMIC,
-            profile_changes: DYNAMIC,
-            startup: DYNAMIC,
-            comp_kind: DYNAMIC,
-        }
-    }
-
-    /// The pipeline constants, by their WGSL names.
-    pub fn constants(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("TRACING", if self.tracing { 1.0 } else { 0.0 }),
-            ("MODE", self.mode as f64),
-            ("FIELD_ANGLE", self.field_angle as f64),
-            ("INTEGRATOR_KIND", self.integrator_kind as f64),
-            ("TR_METHOD", self.tr_method as f64),
-            ("MRAS_NORMALISE", self.mras_normalise as f64),
-            ("U_NOISE", self.u_noise as f64),
-            ("I_NOISE", self.i_noise as f64),
-            ("PROFILE_CHANGES", self.profile_changes as f64),
-            ("STARTUP", self.startup as f64),
-            ("COMP_KIND", self.comp_kind as f64),
-        ]
-    }
+choices! {
+    /// `controller.mode`
+    mode(): "MODE", code = "P.mode", |p: &GpuParams| p.mode;
+    /// `controller.field_angle`
+    field_angle(): "FIELD_ANGLE", code = "P.field_angle", |p: &GpuParams| p.field_angle;
+    /// `observer.integrator`
+    integrator_kind(): "INTEGRATOR_KIND", code = "P.integ.kind", |p: &GpuParams| p.integ.kind;
+    /// `trid.method`
+    tr_method(): "TR_METHOD", code = "P.trid.method", |p: &GpuParams| p.trid.method;
+    /// `observer.mras_normalise`
+    mras_normalise(): "MRAS_NORMALISE", flag = "P.mras.normalise != 0u", |p: &GpuParams| (p.mras.normalise != 0) as u32;
+    /// whether the voltage sensor is noisy
+    u_noise(): "U_NOISE", flag = "P.sensors.u_noise_std_v > 0.0", |p: &GpuParams| (p.sensors.u_noise_std_v > 0.0) as u32;
+    /// whether the current sensor is noisy
+    i_noise(): "I_NOISE", flag = "P.sensors.i_noise_std_a > 0.0", |p: &GpuParams| (p.sensors.i_noise_std_a > 0.0) as u32;
+    /// The most changes either profile has (the profile loop's constant bound).
+    profile_changes("count: u32"): "PROFILE_CHANGES", code = "count", |p: &GpuParams| p.speed_ref.count.max(p.load.count);
+    /// `controller.startup`
+    startup_kind(): "STARTUP", code = "P.startup.kind", |p: &GpuParams| p.startup.kind;
+    /// the integrator's compensation
+    comp_kind(): "COMP_KIND", code = "P.comp.kind", |p: &GpuParams| p.comp.kind;
 }
