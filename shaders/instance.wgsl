@@ -56,14 +56,31 @@ fn write_trace(k: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi
     write_trace_row(base, x, w_ref, w_m_hat, t_load, psi_v, psi_i, psi_s, u);
 }
 
-// One sample, in the order of Instance::step. Returns false when the instance diverged.
-fn instance_step() -> bool {
-    let k = S.k;
+// What the observer gives the rest of a sample (Observation in src/model/instance.rs).
+struct Observation {
+    psi_v: vec2<f32>,
+    psi_i: vec2<f32>,
+    i_mean: vec2<f32>,
+    w_sync: f32,
+    tr_active: bool,
+}
+
+// The scenario at sample k: the speed reference (the start's, before t0) and the load torque.
+fn scenario_step(k: u32) -> vec2<f32> {
+    var w_ref = 0.0;
+    if (P.start.is_active != 0u && k < P.start.t0_step) {
+        w_ref = start_reference(k, SPEED_REF.initial);
+    } else {
+        w_ref = profile_value(&SPEED_REF, k);
+    }
+    return vec2<f32>(w_ref, profile_value(&LOAD, k));
+}
+
+// 2. The observer over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1), the current
+// model, the speed MRAS (held by the start-up aid while it holds), the T_r law. A second observer
+// would be a second arm here, with its own model file and WGSL twin.
+fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observation {
     let t_s = P.t_s;
-    // 1. measure
-    let i_meas = measure_current(S.x.i_s, k);
-    let inj_sin = phase_sin(k, P.inj_phase_inc);
-    // 2. observer
     let w_e_hat_prev = S.mras.w_e_hat;
     let t_r_hat_prev = S.trid.t_r_hat_s;
     let i_mean = (S.i_meas_prev + i_meas) * 0.5;
@@ -92,26 +109,16 @@ fn instance_step() -> bool {
             }
         }
     }
-    var w_ref = 0.0;
-    if (P.start.is_active != 0u && k < P.start.t0_step) {
-        w_ref = start_reference(k, SPEED_REF.initial);
-    } else {
-        w_ref = profile_value(&SPEED_REF, k);
-    }
-    let t_load = profile_value(&LOAD, k);
     let field_obs = unit_or_alpha(psi_i);
     let w_err = w_ref - S.mras.w_e_hat / P.plant.pole_pairs;
     let tr_active = tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, w_err, t_s);
+    return Observation(psi_v, psi_i, i_mean, w_sync, tr_active);
+}
+
+// 4. The start-up aid (its hand-over) and the controller: the voltage u_k.
+fn control_step(k: u32, obs: Observation, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> vec2<f32> {
+    let t_s = P.t_s;
     let w_m_hat = S.mras.w_e_hat / P.plant.pole_pairs;
-    // 3. metrics
-    let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(psi_v)
-        && is_finite_v(psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.trid.t_r_hat_s);
-    let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(psi_v), length(psi_i), length(S.x.i_s), finite,
-                        start_stop(k), tr_active);
-    if (!metrics_step(k, sample)) {
-        return false;
-    }
-    // 4. controller
     var u = vec2<f32>(0.0, 0.0);
     L.i_m_ref = 0.0;
     L.i_t_ref = 0.0;
@@ -128,17 +135,17 @@ fn instance_step() -> bool {
         }
         var w_fb = w_m_hat;
         var t_r_ctl = S.trid.t_r_hat_s;
-        var psi_cm = psi_i;
+        var psi_cm = obs.psi_i;
         if (sensored && on_aid) {
             let w_e = P.plant.pole_pairs * S.x.w_m;
-            S.cm_ctl.psi_r = current_model_step(S.cm_ctl.psi_r, i_mean, w_e, P.trid.t_r_hat0_s, t_s);
+            S.cm_ctl.psi_r = current_model_step(S.cm_ctl.psi_r, obs.i_mean, w_e, P.trid.t_r_hat0_s, t_s);
             w_fb = S.x.w_m;
             t_r_ctl = P.trid.t_r_hat0_s;
             psi_cm = S.cm_ctl.psi_r;
         }
         var psi_field = psi_cm;
         if (field_angle() == FIELD_VOLTAGE_MODEL) {
-            psi_field = psi_v;
+            psi_field = obs.psi_v;
         }
         var inj = 0.0;
         if (trid_injects()) {
@@ -149,7 +156,7 @@ fn instance_step() -> bool {
         var if_w = 0.0;
         var if_i_t = 0.0;
         if (startup_kind() == STARTUP_IF && aided()) {
-            let st = if_step(k, w_sync, w_ref);
+            let st = if_step(k, obs.w_sync, w_ref);
             theta = if_field();
             if (st.x) {
                 if_handover(i_meas, theta, unit_or_alpha(psi_field));
@@ -176,16 +183,46 @@ fn instance_step() -> bool {
             u = limit_voltage(vec2<f32>(row.u_alpha_v, row.u_beta_v)).xy;
         }
     }
-    if (TRACING) {
-        write_trace(k, S.x, w_ref, w_m_hat, t_load, psi_v, psi_i, u);
-    }
-    S.u_meas_prev = measure_voltage(u, k);
-    S.i_meas_prev = i_meas;
-    // 5. plant
+    return u;
+}
+
+// 5. The plant over [k, k+1] with u_k and the load of sample k held (RK4 substeps).
+fn plant_step(k: u32, u: vec2<f32>, t_load: f32) {
     let brake = braked(k);
     for (var n = 0u; n < P.substeps; n = n + 1u) {
         S.x = plant_rk4_step(S.x, u, t_load, P.h_plant, brake);
     }
+}
+
+// One sample, in the order of Instance::step. Returns false when the instance diverged.
+fn instance_step() -> bool {
+    let k = S.k;
+    // 1. measure; the scenario's speed reference and load at k
+    let i_meas = measure_current(S.x.i_s, k);
+    let inj_sin = phase_sin(k, P.inj_phase_inc);
+    let scenario = scenario_step(k);
+    let w_ref = scenario.x;
+    let t_load = scenario.y;
+    // 2. observer
+    let obs = observer_step(k, i_meas, inj_sin, w_ref);
+    // 3. metrics
+    let w_m_hat = S.mras.w_e_hat / P.plant.pole_pairs;
+    let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(obs.psi_v)
+        && is_finite_v(obs.psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.trid.t_r_hat_s);
+    let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(obs.psi_v), length(obs.psi_i), length(S.x.i_s),
+                        finite, start_stop(k), obs.tr_active);
+    if (!metrics_step(k, sample)) {
+        return false;
+    }
+    // 4. controller, and the voltage measured for the observer's next sample
+    let u = control_step(k, obs, i_meas, inj_sin, w_ref);
+    if (TRACING) {
+        write_trace(k, S.x, w_ref, w_m_hat, t_load, obs.psi_v, obs.psi_i, u);
+    }
+    S.u_meas_prev = measure_voltage(u, k);
+    S.i_meas_prev = i_meas;
+    // 5. plant
+    plant_step(k, u, t_load);
     S.k = k + 1u;
     return true;
 }

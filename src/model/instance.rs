@@ -1,7 +1,7 @@
 //! One motor-plus-observer instance, stepped sample by sample.
 //!
 //! Order of one sample k (time `k·T_s`, never accumulated):
-//! 1. measure the current `i_k`;
+//! 1. measure the current `i_k`; the scenario's speed reference and load at k;
 //! 2. observer: voltage model over sample k−1 (voltage applied then, currents at k−1 and k; a
 //!    compensated integrator evaluated at ω̂_f of k−1), current model advanced over the same sample
 //!    with the trapezoidal mean current and ω̂, T̂_r of k−1, then the speed adaptation (held at the
@@ -114,6 +114,17 @@ pub struct Instance<T: Real> {
     pub done: bool,
 }
 
+/// What the observer gives the rest of a sample: the voltage and current models' rotor fluxes, the
+/// sample's mean current, ω̂_f, and whether the T_r law adapted.
+#[derive(Clone, Copy)]
+pub struct Observation<T: Real> {
+    pub psi_v: Vec2<T>,
+    pub psi_i: Vec2<T>,
+    pub i_mean: Vec2<T>,
+    pub w_sync: T,
+    pub tr_active: T::Mask,
+}
+
 /// Sine of the integer phase `k·inc` (2^-32 turns), by the noise generator's polynomial phasor
 /// (phase resolution 2^-26 turns, error < 1e-7; no library sine).
 #[inline(always)]
@@ -194,17 +205,70 @@ impl<T: Real> Instance<T> {
             return false;
         }
         let k = self.k;
-        let t_s = self.t_s;
         // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
         // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
         // (No effect on a running instance.)
         let live = self.metrics.alive;
         self.mras.w_e_hat = T::select(live, self.mras.w_e_hat, T::zero());
         self.trid.t_r_hat_s = T::select(live, self.trid.t_r_hat_s, self.t_r_hat0_s);
-        // 1. measure
+        // 1. measure; the scenario's speed reference and load at k
         self.i_meas = self.sensors.measure_current(self.x.i_s, k);
         let inj_sin: T = phase_sin(k, self.inj_phase_inc);
+        self.scenario_step(k);
         // 2. observer
+        let obs = self.observer_step(k, inj_sin, live);
+        // 3. metrics
+        let w_m_hat = self.w_m_hat();
+        let sample = Sample {
+            w_ref: self.w_ref,
+            w_m: self.x.w_m,
+            w_m_hat,
+            psi_plant: self.x.psi_r.norm(),
+            psi_v: obs.psi_v.norm(),
+            psi_i: obs.psi_i.norm(),
+            i_s: self.x.i_s.norm(),
+            t_r_hat: self.trid.t_r_hat_s,
+            finite: self.x.is_finite()
+                & obs.psi_v.is_finite()
+                & obs.psi_i.is_finite()
+                & w_m_hat.is_finite()
+                & self.trid.t_r_hat_s.is_finite(),
+            start_stop: self.startup.start_stop(k),
+            tr_active: obs.tr_active,
+        };
+        // (in a block, lanes that diverged run on but are no longer measured)
+        if !self.metrics.metrics_step(k, &sample).any() {
+            self.done = true;
+            return false;
+        }
+        // 4. controller, and the voltage measured for the observer's next sample
+        let u = self.control_step(k, &obs, inj_sin);
+        self.u_applied = u;
+        self.u_meas_prev = self.sensors.measure_voltage(u, k);
+        self.i_meas_prev = self.i_meas;
+        // 5. plant
+        self.plant_step(k, u);
+        self.k += 1;
+        true
+    }
+
+    /// The scenario at sample k: the speed reference (the start's, before t0) and the load torque.
+    #[inline(always)]
+    fn scenario_step(&mut self, k: u32) {
+        self.w_ref = if self.start.active && k < self.start.t0_step {
+            self.start.start_reference(k, self.speed_ref.initial)
+        } else {
+            self.speed_ref.profile_value(k)
+        };
+        self.t_load_nm = self.load.profile_value(k);
+    }
+
+    /// 2. The observer over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1), the
+    /// current model, the speed MRAS (held by the start-up aid while it holds), the T_r law.
+    /// A second observer would be a second arm here, with its own model file and WGSL twin.
+    #[inline(always)]
+    fn observer_step(&mut self, k: u32, inj_sin: T, live: T::Mask) -> Observation<T> {
+        let t_s = self.t_s;
         let w_e_hat_prev = self.mras.w_e_hat;
         let t_r_hat_prev = self.trid.t_r_hat_s;
         let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
@@ -234,43 +298,20 @@ impl<T: Real> Instance<T> {
                 self.vm.integrator.x = Vec2::select(held, seed, self.vm.integrator.x);
             }
         }
-        self.w_ref = if self.start.active && k < self.start.t0_step {
-            self.start.start_reference(k, self.speed_ref.initial)
-        } else {
-            self.speed_ref.profile_value(k)
-        };
-        self.t_load_nm = self.load.profile_value(k);
         let field_obs = unit_or_alpha(psi_i);
         let w_err = self.w_ref - self.w_m_hat();
         let vm = &self.vm;
         let tr_active =
             self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, w_err, t_s);
-        let w_m_hat = self.w_m_hat();
-        // 3. metrics
-        let sample = Sample {
-            w_ref: self.w_ref,
-            w_m: self.x.w_m,
-            w_m_hat,
-            psi_plant: self.x.psi_r.norm(),
-            psi_v: psi_v.norm(),
-            psi_i: psi_i.norm(),
-            i_s: self.x.i_s.norm(),
-            t_r_hat: self.trid.t_r_hat_s,
-            finite: self.x.is_finite()
-                & psi_v.is_finite()
-                & psi_i.is_finite()
-                & w_m_hat.is_finite()
-                & self.trid.t_r_hat_s.is_finite(),
-            start_stop: self.startup.start_stop(k),
-            tr_active,
-        };
-        // (in a block, lanes that diverged run on but are no longer measured)
-        if !self.metrics.metrics_step(k, &sample).any() {
-            self.done = true;
-            return false;
-        }
-        // 4. controller
-        let u = match self.mode {
+        Observation { psi_v, psi_i, i_mean, w_sync, tr_active }
+    }
+
+    /// 4. The start-up aid (its hand-over) and the controller: the voltage `u_k`.
+    #[inline(always)]
+    fn control_step(&mut self, k: u32, obs: &Observation<T>, inj_sin: T) -> Vec2<T> {
+        let t_s = self.t_s;
+        let Observation { psi_v, psi_i, i_mean, w_sync, .. } = *obs;
+        match self.mode {
             ControlMode::Sensorless | ControlMode::ObserverOnly => {
                 // Observer-only runs as a sensored start that never hands over.
                 let (sensored, aided) = match (self.mode, self.startup.kind) {
@@ -281,7 +322,7 @@ impl<T: Real> Instance<T> {
                     }
                     _ => (false, T::Mask::splat(false)),
                 };
-                let (mut w_fb, mut t_r_ctl, mut psi_cm) = (w_m_hat, self.trid.t_r_hat_s, psi_i);
+                let (mut w_fb, mut t_r_ctl, mut psi_cm) = (self.w_m_hat(), self.trid.t_r_hat_s, psi_i);
                 if sensored && aided.any() {
                     let w_e = self.plant.pole_pairs * self.x.w_m;
                     let psi = self.cm_ctl.current_model_step(i_mean, w_e, self.t_r_hat0_s, t_s);
@@ -331,18 +372,17 @@ impl<T: Real> Instance<T> {
                     _ => Vec2::zero(),
                 }
             }
-        };
-        self.u_applied = u;
-        self.u_meas_prev = self.sensors.measure_voltage(u, k);
-        self.i_meas_prev = self.i_meas;
-        // 5. plant
+        }
+    }
+
+    /// 5. The plant over `[k, k+1]` with `u_k` and the load of sample k held (RK4 substeps).
+    #[inline(always)]
+    fn plant_step(&mut self, k: u32, u: Vec2<T>) {
         self.x_sample = self.x;
         let braked = self.start.braked(k);
         for _ in 0..self.substeps {
             self.x = plant_rk4_step(&self.plant, &self.x, u, self.t_load_nm, self.h_plant, braked);
         }
-        self.k += 1;
-        true
     }
 
     /// The instance's state at the last completed sample, for a trace.
