@@ -36,9 +36,9 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
     let i_m_ref = P.ctl.i_m_ref_a + P.ctl.inj_amp_a * inj_sin;
     var i_t_ref = 0.0;
     if (psi_mag >= P.ctl.flux_ready_wb && !speed_hold && !if_on) {
-        var integ = S.ctl.speed_integral;
-        i_t_ref = pi_step(&integ, P.ctl.speed_kp, P.ctl.speed_ki, P.ctl.speed_limit, w_ref - w_fb, t_s);
-        S.ctl.speed_integral = integ;
+        var integ = S.ctl.speed_pi.integral;
+        i_t_ref = pi_step(&integ, P.ctl.speed_pi.kp, P.ctl.speed_pi.ki, P.ctl.speed_pi.limit, w_ref - w_fb, t_s);
+        S.ctl.speed_pi.integral = integ;
     }
     let slip = P.ctl.l_m_h * i_mt.y / (t_r_hat_s * max(psi_mag, 0.1 * P.ctl.psi_ref_wb));
     var w_field = P.ctl.pole_pairs * w_fb + slip;
@@ -48,14 +48,14 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
     }
     let e_m = i_m_ref - i_mt.x;
     let e_t = i_t_ref - i_mt.y;
-    let m_trial = S.ctl.m_integral + P.ctl.current_ki * e_m * t_s;
-    let t_trial = S.ctl.t_integral + P.ctl.current_ki * e_t * t_s;
-    let u_m = P.ctl.current_kp * e_m + m_trial - w_field * P.ctl.sigma_l_s_h * i_mt.y;
-    let u_t = P.ctl.current_kp * e_t + t_trial + w_field * (P.ctl.sigma_l_s_h * i_mt.x + P.ctl.l_m_over_l_r * psi_mag);
+    let m_trial = S.ctl.m_pi.integral + P.ctl.m_pi.ki * e_m * t_s;
+    let t_trial = S.ctl.t_pi.integral + P.ctl.t_pi.ki * e_t * t_s;
+    let u_m = P.ctl.m_pi.kp * e_m + m_trial - w_field * P.ctl.sigma_l_s_h * i_mt.y;
+    let u_t = P.ctl.t_pi.kp * e_t + t_trial + w_field * (P.ctl.sigma_l_s_h * i_mt.x + P.ctl.l_m_over_l_r * psi_mag);
     let lim = limit_voltage(from_frame(vec2<f32>(u_m, u_t), field));
     if (lim.z == 0.0) {
-        S.ctl.m_integral = m_trial;
-        S.ctl.t_integral = t_trial;
+        S.ctl.m_pi.integral = m_trial;
+        S.ctl.t_pi.integral = t_trial;
     }
     L.i_m_ref = i_m_ref;
     L.i_t_ref = i_t_ref;
@@ -65,10 +65,10 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
 // I-f hand-over (bumpless): speed integral = measured i_T in the new frame (within the limit),
 // current integrals rotated from the I-f frame `from_f` into it
 fn if_handover(i_s: vec2<f32>, from_f: vec2<f32>, to_f: vec2<f32>) {
-    S.ctl.speed_integral = min(max(to_frame(i_s, to_f).y, -P.ctl.speed_limit), P.ctl.speed_limit);
-    let v = to_frame(from_frame(vec2<f32>(S.ctl.m_integral, S.ctl.t_integral), from_f), to_f);
-    S.ctl.m_integral = v.x;
-    S.ctl.t_integral = v.y;
+    S.ctl.speed_pi.integral = min(max(to_frame(i_s, to_f).y, -P.ctl.speed_pi.limit), P.ctl.speed_pi.limit);
+    let v = to_frame(from_frame(vec2<f32>(S.ctl.m_pi.integral, S.ctl.t_pi.integral), from_f), to_f);
+    S.ctl.m_pi.integral = v.x;
+    S.ctl.t_pi.integral = v.y;
 }
 
 fn vhz_control(w_ref: f32, t_s: f32) -> vec2<f32> {

@@ -68,7 +68,7 @@ struct Observation {
 // The scenario at sample k: the speed reference (the start's, before t0) and the load torque.
 fn scenario_step(k: u32) -> vec2<f32> {
     var w_ref = 0.0;
-    if (P.start.is_active != 0u && k < P.start.t0_step) {
+    if (P.start.premagnetise != 0u && k < P.start.t0_step) {
         w_ref = start_reference(k, SPEED_REF.initial);
     } else {
         w_ref = profile_value(&SPEED_REF, k);
@@ -164,10 +164,10 @@ fn control_step(k: u32, obs: Observation, i_meas: vec2<f32>, inj_sin: f32, w_ref
             if_on = st.y;
             if_w = S.startup.if_w_e;
             // premagnetising, the magnetising current alone
-            if_i_t = select(select(P.startup.if_i_t_a, -P.startup.if_i_t_a, w_ref < 0.0), 0.0, P.start.is_active != 0u && premagnetising(k));
+            if_i_t = select(select(P.startup.if_i_t_a, -P.startup.if_i_t_a, w_ref < 0.0), 0.0, P.start.premagnetise != 0u && premagnetising(k));
             if_advance(if_on, P.plant.pole_pairs * w_ref, t_s);
         }
-        let speed_hold = P.start.is_active != 0u && premagnetising(k);
+        let speed_hold = P.start.premagnetise != 0u && premagnetising(k);
         u = vector_control(w_ref, w_fb, i_meas, psi_field, t_r_ctl, inj, speed_hold, t_s, if_on, theta, if_w, if_i_t);
     } else if (mode() == MODE_VHZ) {
         u = vhz_control(w_ref, t_s);

@@ -1,9 +1,9 @@
 // Twin of src/model/integrator.rs: pure, lpf and the paper's two-neuron integrator.
 
 // One neuron, eq (28): returns z = d − y, then learns y ← y + 2·t1·(d − y).
-fn neuron_step(y: ptr<function, vec2<f32>>, d: vec2<f32>) -> vec2<f32> {
+fn neuron_step(y: ptr<function, vec2<f32>>, rate: f32, d: vec2<f32>) -> vec2<f32> {
     let z = d - *y;
-    *y = *y + z * P.integ.neuron_rate;
+    *y = *y + z * rate;
     return z;
 }
 
@@ -16,12 +16,12 @@ fn integrate(e: vec2<f32>) -> vec2<f32> {
         S.integ.x = S.integ.x * P.integ.lpf_decay + e * P.integ.lpf_gain;
         return S.integ.x;
     }
-    var y1 = S.integ.n1_y;
-    let z1 = neuron_step(&y1, e);
-    S.integ.n1_y = y1;
+    var y1 = S.integ.n1.y;
+    let z1 = neuron_step(&y1, P.integ.n1.rate, e);
+    S.integ.n1.y = y1;
     S.integ.x = S.integ.x + z1 * P.t_s;
-    var y2 = S.integ.n2_y;
-    let z2 = neuron_step(&y2, S.integ.x);
-    S.integ.n2_y = y2;
+    var y2 = S.integ.n2.y;
+    let z2 = neuron_step(&y2, P.integ.n2.rate, S.integ.x);
+    S.integ.n2.y = y2;
     return z2;
 }

@@ -51,7 +51,7 @@ fn gauss_pair(seed: u32, instance_id: u32, step: u32, stream: u32) -> vec2<f32> 
 }
 
 fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
-    var u = u_applied * P.sensors.u_gain + vec2<f32>(P.sensors.u_offset_alpha_v, P.sensors.u_offset_beta_v);
+    var u = u_applied * P.sensors.u_gain + vec2<f32>(P.sensors.u_offset_v[0], P.sensors.u_offset_v[1]);
     if (u_noise()) {
         u = u + gauss_pair(P.sensors.seed, P.sensors.instance_id, step, STREAM_VOLTAGE) * P.sensors.u_noise_std_v;
     }
@@ -59,7 +59,7 @@ fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
 }
 
 fn measure_current(i_true: vec2<f32>, step: u32) -> vec2<f32> {
-    var i = i_true * P.sensors.i_gain + vec2<f32>(P.sensors.i_offset_alpha_a, P.sensors.i_offset_beta_a);
+    var i = i_true * P.sensors.i_gain + vec2<f32>(P.sensors.i_offset_a[0], P.sensors.i_offset_a[1]);
     if (i_noise()) {
         i = i + gauss_pair(P.sensors.seed, P.sensors.instance_id, step, STREAM_CURRENT) * P.sensors.i_noise_std_a;
     }

@@ -1,18 +1,18 @@
 // Twin of src/model/tr_correlation.rs: the correlation T_r law (eq (8), its sensitivity, the matched
 // integrator path, band-passes, normalisation, gate).
 
-// The trapezoidal state-variable band-pass on one sample: its output k·v1 and the two new states.
+// The trapezoidal state-variable band-pass on one sample: its output k·v1 and its new state.
 // (Values in, values out: naga's SPIR-V writer does not take pointers into the private state here.)
 struct BandPassOut {
     y: f32,
-    ic: vec2<f32>,
+    bp: BandPassLive,
 }
 
-fn band_pass_step(ic: vec2<f32>, v0: f32) -> BandPassOut {
-    let v3 = v0 - ic.y;
-    let v1 = P.corr.bp[0] * ic.x + P.corr.bp[1] * v3;
-    let v2 = ic.y + P.corr.bp[1] * ic.x + P.corr.bp[2] * v3;
-    return BandPassOut(P.corr.bp[3] * v1, vec2<f32>(2.0 * v1 - ic.x, 2.0 * v2 - ic.y));
+fn band_pass_step(b: BandPassLive, v0: f32) -> BandPassOut {
+    let v3 = v0 - b.ic2;
+    let v1 = P.corr.bp[0] * b.ic1 + P.corr.bp[1] * v3;
+    let v2 = b.ic2 + P.corr.bp[1] * b.ic1 + P.corr.bp[2] * v3;
+    return BandPassOut(P.corr.bp[3] * v1, BandPassLive(2.0 * v1 - b.ic1, 2.0 * v2 - b.ic2));
 }
 
 // The voltage model's integrator path relative to the pure integrator, on a flux signal: the output
@@ -50,19 +50,19 @@ fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: 
     // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
     //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them)
     let leak = i_s * (P.vm.l_r_over_l_m * P.vm.sigma_l_s_h);
-    let flux = matched_step(S.corr.flux_y0, S.corr.flux_y1, axis * S.corr.p + leak);
-    S.corr.flux_y0 = flux.y0;
-    S.corr.flux_y1 = flux.y1;
-    let sens = matched_step(S.corr.sens_y0, S.corr.sens_y1, axis * S.corr.s);
-    S.corr.sens_y0 = sens.y0;
-    S.corr.sens_y1 = sens.y1;
+    let flux = matched_step(S.corr.flux_path.y[0], S.corr.flux_path.y[1], axis * S.corr.p + leak);
+    S.corr.flux_path.y[0] = flux.y0;
+    S.corr.flux_path.y[1] = flux.y1;
+    let sens = matched_step(S.corr.sens_path.y[0], S.corr.sens_path.y[1], axis * S.corr.s);
+    S.corr.sens_path.y[0] = sens.y0;
+    S.corr.sens_path.y[1] = sens.y1;
     let psi_vm = compensate(flux.z, w_f) - leak;
     let sens_f = compensate(sens.z, w_f);
     // 3. error and sensitivity along the axis, band-passed
-    let e_bp = band_pass_step(S.corr.e_ic, dot(psi_v - psi_vm, axis));
-    S.corr.e_ic = e_bp.ic;
-    let g_bp = band_pass_step(S.corr.g_ic, dot(sens_f, axis));
-    S.corr.g_ic = g_bp.ic;
+    let e_bp = band_pass_step(S.corr.e_bp, dot(psi_v - psi_vm, axis));
+    S.corr.e_bp = e_bp.bp;
+    let g_bp = band_pass_step(S.corr.g_bp, dot(sens_f, axis));
+    S.corr.g_bp = g_bp.bp;
     let e = e_bp.y;
     let g = g_bp.y;
     // 4. normalisation; while the steady-state gate holds, the power eq (8) predicts for the injection

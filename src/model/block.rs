@@ -3,8 +3,8 @@
 //!
 //! Each lane is built by the ordinary constructor ([`Instance::new`] in the scalar float) and gathered
 //! field by field ([`FromLanes`]); a block of fewer than N instances repeats its last one in the spare
-//! lanes. Each component's struct is declared with [`gathered!`], which writes its gather from its
-//! fields, so a field added to a component needs nothing here.
+//! lanes. Each component's struct is declared with `component!` (`model::component`), which writes
+//! its gather from its fields, so a field added to a component needs nothing here.
 
 use super::compensation::CompKind;
 use super::instance::Instance;
@@ -39,7 +39,7 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
         x.vm.comp.squared as u64,
         x.startup.kind as u64,
         x.startup.hold_start as u64,
-        x.start.active as u64,
+        x.start.premagnetise as u64,
         x.start.brake as u64,
         x.start.t0_step as u64,
         x.metrics.replay as u64,
@@ -124,23 +124,6 @@ macro_rules! shared {
     )*};
 }
 shared!(u32, bool, usize, CompKind, ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod);
-
-/// Declares a model struct (generic over its float `T`) and how a block gathers it: each field by
-/// [`FromLanes`], so a field added to the struct is gathered with it.
-macro_rules! gathered {
-    ($(#[$m:meta])* pub struct $name:ident<$t:ident $(: $b:ident)?> { $($(#[$fm:meta])* pub $f:ident : $ft:ty,)* }) => {
-        $(#[$m])*
-        pub struct $name<$t $(: $b)?> { $($(#[$fm])* pub $f: $ft,)* }
-        impl<S: $crate::model::Real<Mask = bool, Word = u32>, const N: usize>
-            $crate::model::block::FromLanes<$name<S>, N> for $name<$crate::model::lanes::Lanes<S, N>>
-        {
-            fn from_lanes(xs: [&$name<S>; N]) -> Self {
-                Self { $($f: $crate::model::block::FromLanes::from_lanes(xs.map(|x| &x.$f)),)* }
-            }
-        }
-    };
-}
-pub(crate) use gathered;
 
 /// Gathers 1 ..= N scalar instances of equal [`block_key`] into one block.
 pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<S>]) -> Block<S, N> {

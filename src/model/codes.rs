@@ -14,6 +14,11 @@ macro_rules! codes {
         $($(#[$m])* pub fn $fname(v: $ty) -> u32 {
             match v { $($ty::$v => $code,)* }
         }
+        impl super::component::ToGpu<u32> for $ty {
+            fn to_gpu(&self) -> u32 {
+                $fname(*self)
+            }
+        }
         impl Coded for $ty {
             const ALL: &'static [(Self, &'static str)] = &[$(($ty::$v, stringify!($c)),)*];
         })*

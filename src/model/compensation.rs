@@ -20,11 +20,9 @@
 //! ω̂_f is the current-model flux's rotation rate from the previous sample's values:
 //! `ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|²` (the slip the controller uses).
 
-use super::block::gathered;
-use super::codes::comp_code;
+use super::component::component;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
 use super::real::{Mask, Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, IntegratorKind, LpfComp, NeuronComp};
 
 /// Which compensation runs (the integrator's and its switch together).
@@ -65,26 +63,26 @@ fn comp_kind(cfg: &Config) -> CompKind {
     }
 }
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct Compensation<T> {
-    pub kind: CompKind,
+pub struct Compensation<T> params CompParams as "CompParams" {
+    pub kind: CompKind => param u32,
     /// C is applied twice (the neuron chain) or once (the LPF).
-    pub squared: bool,
+    pub squared: bool => param u32,
     /// Exact form `C = re − j·im·cot(h)`: `re = g(1 + d)/2`, `im = g(1 − d)/2`.
-    pub re: T,
-    pub im: T,
+    pub re: T => param f32,
+    pub im: T => param f32,
     /// Continuous form `C = 1 − j·w_c/ω̂_f`.
-    pub w_c: T,
+    pub w_c: T => param f32,
     /// Fade-in: ω_0 and 1/(0.5·ω_0).
-    pub w_fade: T,
-    pub inv_fade_width: T,
+    pub w_fade: T => param f32,
+    pub inv_fade_width: T => param f32,
     /// `T_s/2`, and the smallest |h| evaluated (`ω_0·T_s/2`: below it b = 0 and C is not used).
-    pub half_t_s: T,
-    pub h_floor: T,
+    pub half_t_s: T => param f32,
+    pub h_floor: T => param f32,
     /// For ω̂_f: `L_m` and the floor of |ψ̂_i|² ((0.1·ψ_r*)², as the controller's slip).
-    pub l_m_h: T,
-    pub psi_floor2: T,
+    pub l_m_h: T => param f32,
+    pub psi_floor2: T => param f32,
 }
 }
 
@@ -162,41 +160,4 @@ pub fn cot<T: Real>(h: T) -> T {
         return series;
     }
     T::select(small, series, h.cos() / h.sin())
-}
-
-gpu_struct! {
-    /// The compensation's constants, WGSL `P.comp`.
-    pub struct CompParams as "CompParams" {
-    pub kind: u32,
-    pub squared: u32,
-    pub re: f32,
-    pub im: f32,
-    pub w_c: f32,
-    pub w_fade: f32,
-    pub inv_fade_width: f32,
-    pub half_t_s: f32,
-    pub h_floor: f32,
-    pub l_m_h: f32,
-    pub psi_floor2: f32,
-}
-}
-
-impl Twin for Compensation<f32> {
-    type Params = CompParams;
-    type State = ();
-    fn params(&self) -> CompParams {
-        CompParams {
-            kind: comp_code(self.kind),
-            squared: self.squared as u32,
-            re: self.re,
-            im: self.im,
-            w_c: self.w_c,
-            w_fade: self.w_fade,
-            inv_fade_width: self.inv_fade_width,
-            half_t_s: self.half_t_s,
-            h_floor: self.h_floor,
-            l_m_h: self.l_m_h,
-            psi_floor2: self.psi_floor2,
-        }
-    }
 }

@@ -13,19 +13,18 @@
 //! Under an I-f start ([`super::startup`]) the same current loops run on the I-f angle: field θ,
 //! `i_sT*` fixed, decoupling at ω_if, speed PI held.
 
-use super::block::gathered;
+use super::component::component;
 use super::real::{Real, Vec2, wrap_angle};
-use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, ControlMode, Startup};
 
-gathered! {
+component! {
 /// A PI controller with an output limit and clamping anti-windup.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Pi<T> {
-    pub kp: T,
-    pub ki: T,
-    pub integral: T,
-    pub limit: T,
+pub struct Pi<T> params PiParams as "PiParams" state PiState as "PiState" live "PiLive" {
+    pub kp: T => param f32,
+    pub ki: T => param f32,
+    pub integral: T => state f32,
+    pub limit: T => param f32,
 }
 }
 
@@ -63,28 +62,28 @@ pub struct ControlInput<T: Real> {
     pub if_i_t_a: T,
 }
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct Controller<T> {
+pub struct Controller<T> params CtlParams as "CtlParams" state CtlState as "CtlState" live "CtlLive" {
     pub mode: ControlMode,
     /// Whether the I-f inputs are read at all (only with an I-f start).
     pub if_start: bool,
-    pub speed_pi: Pi<T>,
-    pub m_pi: Pi<T>,
-    pub t_pi: Pi<T>,
-    pub i_m_ref_a: T,
-    pub inj_amp_a: T,
-    pub psi_ref_wb: T,
-    pub flux_ready_wb: T,
-    pub sigma_l_s_h: T,
-    pub l_m_h: T,
-    pub l_m_over_l_r: T,
-    pub pole_pairs: T,
-    pub u_max_v: T,
-    pub vhz_v_per_hz: T,
-    pub vhz_boost_v: T,
+    pub speed_pi: Pi<T> => split [PiParams, PiState],
+    pub m_pi: Pi<T> => split [PiParams, PiState],
+    pub t_pi: Pi<T> => split [PiParams, PiState],
+    pub i_m_ref_a: T => param f32,
+    pub inj_amp_a: T => param f32,
+    pub psi_ref_wb: T => param f32,
+    pub flux_ready_wb: T => param f32,
+    pub sigma_l_s_h: T => param f32,
+    pub l_m_h: T => param f32,
+    pub l_m_over_l_r: T => param f32,
+    pub pole_pairs: T => param f32,
+    pub u_max_v: T => param f32,
+    pub vhz_v_per_hz: T => param f32,
+    pub vhz_boost_v: T => param f32,
     /// V/Hz voltage angle, kept in [−π, π].
-    pub vhz_angle: T,
+    pub vhz_angle: T => state f32,
     /// The M/T references of the last sample (for traces).
     pub i_m_ref_last: T,
     pub i_t_ref_last: T,
@@ -206,76 +205,5 @@ impl<T: Real> Controller<T> {
         let u = Vec2::new(amp * self.vhz_angle.cos(), amp * self.vhz_angle.sin());
         self.vhz_angle = wrap_angle(self.vhz_angle + w_e * t_s);
         self.limit_voltage(u).0
-    }
-}
-
-gpu_struct! {
-    /// The controller's constants, WGSL `P.ctl` (the M and T current loops share one gain pair).
-    pub struct CtlParams as "CtlParams" {
-    pub speed_kp: f32,
-    pub speed_ki: f32,
-    pub speed_limit: f32,
-    pub current_kp: f32,
-    pub current_ki: f32,
-    pub i_m_ref_a: f32,
-    pub inj_amp_a: f32,
-    pub psi_ref_wb: f32,
-    pub flux_ready_wb: f32,
-    pub sigma_l_s_h: f32,
-    pub l_m_h: f32,
-    pub l_m_over_l_r: f32,
-    pub pole_pairs: f32,
-    pub u_max_v: f32,
-    pub vhz_v_per_hz: f32,
-    pub vhz_boost_v: f32,
-}
-}
-
-gpu_struct! {
-    /// The controller's state, WGSL `S.ctl`: the three PI integrals and the V/Hz angle.
-    pub struct CtlState as "CtlState" live "CtlLive" {
-    pub speed_integral: f32,
-    pub m_integral: f32,
-    pub t_integral: f32,
-    pub vhz_angle: f32,
-}
-}
-
-impl Twin for Controller<f32> {
-    type Params = CtlParams;
-    type State = CtlState;
-    fn params(&self) -> CtlParams {
-        CtlParams {
-            speed_kp: self.speed_pi.kp,
-            speed_ki: self.speed_pi.ki,
-            speed_limit: self.speed_pi.limit,
-            current_kp: self.m_pi.kp,
-            current_ki: self.m_pi.ki,
-            i_m_ref_a: self.i_m_ref_a,
-            inj_amp_a: self.inj_amp_a,
-            psi_ref_wb: self.psi_ref_wb,
-            flux_ready_wb: self.flux_ready_wb,
-            sigma_l_s_h: self.sigma_l_s_h,
-            l_m_h: self.l_m_h,
-            l_m_over_l_r: self.l_m_over_l_r,
-            pole_pairs: self.pole_pairs,
-            u_max_v: self.u_max_v,
-            vhz_v_per_hz: self.vhz_v_per_hz,
-            vhz_boost_v: self.vhz_boost_v,
-        }
-    }
-    fn state(&self) -> CtlState {
-        CtlState {
-            speed_integral: self.speed_pi.integral,
-            m_integral: self.m_pi.integral,
-            t_integral: self.t_pi.integral,
-            vhz_angle: self.vhz_angle,
-        }
-    }
-    fn set_state(&mut self, s: &CtlState) {
-        self.speed_pi.integral = s.speed_integral;
-        self.m_pi.integral = s.m_integral;
-        self.t_pi.integral = s.t_integral;
-        self.vhz_angle = s.vhz_angle;
     }
 }

@@ -4,9 +4,8 @@
 //! `ψ_{k+1} = e^{aT_s}·ψ_k + T_s·φ₁(aT_s)·(L_m/T̂_r)·i`, `φ₁(x) = (e^x − 1)/x`.
 //! φ₁ is summed as a series for small |x| so that f32 (and WGSL) keep full precision.
 
-use super::block::gathered;
+use super::component::component;
 use super::real::{Mask, Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 
 /// `φ₁(x) = (eˣ − 1)/x` for complex `x` (series for |x| < 0.25: error below 1e-9 relative).
 /// Above that, the closed form; `1 + x·φ₁(x)` is then `eˣ` to rounding either way.
@@ -29,12 +28,12 @@ pub fn phi1<T: Real>(x: Vec2<T>) -> Vec2<T> {
     Vec2::select(small, series, closed)
 }
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug, Default)]
-pub struct CurrentModel<T> {
-    pub l_m_h: T,
+pub struct CurrentModel<T> params CmParams as "CmParams" state CmState as "CmState" live "CmLive" {
+    pub l_m_h: T => param f32,
     /// Rotor flux of the current model ψ̂_r (Wb).
-    pub psi_r: Vec2<T>,
+    pub psi_r: Vec2<T> => state Vec2<f32>,
 }
 }
 
@@ -53,33 +52,5 @@ impl<T: Real> CurrentModel<T> {
         let drive = p.cmul(i).scale(t_s * self.l_m_h / t_r_hat);
         self.psi_r = e_at.cmul(self.psi_r).add(drive);
         self.psi_r
-    }
-}
-
-gpu_struct! {
-    /// The current model's constant, WGSL `P.cm`.
-    pub struct CmParams as "CmParams" {
-    pub l_m_h: f32,
-}
-}
-
-gpu_struct! {
-    /// The current model's flux, WGSL `S.cm` (the observer's) and `S.cm_ctl` (the sensored start's).
-    pub struct CmState as "CmState" live "CmLive" {
-    pub psi_r: Vec2<f32>,
-}
-}
-
-impl Twin for CurrentModel<f32> {
-    type Params = CmParams;
-    type State = CmState;
-    fn params(&self) -> CmParams {
-        CmParams { l_m_h: self.l_m_h }
-    }
-    fn state(&self) -> CmState {
-        CmState { psi_r: self.psi_r }
-    }
-    fn set_state(&mut self, s: &CmState) {
-        self.psi_r = s.psi_r;
     }
 }

@@ -255,7 +255,7 @@ impl<T: Real> Instance<T> {
     /// The scenario at sample k: the speed reference (the start's, before t0) and the load torque.
     #[inline(always)]
     fn scenario_step(&mut self, k: u32) {
-        self.w_ref = if self.start.active && k < self.start.t0_step {
+        self.w_ref = if self.start.premagnetise && k < self.start.t0_step {
             self.start.start_reference(k, self.speed_ref.initial)
         } else {
             self.speed_ref.profile_value(k)
@@ -263,8 +263,8 @@ impl<T: Real> Instance<T> {
         self.t_load_nm = self.load.profile_value(k);
     }
 
-    /// 2. The observer over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1), the
-    /// current model, the speed MRAS (held by the start-up aid while it holds), the T_r law.
+    /// The observer (step 2) over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1),
+    /// the current model, the speed MRAS (held by the start-up aid while it holds), the T_r law.
     /// A second observer would be a second arm here, with its own model file and WGSL twin.
     #[inline(always)]
     fn observer_step(&mut self, k: u32, inj_sin: T, live: T::Mask) -> Observation<T> {
@@ -306,7 +306,7 @@ impl<T: Real> Instance<T> {
         Observation { psi_v, psi_i, i_mean, w_sync, tr_active }
     }
 
-    /// 4. The start-up aid (its hand-over) and the controller: the voltage `u_k`.
+    /// The start-up aid (its hand-over) and the controller (step 4): the voltage `u_k`.
     #[inline(always)]
     fn control_step(&mut self, k: u32, obs: &Observation<T>, inj_sin: T) -> Vec2<T> {
         let t_s = self.t_s;
@@ -339,7 +339,11 @@ impl<T: Real> Instance<T> {
                     psi_field,
                     t_r_hat_s: t_r_ctl,
                     inj_sin: inj,
-                    speed_hold: if self.start.active { self.start.premagnetising(k) } else { T::Mask::splat(false) },
+                    speed_hold: if self.start.premagnetise {
+                        self.start.premagnetising(k)
+                    } else {
+                        T::Mask::splat(false)
+                    },
                     if_on: T::Mask::splat(false),
                     if_field: Vec2::new(T::one(), T::zero()),
                     if_w_e: T::zero(),
@@ -375,7 +379,7 @@ impl<T: Real> Instance<T> {
         }
     }
 
-    /// 5. The plant over `[k, k+1]` with `u_k` and the load of sample k held (RK4 substeps).
+    /// The plant (step 5) over `[k, k+1]` with `u_k` and the load of sample k held (RK4 substeps).
     #[inline(always)]
     fn plant_step(&mut self, k: u32, u: Vec2<T>) {
         self.x_sample = self.x;

@@ -6,10 +6,8 @@
 //!   integrates, neuron 2 removes the drift of its output. One neuron: `y_{k+1} = y_k + 2·t1·(d_k − y_k)`,
 //!   output `z_k = d_k − y_k` — a first-order DC blocker with pole `1 − 2·t1`.
 
-use super::block::gathered;
-use super::codes::integrator_code;
+use super::component::component;
 use super::real::{Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 use crate::params::{IntegratorKind, Observer};
 
 /// The neuron learning rate t1 of an observer configuration (from t1, or from the corner frequency:
@@ -34,14 +32,14 @@ pub fn lpf_coefficients(o: &Observer, t_s_s: f64) -> (f64, f64, f64) {
     (w_c, (-w_c * t_s_s).exp(), -(-w_c * t_s_s).exp_m1() / w_c)
 }
 
-gathered! {
+component! {
 /// One single-neuron adaptive filter, eq (28), on an αβ signal.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Neuron<T> {
+pub struct Neuron<T> params NeuronParams as "NeuronParams" state NeuronState as "NeuronState" live "NeuronLive" {
     /// The neuron's output y (its estimate of the DC part).
-    pub y: Vec2<T>,
+    pub y: Vec2<T> => state Vec2<f32>,
     /// `2·t1`.
-    pub rate: T,
+    pub rate: T => param f32,
 }
 }
 
@@ -58,18 +56,18 @@ impl<T: Real> Neuron<T> {
     }
 }
 
-gathered! {
+component! {
 /// The integrator state and constants (one struct for every kind, as the WGSL twin has it).
 #[derive(Clone, Copy, Debug)]
-pub struct Integrator<T> {
-    pub kind: IntegratorKind,
+pub struct Integrator<T> params IntegParams as "IntegParams" state IntegState as "IntegState" live "IntegLive" {
+    pub kind: IntegratorKind => param u32,
     /// The integrator's state (the stator flux for `pure` and `lpf`, the raw integral for `neuron`).
-    pub x: Vec2<T>,
+    pub x: Vec2<T> => state Vec2<f32>,
     /// `lpf`: `x_{k+1} = lpf_decay·x_k + lpf_gain·e_k`.
-    pub lpf_decay: T,
-    pub lpf_gain: T,
-    pub n1: Neuron<T>,
-    pub n2: Neuron<T>,
+    pub lpf_decay: T => param f32,
+    pub lpf_gain: T => param f32,
+    pub n1: Neuron<T> => split [NeuronParams, NeuronState],
+    pub n2: Neuron<T> => split [NeuronParams, NeuronState],
     pub t_s: T,
 }
 }
@@ -107,45 +105,5 @@ impl<T: Real> Integrator<T> {
                 self.n2.neuron_step(self.x)
             }
         }
-    }
-}
-
-gpu_struct! {
-    /// The integrator's constants, WGSL `P.integ` (both neurons share one rate).
-    pub struct IntegParams as "IntegParams" {
-    pub kind: u32,
-    pub lpf_decay: f32,
-    pub lpf_gain: f32,
-    pub neuron_rate: f32,
-}
-}
-
-gpu_struct! {
-    /// The integrator's state, WGSL `S.integ`: its output and the two neurons' outputs.
-    pub struct IntegState as "IntegState" live "IntegLive" {
-    pub x: Vec2<f32>,
-    pub n1_y: Vec2<f32>,
-    pub n2_y: Vec2<f32>,
-}
-}
-
-impl Twin for Integrator<f32> {
-    type Params = IntegParams;
-    type State = IntegState;
-    fn params(&self) -> IntegParams {
-        IntegParams {
-            kind: integrator_code(self.kind),
-            lpf_decay: self.lpf_decay,
-            lpf_gain: self.lpf_gain,
-            neuron_rate: self.n1.rate,
-        }
-    }
-    fn state(&self) -> IntegState {
-        IntegState { x: self.x, n1_y: self.n1.y, n2_y: self.n2.y }
-    }
-    fn set_state(&mut self, s: &IntegState) {
-        self.x = s.x;
-        self.n1.y = s.n1_y;
-        self.n2.y = s.n2_y;
     }
 }

@@ -8,29 +8,28 @@
 //! Integrated with classic RK4, voltage and load torque held over the step (ZOH). A holding brake,
 //! while it holds, keeps ω_m (dω_m/dt = 0 whatever the torques).
 
-use super::block::gathered;
+use super::component::component;
 use super::real::{Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 use crate::params::Machine;
 
-gathered! {
+component! {
 /// Plant constants, precomputed from [`Machine`].
 #[derive(Clone, Copy, Debug)]
-pub struct PlantParams<T> {
-    pub r_s_ohm: T,
-    pub l_m_h: T,
+pub struct PlantParams<T> params PlantConsts as "PlantConsts" {
+    pub r_s_ohm: T => param f32,
+    pub l_m_h: T => param f32,
     pub l_r_h: T,
-    pub l_m_over_l_r: T,
-    pub sigma_l_s_h: T,
-    pub pole_pairs: T,
-    pub b_nms: T,
+    pub l_m_over_l_r: T => param f32,
+    pub sigma_l_s_h: T => param f32,
+    pub pole_pairs: T => param f32,
+    pub b_nms: T => param f32,
     /// Reciprocals and products the right-hand side uses four times per RK4 step.
-    pub inv_t_r: T,
-    pub l_m_over_t_r: T,
-    pub inv_sigma_l_s: T,
-    pub inv_j: T,
+    pub inv_t_r: T => param f32,
+    pub l_m_over_t_r: T => param f32,
+    pub inv_sigma_l_s: T => param f32,
+    pub inv_j: T => param f32,
     /// `1.5·p·L_m/L_r`: torque per unit of ψ_r × i_s.
-    pub torque_gain: T,
+    pub torque_gain: T => param f32,
     /// Hold ω_m constant (a test bench with the rotor driven at a fixed speed).
     pub fixed_speed: bool,
 }
@@ -56,13 +55,13 @@ impl<T: Real> PlantParams<T> {
     }
 }
 
-gathered! {
+component! {
 /// The plant's state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PlantState<T> {
-    pub i_s: Vec2<T>,
-    pub psi_r: Vec2<T>,
-    pub w_m: T,
+pub struct PlantState<T> state PlantSaved as "PlantSaved" live "PlantState" {
+    pub i_s: Vec2<T> => state Vec2<f32>,
+    pub psi_r: Vec2<T> => state Vec2<f32>,
+    pub w_m: T => state f32,
 }
 }
 
@@ -138,62 +137,5 @@ pub fn plant_rk4_step<T: Real>(
             .psi_r
             .add(k1.psi_r.add(k2.psi_r.scale(T::lit(2.0))).add(k3.psi_r.scale(T::lit(2.0))).add(k4.psi_r).scale(sixth)),
         w_m: x.w_m + (k1.w_m + T::lit(2.0) * k2.w_m + T::lit(2.0) * k3.w_m + k4.w_m) * sixth,
-    }
-}
-
-gpu_struct! {
-    /// The plant's state as stored between dispatches; the shader works on `PlantState` (vec2s).
-    pub struct PlantSaved as "PlantSaved" live "PlantState" {
-    pub i_s: Vec2<f32>,
-    pub psi_r: Vec2<f32>,
-    pub w_m: f32,}
-}
-
-impl Twin for PlantState<f32> {
-    type Params = ();
-    type State = PlantSaved;
-    fn params(&self) {}
-    fn state(&self) -> PlantSaved {
-        PlantSaved { i_s: self.i_s, psi_r: self.psi_r, w_m: self.w_m }
-    }
-    fn set_state(&mut self, s: &PlantSaved) {
-        *self = PlantState { i_s: s.i_s, psi_r: s.psi_r, w_m: s.w_m };
-    }
-}
-
-gpu_struct! {
-    /// The plant's constants, WGSL `P.plant`.
-    pub struct PlantConsts as "PlantConsts" {
-    pub r_s_ohm: f32,
-    pub l_m_h: f32,
-    pub l_m_over_l_r: f32,
-    pub sigma_l_s_h: f32,
-    pub pole_pairs: f32,
-    pub b_nms: f32,
-    pub inv_t_r: f32,
-    pub l_m_over_t_r: f32,
-    pub inv_sigma_l_s: f32,
-    pub inv_j: f32,
-    pub torque_gain: f32,
-}
-}
-
-impl Twin for PlantParams<f32> {
-    type Params = PlantConsts;
-    type State = ();
-    fn params(&self) -> PlantConsts {
-        PlantConsts {
-            r_s_ohm: self.r_s_ohm,
-            l_m_h: self.l_m_h,
-            l_m_over_l_r: self.l_m_over_l_r,
-            sigma_l_s_h: self.sigma_l_s_h,
-            pole_pairs: self.pole_pairs,
-            b_nms: self.b_nms,
-            inv_t_r: self.inv_t_r,
-            l_m_over_t_r: self.l_m_over_t_r,
-            inv_sigma_l_s: self.inv_sigma_l_s,
-            inv_j: self.inv_j,
-            torque_gain: self.torque_gain,
-        }
     }
 }

@@ -12,9 +12,8 @@
 //! - stops: the first sample at which a state is non-finite or beyond a divergence bound, the drive's
 //!   protection trips, or a start has not handed over by its timeout; the instance stops there.
 
-use super::block::gathered;
+use super::component::component;
 use super::real::{Mask, Real};
-use super::twin::{Twin, gpu_struct};
 use crate::params::Config;
 use crate::params::validate::{MAX_WINDOWS, change_times};
 use serde::{Deserialize, Serialize};
@@ -71,86 +70,86 @@ pub fn ripple_level_rad_s(cfg: &Config) -> f64 {
 pub const HYSTERESIS_PER_LEVEL: f64 = 0.25;
 pub const HIGH_PASS_TAU_PER_WINDOW: f64 = 1.0 / 3.0;
 
-gathered! {
+component! {
 /// Running sums, in the instance's float type (the WGSL twin keeps the same).
 #[derive(Clone, Copy, Debug)]
-pub struct MetricAcc<T: Real> {
-    pub n_windows: usize,
-    pub win_start: [u32; MAX_WINDOWS],
-    pub win_end: [u32; MAX_WINDOWS],
-    pub win_speed_err: [T; MAX_WINDOWS],
-    pub win_est_err: [T; MAX_WINDOWS],
-    pub win_ref_abs: [T; MAX_WINDOWS],
-    pub win_flux_err: [T; MAX_WINDOWS],
-    pub win_n: [u32; MAX_WINDOWS],
+pub struct MetricAcc<T: Real> params MetricParams as "MetricParams" state MetricState as "MetricState" live "MetricLive" {
+    pub n_windows: usize => param u32,
+    pub win_start: [u32; MAX_WINDOWS] => param [u32; MAX_WINDOWS],
+    pub win_end: [u32; MAX_WINDOWS] => param [u32; MAX_WINDOWS],
+    pub win_speed_err: [T; MAX_WINDOWS] => state [f32; MAX_WINDOWS],
+    pub win_est_err: [T; MAX_WINDOWS] => state [f32; MAX_WINDOWS],
+    pub win_ref_abs: [T; MAX_WINDOWS] => state [f32; MAX_WINDOWS],
+    pub win_flux_err: [T; MAX_WINDOWS] => state [f32; MAX_WINDOWS],
+    pub win_n: [u32; MAX_WINDOWS] => state [u32; MAX_WINDOWS],
     /// Σ(ω_m − ω*) (signed) and the least and largest ω_m − ω* (in replay: ω̂_m − ω_m).
-    pub win_err_sum: [T; MAX_WINDOWS],
-    pub win_r_min: [T; MAX_WINDOWS],
-    pub win_r_max: [T; MAX_WINDOWS],
+    pub win_err_sum: [T; MAX_WINDOWS] => state [f32; MAX_WINDOWS],
+    pub win_r_min: [T; MAX_WINDOWS] => state [f32; MAX_WINDOWS],
+    pub win_r_max: [T; MAX_WINDOWS] => state [f32; MAX_WINDOWS],
     /// The last flushed window's largest |ω̂_m − ω_m| in its first and its second half, Σω_m, Σω*,
     /// and its Schmitt transitions (count, first and last as samples after the window's start).
-    pub last_est_max_early: T,
-    pub last_est_max_late: T,
-    pub last_w_sum: T,
-    pub last_ref_sum: T,
-    pub last_cross_n: T,
-    pub last_cross_first: T,
-    pub last_cross_last: T,
+    pub last_est_max_early: T => state f32,
+    pub last_est_max_late: T => state f32,
+    pub last_w_sum: T => state f32,
+    pub last_ref_sum: T => state f32,
+    pub last_cross_n: T => state f32,
+    pub last_cross_first: T => state f32,
+    pub last_cross_last: T => state f32,
     /// The open window (the one being filled; windows are disjoint and in time order), its sample range, and its
     /// running sums — scalars, so the per-sample path indexes no array; flushed when it ends.
-    pub win_open: u32,
-    pub open_start: u32,
-    pub open_end: u32,
-    pub open_speed_err: T,
-    pub open_est_err: T,
-    pub open_ref_abs: T,
-    pub open_flux_err: T,
-    pub open_n: u32,
-    pub open_mid: u32,
-    pub open_err_sum: T,
-    pub open_r_min: T,
-    pub open_r_max: T,
-    pub open_est_max_early: T,
-    pub open_est_max_late: T,
-    pub open_w_sum: T,
-    pub open_ref_sum: T,
-    pub open_cross_n: T,
-    pub open_cross_first: T,
-    pub open_cross_last: T,
+    pub win_open: u32 => state u32,
+    pub open_start: u32 => state u32,
+    pub open_end: u32 => state u32,
+    pub open_speed_err: T => state f32,
+    pub open_est_err: T => state f32,
+    pub open_ref_abs: T => state f32,
+    pub open_flux_err: T => state f32,
+    pub open_n: u32 => state u32,
+    pub open_mid: u32 => state u32,
+    pub open_err_sum: T => state f32,
+    pub open_r_min: T => state f32,
+    pub open_r_max: T => state f32,
+    pub open_est_max_early: T => state f32,
+    pub open_est_max_late: T => state f32,
+    pub open_w_sum: T => state f32,
+    pub open_ref_sum: T => state f32,
+    pub open_cross_n: T => state f32,
+    pub open_cross_first: T => state f32,
+    pub open_cross_last: T => state f32,
     /// The speed error is the estimation error ω̂_m − ω_m instead (replay: no reference).
     pub replay: bool,
     /// The high-pass's low-pass state and rate T_s/τ, the trigger's state (±1, 0 before the first
     /// excursion) and hysteresis (rad/s).
-    pub hp_lp: T,
-    pub hp_rate: T,
-    pub schmitt: T,
-    pub hysteresis: T,
+    pub hp_lp: T => state f32,
+    pub hp_rate: T => param f32,
+    pub schmitt: T => state f32,
+    pub hysteresis: T => param f32,
     /// Samples the T_r law adapted at.
-    pub tr_active_n: T,
-    pub startup_step: u32,
-    pub n_after: u32,
-    pub speed_err_sq: T,
-    pub est_err_sq: T,
-    pub flux_err_sq: T,
-    pub speed_err_max: T,
-    pub est_err_max: T,
-    pub bound_speed: T,
-    pub bound_flux: T,
-    pub bound_current: T,
+    pub tr_active_n: T => state f32,
+    pub startup_step: u32 => param u32,
+    pub n_after: u32 => state u32,
+    pub speed_err_sq: T => state f32,
+    pub est_err_sq: T => state f32,
+    pub flux_err_sq: T => state f32,
+    pub speed_err_max: T => state f32,
+    pub est_err_max: T => state f32,
+    pub bound_speed: T => param f32,
+    pub bound_flux: T => param f32,
+    pub bound_current: T => param f32,
     /// Reciprocal bounds, and the largest ratio of a watched quantity to its bound so far.
-    pub inv_bound_speed: T,
-    pub inv_bound_flux: T,
-    pub inv_bound_current: T,
-    pub peak_ratio: T,
+    pub inv_bound_speed: T => param f32,
+    pub inv_bound_flux: T => param f32,
+    pub inv_bound_current: T => param f32,
+    pub peak_ratio: T => state f32,
     /// The protection's trip levels (|i_s| in A, the machine's |ψ_r| in Wb; [`OFF_BOUND`] when off).
-    pub i_trip: T,
-    pub psi_max: T,
+    pub i_trip: T => param f32,
+    pub psi_max: T => param f32,
     pub ref_floor: T,
     /// Instances still running (in a block, a lane that stopped stops accumulating).
     pub alive: T::Mask,
     /// [`Stop`] code (0 = none), the sample it happened at, and T̂_r then.
-    pub diverged: T::Word,
-    pub diverged_step: T::Word,
+    pub diverged: T::Word => state u32,
+    pub diverged_step: T::Word => state u32,
     pub t_r_hat_at_stop: T,
 }
 }
@@ -605,196 +604,3 @@ impl<T: Real> MetricAcc<T> {
 }
 
 pub use super::classify::{OutcomeClass, Reason, Stop};
-
-gpu_struct! {
-    /// The metrics' constants, WGSL `P.metrics`: the windows, the bounds and the trips.
-    pub struct MetricParams as "MetricParams" {
-    pub n_windows: u32,
-    pub win_start: [u32; MAX_WINDOWS],
-    pub win_end: [u32; MAX_WINDOWS],
-    pub startup_step: u32,
-    pub bound_speed: f32,
-    pub bound_flux: f32,
-    pub bound_current: f32,
-    pub inv_bound_speed: f32,
-    pub inv_bound_flux: f32,
-    pub inv_bound_current: f32,
-    pub i_trip: f32,
-    pub psi_max: f32,
-    pub hp_rate: f32,
-    pub hysteresis: f32,
-}
-}
-
-gpu_struct! {
-    /// The metrics' accumulators, WGSL `S.metrics`: the run's, the open window's and the closed windows'.
-    pub struct MetricState as "MetricState" live "MetricLive" {
-    pub diverged: u32,
-    pub diverged_step: u32,
-    pub n_after: u32,
-    pub speed_err_sq: f32,
-    pub est_err_sq: f32,
-    pub flux_err_sq: f32,
-    pub speed_err_max: f32,
-    pub est_err_max: f32,
-    pub peak_ratio: f32,
-    pub win_open: u32,
-    pub open_start: u32,
-    pub open_end: u32,
-    pub open_speed_err: f32,
-    pub open_est_err: f32,
-    pub open_ref_abs: f32,
-    pub open_flux_err: f32,
-    pub open_n: u32,
-    pub win_speed_err: [f32; MAX_WINDOWS],
-    pub win_est_err: [f32; MAX_WINDOWS],
-    pub win_ref_abs: [f32; MAX_WINDOWS],
-    pub win_flux_err: [f32; MAX_WINDOWS],
-    pub win_n: [u32; MAX_WINDOWS],
-    pub win_err_sum: [f32; MAX_WINDOWS],
-    pub win_r_min: [f32; MAX_WINDOWS],
-    pub win_r_max: [f32; MAX_WINDOWS],
-    pub last_est_max_early: f32,
-    pub last_est_max_late: f32,
-    pub last_w_sum: f32,
-    pub last_ref_sum: f32,
-    pub last_cross_n: f32,
-    pub last_cross_first: f32,
-    pub last_cross_last: f32,
-    pub open_mid: u32,
-    pub open_err_sum: f32,
-    pub open_r_min: f32,
-    pub open_r_max: f32,
-    pub open_est_max_early: f32,
-    pub open_est_max_late: f32,
-    pub open_w_sum: f32,
-    pub open_ref_sum: f32,
-    pub open_cross_n: f32,
-    pub open_cross_first: f32,
-    pub open_cross_last: f32,
-    pub hp_lp: f32,
-    pub schmitt: f32,
-    pub tr_active_n: f32,
-}
-}
-
-impl Twin for MetricAcc<f32> {
-    type Params = MetricParams;
-    type State = MetricState;
-    fn params(&self) -> MetricParams {
-        MetricParams {
-            n_windows: self.n_windows as u32,
-            win_start: self.win_start,
-            win_end: self.win_end,
-            startup_step: self.startup_step,
-            bound_speed: self.bound_speed,
-            bound_flux: self.bound_flux,
-            bound_current: self.bound_current,
-            inv_bound_speed: self.inv_bound_speed,
-            inv_bound_flux: self.inv_bound_flux,
-            inv_bound_current: self.inv_bound_current,
-            i_trip: self.i_trip,
-            psi_max: self.psi_max,
-            hp_rate: self.hp_rate,
-            hysteresis: self.hysteresis,
-        }
-    }
-    fn state(&self) -> MetricState {
-        MetricState {
-            diverged: self.diverged,
-            diverged_step: self.diverged_step,
-            n_after: self.n_after,
-            speed_err_sq: self.speed_err_sq,
-            est_err_sq: self.est_err_sq,
-            flux_err_sq: self.flux_err_sq,
-            speed_err_max: self.speed_err_max,
-            est_err_max: self.est_err_max,
-            peak_ratio: self.peak_ratio,
-            win_open: self.win_open,
-            open_start: self.open_start,
-            open_end: self.open_end,
-            open_speed_err: self.open_speed_err,
-            open_est_err: self.open_est_err,
-            open_ref_abs: self.open_ref_abs,
-            open_flux_err: self.open_flux_err,
-            open_n: self.open_n,
-            win_speed_err: self.win_speed_err,
-            win_est_err: self.win_est_err,
-            win_ref_abs: self.win_ref_abs,
-            win_flux_err: self.win_flux_err,
-            win_n: self.win_n,
-            win_err_sum: self.win_err_sum,
-            win_r_min: self.win_r_min,
-            win_r_max: self.win_r_max,
-            last_est_max_early: self.last_est_max_early,
-            last_est_max_late: self.last_est_max_late,
-            last_w_sum: self.last_w_sum,
-            last_ref_sum: self.last_ref_sum,
-            last_cross_n: self.last_cross_n,
-            last_cross_first: self.last_cross_first,
-            last_cross_last: self.last_cross_last,
-            open_mid: self.open_mid,
-            open_err_sum: self.open_err_sum,
-            open_r_min: self.open_r_min,
-            open_r_max: self.open_r_max,
-            open_est_max_early: self.open_est_max_early,
-            open_est_max_late: self.open_est_max_late,
-            open_w_sum: self.open_w_sum,
-            open_ref_sum: self.open_ref_sum,
-            open_cross_n: self.open_cross_n,
-            open_cross_first: self.open_cross_first,
-            open_cross_last: self.open_cross_last,
-            hp_lp: self.hp_lp,
-            schmitt: self.schmitt,
-            tr_active_n: self.tr_active_n,
-        }
-    }
-    fn set_state(&mut self, s: &MetricState) {
-        self.diverged = s.diverged;
-        self.diverged_step = s.diverged_step;
-        self.n_after = s.n_after;
-        self.speed_err_sq = s.speed_err_sq;
-        self.est_err_sq = s.est_err_sq;
-        self.flux_err_sq = s.flux_err_sq;
-        self.speed_err_max = s.speed_err_max;
-        self.est_err_max = s.est_err_max;
-        self.peak_ratio = s.peak_ratio;
-        self.win_open = s.win_open;
-        self.open_start = s.open_start;
-        self.open_end = s.open_end;
-        self.open_speed_err = s.open_speed_err;
-        self.open_est_err = s.open_est_err;
-        self.open_ref_abs = s.open_ref_abs;
-        self.open_flux_err = s.open_flux_err;
-        self.open_n = s.open_n;
-        self.win_speed_err = s.win_speed_err;
-        self.win_est_err = s.win_est_err;
-        self.win_ref_abs = s.win_ref_abs;
-        self.win_flux_err = s.win_flux_err;
-        self.win_n = s.win_n;
-        self.win_err_sum = s.win_err_sum;
-        self.win_r_min = s.win_r_min;
-        self.win_r_max = s.win_r_max;
-        self.last_est_max_early = s.last_est_max_early;
-        self.last_est_max_late = s.last_est_max_late;
-        self.last_w_sum = s.last_w_sum;
-        self.last_ref_sum = s.last_ref_sum;
-        self.last_cross_n = s.last_cross_n;
-        self.last_cross_first = s.last_cross_first;
-        self.last_cross_last = s.last_cross_last;
-        self.open_mid = s.open_mid;
-        self.open_err_sum = s.open_err_sum;
-        self.open_r_min = s.open_r_min;
-        self.open_r_max = s.open_r_max;
-        self.open_est_max_early = s.open_est_max_early;
-        self.open_est_max_late = s.open_est_max_late;
-        self.open_w_sum = s.open_w_sum;
-        self.open_ref_sum = s.open_ref_sum;
-        self.open_cross_n = s.open_cross_n;
-        self.open_cross_first = s.open_cross_first;
-        self.open_cross_last = s.open_cross_last;
-        self.hp_lp = s.hp_lp;
-        self.schmitt = s.schmitt;
-        self.tr_active_n = s.tr_active_n;
-    }
-}

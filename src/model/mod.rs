@@ -7,6 +7,7 @@ pub mod block;
 pub mod classify;
 pub mod codes;
 pub mod compensation;
+pub mod component;
 pub mod controller;
 pub mod current_model;
 pub mod instance;

@@ -2,21 +2,20 @@
 //! located by its sample index so the CPU and the GPU switch at the same sample. Change times are
 //! scenario times, offset by the start sequence's t0.
 
-use super::block::gathered;
+use super::component::component;
 use super::real::Real;
-use super::twin::{Twin, gpu_struct};
 use crate::params::Change;
 use crate::params::validate::MAX_CHANGES;
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct Profile<T> {
-    pub initial: T,
-    pub count: usize,
-    pub start_step: [u32; MAX_CHANGES],
-    pub ramp_steps: [u32; MAX_CHANGES],
-    pub from_value: [T; MAX_CHANGES],
-    pub to_value: [T; MAX_CHANGES],
+pub struct Profile<T> params ProfileParams as "Profile" {
+    pub initial: T => param f32,
+    pub count: usize => param u32,
+    pub start_step: [u32; MAX_CHANGES] => param [u32; MAX_CHANGES],
+    pub ramp_steps: [u32; MAX_CHANGES] => param [u32; MAX_CHANGES],
+    pub from_value: [T; MAX_CHANGES] => param [f32; MAX_CHANGES],
+    pub to_value: [T; MAX_CHANGES] => param [f32; MAX_CHANGES],
 }
 }
 
@@ -57,31 +56,5 @@ impl<T: Real> Profile<T> {
             }
         }
         v
-    }
-}
-
-gpu_struct! {
-    /// A profile as WGSL `Profile` reads it (`P.speed_ref`, `P.load`).
-    pub struct ProfileParams as "Profile" {
-    pub initial: f32,
-    pub count: u32,
-    pub start_step: [u32; MAX_CHANGES],
-    pub ramp_steps: [u32; MAX_CHANGES],
-    pub from_value: [f32; MAX_CHANGES],
-    pub to_value: [f32; MAX_CHANGES],}
-}
-
-impl Twin for Profile<f32> {
-    type Params = ProfileParams;
-    type State = ();
-    fn params(&self) -> ProfileParams {
-        ProfileParams {
-            initial: self.initial,
-            count: self.count as u32,
-            start_step: self.start_step,
-            ramp_steps: self.ramp_steps,
-            from_value: self.from_value,
-            to_value: self.to_value,
-        }
     }
 }

@@ -5,9 +5,8 @@
 //! (seed, instance id, step, stream): only 32-bit integer arithmetic, so the WGSL twin draws the same
 //! integers.
 
-use super::block::gathered;
+use super::component::component;
 use super::real::{Mask, Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 use crate::params::Sensors as SensorConfig;
 
 /// Stream numbers of the noise generator.
@@ -91,19 +90,19 @@ pub fn clarke<T: Real>(a: T, b: T, c: T) -> Vec2<T> {
     Vec2::new(T::lit(2.0 / 3.0) * (a - T::lit(0.5) * (b + c)), (b - c) / T::lit(3f64.sqrt()))
 }
 
-gathered! {
+component! {
 /// Sensor constants of one instance.
 #[derive(Clone, Copy, Debug)]
-pub struct Sensors<T: Real> {
-    pub u_gain: T,
+pub struct Sensors<T: Real> params SensorParams as "SensorParams" {
+    pub u_gain: T => param f32,
     /// αβ offset plus the Clarke transform of the per-phase offsets.
-    pub u_offset_v: Vec2<T>,
-    pub u_noise_std_v: T,
-    pub i_gain: T,
-    pub i_offset_a: Vec2<T>,
-    pub i_noise_std_a: T,
-    pub seed: T::Word,
-    pub instance_id: T::Word,
+    pub u_offset_v: Vec2<T> => param Vec2<f32>,
+    pub u_noise_std_v: T => param f32,
+    pub i_gain: T => param f32,
+    pub i_offset_a: Vec2<T> => param Vec2<f32>,
+    pub i_noise_std_a: T => param f32,
+    pub seed: T::Word => param u32,
+    pub instance_id: T::Word => param u32,
 }
 }
 
@@ -141,40 +140,5 @@ impl<T: Real> Sensors<T> {
             i = i.add(gauss_pair::<T>(self.seed, self.instance_id, step, STREAM_CURRENT).scale(self.i_noise_std_a));
         }
         i
-    }
-}
-
-gpu_struct! {
-    /// The sensors' constants, WGSL `P.sensors` (the noise streams' seed and instance id with them).
-    pub struct SensorParams as "SensorParams" {
-    pub u_gain: f32,
-    pub u_offset_alpha_v: f32,
-    pub u_offset_beta_v: f32,
-    pub u_noise_std_v: f32,
-    pub i_gain: f32,
-    pub i_offset_alpha_a: f32,
-    pub i_offset_beta_a: f32,
-    pub i_noise_std_a: f32,
-    pub seed: u32,
-    pub instance_id: u32,
-}
-}
-
-impl Twin for Sensors<f32> {
-    type Params = SensorParams;
-    type State = ();
-    fn params(&self) -> SensorParams {
-        SensorParams {
-            u_gain: self.u_gain,
-            u_offset_alpha_v: self.u_offset_v.a,
-            u_offset_beta_v: self.u_offset_v.b,
-            u_noise_std_v: self.u_noise_std_v,
-            i_gain: self.i_gain,
-            i_offset_alpha_a: self.i_offset_a.a,
-            i_offset_beta_a: self.i_offset_a.b,
-            i_noise_std_a: self.i_noise_std_a,
-            seed: self.seed,
-            instance_id: self.instance_id,
-        }
     }
 }

@@ -23,11 +23,10 @@
 //! A faster speed loop narrows the stable range from above too (measured at 80 rad/s: a ∈ [15, 52]
 //! at 5 Hz, [30, 35] at 10 Hz).
 
-use super::block::gathered;
 use super::compensation::compensated_stages;
+use super::component::component;
 use super::real::{Real, Vec2};
 use super::startup::RULE_W_MIN_PER_W_C;
-use super::twin::{Twin, gpu_struct};
 use crate::params::Config;
 
 /// Flux product below which normalisation divides by this floor instead (Wb²).
@@ -132,15 +131,15 @@ impl AdaptationDesign {
     }
 }
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct SpeedMras<T> {
-    pub kp: T,
-    pub ki: T,
-    pub normalise: bool,
-    pub integral: T,
+pub struct SpeedMras<T> params MrasParams as "MrasParams" state MrasState as "MrasState" live "MrasLive" {
+    pub kp: T => param f32,
+    pub ki: T => param f32,
+    pub normalise: bool => param u32,
+    pub integral: T => state f32,
     /// Electrical speed estimate ω̂_e (rad/s).
-    pub w_e_hat: T,
+    pub w_e_hat: T => state f32,
     /// The last error e_1 (after normalisation).
     pub e1: T,
 }
@@ -186,37 +185,5 @@ impl<T: Real> SpeedMras<T> {
     pub fn speed_mras_hold_estimate(&mut self, hold: T::Mask, w_e: T) {
         self.integral = T::select(hold, w_e, self.integral);
         self.w_e_hat = T::select(hold, w_e, self.w_e_hat);
-    }
-}
-
-gpu_struct! {
-    /// The speed MRAS's constants, WGSL `P.mras`.
-    pub struct MrasParams as "MrasParams" {
-    pub kp: f32,
-    pub ki: f32,
-    pub normalise: u32,
-}
-}
-
-gpu_struct! {
-    /// The speed MRAS's state, WGSL `S.mras`: the PI integral and ω̂_e.
-    pub struct MrasState as "MrasState" live "MrasLive" {
-    pub integral: f32,
-    pub w_e_hat: f32,
-}
-}
-
-impl Twin for SpeedMras<f32> {
-    type Params = MrasParams;
-    type State = MrasState;
-    fn params(&self) -> MrasParams {
-        MrasParams { kp: self.kp, ki: self.ki, normalise: self.normalise as u32 }
-    }
-    fn state(&self) -> MrasState {
-        MrasState { integral: self.integral, w_e_hat: self.w_e_hat }
-    }
-    fn set_state(&mut self, s: &MrasState) {
-        self.integral = s.integral;
-        self.w_e_hat = s.w_e_hat;
     }
 }

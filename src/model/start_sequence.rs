@@ -19,9 +19,8 @@
 //! What the observer does meanwhile (held, released, handed over) is the start-up aid's
 //! ([`super::startup`]).
 
-use super::block::gathered;
+use super::component::component;
 use super::real::{Mask, Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, StartKind};
 
 /// The scenario starts on this grid (s).
@@ -81,20 +80,20 @@ pub fn run_steps(cfg: &Config) -> u64 {
     offset_steps(cfg) as u64 + cfg.sim.n_steps()
 }
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct StartSequence<T: Real> {
+pub struct StartSequence<T: Real> params StartParams as "StartParams" state StartState as "StartState" live "StartLive" {
     /// A `premagnetise` start.
-    pub active: bool,
-    pub brake: bool,
+    pub premagnetise: bool => param u32,
+    pub brake: bool => param u32,
     /// The scenario's first sample.
-    pub t0_step: u32,
+    pub t0_step: u32 => param u32,
     /// The first sample after premagnetisation.
-    pub premag_step: T::Word,
+    pub premag_step: T::Word => param u32,
     /// The ramp's increment of |ω*| per sample (mechanical rad/s).
-    pub ramp_per_step: T,
+    pub ramp_per_step: T => param f32,
     /// The ramp's |ω*| so far.
-    pub ramp_w: T,
+    pub ramp_w: T => state f32,
 }
 }
 
@@ -104,7 +103,7 @@ impl<T: Real> StartSequence<T> {
         let plan = start_plan(cfg);
         let premag = plan.map_or(0, |p| (p.premag_s / t_s).round() as u32);
         Self {
-            active: plan.is_some(),
+            premagnetise: plan.is_some(),
             brake: plan.is_some() && cfg.controller.brake,
             t0_step: offset_steps(cfg),
             premag_step: T::words(|_| premag),
@@ -141,43 +140,4 @@ impl<T: Real> StartSequence<T> {
 #[inline(always)]
 pub fn implied_stator_flux<T: Real>(sigma_l_s_h: T, l_r_over_l_m: T, i_s: Vec2<T>, psi_i: Vec2<T>) -> Vec2<T> {
     i_s.scale(sigma_l_s_h).add(psi_i.scale(T::one() / l_r_over_l_m))
-}
-
-gpu_struct! {
-    /// The start sequence's constants, WGSL `P.start`.
-    pub struct StartParams as "StartParams" {
-    /// `active` is a WGSL reserved word
-    pub is_active: u32,
-    pub brake: u32,
-    pub t0_step: u32,
-    pub premag_step: u32,
-    pub ramp_per_step: f32,
-}
-}
-
-gpu_struct! {
-    /// The start sequence's state, WGSL `S.start`: the speed ramp's value.
-    pub struct StartState as "StartState" live "StartLive" {
-    pub ramp_w: f32,
-}
-}
-
-impl Twin for StartSequence<f32> {
-    type Params = StartParams;
-    type State = StartState;
-    fn params(&self) -> StartParams {
-        StartParams {
-            is_active: self.active as u32,
-            brake: self.brake as u32,
-            t0_step: self.t0_step,
-            premag_step: self.premag_step,
-            ramp_per_step: self.ramp_per_step,
-        }
-    }
-    fn state(&self) -> StartState {
-        StartState { ramp_w: self.ramp_w }
-    }
-    fn set_state(&mut self, s: &StartState) {
-        self.ramp_w = s.ramp_w;
-    }
 }

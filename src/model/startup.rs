@@ -31,12 +31,10 @@
 //!
 //! The hand-over sample is recorded (`NEVER` until it happens) and reported as `handover_at_s`.
 
-use super::block::gathered;
 use super::classify::Stop;
-use super::codes::startup_code;
+use super::component::component;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
 use super::real::{Real, Vec2, wrap_angle};
-use super::twin::{Twin, gpu_struct};
 use crate::params::{Config, ControlMode, IntegratorKind, StartKind, Startup};
 
 /// A step word that no sample reaches: not (yet) released or handed over.
@@ -145,41 +143,41 @@ pub fn lowest_w_e_after(cfg: &Config, t0_s: f64) -> f64 {
     cfg.machine.pole_pairs * low
 }
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct StartupAid<T: Real> {
-    pub kind: Startup,
+pub struct StartupAid<T: Real> params StartupParams as "StartupParams" state StartupState as "StartupState" live "StartupLive" {
+    pub kind: Startup => param u32,
     /// `sensored`: the earliest hand-over sample and the |ω̂_e| it waits for.
-    pub handover_step_min: u32,
-    pub handover_min_w_e: T,
+    pub handover_step_min: u32 => param u32,
+    pub handover_min_w_e: T => param f32,
     /// `if`: the I-f vector's torque current, the frequency ramp per sample, the release frequency and
     /// the hand-over delay in samples.
-    pub if_i_t_a: T,
-    pub if_ramp_per_step: T,
-    pub if_release_w_e: T,
-    pub if_delay_steps: u32,
+    pub if_i_t_a: T => param f32,
+    pub if_ramp_per_step: T => param f32,
+    pub if_release_w_e: T => param f32,
+    pub if_delay_steps: u32 => param u32,
     /// `sensored`/`none` with a `premagnetise` start: the observer is held until released.
-    pub hold_start: bool,
+    pub hold_start: bool => param u32,
     /// The |ω̂_f| a held observer is released at (electrical rad/s, [`valid_w_e`]).
-    pub valid_w_e: T,
+    pub valid_w_e: T => param f32,
     /// The hand-over check: the tolerance (electrical rad/s) per mechanical rad/s of |ω*|, |ω*|'s
     /// floor (1 % of rated speed), and the samples the agreement must last.
-    pub agree_frac: T,
-    pub agree_floor_rad_s: T,
-    pub agree_steps: T,
+    pub agree_frac: T => param f32,
+    pub agree_floor_rad_s: T => param f32,
+    pub agree_steps: T => param f32,
     /// The sample a start that has not handed over ends the run at ([`NEVER`]: no aid).
-    pub timeout_step: T::Word,
+    pub timeout_step: T::Word => param u32,
     /// The sample the loop closed on ω̂ at ([`NEVER`] before; 0 without an aid).
-    pub handover_step: T::Word,
+    pub handover_step: T::Word => state u32,
     /// The sample the observer's speed integral was released at ([`NEVER`] while held; 0 when it is
     /// never held).
-    pub release_step: T::Word,
+    pub release_step: T::Word => state u32,
     /// The first sample of the hand-over window ([`NEVER`] before), and the agreeing samples in a row.
-    pub check_step: T::Word,
-    pub agree_n: T,
+    pub check_step: T::Word => state u32,
+    pub agree_n: T => state f32,
     /// `if`: the I-f frequency ω_if (electrical rad/s) and angle θ (kept in [−π, π]).
-    pub if_w_e: T,
-    pub if_angle: T,
+    pub if_w_e: T => state f32,
+    pub if_angle: T => state f32,
 }
 }
 
@@ -314,76 +312,5 @@ impl<T: Real> StartupAid<T> {
         let dw = (w_e_target - self.if_w_e).max(-self.if_ramp_per_step).min(self.if_ramp_per_step);
         self.if_angle = T::select(on, angle, self.if_angle);
         self.if_w_e = T::select(on, self.if_w_e + dw, self.if_w_e);
-    }
-}
-
-gpu_struct! {
-    /// The start-up aid's constants, WGSL `P.startup`.
-    pub struct StartupParams as "StartupParams" {
-    pub kind: u32,
-    pub handover_step_min: u32,
-    pub handover_min_w_e: f32,
-    pub if_i_t_a: f32,
-    pub if_ramp_per_step: f32,
-    pub if_release_w_e: f32,
-    pub if_delay_steps: u32,
-    pub hold_start: u32,
-    pub valid_w_e: f32,
-    pub agree_frac: f32,
-    pub agree_floor_rad_s: f32,
-    pub agree_steps: f32,
-    pub timeout_step: u32,
-}
-}
-
-gpu_struct! {
-    /// The start-up aid's state, WGSL `S.startup`: its hand-over, release and check steps, the agreement count, the I-f frequency and angle.
-    pub struct StartupState as "StartupState" live "StartupLive" {
-    pub handover_step: u32,
-    pub release_step: u32,
-    pub check_step: u32,
-    pub agree_n: f32,
-    pub if_w_e: f32,
-    pub if_angle: f32,
-}
-}
-
-impl Twin for StartupAid<f32> {
-    type Params = StartupParams;
-    type State = StartupState;
-    fn params(&self) -> StartupParams {
-        StartupParams {
-            kind: startup_code(self.kind),
-            handover_step_min: self.handover_step_min,
-            handover_min_w_e: self.handover_min_w_e,
-            if_i_t_a: self.if_i_t_a,
-            if_ramp_per_step: self.if_ramp_per_step,
-            if_release_w_e: self.if_release_w_e,
-            if_delay_steps: self.if_delay_steps,
-            hold_start: self.hold_start as u32,
-            valid_w_e: self.valid_w_e,
-            agree_frac: self.agree_frac,
-            agree_floor_rad_s: self.agree_floor_rad_s,
-            agree_steps: self.agree_steps,
-            timeout_step: self.timeout_step,
-        }
-    }
-    fn state(&self) -> StartupState {
-        StartupState {
-            handover_step: self.handover_step,
-            release_step: self.release_step,
-            check_step: self.check_step,
-            agree_n: self.agree_n,
-            if_w_e: self.if_w_e,
-            if_angle: self.if_angle,
-        }
-    }
-    fn set_state(&mut self, s: &StartupState) {
-        self.handover_step = s.handover_step;
-        self.release_step = s.release_step;
-        self.check_step = s.check_step;
-        self.agree_n = s.agree_n;
-        self.if_w_e = s.if_w_e;
-        self.if_angle = s.if_angle;
     }
 }

@@ -30,10 +30,9 @@
 //!    periods and slow the law after every step. A speed or load transient excites the band-pass far
 //!    more than the injection does and would otherwise kick T̂_r by tens of per cent. The filters run on while the law holds.
 
-use super::block::gathered;
+use super::component::component;
 use super::integrator::{lpf_coefficients, neuron_t1};
 use super::real::{Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, CorrAxis, IntegratorKind};
 use std::f64::consts::PI;
@@ -47,13 +46,13 @@ pub const GATE_POWER_RATIO: f64 = 4.0;
 pub const WINDOW_ABOVE_POLE: f64 = 1.25;
 pub const WINDOW_BELOW_CORNER: f64 = 1.2;
 
-gathered! {
+component! {
 /// The band-pass: the trapezoidal (topology-preserving) state-variable filter, Simper 2013, at
 /// `H(s) = (s/(Q ω_0)) / (s²/ω_0² + s/(Q ω_0) + 1)`, prewarped to `ω_0`: 0 dB and 0° at the centre.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct BandPass<T> {
-    pub ic1: T,
-    pub ic2: T,
+pub struct BandPass<T> state BandPassState as "BandPassState" live "BandPassLive" {
+    pub ic1: T => state f32,
+    pub ic2: T => state f32,
 }
 }
 
@@ -77,12 +76,12 @@ impl<T: Real> BandPass<T> {
     }
 }
 
-gathered! {
+component! {
 /// The voltage model's integrator path relative to the pure integrator, applied to a flux signal:
 /// `stages` first-order stages `(z − 1)/(z − (1 − rate))` (two neurons; one for the LPF), times `gain`.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct MatchedPath<T> {
-    pub y: [Vec2<T>; 2],
+pub struct MatchedPath<T> state MatchedState as "MatchedState" live "MatchedLive" {
+    pub y: [Vec2<T>; 2] => state [Vec2<f32>; 2],
 }
 }
 
@@ -147,38 +146,38 @@ pub fn injection_window_note(cfg: &Config) -> Option<String> {
     Some(s)
 }
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct Correlation<T> {
+pub struct Correlation<T> params CorrParams as "CorrParams" state CorrState as "CorrState" live "CorrLive" {
     /// `1/τ_id` (1/s).
-    pub inv_tau: T,
+    pub inv_tau: T => param f32,
     /// The matched path: stages, rate, gain (all 0/1 when `trid.corr_match` is off).
-    pub stages: u32,
-    pub rate: T,
-    pub gain: T,
+    pub stages: u32 => param u32,
+    pub rate: T => param f32,
+    pub gain: T => param f32,
     /// The flux axis: the voltage model's (true) or the current model's.
-    pub axis_voltage: bool,
+    pub axis_voltage: bool => param u32,
     /// Band-pass coefficients (a1, a2, a3, k).
-    pub bp: [T; 4],
+    pub bp: [T; 4] => param [f32; 4],
     /// `T_s·f_inj`, the normalisation's rate.
-    pub m_rate: T,
+    pub m_rate: T => param f32,
     /// For the gate: `ω_inj` and `L_m·I_inj·ω_inj`.
-    pub w_inj: T,
-    pub gate_num: T,
+    pub w_inj: T => param f32,
+    pub gate_num: T => param f32,
     /// Tracking-error gate: the bound (mechanical rad/s) and the hold-off (one injection period, s).
-    pub gate_w_rad_s: T,
-    pub hold_s: T,
+    pub gate_w_rad_s: T => param f32,
+    pub hold_s: T => param f32,
     /// Hold-off left (s).
-    pub hold_left_s: T,
+    pub hold_left_s: T => state f32,
     /// eq (8) |ψ̂_r| and its sensitivity ∂|ψ̂_r|/∂T̂_r (Wb, Wb/s).
-    pub p: T,
-    pub s: T,
-    pub flux_path: MatchedPath<T>,
-    pub sens_path: MatchedPath<T>,
-    pub e_bp: BandPass<T>,
-    pub g_bp: BandPass<T>,
+    pub p: T => state f32,
+    pub s: T => state f32,
+    pub flux_path: MatchedPath<T> => state MatchedState,
+    pub sens_path: MatchedPath<T> => state MatchedState,
+    pub e_bp: BandPass<T> => state BandPassState,
+    pub g_bp: BandPass<T> => state BandPassState,
     /// Mean of the band-passed g² ((Wb/s)²).
-    pub m: T,
+    pub m: T => state f32,
 }
 }
 
@@ -269,81 +268,5 @@ impl<T: Real> Correlation<T> {
         let step = t_s * self.inv_tau * e * g / (self.m + T::lit(NORM_FLOOR));
         let excited = self.m.gt(m_inj * T::lit(1.0 / GATE_POWER_RATIO)) & self.gate_num.gt(T::zero());
         (step, enabled & excited & !held)
-    }
-}
-
-gpu_struct! {
-    /// The law's constants, as WGSL `P.corr` reads them.
-    pub struct CorrParams as "CorrParams" {
-    pub inv_tau: f32,
-    pub stages: u32,
-    pub rate: f32,
-    pub gain: f32,
-    pub axis_voltage: u32,
-    pub bp: [f32; 4],
-    pub m_rate: f32,
-    pub w_inj: f32,
-    pub gate_num: f32,
-    pub gate_w_rad_s: f32,
-    pub hold_s: f32,}
-}
-
-gpu_struct! {
-    /// The law's state, WGSL `S.corr`: the matched paths' stages and each band-pass's (ic1, ic2).
-    pub struct CorrState as "CorrState" live "CorrLive" {
-    pub p: f32,
-    pub s: f32,
-    pub flux_y0: Vec2<f32>,
-    pub flux_y1: Vec2<f32>,
-    pub sens_y0: Vec2<f32>,
-    pub sens_y1: Vec2<f32>,
-    pub e_ic: Vec2<f32>,
-    pub g_ic: Vec2<f32>,
-    pub m: f32,
-    pub hold_left_s: f32,}
-}
-
-impl Twin for Correlation<f32> {
-    type Params = CorrParams;
-    type State = CorrState;
-    fn params(&self) -> CorrParams {
-        CorrParams {
-            inv_tau: self.inv_tau,
-            stages: self.stages,
-            rate: self.rate,
-            gain: self.gain,
-            axis_voltage: self.axis_voltage as u32,
-            bp: self.bp,
-            m_rate: self.m_rate,
-            w_inj: self.w_inj,
-            gate_num: self.gate_num,
-            gate_w_rad_s: self.gate_w_rad_s,
-            hold_s: self.hold_s,
-        }
-    }
-    fn state(&self) -> CorrState {
-        let ic = |b: &BandPass<f32>| Vec2::new(b.ic1, b.ic2);
-        CorrState {
-            p: self.p,
-            s: self.s,
-            flux_y0: self.flux_path.y[0],
-            flux_y1: self.flux_path.y[1],
-            sens_y0: self.sens_path.y[0],
-            sens_y1: self.sens_path.y[1],
-            e_ic: ic(&self.e_bp),
-            g_ic: ic(&self.g_bp),
-            m: self.m,
-            hold_left_s: self.hold_left_s,
-        }
-    }
-    fn set_state(&mut self, st: &CorrState) {
-        self.p = st.p;
-        self.s = st.s;
-        self.flux_path.y = [st.flux_y0, st.flux_y1];
-        self.sens_path.y = [st.sens_y0, st.sens_y1];
-        self.e_bp = BandPass { ic1: st.e_ic.a, ic2: st.e_ic.b };
-        self.g_bp = BandPass { ic1: st.g_ic.a, ic2: st.g_ic.b };
-        self.m = st.m;
-        self.hold_left_s = st.hold_left_s;
     }
 }

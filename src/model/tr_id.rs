@@ -16,32 +16,30 @@
 //! Every law is frozen while either flux magnitude is below `freeze_flux_wb` or before `start_s`, and
 //! T̂_r is bounded to `[t_r_min_s, t_r_max_s]` (the integral is clamped with it: no wind-up).
 
-use super::block::gathered;
-use super::codes::trid_code;
+use super::component::component;
 use super::real::{Mask, Real, Vec2, exp_small};
 use super::tr_correlation::Correlation;
-use super::twin::{Twin, gpu_struct};
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, TrIdMethod};
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct TrId<T> {
-    pub method: TrIdMethod,
-    pub kp: T,
-    pub ki: T,
-    pub l_m_h: T,
-    pub t_r_hat0_s: T,
-    pub t_r_min_s: T,
-    pub t_r_max_s: T,
-    pub freeze_flux_wb: T,
-    pub start_step: u32,
-    pub literal_amp_wb: T,
-    pub integral: T,
+pub struct TrId<T> params TrIdParams as "TrIdParams" state TrIdState as "TrIdState" live "TrIdLive" {
+    pub method: TrIdMethod => param u32,
+    pub kp: T => param f32,
+    pub ki: T => param f32,
+    pub l_m_h: T => param f32,
+    pub t_r_hat0_s: T => param f32,
+    pub t_r_min_s: T => param f32,
+    pub t_r_max_s: T => param f32,
+    pub freeze_flux_wb: T => param f32,
+    pub start_step: u32 => param u32,
+    pub literal_amp_wb: T => param f32,
+    pub integral: T => state f32,
     /// Current estimate T̂_r (s).
-    pub t_r_hat_s: T,
+    pub t_r_hat_s: T => state f32,
     /// Field-frame magnitude model |ψ̂_r|, eq (8) (Wb).
-    pub psi_mag_hat_wb: T,
+    pub psi_mag_hat_wb: T => state f32,
     /// The correlation law's constants and filters.
     pub corr: Correlation<T>,
 }
@@ -162,57 +160,5 @@ impl<T: Real> TrId<T> {
                 adapt
             }
         }
-    }
-}
-
-gpu_struct! {
-    /// The T_r law's constants, WGSL `P.trid` (the correlation law's own: `P.corr`).
-    pub struct TrIdParams as "TrIdParams" {
-    pub method: u32,
-    pub kp: f32,
-    pub ki: f32,
-    pub l_m_h: f32,
-    pub t_r_hat0_s: f32,
-    pub t_r_min_s: f32,
-    pub t_r_max_s: f32,
-    pub freeze_flux_wb: f32,
-    pub start_step: u32,
-    pub literal_amp_wb: f32,
-}
-}
-
-gpu_struct! {
-    /// The T_r law's state, WGSL `S.trid`: law (21)'s PI integral, T̂_r and eq (8)'s |ψ̂_r|.
-    pub struct TrIdState as "TrIdState" live "TrIdLive" {
-    pub integral: f32,
-    pub t_r_hat_s: f32,
-    pub psi_mag_hat_wb: f32,
-}
-}
-
-impl Twin for TrId<f32> {
-    type Params = TrIdParams;
-    type State = TrIdState;
-    fn params(&self) -> TrIdParams {
-        TrIdParams {
-            method: trid_code(self.method),
-            kp: self.kp,
-            ki: self.ki,
-            l_m_h: self.l_m_h,
-            t_r_hat0_s: self.t_r_hat0_s,
-            t_r_min_s: self.t_r_min_s,
-            t_r_max_s: self.t_r_max_s,
-            freeze_flux_wb: self.freeze_flux_wb,
-            start_step: self.start_step,
-            literal_amp_wb: self.literal_amp_wb,
-        }
-    }
-    fn state(&self) -> TrIdState {
-        TrIdState { integral: self.integral, t_r_hat_s: self.t_r_hat_s, psi_mag_hat_wb: self.psi_mag_hat_wb }
-    }
-    fn set_state(&mut self, s: &TrIdState) {
-        self.integral = s.integral;
-        self.t_r_hat_s = s.t_r_hat_s;
-        self.psi_mag_hat_wb = s.psi_mag_hat_wb;
     }
 }

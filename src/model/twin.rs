@@ -44,6 +44,16 @@ impl<T: WgslType, const N: usize> WgslType for [T; N] {
     fn wgsl() -> String {
         format!("array<{}, {N}>", T::wgsl())
     }
+    fn wgsl_live() -> String {
+        format!("array<{}, {N}>", T::wgsl_live())
+    }
+    /// Whole, or element by element where the element's working type differs (αβ pairs).
+    fn wgsl_copy(to: &str, from: &str, load: bool) -> String {
+        if T::wgsl_live() == T::wgsl() {
+            return format!("    {to} = {from};\n");
+        }
+        (0..N).map(|i| T::wgsl_copy(&format!("{to}[{i}]"), &format!("{from}[{i}]"), load)).collect()
+    }
 }
 
 /// An αβ pair: two f32 in storage (4-byte alignment, as Rust's), a `vec2<f32>` in the working state.
@@ -98,7 +108,7 @@ macro_rules! gpu_struct {
                 fields: Self::FIELDS,
                 size: std::mem::size_of::<$name>(),
                 decl: Self::wgsl_struct,
-                live_decl: gpu_struct!(@live_fn $($live)?),
+                live_decl: $crate::model::twin::gpu_struct!(@live_fn $($live)?),
             };
             /// The WGSL struct declaration (storage).
             pub fn wgsl_struct() -> String {
@@ -119,7 +129,7 @@ macro_rules! gpu_struct {
                 $wgsl.into()
             }
             fn wgsl_live() -> String {
-                gpu_struct!(@live_name $wgsl $($live)?).into()
+                $crate::model::twin::gpu_struct!(@live_name $wgsl $($live)?).into()
             }
             fn wgsl_copy(to: &str, from: &str, load: bool) -> String {
                 if <Self as $crate::model::twin::WgslType>::wgsl_live() == $wgsl {

@@ -6,19 +6,18 @@
 //! With a compensated integrator the stator flux is the integrator's output times `C_b(ω̂_f)ⁿ`
 //! ([`super::compensation`]).
 
-use super::block::gathered;
 use super::compensation::Compensation;
+use super::component::component;
 use super::integrator::Integrator;
 use super::real::{Real, Vec2};
-use super::twin::{Twin, gpu_struct};
 use crate::params::Config;
 
-gathered! {
+component! {
 #[derive(Clone, Copy, Debug)]
-pub struct VoltageModel<T> {
-    pub r_s_ohm: T,
-    pub sigma_l_s_h: T,
-    pub l_r_over_l_m: T,
+pub struct VoltageModel<T> params VmParams as "VmParams" {
+    pub r_s_ohm: T => param f32,
+    pub sigma_l_s_h: T => param f32,
+    pub l_r_over_l_m: T => param f32,
     pub integrator: Integrator<T>,
     pub comp: Compensation<T>,
     /// Stator flux from the integrator, compensated where that is on (Wb).
@@ -51,22 +50,5 @@ impl<T: Real> VoltageModel<T> {
         self.psi_s = self.comp.compensate(self.integrator.integrate(emf), w_f);
         self.psi_r = self.psi_s.sub(i.scale(self.sigma_l_s_h)).scale(self.l_r_over_l_m);
         self.psi_r
-    }
-}
-
-gpu_struct! {
-    /// The voltage model's own constants, WGSL `P.vm` (its integrator's: `P.integ`, its compensation's: `P.comp`).
-    pub struct VmParams as "VmParams" {
-    pub r_s_ohm: f32,
-    pub sigma_l_s_h: f32,
-    pub l_r_over_l_m: f32,
-}
-}
-
-impl Twin for VoltageModel<f32> {
-    type Params = VmParams;
-    type State = ();
-    fn params(&self) -> VmParams {
-        VmParams { r_s_ohm: self.r_s_ohm, sigma_l_s_h: self.sigma_l_s_h, l_r_over_l_m: self.l_r_over_l_m }
     }
 }

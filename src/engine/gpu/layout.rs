@@ -12,9 +12,9 @@
 use crate::model::Instance;
 use crate::model::Vec2;
 use crate::model::compensation::CompParams;
-use crate::model::controller::{CtlParams, CtlState};
+use crate::model::controller::{CtlParams, CtlState, PiParams, PiState};
 use crate::model::current_model::{CmParams, CmState};
-use crate::model::integrator::{IntegParams, IntegState};
+use crate::model::integrator::{IntegParams, IntegState, NeuronParams, NeuronState};
 use crate::model::machine::{PlantConsts, PlantSaved};
 use crate::model::metrics::{MetricParams, MetricState};
 use crate::model::profile::ProfileParams;
@@ -22,7 +22,7 @@ use crate::model::sensors::SensorParams;
 use crate::model::speed_mras::{MrasParams, MrasState};
 use crate::model::start_sequence::{StartParams, StartState};
 use crate::model::startup::{StartupParams, StartupState};
-use crate::model::tr_correlation::{CorrParams, CorrState};
+use crate::model::tr_correlation::{BandPassState, CorrParams, CorrState, MatchedState};
 use crate::model::tr_id::{TrIdParams, TrIdState};
 use crate::model::twin::{StructInfo, Twin, WgslType, gpu_struct};
 use crate::model::voltage_model::VmParams;
@@ -182,6 +182,8 @@ pub const STRUCTS: &[StructInfo] = &[
     PlantSaved::INFO,
     SensorParams::INFO,
     VmParams::INFO,
+    NeuronParams::INFO,
+    NeuronState::INFO,
     IntegParams::INFO,
     IntegState::INFO,
     CompParams::INFO,
@@ -191,8 +193,12 @@ pub const STRUCTS: &[StructInfo] = &[
     MrasState::INFO,
     TrIdParams::INFO,
     TrIdState::INFO,
+    BandPassState::INFO,
+    MatchedState::INFO,
     CorrParams::INFO,
     CorrState::INFO,
+    PiParams::INFO,
+    PiState::INFO,
     CtlParams::INFO,
     CtlState::INFO,
     StartupParams::INFO,
