@@ -267,7 +267,7 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
                             }
                         };
                         let _ = tx.send(
-                            out.iter().map(|(i, _)| crate::model::start_sequence::run_steps(&jobs[*i].cfg)).sum(),
+                            out.iter().map(|(i, _)| crate::model::start_sequence::run_steps(jobs[*i].cfg)).sum(),
                         );
                         out
                     })

@@ -245,5 +245,5 @@ mod auto_choice {
 
 /// Total instance-steps of a batch (for progress and throughput).
 pub fn total_steps(jobs: &[Job]) -> u64 {
-    jobs.iter().map(|j| crate::model::start_sequence::run_steps(&j.cfg)).sum()
+    jobs.iter().map(|j| crate::model::start_sequence::run_steps(j.cfg)).sum()
 }

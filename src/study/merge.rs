@@ -111,7 +111,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
     firsts.sort();
     let mut manifest = first.clone();
     manifest.shard = super::run::Shard::WHOLE;
-    manifest.ids = (0, n as u64);
+    manifest.ids = (0, n);
     // shards may come from different machines: record every engine and build, not the first's
     let all = |f: fn(&Manifest) -> &String| {
         manifests

@@ -507,7 +507,7 @@ pub fn run_study(
             let before = done_steps;
             let outcomes = engine.run(&jobs, 0, &mut |d, _| progress(at(before + d, false, a - lo)))?;
             manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
-            done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(&j.cfg)).sum::<u64>();
+            done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(j.cfg)).sum::<u64>();
             drop(jobs);
             if let Some(h) = ahead {
                 next = Some(h.join().expect("the expansion thread")?);
