@@ -1,7 +1,7 @@
 //! The WGSL twin without a GPU: every shader parses and validates with naga, and each shared struct's
 //! size and field offsets equal its Rust mirror's.
 
-use mrasweep::engine::gpu::layout::STRUCTS;
+use mrasweep::engine::gpu::layout::structs;
 use mrasweep::engine::gpu::shader::shader_source;
 
 fn module() -> naga::Module {
@@ -39,10 +39,11 @@ fn check(name: &str, rust_fields: &[(&str, usize)], rust_size: usize) {
 
 #[test]
 fn shared_structs_match_their_rust_mirrors() {
-    for name in ["Params", "State", "Profile", "ReplayRow", "Dispatch"] {
-        assert!(STRUCTS.iter().any(|st| st.name == name), "{name} is not in layout::STRUCTS");
+    let all = structs();
+    for name in ["Params", "State", "Profile", "ReplayRow", "Dispatch", "CorrParams", "NeuronState"] {
+        assert!(all.iter().any(|st| st.name == name), "{name} is not in layout::structs()");
     }
-    for st in STRUCTS {
+    for st in &all {
         check(st.name, st.fields, st.size);
     }
 }

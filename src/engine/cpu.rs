@@ -266,9 +266,8 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
                                 idx.iter().copied().zip(traceless).collect()
                             }
                         };
-                        let _ = tx.send(
-                            out.iter().map(|(i, _)| crate::model::start_sequence::run_steps(jobs[*i].cfg)).sum(),
-                        );
+                        let _ = tx
+                            .send(out.iter().map(|(i, _)| crate::model::start_sequence::run_steps(jobs[*i].cfg)).sum());
                         out
                     })
                     .collect::<Vec<_>>()

@@ -26,6 +26,9 @@ pub trait WgslType {
     fn wgsl_copy(to: &str, from: &str, _load: bool) -> String {
         format!("    {to} = {from};\n")
     }
+    /// The shared structs this type is made of, nested ones first, each once (a component's twin
+    /// nested in `Params` or `State` is declared to the shader without being listed anywhere).
+    fn structs(_out: &mut Vec<StructInfo>) {}
 }
 
 impl WgslType for f32 {
@@ -53,6 +56,9 @@ impl<T: WgslType, const N: usize> WgslType for [T; N] {
             return format!("    {to} = {from};\n");
         }
         (0..N).map(|i| T::wgsl_copy(&format!("{to}[{i}]"), &format!("{from}[{i}]"), load)).collect()
+    }
+    fn structs(out: &mut Vec<StructInfo>) {
+        T::structs(out)
     }
 }
 
@@ -139,6 +145,12 @@ macro_rules! gpu_struct {
                 $(s += &<$t as $crate::model::twin::WgslType>::wgsl_copy(
                     &format!("{to}.{}", stringify!($f)), &format!("{from}.{}", stringify!($f)), load);)*
                 s
+            }
+            fn structs(out: &mut Vec<$crate::model::twin::StructInfo>) {
+                $(<$t as $crate::model::twin::WgslType>::structs(out);)*
+                if !out.iter().any(|st| st.name == $wgsl) {
+                    out.push(Self::INFO);
+                }
             }
         }
     };

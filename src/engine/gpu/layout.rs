@@ -2,7 +2,7 @@
 //! `State` are made of the components' own twins (`model::twin`: each declared next to its model
 //! code, e.g. `model::tr_correlation::CorrParams`), plus the instance's own fields; each struct is a
 //! `#[repr(C)]` Pod of 4-byte scalars (so WGSL's storage layout equals Rust's; a naga test compares
-//! every offset of every struct in [`STRUCTS`]) *and* the source of its WGSL declaration, and
+//! every offset of every struct in [`structs`]) *and* the source of its WGSL declaration, and
 //! `State`'s declaration gives the shader's working state `Live` (αβ pairs as `vec2<f32>`) and
 //! `load_state`/`store_state`. The codes of the discrete choices and the shared limits become the
 //! shader's constants. [`wgsl_prelude`] is that generated WGSL, put before `shaders/*.wgsl`
@@ -12,9 +12,9 @@
 use crate::model::Instance;
 use crate::model::Vec2;
 use crate::model::compensation::CompParams;
-use crate::model::controller::{CtlParams, CtlState, PiParams, PiState};
+use crate::model::controller::{CtlParams, CtlState};
 use crate::model::current_model::{CmParams, CmState};
-use crate::model::integrator::{IntegParams, IntegState, NeuronParams, NeuronState};
+use crate::model::integrator::{IntegParams, IntegState};
 use crate::model::machine::{PlantConsts, PlantSaved};
 use crate::model::metrics::{MetricParams, MetricState};
 use crate::model::profile::ProfileParams;
@@ -22,7 +22,7 @@ use crate::model::sensors::SensorParams;
 use crate::model::speed_mras::{MrasParams, MrasState};
 use crate::model::start_sequence::{StartParams, StartState};
 use crate::model::startup::{StartupParams, StartupState};
-use crate::model::tr_correlation::{BandPassState, CorrParams, CorrState, MatchedState};
+use crate::model::tr_correlation::{CorrParams, CorrState};
 use crate::model::tr_id::{TrIdParams, TrIdState};
 use crate::model::twin::{StructInfo, Twin, WgslType, gpu_struct};
 use crate::model::voltage_model::VmParams;
@@ -148,7 +148,7 @@ pub fn wgsl_prelude() -> String {
         s += &format!("const {name}: f32 = {:e};\n", v as f32);
     }
     s += "\n";
-    for st in STRUCTS {
+    for st in structs() {
         s += &(st.decl)();
         s += "\n";
         if let Some(live) = st.live_decl {
@@ -172,43 +172,16 @@ pub fn wgsl_prelude() -> String {
     s + "    states[i] = s;\n}\n"
 }
 
-/// Every shared struct (the prelude declares each, the layout test checks each against naga's).
-pub const STRUCTS: &[StructInfo] = &[
-    GpuParams::INFO,
-    GpuState::INFO,
-    GpuReplayRow::INFO,
-    GpuDispatch::INFO,
-    PlantConsts::INFO,
-    PlantSaved::INFO,
-    SensorParams::INFO,
-    VmParams::INFO,
-    NeuronParams::INFO,
-    NeuronState::INFO,
-    IntegParams::INFO,
-    IntegState::INFO,
-    CompParams::INFO,
-    CmParams::INFO,
-    CmState::INFO,
-    MrasParams::INFO,
-    MrasState::INFO,
-    TrIdParams::INFO,
-    TrIdState::INFO,
-    BandPassState::INFO,
-    MatchedState::INFO,
-    CorrParams::INFO,
-    CorrState::INFO,
-    PiParams::INFO,
-    PiState::INFO,
-    CtlParams::INFO,
-    CtlState::INFO,
-    StartupParams::INFO,
-    StartupState::INFO,
-    StartParams::INFO,
-    StartState::INFO,
-    ProfileParams::INFO,
-    MetricParams::INFO,
-    MetricState::INFO,
-];
+/// Every shared struct, nested ones first, each once: what the prelude declares and the layout test
+/// checks against naga's layout. Collected from the four bound structs through their fields.
+pub fn structs() -> Vec<StructInfo> {
+    let mut out = Vec::new();
+    GpuParams::structs(&mut out);
+    GpuState::structs(&mut out);
+    GpuReplayRow::structs(&mut out);
+    GpuDispatch::structs(&mut out);
+    out
+}
 
 gpu_struct! {
     /// Twin of WGSL `Params`: per-instance constants, a struct per component (each declared with its
