@@ -156,10 +156,6 @@ pub fn wgsl_prelude() -> String {
             s += "\n";
         }
     }
-    s += &super::variant::wgsl_overrides();
-    // the Rust model's predicates on a choice, asked of the shader's accessor
-    s += &wgsl_predicate("trid_injects", "tr_method", crate::params::TrIdMethod::injects);
-    s += "\n";
     s += &format!("fn write_trace_row({TRACE_ARGS}) {{\n");
     for (n, (_, expr)) in TRACE.iter().enumerate() {
         s += &format!("    trace[base + {n}u] = {expr};\n");

@@ -1,5 +1,5 @@
 //! The WGSL source: the prelude generated from `layout.rs` (shared structs, constants,
-//! `load_state`/`store_state`), then the twin files of `src/model/`, concatenated in dependency order
+//! `load_state`/`store_state`) and `variant.rs` (the overrides and their accessors), then the twin files of `src/model/`, concatenated in dependency order
 //! (WGSL has no includes; module-scope declarations may come in any order, so the order is for
 //! readers).
 
@@ -27,7 +27,11 @@ pub const SHADER_FILES: &[(&str, &str)] = &[
 /// folder whose files replace the embedded ones at run time.
 pub fn shader_source() -> String {
     let dir = std::env::var_os("MRASWEEP_SHADER_DIR").map(std::path::PathBuf::from);
-    let mut s = format!("// ---- generated prelude ----\n{}\n", super::layout::wgsl_prelude());
+    let mut s = format!(
+        "// ---- generated prelude ----\n{}\n{}\n",
+        super::layout::wgsl_prelude(),
+        super::variant::wgsl_overrides()
+    );
     for (name, src) in SHADER_FILES {
         s.push_str(&format!("// ---- {name} ----\n"));
         match dir.as_ref().and_then(|d| std::fs::read_to_string(d.join(name)).ok()) {

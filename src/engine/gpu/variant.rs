@@ -8,7 +8,7 @@
 //! Why: a CPU adapter such as lavapipe executes both sides of any branch it cannot prove uniform, so
 //! with the choices as runtime data every instance paid for every integrator, law and controller mode
 //! (and a GPU pays for divergence and register pressure). The shader's `override`s and accessors
-//! are generated from [`choices!`]'s table (the prelude, `layout::wgsl_prelude`).
+//! are generated from [`choices!`]'s table (with the prelude: `shader::shader_source`).
 
 use super::layout::{DYNAMIC, GpuParams};
 
@@ -53,6 +53,8 @@ macro_rules! choices {
         pub fn wgsl_overrides() -> String {
             let mut s = String::from("override TRACING: bool = false;\n");
             $(s += &choice_wgsl(stringify!($field), $name, stringify!($kind), choices!(@args $($args)?), $per_instance);)*
+            // the Rust model's predicates on a choice, asked of the shader's accessor
+            s += &crate::model::codes::wgsl_predicate("trid_injects", "tr_method", crate::params::TrIdMethod::injects);
             s
         }
     };
