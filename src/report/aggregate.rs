@@ -228,7 +228,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     // (what is already in `variants` and `others`: looked up by &str, a String made only when new)
     let (mut seen_variants, mut seen_others) =
         (std::collections::HashSet::<String>::new(), std::collections::HashSet::<String>::new());
-    while let Some(row) = rows.next_row().map_err(&at)? {
+    while let Some(row) = rows.next_row().map_err(|e| at(e.into()))? {
         agg.rows += 1;
         let variant = row.cell(vcol);
         let mut name = variant.to_string();

@@ -1,8 +1,47 @@
 //! `mrasweep merge DIR...`: shards of one study → one results table, after checking that the
 //! fingerprints match and that every instance is there exactly once.
 
+use super::dataset::DatasetError;
 use super::run::Manifest;
 use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Why shard folders could not be merged (every message names the folder or file).
+#[derive(Debug, Error)]
+pub enum MergeError {
+    #[error("merge needs at least one shard folder")]
+    NoShards,
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: empty", .0.display())]
+    Empty(PathBuf),
+    #[error("{}: {source}", path.display())]
+    Manifest { path: PathBuf, source: serde_json::Error },
+    #[error("{}: fingerprint {got} differs from {want} ({}): not shards of one study", dir.display(), first.display())]
+    Fingerprint { dir: PathBuf, got: String, want: String, first: PathBuf },
+    #[error("{}: shard {index}/{count} is not complete ({done} batches done); rerun it first", dir.display())]
+    Incomplete { dir: PathBuf, index: u32, count: u32, done: u64 },
+    #[error("{}: another header than the first shard's", .0.display())]
+    Header(PathBuf),
+    #[error("{}: a row without an id", .0.display())]
+    NoId(PathBuf),
+    #[error("{}: instance {id} beyond the study's {n}", path.display())]
+    Beyond { path: PathBuf, id: u64, n: u64 },
+    #[error("instance {id} appears twice (again in {})", path.display())]
+    Twice { path: PathBuf, id: u64 },
+    #[error("{}: instance {id} after instance {last}: rows out of id order", path.display())]
+    Order { path: PathBuf, id: u64, last: u64 },
+    #[error("{count} instance(s) missing, e.g. {some:?}: a shard is absent")]
+    Missing { count: usize, some: Vec<u64> },
+    #[error("{}: instance {id} where {next} belongs: the shards overlap", dir.display())]
+    Overlap { dir: PathBuf, id: u64, next: u64 },
+    #[error("creating {}: {source}", path.display())]
+    Create { path: PathBuf, source: std::io::Error },
+    #[error("--out {} exists and is not empty", .0.display())]
+    NotEmpty(PathBuf),
+    #[error("{0}")]
+    Dataset(#[from] DatasetError),
+}
 
 pub struct Merged {
     pub manifest: Manifest,
@@ -13,48 +52,49 @@ pub struct Merged {
 }
 
 /// A results file's lines after its header, read one at a time.
-fn rows_of(p: &Path) -> Result<(String, impl Iterator<Item = Result<String, String>> + use<>), String> {
+fn rows_of(p: &Path) -> Result<(String, impl Iterator<Item = Result<String, MergeError>> + use<>), MergeError> {
     use std::io::BufRead;
-    let f = std::fs::File::open(p).map_err(|e| format!("{}: {e}", p.display()))?;
+    let io = |source| MergeError::Io { path: p.to_path_buf(), source };
+    let f = std::fs::File::open(p).map_err(io)?;
     let mut lines = std::io::BufReader::with_capacity(1 << 20, f).lines();
-    let shown = p.display().to_string();
-    let header = lines.next().ok_or_else(|| format!("{shown}: empty"))?.map_err(|e| format!("{shown}: {e}"))?;
+    let header = lines.next().ok_or_else(|| MergeError::Empty(p.to_path_buf()))?.map_err(io)?;
+    let path = p.to_path_buf();
     Ok((
         header,
-        lines.map(move |l| l.map_err(|e| format!("{shown}: {e}"))).filter(|l| !matches!(l, Ok(l) if l.is_empty())),
+        lines
+            .map(move |l| l.map_err(|source| MergeError::Io { path: path.clone(), source }))
+            .filter(|l| !matches!(l, Ok(l) if l.is_empty())),
     ))
 }
 
-fn read_manifest(dir: &Path) -> Result<Manifest, String> {
-    let p = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
+fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
+    let path = dir.join("manifest.json");
+    let text = std::fs::read_to_string(&path).map_err(|source| MergeError::Io { path: path.clone(), source })?;
+    serde_json::from_str(&text).map_err(|source| MergeError::Manifest { path, source })
 }
 
-pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
+pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
     if dirs.is_empty() {
-        return Err("merge needs at least one shard folder".into());
+        return Err(MergeError::NoShards);
     }
     let manifests: Vec<Manifest> = dirs.iter().map(|d| read_manifest(d)).collect::<Result<_, _>>()?;
     let first = &manifests[0];
     for (d, m) in dirs.iter().zip(&manifests) {
         if m.fingerprint != first.fingerprint {
-            return Err(format!(
-                "{}: fingerprint {} differs from {} ({}): not shards of one study",
-                d.display(),
-                m.fingerprint,
-                first.fingerprint,
-                dirs[0].display()
-            ));
+            return Err(MergeError::Fingerprint {
+                dir: d.clone(),
+                got: m.fingerprint.clone(),
+                want: first.fingerprint.clone(),
+                first: dirs[0].clone(),
+            });
         }
         if !m.complete {
-            return Err(format!(
-                "{}: shard {}/{} is not complete ({} batches done); rerun it first",
-                d.display(),
-                m.shard.index,
-                m.shard.count,
-                m.batches_done
-            ));
+            return Err(MergeError::Incomplete {
+                dir: d.clone(),
+                index: m.shard.index,
+                count: m.shard.count,
+                done: m.batches_done,
+            });
         }
     }
     // each shard's rows once through: ids within the study, each once, ascending within a shard
@@ -67,7 +107,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
         let (h, rows) = rows_of(&p)?;
         if let Some(h0) = &header {
             if &h != h0 {
-                return Err(format!("{}: another header than the first shard's", p.display()));
+                return Err(MergeError::Header(p));
             }
         } else {
             header = Some(h);
@@ -75,25 +115,18 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
         let mut last: Option<u64> = None;
         for l in rows {
             let l = l?;
-            let id: u64 = l
-                .split(',')
-                .next()
-                .and_then(|x| x.parse().ok())
-                .ok_or_else(|| format!("{}: a row without an id", p.display()))?;
+            let id: u64 =
+                l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| MergeError::NoId(p.clone()))?;
             if id >= n {
-                return Err(format!("{}: instance {id} beyond the study's {n}", p.display()));
+                return Err(MergeError::Beyond { path: p, id, n });
             }
             let (w, bit) = ((id / 64) as usize, 1u64 << (id % 64));
             if seen[w] & bit != 0 {
-                return Err(format!("instance {id} appears twice (again in {})", p.display()));
+                return Err(MergeError::Twice { path: p, id });
             }
             seen[w] |= bit;
-            if last.is_some_and(|x| x >= id) {
-                return Err(format!(
-                    "{}: instance {id} after instance {}: rows out of id order",
-                    p.display(),
-                    last.unwrap()
-                ));
+            if let Some(last) = last.filter(|&x| x >= id) {
+                return Err(MergeError::Order { path: p, id, last });
             }
             if last.is_none() {
                 firsts.push((id, d.clone()));
@@ -105,7 +138,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, String> {
     let count = missing_ids.clone().count();
     if count > 0 {
         let missing: Vec<u64> = missing_ids.take(10).collect();
-        return Err(format!("{count} instance(s) missing, e.g. {missing:?}: a shard is absent"));
+        return Err(MergeError::Missing { count, some: missing });
     }
     // shards hold contiguous id ranges: in order of their first ids, their rows are in id order
     firsts.sort();
@@ -147,10 +180,10 @@ impl Merged {
     /// Writes the merged results (results.csv, .parquet, .schema.json) into `out`, which must be
     /// absent or empty: a merge never mixes with another folder's files. The shards' rows are
     /// streamed through, in id order, as they were written.
-    pub fn write(&self, out: &Path) -> Result<(), String> {
+    pub fn write(&self, out: &Path) -> Result<(), MergeError> {
         empty_out(out)?;
-        std::fs::create_dir_all(out).map_err(|e| format!("creating {}: {e}", out.display()))?;
-        let mut w = super::dataset::ResultsWriter::for_header(out, &self.header).map_err(|e| e.to_string())?;
+        std::fs::create_dir_all(out).map_err(|source| MergeError::Create { path: out.to_path_buf(), source })?;
+        let mut w = super::dataset::ResultsWriter::for_header(out, &self.header)?;
         let mut next = 0u64;
         for d in &self.shards {
             let (_, rows) = rows_of(&d.join("results.csv"))?;
@@ -158,20 +191,20 @@ impl Merged {
                 let l = l?;
                 let id: u64 = l.split(',').next().and_then(|x| x.parse().ok()).unwrap_or(u64::MAX);
                 if id != next {
-                    return Err(format!("{}: instance {id} where {next} belongs: the shards overlap", d.display()));
+                    return Err(MergeError::Overlap { dir: d.clone(), id, next });
                 }
-                w.push_line(&l).map_err(|e| e.to_string())?;
+                w.push_line(&l)?;
                 next += 1;
             }
         }
-        w.finish().map_err(|e| e.to_string())
+        Ok(w.finish()?)
     }
 }
 
 /// A merge's output folder: absent or empty.
-pub fn empty_out(out: &Path) -> Result<(), String> {
+pub fn empty_out(out: &Path) -> Result<(), MergeError> {
     if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false) {
-        return Err(format!("--out {} exists and is not empty", out.display()));
+        return Err(MergeError::NotEmpty(out.to_path_buf()));
     }
     Ok(())
 }

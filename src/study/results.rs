@@ -11,6 +11,8 @@ use crate::params::Config;
 use crate::params::spec::{Kind, find};
 use crate::params::validate::MAX_WINDOWS;
 use serde::Serialize;
+use std::path::PathBuf;
+use thiserror::Error;
 
 /// The version of this table's layout, recorded in manifest.json (2: booleans 0/1, `_factor` columns;
 /// 3: outcome classes, `diverged` = runaway or tripped, mean error and ripple apart, the T_r law's
@@ -465,12 +467,14 @@ impl TableColumn {
         }
     }
 
-    fn push(&mut self, name: &str, row: usize, cell: &str) -> Result<(), String> {
+    fn push(&mut self, name: &str, row: usize, cell: &str) -> Result<(), ResultsError> {
         match self {
             TableColumn::Num(v) if cell.is_empty() => v.push(f64::NAN),
-            TableColumn::Num(v) => {
-                v.push(cell.parse().map_err(|_| format!("row {}: column {name}: `{cell}` is not a number", row + 2))?)
-            }
+            TableColumn::Num(v) => v.push(cell.parse().map_err(|_| ResultsError::NotANumber {
+                line: row + 2,
+                name: name.to_string(),
+                cell: cell.to_string(),
+            })?),
             TableColumn::Text { values, codes, index } => {
                 let code = match index.get(cell) {
                     Some(&c) => c,
@@ -484,6 +488,41 @@ impl TableColumn {
             }
         }
         Ok(())
+    }
+}
+
+/// Why a results file could not be read (the messages name the file, the row and the column).
+#[derive(Debug, Error)]
+pub enum ResultsError {
+    #[error("{}: {source}", path.display())]
+    Open { path: PathBuf, source: std::io::Error },
+    #[error("{}: empty results file", .0.display())]
+    EmptyFile(PathBuf),
+    #[error("empty results file")]
+    Empty,
+    #[error("{0}")]
+    Header(csv::Error),
+    #[error("row {line}: {source}")]
+    Csv { line: usize, source: csv::Error },
+    #[error("row {line} has {got} fields, the header {want}")]
+    Width { line: usize, got: usize, want: usize },
+    #[error("row {line}: column {name}: `{cell}` is not a number")]
+    NotANumber { line: usize, name: String, cell: String },
+    /// Another error, in the file at `path`.
+    #[error("{}: {source}", path.display())]
+    In { path: PathBuf, source: Box<ResultsError> },
+}
+
+impl ResultsError {
+    fn in_file(self, path: &std::path::Path) -> Self {
+        ResultsError::In { path: path.to_path_buf(), source: Box::new(self) }
+    }
+}
+
+/// The layers above still take it as text.
+impl From<ResultsError> for String {
+    fn from(e: ResultsError) -> String {
+        e.to_string()
     }
 }
 
@@ -501,19 +540,19 @@ pub struct Rows<R: std::io::Read> {
 
 impl Rows<std::io::BufReader<std::fs::File>> {
     /// The rows of the file at `path`.
-    pub fn open(path: &std::path::Path, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
-        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn open(path: &std::path::Path, keep: &dyn Fn(&str) -> bool) -> Result<Self, ResultsError> {
+        let f = std::fs::File::open(path).map_err(|source| ResultsError::Open { path: path.to_path_buf(), source })?;
         if f.metadata().map(|m| m.len() == 0).unwrap_or(false) {
-            return Err(format!("{}: empty results file", path.display()));
+            return Err(ResultsError::EmptyFile(path.to_path_buf()));
         }
-        Rows::new(std::io::BufReader::with_capacity(1 << 20, f), keep).map_err(|e| format!("{}: {e}", path.display()))
+        Rows::new(std::io::BufReader::with_capacity(1 << 20, f), keep).map_err(|e| e.in_file(path))
     }
 }
 
 impl<R: std::io::Read> Rows<R> {
-    pub fn new(from: R, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
+    pub fn new(from: R, keep: &dyn Fn(&str) -> bool) -> Result<Self, ResultsError> {
         let mut reader = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(from);
-        let all: Vec<String> = reader.headers().map_err(|e| e.to_string())?.iter().map(String::from).collect();
+        let all: Vec<String> = reader.headers().map_err(ResultsError::Header)?.iter().map(String::from).collect();
         let kept: Vec<usize> = (0..all.len()).filter(|&k| keep(&all[k])).collect();
         let header = kept.iter().map(|&k| all[k].clone()).collect();
         Ok(Self { header, kept, width: all.len(), reader, record: csv::StringRecord::new(), n: 0 })
@@ -525,13 +564,13 @@ impl<R: std::io::Read> Rows<R> {
     }
 
     /// The next row (None at the end), its cells in the order of `header`.
-    pub fn next_row(&mut self) -> Result<Option<Row<'_>>, String> {
+    pub fn next_row(&mut self) -> Result<Option<Row<'_>>, ResultsError> {
         let line = self.n + 2;
-        if !self.reader.read_record(&mut self.record).map_err(|e| format!("row {line}: {e}"))? {
+        if !self.reader.read_record(&mut self.record).map_err(|source| ResultsError::Csv { line, source })? {
             return Ok(None);
         }
         if self.record.len() != self.width {
-            return Err(format!("row {line} has {} fields, the header {}", self.record.len(), self.width));
+            return Err(ResultsError::Width { line, got: self.record.len(), want: self.width });
         }
         self.n += 1;
         Ok(Some(Row { record: &self.record, kept: &self.kept, line }))
@@ -572,23 +611,23 @@ fn number_text(x: f64) -> String {
 
 impl Table {
     /// Every column of a results file's text.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, ResultsError> {
         if text.trim().is_empty() {
-            return Err("empty results file".into());
+            return Err(ResultsError::Empty);
         }
         Self::read_from(text.as_bytes(), &|_| true)
     }
 
     /// The columns of `path` that `keep` names, read row by row (the file is never held whole).
-    pub fn read(path: &std::path::Path, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
-        Self::gather(Rows::open(path, keep)?).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn read(path: &std::path::Path, keep: &dyn Fn(&str) -> bool) -> Result<Self, ResultsError> {
+        Self::gather(Rows::open(path, keep)?).map_err(|e| e.in_file(path))
     }
 
-    fn read_from(from: impl std::io::Read, keep: &dyn Fn(&str) -> bool) -> Result<Self, String> {
+    fn read_from(from: impl std::io::Read, keep: &dyn Fn(&str) -> bool) -> Result<Self, ResultsError> {
         Self::gather(Rows::new(from, keep)?)
     }
 
-    fn gather(mut rows: Rows<impl std::io::Read>) -> Result<Self, String> {
+    fn gather(mut rows: Rows<impl std::io::Read>) -> Result<Self, ResultsError> {
         let header = rows.header.clone();
         let mut cols: Vec<TableColumn> = header.iter().map(|h| TableColumn::of(h)).collect();
         let mut len = 0;
