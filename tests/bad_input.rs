@@ -14,13 +14,13 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// 2 variants × 3 × 2 grid × 2 samples of 0.2 s.
-const SMALL: &str = r#"
+const SMALL: &str = concat!(
+    r#"
 name = "small"
 seed = 7
-[base]
-preset = "paper-working"
-set = { "sim.t_end_s" = 0.2, "metrics.startup_s" = 0.05, "metrics.ss_window_s" = 0.05, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
-[[variant]]
+"#,
+    crate::short_base!("paper-working", 0.2, 0.05),
+    r#"[[variant]]
 name = "pure"
 set = { "observer.integrator" = "pure", "trid.method" = "off" }
 [[variant]]
@@ -46,7 +46,8 @@ metrics = ["ss_speed_err_max_pct"]
 x = "tr_ratio"
 y = "u_offset_v"
 contour = 0.5
-"#;
+"#
+);
 
 fn entries(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> =

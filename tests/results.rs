@@ -16,13 +16,13 @@ fn scratch(name: &str) -> PathBuf {
 /// Every column type: integers (id, an integer axis, steps_run), floats (a relative draw among them),
 /// booleans (a boolean axis, diverged), strings (variant, a path axis whose values need quoting; the
 /// path is not read outside replay mode).
-const TYPED: &str = r#"
+const TYPED: &str = concat!(
+    r#"
 name = "typed"
 seed = 5
-[base]
-preset = "paper-working"
-set = { "sim.t_end_s" = 0.15, "metrics.startup_s" = 0.05, "metrics.ss_window_s" = 0.05, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
-[[variant]]
+"#,
+    crate::short_base!("paper-working", 0.15, 0.05),
+    r#"[[variant]]
 name = "neuron"
 [[variant]]
 name = "lpf"
@@ -46,7 +46,8 @@ max = 1.1
 relative = true
 [plot]
 metrics = ["est_err_rms_rad_s"]
-"#;
+"#
+);
 
 fn run_typed(dir: &Path, extra: &[&str]) -> (PathBuf, std::process::Output) {
     let study = dir.join("study.toml");

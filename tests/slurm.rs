@@ -184,13 +184,13 @@ impl Drop for Slurm {
 }
 
 /// 2 variants × 3 × 2 grid × 2 samples of 0.2 s: 24 instances.
-const STUDY: &str = r#"
+const STUDY: &str = concat!(
+    r#"
 name = "slurm"
 seed = 11
-[base]
-preset = "paper-working"
-set = { "sim.t_end_s" = 0.2, "metrics.startup_s" = 0.05, "metrics.ss_window_s" = 0.05, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
-[[variant]]
+"#,
+    crate::short_base!("paper-working", 0.2, 0.05),
+    r#"[[variant]]
 name = "neuron"
 [[variant]]
 name = "lpf"
@@ -212,7 +212,8 @@ relative = true
 [plot]
 x = "tr_ratio"
 y = "u_offset_v"
-"#;
+"#
+);
 
 fn results(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("results.csv")).unwrap()

@@ -13,13 +13,13 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// A small, quick study: 2 variants × 3 × 2 grid × 3 Monte Carlo samples = 36 instances of 0.2 s.
-const SMALL: &str = r#"
+const SMALL: &str = concat!(
+    r#"
 name = "small"
 seed = 7
-[base]
-preset = "paper"
-set = { "sim.t_end_s" = 0.2, "metrics.startup_s" = 0.05, "metrics.ss_window_s" = 0.05, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
-[[variant]]
+"#,
+    crate::short_base!("paper", 0.2, 0.05),
+    r#"[[variant]]
 name = "pure"
 set = { "observer.integrator" = "pure", "trid.method" = "off" }
 [[variant]]
@@ -45,7 +45,8 @@ metrics = ["ss_speed_err_max_pct"]
 x = "tr_ratio"
 y = "u_offset_v"
 contour = 0.5
-"#;
+"#
+);
 
 fn write_study(dir: &Path, text: &str) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
@@ -400,13 +401,13 @@ fn normal_quantile_inverts_the_normal_cdf() {
 /// and integer axes, a derived axis, relative, absolute and derived draws.
 #[test]
 fn the_typed_expansion_builds_what_the_toml_tree_builds() {
-    let text = r#"
+    let text = concat!(
+        r#"
 name = "mixed"
 seed = 3
-[base]
-preset = "paper-working"
-set = { "sim.t_end_s" = 0.5, "metrics.startup_s" = 0.1, "metrics.ss_window_s" = 0.1, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
-[[variant]]
+"#,
+        crate::short_base!("paper-working", 0.5, 0.1),
+        r#"[[variant]]
 name = "law21"
 set = { "trid.method" = "paper" }
 [[variant]]
@@ -448,7 +449,8 @@ param = "l_m_scale"
 dist = "uniform"
 min = 0.95
 max = 1.05
-"#;
+"#
+    );
     let p = plan_from_str(text, "mixed", false).unwrap();
     assert_eq!(p.n_instances, 2 * 3 * 2 * 2 * 2 * 3);
     let mut integrators = std::collections::BTreeSet::new();

@@ -38,3 +38,22 @@ pub fn run_cpu(study: &std::path::Path, out: &std::path::Path, extra: &[&str]) -
     assert!(st.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&st.stderr));
     st
 }
+
+/// The `[base]` table of a short test study: `preset`, `t_end_s` seconds, start-up and steady-state
+/// windows of `settle_s` each, no speed or load steps (a `&'static str`, for `concat!`).
+#[macro_export]
+macro_rules! short_base {
+    ($preset:literal, $t_end_s:literal, $settle_s:literal) => {
+        concat!(
+            "[base]\npreset = \"",
+            $preset,
+            "\"\nset = { \"sim.t_end_s\" = ",
+            $t_end_s,
+            ", \"metrics.startup_s\" = ",
+            $settle_s,
+            ", \"metrics.ss_window_s\" = ",
+            $settle_s,
+            ", \"scenario.speed_changes\" = [], \"scenario.load_changes\" = [] }\n"
+        )
+    };
+}
