@@ -1,5 +1,8 @@
 // Records the git revision the binary was built from (for manifests); "unknown" outside a checkout.
+// Lists the shader files (shaders/*.wgsl) for `engine::gpu::shader`, so that a new twin file is
+// embedded without being named anywhere else.
 fn main() {
+    shader_files();
     let rev = std::process::Command::new("git")
         .args(["rev-parse", "--short=12", "HEAD"])
         .output()
@@ -11,4 +14,31 @@ fn main() {
     }
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/refs");
+}
+
+/// `$OUT_DIR/shader_files.rs`: `[(file name, include_str!(its path)), ...]`, `layout.wgsl` (the
+/// bindings) first, `instance.wgsl` (the entry point) last, the twins between in name order.
+fn shader_files() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    println!("cargo:rerun-if-changed={}", dir.display());
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("shaders/")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".wgsl"))
+        .collect();
+    let rank = |n: &str| match n {
+        "layout.wgsl" => 0,
+        "instance.wgsl" => 2,
+        _ => 1,
+    };
+    names.sort_by(|a, b| (rank(a), a).cmp(&(rank(b), b)));
+    let mut out = String::from("&[\n");
+    for n in &names {
+        println!("cargo:rerun-if-changed={}", dir.join(n).display());
+        out += &format!("    ({n:?}, include_str!({:?})),\n", dir.join(n).display().to_string());
+    }
+    out += "]\n";
+    let path = std::path::Path::new(&std::env::var("OUT_DIR").expect("OUT_DIR")).join("shader_files.rs");
+    std::fs::write(path, out).expect("writing shader_files.rs");
 }

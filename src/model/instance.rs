@@ -14,19 +14,23 @@
 //! With a `premagnetise` start ([`super::start_sequence`]) the speed reference of the first `t0`
 //! samples is the start's (0, then ramped), and every scenario time counts from t0.
 
-use super::compensation::CompKind;
-use super::controller::{ControlInput, Controller};
-use super::current_model::CurrentModel;
-use super::machine::{PlantParams, PlantState, plant_rk4_step, stator_flux, torque};
-use super::metrics::{MetricAcc, Outcome, Sample};
-use super::profile::Profile;
+use super::codes::{field_angle_code, mode_code};
+use super::compensation::{CompKind, CompParams};
+use super::controller::{ControlInput, Controller, CtlParams, CtlState};
+use super::current_model::{CmParams, CmState, CurrentModel};
+use super::integrator::{IntegParams, IntegState};
+use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
+use super::metrics::{MetricAcc, MetricParams, MetricState, Outcome, Sample};
+use super::profile::{Profile, ProfileParams};
 use super::real::{Mask, Real, Vec2, unit_or_alpha};
-use super::sensors::{Sensors, unit_phasor};
-use super::speed_mras::SpeedMras;
-use super::start_sequence::{StartSequence, implied_stator_flux};
-use super::startup::{NEVER, StartupAid};
-use super::tr_id::TrId;
-use super::voltage_model::VoltageModel;
+use super::sensors::{SensorParams, Sensors, unit_phasor};
+use super::speed_mras::{MrasParams, MrasState, SpeedMras};
+use super::start_sequence::{StartParams, StartSequence, StartState, implied_stator_flux};
+use super::startup::{NEVER, StartupAid, StartupParams, StartupState};
+use super::tr_correlation::{CorrParams, CorrState};
+use super::tr_id::{TrId, TrIdParams, TrIdState};
+use super::twin::{Twin, gpu_struct};
+use super::voltage_model::{VmParams, VoltageModel};
 use crate::params::{Config, ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
 use serde::Serialize;
 
@@ -463,4 +467,134 @@ pub fn run_instance<T: Real>(cfg: &Config, replay: Replay, trace_every: u32) -> 
         }
     }
     (inst.outcome(), trace)
+}
+
+// ---- The instance's GPU twin: its components' twins and its own fields (`model::component`) ----
+
+gpu_struct! {
+    /// Twin of WGSL `Params`: per-instance constants, a struct per component (each declared with its
+    /// model) and the instance's own.
+    pub struct GpuParams as "Params" {
+    pub plant: PlantConsts,
+    pub sensors: SensorParams,
+    pub vm: VmParams,
+    pub integ: IntegParams,
+    pub comp: CompParams,
+    pub cm: CmParams,
+    pub mras: MrasParams,
+    pub trid: TrIdParams,
+    pub corr: CorrParams,
+    pub ctl: CtlParams,
+    pub startup: StartupParams,
+    pub start: StartParams,
+    pub speed_ref: ProfileParams,
+    pub load: ProfileParams,
+    pub metrics: MetricParams,
+    pub h_plant: f32,
+    pub substeps: u32,
+    pub n_steps: u32,
+    pub t_s: f32,
+    pub inj_phase_inc: u32,
+    pub mode: u32,
+    pub field_angle: u32,
+    pub trace_slot: u32,}
+}
+
+gpu_struct! {
+    /// Twin of WGSL `State`: per-instance state between dispatches, a struct per component and the
+    /// instance's own (the sample count, the held measurements, the replay position).
+    pub struct GpuState as "State" live "Live" {
+    pub k: u32,
+    pub done: u32,
+    pub x: PlantSaved,
+    pub integ: IntegState,
+    pub cm: CmState,
+    pub cm_ctl: CmState,
+    pub mras: MrasState,
+    pub trid: TrIdState,
+    pub corr: CorrState,
+    pub ctl: CtlState,
+    pub startup: StartupState,
+    pub start: StartState,
+    pub metrics: MetricState,
+    pub u_meas_prev: Vec2<f32>,
+    pub i_meas_prev: Vec2<f32>,
+    pub replay_idx: u32,}
+}
+
+impl GpuParams {
+    /// The constants of an f32 instance, as the shader reads them.
+    pub fn from_instance(m: &Instance<f32>, trace_slot: u32) -> Self {
+        Self {
+            plant: m.plant.params(),
+            sensors: m.sensors.params(),
+            vm: m.vm.params(),
+            integ: m.vm.integrator.params(),
+            comp: m.vm.comp.params(),
+            cm: m.cm.params(),
+            mras: m.mras.params(),
+            trid: m.trid.params(),
+            corr: m.trid.corr.params(),
+            ctl: m.ctl.params(),
+            startup: m.startup.params(),
+            start: m.start.params(),
+            speed_ref: m.speed_ref.params(),
+            load: m.load.params(),
+            metrics: m.metrics.params(),
+            h_plant: m.h_plant,
+            substeps: m.substeps,
+            n_steps: m.n_steps,
+            t_s: m.t_s,
+            inj_phase_inc: m.inj_phase_inc,
+            mode: mode_code(m.mode),
+            field_angle: field_angle_code(m.field_angle),
+            trace_slot,
+        }
+    }
+}
+
+impl GpuState {
+    /// The state of an f32 instance (its initial state, before the first dispatch).
+    pub fn from_instance(m: &Instance<f32>) -> Self {
+        Self {
+            k: m.k,
+            done: m.done as u32,
+            x: m.x.state(),
+            integ: m.vm.integrator.state(),
+            cm: m.cm.state(),
+            cm_ctl: m.cm_ctl.state(),
+            mras: m.mras.state(),
+            trid: m.trid.state(),
+            corr: m.trid.corr.state(),
+            ctl: m.ctl.state(),
+            startup: m.startup.state(),
+            start: m.start.state(),
+            metrics: m.metrics.state(),
+            u_meas_prev: m.u_meas_prev,
+            i_meas_prev: m.i_meas_prev,
+            replay_idx: m.replay_idx as u32,
+        }
+    }
+
+    /// Puts the state back into the instance after a dispatch (the outcome reads its metrics, T̂_r,
+    /// hand-over step and sample count).
+    pub fn write_back(&self, m: &mut Instance<f32>) {
+        m.x.set_state(&self.x);
+        m.vm.integrator.set_state(&self.integ);
+        m.cm.set_state(&self.cm);
+        m.cm_ctl.set_state(&self.cm_ctl);
+        m.mras.set_state(&self.mras);
+        m.trid.set_state(&self.trid);
+        m.trid.corr.set_state(&self.corr);
+        m.ctl.set_state(&self.ctl);
+        m.startup.set_state(&self.startup);
+        m.start.set_state(&self.start);
+        m.metrics.set_state(&self.metrics);
+        m.metrics.t_r_hat_at_stop = self.trid.t_r_hat_s;
+        m.u_meas_prev = self.u_meas_prev;
+        m.i_meas_prev = self.i_meas_prev;
+        m.replay_idx = self.replay_idx as usize;
+        m.k = self.k;
+        m.done = self.done != 0;
+    }
 }

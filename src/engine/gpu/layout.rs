@@ -1,34 +1,19 @@
 //! The host side of the shader's shared structs and constants, declared **once**. `Params` and
-//! `State` are made of the components' own twins (`model::twin`: each declared next to its model
-//! code, e.g. `model::tr_correlation::CorrParams`), plus the instance's own fields; each struct is a
-//! `#[repr(C)]` Pod of 4-byte scalars (so WGSL's storage layout equals Rust's; a naga test compares
-//! every offset of every struct in [`structs`]) *and* the source of its WGSL declaration, and
-//! `State`'s declaration gives the shader's working state `Live` (αβ pairs as `vec2<f32>`) and
-//! `load_state`/`store_state`. The codes of the discrete choices and the shared limits become the
-//! shader's constants. [`wgsl_prelude`] is that generated WGSL, put before `shaders/*.wgsl`
-//! (`engine::gpu::shader`), which declare none of it. Built from (and read back into) the f32
-//! model, so the derived constants exist once.
+//! `State` ([`GpuParams`], [`GpuState`]) are the instance's twin (`model::instance`), made of its
+//! components' own (`model::component`, each declared with its model); with [`GpuReplayRow`] and
+//! [`GpuDispatch`] they are `#[repr(C)]` Pods of 4-byte scalars (so WGSL's storage layout equals
+//! Rust's; a naga test compares every offset of every struct in [`structs`]) *and* the source of
+//! their WGSL declarations, and `State`'s declaration gives the shader's working state `Live` (αβ
+//! pairs as `vec2<f32>`) and `load_state`/`store_state`. The codes of the discrete choices and the
+//! shared limits become the shader's constants. [`wgsl_prelude`] is that generated WGSL, put before
+//! `shaders/*.wgsl` (`engine::gpu::shader`), which declare none of it. Built from (and read back
+//! into) the f32 model, so the derived constants exist once.
 
-use crate::model::Instance;
-use crate::model::Vec2;
-use crate::model::compensation::CompParams;
-use crate::model::controller::{CtlParams, CtlState};
-use crate::model::current_model::{CmParams, CmState};
-use crate::model::integrator::{IntegParams, IntegState};
-use crate::model::machine::{PlantConsts, PlantSaved};
-use crate::model::metrics::{MetricParams, MetricState};
-use crate::model::profile::ProfileParams;
-use crate::model::sensors::SensorParams;
-use crate::model::speed_mras::{MrasParams, MrasState};
-use crate::model::start_sequence::{StartParams, StartState};
-use crate::model::startup::{StartupParams, StartupState};
-use crate::model::tr_correlation::{CorrParams, CorrState};
-use crate::model::tr_id::{TrIdParams, TrIdState};
-use crate::model::twin::{StructInfo, Twin, WgslType, gpu_struct};
-use crate::model::voltage_model::VmParams;
+use crate::model::twin::{StructInfo, WgslType, gpu_struct};
 use crate::params::validate::{MAX_CHANGES, MAX_WINDOWS};
 
 pub use crate::model::codes::*;
+pub use crate::model::instance::{GpuParams, GpuState};
 
 pub const NO_TRACE: u32 = u32::MAX;
 
@@ -180,57 +165,6 @@ pub fn structs() -> Vec<StructInfo> {
 }
 
 gpu_struct! {
-    /// Twin of WGSL `Params`: per-instance constants, a struct per component (each declared with its
-    /// model) and the instance's own.
-    pub struct GpuParams as "Params" {
-    pub plant: PlantConsts,
-    pub sensors: SensorParams,
-    pub vm: VmParams,
-    pub integ: IntegParams,
-    pub comp: CompParams,
-    pub cm: CmParams,
-    pub mras: MrasParams,
-    pub trid: TrIdParams,
-    pub corr: CorrParams,
-    pub ctl: CtlParams,
-    pub startup: StartupParams,
-    pub start: StartParams,
-    pub speed_ref: ProfileParams,
-    pub load: ProfileParams,
-    pub metrics: MetricParams,
-    pub h_plant: f32,
-    pub substeps: u32,
-    pub n_steps: u32,
-    pub t_s: f32,
-    pub inj_phase_inc: u32,
-    pub mode: u32,
-    pub field_angle: u32,
-    pub trace_slot: u32,}
-}
-
-gpu_struct! {
-    /// Twin of WGSL `State`: per-instance state between dispatches, a struct per component and the
-    /// instance's own (the sample count, the held measurements, the replay position).
-    pub struct GpuState as "State" live "Live" {
-    pub k: u32,
-    pub done: u32,
-    pub x: PlantSaved,
-    pub integ: IntegState,
-    pub cm: CmState,
-    pub cm_ctl: CmState,
-    pub mras: MrasState,
-    pub trid: TrIdState,
-    pub corr: CorrState,
-    pub ctl: CtlState,
-    pub startup: StartupState,
-    pub start: StartState,
-    pub metrics: MetricState,
-    pub u_meas_prev: Vec2<f32>,
-    pub i_meas_prev: Vec2<f32>,
-    pub replay_idx: u32,}
-}
-
-gpu_struct! {
     /// Twin of WGSL `ReplayRow`.
     pub struct GpuReplayRow as "ReplayRow" {
     pub k0: u32,
@@ -250,81 +184,4 @@ gpu_struct! {
     pub pad0: u32,
     pub pad1: u32,
     pub pad2: u32,}
-}
-
-impl GpuParams {
-    /// The constants of an f32 instance, as the shader reads them.
-    pub fn from_instance(m: &Instance<f32>, trace_slot: u32) -> Self {
-        Self {
-            plant: m.plant.params(),
-            sensors: m.sensors.params(),
-            vm: m.vm.params(),
-            integ: m.vm.integrator.params(),
-            comp: m.vm.comp.params(),
-            cm: m.cm.params(),
-            mras: m.mras.params(),
-            trid: m.trid.params(),
-            corr: m.trid.corr.params(),
-            ctl: m.ctl.params(),
-            startup: m.startup.params(),
-            start: m.start.params(),
-            speed_ref: m.speed_ref.params(),
-            load: m.load.params(),
-            metrics: m.metrics.params(),
-            h_plant: m.h_plant,
-            substeps: m.substeps,
-            n_steps: m.n_steps,
-            t_s: m.t_s,
-            inj_phase_inc: m.inj_phase_inc,
-            mode: mode_code(m.mode),
-            field_angle: field_angle_code(m.field_angle),
-            trace_slot,
-        }
-    }
-}
-
-impl GpuState {
-    /// The state of an f32 instance (its initial state, before the first dispatch).
-    pub fn from_instance(m: &Instance<f32>) -> Self {
-        Self {
-            k: m.k,
-            done: m.done as u32,
-            x: m.x.state(),
-            integ: m.vm.integrator.state(),
-            cm: m.cm.state(),
-            cm_ctl: m.cm_ctl.state(),
-            mras: m.mras.state(),
-            trid: m.trid.state(),
-            corr: m.trid.corr.state(),
-            ctl: m.ctl.state(),
-            startup: m.startup.state(),
-            start: m.start.state(),
-            metrics: m.metrics.state(),
-            u_meas_prev: m.u_meas_prev,
-            i_meas_prev: m.i_meas_prev,
-            replay_idx: m.replay_idx as u32,
-        }
-    }
-
-    /// Puts the state back into the instance after a dispatch (the outcome reads its metrics, T̂_r,
-    /// hand-over step and sample count).
-    pub fn write_back(&self, m: &mut Instance<f32>) {
-        m.x.set_state(&self.x);
-        m.vm.integrator.set_state(&self.integ);
-        m.cm.set_state(&self.cm);
-        m.cm_ctl.set_state(&self.cm_ctl);
-        m.mras.set_state(&self.mras);
-        m.trid.set_state(&self.trid);
-        m.trid.corr.set_state(&self.corr);
-        m.ctl.set_state(&self.ctl);
-        m.startup.set_state(&self.startup);
-        m.start.set_state(&self.start);
-        m.metrics.set_state(&self.metrics);
-        m.metrics.t_r_hat_at_stop = self.trid.t_r_hat_s;
-        m.u_meas_prev = self.u_meas_prev;
-        m.i_meas_prev = self.i_meas_prev;
-        m.replay_idx = self.replay_idx as usize;
-        m.k = self.k;
-        m.done = self.done != 0;
-    }
 }
