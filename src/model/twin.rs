@@ -108,7 +108,6 @@ macro_rules! gpu_struct {
         impl $name {
             /// (field name, byte offset), in declaration order.
             pub const FIELDS: &'static [(&'static str, usize)] = &[$((stringify!($f), std::mem::offset_of!($name, $f)),)*];
-            pub const WGSL_NAME: &'static str = $wgsl;
             pub const INFO: $crate::model::twin::StructInfo = $crate::model::twin::StructInfo {
                 name: $wgsl,
                 fields: Self::FIELDS,
