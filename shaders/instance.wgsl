@@ -214,12 +214,17 @@ fn instance_step() -> bool {
     if (!metrics_step(k, sample)) {
         return false;
     }
-    // 4. controller, and the voltage measured for the observer's next sample
-    let u = control_step(k, obs, i_meas, inj_sin, w_ref);
+    // 4. controller, the inverter, and the observer's voltage for its next sample
+    let u_cmd = control_step(k, obs, i_meas, inj_sin, w_ref);
+    let u = output_voltage(modulator_reference(u_cmd, i_meas), S.x.i_s);
     if (TRACING) {
         write_trace(k, S.x, w_ref, w_m_hat, t_load, obs.psi_v, obs.psi_i, u);
     }
-    S.u_meas_prev = measure_voltage(u, k);
+    if (P.sensors.reconstructed != 0u) {
+        S.u_meas_prev = reconstructed_voltage(u_cmd, i_meas);
+    } else {
+        S.u_meas_prev = measure_voltage(u, k);
+    }
     S.i_meas_prev = i_meas;
     // 5. plant
     plant_step(k, u, t_load);

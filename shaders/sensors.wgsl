@@ -1,4 +1,5 @@
-// Twin of src/model/sensors.rs: the counter-based noise generator and the measurements.
+// Twin of src/model/sensors.rs: the counter-based noise generator and the measurements (the per-phase
+// transforms are in inverter.wgsl).
 
 fn pcg_hash(x: u32) -> u32 {
     let state = x * 747796405u + 2891336453u;
@@ -59,7 +60,13 @@ fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {
 }
 
 fn measure_current(i_true: vec2<f32>, step: u32) -> vec2<f32> {
-    var i = i_true * P.sensors.i_gain + vec2<f32>(P.sensors.i_offset_a[0], P.sensors.i_offset_a[1]);
+    var i = i_true;
+    if (P.sensors.phase_errors != 0u) {
+        let g = vec3<f32>(P.sensors.i_gain_abc[0], P.sensors.i_gain_abc[1], P.sensors.i_gain_abc[2]);
+        let o = vec3<f32>(P.sensors.i_offset_abc_a[0], P.sensors.i_offset_abc_a[1], P.sensors.i_offset_abc_a[2]);
+        i = clarke(g * phases(i_true) + o);
+    }
+    i = i * P.sensors.i_gain + vec2<f32>(P.sensors.i_offset_a[0], P.sensors.i_offset_a[1]);
     if (i_noise()) {
         i = i + gauss_pair(P.sensors.seed, P.sensors.instance_id, step, STREAM_CURRENT) * P.sensors.i_noise_std_a;
     }

@@ -410,8 +410,9 @@ pub fn covering_rows(sizes: &[usize], seeds: &[Vec<Option<usize>>]) -> Vec<Vec<u
 /// The verification batch: `n` instances of the paper scenario over every discrete choice of the
 /// catalogue ([`discrete_choices`]): instance i takes row i mod R of a covering array
 /// ([`covering_rows`]) whose first rows are the sensorless integrator × start-up × compensation
-/// core, so every value and every pair of values of two choices appears; DC offsets 0–1 V,
-/// T̂_r0/T_r 0.5–2, a quarter with sensor noise.
+/// core, so every value and every pair of values of two choices appears; DC offsets 0–1 V (none on a
+/// reconstructed voltage), T̂_r0/T_r 0.5–2, a quarter with sensor noise, a quarter with per-phase
+/// current-sensor errors, a sixth with the rotor at 100 °C.
 pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
     let choices = discrete_choices();
     let sizes: Vec<usize> = choices.iter().map(|c| c.1.len()).collect();
@@ -446,13 +447,23 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
             let mut sets: Vec<String> =
                 choices.iter().zip(row).map(|((path, values), &v)| format!("{path}={}", values[v])).collect();
             sets.extend(PINNED.iter().map(|(path, value, _)| format!("{path}={value}")));
+            // a reconstructed voltage has no voltage sensors, so none of their errors
+            let sensed = !sets.iter().any(|s| s == "sensors.voltage=reconstructed");
+            let (offset, u_noisy) = if sensed { (offset, noisy) } else { (0.0, false) };
+            // every fourth instance has per-phase current-sensor errors, every sixth a hot rotor
+            if i % 4 == 3 {
+                sets.extend(["sensors.i_offset_a_a=0.05".into(), "sensors.i_gain_b=1.02".into()]);
+            }
+            if i % 6 == 2 {
+                sets.push("machine.rotor_temp_c=100".into());
+            }
             sets.extend([
                 format!("sensors.u_offset_alpha_v={offset}"),
                 format!("sensors.u_offset_beta_v={}", offset * 0.5),
                 format!("nominal.t_r_hat0_s={}", 0.0896 * ratios[i % 5]),
                 "trid.inj_amp_a=0.1".into(),
                 "trid.literal_amp_wb=0.02".into(),
-                format!("sensors.u_noise_std_v={}", if noisy { 0.5 } else { 0.0 }),
+                format!("sensors.u_noise_std_v={}", if u_noisy { 0.5 } else { 0.0 }),
                 format!("sensors.i_noise_std_a={}", if noisy { 0.005 } else { 0.0 }),
                 format!("sim.instance_id={i}"),
                 "controller.replay_csv=(built-in ramp)".into(),

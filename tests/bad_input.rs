@@ -374,15 +374,21 @@ fn check_labels(plan: &Plan, id: u64) -> Result<(), String> {
             ("u_offset_v", AxisValue::Num(x)) => {
                 spec.cfg.sensors.u_offset_alpha_v == *x && spec.cfg.sensors.u_offset_beta_v == *x
             }
-            ("tr_ratio", AxisValue::Num(x)) => close(spec.cfg.nominal.t_r_hat0_s / spec.cfg.machine.t_r_s(), *x),
+            ("tr_ratio", AxisValue::Num(x)) => close(spec.cfg.nominal.t_r_hat0_s / spec.cfg.t_r_actual_s(), *x),
             ("t_r_actual_s", AxisValue::Num(x)) => {
-                let want = if relative { x * base_cfg.machine.t_r_s() } else { *x };
-                close(spec.cfg.machine.t_r_s(), want)
+                let want = if relative { x * base_cfg.t_r_actual_s() } else { *x };
+                close(spec.cfg.t_r_actual_s(), want)
             }
             ("l_m_scale", AxisValue::Num(x)) => close(spec.cfg.machine.l_m_h / base_cfg.machine.l_m_h, *x),
             ("load_step_nm", AxisValue::Num(x)) => {
                 let want = if relative { x * base_cfg.scenario.load_changes[0].to } else { *x };
                 spec.cfg.scenario.load_changes.first().is_some_and(|c| c.to == want)
+            }
+            ("speed_step_rad_s", AxisValue::Num(x)) => {
+                let want = if relative { x * base_cfg.scenario.speed_changes[0].to } else { *x };
+                let initial = spec.cfg.scenario.speed_initial_rad_s;
+                spec.cfg.scenario.speed_changes.first().is_some_and(|c| c.to == want)
+                    && (want == 0.0 || initial == 0.0 || (initial > 0.0) == (want > 0.0))
             }
             (path, AxisValue::Num(x)) => {
                 let used = num(get(&tree, path)).ok_or(format!("{path} not in the configuration"))?;

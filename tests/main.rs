@@ -7,6 +7,7 @@ mod bad_input;
 mod blocks;
 mod cli;
 mod closed_loop;
+mod drive_errors;
 mod gpu;
 mod observer;
 mod outcome;

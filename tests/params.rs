@@ -36,8 +36,9 @@ fn presets_load_and_validate() {
 
 #[test]
 fn corrected_seed_machine() {
-    let m = params::Machine::default();
-    assert!((m.t_r_s() - 0.0896).abs() < 1e-4, "T_r = {}", m.t_r_s());
+    let c = params::Config::default();
+    let m = &c.machine;
+    assert!((c.t_r_actual_s() - 0.0896).abs() < 1e-4, "T_r = {}", c.t_r_actual_s());
     assert!((m.sigma() - 0.1332).abs() < 1e-4, "σ = {}", m.sigma());
     assert_eq!(m.pole_pairs, 2.0);
     assert!((m.rated_torque_nm - 2.52).abs() < 0.01);
@@ -151,6 +152,8 @@ fn each_catalogue_enumeration_lists_exactly_its_enum_variants() {
         ("observer.integrator", serde_names::<IntegratorKind>()),
         ("trid.method", serde_names::<TrIdMethod>()),
         ("trid.corr_axis", serde_names::<CorrAxis>()),
+        ("inverter.model", serde_names::<InverterModel>()),
+        ("sensors.voltage", serde_names::<VoltageSource>()),
     ];
     for (path, names) in &cases {
         let Kind::Enum(listed) = find(path).unwrap().kind else { panic!("{path} is not an enumeration") };

@@ -3,7 +3,7 @@
 
 use mrasweep::model::Vec2;
 use mrasweep::model::machine::{PlantParams, PlantState, magnetic_energy, plant_rk4_step, rotor_current, torque};
-use mrasweep::params::Machine;
+use mrasweep::params::{Config, Machine};
 use nalgebra::Complex;
 
 /// Steady-state stator current from the T-equivalent circuit (leakages L_s − L_m, L_r − L_m, rotor
@@ -20,7 +20,7 @@ fn phasor_current(m: &Machine, u: f64, w: f64, w_r: f64) -> Complex<f64> {
 #[test]
 fn steady_state_current_equals_the_t_circuit_phasor() {
     let m = Machine::default();
-    let mut p = PlantParams::<f64>::new(&m);
+    let mut p = PlantParams::<f64>::new(&Config { machine: m.clone(), ..Config::default() });
     p.fixed_speed = true;
     for &(w_m, f_hz) in &[(70.0, 25.0), (140.0, 50.0), (0.0, 10.0), (100.0, 30.0)] {
         let (u, w) = (100.0, 2.0 * std::f64::consts::PI * f_hz);
@@ -40,7 +40,7 @@ fn steady_state_current_equals_the_t_circuit_phasor() {
 }
 
 fn start_up(h: f64, t_end: f64) -> PlantState<f64> {
-    let p = PlantParams::<f64>::new(&Machine::default());
+    let p = PlantParams::<f64>::new(&Config::default());
     let mut x = PlantState::default();
     let n = (t_end / h).round() as usize;
     for _ in 0..n {
@@ -73,7 +73,7 @@ fn rk4_error_shrinks_sixteenfold_when_the_step_halves() {
 fn power_balance_holds_along_a_trajectory() {
     // ∫ p_in = ∫ (copper losses + T_e ω_m) + ΔW_magnetic, integrated by the trapezoid rule.
     let m = Machine::default();
-    let p = PlantParams::<f64>::new(&m);
+    let p = PlantParams::<f64>::new(&Config { machine: m.clone(), ..Config::default() });
     let h = 2e-6;
     let mut x = PlantState::default();
     let (mut e_in, mut e_out) = (0.0, 0.0);

@@ -88,7 +88,7 @@ fn expansion_is_deterministic_and_latin_hypercube_covers_every_stratum() {
     }
     // the T_r ratio is applied against the actual T_r
     let spec = a.instance(0).unwrap();
-    assert!((spec.cfg.nominal.t_r_hat0_s / spec.cfg.machine.t_r_s() - 0.8).abs() < 1e-12);
+    assert!((spec.cfg.nominal.t_r_hat0_s / spec.cfg.t_r_actual_s() - 0.8).abs() < 1e-12);
 }
 
 #[test]

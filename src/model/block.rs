@@ -156,6 +156,7 @@ pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<
         x: each!(x),
         x_sample: each!(x_sample),
         sensors: each!(sensors),
+        inverter: each!(inverter),
         vm: each!(vm),
         cm: each!(cm),
         cm_ctl: each!(cm_ctl),

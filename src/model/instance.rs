@@ -7,7 +7,8 @@
 //!    with the trapezoidal mean current and ω̂, T̂_r of k−1, then the speed adaptation (held at the
 //!    I-f frequency during an I-f start) and the T_r identification;
 //! 3. metrics and divergence on the state at k;
-//! 4. start-up aid (hand-over), controller → voltage `u_k`, measured for the observer's next sample;
+//! 4. start-up aid (hand-over), controller → voltage `u_k`; the inverter's output for it; the voltage
+//!    the observer gets for its next sample (measured on that output, or reconstructed);
 //! 5. plant RK4 over `[k, k+1]` with `u_k` and the load torque of sample k held (a holding brake, while
 //!    it holds, keeps ω_m).
 //!
@@ -19,6 +20,7 @@ use super::compensation::{CompKind, CompParams};
 use super::controller::{ControlInput, Controller, CtlParams, CtlState};
 use super::current_model::{CmParams, CmState, CurrentModel};
 use super::integrator::{IntegParams, IntegState};
+use super::inverter::{Inverter, InverterParams};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
@@ -88,6 +90,7 @@ pub struct Instance<T: Real> {
     /// The plant's state at the last sample taken (what traces show beside that sample's estimates).
     pub x_sample: PlantState<T>,
     pub sensors: Sensors<T>,
+    pub inverter: Inverter<T>,
     pub vm: VoltageModel<T>,
     pub cm: CurrentModel<T>,
     /// The controller's own current model in observer-only mode (fed the true speed and T̂_r0).
@@ -162,10 +165,11 @@ impl<T: Real> Instance<T> {
             substeps,
             mode: cfg.controller.mode,
             field_angle: cfg.controller.field_angle,
-            plant: PlantParams::new(&cfg.machine),
+            plant: PlantParams::new(cfg),
             x: PlantState::default(),
             x_sample: PlantState::default(),
             sensors: Sensors::new(&cfg.sensors, cfg.sim.seed, cfg.sim.instance_id),
+            inverter: Inverter::new(cfg),
             vm: VoltageModel::new(cfg),
             cm: CurrentModel::new(cfg.nominal.l_m_h),
             cm_ctl: CurrentModel::new(cfg.nominal.l_m_h),
@@ -179,7 +183,7 @@ impl<T: Real> Instance<T> {
             metrics: MetricAcc::new(cfg),
             inj_phase_inc: inj_phase_inc(cfg),
             t_r_hat0_s: T::lit(cfg.nominal.t_r_hat0_s),
-            t_r_actual_s: cfg.machine.t_r_s(),
+            t_r_actual_s: cfg.t_r_actual_s(),
             ripple_level_rad_s: super::metrics::ripple_level_rad_s(cfg),
             rated_speed_rad_s: cfg.machine.rated_speed_rad_s,
             u_applied: Vec2::zero(),
@@ -245,10 +249,12 @@ impl<T: Real> Instance<T> {
             self.done = true;
             return false;
         }
-        // 4. controller, and the voltage measured for the observer's next sample
-        let u = self.control_step(k, &obs, inj_sin);
+        // 4. controller, the inverter, and the observer's voltage for its next sample
+        let u_cmd = self.control_step(k, &obs, inj_sin);
+        let u_mod = self.inverter.modulator_reference(u_cmd, self.i_meas);
+        let u = self.inverter.output_voltage(u_mod, self.x.i_s);
         self.u_applied = u;
-        self.u_meas_prev = self.sensors.measure_voltage(u, k);
+        self.u_meas_prev = self.observed_voltage(u_cmd, u, k);
         self.i_meas_prev = self.i_meas;
         // 5. plant
         self.plant_step(k, u);
@@ -383,6 +389,21 @@ impl<T: Real> Instance<T> {
         }
     }
 
+    /// The voltage the observer gets for sample k: measured on the inverter's output `u`, or
+    /// reconstructed from the controller's `u_cmd` (`sensors.voltage`).
+    #[inline(always)]
+    fn observed_voltage(&self, u_cmd: Vec2<T>, u: Vec2<T>, k: u32) -> Vec2<T> {
+        let rec = self.sensors.reconstructed;
+        if rec.all() {
+            return self.inverter.reconstructed_voltage(u_cmd, self.i_meas);
+        }
+        let measured = self.sensors.measure_voltage(u, k);
+        if !rec.any() {
+            return measured;
+        }
+        Vec2::select(rec, self.inverter.reconstructed_voltage(u_cmd, self.i_meas), measured)
+    }
+
     /// The plant (step 5) over `[k, k+1]` with `u_k` and the load of sample k held (RK4 substeps).
     #[inline(always)]
     fn plant_step(&mut self, k: u32, u: Vec2<T>) {
@@ -477,6 +498,7 @@ gpu_struct! {
     pub struct GpuParams as "Params" {
     pub plant: PlantConsts,
     pub sensors: SensorParams,
+    pub inverter: InverterParams,
     pub vm: VmParams,
     pub integ: IntegParams,
     pub comp: CompParams,
@@ -528,6 +550,7 @@ impl GpuParams {
         Self {
             plant: m.plant.params(),
             sensors: m.sensors.params(),
+            inverter: m.inverter.params(),
             vm: m.vm.params(),
             integ: m.vm.integrator.params(),
             comp: m.vm.comp.params(),

@@ -10,7 +10,7 @@
 
 use super::component::component;
 use super::real::{Real, Vec2};
-use crate::params::Machine;
+use crate::params::Config;
 
 component! {
 /// Plant constants, precomputed from [`Machine`].
@@ -36,7 +36,10 @@ pub struct PlantParams<T> params PlantConsts as "PlantConsts" {
 }
 
 impl<T: Real> PlantParams<T> {
-    pub fn new(m: &Machine) -> Self {
+    /// The plant of `cfg`: its machine, with R_r at the rotor's temperature.
+    pub fn new(cfg: &Config) -> Self {
+        let m = &cfg.machine;
+        let t_r = cfg.t_r_actual_s();
         Self {
             r_s_ohm: T::lit(m.r_s_ohm),
             l_m_h: T::lit(m.l_m_h),
@@ -45,8 +48,8 @@ impl<T: Real> PlantParams<T> {
             sigma_l_s_h: T::lit(m.sigma() * m.l_s_h),
             pole_pairs: T::lit(m.pole_pairs),
             b_nms: T::lit(m.b_nms),
-            inv_t_r: T::lit(1.0 / m.t_r_s()),
-            l_m_over_t_r: T::lit(m.l_m_h / m.t_r_s()),
+            inv_t_r: T::lit(1.0 / t_r),
+            l_m_over_t_r: T::lit(m.l_m_h / t_r),
             inv_sigma_l_s: T::lit(1.0 / (m.sigma() * m.l_s_h)),
             inv_j: T::lit(1.0 / m.j_kgm2),
             torque_gain: T::lit(1.5 * m.pole_pairs * m.l_m_h / m.l_r_h),

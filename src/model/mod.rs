@@ -12,6 +12,7 @@ pub mod controller;
 pub mod current_model;
 pub mod instance;
 pub mod integrator;
+pub mod inverter;
 pub mod lanes;
 pub mod machine;
 pub mod metrics;

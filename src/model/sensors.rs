@@ -1,13 +1,15 @@
 //! What the observer and controller measure (docs/method.md §2).
 //!
 //! Voltage measurement = (1 + gain error)·applied voltage + DC offset (αβ and per-phase) + noise;
-//! current measurement likewise. Noise comes from a counter-based generator keyed by
+//! current measurement likewise, after per-phase sensors with their own offsets and gains
+//! (`m_x = g_x·i_x + o_x`, then the Clarke transform of the three). Noise comes from a counter-based generator keyed by
 //! (seed, instance id, step, stream): only 32-bit integer arithmetic, so the WGSL twin draws the same
 //! integers.
 
 use super::component::component;
+use super::inverter::phases;
 use super::real::{Mask, Real, Vec2};
-use crate::params::Sensors as SensorConfig;
+use crate::params::{Sensors as SensorConfig, VoltageSource};
 
 /// Stream numbers of the noise generator.
 pub const STREAM_VOLTAGE: u32 = 0;
@@ -101,6 +103,12 @@ pub struct Sensors<T: Real> params SensorParams as "SensorParams" {
     pub i_gain: T => param f32,
     pub i_offset_a: Vec2<T> => param Vec2<f32>,
     pub i_noise_std_a: T => param f32,
+    /// Per-phase current sensors: whether any is off (gain ≠ 1 or an offset), their gains and offsets.
+    pub phase_errors: T::Mask => param u32,
+    pub i_gain_abc: [T; 3] => param [f32; 3],
+    pub i_offset_abc_a: [T; 3] => param [f32; 3],
+    /// `sensors.voltage = reconstructed`: the observer's voltage comes from the inverter's reference.
+    pub reconstructed: T::Mask => param u32,
     pub seed: T::Word => param u32,
     pub instance_id: T::Word => param u32,
 }
@@ -116,6 +124,13 @@ impl<T: Real> Sensors<T> {
             i_gain: T::lit(1.0 + s.i_gain_error),
             i_offset_a: Vec2::new(T::lit(s.i_offset_alpha_a), T::lit(s.i_offset_beta_a)),
             i_noise_std_a: T::lit(s.i_noise_std_a),
+            phase_errors: T::Mask::splat(
+                [s.i_gain_a, s.i_gain_b, s.i_gain_c] != [1.0; 3]
+                    || [s.i_offset_a_a, s.i_offset_b_a, s.i_offset_c_a] != [0.0; 3],
+            ),
+            i_gain_abc: [s.i_gain_a, s.i_gain_b, s.i_gain_c].map(T::lit),
+            i_offset_abc_a: [s.i_offset_a_a, s.i_offset_b_a, s.i_offset_c_a].map(T::lit),
+            reconstructed: T::Mask::splat(s.voltage == VoltageSource::Reconstructed),
             seed: T::words(|_| seed),
             instance_id: T::words(|_| instance_id),
         }
@@ -135,7 +150,14 @@ impl<T: Real> Sensors<T> {
     /// The measured current at sample `step`.
     #[inline(always)]
     pub fn measure_current(&self, i_true: Vec2<T>, step: u32) -> Vec2<T> {
-        let mut i = i_true.scale(self.i_gain).add(self.i_offset_a);
+        let mut i = i_true;
+        if self.phase_errors.any() {
+            let [a, b, c] = phases(i_true);
+            let (g, o) = (self.i_gain_abc, self.i_offset_abc_a);
+            let m = clarke(g[0] * a + o[0], g[1] * b + o[1], g[2] * c + o[2]);
+            i = Vec2::select(self.phase_errors, m, i_true);
+        }
+        i = i.scale(self.i_gain).add(self.i_offset_a);
         if self.i_noise_std_a.gt(T::zero()).any() {
             i = i.add(gauss_pair::<T>(self.seed, self.instance_id, step, STREAM_CURRENT).scale(self.i_noise_std_a));
         }

@@ -40,6 +40,12 @@ pub struct Machine {
     pub rated_speed_rad_s: f64,
     /// Rated torque (370 W at 1400 r/min).
     pub rated_torque_nm: f64,
+    /// Rotor temperature (°C): the plant's R_r is `r_r_ohm` scaled from `nominal.rotor_temp_c` to this
+    /// by [`Config::rotor_resistance_ohm`].
+    pub rotor_temp_c: f64,
+    /// Temperature coefficient of the cage's resistance referred to 20 °C (1/K; aluminium 0.00403,
+    /// copper 0.00393).
+    pub rotor_alpha_per_k: f64,
 }
 
 /// The machine parameters the controller and observer believe (they may differ from the plant's).
@@ -54,13 +60,48 @@ pub struct Nominal {
     pub t_r_hat0_s: f64,
     /// Inertia the speed-loop gains are designed for.
     pub j_kgm2: f64,
+    /// The rotor temperature at commissioning (°C): where `machine.r_r_ohm` (and so the default
+    /// T̂_r0 = L_r/R_r) holds.
+    pub rotor_temp_c: f64,
 }
 
-/// Average-value inverter: the commanded vector is applied exactly, limited to `|u_s| ≤ u_dc/√3`.
+/// How the inverter turns the controller's voltage into the machine's (docs/method.md §2.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InverterModel {
+    /// The commanded vector is applied exactly (limited to `|u_s| ≤ u_dc/√3`).
+    Ideal,
+    /// Averaged over a PWM period: each phase loses `(t_d·f_sw·U_dc + v_on)·s(i) + r_on·i`, `s` the
+    /// current's sign, linear within the zero-current band.
+    Averaged,
+}
+
+/// The two-level voltage-source inverter between the controller and the machine.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Inverter {
     pub u_dc_v: f64,
+    pub model: InverterModel,
+    /// PWM switching frequency (one period per sample at the default T_s).
+    pub f_sw_hz: f64,
+    /// Dead time t_d of each leg.
+    pub dead_time_s: f64,
+    /// Device on-state drop: a constant plus a slope (the same for switch and diode).
+    pub v_on_v: f64,
+    pub r_on_ohm: f64,
+    /// Half-width of the zero-current band, where the current ripple crosses zero within a PWM period
+    /// and the error goes linearly through zero; negative = automatic, half the worst-case ripple
+    /// `U_dc/(8·σL_s·f_sw)`; 0 = the sign itself.
+    pub zero_band_a: f64,
+    /// Dead-time compensation: the modulator adds the drive's estimate of each phase's error, signed by
+    /// the measured current.
+    pub comp: bool,
+    /// The dead time and on-state drop the drive believes (its compensation and its reconstructed
+    /// voltage); negative = the actual values.
+    pub comp_dead_time_s: f64,
+    pub comp_v_on_v: f64,
+    /// The zero-current band of the drive's estimate; negative = the automatic band.
+    pub comp_band_a: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -78,10 +119,22 @@ pub struct Sim {
     pub instance_id: u32,
 }
 
+/// Where the observer's voltage comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VoltageSource {
+    /// Voltage sensors on the inverter's output (with their offsets, gain error and noise).
+    Measured,
+    /// No voltage sensors: the modulator's reference less the drive's estimate of the inverter's error
+    /// (the controller's voltage when its dead-time compensation is on).
+    Reconstructed,
+}
+
 /// What the observer and controller measure (docs/method.md §2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sensors {
+    pub voltage: VoltageSource,
     /// DC offset added to the measured u_α (the paper's 0.5 V "DC component").
     pub u_offset_alpha_v: f64,
     pub u_offset_beta_v: f64,
@@ -97,6 +150,14 @@ pub struct Sensors {
     pub i_offset_beta_a: f64,
     pub i_gain_error: f64,
     pub i_noise_std_a: f64,
+    /// Per-phase current sensors: offset (A) and gain (1 = exact), before the Clarke transform (three
+    /// sensors: a common part cancels).
+    pub i_offset_a_a: f64,
+    pub i_offset_b_a: f64,
+    pub i_offset_c_a: f64,
+    pub i_gain_a: f64,
+    pub i_gain_b: f64,
+    pub i_gain_c: f64,
 }
 
 /// Controller mode (docs/method.md §4).
@@ -394,6 +455,8 @@ impl Default for Machine {
             b_nms: 0.001,
             rated_speed_rad_s: 1400.0 * std::f64::consts::PI / 30.0,
             rated_torque_nm: 370.0 / (1400.0 * std::f64::consts::PI / 30.0),
+            rotor_temp_c: 20.0,
+            rotor_alpha_per_k: 0.00403,
         }
     }
 }
@@ -408,13 +471,26 @@ impl Default for Nominal {
             l_m_h: m.l_m_h,
             t_r_hat0_s: m.l_r_h / m.r_r_ohm,
             j_kgm2: m.j_kgm2,
+            rotor_temp_c: m.rotor_temp_c,
         }
     }
 }
 
 impl Default for Inverter {
     fn default() -> Self {
-        Self { u_dc_v: 311.0 }
+        Self {
+            u_dc_v: 311.0,
+            model: InverterModel::Ideal,
+            f_sw_hz: 10e3,
+            dead_time_s: 2e-6,
+            v_on_v: 1.0,
+            r_on_ohm: 0.1,
+            zero_band_a: -1.0,
+            comp: false,
+            comp_dead_time_s: -1.0,
+            comp_v_on_v: -1.0,
+            comp_band_a: -1.0,
+        }
     }
 }
 
@@ -427,6 +503,7 @@ impl Default for Sim {
 impl Default for Sensors {
     fn default() -> Self {
         Self {
+            voltage: VoltageSource::Measured,
             u_offset_alpha_v: 0.0,
             u_offset_beta_v: 0.0,
             u_offset_a_v: 0.0,
@@ -438,6 +515,12 @@ impl Default for Sensors {
             i_offset_beta_a: 0.0,
             i_gain_error: 0.0,
             i_noise_std_a: 0.0,
+            i_offset_a_a: 0.0,
+            i_offset_b_a: 0.0,
+            i_offset_c_a: 0.0,
+            i_gain_a: 1.0,
+            i_gain_b: 1.0,
+            i_gain_c: 1.0,
         }
     }
 }
@@ -545,11 +628,38 @@ impl Default for Metrics {
     }
 }
 
-impl Machine {
-    /// Rotor time constant `T_r = L_r/R_r`.
-    pub fn t_r_s(&self) -> f64 {
-        self.l_r_h / self.r_r_ohm
+impl Config {
+    /// The plant's rotor resistance: `machine.r_r_ohm` (at `nominal.rotor_temp_c`) at the rotor's
+    /// temperature, `R_r(θ) = R_r(θ_0)·(1 + α·(θ − 20))/(1 + α·(θ_0 − 20))`, α referred to 20 °C.
+    pub fn rotor_resistance_ohm(&self) -> f64 {
+        let m = &self.machine;
+        let at = |theta: f64| 1.0 + m.rotor_alpha_per_k * (theta - 20.0);
+        m.r_r_ohm * (at(m.rotor_temp_c) / at(self.nominal.rotor_temp_c))
     }
+    /// The plant's rotor time constant `T_r = L_r/R_r` (at the rotor's temperature).
+    pub fn t_r_actual_s(&self) -> f64 {
+        self.machine.l_r_h / self.rotor_resistance_ohm()
+    }
+    /// `machine.r_r_ohm` such that the plant's T_r is `t_r` at the rotor's temperature.
+    pub fn set_t_r_actual_s(&mut self, t_r: f64) {
+        let m = &self.machine;
+        let at = |theta: f64| 1.0 + m.rotor_alpha_per_k * (theta - 20.0);
+        self.machine.r_r_ohm = self.machine.l_r_h / (t_r * (at(m.rotor_temp_c) / at(self.nominal.rotor_temp_c)));
+    }
+    /// The per-phase voltage error at full current, `t_d·f_sw·U_dc + v_on` (V).
+    pub fn inverter_error_v(&self) -> f64 {
+        let i = &self.inverter;
+        i.dead_time_s * i.f_sw_hz * i.u_dc_v + i.v_on_v
+    }
+    /// The half-width of the inverter's zero-current band (A): `zero_band_a`, or automatically half the
+    /// worst-case PWM ripple `U_dc/(8·σL_s·f_sw)` of the plant.
+    pub fn inverter_band_a(&self, band: f64) -> f64 {
+        let i = &self.inverter;
+        if band >= 0.0 { band } else { i.u_dc_v / (8.0 * self.machine.sigma() * self.machine.l_s_h * i.f_sw_hz) }
+    }
+}
+
+impl Machine {
     /// Leakage coefficient `σ = 1 − L_m²/(L_s L_r)`.
     pub fn sigma(&self) -> f64 {
         1.0 - self.l_m_h * self.l_m_h / (self.l_s_h * self.l_r_h)

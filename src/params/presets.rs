@@ -90,7 +90,7 @@ pub fn table2() -> Vec<(String, Config)> {
     for &(t_r, _, _) in TABLE2_PAPER {
         for method in TABLE2_LAWS {
             let mut c = paper_working_corr();
-            c.machine.r_r_ohm = c.machine.l_r_h / t_r;
+            c.set_t_r_actual_s(t_r);
             c.trid.method = method;
             out.push((format!("tr{t_r:.3}_{}", law_name(method)), c));
         }

@@ -77,6 +77,8 @@ pub const STARTUPS: &[&str] = &["none", "sensored", "if"];
 pub const START_KINDS: &[&str] = &["immediate", "premagnetise"];
 pub const NEURON_COMPS: &[&str] = &["off", "exact", "continuous"];
 pub const LPF_COMPS: &[&str] = &["off", "exact"];
+pub const INVERTER_MODELS: &[&str] = &["ideal", "averaged"];
+pub const VOLTAGE_SOURCES: &[&str] = &["measured", "reconstructed"];
 
 /// Every settable parameter, in the order `mrasweep params` lists them.
 pub const SPECS: &[Spec] = &[
@@ -90,18 +92,62 @@ pub const SPECS: &[Spec] = &[
     s("machine.b_nms", "N·m·s", nonneg(1e2), "viscous friction B"),
     s("machine.rated_speed_rad_s", "rad/s (mech)", pos(1e4), "rated speed (divergence bound, reports)"),
     s("machine.rated_torque_nm", "N·m", pos(1e5), "rated torque"),
+    s(
+        "machine.rotor_temp_c",
+        "°C",
+        span(-60.0, 250.0),
+        "rotor temperature: R_r = r_r_ohm at nominal.rotor_temp_c, scaled by (1 + α(θ − 20))/(1 + α(θ_0 − 20))",
+    ),
+    s(
+        "machine.rotor_alpha_per_k",
+        "1/K",
+        nonneg(0.01),
+        "temperature coefficient of the cage's resistance at 20 °C (aluminium 0.00403, copper 0.00393)",
+    ),
     s("nominal.r_s_ohm", "Ω", pos(1e3), "R_s the observer and controller believe"),
     s("nominal.l_s_h", "H", pos(10.0), "L_s the observer and controller believe"),
     s("nominal.l_r_h", "H", pos(10.0), "L_r the observer and controller believe"),
     s("nominal.l_m_h", "H", pos(10.0), "L_m the observer and controller believe"),
     s("nominal.t_r_hat0_s", "s", pos(10.0), "initial rotor-time-constant estimate T̂_r0"),
     s("nominal.j_kgm2", "kg·m²", pos(1e3), "inertia the speed-loop gains are designed for"),
+    s(
+        "nominal.rotor_temp_c",
+        "°C",
+        span(-60.0, 250.0),
+        "rotor temperature at commissioning, where machine.r_r_ohm (and the default T̂_r0) hold",
+    ),
     s("inverter.u_dc_v", "V", pos(1e5), "DC-link voltage; |u_s| ≤ u_dc/√3"),
+    s(
+        "inverter.model",
+        "",
+        Kind::Enum(INVERTER_MODELS),
+        "ideal: the commanded voltage exactly; averaged: dead time and on-state drop averaged over a PWM period",
+    ),
+    s("inverter.f_sw_hz", "Hz", pos(1e6), "PWM switching frequency"),
+    s("inverter.dead_time_s", "s", span(0.0, 1e-4), "dead time t_d of each leg"),
+    s("inverter.v_on_v", "V", span(0.0, 50.0), "device on-state drop: constant part"),
+    s("inverter.r_on_ohm", "Ω", span(0.0, 100.0), "device on-state drop: slope"),
+    s(
+        "inverter.zero_band_a",
+        "A",
+        span(-1.0, 100.0),
+        "half-width of the zero-current band (error linear through zero); -1 = U_dc/(8·σL_s·f_sw); 0 = the sign",
+    ),
+    s("inverter.comp", "", Kind::Bool, "dead-time compensation: the modulator adds the drive's estimate of the error"),
+    s("inverter.comp_dead_time_s", "s", span(-1.0, 1e-4), "dead time the drive believes; -1 = the actual"),
+    s("inverter.comp_v_on_v", "V", span(-1.0, 50.0), "on-state drop (constant) the drive believes; -1 = the actual"),
+    s("inverter.comp_band_a", "A", span(-1.0, 100.0), "zero-current band of the drive's estimate; -1 = automatic"),
     s("sim.t_end_s", "s", pos(3600.0), "run length"),
     s("sim.t_s_s", "s", span(1e-7, 1e-2), "control and observer sample time T_s"),
     s("sim.plant_substeps", "1", int(1.0, 1000.0), "plant RK4 steps per sample"),
     s("sim.seed", "1", int(0.0, 4294967295.0), "noise seed"),
     s("sim.instance_id", "1", int(0.0, 4294967295.0), "instance id (keys the noise stream)"),
+    s(
+        "sensors.voltage",
+        "",
+        Kind::Enum(VOLTAGE_SOURCES),
+        "the observer's voltage: measured on the inverter's output, or reconstructed from the modulator's reference (no voltage sensors)",
+    ),
     s("sensors.u_offset_alpha_v", "V", span(-100.0, 100.0), "DC offset on measured u_α"),
     s("sensors.u_offset_beta_v", "V", span(-100.0, 100.0), "DC offset on measured u_β"),
     s("sensors.u_offset_a_v", "V", span(-100.0, 100.0), "DC offset on measured phase-a voltage"),
@@ -113,6 +159,12 @@ pub const SPECS: &[Spec] = &[
     s("sensors.i_offset_beta_a", "A", span(-100.0, 100.0), "DC offset on measured i_β"),
     s("sensors.i_gain_error", "1", span(-0.5, 0.5), "relative gain error of the current measurement"),
     s("sensors.i_noise_std_a", "A", nonneg(100.0), "Gaussian noise σ on each measured current component"),
+    s("sensors.i_offset_a_a", "A", span(-100.0, 100.0), "DC offset of the phase-a current sensor"),
+    s("sensors.i_offset_b_a", "A", span(-100.0, 100.0), "DC offset of the phase-b current sensor"),
+    s("sensors.i_offset_c_a", "A", span(-100.0, 100.0), "DC offset of the phase-c current sensor"),
+    s("sensors.i_gain_a", "1", span(0.5, 1.5), "gain of the phase-a current sensor (1 = exact)"),
+    s("sensors.i_gain_b", "1", span(0.5, 1.5), "gain of the phase-b current sensor (1 = exact)"),
+    s("sensors.i_gain_c", "1", span(0.5, 1.5), "gain of the phase-c current sensor (1 = exact)"),
     s("controller.mode", "", Kind::Enum(CONTROL_MODES), "what drives the plant"),
     s("controller.field_angle", "", Kind::Enum(FIELD_ANGLES), "flux that orients the controller"),
     s("controller.psi_r_ref_wb", "Wb", pos(10.0), "rotor-flux reference ψ_r*"),

@@ -1,6 +1,6 @@
 //! Range and consistency checks: a configuration that passes runs; one that fails names its field.
 
-use super::config::{Change, Config, ControlMode, TrIdMethod};
+use super::config::{Change, Config, ControlMode, TrIdMethod, VoltageSource};
 use super::error::ConfigError;
 use super::fields::{NumField, num_field};
 use super::spec::{Kind, SPECS, Spec};
@@ -77,7 +77,7 @@ fn check_changes(path: &str, changes: &[Change], to_min: f64, to_max: f64, t_end
 /// eigenvalues are most of what validating one costs.
 pub fn plant_spectral_radius(cfg: &Config, w_e: f64) -> f64 {
     let m = &cfg.machine;
-    let key = [m.r_s_ohm, m.r_r_ohm, m.l_s_h, m.l_r_h, m.l_m_h, w_e].map(f64::to_bits);
+    let key = [m.r_s_ohm, cfg.rotor_resistance_ohm(), m.l_s_h, m.l_r_h, m.l_m_h, w_e].map(f64::to_bits);
     thread_local! {
         static LAST: std::cell::Cell<Option<([u64; 6], f64)>> = const { std::cell::Cell::new(None) };
     }
@@ -93,7 +93,7 @@ pub fn plant_spectral_radius(cfg: &Config, w_e: f64) -> f64 {
 
 fn spectral_radius_uncached(cfg: &Config, w_e: f64) -> f64 {
     let m = &cfg.machine;
-    let t_r = m.t_r_s();
+    let t_r = cfg.t_r_actual_s();
     let sls = m.sigma() * m.l_s_h;
     let k = m.l_m_h / m.l_r_h;
     // dψ/dt = (L_m/T_r) i − ψ/T_r + w J ψ ;  di/dt = (−R_s i − k dψ/dt)/(σL_s)   [u = 0]
@@ -243,6 +243,10 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
         ("controller.handover_timeout_s", c.handover_timeout_s, "1 s after the earliest hand-over", true),
         ("protection.i_trip_a", p.i_trip_a, "max(2.5 × rated peak current, 1.2 × the current limit); 0 = off", true),
         ("protection.psi_max_wb", p.psi_max_wb, "1.5·ψ_r*; 0 = off", true),
+        ("inverter.zero_band_a", cfg.inverter.zero_band_a, "U_dc/(8·σL_s·f_sw); 0 = the sign", true),
+        ("inverter.comp_dead_time_s", cfg.inverter.comp_dead_time_s, "the actual dead time", true),
+        ("inverter.comp_v_on_v", cfg.inverter.comp_v_on_v, "the actual on-state drop", true),
+        ("inverter.comp_band_a", cfg.inverter.comp_band_a, "the automatic band; 0 = the sign", true),
     ] {
         if (x < 0.0 && x != -1.0) || (x == 0.0 && !zero_ok) {
             let lowest = if zero_ok { "≥ 0" } else { "> 0" };
@@ -257,6 +261,39 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
                 c.handover_timeout_s,
                 format!("must come after the earliest hand-over at {earliest} s"),
             ));
+        }
+    }
+    let inv = &cfg.inverter;
+    for (path, t_d) in [("inverter.dead_time_s", inv.dead_time_s), ("inverter.comp_dead_time_s", inv.comp_dead_time_s)]
+    {
+        if t_d * inv.f_sw_hz >= 0.5 {
+            return Err(inc(
+                path,
+                t_d,
+                format!("must be below half the PWM period of inverter.f_sw_hz = {} Hz", inv.f_sw_hz),
+            ));
+        }
+    }
+    if cfg.sensors.voltage == VoltageSource::Reconstructed {
+        let s = &cfg.sensors;
+        for (path, x) in [
+            ("sensors.u_offset_alpha_v", s.u_offset_alpha_v),
+            ("sensors.u_offset_beta_v", s.u_offset_beta_v),
+            ("sensors.u_offset_a_v", s.u_offset_a_v),
+            ("sensors.u_offset_b_v", s.u_offset_b_v),
+            ("sensors.u_offset_c_v", s.u_offset_c_v),
+            ("sensors.u_gain_error", s.u_gain_error),
+            ("sensors.u_noise_std_v", s.u_noise_std_v),
+        ] {
+            if x != 0.0 {
+                return Err(inc(
+                    path,
+                    x,
+                    "sensors.voltage = reconstructed has no voltage sensors: their errors must be 0 (the reconstruction's own \
+                     error comes from the inverter model)"
+                        .into(),
+                ));
+            }
         }
     }
     if cfg.controller.mode == ControlMode::Replay && cfg.controller.replay_csv.is_empty() {

@@ -61,7 +61,7 @@ pub const DERIVED: &[Derived] = &[
     },
     Derived {
         name: "t_r_actual_s",
-        meaning: "actual rotor time constant (s); sets machine.r_r_ohm = L_r/T_r",
+        meaning: "actual rotor time constant (s); sets machine.r_r_ohm so that L_r/R_r = T_r at the rotor's temperature",
         unit: "s",
         label: "actual T_r (s)",
         min: 1e-3,
@@ -69,8 +69,8 @@ pub const DERIVED: &[Derived] = &[
         not_relative: None,
         apply: |cfg, x, variant, relative| {
             // relative: a factor on the variant's actual T_r, whatever else this instance varies
-            let t_r = if relative { x * variant.machine.t_r_s() } else { x };
-            cfg.machine.r_r_ohm = cfg.machine.l_r_h / t_r;
+            let t_r = if relative { x * variant.t_r_actual_s() } else { x };
+            cfg.set_t_r_actual_s(t_r);
             Ok(())
         },
     },
@@ -83,7 +83,7 @@ pub const DERIVED: &[Derived] = &[
         max: 20.0,
         not_relative: Some("tr_ratio is already a ratio to the actual T_r; draw it absolutely (relative = false)"),
         apply: |cfg, x, _, _| {
-            cfg.nominal.t_r_hat0_s = x * cfg.machine.t_r_s();
+            cfg.nominal.t_r_hat0_s = x * cfg.t_r_actual_s();
             Ok(())
         },
     },
@@ -105,6 +105,31 @@ pub const DERIVED: &[Derived] = &[
             }
             _ => Err("load_step_nm sets the first load change's torque, and this variant has no \
                       scenario.load_changes: give one (its t_s and ramp_s) in the base or the variant"),
+        },
+    },
+    Derived {
+        name: "speed_step_rad_s",
+        meaning: "the speed of the first speed change, scenario.speed_changes[0].to (rad/s, mechanical): the drive starts at the variant's initial speed in the target's direction (its sign), hands over there and then runs to the target",
+        unit: "rad/s (mech)",
+        label: "speed after the start (rad/s, mech)",
+        min: -1e4,
+        max: 1e4,
+        not_relative: None,
+        apply: |cfg, x, variant, relative| {
+            let s = &mut cfg.scenario;
+            match (s.speed_changes.first_mut(), variant.scenario.speed_changes.first()) {
+                (Some(c), Some(b)) => {
+                    c.to = if relative { x * b.to } else { x };
+                    if c.to < 0.0 {
+                        s.speed_initial_rad_s = -variant.scenario.speed_initial_rad_s.abs();
+                    } else if c.to > 0.0 {
+                        s.speed_initial_rad_s = variant.scenario.speed_initial_rad_s.abs();
+                    }
+                    Ok(())
+                }
+                _ => Err("speed_step_rad_s sets the first speed change's target, and this variant has no \
+                          scenario.speed_changes: give one (its t_s and ramp_s) in the base or the variant"),
+            }
         },
     },
 ];

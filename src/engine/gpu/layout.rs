@@ -115,6 +115,8 @@ pub fn f32_constants() -> Vec<(&'static str, f64)> {
         ("SQRT_2", std::f64::consts::SQRT_2),
         ("FRAC_1_SQRT_2", std::f64::consts::FRAC_1_SQRT_2),
         ("LN_2", std::f64::consts::LN_2),
+        ("SQRT_3", 1.7320508075688772),
+        ("HALF_SQRT_3", 0.8660254037844386),
         ("NORM_FLOOR_WB2", crate::model::speed_mras::NORM_FLOOR_WB2),
         ("NORM_FLOOR", crate::model::tr_correlation::NORM_FLOOR),
         ("GATE_POWER_RATIO", crate::model::tr_correlation::GATE_POWER_RATIO),

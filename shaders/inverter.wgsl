@@ -1,0 +1,51 @@
+// Twin of src/model/inverter.rs: the inverter between the controller and the machine, averaged over
+// a PWM period (dead time and on-state drop), and the drive's estimate of its error. Its switches
+// are read per instance, not kernel choices: the work is a few dozen flops a sample, less than a
+// pipeline per combination would cost (one compilation each).
+
+// the phase values (a, b, c) of an αβ vector with no zero sequence
+fn phases(v: vec2<f32>) -> vec3<f32> {
+    let h = HALF_SQRT_3 * v.y;
+    let m = -0.5 * v.x;
+    return vec3<f32>(v.x, m + h, m - h);
+}
+
+// amplitude-invariant Clarke transform
+fn clarke(p: vec3<f32>) -> vec2<f32> {
+    return vec2<f32>((2.0 / 3.0) * (p.x - 0.5 * (p.y + p.z)), (p.y - p.z) / SQRT_3);
+}
+
+// the averaged model's sign, linear within the zero-current band
+fn band_sign(i: vec3<f32>, inv_band: f32) -> vec3<f32> {
+    return min(max(i * inv_band, vec3<f32>(-1.0)), vec3<f32>(1.0));
+}
+
+fn signed_error(i: vec2<f32>, u_e: f32, inv_band: f32) -> vec2<f32> {
+    return clarke(band_sign(phases(i), inv_band)) * u_e;
+}
+
+fn estimated_error(i_meas: vec2<f32>) -> vec2<f32> {
+    return signed_error(i_meas, P.inverter.comp_u_e_v, P.inverter.comp_inv_band);
+}
+
+fn modulator_reference(u_cmd: vec2<f32>, i_meas: vec2<f32>) -> vec2<f32> {
+    if (P.inverter.averaged != 0u && P.inverter.comp != 0u) {
+        return u_cmd + estimated_error(i_meas);
+    }
+    return u_cmd;
+}
+
+fn output_voltage(u_mod: vec2<f32>, i_s: vec2<f32>) -> vec2<f32> {
+    if (P.inverter.averaged == 0u) {
+        return u_mod;
+    }
+    let e = signed_error(i_s, P.inverter.u_e_v, P.inverter.inv_band) + i_s * P.inverter.r_on_ohm;
+    return u_mod - e;
+}
+
+fn reconstructed_voltage(u_cmd: vec2<f32>, i_meas: vec2<f32>) -> vec2<f32> {
+    if (P.inverter.averaged != 0u && P.inverter.comp == 0u) {
+        return u_cmd - estimated_error(i_meas);
+    }
+    return u_cmd;
+}

@@ -1,0 +1,126 @@
+//! The inverter between the controller and the machine (docs/method.md §2.1).
+//!
+//! `ideal`: the machine gets the commanded voltage exactly. `averaged`: a two-level inverter averaged
+//! over one PWM period. Each leg's pole voltage loses, against its reference,
+//!
+//! `e_x = U_e·s(i_x) + r_on·i_x`, `U_e = t_d·f_sw·U_dc + v_on`, x = a, b, c,
+//!
+//! the dead time (during t_d per switching edge the freewheeling diode, chosen by the current's sign,
+//! sets the pole voltage) and the device's on-state drop. `s(i) = clamp(i/I_b, −1, 1)`: the averaged
+//! model's sign, linear within the zero-current band |i| < I_b where the PWM ripple carries the
+//! current across zero within a period and the true error lies between its two signed values. The
+//! error's αβ vector is the Clarke transform of the three (the machine's floating neutral removes
+//! their common part), of magnitude `(4/3)·U_e` in each current sector and fundamental `(4/π)·U_e`.
+//! Evaluated once per sample from the phase currents at its start (the plant holds the voltage over
+//! the sample), so a current crossing zero within a sample keeps the old sign until the next one.
+//!
+//! Dead-time compensation adds the drive's estimate `Û_e·ŝ(î_x)` (its own t̂_d, v̂_on and band, signed
+//! by the measured current) to the modulator's reference; it leaves the residual
+//! `U_e·s(i_x) − Û_e·ŝ(î_x) + r_on·i_x` (the slope is part of the machine's apparent R_s).
+
+use super::component::component;
+use super::real::{Mask, Real, Vec2};
+use super::sensors::clarke;
+use crate::params::{Config, InverterModel};
+
+/// The inverse amplitude-invariant Clarke transform: the phase values (a, b, c) of an αβ vector with
+/// no zero sequence.
+#[inline(always)]
+pub fn phases<T: Real>(v: Vec2<T>) -> [T; 3] {
+    let h = T::lit(3f64.sqrt() / 2.0) * v.b;
+    let m = T::lit(-0.5) * v.a;
+    [v.a, m + h, m - h]
+}
+
+/// The averaged model's sign `clamp(i·inv_band, −1, 1)` (`inv_band` = 1/I_b).
+#[inline(always)]
+pub fn band_sign<T: Real>(i: T, inv_band: T) -> T {
+    (i * inv_band).max(-T::one()).min(T::one())
+}
+
+/// The αβ vector of `u_e·s(i_x)` over the three phases of the current `i`.
+#[inline(always)]
+pub fn signed_error<T: Real>(i: Vec2<T>, u_e: T, inv_band: T) -> Vec2<T> {
+    let [a, b, c] = phases(i).map(|x| band_sign(x, inv_band));
+    clarke(a, b, c).scale(u_e)
+}
+
+/// `1/I_b`, where a band of 0 is the sign itself.
+fn inverse_band(band_a: f64) -> f64 {
+    if band_a > 0.0 { 1.0 / band_a } else { 1e30 }
+}
+
+component! {
+/// The inverter of one instance.
+#[derive(Clone, Copy, Debug)]
+pub struct Inverter<T: Real> params InverterParams as "InverterParams" {
+    /// `inverter.model = averaged`.
+    pub averaged: T::Mask => param u32,
+    /// `U_e = t_d·f_sw·U_dc + v_on` (V) and the slope r_on (Ω).
+    pub u_e_v: T => param f32,
+    pub r_on_ohm: T => param f32,
+    /// 1/I_b of the plant's zero-current band (1/A).
+    pub inv_band: T => param f32,
+    /// `inverter.comp`: the modulator adds the drive's estimate.
+    pub comp: T::Mask => param u32,
+    /// The drive's estimate: Û_e and 1/Î_b.
+    pub comp_u_e_v: T => param f32,
+    pub comp_inv_band: T => param f32,
+}
+}
+
+impl<T: Real> Inverter<T> {
+    pub fn new(cfg: &Config) -> Self {
+        let inv = &cfg.inverter;
+        let or_actual = |x: f64, actual: f64| if x < 0.0 { actual } else { x };
+        let comp_t_d = or_actual(inv.comp_dead_time_s, inv.dead_time_s);
+        let comp_v_on = or_actual(inv.comp_v_on_v, inv.v_on_v);
+        Self {
+            averaged: T::Mask::splat(inv.model == InverterModel::Averaged),
+            u_e_v: T::lit(cfg.inverter_error_v()),
+            r_on_ohm: T::lit(inv.r_on_ohm),
+            inv_band: T::lit(inverse_band(cfg.inverter_band_a(inv.zero_band_a))),
+            comp: T::Mask::splat(inv.comp),
+            comp_u_e_v: T::lit(comp_t_d * inv.f_sw_hz * inv.u_dc_v + comp_v_on),
+            comp_inv_band: T::lit(inverse_band(cfg.inverter_band_a(inv.comp_band_a))),
+        }
+    }
+
+    /// The drive's estimate of the inverter's error at the measured current `i_meas`.
+    #[inline(always)]
+    pub fn estimated_error(&self, i_meas: Vec2<T>) -> Vec2<T> {
+        signed_error(i_meas, self.comp_u_e_v, self.comp_inv_band)
+    }
+
+    /// The modulator's reference: the controller's voltage `u_cmd`, plus the compensation when on.
+    #[inline(always)]
+    pub fn modulator_reference(&self, u_cmd: Vec2<T>, i_meas: Vec2<T>) -> Vec2<T> {
+        let on = self.averaged & self.comp;
+        if !on.any() {
+            return u_cmd;
+        }
+        Vec2::select(on, u_cmd.add(self.estimated_error(i_meas)), u_cmd)
+    }
+
+    /// The voltage the machine gets over the sample for the modulator's reference `u_mod`, with the
+    /// phase currents `i_s` at the sample's start.
+    #[inline(always)]
+    pub fn output_voltage(&self, u_mod: Vec2<T>, i_s: Vec2<T>) -> Vec2<T> {
+        if !self.averaged.any() {
+            return u_mod;
+        }
+        let e = signed_error(i_s, self.u_e_v, self.inv_band).add(i_s.scale(self.r_on_ohm));
+        Vec2::select(self.averaged, u_mod.sub(e), u_mod)
+    }
+
+    /// The voltage a drive without voltage sensors reconstructs: the modulator's reference less its
+    /// estimate of the error (the controller's own voltage when the compensation is on).
+    #[inline(always)]
+    pub fn reconstructed_voltage(&self, u_cmd: Vec2<T>, i_meas: Vec2<T>) -> Vec2<T> {
+        let with_estimate = self.averaged & !self.comp;
+        if !with_estimate.any() {
+            return u_cmd;
+        }
+        Vec2::select(with_estimate, u_cmd.sub(self.estimated_error(i_meas)), u_cmd)
+    }
+}
