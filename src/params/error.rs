@@ -11,7 +11,7 @@ pub enum ConfigError {
     UnknownPath { path: String },
     #[error("--set {arg}: expected PATH=VALUE")]
     BadSet { arg: String },
-    #[error("unknown preset `{name}` (known: {known})")]
+    #[error("unknown preset {name:?} (known: {known})")]
     UnknownPreset { name: String, known: String },
     #[error("{source_name}: {message}")]
     Parse { source_name: String, message: String },

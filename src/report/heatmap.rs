@@ -44,6 +44,25 @@ pub struct MapSpec<'a> {
     /// axis); `None`: a list, wrapped into a near-square grid.
     pub facets: Option<&'a [(usize, usize)]>,
     pub paint: Paint<'a>,
+    /// Lines drawn over each panel's cells (`[panel]`; empty: none).
+    pub lines: &'a [Vec<MapLine>],
+}
+
+/// A line over a map, in the axes' values (drawn between the cells it passes, interpolated between
+/// the values of their centres), and its label.
+#[derive(Clone, Debug)]
+pub struct MapLine {
+    pub points: Vec<(f64, f64)>,
+    pub label: String,
+    pub rgb: RGBColor,
+}
+
+/// Position of the value `v` on a map axis whose cells are centred on `values` (sorted): cell i spans
+/// `[i, i + 1]`, its value at `i + 0.5`, linear between centres; `None` outside the centres.
+pub fn cell_position(values: &[f64], v: f64) -> Option<f64> {
+    let j = values.windows(2).position(|w| w[0] <= v && v <= w[1])?;
+    let (a, b) = (values[j], values[j + 1]);
+    Some(j as f64 + 0.5 + if b > a { (v - a) / (b - a) } else { 0.0 })
 }
 
 pub const UNSETTLED_RGB: RGBColor = RGBColor(60, 60, 60);
@@ -314,6 +333,39 @@ fn panel<DB: DrawingBackend>(
             }
         }
     }
+    draw_lines(&mut chart, s, k)
+}
+
+/// Draws a panel's lines: each a polyline through the points inside the map, broken where it leaves,
+/// its label at its last point inside.
+fn draw_lines<DB: DrawingBackend, X, Y>(
+    chart: &mut ChartContext<DB, Cartesian2d<X, Y>>,
+    s: &MapSpec,
+    k: usize,
+) -> Result<(), DrawError>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let Some(lines) = s.lines.get(k) else { return Ok(()) };
+    for line in lines {
+        let style = line.rgb.stroke_width(2);
+        let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+        for &(x, y) in &line.points {
+            match (cell_position(s.x_values, x), cell_position(s.y_values, y)) {
+                (Some(px), Some(py)) => runs.last_mut().expect("a run").push((px, py)),
+                _ if !runs.last().expect("a run").is_empty() => runs.push(Vec::new()),
+                _ => {}
+            }
+        }
+        runs.retain(|r| r.len() > 1);
+        let last = runs.last().and_then(|r| r.last()).copied();
+        chart.draw_series(runs.into_iter().map(|r| PathElement::new(r, style)))?;
+        if let Some((px, py)) = last {
+            let text = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font()).color(&line.rgb);
+            chart.draw_series(std::iter::once(Text::new(line.label.clone(), (px, py), text)))?;
+        }
+    }
     Ok(())
 }
 
@@ -424,6 +476,7 @@ mod tests {
             names: &names,
             facets: None,
             paint: Paint::Metric { cells: &cells, label: "m", contour: None },
+            lines: &[],
         };
         let img = maps(&s).unwrap();
         let l = layout(&s);
@@ -470,6 +523,7 @@ mod tests {
             names: &names,
             facets: None,
             paint,
+            lines: &[],
         };
         let l = layout(&s);
         // the one full panel takes a full row; the two flat ones share a thin row below it

@@ -20,6 +20,7 @@ use crate::study::run::{Shard, run_study};
 
 const PAPER_TR_DC: &str = include_str!("../../studies/paper-tr-dc.toml");
 const TR_LAW_GAINS: &str = include_str!("../../studies/tr-law-gains.toml");
+const FOUR_QUADRANT: &str = include_str!("../../studies/four-quadrant.toml");
 use std::path::Path;
 
 /// Every file the report writes, relative to its folder (the test checks them).
@@ -451,6 +452,15 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let (mt, mfigs) = run_and_draw(mc, &out.join("studies/monte-carlo"), engine)?;
     robust += "## Monte Carlo — plant parameters, load, per-phase offsets, noise\n\n*See `studies/monte-carlo/summary.md` for the counts per outcome class.*\n\n";
     robust += &inline("monte-carlo", &mfigs, &["ecdf.png"]);
+    let fq: StudyFile = toml::from_str(FOUR_QUADRANT).map_err(|e| e.to_string())?;
+    let fq = if quick { shrink(fq) } else { fq };
+    let (_, qfigs) = run_and_draw(fq, &out.join("studies/four-quadrant"), engine)?;
+    robust += "## Four quadrants — speed × load, motoring and regenerating
+
+*Each observer started at 100 rad/s in the target's \
+               direction, then run to the speed and loaded (T_r known, no offset). Black: stator frequency ω_s = 0; blue: ω_s = ±1.2·ω_c of \
+               the integrator's corner. Counts per class: `studies/four-quadrant/summary.md`; docs/method.md §8 says where each breaks and why.*\n\n";
+    robust += &inline("four-quadrant", &qfigs, &["outcome.png"]);
 
     // what the T_r law's gain and excitation decide
     let gains: StudyFile = toml::from_str(TR_LAW_GAINS).map_err(|e| e.to_string())?;

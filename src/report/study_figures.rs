@@ -9,12 +9,14 @@ use super::class_map::majority;
 use super::curves::{Curve, Panel, curve_panels, wants_log};
 use super::distribution::ecdf_of_all;
 use super::draw_error::DrawError;
-use super::heatmap::{Cell, MapSpec, Paint, flat_word, maps as draw_maps};
+use super::heatmap::{Cell, MapLine, MapSpec, Paint, flat_word, maps as draw_maps};
 use super::lines::Image;
 use super::numbers::{fmt, percentile};
 use crate::model::OutcomeClass;
+use crate::params::Config;
 use crate::study::file::StudyFile;
 use crate::study::results::unit_of;
+use plotters::style::RGBColor;
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -93,6 +95,43 @@ fn unique_png(stem: String, used: &mut BTreeSet<String>) -> String {
     name
 }
 
+/// The line of constant stator frequency `ω_s = k·ω_c` on a speed (x, mechanical) × load torque (y)
+/// map for the variant `cfg`, over the loads `y0 … y1`; `None` when k ≠ 0 and its integrator has no
+/// corner (the pure integrator). In steady state with the flux at ψ_r*, the slip is
+/// `ω_sl = R_r·T_e/(1.5·p·ψ_r*²)` and `T_e = T_L + B·ω_m`, so `ω_s = p·ω_m + ω_sl` gives
+/// `ω_m = (ω_s − K·T_L)/(p + K·B)`, `K = R_r/(1.5·p·ψ_r*²)`.
+pub fn stator_line(cfg: &Config, k: f64, y0: f64, y1: f64) -> Option<MapLine> {
+    let w_c = integrator_corner_rad_s(cfg);
+    let w_s = if k == 0.0 { 0.0 } else { k * w_c? };
+    let m = &cfg.machine;
+    let psi = cfg.controller.psi_r_ref_wb;
+    let gain = cfg.rotor_resistance_ohm() / (1.5 * m.pole_pairs * psi * psi);
+    let points = (0..=200)
+        .map(|n| y0 + (y1 - y0) * n as f64 / 200.0)
+        .map(|t_l| ((w_s - gain * t_l) / (m.pole_pairs + gain * m.b_nms), t_l))
+        .collect();
+    let label = if k == 0.0 { "ω_s=0".to_string() } else { format!("{}ω_c", tick(k)) };
+    let rgb = match k.abs() {
+        0.0 => RGBColor(0, 0, 0),
+        a if a < 1.35 => RGBColor(20, 60, 200),
+        _ => RGBColor(150, 0, 160),
+    };
+    Some(MapLine { points, label, rgb })
+}
+
+/// The corner ω_c (rad/s, electrical) of a configuration's voltage-model integrator: the neuron
+/// chain's, the LPF's; `None` for the pure integrator.
+pub fn integrator_corner_rad_s(cfg: &Config) -> Option<f64> {
+    use crate::model::integrator::{neuron_corner_rad_s, neuron_t1};
+    use crate::params::IntegratorKind;
+    let o = &cfg.observer;
+    match o.integrator {
+        IntegratorKind::Pure => None,
+        IntegratorKind::Lpf => Some(2.0 * std::f64::consts::PI * o.lpf_corner_hz),
+        IntegratorKind::Neuron => Some(neuron_corner_rad_s(neuron_t1(o, cfg.sim.t_s_s), cfg.sim.t_s_s)),
+    }
+}
+
 /// The outcome map, then one small multiple per metric: a panel per case (variant × the other axes'
 /// values), rows by variant and columns by the other axes when both vary.
 pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str) -> Result<(), DrawError> {
@@ -127,6 +166,19 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
             bucket.chunks(xs.len()).map(|row| row.iter().map(|cl| majority(cl)).collect()).collect()
         })
         .collect();
+    let lines: Vec<Vec<MapLine>> = if study.plot.stator_lines.is_empty() {
+        Vec::new()
+    } else {
+        let plan = crate::study::expand::plan_unvalidated(study.clone())
+            .map_err(|e| DrawError::Draw(format!("the variants of plot.stator_lines: {e}")))?;
+        let (y0, y1) = (ys[0], ys[ys.len() - 1]);
+        keys.iter()
+            .map(|(v, _)| {
+                let cfg = plan.variants.iter().find(|(n, _)| n == v).map_or(&plan.variants[0].1, |(_, c)| c);
+                study.plot.stator_lines.iter().filter_map(|&k| stator_line(cfg, k, y0, y1)).collect()
+            })
+            .collect()
+    };
     let title = format!("Outcome class per cell — {}", study.name);
     let spec_outcome = MapSpec {
         title: &title,
@@ -137,6 +189,7 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
         names: &names,
         facets,
         paint: Paint::Classes { cells: &classes },
+        lines: &lines,
     };
     let name = figs.name("outcome".into());
     figs.save(&name, draw_maps(&spec_outcome)?)?;

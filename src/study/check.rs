@@ -205,6 +205,11 @@ pub fn check_metrics(key: &str, names: &[String]) -> Result<(), StudyError> {
     Ok(())
 }
 
+/// The axes of a map on which `plot.stator_lines` can be drawn: the speed reference (x) and the load
+/// torque (y).
+pub const STATOR_LINES_X: &[&str] = &["speed_step_rad_s", "scenario.speed_initial_rad_s"];
+pub const STATOR_LINES_Y: &[&str] = &["load_step_nm", "scenario.load_initial_nm"];
+
 /// `[plot]` against the study: metrics that exist, and a heatmap's x and y two different numeric
 /// grid axes (heatmap cells are grid cells; Monte Carlo samples are their medians).
 pub fn check_plot(
@@ -217,6 +222,24 @@ pub fn check_plot(
     check_metrics("plot.metrics", &plot.metrics)?;
     if let Some(c) = plot.contour {
         finite("plot.contour", c)?;
+    }
+    for (i, k) in plot.stator_lines.iter().enumerate() {
+        finite(&format!("plot.stator_lines[{i}]"), *k)?;
+    }
+    if !plot.stator_lines.is_empty() {
+        let speed = plot.x.as_deref().is_some_and(|x| STATOR_LINES_X.contains(&x));
+        let load = plot.y.as_deref().is_some_and(|y| STATOR_LINES_Y.contains(&y));
+        if !(speed && load) {
+            return Err(field(
+                "plot.stator_lines",
+                format!("{:?}", plot.stator_lines),
+                format!(
+                    "lines of stator frequency need plot.x one of {} and plot.y one of {}",
+                    STATOR_LINES_X.join(", "),
+                    STATOR_LINES_Y.join(", ")
+                ),
+            ));
+        }
     }
     match (&plot.x, &plot.y) {
         (None, None) => Ok(()),

@@ -31,6 +31,7 @@
 //! x = "tr_ratio"
 //! y = "u_offset_v"
 //! contour = 0.2
+//! stator_lines = [0.0, 1.2, -1.2]   # ω_s = k·ω_c on speed × load maps (x speed, y load)
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -215,6 +216,10 @@ pub struct Plot {
     /// Level of the accuracy/stability contour drawn on heatmaps, in the metric's unit.
     #[serde(default)]
     pub contour: Option<f64>,
+    /// Lines of constant stator frequency `ω_s = k·ω_c` drawn on speed × load maps, one per k (0 is
+    /// ω_s = 0; ω_c the corner of each variant's integrator): x must be the speed reference, y the load.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stator_lines: Vec<f64>,
 }
 
 fn default_metrics() -> Vec<String> {
@@ -223,6 +228,6 @@ fn default_metrics() -> Vec<String> {
 
 impl Default for Plot {
     fn default() -> Self {
-        Self { metrics: default_metrics(), x: None, y: None, contour: None }
+        Self { metrics: default_metrics(), x: None, y: None, contour: None, stator_lines: Vec::new() }
     }
 }
