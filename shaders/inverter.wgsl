@@ -3,18 +3,6 @@
 // are read per instance, not kernel choices: the work is a few dozen flops a sample, less than a
 // pipeline per combination would cost (one compilation each).
 
-// the phase values (a, b, c) of an αβ vector with no zero sequence
-fn phases(v: vec2<f32>) -> vec3<f32> {
-    let h = HALF_SQRT_3 * v.y;
-    let m = -0.5 * v.x;
-    return vec3<f32>(v.x, m + h, m - h);
-}
-
-// amplitude-invariant Clarke transform
-fn clarke(p: vec3<f32>) -> vec2<f32> {
-    return vec2<f32>((2.0 / 3.0) * (p.x - 0.5 * (p.y + p.z)), (p.y - p.z) / SQRT_3);
-}
-
 // the averaged model's sign, linear within the zero-current band
 fn band_sign(i: vec3<f32>, inv_band: f32) -> vec3<f32> {
     return min(max(i * inv_band, vec3<f32>(-1.0)), vec3<f32>(1.0));

@@ -1,5 +1,5 @@
-// Twin of src/model/sensors.rs: the counter-based noise generator and the measurements (the per-phase
-// transforms are in inverter.wgsl).
+// Twin of src/model/sensors.rs: the counter-based noise generator, the phase transforms and the
+// measurements.
 
 fn pcg_hash(x: u32) -> u32 {
     let state = x * 747796405u + 2891336453u;
@@ -49,6 +49,18 @@ fn gauss_pair(seed: u32, instance_id: u32, step: u32, stream: u32) -> vec2<f32> 
     let w = noise_words(seed, instance_id, step, stream);
     let r = sqrt(-2.0 * ln_uniform(w.x));
     return unit_phasor(w.y) * r;
+}
+
+// the phase values (a, b, c) of an αβ vector with no zero sequence
+fn phases(v: vec2<f32>) -> vec3<f32> {
+    let h = HALF_SQRT_3 * v.y;
+    let m = -0.5 * v.x;
+    return vec3<f32>(v.x, m + h, m - h);
+}
+
+// amplitude-invariant Clarke transform
+fn clarke(p: vec3<f32>) -> vec2<f32> {
+    return vec2<f32>((2.0 / 3.0) * (p.x - 0.5 * (p.y + p.z)), (p.y - p.z) / SQRT_3);
 }
 
 fn measure_voltage(u_applied: vec2<f32>, step: u32) -> vec2<f32> {

@@ -20,17 +20,8 @@
 
 use super::component::component;
 use super::real::{Mask, Real, Vec2};
-use super::sensors::clarke;
+use super::sensors::{clarke, phases};
 use crate::params::{Config, InverterModel};
-
-/// The inverse amplitude-invariant Clarke transform: the phase values (a, b, c) of an αβ vector with
-/// no zero sequence.
-#[inline(always)]
-pub fn phases<T: Real>(v: Vec2<T>) -> [T; 3] {
-    let h = T::lit(3f64.sqrt() / 2.0) * v.b;
-    let m = T::lit(-0.5) * v.a;
-    [v.a, m + h, m - h]
-}
 
 /// The averaged model's sign `clamp(i·inv_band, −1, 1)` (`inv_band` = 1/I_b).
 #[inline(always)]

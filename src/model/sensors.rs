@@ -7,7 +7,6 @@
 //! integers.
 
 use super::component::component;
-use super::inverter::phases;
 use super::real::{Mask, Real, Vec2};
 use crate::params::{Sensors as SensorConfig, VoltageSource};
 
@@ -84,6 +83,15 @@ pub fn gauss_pair<T: Real>(seed: T::Word, instance_id: T::Word, step: u32, strea
     let w2 = T::map_words(h, h, |h, _| pcg_hash(h ^ 0x9E37_79B9));
     let r = (T::lit(-2.0) * ln_uniform::<T>(w1)).sqrt();
     unit_phasor::<T>(w2).scale(r)
+}
+
+/// The inverse amplitude-invariant Clarke transform: the phase values (a, b, c) of an αβ vector with
+/// no zero sequence.
+#[inline(always)]
+pub fn phases<T: Real>(v: Vec2<T>) -> [T; 3] {
+    let h = T::lit(3f64.sqrt() / 2.0) * v.b;
+    let m = T::lit(-0.5) * v.a;
+    [v.a, m + h, m - h]
 }
 
 /// Amplitude-invariant Clarke transform of a three-phase quantity.
