@@ -459,8 +459,9 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
 
 *Each observer started at 100 rad/s in the target's \
                direction, then run to the speed and loaded (T_r known, no offset). Black: stator frequency ω_s = 0; blue: ω_s = ±1.2·ω_c of \
-               the integrator's corner. Counts per class: `studies/four-quadrant/summary.md`; docs/method.md §8 says where each breaks and why.*\n\n";
-    robust += &inline("four-quadrant", &qfigs, &["outcome.png"]);
+               the integrator's corner. Counts per class: `studies/four-quadrant/summary.md`, maps: the appendix (the report keeps 15 figures inline); docs/method.md \
+               §8.1 says where each breaks and why.*\n\n";
+    robust += &inline("four-quadrant", &qfigs, &[]);
 
     // what the T_r law's gain and excitation decide
     let gains: StudyFile = toml::from_str(TR_LAW_GAINS).map_err(|e| e.to_string())?;
