@@ -632,9 +632,13 @@ impl Config {
     /// The plant's rotor resistance: `machine.r_r_ohm` (at `nominal.rotor_temp_c`) at the rotor's
     /// temperature, `R_r(θ) = R_r(θ_0)·(1 + α·(θ − 20))/(1 + α·(θ_0 − 20))`, α referred to 20 °C.
     pub fn rotor_resistance_ohm(&self) -> f64 {
+        self.machine.r_r_ohm * self.rotor_temp_factor()
+    }
+    /// `R_r(θ)/R_r(θ_0)`: exactly 1 when the rotor is at its commissioning temperature.
+    fn rotor_temp_factor(&self) -> f64 {
         let m = &self.machine;
         let at = |theta: f64| 1.0 + m.rotor_alpha_per_k * (theta - 20.0);
-        m.r_r_ohm * (at(m.rotor_temp_c) / at(self.nominal.rotor_temp_c))
+        at(m.rotor_temp_c) / at(self.nominal.rotor_temp_c)
     }
     /// The plant's rotor time constant `T_r = L_r/R_r` (at the rotor's temperature).
     pub fn t_r_actual_s(&self) -> f64 {
@@ -642,9 +646,7 @@ impl Config {
     }
     /// `machine.r_r_ohm` such that the plant's T_r is `t_r` at the rotor's temperature.
     pub fn set_t_r_actual_s(&mut self, t_r: f64) {
-        let m = &self.machine;
-        let at = |theta: f64| 1.0 + m.rotor_alpha_per_k * (theta - 20.0);
-        self.machine.r_r_ohm = self.machine.l_r_h / (t_r * (at(m.rotor_temp_c) / at(self.nominal.rotor_temp_c)));
+        self.machine.r_r_ohm = self.machine.l_r_h / (t_r * self.rotor_temp_factor());
     }
     /// The per-phase voltage error at full current, `t_d·f_sw·U_dc + v_on` (V).
     pub fn inverter_error_v(&self) -> f64 {
