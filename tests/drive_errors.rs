@@ -219,3 +219,36 @@ fn rotor_temperature_sets_the_rotor_resistance() {
     c.set_t_r_actual_s(0.1);
     assert!((c.t_r_actual_s() - 0.1).abs() < 1e-15);
 }
+
+/// `studies/four-quadrant.toml` on a few of its cells: its summary states the regenerating low-speed
+/// failure of the pure integrator with R̂_s 10 % low (7 rad/s against the rated load) where the same
+/// speed motoring settles, its absence with exact R_s, and the working neuron chain failing
+/// regenerating at 60 rad/s (ω_s below 1.5·ω_c) where motoring settles (ω_s above).
+#[test]
+fn four_quadrant_summary_states_the_regenerating_failures_with_their_cells() {
+    use crate::support::{fresh_dir, run_cpu};
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/four-quadrant.toml")).unwrap();
+    let speeds = text.lines().find(|l| l.starts_with("values = [-150.0")).expect("the speed axis");
+    let loads = text.lines().find(|l| l.starts_with("linspace = [-2.5238")).expect("the load axis");
+    let small = text.replace(speeds, "values = [-7.0, 7.0, 60.0]").replace(loads, "values = [-2.5238, 2.5238]");
+    let dir = fresh_dir("drive", "four-quadrant");
+    let study = dir.join("four-quadrant.toml");
+    std::fs::write(&study, small).unwrap();
+    run_cpu(&study, &dir.join("out"), &[]);
+    let md = std::fs::read_to_string(dir.join("out/summary.md")).unwrap();
+    let section = &md[md.find("## Four quadrants").expect("the four-quadrant section")..];
+    let row = |case: &str| {
+        section.lines().find(|l| l.starts_with(&format!("| {case} |"))).unwrap_or_else(|| panic!("{case}: {section}"))
+    };
+    let mirror = |case: &str| section.lines().find(|l| l.starts_with(&format!("- **{case}**"))).unwrap_or("");
+    // exact R_s: nothing fails, motoring or regenerating
+    assert!(row("pure").contains("| none | none |"), "{}", row("pure"));
+    assert!(mirror("pure").is_empty(), "{section}");
+    // R̂_s 10 % low: regenerating at ±7 rad/s fails, motoring at the same speed settles
+    let low = mirror("pure-rs-10");
+    assert!(low.contains("(7, -2.52)") && low.contains("(-7, 2.52)"), "{section}");
+    // the neuron chain: 60 rad/s regenerating (ω_s = 105 rad/s < 1.5·ω_c = 120) fails where motoring
+    // (ω_s = 135 rad/s) settles
+    assert!(mirror("neuron-working").contains("(60, -2.52)"), "{section}");
+    assert!(!row("neuron-working").contains("| 60 |"), "motoring at 60 rad/s settles: {section}");
+}

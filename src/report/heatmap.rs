@@ -348,6 +348,8 @@ where
     Y: Ranged<ValueType = f64>,
 {
     let Some(lines) = s.lines.get(k) else { return Ok(()) };
+    // labels at a line's upper end, or at its lower end where another label already sits near it
+    let mut placed: Vec<(f64, f64)> = Vec::new();
     for line in lines {
         let style = line.rgb.stroke_width(2);
         let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
@@ -359,9 +361,12 @@ where
             }
         }
         runs.retain(|r| r.len() > 1);
-        let last = runs.last().and_then(|r| r.last()).copied();
+        let ends = [runs.last().and_then(|r| r.last()).copied(), runs.first().and_then(|r| r.first()).copied()];
+        let clear = |p: &(f64, f64)| placed.iter().all(|q| (p.0 - q.0).abs() > 2.5 || (p.1 - q.1).abs() > 1.0);
+        let at = ends.iter().flatten().find(|p| clear(p)).or(ends[0].as_ref()).copied();
         chart.draw_series(runs.into_iter().map(|r| PathElement::new(r, style)))?;
-        if let Some((px, py)) = last {
+        if let Some((px, py)) = at {
+            placed.push((px, py));
             let text = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font()).color(&line.rgb);
             chart.draw_series(std::iter::once(Text::new(line.label.clone(), (px, py), text)))?;
         }

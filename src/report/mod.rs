@@ -13,6 +13,7 @@ pub mod heatmap;
 pub mod lines;
 pub mod numbers;
 pub mod paper_report;
+pub mod quadrants;
 pub mod sensitivity;
 pub mod sim_figures;
 pub mod study_figures;

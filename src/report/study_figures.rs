@@ -95,17 +95,29 @@ fn unique_png(stem: String, used: &mut BTreeSet<String>) -> String {
     name
 }
 
+/// The steady-state slip gain `K = R_r/(1.5·p·ψ_r*²)` of a configuration (rad/s electrical of slip
+/// per N·m of air-gap torque): with the flux at ψ_r*, `ω_sl = K·T_e`.
+pub fn slip_gain(cfg: &Config) -> f64 {
+    let psi = cfg.controller.psi_r_ref_wb;
+    cfg.rotor_resistance_ohm() / (1.5 * cfg.machine.pole_pairs * psi * psi)
+}
+
+/// The stator frequency (rad/s, electrical) of the steady state at mechanical speed `w_m` under the
+/// load torque `t_l`: `ω_s = p·ω_m + K·(T_L + B·ω_m)` ([`slip_gain`]; `T_e = T_L + B·ω_m`).
+pub fn steady_stator_frequency(cfg: &Config, w_m: f64, t_l: f64) -> f64 {
+    let m = &cfg.machine;
+    m.pole_pairs * w_m + slip_gain(cfg) * (t_l + m.b_nms * w_m)
+}
+
 /// The line of constant stator frequency `ω_s = k·ω_c` on a speed (x, mechanical) × load torque (y)
 /// map for the variant `cfg`, over the loads `y0 … y1`; `None` when k ≠ 0 and its integrator has no
-/// corner (the pure integrator). In steady state with the flux at ψ_r*, the slip is
-/// `ω_sl = R_r·T_e/(1.5·p·ψ_r*²)` and `T_e = T_L + B·ω_m`, so `ω_s = p·ω_m + ω_sl` gives
-/// `ω_m = (ω_s − K·T_L)/(p + K·B)`, `K = R_r/(1.5·p·ψ_r*²)`.
+/// corner (the pure integrator): [`steady_stator_frequency`] solved for the speed,
+/// `ω_m = (ω_s − K·T_L)/(p + K·B)`.
 pub fn stator_line(cfg: &Config, k: f64, y0: f64, y1: f64) -> Option<MapLine> {
     let w_c = integrator_corner_rad_s(cfg);
     let w_s = if k == 0.0 { 0.0 } else { k * w_c? };
     let m = &cfg.machine;
-    let psi = cfg.controller.psi_r_ref_wb;
-    let gain = cfg.rotor_resistance_ohm() / (1.5 * m.pole_pairs * psi * psi);
+    let gain = slip_gain(cfg);
     let points = (0..=200)
         .map(|n| y0 + (y1 - y0) * n as f64 / 200.0)
         .map(|t_l| ((w_s - gain * t_l) / (m.pole_pairs + gain * m.b_nms), t_l))

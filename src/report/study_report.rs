@@ -177,6 +177,13 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
         }
         md += "\n";
     }
+    if let Some(grid) = &agg.grid {
+        let quadrants = super::quadrants::summary(study, grid)?;
+        if !quadrants.is_empty() {
+            md += "\n";
+            md += &quadrants;
+        }
+    }
     if !sensitivity_md.is_empty() {
         md += "\n";
         md += &sensitivity_md;
