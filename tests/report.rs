@@ -80,6 +80,20 @@ fn quick_report_writes_every_figure_table_and_claim() {
     for l in claims.lines().filter(|l| l.starts_with('|')) {
         assert_eq!(l.matches('|').count(), 4, "claims row with stray pipes: {l}");
     }
+    // the four-quadrant statement per observer, and the correlation law's L_m bias table: a row per
+    // L_m scale, the prediction beside four measured cases
+    let quadrants = md.split("## Four quadrants").nth(1).expect("the four-quadrant section");
+    for v in ["neuron-working", "lpf-comp", "pure-rs-10", "pure", "pure-rs+10"] {
+        assert!(quadrants.lines().any(|l| l.starts_with(&format!("| {v} |"))), "four-quadrant row {v}");
+    }
+    let lm = md.split("## The correlation law's inductance bias").nth(1).expect("the L_m bias section");
+    let rows: Vec<&str> = lm
+        .lines()
+        .take_while(|l| !l.starts_with("## "))
+        .filter(|l| l.starts_with("| 0.") || l.starts_with("| 1"))
+        .collect();
+    assert_eq!(rows.len(), 7, "a row per L_m scale: {lm}");
+    assert!(rows.iter().all(|l| l.matches('|').count() == 8), "{rows:?}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 

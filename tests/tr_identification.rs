@@ -117,3 +117,40 @@ fn negative_controls_without_filter_matching_or_at_20_hz_leave_a_visible_bias() 
         assert!(o.diverged || e.abs() >= 3.0, "{sets:?}: final T̂_r error only {e:.2} %");
     }
 }
+
+/// `studies/tr-law-lm.toml` at two of its cells (the plant's L_m 10 % low and high, leakages kept, no
+/// load, T_r = 0.156 s, R_s exact): the correlation law ends where the linear model's fixed point
+/// (`inductance_bias_ratio`, docs/method.md §3.5) says, within 2.5 points — the law's own bias at
+/// exact L_m is ≈ −1 % here.
+#[test]
+fn the_correlation_law_is_biased_by_an_l_m_error_as_its_fixed_point_predicts() {
+    use crate::support::{fresh_dir, run_cpu};
+    use mrasweep::model::tr_correlation::inductance_bias_ratio;
+    use mrasweep::study::results::Table;
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/tr-law-lm.toml")).unwrap();
+    let small = text
+        .replace("linspace = [0.85, 1.15, 7]", "values = [0.9, 1.1]")
+        .replace("values = [3.496, 3.933, 4.37, 4.807, 5.244]", "values = [4.37]")
+        .replace("values = [0.0, 2.5238]", "values = [0.0]")
+        .replace("values = [0.075, 0.156]", "values = [0.156]");
+    let dir = fresh_dir("trid", "lm");
+    let study = dir.join("tr-law-lm.toml");
+    std::fs::write(&study, &small).unwrap();
+    run_cpu(&study, &dir.join("out"), &[]);
+    let t = Table::read(&dir.join("out/results.csv"), &|_| true).unwrap();
+    assert_eq!(t.len(), 2);
+    let plan = mrasweep::study::plan_from_str(&small, "tr-law-lm", false).unwrap();
+    let (id, err) = (t.col("id").unwrap(), t.col("t_r_err_pct").unwrap());
+    for n in 0..t.len() {
+        let cfg = plan.instance(t.num(n, id) as u64).unwrap().cfg;
+        let predicted = 100.0 * (inductance_bias_ratio(&cfg).unwrap() - 1.0);
+        let measured = t.num(n, err);
+        // the bias is large (≈ ±10 %): the test tells the prediction from no bias at all
+        assert!(predicted.abs() > 8.0, "{predicted}");
+        assert!(
+            (measured - predicted).abs() < 2.5,
+            "L_m scale {}: measured {measured:+.2} %, predicted {predicted:+.2} %",
+            cfg.machine.l_m_h / 0.297
+        );
+    }
+}

@@ -146,6 +146,62 @@ pub fn injection_window_note(cfg: &Config) -> Option<String> {
     Some(s)
 }
 
+/// The stator flux's response along the flux axis to the injected `i_sM` at `ω` (Wb/A), on the
+/// rotor-flux scale the law compares (docs/method.md §3.5, "The law's inductance bias"):
+/// `a/(1 + jωT) + σL_s`, `a = L_m²/L_r` the referred magnetising inductance.
+fn injected_response(a: f64, sigma_l_s: f64, w_t: f64) -> (f64, f64) {
+    // a/(1 + j·wT) = a(1 − j·wT)/(1 + wT²)
+    let d = 1.0 + w_t * w_t;
+    (a / d + sigma_l_s, -a * w_t / d)
+}
+
+/// Where the correlation law stops when the observer's inductances are not the plant's: the ratio
+/// T̂_r/T_r at which the injected error `E = Z(jω_inj) − Ẑ(jω_inj)` of the linear model (plant
+/// `Z = a/(1 + jωT_r) + σL_s`, observer `Ẑ = â/(1 + jωT̂_r) + σ̂L̂_s`, `a = L_m²/L_r`) is orthogonal
+/// to the sensitivity `∂Ẑ/∂T̂_r`, the MIT rule's fixed point `Re[E·conj(∂Ẑ/∂T̂_r)] = 0`, by
+/// bisection on T̂_r/T_r ∈ [0.2, 5]. Ideal otherwise (pure integration, the fluxes aligned, no load):
+/// the law's own bias and the R_s error are not in it. `None` when no fixed point lies in the range.
+pub fn inductance_bias_ratio(cfg: &Config) -> Option<f64> {
+    let (m, n) = (&cfg.machine, &cfg.nominal);
+    let (a, sl) = (m.l_m_h * m.l_m_h / m.l_r_h, m.sigma() * m.l_s_h);
+    let (a_hat, sl_hat) = (n.l_m_h * n.l_m_h / n.l_r_h, n.sigma() * n.l_s_h);
+    let x = 2.0 * PI * cfg.trid.inj_freq_hz * cfg.t_r_actual_s();
+    let (zr, zi) = injected_response(a, sl, x);
+    // Re[E·conj(S)] with S ∝ −j/(1 + jy)² (the sensitivity's positive factor a_hat·ω dropped)
+    let fixed = |r: f64| {
+        let y = x * r;
+        let (mr, mi) = injected_response(a_hat, sl_hat, y);
+        let (er, ei) = (zr - mr, zi - mi);
+        // −j/(1 + jy)² = −j(1 − jy)²/(1 + y²)² = (−2y − j(1 − y²))/(1 + y²)²
+        let d = (1.0 + y * y) * (1.0 + y * y);
+        let (sr, si) = (-2.0 * y / d, -(1.0 - y * y) / d);
+        er * sr + ei * si
+    };
+    let (mut lo, mut hi) = (0.2, 5.0);
+    let f_lo = fixed(lo);
+    if f_lo.signum() == fixed(hi).signum() {
+        return None;
+    }
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if fixed(mid).signum() == f_lo.signum() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// [`inductance_bias_ratio`] to first order in the inductance errors, independent of ω_inj·T_r:
+/// `T̂_r/T_r − 1 ≈ (â − a)/a − 2·(σL_s − σ̂L̂_s)/a`, `a = L_m²/L_r` (docs/method.md §3.5).
+pub fn inductance_bias_first_order(cfg: &Config) -> f64 {
+    let (m, n) = (&cfg.machine, &cfg.nominal);
+    let (a, sl) = (m.l_m_h * m.l_m_h / m.l_r_h, m.sigma() * m.l_s_h);
+    let (a_hat, sl_hat) = (n.l_m_h * n.l_m_h / n.l_r_h, n.sigma() * n.l_s_h);
+    1.0 + (a_hat - a) / a - 2.0 * (sl - sl_hat) / a
+}
+
 component! {
 #[derive(Clone, Copy, Debug)]
 pub struct Correlation<T> params CorrParams as "CorrParams" state CorrState as "CorrState" live "CorrLive" {
@@ -268,5 +324,46 @@ impl<T: Real> Correlation<T> {
         let step = t_s * self.inv_tau * e * g / (self.m + T::lit(NORM_FLOOR));
         let excited = self.m.gt(m_inj * T::lit(1.0 / GATE_POWER_RATIO)) & self.gate_num.gt(T::zero());
         (step, enabled & excited & !held)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plant's L_m scaled by `k` with its leakages kept (saturation), the observer's values kept.
+    fn saturated(k: f64, f_inj_hz: f64) -> Config {
+        let mut c = Config::default();
+        let m = &mut c.machine;
+        let (l_ls, l_lr) = (m.l_s_h - m.l_m_h, m.l_r_h - m.l_m_h);
+        m.l_m_h *= k;
+        m.l_s_h = l_ls + m.l_m_h;
+        m.l_r_h = l_lr + m.l_m_h;
+        c.trid.inj_freq_hz = f_inj_hz;
+        c
+    }
+
+    #[test]
+    fn exact_inductances_leave_no_bias() {
+        let c = saturated(1.0, 10.0);
+        assert!((inductance_bias_ratio(&c).unwrap() - 1.0).abs() < 1e-9);
+        assert!((inductance_bias_first_order(&c) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_first_order_bias_is_the_fixed_points_slope_whatever_the_injection_frequency() {
+        // ε = ±1 %: the exact fixed point and the first-order form differ by O(ε²)
+        for k in [0.99, 1.01] {
+            for f in [5.0, 10.0, 20.0] {
+                let c = saturated(k, f);
+                let (exact, first) = (inductance_bias_ratio(&c).unwrap(), inductance_bias_first_order(&c));
+                assert!((exact - first).abs() < 5e-4, "k {k}, f {f} Hz: {exact} against {first}");
+            }
+        }
+        // the observer's L_m alone 1 % high: â − a = +2 %, σL_s − σ̂L̂_s = +2 % of a → −2 %
+        let mut c = Config::default();
+        c.nominal.l_m_h *= 1.01;
+        assert!((inductance_bias_first_order(&c) - (1.0 - 0.02)).abs() < 2e-4, "{}", inductance_bias_first_order(&c));
+        assert!((inductance_bias_ratio(&c).unwrap() - 0.98).abs() < 1e-3);
     }
 }

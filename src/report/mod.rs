@@ -20,3 +20,4 @@ pub mod study_figures;
 pub mod study_report;
 pub mod style;
 pub mod table2;
+pub mod tr_law_lm;

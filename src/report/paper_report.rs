@@ -21,6 +21,7 @@ use crate::study::run::{Shard, run_study};
 const PAPER_TR_DC: &str = include_str!("../../studies/paper-tr-dc.toml");
 const TR_LAW_GAINS: &str = include_str!("../../studies/tr-law-gains.toml");
 const FOUR_QUADRANT: &str = include_str!("../../studies/four-quadrant.toml");
+const TR_LAW_LM: &str = include_str!("../../studies/tr-law-lm.toml");
 use std::path::Path;
 
 /// Every file the report writes, relative to its folder (the test checks them).
@@ -78,14 +79,22 @@ fn windows_text(o: &Outcome) -> String {
     format!("speed / estimation error in the windows before 1, 2 and 3 s: {}", w.join("; "))
 }
 
-/// A study file shrunk for `--quick`: at most 7 points per grid axis, 100 Monte Carlo samples.
+/// A study file shrunk for `--quick`: at most 7 points per grid axis (a numeric value list keeps 7
+/// of its values, evenly spread over its positions, both ends among them), 100 Monte Carlo samples.
 fn shrink(mut f: StudyFile) -> StudyFile {
+    const MAX: usize = 7;
     for a in &mut f.axis {
+        if let Some(v) = &mut a.values {
+            if v.len() > MAX && v.iter().all(|x| x.is_float() || x.is_integer()) {
+                let n = v.len();
+                *v = (0..MAX).map(|k| v[(k * (n - 1) + (MAX - 1) / 2) / (MAX - 1)].clone()).collect();
+            }
+        }
         if let Some(l) = &mut a.linspace {
-            l.2 = l.2.min(7);
+            l.2 = l.2.min(MAX as u32);
         }
         if let Some(l) = &mut a.logspace {
-            l.2 = l.2.min(7);
+            l.2 = l.2.min(MAX as u32);
         }
     }
     if let Some(m) = &mut f.monte_carlo {
@@ -458,9 +467,17 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     robust += "## Four quadrants — speed × load, motoring and regenerating
 
 *Each observer started at 100 rad/s in the target's \
-               direction, then run to the speed and loaded (T_r known, no offset). Black: stator frequency ω_s = 0; blue: ω_s = ±1.2·ω_c of \
-               the integrator's corner. Counts per class: `studies/four-quadrant/summary.md`, maps: the appendix (the report keeps 15 figures inline); docs/method.md \
-               §8.1 says where each breaks and why.*\n\n";
+               direction, loaded there and then run to the speed (T_r known, no offset). Black: stator frequency ω_s = 0; blue and purple: \
+               ω_s = ±1.2·ω_c and ±1.5·ω_c of the integrator's corner. From `studies/four-quadrant/summary.md`; maps: the appendix (the report \
+               keeps 15 figures inline); docs/method.md §8.1 says where each breaks and why.*\n\n";
+    // the study summary's own statement, per variant
+    let fq_md = std::fs::read_to_string(out.join("studies/four-quadrant/summary.md")).map_err(|e| e.to_string())?;
+    if let Some(at) = fq_md.find("## Four quadrants") {
+        let section = &fq_md[at + "## Four quadrants".len()..];
+        let end = section.find("\n## ").unwrap_or(section.len());
+        robust += section[..end].trim();
+        robust += "\n\n";
+    }
     robust += &inline("four-quadrant", &qfigs, &[]);
 
     // what the T_r law's gain and excitation decide
@@ -482,6 +499,13 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
         o11.t_r_err_pct
     );
     robust += &inline("tr-law-gains", &gfigs, &[]);
+
+    // what the correlation law identifies when L_m (saturation) and R_s are wrong
+    let lm: StudyFile = toml::from_str(TR_LAW_LM).map_err(|e| e.to_string())?;
+    let lm = if quick { shrink(lm) } else { lm };
+    let (lt, lfigs) = run_and_draw(lm.clone(), &out.join("studies/tr-law-lm"), engine)?;
+    robust += &super::tr_law_lm::section(&lt, &lm)?;
+    robust += &inline("tr-law-lm", &lfigs, &[]);
 
     // claims against measurements
     // rows of a results table whose columns hold the given values

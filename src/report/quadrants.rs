@@ -48,8 +48,11 @@ pub fn summary(study: &StudyFile, grid: &Grid) -> Result<String, String> {
         "## Four quadrants\n\n\
          Motoring where speed and load have the same sign, regenerating where they differ. ω_s is the \
          stator frequency of each cell's steady state at ψ_r*, `p·ω_m + R_r·(T_L + B·ω_m)/(1.5·p·ψ_r*²)` \
-         (rad/s, electrical), ω_c the integrator's corner. \"All settle from\" is the smallest |ω_m| of the \
-         grid from which on every cell of that kind settled (— where even the fastest did not).\n\n\
+         (rad/s, electrical), ω_c the integrator's corner. \"Fails at\" lists the speeds |ω_m| (runs of \
+         neighbouring grid speeds) where a cell of that kind did not settle; cells at zero speed or zero \
+         load are neither kind. The stator-frequency limit is the one threshold on |ω_s| that best \
+         separates failed cells (below) from settled ones (above) — \"—\" where settling everywhere or \
+         nowhere does as well — and the cells on its side.\n\n\
          | case | ω_c (rad/s el) | motoring settled | regenerating settled | motoring fails at \\|ω_m\\| | regenerating fails at \\|ω_m\\| | stator-frequency limit \\|ω_s\\| | cells it explains |\n\
          |---|---|---|---|---|---|---|---|\n",
     );
