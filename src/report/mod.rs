@@ -4,6 +4,7 @@
 
 pub mod aggregate;
 pub mod axis;
+pub mod axis_effect;
 pub mod bars;
 pub mod class_map;
 pub mod curves;

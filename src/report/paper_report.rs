@@ -84,11 +84,10 @@ fn windows_text(o: &Outcome) -> String {
 fn shrink(mut f: StudyFile) -> StudyFile {
     const MAX: usize = 7;
     for a in &mut f.axis {
-        if let Some(v) = &mut a.values {
-            if v.len() > MAX && v.iter().all(|x| x.is_float() || x.is_integer()) {
-                let n = v.len();
-                *v = (0..MAX).map(|k| v[(k * (n - 1) + (MAX - 1) / 2) / (MAX - 1)].clone()).collect();
-            }
+        if let Some(v) = a.values.as_mut().filter(|v| v.len() > MAX && v.iter().all(|x| x.is_float() || x.is_integer()))
+        {
+            let n = v.len();
+            *v = (0..MAX).map(|k| v[(k * (n - 1) + (MAX - 1) / 2) / (MAX - 1)].clone()).collect();
         }
         if let Some(l) = &mut a.linspace {
             l.2 = l.2.min(MAX as u32);

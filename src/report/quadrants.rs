@@ -141,11 +141,10 @@ fn stator_limit(cells: &[Cell]) -> (Option<f64>, usize) {
         } else {
             failed_above -= 1;
         }
-        let between = by.get(k + 1).filter(|next| next.0 > by[k].0);
-        if let Some(next) = between {
-            if settled_below + failed_above < best.1 {
-                best = (Some(0.5 * (by[k].0 + next.0)), settled_below + failed_above);
-            }
+        // a threshold between this cell and the next larger |ω_s|, if it does better
+        let wrong = settled_below + failed_above;
+        if let Some(next) = by.get(k + 1).filter(|next| next.0 > by[k].0 && wrong < best.1) {
+            best = (Some(0.5 * (by[k].0 + next.0)), wrong);
         }
     }
     best

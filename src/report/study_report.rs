@@ -177,6 +177,13 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
         }
         md += "\n";
     }
+    if let (Some(grid), Layout::Maps { x, y }) = (&agg.grid, &layout) {
+        let along = super::axis_effect::summary(grid, x, y, study.plot.metrics.first().map(String::as_str));
+        if !along.is_empty() {
+            md += "\n";
+            md += &along;
+        }
+    }
     if let Some(grid) = &agg.grid {
         let quadrants = super::quadrants::summary(study, grid)?;
         if !quadrants.is_empty() {
