@@ -167,7 +167,7 @@ pub struct SimArgs {
 
 #[derive(clap::Args)]
 pub struct VerifyArgs {
-    /// A study file: verify its first --instances instances.
+    /// A study file: verify --instances of its instances, spread evenly over its ids (all when it has fewer).
     pub study: Option<PathBuf>,
     /// Instances from a preset, file and overrides instead of the built-in varied batch.
     #[command(flatten)]

@@ -11,13 +11,21 @@ use crate::sim::prepare;
 use crate::verify::{compare, replay_ramp, replays, verification_batch};
 use anyhow::Context;
 
+/// `n` of the ids `0 … total − 1`, evenly spread and in order: `⌊k·total/n⌋` for k < n, every id
+/// when `n ≥ total`.
+fn spread_ids(n: u64, total: u64) -> impl Iterator<Item = u64> {
+    let n = n.min(total);
+    (0..n).map(move |k| ((k as u128 * total as u128) / n as u128) as u64)
+}
+
 pub fn verify(a: VerifyArgs) -> Result<(), CliError> {
     let n = a.instances as usize;
     let c = &a.config;
     let custom = c.preset.is_some() || c.config.is_some() || !c.sets.is_empty();
     let cfgs: Vec<(params::Config, Replay)> = if let Some(path) = &a.study {
         let plan = crate::study::plan_from_path(path, true)?;
-        (0..(n as u64).min(plan.n_instances))
+        // n ids spread evenly over the study (every id when n covers it), so that every variant is in
+        spread_ids(n as u64, plan.n_instances)
             .map(|id| plan.instance(id).map(|s| (s.cfg.clone(), plan.replay_for(&s.cfg).clone())))
             .collect::<Result<_, _>>()?
     } else if custom {
@@ -123,4 +131,16 @@ pub fn devices(json: bool) -> Result<(), CliError> {
         Err(e) => println!("no usable adapter: {e}"),
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn spread_ids_cover_the_study_evenly_and_all_of_a_small_one() {
+        assert_eq!(super::spread_ids(4, 10).collect::<Vec<_>>(), [0, 2, 5, 7]);
+        assert_eq!(super::spread_ids(20, 3).collect::<Vec<_>>(), [0, 1, 2]);
+        // the last variant of 8 equal ones is reached with 8 ids or more
+        let ids: Vec<u64> = super::spread_ids(8, 8 * 297).collect();
+        assert_eq!(ids.last().map(|id| id / 297), Some(7));
+    }
 }
