@@ -10,6 +10,7 @@ pub mod estimate;
 pub mod expand;
 pub mod file;
 pub mod merge;
+pub mod refine;
 pub mod results;
 pub mod row;
 pub mod run;
