@@ -131,7 +131,7 @@ mod tests {
         let (n, levels) = (17u32, 4u32); // 16 coarse intervals, 1/256 at the finest level
         let fine = ((n - 1) << levels) as f64; // 256
         let at = |p: &Pos| (p.0 as f64 / fine, p.1 as f64 / fine);
-        let r = refine(n, n, levels, usize::MAX, |ps| ps.iter().map(|p| at(p)).map(|(x, y)| sdf(x, y) < 0.0).collect());
+        let r = refine(n, n, levels, usize::MAX, |ps| ps.iter().map(at).map(|(x, y)| sdf(x, y) < 0.0).collect());
         assert_eq!(r.level, levels);
         assert!(!r.budget_hit);
         let h = 1.0 / fine;
