@@ -162,9 +162,7 @@ fn injected_response(a: f64, sigma_l_s: f64, w_t: f64) -> (f64, f64) {
 /// bisection on T̂_r/T_r ∈ [0.2, 5]. Ideal otherwise (pure integration, the fluxes aligned, no load):
 /// the law's own bias and the R_s error are not in it. `None` when no fixed point lies in the range.
 pub fn inductance_bias_ratio(cfg: &Config) -> Option<f64> {
-    let (m, n) = (&cfg.machine, &cfg.nominal);
-    let (a, sl) = (m.l_m_h * m.l_m_h / m.l_r_h, m.sigma() * m.l_s_h);
-    let (a_hat, sl_hat) = (n.l_m_h * n.l_m_h / n.l_r_h, n.sigma() * n.l_s_h);
+    let [(a, sl), (a_hat, sl_hat)] = referred_inductances(cfg);
     let x = 2.0 * PI * cfg.trid.inj_freq_hz * cfg.t_r_actual_s();
     let (zr, zi) = injected_response(a, sl, x);
     // Re[E·conj(S)] with S ∝ −j/(1 + jy)² (the sensitivity's positive factor a_hat·ω dropped)
@@ -196,10 +194,14 @@ pub fn inductance_bias_ratio(cfg: &Config) -> Option<f64> {
 /// [`inductance_bias_ratio`] to first order in the inductance errors, independent of ω_inj·T_r:
 /// `T̂_r/T_r − 1 ≈ (â − a)/a − 2·(σL_s − σ̂L̂_s)/a`, `a = L_m²/L_r` (docs/method.md §3.5).
 pub fn inductance_bias_first_order(cfg: &Config) -> f64 {
-    let (m, n) = (&cfg.machine, &cfg.nominal);
-    let (a, sl) = (m.l_m_h * m.l_m_h / m.l_r_h, m.sigma() * m.l_s_h);
-    let (a_hat, sl_hat) = (n.l_m_h * n.l_m_h / n.l_r_h, n.sigma() * n.l_s_h);
+    let [(a, sl), (a_hat, sl_hat)] = referred_inductances(cfg);
     1.0 + (a_hat - a) / a - 2.0 * (sl - sl_hat) / a
+}
+
+/// The plant's and the observer's `(a, σL_s)`, `a = L_m²/L_r` the referred magnetising inductance.
+fn referred_inductances(cfg: &Config) -> [(f64, f64); 2] {
+    let (m, n) = (&cfg.machine, &cfg.nominal);
+    [(m.l_m_h * m.l_m_h / m.l_r_h, m.sigma() * m.l_s_h), (n.l_m_h * n.l_m_h / n.l_r_h, n.sigma() * n.l_s_h)]
 }
 
 component! {

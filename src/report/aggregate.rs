@@ -70,7 +70,42 @@ pub struct Grid {
     pub others: Vec<String>,
 }
 
+/// One cell of a case on its grid: the majority class of its rows (None: no row) and the median of
+/// the first plotted metric over its settled rows (NaN: none, or the cell did not mostly settle).
+#[derive(Clone, Copy, Debug)]
+pub struct CellSummary {
+    pub class: Option<OutcomeClass>,
+    pub value: f64,
+}
+
 impl Grid {
+    /// A case's cells, row by row (y outer, x inner: index `j·xs.len() + i`).
+    pub fn cells(&self, case: &Case) -> Vec<CellSummary> {
+        let n_cells = self.xs.len() * self.ys.len();
+        let mut classes: Vec<Vec<OutcomeClass>> = vec![Vec::new(); n_cells];
+        let mut values: Vec<Vec<f64>> = vec![Vec::new(); n_cells];
+        let find = |axis: &[f64], v: f64| axis.binary_search_by(|a| a.total_cmp(&v)).ok();
+        for n in 0..case.x.len() {
+            let (Some(i), Some(j)) = (find(&self.xs, case.x[n]), find(&self.ys, case.y[n])) else { continue };
+            let k = j * self.xs.len() + i;
+            classes[k].push(case.class[n]);
+            let settled = case.class[n] == OutcomeClass::Settled;
+            if let Some(v) = case.metric.first().map(|m| m[n]).filter(|v| v.is_finite() && settled) {
+                values[k].push(v);
+            }
+        }
+        classes
+            .iter()
+            .zip(&values)
+            .map(|(c, v)| {
+                let class = super::class_map::majority(c);
+                let mostly_settled = class == Some(OutcomeClass::Settled) && !v.is_empty();
+                let value = if mostly_settled { super::numbers::percentile(v, 50.0) } else { f64::NAN };
+                CellSummary { class, value }
+            })
+            .collect()
+    }
+
     /// The cases in the plan's order: by variant, then by the other axes' values.
     pub fn ordered(&self) -> Vec<(&(String, String), &Case)> {
         let pos = |list: &[String], x: &str| list.iter().position(|v| v == x).unwrap_or(usize::MAX);

@@ -3,22 +3,13 @@
 //! first plotted metric spans more than [`FLAT_POINTS`]; else it is flat along x, with its largest
 //! spread given. The same along y. A grid whose axis no case changes along says nothing on that axis.
 
-use super::aggregate::{Case, Grid};
+use super::aggregate::{CellSummary, Grid};
 use super::axis::tick;
-use super::class_map::majority;
 use super::numbers::percentile;
-use crate::model::OutcomeClass;
 
 /// The spread (in the metric's unit: percentage points for the `_pct` errors) below which a line of
 /// settled cells counts as flat.
 pub const FLAT_POINTS: f64 = 0.01;
-
-/// A cell: the majority class of its rows, and the median metric of its settled rows (NaN: none).
-#[derive(Clone, Copy)]
-struct Cell {
-    class: Option<OutcomeClass>,
-    value: f64,
-}
 
 /// The section "Along each axis" of a map study's summary (x, y the drawn axes, `metric` the first
 /// plotted metric); empty without a metric.
@@ -31,8 +22,8 @@ pub fn summary(grid: &Grid, x: &str, y: &str, metric: Option<&str>) -> String {
         let (mut changes, mut flat) = (Vec::new(), Vec::new());
         for ((variant, other), case) in &cases {
             let name = if other.is_empty() { variant.to_string() } else { format!("{variant}, {other}") };
-            let cells = cells_of(grid, case);
-            let line = |k: usize| -> Vec<Cell> {
+            let cells = grid.cells(case);
+            let line = |k: usize| -> Vec<CellSummary> {
                 if along_x {
                     (0..nx).map(|i| cells[k * nx + i]).collect()
                 } else {
@@ -74,40 +65,11 @@ pub fn summary(grid: &Grid, x: &str, y: &str, metric: Option<&str>) -> String {
     )
 }
 
-/// A case's cells, row by row (y), each the majority class of its rows and the median metric of
-/// its settled ones.
-fn cells_of(grid: &Grid, case: &Case) -> Vec<Cell> {
-    let (xs, ys) = (&grid.xs, &grid.ys);
-    let mut classes: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
-    let mut values: Vec<Vec<f64>> = vec![Vec::new(); xs.len() * ys.len()];
-    for n in 0..case.x.len() {
-        let (Ok(i), Ok(j)) =
-            (xs.binary_search_by(|v| v.total_cmp(&case.x[n])), ys.binary_search_by(|v| v.total_cmp(&case.y[n])))
-        else {
-            continue;
-        };
-        classes[j * xs.len() + i].push(case.class[n]);
-        if let Some(v) =
-            case.metric.first().map(|m| m[n]).filter(|v| v.is_finite() && case.class[n] == OutcomeClass::Settled)
-        {
-            values[j * xs.len() + i].push(v);
-        }
-    }
-    classes
-        .iter()
-        .zip(&values)
-        .map(|(c, v)| {
-            let class = majority(c);
-            let value =
-                if class == Some(OutcomeClass::Settled) && !v.is_empty() { percentile(v, 50.0) } else { f64::NAN };
-            Cell { class, value }
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::OutcomeClass;
+    use crate::report::aggregate::Case;
     use std::collections::BTreeMap;
 
     fn case(cells: &[(f64, f64, OutcomeClass, f64)]) -> Case {

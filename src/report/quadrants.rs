@@ -6,7 +6,6 @@
 
 use super::aggregate::Grid;
 use super::axis::tick;
-use super::class_map::majority;
 use super::study_figures::{integrator_corner_rad_s, steady_stator_frequency};
 use crate::model::OutcomeClass;
 use crate::params::Config;
@@ -110,19 +109,21 @@ fn mirrored(a: f64, b: f64) -> bool {
     (a + b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
 }
 
-/// A case's cells on the grid, each with the majority class of its rows.
+/// A case's cells on the grid that hold rows, each with its majority class ([`Grid::cells`]), by
+/// speed and then load.
 fn cells_of(grid: &Grid, case: &super::aggregate::Case, cfg: &Config) -> Vec<Cell> {
-    let mut out = Vec::new();
-    for &w_m in &grid.xs {
-        for &t_l in &grid.ys {
-            let classes: Vec<OutcomeClass> =
-                (0..case.x.len()).filter(|&n| case.x[n] == w_m && case.y[n] == t_l).map(|n| case.class[n]).collect();
-            if let Some(class) = majority(&classes) {
-                out.push(Cell { w_m, t_l, class, w_s: steady_stator_frequency(cfg, w_m, t_l) });
-            }
-        }
-    }
-    out
+    let nx = grid.xs.len();
+    let mut cells: Vec<Cell> = grid
+        .cells(case)
+        .iter()
+        .enumerate()
+        .filter_map(|(k, c)| {
+            let (w_m, t_l) = (grid.xs[k % nx], grid.ys[k / nx]);
+            c.class.map(|class| Cell { w_m, t_l, class, w_s: steady_stator_frequency(cfg, w_m, t_l) })
+        })
+        .collect();
+    cells.sort_by(|a, b| a.w_m.total_cmp(&b.w_m).then(a.t_l.total_cmp(&b.t_l)));
+    cells
 }
 
 /// The threshold on |ω_s| that best splits the cells into failed below and settled above (midway
