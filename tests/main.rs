@@ -13,6 +13,7 @@ mod observer;
 mod outcome;
 mod params;
 mod plant;
+mod refine;
 mod report;
 mod results;
 mod sensitivity;

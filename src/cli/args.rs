@@ -54,6 +54,16 @@ pub enum Command {
     Run(RunArgs),
     /// Merge the shard folders of one study into one results table with figures and summary.
     Merge(MergeArgs),
+    /// Compare a refined study's edge ([refine]) with a uniform grid's over the same plane at the refined resolution.
+    EdgeCheck {
+        /// The refined study's folder.
+        refined: PathBuf,
+        /// The uniform grid's folder (the same variants and further axes; the refined axes at (n − 1)·2^level + 1 values).
+        grid: PathBuf,
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// The seed paper's figure set and Table 2 redone, robustness maps, Monte Carlo, claims vs measurements.
     Report(ReportArgs),
     /// Print a shell completion script (e.g. `mrasweep completions bash > /etc/bash_completion.d/mrasweep`).

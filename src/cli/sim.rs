@@ -24,9 +24,14 @@ fn study_instance(a: &SimArgs, id: u64) -> Result<Prepared, CliError> {
         }
         (None, None) => return Err(CliError::bad("--id needs --study FILE or --results DIR")),
     };
-    if id >= plan.n_instances {
+    let refined = plan.refine.as_ref().is_some_and(|r| r.locate(id).is_some());
+    if id >= plan.n_instances && !refined {
+        let more = match &plan.refine {
+            Some(_) => " on its grid, and refined ids a results.csv lists (refine_level > 0)",
+            None => "",
+        };
         return Err(CliError::bad(format!(
-            "--id {id}: the study {} has instances 0..{}",
+            "--id {id}: the study {} has instances 0..{}{more}",
             plan.file.name, plan.n_instances
         )));
     }

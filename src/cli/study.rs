@@ -153,3 +153,48 @@ pub fn report(a: ReportArgs) -> Result<(), CliError> {
     println!("wrote {}/report.md in {:.1} s", out.display(), t0.elapsed().as_secs_f64());
     Ok(())
 }
+
+pub fn edge_check(refined: &std::path::Path, grid: &std::path::Path, json: bool) -> Result<(), CliError> {
+    let c = study::boundary::edge_check(refined, grid).map_err(CliError::bad)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+        return Ok(());
+    }
+    let pct = |a: usize, b: usize| if b == 0 { 100.0 } else { 100.0 * a as f64 / b as f64 };
+    println!(
+        "level {}, {} plane(s): the refined edge used {} instances, the uniform grid {} ({:.1} %)\n\
+         grid edges with a refined edge point within one finest spacing: {} of {} ({:.1} %)\n\
+         refined edge points with a grid edge within one finest spacing: {} of {} ({:.1} %)\n\
+         grid edges between regions that reach a coarse node (what refinement can see): {} of {} ({:.1} %) matched\n\
+         grid edges missed inside a coarse cell whose corners agree (features smaller than the coarse grid, not looked into): {}\n\
+         nodes both ran: {}, of which {} disagree (their instance ids, hence noise sequences, differ)",
+        c.level,
+        c.planes,
+        c.refined_instances,
+        c.grid_instances,
+        pct(c.refined_instances as usize, c.grid_instances as usize),
+        c.grid_edges_matched,
+        c.grid_edges,
+        pct(c.grid_edges_matched, c.grid_edges),
+        c.refined_edges_matched,
+        c.refined_edges,
+        pct(c.refined_edges_matched, c.refined_edges),
+        c.grid_edges_seen_matched,
+        c.grid_edges_seen,
+        pct(c.grid_edges_seen_matched, c.grid_edges_seen),
+        c.missed_unseen_by_grid,
+        c.common_nodes,
+        c.node_disagreements
+    );
+    for (name, g, gm, r, rm) in &c.per_plane {
+        println!(
+            "  {name}: grid edges {gm} of {g} ({:.1} %) matched, refined edge points {rm} of {r} ({:.1} %)",
+            pct(*gm, *g),
+            pct(*rm, *r)
+        );
+    }
+    for (v, x, y) in c.missed.iter().take(10) {
+        println!("  missed, e.g.: {v} at ({x}, {y})");
+    }
+    Ok(())
+}

@@ -57,6 +57,8 @@ pub struct Aggregates {
     pub has_law_active: bool,
     /// With `[plot] x` and `y`: the heatmaps' grid.
     pub grid: Option<Grid>,
+    /// Rows `[refine]` added between the grid's values (counted in `rows`, left out of the rest).
+    pub refined: usize,
 }
 
 /// The distinct values of the drawn axes x and y (sorted; y is `[0]` for a profile) and each case's
@@ -181,6 +183,7 @@ pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
             .iter()
             .map(|s| s.to_string())
             .collect();
+    wanted.insert(crate::study::row::REFINE_LEVEL.into());
     wanted.extend(study.plot.metrics.iter().cloned());
     let drawn = figure_layout(study).0 != Layout::Nothing;
     for a in &study.axis {
@@ -254,6 +257,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
         comp_gain: gain_col.map(|_| (0, 0)),
         has_law_active: active_col.is_some(),
         grid: None,
+        refined: 0,
     };
     let mut index: HashMap<String, usize> = HashMap::new();
     let mut law_on_of_variant: HashMap<String, bool> = HashMap::new();
@@ -263,8 +267,14 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     // (what is already in `variants` and `others`: looked up by &str, a String made only when new)
     let (mut seen_variants, mut seen_others) =
         (std::collections::HashSet::<String>::new(), std::collections::HashSet::<String>::new());
+    let level_col = rows.col(crate::study::row::REFINE_LEVEL);
     while let Some(row) = rows.next_row().map_err(|e| at(e.into()))? {
         agg.rows += 1;
+        // the grid's statistics and maps: instances refinement added sit near the edge by design
+        if level_col.is_some_and(|c| row.num(c) > 0.0) {
+            agg.refined += 1;
+            continue;
+        }
         let variant = row.cell(vcol);
         let mut name = variant.to_string();
         for (c, param, text) in &cat {

@@ -365,7 +365,7 @@ where
         let clear = |p: &(f64, f64)| placed.iter().all(|q| (p.0 - q.0).abs() > 2.5 || (p.1 - q.1).abs() > 1.0);
         let at = ends.iter().flatten().find(|p| clear(p)).or(ends[0].as_ref()).copied();
         chart.draw_series(runs.into_iter().map(|r| PathElement::new(r, style)))?;
-        if let Some((px, py)) = at {
+        if let Some((px, py)) = at.filter(|_| !line.label.is_empty()) {
             placed.push((px, py));
             let text = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font()).color(&line.rgb);
             chart.draw_series(std::iter::once(Text::new(line.label.clone(), (px, py), text)))?;

@@ -6,6 +6,7 @@ pub mod aggregate;
 pub mod axis;
 pub mod axis_effect;
 pub mod bars;
+pub mod boundary_map;
 pub mod class_map;
 pub mod curves;
 pub mod distribution;

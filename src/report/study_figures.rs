@@ -51,7 +51,7 @@ impl<'a> Figures<'a> {
 }
 
 /// An axis label with its unit: the derived parameters' names, else the path and its catalogue unit.
-fn axis_label(param: &str) -> String {
+pub fn axis_label(param: &str) -> String {
     if let Some(d) = crate::study::derived::derived(param) {
         return d.label.into();
     }
@@ -146,7 +146,15 @@ pub fn integrator_corner_rad_s(cfg: &Config) -> Option<f64> {
 
 /// The outcome map, then one small multiple per metric: a panel per case (variant × the other axes'
 /// values), rows by variant and columns by the other axes when both vary.
-pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str) -> Result<(), DrawError> {
+/// `overlay`: lines drawn over the panel of a case (variant, further axes' key), e.g. a refined edge.
+pub fn maps(
+    figs: &mut Figures,
+    study: &StudyFile,
+    grid: &Grid,
+    x: &str,
+    y: &str,
+    overlay: &std::collections::BTreeMap<(String, String), Vec<MapLine>>,
+) -> Result<(), DrawError> {
     let Grid { xs, ys, variants, others, .. } = grid;
     let cases = grid.ordered();
     // a row's cell of the grid (xs and ys are sorted)
@@ -178,7 +186,7 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
             bucket.chunks(xs.len()).map(|row| row.iter().map(|cl| majority(cl)).collect()).collect()
         })
         .collect();
-    let lines: Vec<Vec<MapLine>> = if study.plot.stator_lines.is_empty() {
+    let mut lines: Vec<Vec<MapLine>> = if study.plot.stator_lines.is_empty() {
         Vec::new()
     } else {
         let plan = crate::study::expand::plan_unvalidated(study.clone())
@@ -191,6 +199,14 @@ pub fn maps(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str, y: &str
             })
             .collect()
     };
+    if !overlay.is_empty() {
+        lines.resize(keys.len(), Vec::new());
+        for (k, key) in keys.iter().enumerate() {
+            if let Some(extra) = overlay.get(*key) {
+                lines[k].extend(extra.iter().cloned());
+            }
+        }
+    }
     let title = format!("Outcome class per cell — {}", study.name);
     let spec_outcome = MapSpec {
         title: &title,

@@ -49,8 +49,12 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     let sensitivity_names: Vec<String> =
         study.sensitivity.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
     let (layout, chosen) = figure_layout(study);
+    // a refined study: its edge first (boundary.csv, the figure of every variant's edge), then the
+    // maps with the edge drawn over them
+    let refined = super::boundary_map::refined_edge(out, study, manifest, &mut figs)?;
+    let overlay = refined.as_ref().map(|r| r.overlay.clone()).unwrap_or_default();
     match (&agg.grid, &layout) {
-        (Some(grid), Layout::Maps { x, y }) => study_figures::maps(&mut figs, study, grid, x, y)?,
+        (Some(grid), Layout::Maps { x, y }) => study_figures::maps(&mut figs, study, grid, x, y, &overlay)?,
         (Some(grid), Layout::Profile { x }) => study_figures::profiles(&mut figs, study, grid, x)?,
         _ => {}
     }
@@ -190,6 +194,12 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
             md += "\n";
             md += &quadrants;
         }
+    }
+    if let Some(r) = &refined {
+        md += &format!(
+            "\n## Refined edge\n\n{}\n\nThe tables and maps above count the grid's instances only ({} refined instances are in results.csv with `refine_level` > 0, and every point of the edge with its bracket in boundary.csv).\n",
+            r.statement, agg.refined
+        );
     }
     if !sensitivity_md.is_empty() {
         md += "\n";

@@ -45,6 +45,8 @@ pub struct ResolvedAxis {
     pub param: String,
     pub values: Vec<AxisValue>,
     pub categorical: bool,
+    /// A logspace axis: refinement between its values is geometric.
+    pub log: bool,
 }
 
 /// One axis's values, each checked where it is read: finite, whole for integer parameters, in the
@@ -135,7 +137,7 @@ pub(super) fn resolve_axis(i: usize, a: &super::file::Axis) -> Result<ResolvedAx
             }
         }
     }
-    Ok(ResolvedAxis { param: a.param.clone(), values, categorical })
+    Ok(ResolvedAxis { param: a.param.clone(), values, categorical, log: a.logspace.is_some() })
 }
 
 /// The kind of the parameter an axis or draw names (None for a derived one), or why it cannot be varied.

@@ -18,6 +18,7 @@ use super::draws::{check_mc_param, check_sensitivity};
 use super::error::StudyError;
 use super::error::field;
 use super::file::{McParam, Sampling, StudyFile};
+use super::refine_plan::{RefinePlan, check_refine};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
 use crate::params::fields::{NumField, num_field};
@@ -59,6 +60,8 @@ pub struct Plan {
     templates: Vec<Config>,
     /// Per input (axes, then draws): the typed field a numeric, non-derived input sets.
     input_fields: Vec<Option<NumField>>,
+    /// The study's `[refine]`, checked against its grid.
+    pub refine: Option<RefinePlan>,
 }
 
 /// At most this many combinations of categorical axis values (each is a configuration the plan builds).
@@ -126,6 +129,8 @@ pub struct InstanceSpec {
     /// (column name, value) of every varied input: axes, then Monte Carlo parameters.
     pub inputs: Vec<(String, AxisValue)>,
     pub cfg: Config,
+    /// The refinement level it was added at, in a study with `[refine]` (0: a grid node).
+    pub level: Option<u32>,
 }
 
 /// Reads and validates a study file's text. `name` is used in messages (a path or "built-in default").
@@ -282,6 +287,7 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
             "more than 2^32 instances (instance ids key the noise as 32-bit words): shrink the axes or the samples",
         ));
     }
+    let refine = check_refine(&file, &axes, variants.len(), n_instances)?;
     let lhs = match &file.monte_carlo {
         Some(m) if m.sampling == Sampling::Lhs => {
             (0..mc.len() as u32).map(|j| lhs_permutation(file.seed, j, mc_n)).collect()
@@ -326,6 +332,7 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
         cat_combos,
         templates,
         input_fields,
+        refine,
     };
     gate(&plan)?;
     if !validate_instances {
@@ -334,6 +341,18 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
     let replay_keys = plan.validate_all()?;
     plan.read_replays(replay_keys)?;
     plan.notes.extend(plan.load_at_start_notes());
+    if let Some(r) = &plan.refine {
+        plan.notes.push(format!(
+            "[refine]: after the grid's {} instances, up to {} rounds refine the cells of {} × {} where {} changes (to 1/{} of a cell{}); each round's size depends on the edge",
+            plan.n_instances,
+            r.levels,
+            plan.axes[r.kx].param,
+            plan.axes[r.ky].param,
+            r.criterion.describe(),
+            1u64 << r.levels,
+            if r.budget == u64::MAX { String::new() } else { format!(", at most {} instances in all", r.budget) }
+        ));
+    }
     if folder_name(&plan.file.name) != plan.file.name {
         plan.notes.push(format!(
             "the study's name `{}` is written `{}` in folder names",
@@ -419,6 +438,25 @@ impl Plan {
         (rest as usize, picks, s)
     }
 
+    /// Which variant, which value of each axis (a refined instance: its plane's, the refined axes'
+    /// values in between) and which sample instance `id` is, with its inputs.
+    fn locate(&self, id: u64) -> (usize, Vec<usize>, u32, Vec<(String, AxisValue)>) {
+        match self.refine.as_ref().and_then(|r| r.locate(id).map(|at| (r, at))) {
+            None => {
+                let (v, picks, s) = self.decompose(id);
+                let inputs = self.inputs_of(id, &picks, s);
+                (v, picks, s, inputs)
+            }
+            Some((r, (plane, pos))) => {
+                let (v, picks, s) = self.decompose(r.id(&self.axes, plane, (0, 0)));
+                let mut inputs = self.inputs_of(id, &picks, s);
+                inputs[r.kx].1 = AxisValue::Num(r.value(&self.axes[r.kx], pos.0));
+                inputs[r.ky].1 = AxisValue::Num(r.value(&self.axes[r.ky], pos.1));
+                (v, picks, s, inputs)
+            }
+        }
+    }
+
     /// (column, value) of every varied input: the axes' picked values, then the draws.
     fn inputs_of(&self, id: u64, picks: &[usize], s: u32) -> Vec<(String, AxisValue)> {
         let mut inputs: Vec<(String, AxisValue)> =
@@ -440,9 +478,8 @@ impl Plan {
     /// then the derived parameters. The same configuration as [`Plan::instance_via_toml`], without a
     /// TOML tree per instance.
     pub fn instance(&self, id: u64) -> Result<InstanceSpec, StudyError> {
-        let (v, picks, s) = self.decompose(id);
+        let (v, picks, s, inputs) = self.locate(id);
         let (vname, vcfg) = &self.variants[v];
-        let inputs = self.inputs_of(id, &picks, s);
         let mut cfg = self.templates[self.template_index(v, &picks)].clone();
         let mut derived: Vec<(String, f64)> = Vec::new();
         for (n, (name, v)) in inputs.iter().enumerate() {
@@ -479,9 +516,8 @@ impl Plan {
     /// back), as the study file reads: the reference [`Plan::instance`] is tested against.
     #[doc(hidden)]
     pub fn instance_via_toml(&self, id: u64) -> Result<InstanceSpec, StudyError> {
-        let (v, picks, s) = self.decompose(id);
+        let (v, _, s, inputs) = self.locate(id);
         let (vname, vcfg) = &self.variants[v];
-        let inputs = self.inputs_of(id, &picks, s);
         // plain paths first, derived ones after (in a fixed order)
         let mut tree = toml::Value::try_from(vcfg).expect("serialisable");
         let base_value = |path: &str| -> f64 {
@@ -614,7 +650,11 @@ impl Plan {
             Some(sp) if sp.noise_factor => sp.design.realisation(s as u64, sp.design.k - 1),
             Some(_) => 0,
         };
-        Ok(InstanceSpec { id, variant: vname.to_string(), inputs, cfg })
+        let level = self.refine.as_ref().map(|r| match r.locate(id) {
+            Some((_, pos)) => r.level_of(pos),
+            None => 0,
+        });
+        Ok(InstanceSpec { id, variant: vname.to_string(), inputs, cfg, level })
     }
 
     /// Expands and validates every instance (in parallel); the first bad one is reported. Returns

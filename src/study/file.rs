@@ -26,6 +26,13 @@
 //! # n = 1024                  # base samples, a power of two: n·(k + 2) instances per variant
 //! # metrics = ["ss_speed_err_max_pct"]   # analysed besides `diverged` (default: plot.metrics)
 //! # [[sensitivity.param]]     # the same fields as [[monte_carlo.param]]
+//! # adaptive refinement of where an observer breaks, over two grid axes (docs/method.md §10.1):
+//! # [refine]
+//! # x = "speed_step_rad_s"
+//! # y = "scenario.load_final_nm"
+//! # fails = ["runaway", "tripped", "limit_cycle", "no_handover"]  # or metric = "…" with above = 0.2
+//! # finest_fraction = [0.00390625, 0.00390625]   # or finest_step = [dx, dy] in the axes' units
+//! # budget = 20000
 //! [plot]
 //! metrics = ["ss_speed_err_max_pct"]
 //! x = "tr_ratio"
@@ -56,8 +63,49 @@ pub struct StudyFile {
     /// A Saltelli design instead of Monte Carlo (absent from older studies' fingerprints).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensitivity: Option<Sensitivity>,
+    /// Adaptive refinement of where a criterion changes over two grid axes (absent from older
+    /// studies' fingerprints).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine: Option<Refine>,
     #[serde(default)]
     pub plot: Plot,
+}
+
+/// `[refine]`: after the grid, refine the cells of two of its axes where a criterion changes (the
+/// edge where an observer stops working), down to a finest resolution or an instance budget.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Refine {
+    /// The two grid axes (their `param`s) whose plane is refined.
+    pub x: String,
+    pub y: String,
+    /// The criterion as outcome classes: an instance fails when its class is one of these.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fails: Option<Vec<String>>,
+    /// Or as a metric and a level: fails when the metric is above `above` (or below `below`), or
+    /// missing (the run reached no steady state).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metric: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub above: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub below: Option<f64>,
+    /// The finest spacing per axis (x, y) as a fraction of the axis's range (of its logarithm on a
+    /// logspace axis)…
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finest_fraction: Option<(f64, f64)>,
+    /// …or in the axes' own units (not for a logspace axis).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finest_step: Option<(f64, f64)>,
+    /// Also refine the cells next to each cell whose corners disagree (at every level): follows an
+    /// edge through cells whose corners happen to agree — a strip thinner than a cell crossing its
+    /// side — at about three times the instances.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub halo: bool,
+    /// At most this many instances in all, the grid's included: refinement stops before a round
+    /// that would exceed it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget: Option<u64>,
 }
 
 fn default_seed() -> u32 {

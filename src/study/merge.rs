@@ -49,6 +49,8 @@ pub struct Merged {
     /// The shard folders in id order: their rows, one after another, are the study's in id order.
     shards: Vec<PathBuf>,
     instances: u64,
+    /// A refined study's rows, each once, in (level, id) order: a whole run's order.
+    refined: Option<Vec<String>>,
 }
 
 /// A results file's lines after its header, read one at a time.
@@ -97,6 +99,9 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
             });
         }
     }
+    if first.study.refine.is_some() {
+        return merge_refined(dirs, &manifests);
+    }
     // each shard's rows once through: ids within the study, each once, ascending within a shard
     let n = first.instances_total;
     let mut seen = vec![0u64; n.div_ceil(64) as usize];
@@ -142,10 +147,22 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
     }
     // shards hold contiguous id ranges: in order of their first ids, their rows are in id order
     firsts.sort();
-    let mut manifest = first.clone();
-    manifest.shard = super::run::Shard::WHOLE;
+    let mut manifest = merged_manifest(&manifests);
     manifest.ids = (0, n);
-    // shards may come from different machines: record every engine and build, not the first's
+    Ok(Merged {
+        manifest,
+        header: header.unwrap_or_default(),
+        shards: firsts.into_iter().map(|f| f.1).collect(),
+        instances: n,
+        refined: None,
+    })
+}
+
+/// Every engine and build of the shards, not only the first's (shards may come from different
+/// machines), and the summed timings.
+fn merged_manifest(manifests: &[Manifest]) -> Manifest {
+    let mut manifest = manifests[0].clone();
+    manifest.shard = super::run::Shard::WHOLE;
     let all = |f: fn(&Manifest) -> &String| {
         manifests
             .iter()
@@ -163,11 +180,106 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
     manifest.timings.simulate_s = manifests.iter().map(|m| m.timings.simulate_s).sum();
     manifest.timings.expand_s = manifests.iter().map(|m| m.timings.expand_s).sum();
     manifest.timings.write_s = manifests.iter().map(|m| m.timings.write_s).sum();
+    manifest
+}
+
+/// Shards of a refined study: each holds a range of coarse cells; together they must cover every
+/// cell once. A node on the edge of two shards' cells is in both, with one id: kept once (its two
+/// rows must agree). Rows come out in (level, id) order, a whole run's.
+fn merge_refined(dirs: &[PathBuf], manifests: &[Manifest]) -> Result<Merged, MergeError> {
+    let first = &manifests[0];
+    let n_grid = first.instances_total;
+    let mut ranges: Vec<((u64, u64), PathBuf)> = Vec::new();
+    for (d, m) in dirs.iter().zip(manifests) {
+        let cells = m.refine.as_ref().map_or(m.ids, |r| r.cells);
+        ranges.push((cells, d.clone()));
+    }
+    ranges.sort();
+    let plan = super::expand::plan_unvalidated(first.study.clone())
+        .map_err(|e| MergeError::Dataset(DatasetError::Content(format!("the shards' study: {e}"))))?;
+    let n_cells = plan.refine.as_ref().map_or(0, |r| r.n_cells());
+    let mut next = 0u64;
+    for ((lo, hi), d) in &ranges {
+        if *lo != next {
+            if *lo > next {
+                return Err(MergeError::Missing { count: (*lo - next) as usize, some: vec![next] });
+            }
+            return Err(MergeError::Overlap { dir: d.clone(), id: *lo, next });
+        }
+        next = *hi;
+    }
+    if next != n_cells {
+        return Err(MergeError::Missing { count: (n_cells - next) as usize, some: vec![next] });
+    }
+    let mut header: Option<String> = None;
+    let mut rows: std::collections::BTreeMap<(i64, u64), String> = Default::default();
+    let mut level_col = None;
+    for d in dirs {
+        let p = d.join("results.csv");
+        let (h, lines) = rows_of(&p)?;
+        match &header {
+            Some(h0) if &h != h0 => return Err(MergeError::Header(p)),
+            Some(_) => {}
+            None => {
+                level_col = h.split(',').position(|c| c == super::row::REFINE_LEVEL);
+                header = Some(h);
+            }
+        }
+        let lc = level_col.ok_or_else(|| MergeError::Header(p.clone()))?;
+        for l in lines {
+            let l = l?;
+            let id: u64 =
+                l.split(',').next().and_then(|x| x.parse().ok()).ok_or_else(|| MergeError::NoId(p.clone()))?;
+            // the row's cells as the csv crate reads them (a text cell may quote a comma)
+            let level: i64 = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .from_reader(l.as_bytes())
+                .records()
+                .next()
+                .and_then(|r| r.ok())
+                .and_then(|r| r.get(lc).and_then(|x| x.parse().ok()))
+                .ok_or_else(|| MergeError::NoId(p.clone()))?;
+            match rows.get(&(level, id)) {
+                Some(seen) if *seen != l => return Err(MergeError::Twice { path: p, id }),
+                Some(_) => {}
+                None => {
+                    rows.insert((level, id), l);
+                }
+            }
+        }
+    }
+    let grid = rows.keys().filter(|k| k.1 < n_grid).count() as u64;
+    if grid != n_grid {
+        let have: std::collections::HashSet<u64> = rows.keys().map(|k| k.1).collect();
+        let some: Vec<u64> = (0..n_grid).filter(|i| !have.contains(i)).take(10).collect();
+        return Err(MergeError::Missing { count: (n_grid - grid) as usize, some });
+    }
+    let mut manifest = merged_manifest(manifests);
+    manifest.ids = (0, n_cells);
+    let mut per_level: Vec<u64> = Vec::new();
+    for (level, _) in rows.keys() {
+        let l = *level as usize;
+        if per_level.len() <= l {
+            per_level.resize(l + 1, 0);
+        }
+        per_level[l] += 1;
+    }
+    let records: Vec<&super::refine_run::RefineRecord> = manifests.iter().filter_map(|m| m.refine.as_ref()).collect();
+    manifest.refine = Some(super::refine_run::RefineRecord {
+        cells: (0, n_cells),
+        rounds: per_level,
+        level: records.iter().map(|r| r.level).min().unwrap_or(0),
+        levels: records.first().map_or(0, |r| r.levels),
+        budget: records.iter().map(|r| r.budget).sum::<Option<u64>>(),
+        budget_hit: records.iter().any(|r| r.budget_hit),
+    });
+    let instances = rows.len() as u64;
     Ok(Merged {
         manifest,
         header: header.unwrap_or_default(),
-        shards: firsts.into_iter().map(|f| f.1).collect(),
-        instances: n,
+        shards: Vec::new(),
+        instances,
+        refined: Some(rows.into_values().collect()),
     })
 }
 
@@ -184,6 +296,12 @@ impl Merged {
         empty_out(out)?;
         std::fs::create_dir_all(out).map_err(|source| MergeError::Create { path: out.to_path_buf(), source })?;
         let mut w = super::dataset::ResultsWriter::for_header(out, &self.header)?;
+        if let Some(rows) = &self.refined {
+            for l in rows {
+                w.push_line(l)?;
+            }
+            return Ok(w.finish()?);
+        }
         let mut next = 0u64;
         for d in &self.shards {
             let (_, rows) = rows_of(&d.join("results.csv"))?;

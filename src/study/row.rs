@@ -9,6 +9,10 @@ use super::results::{
 use crate::model::Outcome;
 use crate::params::validate::MAX_WINDOWS;
 
+/// The column of a refined study that says at which refinement level an instance was added (0: the
+/// grid).
+pub const REFINE_LEVEL: &str = "refine_level";
+
 /// The columns of a plan's results, in order.
 pub fn columns(plan: &Plan) -> Vec<Column> {
     column_names(plan).iter().map(|n| column(n)).collect()
@@ -17,6 +21,9 @@ pub fn columns(plan: &Plan) -> Vec<Column> {
 fn column_names(plan: &Plan) -> Vec<String> {
     let mut cols: Vec<String> = vec!["id".into(), "variant".into()];
     cols.extend(plan.input_columns());
+    if plan.refine.is_some() {
+        cols.push(REFINE_LEVEL.into());
+    }
     cols.extend(METRIC_COLUMNS.iter().map(|m| m.name.to_string()));
     cols.extend(window_columns().map(|w| w.0));
     cols.extend(END_COLUMNS.iter().map(|m| m.name.to_string()));
@@ -42,6 +49,9 @@ pub fn cells(spec: &InstanceSpec, o: &Outcome, input_types: &[ColType]) -> Vec<C
         AxisValue::Text(t) if *ty == ColType::Bool => Cell::Bool(t == "true"),
         AxisValue::Text(t) => Cell::Text(t.clone()),
     }));
+    if let Some(level) = spec.level {
+        f.push(Cell::Int(level as i64));
+    }
     f.extend(METRIC_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
     // the window columns in window_columns()'s order, without building their names
     f.extend(
