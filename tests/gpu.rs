@@ -288,3 +288,45 @@ fn the_verification_batch_covers_every_discrete_choice_of_the_catalogue() {
         }
     }
 }
+
+/// A refined study on the GPU: its rounds run as batches of the streaming pipeline (the grid, then
+/// each level's new instances over the plane), and its edge lies where the f64 engine's does.
+#[test]
+fn a_refined_study_runs_its_rounds_on_the_gpu_and_finds_the_f64_edge() {
+    if engine("a_refined_study_runs_its_rounds_on_the_gpu_and_finds_the_f64_edge").is_none() {
+        return;
+    }
+    use crate::refine::{axes, median, study};
+    let dir = crate::support::fresh_dir("gpu", "refine");
+    let probe = dir.join("probe.toml");
+    std::fs::write(&probe, study(&axes(5), "")).unwrap();
+    crate::support::run_cpu(&probe, &dir.join("probe"), &[]);
+    let level = median(&dir.join("probe/results.csv"), "ss_speed_err_max_pct");
+    let refine = format!(
+        "[refine]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\nmetric = \"ss_speed_err_max_pct\"\nabove = {level}\nfinest_fraction = [0.03125, 0.03125]\n"
+    );
+    let s = dir.join("refined.toml");
+    std::fs::write(&s, study(&axes(5), &refine)).unwrap();
+    let mut edges = Vec::new();
+    for backend in ["cpu", "gpu"] {
+        let out = dir.join(backend);
+        let st =
+            crate::support::bin().arg("run").arg(&s).args(["--backend", backend, "--out"]).arg(&out).output().unwrap();
+        assert!(st.status.success(), "{backend}: {}", String::from_utf8_lossy(&st.stderr));
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+        let rounds: Vec<u64> = m["refine"]["rounds"].as_array().unwrap().iter().map(|r| r.as_u64().unwrap()).collect();
+        println!("{backend}: rounds of {rounds:?} instances, each one batch ({})", m["engine"]);
+        assert_eq!(rounds.len(), 4, "{backend}: the grid and three levels");
+        let b = mrasweep::study::results::Table::read(&out.join("boundary.csv"), &|_| true).unwrap();
+        let (x, y) = (b.numbers("tr_ratio").unwrap(), b.numbers("u_offset_v").unwrap());
+        edges.push(x.into_iter().zip(y).collect::<Vec<(f64, f64)>>());
+    }
+    // each GPU edge point within one finest spacing (1/32 of each range) of an f64 one
+    let (dx, dy) = (0.7 / 32.0, 2.0 / 32.0);
+    let near =
+        |p: &(f64, f64)| edges[0].iter().any(|q| (p.0 - q.0).abs() <= dx + 1e-12 && (p.1 - q.1).abs() <= dy + 1e-12);
+    let hits = edges[1].iter().filter(|p| near(p)).count();
+    assert!(edges[1].len() > 10 && hits * 100 >= 95 * edges[1].len(), "{hits} of {} GPU edge points", edges[1].len());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -6,14 +6,14 @@ use std::path::{Path, PathBuf};
 
 /// The plane: the plain LPF's steady-state error over the initial T_r mismatch and the voltage
 /// sensor's offset (0.3 s runs); `{axes}` and `{refine}` filled in per test.
-fn study(axes: &str, refine: &str) -> String {
+pub fn study(axes: &str, refine: &str) -> String {
     format!(
         "name = \"refine-test\"\nseed = 3\n{}[[variant]]\nname = \"lpf\"\nset = {{ \"observer.integrator\" = \"lpf\", \"trid.method\" = \"off\" }}\n{axes}{refine}[plot]\nmetrics = [\"ss_speed_err_max_pct\"]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\n",
         crate::short_base!("paper", 0.3, 0.1)
     )
 }
 
-fn axes(n: u32) -> String {
+pub fn axes(n: u32) -> String {
     format!(
         "[[axis]]\nparam = \"tr_ratio\"\nlinspace = [0.7, 1.4, {n}]\n[[axis]]\nparam = \"u_offset_v\"\nlinspace = [0.0, 2.0, {n}]\n"
     )
@@ -31,7 +31,7 @@ fn read(p: &Path) -> String {
 
 /// The median of a results column (the level that puts an edge through the plane, whatever the
 /// engine measures).
-fn median(results: &Path, col: &str) -> f64 {
+pub fn median(results: &Path, col: &str) -> f64 {
     let t = mrasweep::study::results::Table::read(results, &|n| n == col).unwrap();
     let mut v: Vec<f64> = t.numbers(col).unwrap().into_iter().filter(|x| x.is_finite()).collect();
     v.sort_by(f64::total_cmp);
@@ -69,12 +69,15 @@ fn the_refined_edge_matches_a_brute_force_grid_with_a_fraction_of_its_instances(
     let results = mrasweep::study::results::Table::read(&dir.join("refined/results.csv"), &|_| true).unwrap();
     let levels = results.numbers("refine_level").unwrap();
     assert_eq!(levels.iter().filter(|l| **l == 0.0).count(), 81, "the grid's 81 nodes at level 0");
-    assert!(levels.iter().any(|l| *l == 3.0));
+    assert!(levels.contains(&3.0));
     let boundary = read(&dir.join("refined/boundary.csv"));
     assert!(boundary.starts_with("variant,tr_ratio,u_offset_v,bracket_axis,bracket_lo,bracket_hi,fails_at,level"));
     assert_eq!(boundary.lines().count() as u64 - 1, n("refined_edges"));
     let summary = read(&dir.join("refined/summary.md"));
-    assert!(summary.contains("## Refined edge") && summary.contains("a uniform grid of equal resolution would take 4225"), "{summary}");
+    assert!(
+        summary.contains("## Refined edge") && summary.contains("a uniform grid of equal resolution would take 4225"),
+        "{summary}"
+    );
     assert!(dir.join("refined/figures/boundaries.png").exists() && dir.join("refined/figures/outcome.png").exists());
     // a refined instance reruns alone with its trace
     let id = results.numbers("id").unwrap().into_iter().zip(&levels).find(|(_, l)| **l == 3.0).unwrap().0 as u64;
@@ -178,8 +181,10 @@ fn bad_refine_sections_exit_2_name_the_field_and_create_nothing() {
         (ok.to_string() + "finest_step = [1e-9, 0.1]\n", "halvings"),
         (ok.to_string() + "budget = 3\n", "refine.budget"),
         (ok.to_string() + "bogus = 1\n", "bogus"),
+        (ok.to_string() + "above = 1.0\n", "refine.above"),
         (
-            ok.to_string() + "[monte_carlo]\nn = 2\n[[monte_carlo.param]]\nparam = \"machine.r_s_ohm\"\ndist = \"uniform\"\nmin = 3.0\nmax = 4.0\n",
+            ok.to_string()
+                + "[monte_carlo]\nn = 2\n[[monte_carlo.param]]\nparam = \"machine.r_s_ohm\"\ndist = \"uniform\"\nmin = 3.0\nmax = 4.0\n",
             "refine",
         ),
     ];

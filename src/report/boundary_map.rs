@@ -101,11 +101,8 @@ pub fn refined_edge(
             counts.push(format!("{} ({} points)", plane.variant, plane.refiner.boundary().len()));
         }
         let names: Vec<String> = planes.iter().map(|&k| rep.planes[k].variant.clone()).collect();
-        let mut series: Vec<Series> = names
-            .iter()
-            .zip(xs.iter().zip(&ys))
-            .map(|(n, (x, y))| Series { name: n, x, y, dashed: false })
-            .collect();
+        let mut series: Vec<Series> =
+            names.iter().zip(xs.iter().zip(&ys)).map(|(n, (x, y))| Series { name: n, x, y, dashed: false }).collect();
         // the refined plane's extent, so that every variant's edge is seen against the whole plane
         let end = |a: &crate::study::axes::ResolvedAxis| {
             (a.values[0].as_f64().unwrap_or(0.0), a.values[a.values.len() - 1].as_f64().unwrap_or(1.0))
@@ -118,8 +115,8 @@ pub fn refined_edge(
         } else {
             format!("Where each variant's edge lies — {}, {others}", study.name)
         };
-        let img = line_chart(&title, &axis_label(&ax.param), &axis_label(&ay.param), &series)
-            .map_err(|e| e.to_string())?;
+        let img =
+            line_chart(&title, &axis_label(&ax.param), &axis_label(&ay.param), &series).map_err(|e| e.to_string())?;
         let stem = if others.is_empty() { "boundaries".to_string() } else { format!("boundaries_{}", safe(others)) };
         let name = figs.name(stem);
         figs.save(&name, img).map_err(|e| e.to_string())?;

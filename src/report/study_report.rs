@@ -106,12 +106,26 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
         md += &format!("{}\n\n", study.description.trim());
     }
     let t = &manifest.timings;
+    let what = match &manifest.refine {
+        Some(r) => format!(
+            "{} on the grid, {} added by refinement ({} in this folder: coarse cells {}–{}; rounds of {})",
+            manifest.instances_total,
+            agg.refined,
+            agg.rows,
+            r.cells.0,
+            r.cells.1.saturating_sub(1),
+            r.rounds.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+        ),
+        None => format!(
+            "{} ({} in this folder: ids {}–{})",
+            manifest.instances_total,
+            agg.rows,
+            manifest.ids.0,
+            manifest.ids.1.saturating_sub(1)
+        ),
+    };
     md += &format!(
-        "- instances: {} ({} in this folder: ids {}–{}), seed {}\n- engine: {}\n- time: expand {:.2} s, simulate {:.2} s, write {:.2} s, figures {:.2} s\n- fingerprint {}, mrasweep {} ({})\n- varied: {}\n\n",
-        manifest.instances_total,
-        agg.rows,
-        manifest.ids.0,
-        manifest.ids.1.saturating_sub(1),
+        "- instances: {what}, seed {}\n- engine: {}\n- time: expand {:.2} s, simulate {:.2} s, write {:.2} s, figures {:.2} s\n- fingerprint {}, mrasweep {} ({})\n- varied: {}\n\n",
         study.seed,
         manifest.engine,
         t.expand_s,

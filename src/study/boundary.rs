@@ -63,9 +63,11 @@ pub fn replay(plan: &Plan, rp: &RefinePlan, results: &Path, cells: (u64, u64)) -
         (Err(()), Some((id, 0))) => {
             return Err(format!("{}: grid instance {id} is missing: the results are incomplete", results.display()));
         }
-        (Err(()), Some((id, l))) => {
-            (done_level, Vec::new(), Some(format!("instance {id} of level {l} is not in the results (a shard's budget)")))
-        }
+        (Err(()), Some((id, l))) => (
+            done_level,
+            Vec::new(),
+            Some(format!("instance {id} of level {l} is not in the results (a shard's budget)")),
+        ),
         (Err(()), None) => unreachable!("the lookup fails only on a missing instance"),
     };
     let planes = planes
@@ -103,11 +105,7 @@ impl Replayed {
         for p in &self.planes {
             for e in p.refiner.boundary() {
                 let (mx, my) = e.mid();
-                let (axis, k, lo, hi) = if e.along_x() {
-                    (ax, rp.kx, e.a.0, e.b.0)
-                } else {
-                    (ay, rp.ky, e.a.1, e.b.1)
-                };
+                let (axis, k, lo, hi) = if e.along_x() { (ax, rp.kx, e.a.0, e.b.0) } else { (ay, rp.ky, e.a.1, e.b.1) };
                 let _ = k;
                 let mut row = vec![p.variant.clone()];
                 row.extend(p.others.iter().map(|o| o.1.to_string()));
@@ -325,24 +323,34 @@ pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, String> {
         "false" => "0".to_string(),
         _ => t.parse::<f64>().map_or(t.to_string(), |x| format!("{x}")),
     };
-    let others: Vec<String> = rep.planes.first().map(|p| p.others.iter().map(|o| o.0.clone()).collect()).unwrap_or_default();
+    let others: Vec<String> =
+        rep.planes.first().map(|p| p.others.iter().map(|o| o.0.clone()).collect()).unwrap_or_default();
     let want = |n: &str| {
-        n == "variant" || n == ax.param || n == ay.param || n == rp.criterion.column() || others.iter().any(|o| o == n)
+        n == "variant"
+            || n == ax.param
+            || n == ay.param
+            || rp.criterion.columns().contains(&n)
+            || others.iter().any(|o| o == n)
     };
     let path = grid.join("results.csv");
     let mut rows = super::results::Rows::open(&path, &want).map_err(|e| format!("{}: {e}", path.display()))?;
     let col = |n: &str| rows.col(n).ok_or(format!("{}: no column {n}", path.display()));
-    let (vc, xc, yc, cc) = (col("variant")?, col(&ax.param)?, col(&ay.param)?, col(rp.criterion.column())?);
+    let (vc, xc, yc) = (col("variant")?, col(&ax.param)?, col(&ay.param)?);
+    let cc: Vec<usize> = rp.criterion.columns().into_iter().map(col).collect::<Result<_, _>>()?;
     let oc: Vec<usize> = others.iter().map(|o| col(o)).collect::<Result<_, _>>()?;
     let mut gvals: HashMap<(String, (u32, u32)), bool> = HashMap::new();
     let mut grid_instances = 0u64;
     while let Some(row) = rows.next_row().map_err(|e| format!("{}: {e}", path.display()))? {
         grid_instances += 1;
-        let key = std::iter::once(row.cell(vc).to_string()).chain(oc.iter().map(|&c| norm(row.cell(c)))).collect::<Vec<_>>().join("|");
+        let key = std::iter::once(row.cell(vc).to_string())
+            .chain(oc.iter().map(|&c| norm(row.cell(c))))
+            .collect::<Vec<_>>()
+            .join("|");
         let (Some(&i), Some(&j)) = (xi.get(&row.num(xc).to_bits()), yi.get(&row.num(yc).to_bits())) else {
             return Err(format!("{} line {}: a value off the lattice", path.display(), row.line));
         };
-        gvals.insert((key, (i, j)), rp.criterion.holds(row.cell(cc)));
+        let cells: Vec<&str> = cc.iter().map(|&k| row.cell(k)).collect();
+        gvals.insert((key, (i, j)), rp.criterion.holds(&cells));
     }
     let step = 1u32 << shift;
     let (w, h) = (((rp.nx - 1) << rp.levels) + 1, ((rp.ny - 1) << rp.levels) + 1);
@@ -376,7 +384,8 @@ pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, String> {
         for j in 0..gh {
             for i in 0..gw {
                 let p = (i as u32 * step, j as u32 * step);
-                field[j * gw + i] = g(p).ok_or(format!("{}: node {p:?} of {} missing", grid.display(), plane.variant))?;
+                field[j * gw + i] =
+                    g(p).ok_or(format!("{}: node {p:?} of {} missing", grid.display(), plane.variant))?;
             }
         }
         // its regions (4-connected, one value), and whether each holds a coarse node
@@ -443,13 +452,15 @@ pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, String> {
             let r = 2 * step as i64;
             (-r..=r).any(|di| (-r..=r).any(|dj| set.contains(&(ci + di, cj + dj))))
         };
-        let as_set = |v: &[(f64, f64)]| v.iter().map(|p| ((p.0 * 2.0) as i64, (p.1 * 2.0) as i64)).collect::<HashSet<_>>();
+        let as_set =
+            |v: &[(f64, f64)]| v.iter().map(|p| ((p.0 * 2.0) as i64, (p.1 * 2.0) as i64)).collect::<HashSet<_>>();
         let (gset, rset) = (as_set(&gmid), as_set(&rmid));
         check.grid_edges += gmid.len();
         check.refined_edges += rmid.len();
         // the coarse cell around a point, and whether its corners (which the refinement ran) agree
         let corners_agree = |m: (f64, f64)| {
-            let (a, b) = (((m.0 / s0 as f64).floor() as u32).min(rp.nx - 2), ((m.1 / s0 as f64).floor() as u32).min(rp.ny - 2));
+            let (a, b) =
+                (((m.0 / s0 as f64).floor() as u32).min(rp.nx - 2), ((m.1 / s0 as f64).floor() as u32).min(rp.ny - 2));
             let v = |i: u32, j: u32| plane.refiner.values().get(&(i * s0, j * s0)).map(|v| v.0);
             let c = [v(a, b), v(a + 1, b), v(a, b + 1), v(a + 1, b + 1)];
             c.iter().all(|x| *x == c[0])

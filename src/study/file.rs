@@ -82,8 +82,8 @@ pub struct Refine {
     /// The criterion as outcome classes: an instance fails when its class is one of these.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fails: Option<Vec<String>>,
-    /// Or as a metric and a level: fails when the metric is above `above` (or below `below`), or
-    /// missing (the run reached no steady state).
+    /// Or (and) as a metric and a level: fails when the metric is above `above` (or below
+    /// `below`), or missing (the run reached no steady state); with `fails` as well, either fails.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub metric: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]

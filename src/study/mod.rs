@@ -1,6 +1,7 @@
 //! Studies: a study file → instances (grid × Monte Carlo, ids, seeds, shards) → results on disk.
 
 pub mod axes;
+pub mod boundary;
 pub mod check;
 pub mod dataset;
 pub mod derived;
@@ -13,7 +14,6 @@ pub mod merge;
 pub mod refine;
 pub mod refine_plan;
 pub mod refine_run;
-pub mod boundary;
 pub mod results;
 pub mod row;
 pub mod run;

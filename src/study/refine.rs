@@ -164,7 +164,8 @@ impl Refiner {
         let mut seen: HashSet<(Pos, Pos)> = HashSet::new();
         let mut out = Vec::new();
         for &(x, y) in &self.cells {
-            for (a, b) in [((x, y), (x + s, y)), ((x, y + s), (x + s, y + s)), ((x, y), (x, y + s)), ((x + s, y), (x + s, y + s))]
+            for (a, b) in
+                [((x, y), (x + s, y)), ((x, y + s), (x + s, y + s)), ((x, y), (x, y + s)), ((x + s, y), (x + s, y + s))]
             {
                 if let (Some(va), Some(vb)) = (self.values.get(&a), self.values.get(&b))
                     && va.0 != vb.0
@@ -325,8 +326,11 @@ mod tests {
         let on_edge: Vec<(f64, f64)> = edge.into_iter().filter(|&(x, y)| sdf(x, y).abs() < 1e-9).collect();
         assert!(on_edge.len() > 1000);
         for (x, y) in on_edge {
-            let near =
-                r.boundary.iter().map(Edge::mid).any(|b| ((b.0 / fine - x).powi(2) + (b.1 / fine - y).powi(2)).sqrt() <= 2.0 * h);
+            let near = r
+                .boundary
+                .iter()
+                .map(Edge::mid)
+                .any(|b| ((b.0 / fine - x).powi(2) + (b.1 / fine - y).powi(2)).sqrt() <= 2.0 * h);
             assert!(near, "the edge at ({x:.4}, {y:.4}) has no boundary point within 2/256");
         }
         // instances: ≤ 5 % of the uniform grid at the same resolution (257 × 257)
@@ -388,9 +392,8 @@ mod tests {
         assert!(r.ended.budget_hit && r.values.len() <= 600 && r.ended.level < 4);
         // a disc of radius 0.02 between coarse nodes (spacing 1/16): no corner sees it
         let island = |x: f64, y: f64| ((x - 0.53).powi(2) + (y - 0.53).powi(2)).sqrt() < 0.02;
-        let r = refine(17, 17, 4, u64::MAX, |ps| {
-            ps.iter().map(|p| island(p.0 as f64 / fine, p.1 as f64 / fine)).collect()
-        });
+        let r =
+            refine(17, 17, 4, u64::MAX, |ps| ps.iter().map(|p| island(p.0 as f64 / fine, p.1 as f64 / fine)).collect());
         assert_eq!(r.values.len(), 17 * 17);
         assert!(r.boundary.is_empty());
     }

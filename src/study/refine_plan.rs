@@ -20,42 +20,52 @@ pub const DEFAULT_LEVELS: u32 = 3;
 pub const MAX_LEVELS: u32 = 10;
 
 /// When an instance counts as failing: its outcome class is one of a set, or a metric lies past a
-/// level (or is missing: the run reached no steady state).
+/// level (or is missing: the run reached no steady state), or either.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Criterion {
-    Classes(Vec<OutcomeClass>),
-    Above(String, f64),
-    Below(String, f64),
+pub struct Criterion {
+    pub classes: Vec<OutcomeClass>,
+    pub metric: Option<Level>,
+}
+
+/// A metric and the level past which an instance fails.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Level {
+    pub metric: String,
+    /// Fails above the level (else below it).
+    pub above: bool,
+    pub level: f64,
 }
 
 impl Criterion {
-    /// The results column it reads.
-    pub fn column(&self) -> &str {
-        match self {
-            Criterion::Classes(_) => "outcome",
-            Criterion::Above(m, _) | Criterion::Below(m, _) => m,
-        }
+    /// The results columns it reads, in the order [`Criterion::holds`] takes their cells.
+    pub fn columns(&self) -> Vec<&str> {
+        let class = (!self.classes.is_empty()).then_some("outcome");
+        class.into_iter().chain(self.metric.as_ref().map(|m| m.metric.as_str())).collect()
     }
 
-    /// Whether it holds for a results cell as the CSV holds it (the run decides on the same text,
-    /// so a resumed or merged run decides alike).
-    pub fn holds(&self, cell: &str) -> bool {
-        match self {
-            Criterion::Classes(set) => OutcomeClass::from_name(cell).is_some_and(|c| set.contains(&c)),
-            Criterion::Above(_, level) => cell.parse::<f64>().map_or(true, |v| v.is_nan() || v > *level),
-            Criterion::Below(_, level) => cell.parse::<f64>().map_or(true, |v| v.is_nan() || v < *level),
-        }
+    /// Whether it holds for a row's cells of [`Criterion::columns`] as the CSV holds them (the run
+    /// decides on the same text, so a resumed or merged run decides alike).
+    pub fn holds(&self, cells: &[&str]) -> bool {
+        let mut cells = cells.iter();
+        let class = !self.classes.is_empty()
+            && cells.next().and_then(|c| OutcomeClass::from_name(c)).is_some_and(|c| self.classes.contains(&c));
+        let metric = self.metric.as_ref().is_some_and(|m| {
+            let v = cells.next().and_then(|c| c.parse::<f64>().ok()).unwrap_or(f64::NAN);
+            v.is_nan() || if m.above { v > m.level } else { v < m.level }
+        });
+        class || metric
     }
 
-    /// In words: "outcome ∈ {runaway, tripped}", "ss_speed_err_max_pct > 0.2 (or missing)".
+    /// In words: "outcome ∈ {runaway, tripped} or ss_speed_err_max_pct > 1 (or missing)".
     pub fn describe(&self) -> String {
-        match self {
-            Criterion::Classes(set) => {
-                format!("outcome ∈ {{{}}}", set.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "))
-            }
-            Criterion::Above(m, l) => format!("{m} > {l} (or missing)"),
-            Criterion::Below(m, l) => format!("{m} < {l} (or missing)"),
-        }
+        let class = (!self.classes.is_empty()).then(|| {
+            format!("outcome ∈ {{{}}}", self.classes.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "))
+        });
+        let metric = self
+            .metric
+            .as_ref()
+            .map(|m| format!("{} {} {} (or missing)", m.metric, if m.above { ">" } else { "<" }, m.level));
+        class.into_iter().chain(metric).collect::<Vec<_>>().join(" or ")
     }
 }
 
@@ -119,7 +129,7 @@ impl RefinePlan {
     /// The id of the instance at `pos` of plane `plane`.
     pub fn id(&self, axes: &[ResolvedAxis], plane: u64, pos: Pos) -> u64 {
         let s0 = 1u32 << self.levels;
-        if pos.0 % s0 == 0 && pos.1 % s0 == 0 {
+        if pos.0.is_multiple_of(s0) && pos.1.is_multiple_of(s0) {
             return self.grid_id(axes, plane, (pos.0 / s0, pos.1 / s0));
         }
         let (w, h) = self.lattice();
@@ -255,7 +265,10 @@ pub fn check_refine(
             field(
                 key,
                 param,
-                format!("is not one of the study's [[axis]] params ({})", if names.is_empty() { "none".into() } else { names.join(", ") }),
+                format!(
+                    "is not one of the study's [[axis]] params ({})",
+                    if names.is_empty() { "none".into() } else { names.join(", ") }
+                ),
             )
         })?;
         let a = &axes[k];
@@ -269,7 +282,7 @@ pub fn check_refine(
             return Err(field(key, param, "has one value: refinement needs two or more"));
         }
         let v: Vec<f64> = a.values.iter().map(num).collect();
-        if v.windows(2).any(|w| !(w[0] < w[1])) {
+        if v.windows(2).any(|w| w[0] >= w[1] || w[0].is_nan() || w[1].is_nan()) {
             return Err(field(key, param, "its values must rise from first to last to be refined between"));
         }
         Ok(k)
@@ -279,40 +292,41 @@ pub fn check_refine(
     if kx == ky {
         return Err(field("refine.y", &r.y, "is refine.x as well: give two different axes"));
     }
-    let criterion = match (&r.fails, &r.metric) {
-        (Some(_), Some(_)) => return Err(field("refine", "fails and metric", "give one criterion, not both")),
-        (None, None) => {
-            return Err(field(
-                "refine",
-                "no criterion",
-                "give fails = [outcome classes] or metric = \"…\" with above = or below = a level",
-            ));
+    if r.fails.is_none() && r.metric.is_none() {
+        return Err(field(
+            "refine",
+            "no criterion",
+            "give fails = [outcome classes], or metric = \"…\" with above = or below = a level, or both",
+        ));
+    }
+    let mut classes = Vec::new();
+    if let Some(names) = &r.fails {
+        if names.is_empty() {
+            return Err(field("refine.fails", "[]", "empty: name the outcome classes that count as failing"));
         }
-        (Some(names), None) => {
+        for (j, n) in names.iter().enumerate() {
+            let key = format!("refine.fails[{j}]");
+            let c = OutcomeClass::from_name(n).ok_or_else(|| {
+                let all: Vec<&str> = OutcomeClass::ALL.iter().map(|c| c.name()).collect();
+                field(&key, n, format!("not an outcome class ({})", all.join(", ")))
+            })?;
+            if classes.contains(&c) {
+                return Err(field(key, n, "names a class twice"));
+            }
+            classes.push(c);
+        }
+        if classes.len() == OutcomeClass::ALL.len() {
+            return Err(field("refine.fails", "every class", "every instance would fail: there is no edge to find"));
+        }
+    }
+    let metric = match &r.metric {
+        None => {
             if r.above.is_some() || r.below.is_some() {
-                return Err(field("refine.above", "with fails", "above/below go with metric, not with fails"));
+                return Err(field("refine.above", "without metric", "above/below give a metric's level: name the metric"));
             }
-            if names.is_empty() {
-                return Err(field("refine.fails", "[]", "empty: name the outcome classes that count as failing"));
-            }
-            let mut set = Vec::new();
-            for (j, n) in names.iter().enumerate() {
-                let key = format!("refine.fails[{j}]");
-                let c = OutcomeClass::from_name(n).ok_or_else(|| {
-                    let all: Vec<&str> = OutcomeClass::ALL.iter().map(|c| c.name()).collect();
-                    field(&key, n, format!("not an outcome class ({})", all.join(", ")))
-                })?;
-                if set.contains(&c) {
-                    return Err(field(key, n, "names a class twice"));
-                }
-                set.push(c);
-            }
-            if set.len() == OutcomeClass::ALL.len() {
-                return Err(field("refine.fails", "every class", "every instance would fail: there is no edge to find"));
-            }
-            Criterion::Classes(set)
+            None
         }
-        (None, Some(m)) => {
+        Some(m) => {
             let numeric = METRIC_COLUMNS
                 .iter()
                 .chain(END_COLUMNS)
@@ -322,15 +336,18 @@ pub fn check_refine(
             if !matches!(numeric, Some(ColType::Float | ColType::Int)) {
                 return Err(field("refine.metric", m, "is not a numeric results column (see results.schema.json)"));
             }
-            match (r.above, r.below) {
-                (Some(l), None) if l.is_finite() => Criterion::Above(m.clone(), l),
-                (None, Some(l)) if l.is_finite() => Criterion::Below(m.clone(), l),
-                (Some(l), None) => return Err(field("refine.above", l, "needs a finite level")),
-                (None, Some(l)) => return Err(field("refine.below", l, "needs a finite level")),
+            let (above, level) = match (r.above, r.below) {
+                (Some(l), None) => (true, l),
+                (None, Some(l)) => (false, l),
                 _ => return Err(field("refine.metric", m, "give exactly one of above = or below = a level")),
+            };
+            if !level.is_finite() {
+                return Err(field(if above { "refine.above" } else { "refine.below" }, level, "needs a finite level"));
             }
+            Some(Level { metric: m.clone(), above, level })
         }
     };
+    let criterion = Criterion { classes, metric };
     let levels = levels_for(r, axes, kx, ky)?;
     let n_planes = n_grid / (axes[kx].values.len() * axes[ky].values.len()) as u64;
     debug_assert_eq!(n_planes % n_variants.max(1) as u64, 0);
@@ -404,7 +421,10 @@ fn levels_for(r: &super::file::Refine, axes: &[ResolvedAxis], kx: usize, ky: usi
             return Err(field(
                 format!("{key}[{n}]"),
                 t,
-                format!("needs {need} halvings of a coarse cell of {}; at most {MAX_LEVELS}: refine a finer grid", a.param),
+                format!(
+                    "needs {need} halvings of a coarse cell of {}; at most {MAX_LEVELS}: refine a finer grid",
+                    a.param
+                ),
             ));
         }
         levels = levels.max(need);
@@ -430,14 +450,15 @@ mod tests {
 
     #[test]
     fn ids_name_one_instance_per_plane_and_position_and_levels_follow_the_position() {
-        let axes = vec![axis("a", &[1.0, 2.0, 3.0], false), axis("b", &[0.0, 1.0], false), axis("c", &[1.0, 4.0], true)];
+        let axes =
+            vec![axis("a", &[1.0, 2.0, 3.0], false), axis("b", &[0.0, 1.0], false), axis("c", &[1.0, 4.0], true)];
         // refine a × c; b is a further axis; 2 variants → 4 planes
         let rp = RefinePlan {
             kx: 0,
             ky: 2,
             levels: 2,
             budget: u64::MAX,
-            criterion: Criterion::Classes(vec![OutcomeClass::Runaway]),
+            criterion: Criterion { classes: vec![OutcomeClass::Runaway], metric: None },
             halo: false,
             nx: 3,
             ny: 2,
@@ -474,11 +495,18 @@ mod tests {
 
     #[test]
     fn the_criterion_reads_a_results_cell() {
-        let c = Criterion::Classes(vec![OutcomeClass::Runaway, OutcomeClass::LimitCycle]);
-        assert!(c.holds("runaway") && c.holds("limit_cycle") && !c.holds("settled"));
-        let m = Criterion::Above("x".into(), 0.2);
-        assert!(m.holds("0.3") && m.holds("") && !m.holds("0.2") && !m.holds("0.1"));
-        let b = Criterion::Below("x".into(), 0.2);
-        assert!(b.holds("0.1") && b.holds("") && !b.holds("0.3"));
+        let c = Criterion { classes: vec![OutcomeClass::Runaway, OutcomeClass::LimitCycle], metric: None };
+        assert_eq!(c.columns(), ["outcome"]);
+        assert!(c.holds(&["runaway"]) && c.holds(&["limit_cycle"]) && !c.holds(&["settled"]));
+        let level = |above| Some(Level { metric: "x".into(), above, level: 0.2 });
+        let m = Criterion { classes: vec![], metric: level(true) };
+        assert!(m.holds(&["0.3"]) && m.holds(&[""]) && !m.holds(&["0.2"]) && !m.holds(&["0.1"]));
+        let b = Criterion { classes: vec![], metric: level(false) };
+        assert!(b.holds(&["0.1"]) && b.holds(&[""]) && !b.holds(&["0.3"]));
+        // both: a class in the set, or the metric past its level
+        let both = Criterion { classes: vec![OutcomeClass::Tripped], metric: level(true) };
+        assert_eq!(both.columns(), ["outcome", "x"]);
+        assert!(both.holds(&["tripped", "0.1"]) && both.holds(&["settled", "31.4"]) && !both.holds(&["settled", "0.1"]));
+        assert_eq!(both.describe(), "outcome ∈ {tripped} or x > 0.2 (or missing)");
     }
 }

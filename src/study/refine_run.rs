@@ -38,19 +38,22 @@ pub struct RefineRecord {
     pub budget_hit: bool,
 }
 
-/// Whether the criterion holds for an outcome: decided on the results cell the run writes for it,
+/// Whether the criterion holds for an outcome: decided on the results cells the run writes for it,
 /// so a value read back from results.csv decides alike.
 pub fn holds(c: &Criterion, o: &Outcome, cfg: &Config) -> bool {
-    let name = c.column();
-    let cell = match METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|m| m.name == name) {
-        Some(m) => m.cell(o, cfg),
-        None => {
-            let (_, w, m) = window_columns().find(|w| w.0 == name).expect("the criterion's column (checked)");
-            debug_assert!(WINDOW_METRICS.iter().any(|x| std::ptr::eq(x, m)));
-            super::results::Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value))
-        }
-    };
-    c.holds(&cell.csv())
+    let cells: Vec<String> = c
+        .columns()
+        .into_iter()
+        .map(|name| match METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|m| m.name == name) {
+            Some(m) => m.cell(o, cfg).csv(),
+            None => {
+                let (_, w, m) = window_columns().find(|w| w.0 == name).expect("the criterion's column (checked)");
+                debug_assert!(WINDOW_METRICS.iter().any(|x| std::ptr::eq(x, m)));
+                super::results::Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value)).csv()
+            }
+        })
+        .collect();
+    c.holds(&cells.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
 /// The budget of a folder that refines cells `[lo, hi)`: the study's, or a shard's share of it.
@@ -78,15 +81,19 @@ pub fn planes_of(rp: &RefinePlan, (lo, hi): (u64, u64)) -> (Vec<u64>, Vec<Refine
 /// Every row's id and whether the criterion holds, from a results CSV (the run's part, or a
 /// finished results.csv).
 pub fn read_values(path: &std::path::Path, c: &Criterion) -> Result<HashMap<u64, bool>, String> {
-    let want = |n: &str| n == "id" || n == c.column();
+    let cols = c.columns();
+    let want = |n: &str| n == "id" || cols.contains(&n);
     let mut rows = Rows::open(path, &want).map_err(|e| format!("{}: {e}", path.display()))?;
-    let (Some(ic), Some(vc)) = (rows.col("id"), rows.col(c.column())) else {
-        return Err(format!("{}: no id or {} column", path.display(), c.column()));
-    };
+    let ic = rows.col("id").ok_or(format!("{}: no id column", path.display()))?;
+    let vc: Vec<usize> = cols
+        .iter()
+        .map(|n| rows.col(n).ok_or(format!("{}: no {n} column", path.display())))
+        .collect::<Result<_, _>>()?;
     let mut out = HashMap::new();
     while let Some(row) = rows.next_row().map_err(|e| format!("{}: {e}", path.display()))? {
         let id: u64 = row.cell(ic).parse().map_err(|_| format!("{} line {}: no id", path.display(), row.line))?;
-        out.insert(id, c.holds(row.cell(vc)));
+        let cells: Vec<&str> = vc.iter().map(|&k| row.cell(k)).collect();
+        out.insert(id, c.holds(&cells));
     }
     Ok(out)
 }

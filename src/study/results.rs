@@ -366,7 +366,11 @@ pub fn column(name: &str) -> Column {
         "id" => return c(I, "1", "instance id: variant × axes (the last fastest) × Monte Carlo sample".into()),
         "variant" => return c(T, "", "the [[variant]]'s name (base when the study has none)".into()),
         "refine_level" => {
-            return c(I, "1", "[refine]: the level the instance was added at (0: the grid; k: 1/2^k of a grid cell)".into());
+            return c(
+                I,
+                "1",
+                "[refine]: the level the instance was added at (0: the grid; k: 1/2^k of a grid cell)".into(),
+            );
         }
         _ => {}
     }

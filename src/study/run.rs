@@ -593,10 +593,7 @@ impl Pipeline<'_> {
                             rows.iter().try_for_each(|(line, c)| results.push_formatted(line, c))
                         })
                     } else {
-                        specs
-                            .iter()
-                            .zip(&outcomes)
-                            .try_for_each(|(s, r)| results.push(&cells(s, &r.outcome, &types)))
+                        specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome, &types)))
                     }
                     .and_then(|_| results.sync());
                     let failed = wrote.is_err();
@@ -646,7 +643,10 @@ impl Pipeline<'_> {
                 drop(jobs);
                 if let Some(c) = criterion {
                     values.extend(
-                        specs.iter().zip(&outcomes).map(|(s, r)| (s.id, super::refine_run::holds(c, &r.outcome, &s.cfg))),
+                        specs
+                            .iter()
+                            .zip(&outcomes)
+                            .map(|(s, r)| (s.id, super::refine_run::holds(c, &r.outcome, &s.cfg))),
                     );
                 }
                 if let Some(h) = ahead {
