@@ -128,6 +128,34 @@ fn an_interrupted_or_sharded_refinement_gives_the_results_of_one_run() {
         assert_eq!(read(&out.join("results.csv")), whole, "resumed after {abort} batches");
         assert_eq!(read(&out.join("boundary.csv")), read(&dir.join("whole/boundary.csv")));
     }
+    // killed with SIGKILL in a refinement round (batches of one instance: the grid is 25 of them)
+    let out = dir.join("killed");
+    let mut child = bin()
+        .arg("run")
+        .arg(&s)
+        .args(["--backend", "cpu", "--batch-size", "1", "--progress", "none", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let manifest = |d: &Path| -> Option<serde_json::Value> {
+        serde_json::from_str(&std::fs::read_to_string(d.join("manifest.json")).ok()?).ok()
+    };
+    let t0 = std::time::Instant::now();
+    while !manifest(&out).is_some_and(|m| m["batches_done"].as_u64() >= Some(rounds[0] + 5) || m["complete"] == true) {
+        assert!(t0.elapsed().as_secs() < 120, "no batch of the first round written");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let m = manifest(&out).unwrap();
+    println!("killed after {} batches, complete: {}", m["batches_done"], m["complete"]);
+    run_cpu(&s, &out, &["--batch-size", "1"]);
+    let one = dir.join("whole-1");
+    run_cpu(&s, &one, &["--batch-size", "1"]);
+    assert_eq!(read(&out.join("results.csv")), read(&one.join("results.csv")));
+    assert_eq!(read(&one.join("results.csv")), whole, "the batch size changes no row");
     // two shards of the coarse cells, merged
     let shards: Vec<PathBuf> = (0..2).map(|i| dir.join(format!("s{i}"))).collect();
     for (i, out) in shards.iter().enumerate() {

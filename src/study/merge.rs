@@ -264,8 +264,8 @@ fn merge_refined(dirs: &[PathBuf], manifests: &[Manifest]) -> Result<Merged, Mer
         }
         per_level[l] += 1;
     }
-    let records: Vec<&super::refine_run::RefineRecord> = manifests.iter().filter_map(|m| m.refine.as_ref()).collect();
-    manifest.refine = Some(super::refine_run::RefineRecord {
+    let records: Vec<&super::manifest::RefineRecord> = manifests.iter().filter_map(|m| m.refine.as_ref()).collect();
+    manifest.refine = Some(super::manifest::RefineRecord {
         cells: (0, n_cells),
         rounds: per_level,
         level: records.iter().map(|r| r.level).min().unwrap_or(0),

@@ -11,8 +11,9 @@ use super::axes::{AxisValue, ResolvedAxis, num_range};
 use super::error::{StudyError, field};
 use super::file::StudyFile;
 use super::refine::Pos;
-use super::results::{ColType, END_COLUMNS, METRIC_COLUMNS, window_columns};
-use crate::model::OutcomeClass;
+use super::results::{Cell, ColType, END_COLUMNS, METRIC_COLUMNS, window_columns};
+use crate::model::{Outcome, OutcomeClass};
+use crate::params::Config;
 
 /// The default depth when `[refine]` gives no finest resolution: an eighth of a coarse cell.
 pub const DEFAULT_LEVELS: u32 = 3;
@@ -56,11 +57,27 @@ impl Criterion {
         class || metric
     }
 
+    /// Whether it holds for an outcome: decided on the results cells the run writes for it, so a
+    /// value read back from results.csv decides alike.
+    pub fn holds_outcome(&self, o: &Outcome, cfg: &Config) -> bool {
+        let cells: Vec<String> = self
+            .columns()
+            .into_iter()
+            .map(|name| match METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|m| m.name == name) {
+                Some(m) => m.cell(o, cfg).csv(),
+                None => {
+                    let (_, w, m) = window_columns().find(|w| w.0 == name).expect("the criterion's column (checked)");
+                    Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value)).csv()
+                }
+            })
+            .collect();
+        self.holds(&cells.iter().map(String::as_str).collect::<Vec<_>>())
+    }
+
     /// In words: "outcome ∈ {runaway, tripped} or ss_speed_err_max_pct > 1 (or missing)".
     pub fn describe(&self) -> String {
-        let class = (!self.classes.is_empty()).then(|| {
-            format!("outcome ∈ {{{}}}", self.classes.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "))
-        });
+        let class = (!self.classes.is_empty())
+            .then(|| format!("outcome ∈ {{{}}}", self.classes.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ")));
         let metric = self
             .metric
             .as_ref()
@@ -103,7 +120,7 @@ impl RefinePlan {
 
     /// The coarse cells shard `shard` refines: a contiguous range of them; with the halo whole
     /// planes (a cell's refinement then depends on its neighbours', so a plane is not split).
-    pub fn shard_cells(&self, shard: super::run::Shard) -> (u64, u64) {
+    pub fn shard_cells(&self, shard: super::manifest::Shard) -> (u64, u64) {
         if self.halo {
             let per = self.n_cells() / self.n_planes.max(1);
             let (p0, p1) = shard.range(self.n_planes);
@@ -322,7 +339,11 @@ pub fn check_refine(
     let metric = match &r.metric {
         None => {
             if r.above.is_some() || r.below.is_some() {
-                return Err(field("refine.above", "without metric", "above/below give a metric's level: name the metric"));
+                return Err(field(
+                    "refine.above",
+                    "without metric",
+                    "above/below give a metric's level: name the metric",
+                ));
             }
             None
         }
@@ -506,7 +527,9 @@ mod tests {
         // both: a class in the set, or the metric past its level
         let both = Criterion { classes: vec![OutcomeClass::Tripped], metric: level(true) };
         assert_eq!(both.columns(), ["outcome", "x"]);
-        assert!(both.holds(&["tripped", "0.1"]) && both.holds(&["settled", "31.4"]) && !both.holds(&["settled", "0.1"]));
+        assert!(
+            both.holds(&["tripped", "0.1"]) && both.holds(&["settled", "31.4"]) && !both.holds(&["settled", "0.1"])
+        );
         assert_eq!(both.describe(), "outcome ∈ {tripped} or x > 0.2 (or missing)");
     }
 }

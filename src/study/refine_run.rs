@@ -13,48 +13,12 @@
 //! interrupted run planned.
 
 use super::dataset::CSV_PART;
+use super::manifest::{RefineRecord, RunError};
+use super::pipeline::Pipeline;
 use super::refine::{Ended, Refiner, refine_planes};
 use super::refine_plan::{Criterion, RefinePlan};
-use super::results::{END_COLUMNS, METRIC_COLUMNS, Rows, WINDOW_METRICS, window_columns};
-use super::run::{Pipeline, RunError};
-use crate::model::Outcome;
-use crate::params::Config;
-use serde::{Deserialize, Serialize};
+use super::results::Rows;
 use std::collections::HashMap;
-
-/// What manifest.json records of a refinement.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct RefineRecord {
-    /// The coarse cells this folder refined, `[lo, hi)` of [`RefinePlan::n_cells`].
-    pub cells: (u64, u64),
-    /// Instances per round (round 0: the grid nodes of those cells).
-    pub rounds: Vec<u64>,
-    /// The finest level reached, and the one asked for.
-    pub level: u32,
-    pub levels: u32,
-    /// This folder's budget (a shard's share of the study's; none: no budget) and whether it
-    /// stopped the refinement.
-    pub budget: Option<u64>,
-    pub budget_hit: bool,
-}
-
-/// Whether the criterion holds for an outcome: decided on the results cells the run writes for it,
-/// so a value read back from results.csv decides alike.
-pub fn holds(c: &Criterion, o: &Outcome, cfg: &Config) -> bool {
-    let cells: Vec<String> = c
-        .columns()
-        .into_iter()
-        .map(|name| match METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|m| m.name == name) {
-            Some(m) => m.cell(o, cfg).csv(),
-            None => {
-                let (_, w, m) = window_columns().find(|w| w.0 == name).expect("the criterion's column (checked)");
-                debug_assert!(WINDOW_METRICS.iter().any(|x| std::ptr::eq(x, m)));
-                super::results::Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value)).csv()
-            }
-        })
-        .collect();
-    c.holds(&cells.iter().map(String::as_str).collect::<Vec<_>>())
-}
 
 /// The budget of a folder that refines cells `[lo, hi)`: the study's, or a shard's share of it.
 pub fn budget_of(rp: &RefinePlan, (lo, hi): (u64, u64)) -> u64 {

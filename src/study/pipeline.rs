@@ -1,0 +1,227 @@
+//! A run's batches through the engine: expanded ahead, simulated, written behind by a writer
+//! thread, each counted in the manifest once it is durable; a resumed run skips the batches its
+//! folder holds.
+
+use super::dataset::{DatasetError, ResultsWriter};
+use super::error::StudyError;
+use super::expand::{InstanceSpec, Plan};
+use super::manifest::{Manifest, RunError, RunProgress, out_err};
+use super::refine_plan::Criterion;
+use super::results::Cell;
+use super::row::cells;
+use crate::engine::{Engine, Job, JobResult};
+use crate::io::write_atomic;
+use std::path::Path;
+use std::time::Instant;
+
+/// A run's batches: the engine, the results writer (moved to the writer thread while batches run),
+/// the manifest that counts what is durable, and where a resumed run starts. Batches are numbered
+/// over the whole run, in the order they run; those a resumed folder already holds are skipped.
+pub struct Pipeline<'a> {
+    pub plan: &'a Plan,
+    pub(super) engine: &'a mut dyn Engine,
+    pub out: &'a Path,
+    pub(super) results: Option<ResultsWriter>,
+    pub manifest: Manifest,
+    pub batch_size: u64,
+    /// Batches the folder held when this run started.
+    pub skip: u64,
+    /// The run-wide number of the next batch.
+    pub(super) next: u64,
+    pub(super) progress: &'a mut dyn FnMut(RunProgress),
+    pub(super) abort_after: Option<u64>,
+    pub(super) new_batches: u64,
+    pub(super) done_steps: u64,
+    pub(super) steps_total: u64,
+    pub(super) instances_done: u64,
+    pub(super) instances_total: u64,
+    pub(super) steps_max: u64,
+}
+
+/// A batch on its way to the writer: its run-wide number, its instances and their outcomes.
+type Written = (u64, Vec<InstanceSpec>, Vec<JobResult>);
+
+impl Pipeline<'_> {
+    pub(super) fn write_manifest(&self) -> Result<(), RunError> {
+        let mpath = self.out.join("manifest.json");
+        write_atomic(&mpath, serde_json::to_string_pretty(&self.manifest).expect("serialisable").as_bytes())
+            .map_err(|e| out_err(&mpath, e))
+    }
+
+    /// Counts `n` more instances into the progress totals (a refinement knows a round's size only
+    /// once the round before it is done).
+    pub fn grow(&mut self, n: u64) {
+        self.instances_total += n;
+        self.steps_total += n * self.steps_max;
+    }
+
+    fn at(&self, steps_done: u64, batch_written: bool) -> RunProgress {
+        RunProgress {
+            steps_done: steps_done.min(self.steps_total),
+            steps_total: self.steps_total,
+            batch_written,
+            instances_done: self.instances_done,
+            instances_total: self.instances_total,
+        }
+    }
+
+    /// Runs `n_batches` batches, batch `b`'s ids being `batch_ids(b)`, after those already run.
+    /// With `criterion`, returns for every instance it simulated (skipped batches excepted) whether
+    /// the criterion holds. `last`: these are the run's last batches (the abort hook never stops
+    /// a run after its very last batch).
+    ///
+    /// The pipeline: while batch k simulates, batch k + 1 is expanded (a scoped thread) and batch
+    /// k − 1 is written (the writer thread: rows appended and synced, then acknowledged; the manifest
+    /// counts a batch only once it is acknowledged). At most one batch waits for the writer. The test
+    /// hook `abort_after` waits for each acknowledgement, so an aborted run has written exactly that
+    /// many batches.
+    pub fn run(
+        &mut self,
+        n_batches: u64,
+        batch_ids: &(dyn Fn(u64) -> Vec<u64> + Sync),
+        criterion: Option<&Criterion>,
+        last: bool,
+    ) -> Result<Vec<(u64, bool)>, RunError> {
+        let first = self.next;
+        self.next += n_batches;
+        // batches a resumed folder holds: counted, not run
+        let held = self.skip.saturating_sub(first).min(n_batches);
+        for b in 0..held {
+            let n = batch_ids(b).len() as u64;
+            self.instances_done += n;
+            self.done_steps += n * self.steps_max;
+        }
+        if held == n_batches {
+            return Ok(Vec::new());
+        }
+        let plan = self.plan;
+        let out = self.out;
+        let results_err = |source| RunError::Results { path: out.display().to_string(), source };
+        // a batch's instances, expanded in parallel (an instance refinement adds between grid values
+        // is validated here: the plan validated the grid's)
+        let expand = |b: u64| -> Result<(Vec<InstanceSpec>, f64), StudyError> {
+            use rayon::prelude::*;
+            let t = Instant::now();
+            let specs = batch_ids(b)
+                .into_par_iter()
+                .map(|id| {
+                    let spec = plan.instance(id)?;
+                    if id >= plan.n_instances {
+                        crate::params::validate(&spec.cfg).map_err(|e| StudyError::Config {
+                            context: format!("refined instance {id} (variant {})", spec.variant),
+                            source: e,
+                        })?;
+                    }
+                    Ok(spec)
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok((specs, t.elapsed().as_secs_f64()))
+        };
+        let mut values: Vec<(u64, bool)> = Vec::new();
+        let mut results = self.results.take().expect("the results writer");
+        let parallel = !self.engine.uses_host_threads();
+        let types = super::row::input_types(plan);
+        let finished = std::thread::scope(|scope| -> Result<ResultsWriter, RunError> {
+            let (to_writer, batches) = std::sync::mpsc::sync_channel::<Written>(1);
+            let (to_main, acks) = std::sync::mpsc::channel::<Result<(u64, u64, u64, f64), DatasetError>>();
+            // beside a GPU the host's cores are free: rows are formatted in parallel, in chunks; beside
+            // the CPU engine the writer is one thread sharing the cores with the simulation
+            let writer = scope.spawn(move || {
+                use rayon::prelude::*;
+                let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), DatasetError> {
+                    let c = cells(s, &r.outcome, &types);
+                    let (mut line, mut scratch) = (Vec::with_capacity(512), String::new());
+                    super::dataset::format_row(&c, &mut line, &mut scratch)?;
+                    Ok((line, c))
+                };
+                for (b, specs, outcomes) in batches {
+                    let t = Instant::now();
+                    let wrote = if parallel {
+                        specs.chunks(4096).zip(outcomes.chunks(4096)).try_for_each(|(s, o)| {
+                            let rows: Vec<_> = s.par_iter().zip(o).map(format).collect::<Result<_, _>>()?;
+                            rows.iter().try_for_each(|(line, c)| results.push_formatted(line, c))
+                        })
+                    } else {
+                        specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome, &types)))
+                    }
+                    .and_then(|_| results.sync());
+                    let failed = wrote.is_err();
+                    let n = specs.len() as u64;
+                    if to_main.send(wrote.map(|bytes| (b, bytes, n, t.elapsed().as_secs_f64()))).is_err() || failed {
+                        break;
+                    }
+                }
+                results
+            });
+            // a written batch: counted in the manifest, reported, and the abort hook asked
+            let written = |p: &mut Self, ack: Result<(u64, u64, u64, f64), DatasetError>| -> Result<(), RunError> {
+                let (b, bytes, n, write_s) = ack.map_err(results_err)?;
+                p.manifest.timings.write_s += write_s;
+                p.manifest.results_bytes = bytes;
+                p.manifest.batches_done = b + 1;
+                p.write_manifest()?;
+                p.instances_done += n;
+                let now = p.at(p.done_steps, true);
+                (p.progress)(now);
+                p.new_batches += 1;
+                if p.abort_after == Some(p.new_batches) && !(last && b + 1 == first + n_batches) {
+                    return Err(RunError::Aborted(p.new_batches));
+                }
+                Ok(())
+            };
+            let mut next = Some(expand(held)).transpose()?;
+            for b in held..n_batches {
+                let (specs, expand_s) = next.take().expect("expanded ahead");
+                self.manifest.timings.expand_s += expand_s;
+                let ahead = (b + 1 < n_batches).then(|| scope.spawn(move || expand(b + 1)));
+                let t1 = Instant::now();
+                let jobs: Vec<Job> =
+                    specs.iter().map(|s| Job { cfg: &s.cfg, replay: plan.replay_for(&s.cfg), trace: false }).collect();
+                let before = self.done_steps;
+                let (total, done, all) = (self.steps_total, self.instances_done, self.instances_total);
+                let report = move |d: u64| RunProgress {
+                    steps_done: (before + d).min(total),
+                    steps_total: total,
+                    batch_written: false,
+                    instances_done: done,
+                    instances_total: all,
+                };
+                let outcomes = self.engine.run(&jobs, 0, &mut |d, _| (self.progress)(report(d)))?;
+                self.manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
+                self.done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(j.cfg)).sum::<u64>();
+                drop(jobs);
+                if let Some(c) = criterion {
+                    values
+                        .extend(specs.iter().zip(&outcomes).map(|(s, r)| (s.id, c.holds_outcome(&r.outcome, &s.cfg))));
+                }
+                if let Some(h) = ahead {
+                    next = Some(h.join().expect("the expansion thread")?);
+                }
+                if to_writer.send((first + b, specs, outcomes)).is_err() {
+                    break; // the writer stopped on an error: its acknowledgement says which
+                }
+                if self.abort_after.is_some() {
+                    let ack = acks.recv().map_err(|_| out_err(out, "the results writer stopped"))?;
+                    written(self, ack)?;
+                }
+                while let Ok(ack) = acks.try_recv() {
+                    written(self, ack)?;
+                }
+            }
+            drop(to_writer);
+            let results = writer.join().expect("the results writer");
+            while let Ok(ack) = acks.recv() {
+                written(self, ack)?;
+            }
+            if self.manifest.batches_done < first + n_batches {
+                return Err(out_err(
+                    out,
+                    format!("{} of {} batches written", self.manifest.batches_done, first + n_batches),
+                ));
+            }
+            Ok(results)
+        })?;
+        self.results = Some(finished);
+        Ok(values)
+    }
+}
