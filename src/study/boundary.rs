@@ -105,8 +105,7 @@ impl Replayed {
         for p in &self.planes {
             for e in p.refiner.boundary() {
                 let (mx, my) = e.mid();
-                let (axis, k, lo, hi) = if e.along_x() { (ax, rp.kx, e.a.0, e.b.0) } else { (ay, rp.ky, e.a.1, e.b.1) };
-                let _ = k;
+                let (axis, lo, hi) = if e.along_x() { (ax, e.a.0, e.b.0) } else { (ay, e.a.1, e.b.1) };
                 let mut row = vec![p.variant.clone()];
                 row.extend(p.others.iter().map(|o| o.1.to_string()));
                 row.extend([rp.value_at(ax, mx), rp.value_at(ay, my)].map(|v| format!("{v}")));
