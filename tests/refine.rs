@@ -130,26 +130,9 @@ fn an_interrupted_or_sharded_refinement_gives_the_results_of_one_run() {
     }
     // killed with SIGKILL in a refinement round (batches of one instance: the grid is 25 of them)
     let out = dir.join("killed");
-    let mut child = bin()
-        .arg("run")
-        .arg(&s)
-        .args(["--backend", "cpu", "--batch-size", "1", "--progress", "none", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let manifest = |d: &Path| -> Option<serde_json::Value> {
-        serde_json::from_str(&std::fs::read_to_string(d.join("manifest.json")).ok()?).ok()
-    };
-    let t0 = std::time::Instant::now();
-    while !manifest(&out).is_some_and(|m| m["batches_done"].as_u64() >= Some(rounds[0] + 5) || m["complete"] == true) {
-        assert!(t0.elapsed().as_secs() < 120, "no batch of the first round written");
-        std::thread::sleep(std::time::Duration::from_millis(1));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
-    let m = manifest(&out).unwrap();
+    let m = crate::support::run_killed_when(&s, &out, "1", |m| {
+        m["batches_done"].as_u64() >= Some(rounds[0] + 5) || m["complete"] == true
+    });
     println!("killed after {} batches, complete: {}", m["batches_done"], m["complete"]);
     run_cpu(&s, &out, &["--batch-size", "1"]);
     let one = dir.join("whole-1");

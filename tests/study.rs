@@ -511,29 +511,7 @@ fn a_run_killed_with_sigkill_resumes_to_the_uninterrupted_result() {
     let long = SMALL.replace("n = 3", "n = 20").replace("\"sim.t_end_s\" = 0.2", "\"sim.t_end_s\" = 0.5");
     let study = write_study(&dir, &long);
     let out = dir.join("killed");
-    let mut child = bin()
-        .arg("run")
-        .arg(&study)
-        .args(["--backend", "cpu", "--batch-size", "10", "--progress", "none", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let manifest = |d: &Path| -> Option<serde_json::Value> {
-        serde_json::from_str(&std::fs::read_to_string(d.join("manifest.json")).ok()?).ok()
-    };
-    let t0 = std::time::Instant::now();
-    loop {
-        if manifest(&out).is_some_and(|m| m["batches_done"].as_u64() >= Some(1)) {
-            break;
-        }
-        assert!(t0.elapsed().as_secs() < 120, "no batch written");
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
-    let m = manifest(&out).unwrap();
+    let m = crate::support::run_killed_when(&study, &out, "10", |m| m["batches_done"].as_u64() >= Some(1));
     assert_eq!(m["complete"], false, "killed before the end (24 batches of 10 instances of 0.5 s)");
     assert!(out.join("results.csv.part").exists() && !out.join("results.csv").exists());
     let resumed = run_ok(&["--batch-size", "10"], &study, &out);

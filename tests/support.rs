@@ -57,3 +57,33 @@ macro_rules! short_base {
         )
     };
 }
+
+/// `mrasweep run STUDY --backend cpu --batch-size BATCH --out OUT`, killed with SIGKILL as soon as its
+/// manifest satisfies `until` (e.g. enough batches written); returns the manifest it left.
+pub fn run_killed_when(
+    study: &std::path::Path,
+    out: &std::path::Path,
+    batch: &str,
+    until: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let mut child = bin()
+        .arg("run")
+        .arg(study)
+        .args(["--backend", "cpu", "--batch-size", batch, "--progress", "none", "--out"])
+        .arg(out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let manifest = || -> Option<serde_json::Value> {
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).ok()?).ok()
+    };
+    let t0 = std::time::Instant::now();
+    while !manifest().is_some_and(|m| until(&m)) {
+        assert!(t0.elapsed().as_secs() < 120, "the run never reached the point to kill it at");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    manifest().unwrap()
+}

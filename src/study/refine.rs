@@ -264,33 +264,32 @@ pub fn refine_planes<E>(
     Ok(ended)
 }
 
-/// What a refinement of one whole plane found (the planner on its own, e.g. with a stub engine).
-#[derive(Debug)]
-pub struct Refined {
-    pub values: HashMap<Pos, (bool, u32)>,
-    pub ended: Ended,
-    pub boundary: Vec<Edge>,
-    pub segments: Vec<[(f64, f64); 2]>,
-}
-
-/// Refines the coarse grid of `nx × ny` nodes by up to `levels` halvings with at most `budget`
-/// evaluations in all; `eval` gets each round's positions (lattice units of the finest level) and
-/// returns their values.
-pub fn refine(nx: u32, ny: u32, levels: u32, budget: u64, mut eval: impl FnMut(&[Pos]) -> Vec<bool>) -> Refined {
-    let cells = (0..ny.saturating_sub(1)).flat_map(|b| (0..nx.saturating_sub(1)).map(move |a| (a, b)));
-    let mut planes = [Refiner::new(cells, levels)];
-    let ended = refine_planes(&mut planes, levels, budget, |todo, _| {
-        let ps: Vec<Pos> = todo.iter().map(|t| t.1).collect();
-        Ok::<_, ()>(eval(&ps))
-    })
-    .expect("the stub cannot fail");
-    let [r] = planes;
-    Refined { boundary: r.boundary(), segments: r.segments(), values: r.values, ended }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What a refinement of one whole plane found (the planner on its own, e.g. with a stub engine).
+    #[derive(Debug)]
+    pub struct Refined {
+        pub values: HashMap<Pos, (bool, u32)>,
+        pub ended: Ended,
+        pub boundary: Vec<Edge>,
+    }
+
+    /// Refines the coarse grid of `nx × ny` nodes by up to `levels` halvings with at most `budget`
+    /// evaluations in all; `eval` gets each round's positions (lattice units of the finest level) and
+    /// returns their values.
+    pub fn refine(nx: u32, ny: u32, levels: u32, budget: u64, mut eval: impl FnMut(&[Pos]) -> Vec<bool>) -> Refined {
+        let cells = (0..ny.saturating_sub(1)).flat_map(|b| (0..nx.saturating_sub(1)).map(move |a| (a, b)));
+        let mut planes = [Refiner::new(cells, levels)];
+        let ended = refine_planes(&mut planes, levels, budget, |todo, _| {
+            let ps: Vec<Pos> = todo.iter().map(|t| t.1).collect();
+            Ok::<_, ()>(eval(&ps))
+        })
+        .expect("the stub cannot fail");
+        let [r] = planes;
+        Refined { boundary: r.boundary(), values: r.values, ended }
+    }
 
     /// The failing region of the test: inside a circle or below a line that crosses it twice, on
     /// the unit square; its signed distance is negative inside.
@@ -352,6 +351,13 @@ mod tests {
         refine_planes(&mut planes, levels, u64::MAX, |todo, _| Ok::<_, ()>(todo.iter().map(|t| at(t.1)).collect()))
             .unwrap();
         let found: HashSet<(Pos, Pos)> = planes[0].boundary().iter().map(|e| (e.a, e.b)).collect();
+        // the drawn segments join edge midpoints, and every boundary edge is an end of one
+        let mids: HashSet<(u64, u64)> =
+            planes[0].boundary().iter().map(|e| e.mid()).map(|m| ((2.0 * m.0) as u64, (2.0 * m.1) as u64)).collect();
+        let ends: HashSet<(u64, u64)> =
+            planes[0].segments().iter().flatten().map(|p| ((2.0 * p.0) as u64, (2.0 * p.1) as u64)).collect();
+        assert!(ends.is_subset(&mids), "a segment ends off the boundary");
+        assert_eq!(ends.len(), mids.len(), "a boundary edge no segment reaches");
         let mut truth = 0;
         let mut hit = 0;
         for j in 0..=fine {
