@@ -7,6 +7,13 @@
 //! - `=> split [P, S]`: a nested component with both;
 //! - nothing: host-only (derived for the host, or kept by the shader as a sample's local);
 //!
+//! and, after a state's GPU type, what the state is to the linearised loop
+//! ([`super::lin_state`]): `as vector` (an αβ vector, rotated into the flux frame), `as scalar`,
+//! `as nested` (a nested component's own tagged states), `as gauge(x)` (a nested component whose
+//! vectors act only through their difference from the vector `x`: absorbed into `x`, no coordinate of
+//! their own). A state without a tag is not part of the loop (a metric's accumulator, a counter of
+//! the start sequence): the linearisation holds it.
+//!
 //! and writes from it: the struct as declared; its lane-by-lane gather for a block
 //! ([`super::block::FromLanes`]); and, where the header names them (`params Name as "Wgsl"`,
 //! `state Name as "Wgsl" live "WgslLive"`), its GPU twins ([`super::twin::gpu_struct!`]: the Pod
@@ -70,7 +77,7 @@ impl<X: FromGpu<G>, G, const N: usize> FromGpu<[G; N]> for [X; N] {
 /// See the module documentation.
 macro_rules! component {
     // entry: the header goes along as one group; every field is sorted into
-    // [all fields] [params] [state]
+    // [all fields] [params] [state] [linearisation tags]
     (
         $(#[$m:meta])*
         pub struct $name:ident<$t:ident $(: $b:ident)?>
@@ -79,26 +86,35 @@ macro_rules! component {
     ) => {
         $crate::model::component::component!(@munch
             [($(#[$m])*) $name $t ($($b)?) ($($pn $pw)?) ($($sn $sw $sl)?)]
-            [] [] [] $($body)*);
+            [] [] [] [] $($body)*);
     };
-    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*]
+    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*] $lin:tt
         $(#[$fm:meta])* pub $f:ident : $ft:ty => param $g:ty, $($rest:tt)*) => {
-        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)* {$f $g}] [$($sta)*] $($rest)*);
+        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)* {$f $g}] [$($sta)*] $lin $($rest)*);
     };
-    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*]
+    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*] [$($lin:tt)*]
+        $(#[$fm:meta])* pub $f:ident : $ft:ty => state $g:ty as $lt:ident $(($la:ident))?, $($rest:tt)*) => {
+        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)*] [$($sta)* {$f $g}] [$($lin)* {$f $lt ($($la)?)}] $($rest)*);
+    };
+    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*] $lin:tt
         $(#[$fm:meta])* pub $f:ident : $ft:ty => state $g:ty, $($rest:tt)*) => {
-        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)*] [$($sta)* {$f $g}] $($rest)*);
+        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)*] [$($sta)* {$f $g}] $lin $($rest)*);
     };
-    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*]
+    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*] [$($lin:tt)*]
+        $(#[$fm:meta])* pub $f:ident : $ft:ty => split [$gp:ty, $gs:ty] as $lt:ident $(($la:ident))?, $($rest:tt)*) => {
+        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)* {$f $gp}] [$($sta)* {$f $gs}] [$($lin)* {$f $lt ($($la)?)}] $($rest)*);
+    };
+    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*] $lin:tt
         $(#[$fm:meta])* pub $f:ident : $ft:ty => split [$gp:ty, $gs:ty], $($rest:tt)*) => {
-        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)* {$f $gp}] [$($sta)* {$f $gs}] $($rest)*);
+        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)* {$f $gp}] [$($sta)* {$f $gs}] $lin $($rest)*);
     };
-    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*]
+    (@munch $h:tt [$($all:tt)*] [$($par:tt)*] [$($sta:tt)*] $lin:tt
         $(#[$fm:meta])* pub $f:ident : $ft:ty, $($rest:tt)*) => {
-        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)*] [$($sta)*] $($rest)*);
+        $crate::model::component::component!(@munch $h [$($all)* {($(#[$fm])*) $f $ft}] [$($par)*] [$($sta)*] $lin $($rest)*);
     };
     // every field sorted: write it all out
-    (@munch [($($m:tt)*) $name:ident $t:ident ($($b:ident)?) $pt:tt $st:tt] [$({($($fm:tt)*) $f:ident $ft:ty})*] $par:tt $sta:tt) => {
+    (@munch [($($m:tt)*) $name:ident $t:ident ($($b:ident)?) $pt:tt $st:tt] [$({($($fm:tt)*) $f:ident $ft:ty})*] $par:tt $sta:tt
+        [$({$lf:ident $lt:ident ($($la:ident)?)})*]) => {
         $($m)*
         pub struct $name<$t $(: $b)?> { $($($fm)* pub $f: $ft,)* }
 
@@ -107,6 +123,16 @@ macro_rules! component {
         {
             fn from_lanes(xs: [&$name<S>; N]) -> Self {
                 Self { $($f: $crate::model::block::FromLanes::from_lanes(xs.map(|x| &x.$f)),)* }
+            }
+        }
+
+        impl $crate::model::lin_state::LinFields for $name<f64> {
+            #[allow(unused_variables)]
+            fn lin_visit(&mut self, v: &mut dyn $crate::model::lin_state::LinVisitor) {
+                $($crate::model::lin_state::visit::$lt(v, stringify!($lf), &mut self.$lf);)*
+            }
+            fn lin_gauge(&mut self) {
+                $($crate::model::lin_state::gauge::$lt(&mut self.$lf $(, &mut self.$la)?);)*
             }
         }
 

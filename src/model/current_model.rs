@@ -33,7 +33,7 @@ component! {
 pub struct CurrentModel<T> params CmParams as "CmParams" state CmState as "CmState" live "CmLive" {
     pub l_m_h: T => param f32,
     /// Rotor flux of the current model ψ̂_r (Wb).
-    pub psi_r: Vec2<T> => state Vec2<f32>,
+    pub psi_r: Vec2<T> => state Vec2<f32> as vector,
 }
 }
 

@@ -21,6 +21,7 @@ use super::controller::{ControlInput, Controller, CtlParams, CtlState};
 use super::current_model::{CmParams, CmState, CurrentModel};
 use super::integrator::{IntegParams, IntegState};
 use super::inverter::{Inverter, InverterParams};
+use super::lin_state::{LinFields, LinVisitor, visit};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
@@ -75,6 +76,7 @@ pub struct TraceRow {
     pub u_beta_v: f64,
 }
 
+#[derive(Clone)]
 pub struct Instance<T: Real> {
     pub n_steps: u32,
     pub k: u32,
@@ -619,5 +621,26 @@ impl GpuState {
         m.replay_idx = self.replay_idx as usize;
         m.k = self.k;
         m.done = self.done != 0;
+    }
+}
+
+// ---- The instance's states to the linearised loop (`model::lin_state`) ----
+
+impl LinFields for Instance<f64> {
+    /// Its components' tagged states and its own: the samples held from the previous sample (the
+    /// observer's voltage and current of k−1 are states of the one-sample map).
+    fn lin_visit(&mut self, v: &mut dyn LinVisitor) {
+        visit::nested(v, "x", &mut self.x);
+        visit::nested(v, "integrator", &mut self.vm.integrator);
+        visit::nested(v, "cm", &mut self.cm);
+        visit::nested(v, "cm_ctl", &mut self.cm_ctl);
+        visit::nested(v, "mras", &mut self.mras);
+        visit::nested(v, "trid", &mut self.trid);
+        visit::nested(v, "ctl", &mut self.ctl);
+        visit::vector(v, "u_meas_prev", &mut self.u_meas_prev);
+        visit::vector(v, "i_meas_prev", &mut self.i_meas_prev);
+    }
+    fn lin_gauge(&mut self) {
+        self.vm.integrator.lin_gauge();
     }
 }

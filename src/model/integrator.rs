@@ -37,7 +37,7 @@ component! {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Neuron<T> params NeuronParams as "NeuronParams" state NeuronState as "NeuronState" live "NeuronLive" {
     /// The neuron's output y (its estimate of the DC part).
-    pub y: Vec2<T> => state Vec2<f32>,
+    pub y: Vec2<T> => state Vec2<f32> as vector,
     /// `2·t1`.
     pub rate: T => param f32,
 }
@@ -62,12 +62,13 @@ component! {
 pub struct Integrator<T> params IntegParams as "IntegParams" state IntegState as "IntegState" live "IntegLive" {
     pub kind: IntegratorKind => param u32,
     /// The integrator's state (the stator flux for `pure` and `lpf`, the raw integral for `neuron`).
-    pub x: Vec2<T> => state Vec2<f32>,
+    pub x: Vec2<T> => state Vec2<f32> as vector,
     /// `lpf`: `x_{k+1} = lpf_decay·x_k + lpf_gain·e_k`.
     pub lpf_decay: T => param f32,
     pub lpf_gain: T => param f32,
-    pub n1: Neuron<T> => split [NeuronParams, NeuronState],
-    pub n2: Neuron<T> => split [NeuronParams, NeuronState],
+    pub n1: Neuron<T> => split [NeuronParams, NeuronState] as nested,
+    /// (acts only through `x − n2.y`: its linearisation gauge)
+    pub n2: Neuron<T> => split [NeuronParams, NeuronState] as gauge(x),
     pub t_s: T,
 }
 }

@@ -62,9 +62,9 @@ component! {
 /// The plant's state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlantState<T> state PlantSaved as "PlantSaved" live "PlantState" {
-    pub i_s: Vec2<T> => state Vec2<f32>,
-    pub psi_r: Vec2<T> => state Vec2<f32>,
-    pub w_m: T => state f32,
+    pub i_s: Vec2<T> => state Vec2<f32> as vector,
+    pub psi_r: Vec2<T> => state Vec2<f32> as vector,
+    pub w_m: T => state f32 as scalar,
 }
 }
 

@@ -14,6 +14,7 @@ pub mod instance;
 pub mod integrator;
 pub mod inverter;
 pub mod lanes;
+pub mod lin_state;
 pub mod machine;
 pub mod metrics;
 pub mod profile;

@@ -137,9 +137,9 @@ pub struct SpeedMras<T> params MrasParams as "MrasParams" state MrasState as "Mr
     pub kp: T => param f32,
     pub ki: T => param f32,
     pub normalise: bool => param u32,
-    pub integral: T => state f32,
+    pub integral: T => state f32 as scalar,
     /// Electrical speed estimate ω̂_e (rad/s).
-    pub w_e_hat: T => state f32,
+    pub w_e_hat: T => state f32 as scalar,
     /// The last error e_1 (after normalisation).
     pub e1: T,
 }

@@ -35,11 +35,11 @@ pub struct TrId<T> params TrIdParams as "TrIdParams" state TrIdState as "TrIdSta
     pub freeze_flux_wb: T => param f32,
     pub start_step: u32 => param u32,
     pub literal_amp_wb: T => param f32,
-    pub integral: T => state f32,
+    pub integral: T => state f32 as scalar,
     /// Current estimate T̂_r (s).
-    pub t_r_hat_s: T => state f32,
+    pub t_r_hat_s: T => state f32 as scalar,
     /// Field-frame magnitude model |ψ̂_r|, eq (8) (Wb).
-    pub psi_mag_hat_wb: T => state f32,
+    pub psi_mag_hat_wb: T => state f32 as scalar,
     /// The correlation law's constants and filters.
     pub corr: Correlation<T>,
 }
