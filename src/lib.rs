@@ -6,6 +6,7 @@ pub mod bench;
 pub mod cli;
 pub mod engine;
 pub mod io;
+pub mod linear;
 pub mod model;
 pub mod params;
 pub mod progress;

@@ -20,6 +20,7 @@ fn main() -> ExitCode {
             Command::Run(a) => cli::study::run(a),
             Command::Merge(a) => cli::study::merge(a),
             Command::Report(a) => cli::study::report(a),
+            Command::Linearise(a) => cli::linearise::linearise(a),
             Command::EdgeCheck { refined, grid, json } => cli::study::edge_check(&refined, &grid, json),
             Command::Completions { shell } => cli::info::completions(shell),
             Command::Man => cli::info::man(),

@@ -9,6 +9,7 @@ mod cli;
 mod closed_loop;
 mod drive_errors;
 mod gpu;
+mod linearise;
 mod observer;
 mod outcome;
 mod params;

@@ -64,6 +64,9 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Linearise the closed loop at the state one configuration (or a study's --id) ends in: its
+    /// fixed point in the flux frame, eigenvalues, dominant mode, the non-smooth points near it.
+    Linearise(LineariseArgs),
     /// The seed paper's figure set and Table 2 redone, robustness maps, Monte Carlo, claims vs measurements.
     Report(ReportArgs),
     /// Print a shell completion script (e.g. `mrasweep completions bash > /etc/bash_completion.d/mrasweep`).
@@ -173,6 +176,24 @@ pub struct SimArgs {
     /// Engine: cpu (f64 reference), cpu-f32 (the GPU's twin), gpu, or auto.
     #[arg(long, value_enum, default_value_t = Backend::Cpu)]
     pub backend: Backend,
+}
+
+#[derive(clap::Args)]
+pub struct LineariseArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// Linearise instance --id of the study whose results folder this is.
+    #[arg(long, requires = "id", conflicts_with_all = ["preset", "config", "sets"])]
+    pub results: Option<PathBuf>,
+    /// The instance id (with --results).
+    #[arg(long, requires = "results")]
+    pub id: Option<u64>,
+    /// Also push the dominant mode through the nonlinear step and compare its growth with ln ρ / T_s.
+    #[arg(long)]
+    pub mode_check: bool,
+    /// Print as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(clap::Args)]

@@ -5,6 +5,7 @@ pub mod args;
 pub mod engines;
 mod error;
 pub mod info;
+pub mod linearise;
 pub mod shard;
 pub mod sim;
 pub mod study;

@@ -8,12 +8,12 @@ use crate::params;
 use crate::report::table2::{table2_csv, table2_markdown, table2_rows};
 use crate::sim::{Prepared, prepare, run_sim};
 use anyhow::Context;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// One instance of a study (`sim --study FILE --id N` or `--results DIR --id N`), labelled
 /// `<study>-<id>`, with the study's replay sequence when it has one.
-fn study_instance(a: &SimArgs, id: u64) -> Result<Prepared, CliError> {
-    let plan = match (&a.study, &a.results) {
+pub fn study_instance(study: Option<&Path>, results: Option<&Path>, id: u64) -> Result<Prepared, CliError> {
+    let plan = match (study, results) {
         (Some(f), _) => crate::study::plan_from_path(f, true)?,
         (None, Some(dir)) => {
             let p = dir.join("manifest.json");
@@ -43,7 +43,7 @@ fn study_instance(a: &SimArgs, id: u64) -> Result<Prepared, CliError> {
 
 pub fn sim(a: SimArgs) -> Result<(), CliError> {
     if let Some(id) = a.id {
-        let prepared = study_instance(&a, id)?;
+        let prepared = study_instance(a.study.as_deref(), a.results.as_deref(), id)?;
         let out = a
             .out
             .clone()

@@ -52,7 +52,18 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     // a refined study: its edge first (boundary.csv, the figure of every variant's edge), then the
     // maps with the edge drawn over them
     let refined = super::boundary_map::refined_edge(out, study, manifest, &mut figs)?;
-    let overlay = refined.as_ref().map(|r| r.overlay.clone()).unwrap_or_default();
+    let mut overlay = refined.as_ref().map(|r| r.overlay.clone()).unwrap_or_default();
+    // a linearised study: linear.csv, and its ρ = 1 contour and no-equilibrium line over the maps
+    let map_axes = match &layout {
+        Layout::Maps { x, y } => Some((x.as_str(), y.as_str())),
+        _ => None,
+    };
+    let linear = crate::linear::study::linearise_study(out, study, map_axes)?;
+    if let Some(l) = &linear {
+        for (key, lines) in &l.overlay {
+            overlay.entry(key.clone()).or_default().extend(lines.iter().cloned());
+        }
+    }
     match (&agg.grid, &layout) {
         (Some(grid), Layout::Maps { x, y }) => study_figures::maps(&mut figs, study, grid, x, y, &overlay)?,
         (Some(grid), Layout::Profile { x }) => study_figures::profiles(&mut figs, study, grid, x)?,
@@ -214,6 +225,9 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
             "\n## Refined edge\n\n{}\n\nThe tables and maps above count the grid's instances only ({} refined instances are in results.csv with `refine_level` > 0, and every point of the edge with its bracket in boundary.csv).\n",
             r.statement, agg.refined
         );
+    }
+    if let Some(l) = &linear {
+        md += &l.markdown;
     }
     if !sensitivity_md.is_empty() {
         md += "\n";

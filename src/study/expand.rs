@@ -440,6 +440,11 @@ impl Plan {
 
     /// Which variant, which value of each axis (a refined instance: its plane's, the refined axes'
     /// values in between) and which sample instance `id` is, with its inputs.
+    /// A grid id's variant, picked axis values (their indices) and Monte Carlo sample.
+    pub fn grid_position(&self, id: u64) -> (usize, Vec<usize>, u32) {
+        self.decompose(id)
+    }
+
     fn locate(&self, id: u64) -> (usize, Vec<usize>, u32, Vec<(String, AxisValue)>) {
         match self.refine.as_ref().and_then(|r| r.locate(id).map(|at| (r, at))) {
             None => {

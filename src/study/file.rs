@@ -67,8 +67,27 @@ pub struct StudyFile {
     /// studies' fingerprints).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine: Option<Refine>,
+    /// Linearise every grid instance's closed loop at its end state (absent from older studies'
+    /// fingerprints).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linearise: Option<Linearise>,
     #[serde(default)]
     pub plot: Plot,
+}
+
+/// `[linearise]`: after the run, every grid instance's closed loop linearised at the state it ends
+/// in (`linear.csv`, the ρ = 1 contour over the outcome map, the summary's comparison with the
+/// simulated outcome; docs/method.md §11).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Linearise {
+    /// On how many linearised instances (spread over the study) to run the mode check.
+    #[serde(default = "default_mode_checks")]
+    pub mode_checks: u32,
+}
+
+fn default_mode_checks() -> u32 {
+    10
 }
 
 /// `[refine]`: after the grid, refine the cells of two of its axes where a criterion changes (the
