@@ -300,3 +300,16 @@ fn the_linearise_command_prints_the_verdict_as_json() {
     assert!(rel(m, p) < 0.01, "{p} {m}");
     assert!(l["eigenvalues"].as_array().unwrap().len() >= 10);
 }
+
+#[test]
+fn the_fade_rule_moves_the_fade_below_the_frequencies_the_compensation_loop_holds_at() {
+    // the working neuron chain: ω_c = −ln(1 − 2·0.004)/100 µs = 80.32 rad/s, the pole rule's a = 38,
+    // K_p = 2a − 1/T̂_r0 = 64.84 (normalised); K_p·g(ω_1) = 1 at ω_1² = 2·K_p·ω_c − ω_c² = 63.0² → ω_0 = 41
+    let c = drive(50.0, 2.5238, &["observer.comp_fade_w_rad_s=-1"]);
+    let w_c = mrasweep::model::integrator::neuron_corner_rad_s(0.004, 1e-4);
+    assert_eq!(mrasweep::model::compensation::fade_w_rad_s(&c, w_c), 41.0);
+    // where the fade band made the loop unstable (the test above), it is stable now
+    let (_, l) = lin(&c);
+    assert_eq!(l.lin_class, Some(LinClass::Stable), "{l:?}");
+    assert!(!l.lin_active.contains("compensation fade"), "{l:?}");
+}

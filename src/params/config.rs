@@ -333,7 +333,8 @@ pub struct Observer {
     /// Compensation of the LPF integrator (lpf integrator only).
     pub lpf_comp: LpfComp,
     /// The compensation fades in between ω_0 and 1.5·ω_0 of |ω̂_f| (electrical rad/s), where C is
-    /// singular at standstill; 0 = the corner ω_c of the compensated integrator.
+    /// singular at standstill; 0 = the corner ω_c of the compensated integrator; negative = the fade
+    /// rule (`compensation::fade_rule_w_rad_s`).
     pub comp_fade_w_rad_s: f64,
 }
 

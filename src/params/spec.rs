@@ -260,8 +260,8 @@ pub const SPECS: &[Spec] = &[
     s(
         "observer.comp_fade_w_rad_s",
         "rad/s (el)",
-        nonneg(1e5),
-        "compensation fades in over |ω̂_f| from ω_0 to 1.5·ω_0; 0 = the integrator's corner ω_c",
+        span(-1.0, 1e5),
+        "compensation fades in over |ω̂_f| from ω_0 to 1.5·ω_0; 0 = the integrator's corner ω_c; -1 = the fade rule (1.5·ω_0 where K_p·g = 1)",
     ),
     s("trid.method", "", Kind::Enum(TRID_METHODS), "rotor-time-constant identification"),
     s("trid.paper_kp", "s·Wb", nonneg(1e3), "law (21) proportional gain"),
