@@ -18,8 +18,9 @@ use rayon::prelude::*;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-/// The ρ = 1 contour's colour, and the no-equilibrium line's.
-const RHO_RGB: RGBColor = RGBColor(20, 90, 220);
+/// The ρ = 1 contour's colour (white: the maps' stator-frequency lines are black, blue and purple),
+/// and the no-equilibrium line's.
+const RHO_RGB: RGBColor = RGBColor(255, 255, 255);
 const FOLD_RGB: RGBColor = RGBColor(240, 140, 0);
 
 /// A named starting point for Newton (every coordinate).

@@ -167,7 +167,12 @@ pub fn dry_run(
         cpu_rate_steps_per_s: rate,
         cpu_engine: cpu.describe(),
         out: out.display().to_string(),
-        outputs: OUTPUTS.iter().map(|s| s.to_string()).collect(),
+        outputs: OUTPUTS
+            .iter()
+            .map(|s| s.to_string())
+            .chain(plan.refine.is_some().then(|| "boundary.csv".to_string()))
+            .chain(plan.file.linearise.is_some().then(|| "linear.csv".to_string()))
+            .collect(),
     })
 }
 
