@@ -131,7 +131,13 @@ fn the_pure_voltage_model_has_its_pole_on_the_unit_circle_alone_and_in_the_close
 
 /// Positive-sequence response `y/e` of a linear αβ map at `e = e^{jθk}` from its 2-input/2-output
 /// state-space matrices (A, B, C, D by central differences).
-fn positive_sequence_response(a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>, c: &nalgebra::DMatrix<f64>, d: &nalgebra::DMatrix<f64>, theta: f64) -> nalgebra::Complex<f64> {
+fn positive_sequence_response(
+    a: &nalgebra::DMatrix<f64>,
+    b: &nalgebra::DMatrix<f64>,
+    c: &nalgebra::DMatrix<f64>,
+    d: &nalgebra::DMatrix<f64>,
+    theta: f64,
+) -> nalgebra::Complex<f64> {
     use nalgebra::{Complex, DMatrix};
     let n = a.nrows();
     let z = Complex::new(theta.cos(), theta.sin());
@@ -226,7 +232,12 @@ fn loops_that_are_not_invariant_under_rotation_are_not_linearised() {
         ("sensor offset", &["sensors.u_offset_alpha_v=0.5"][..]),
         (
             "dead time",
-            &["inverter.model=averaged", "inverter.comp=true", "inverter.comp_dead_time_s=1.8e-6", "sensors.voltage=reconstructed"][..],
+            &[
+                "inverter.model=averaged",
+                "inverter.comp=true",
+                "inverter.comp_dead_time_s=1.8e-6",
+                "sensors.voltage=reconstructed",
+            ][..],
         ),
     ] {
         let (_, l) = lin(&drive(100.0, 1.0, extra));
@@ -263,7 +274,8 @@ mode_checks = 2
     let csv = std::fs::read_to_string(out.join("linear.csv")).unwrap();
     let t = mrasweep::study::results::Table::parse(&csv).unwrap();
     assert_eq!(t.len(), 4);
-    for c in ["id", "speed_step_rad_s", "outcome", "lin_class", "lin_rho", "lin_sigma_per_s", "verdict", "disagreement"] {
+    for c in ["id", "speed_step_rad_s", "outcome", "lin_class", "lin_rho", "lin_sigma_per_s", "verdict", "disagreement"]
+    {
         assert!(t.col(c).is_some(), "{c} missing: {csv}");
     }
     // the 100 rad/s cells are stable and settled, the rated-load 50 rad/s one inside the fade unstable
@@ -278,7 +290,8 @@ mode_checks = 2
     assert!(summary.contains("## Linearised loop") && summary.contains("Mode check"), "{summary}");
     // the section is refused with an unknown field, exit 2, nothing created
     let bad = dir.join("bad.toml");
-    std::fs::write(&bad, std::fs::read_to_string(&study).unwrap().replace("mode_checks = 2", "mode_check = 2")).unwrap();
+    std::fs::write(&bad, std::fs::read_to_string(&study).unwrap().replace("mode_checks = 2", "mode_check = 2"))
+        .unwrap();
     let o = bin().arg("run").arg(&bad).args(["--backend", "cpu", "--out"]).arg(dir.join("bad-out")).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("mode_check"));
@@ -296,7 +309,10 @@ fn the_linearise_command_prints_the_verdict_as_json() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let l = &v[0];
     assert_eq!(l["lin_class"], "stable", "{l}");
-    let (p, m) = (l["mode_check"]["predicted_sigma_per_s"].as_f64().unwrap(), l["mode_check"]["measured_sigma_per_s"].as_f64().unwrap());
+    let (p, m) = (
+        l["mode_check"]["predicted_sigma_per_s"].as_f64().unwrap(),
+        l["mode_check"]["measured_sigma_per_s"].as_f64().unwrap(),
+    );
     assert!(rel(m, p) < 0.01, "{p} {m}");
     assert!(l["eigenvalues"].as_array().unwrap().len() >= 10);
 }

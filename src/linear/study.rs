@@ -35,6 +35,7 @@ struct Item {
     cfg: crate::params::Config,
     end: Instance<f64>,
     sim: OutcomeClass,
+    /// The last steady-state window's speed ripple (% peak to peak).
     ripple_pct: f64,
     lin: Linearised,
 }
@@ -104,7 +105,7 @@ pub fn linearise_study(
                 cfg: spec.cfg,
                 end,
                 sim: o.outcome,
-                ripple_pct: o.ss_speed_ripple_pp_pct,
+                ripple_pct: o.windows.last().map_or(f64::NAN, |w| w.speed_ripple_pp_pct),
                 lin,
             })
         })
@@ -260,7 +261,7 @@ fn summary(
     md += &format!(
         "Every grid instance's closed loop linearised at the state its run ends in (docs/method.md §11; {} instances in {wall_s:.1} s on the f64 reference, {continued} of them by continuation from a neighbour; per instance in {csv}). \
          The linear verdict against the simulated outcome (the f64 reference's): agree = stable and settled, or unstable / no equilibrium and limit_cycle, runaway or tripped. \
-         Disagreements: large_signal (stable equilibrium, the run did not settle on it), bounded_oscillation (unstable, settled with a ripple), slow_drift (unstable, too slow to grow out of the run), never_excited (unstable, a noise-free symmetric run never excited the mode), equilibrium_missed (settled where Newton found none). \
+         Disagreements: large_signal (stable equilibrium, the run did not settle on it), bounded_oscillation (unstable, settled with a ripple above 0.05 % in its last window), slow_drift (unstable, too slow to grow out of the run), never_excited (unstable, a noise-free symmetric run never excited the mode), equilibrium_missed (settled where Newton found none). \
          neutral (|σ| < {} 1/s), not_smooth and not_applicable are not compared.\n\n",
         items.len(),
         super::NEUTRAL_SIGMA
