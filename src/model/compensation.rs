@@ -21,8 +21,10 @@
 //! `ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|²` (the slip the controller uses).
 
 use super::component::component;
+pub use super::integrator::compensated_stages;
 use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
 use super::real::{Mask, Real, Vec2};
+pub use super::speed_mras::fade_w_rad_s;
 use crate::params::{Config, IntegratorKind, LpfComp, NeuronComp};
 
 /// Which compensation runs (the integrator's and its switch together).
@@ -31,46 +33,6 @@ pub enum CompKind {
     Off = 0,
     Exact = 1,
     Continuous = 2,
-}
-
-/// The compensated first-order stages `n` and their corner ω_c (rad/s) of a configuration, or `None`
-/// when nothing is compensated. The neuron chain has two, the LPF one.
-pub fn compensated_stages(cfg: &Config) -> Option<(u32, f64)> {
-    let o = &cfg.observer;
-    let t_s = cfg.sim.t_s_s;
-    match o.integrator {
-        IntegratorKind::Neuron if o.neuron_comp != NeuronComp::Off => {
-            Some((2, neuron_corner_rad_s(neuron_t1(o, t_s), t_s)))
-        }
-        IntegratorKind::Lpf if o.lpf_comp != LpfComp::Off => Some((1, 2.0 * std::f64::consts::PI * o.lpf_corner_hz)),
-        _ => None,
-    }
-}
-
-/// ω_0 of the fade-in: `observer.comp_fade_w_rad_s`, the corner `w_c_rad_s` when that is 0, the
-/// fade rule's ([`fade_rule_w_rad_s`]) when it is negative.
-pub fn fade_w_rad_s(cfg: &Config, w_c_rad_s: f64) -> f64 {
-    let w = cfg.observer.comp_fade_w_rad_s;
-    if w > 0.0 {
-        w
-    } else if w < 0.0 {
-        fade_rule_w_rad_s(cfg, w_c_rad_s)
-    } else {
-        w_c_rad_s
-    }
-}
-
-/// The fade rule (docs/method.md §11.5): the fade's slope makes ∂arg(C_bⁿ)/∂ω̂_f inside the fade
-/// several times the compensation's own `g`, and with the pole rule's K_p the loop ω̂ → C_bⁿ → e_1
-/// → ω̂ is then unstable there (a sample-to-sample mode); so the fade sits below every frequency the
-/// fully compensated loop holds at: its top `1.5·ω_0` at `ω_1`, where `K_p·g(ω_1) = 1`
-/// (`ω_1² = n·K_p·ω_c − ω_c²`), rounded down to a whole rad/s, and not below 0.1·ω_c.
-pub fn fade_rule_w_rad_s(cfg: &Config, w_c_rad_s: f64) -> f64 {
-    let n = compensated_stages(cfg).map_or(1, |s| s.0) as f64;
-    let psi2 = if cfg.observer.normalise { 1.0 } else { cfg.controller.psi_r_ref_wb.powi(2) };
-    let kp = super::speed_mras::speed_gains(cfg).0 * psi2;
-    let w_1 = (n * kp * w_c_rad_s - w_c_rad_s * w_c_rad_s).max(0.0).sqrt();
-    (w_1 / super::startup::RULE_W_MIN_PER_W_C).floor().max(0.1 * w_c_rad_s)
 }
 
 fn comp_kind(cfg: &Config) -> CompKind {

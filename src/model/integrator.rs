@@ -8,7 +8,7 @@
 
 use super::component::component;
 use super::real::{Real, Vec2};
-use crate::params::{IntegratorKind, Observer};
+use crate::params::{Config, IntegratorKind, LpfComp, NeuronComp, Observer};
 
 /// The neuron learning rate t1 of an observer configuration (from t1, or from the corner frequency:
 /// `t1 = (1 − e^{−ω_c T_s})/2`).
@@ -30,6 +30,20 @@ pub fn neuron_corner_rad_s(t1: f64, t_s_s: f64) -> f64 {
 pub fn lpf_coefficients(o: &Observer, t_s_s: f64) -> (f64, f64, f64) {
     let w_c = 2.0 * std::f64::consts::PI * o.lpf_corner_hz;
     (w_c, (-w_c * t_s_s).exp(), -(-w_c * t_s_s).exp_m1() / w_c)
+}
+
+/// The compensated first-order stages `n` and their corner ω_c (rad/s) of a configuration, or `None`
+/// when nothing is compensated. The neuron chain has two, the LPF one.
+pub fn compensated_stages(cfg: &Config) -> Option<(u32, f64)> {
+    let o = &cfg.observer;
+    let t_s = cfg.sim.t_s_s;
+    match o.integrator {
+        IntegratorKind::Neuron if o.neuron_comp != NeuronComp::Off => {
+            Some((2, neuron_corner_rad_s(neuron_t1(o, t_s), t_s)))
+        }
+        IntegratorKind::Lpf if o.lpf_comp != LpfComp::Off => Some((1, 2.0 * std::f64::consts::PI * o.lpf_corner_hz)),
+        _ => None,
+    }
 }
 
 component! {

@@ -23,8 +23,8 @@
 //! A faster speed loop narrows the stable range from above too (measured at 80 rad/s: a ∈ [15, 52]
 //! at 5 Hz, [30, 35] at 10 Hz).
 
-use super::compensation::compensated_stages;
 use super::component::component;
+use super::integrator::compensated_stages;
 use super::real::{Real, Vec2};
 use super::startup::RULE_W_MIN_PER_W_C;
 use crate::params::Config;
@@ -74,6 +74,32 @@ pub fn comp_loop_gain(cfg: &Config, w_e: f64) -> Option<f64> {
     Some(kp * n as f64 * w_c / (w_e * w_e + w_c * w_c))
 }
 
+/// ω_0 of the fade-in: `observer.comp_fade_w_rad_s`, the corner `w_c_rad_s` when that is 0, the
+/// fade rule's ([`fade_rule_w_rad_s`]) when it is negative.
+pub fn fade_w_rad_s(cfg: &Config, w_c_rad_s: f64) -> f64 {
+    let w = cfg.observer.comp_fade_w_rad_s;
+    if w > 0.0 {
+        w
+    } else if w < 0.0 {
+        fade_rule_w_rad_s(cfg, w_c_rad_s)
+    } else {
+        w_c_rad_s
+    }
+}
+
+/// The fade rule (docs/method.md §11.5): the fade's slope makes ∂arg(C_bⁿ)/∂ω̂_f inside the fade
+/// several times the compensation's own `g`, and with the pole rule's K_p the loop ω̂ → C_bⁿ → e_1
+/// → ω̂ is then unstable there (a sample-to-sample mode); so the fade sits below every frequency the
+/// fully compensated loop holds at: its top `1.5·ω_0` at `ω_1`, where `K_p·g(ω_1) = 1`
+/// (`ω_1² = n·K_p·ω_c − ω_c²`), rounded down to a whole rad/s, and not below 0.1·ω_c.
+pub fn fade_rule_w_rad_s(cfg: &Config, w_c_rad_s: f64) -> f64 {
+    let n = compensated_stages(cfg).map_or(1, |s| s.0) as f64;
+    let psi2 = if cfg.observer.normalise { 1.0 } else { cfg.controller.psi_r_ref_wb.powi(2) };
+    let kp = speed_gains(cfg).0 * psi2;
+    let w_1 = (n * kp * w_c_rad_s - w_c_rad_s * w_c_rad_s).max(0.0).sqrt();
+    (w_1 / RULE_W_MIN_PER_W_C).floor().max(0.1 * w_c_rad_s)
+}
+
 /// The speed adaptation a configuration runs with, and its compensation-loop margin.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct AdaptationDesign {
@@ -99,7 +125,7 @@ impl AdaptationDesign {
         let w_low = crate::model::startup::lowest_w_e_after(cfg, t0);
         let (w_e_min, gain) = match compensated_stages(cfg) {
             Some((_, w_c)) => {
-                let w = w_low.max(1.5 * crate::model::compensation::fade_w_rad_s(cfg, w_c));
+                let w = w_low.max(1.5 * fade_w_rad_s(cfg, w_c));
                 (w, comp_loop_gain(cfg, w).unwrap_or(f64::NAN))
             }
             None => (f64::NAN, f64::NAN),
