@@ -262,7 +262,7 @@ fn summary(
         "Every grid instance's closed loop linearised at the state its run ends in (docs/method.md §11; {} instances in {wall_s:.1} s on the f64 reference, {continued} of them by continuation from a neighbour; per instance in {csv}). \
          The linear verdict against the simulated outcome (the f64 reference's): agree = stable and settled, or unstable / no equilibrium and limit_cycle, runaway or tripped. \
          Disagreements: large_signal (stable equilibrium, the run did not settle on it), bounded_oscillation (unstable, settled with a ripple above 0.05 % in its last window), slow_drift (unstable, too slow to grow out of the run), never_excited (unstable, a noise-free symmetric run never excited the mode), equilibrium_missed (settled where Newton found none). \
-         neutral (|σ| < {} 1/s), not_smooth and not_applicable are not compared.\n\n",
+         neutral (|σ| < {} 1/s), not_smooth and not_applicable are not compared. The outcome map carries the ρ = 1 contour (white) and the line beyond which no equilibrium was found (orange).\n\n",
         items.len(),
         super::NEUTRAL_SIGMA
     );
