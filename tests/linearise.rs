@@ -288,6 +288,14 @@ mode_checks = 2
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("## Linearised loop") && summary.contains("Mode check"), "{summary}");
+    // a shard linearises its own instances only, with the same verdicts
+    let shard = dir.join("shard");
+    run_cpu(&study, &shard, &["--shard", "1/2"]);
+    let part =
+        mrasweep::study::results::Table::parse(&std::fs::read_to_string(shard.join("linear.csv")).unwrap()).unwrap();
+    assert_eq!(part.len(), 2);
+    let whole: Vec<Vec<String>> = t.to_rows().into_iter().filter(|r| r[0] == "2" || r[0] == "3").collect();
+    assert_eq!(part.to_rows(), whole);
     // the section is refused with an unknown field, exit 2, nothing created
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, std::fs::read_to_string(&study).unwrap().replace("mode_checks = 2", "mode_check = 2"))

@@ -76,8 +76,8 @@ pub struct LinearReport {
     pub overlay: BTreeMap<(String, String), Vec<MapLine>>,
 }
 
-/// Runs the pass over the grid of `study` (unless `out/linear.csv` is there already: then reads
-/// nothing and says so) and writes linear.csv.
+/// Runs the pass over the grid instances of `out/results.csv` (a shard's own, a merged folder's every
+/// one) and writes linear.csv.
 pub fn linearise_study(
     out: &Path,
     study: &StudyFile,
@@ -86,7 +86,12 @@ pub fn linearise_study(
     let Some(cfg_lin) = &study.linearise else { return Ok(None) };
     let plan = crate::study::expand::plan_unvalidated(study.clone()).map_err(|e| e.to_string())?;
     let started = std::time::Instant::now();
-    let ids: Vec<u64> = (0..plan.n_instances).collect();
+    // the grid ids this folder holds (a shard's, a merge's: every one)
+    let held =
+        crate::study::results::Table::read(&out.join("results.csv"), &|c| c == "id").map_err(|e| e.to_string())?;
+    let id_col = held.col("id").ok_or("results.csv has no id column")?;
+    let ids: Vec<u64> =
+        (0..held.len()).map(|n| held.num(n, id_col) as u64).filter(|&id| id < plan.n_instances).collect();
     let mut items: Vec<Item> = ids
         .par_iter()
         .map(|&id| -> Result<Item, String> {
