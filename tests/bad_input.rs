@@ -737,3 +737,11 @@ metrics = ["est_err_rms_rad_s"]
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_linearise_section_is_checked_like_every_other() {
+    let with = |body: &str| format!("{SMALL}[linearise]\n{body}\n");
+    refused("linearise-unknown", &with("mode_check = 2"), &[], "mode_check");
+    refused("linearise-negative", &with("mode_checks = -1"), &[], "mode_checks");
+    refused("linearise-text", &with("mode_checks = \"ten\""), &[], "mode_checks");
+}

@@ -296,14 +296,6 @@ mode_checks = 2
     assert_eq!(part.len(), 2);
     let whole: Vec<Vec<String>> = t.to_rows().into_iter().filter(|r| r[0] == "2" || r[0] == "3").collect();
     assert_eq!(part.to_rows(), whole);
-    // the section is refused with an unknown field, exit 2, nothing created
-    let bad = dir.join("bad.toml");
-    std::fs::write(&bad, std::fs::read_to_string(&study).unwrap().replace("mode_checks = 2", "mode_check = 2"))
-        .unwrap();
-    let o = bin().arg("run").arg(&bad).args(["--backend", "cpu", "--out"]).arg(dir.join("bad-out")).output().unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("mode_check"));
-    assert!(!dir.join("bad-out").exists());
 }
 
 #[test]

@@ -30,7 +30,12 @@ pub fn kinks(inst: &Instance<f64>) -> Vec<Kink> {
         margin: (pi.limit - demand).abs() / pi.limit,
         active: demand > pi.limit,
     });
-    let (u, um) = (ctl.u_demand_last, ctl.u_max_v);
+    // the voltage the current PIs ask for before the limit: the same sample without it (the loops
+    // linearised have the ideal inverter, which applies the controller's voltage as it is)
+    let mut free = before.clone();
+    free.ctl.u_max_v = f64::INFINITY;
+    free.step();
+    let (u, um) = (free.u_applied.norm(), ctl.u_max_v);
     out.push(Kink { name: "voltage limit", margin: (um - u).abs() / um, active: u > um });
     let c = &before.vm.comp;
     if c.kind != CompKind::Off {

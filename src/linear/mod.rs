@@ -136,6 +136,17 @@ fn rotation_breakers(cfg: &Config) -> String {
     if why.is_empty() { "a rotation-variant part".into() } else { why.join(", ") }
 }
 
+/// The verdict on a loop that is not invariant under rotation.
+fn not_invariant(cfg: &Config) -> Linearised {
+    Linearised::refused(
+        LinClass::NotApplicable,
+        format!(
+            "not invariant under rotation ({}): its steady state is periodic, not a fixed point",
+            rotation_breakers(cfg)
+        ),
+    )
+}
+
 /// Linearises the loop of `cfg` about the state `end` it ended its run in; `starts` are further
 /// starting points for Newton (fixed points of neighbouring instances: continuation).
 pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)]) -> Linearised {
@@ -156,13 +167,7 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
     lp.prune_at(&z_end);
     let defect = lp.rotation_defect(&lp.start());
     if defect > ROTATION_TOL {
-        return Linearised::refused(
-            LinClass::NotApplicable,
-            format!(
-                "not invariant under rotation ({}): its steady state is periodic, not a fixed point",
-                rotation_breakers(cfg)
-            ),
-        );
+        return not_invariant(cfg);
     }
     // Newton from each start in turn, the loop's live states found at the start and again at the
     // fixed point (a clamp active at one may not be at the other)
@@ -194,13 +199,7 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
     };
     // invariance once more at the fixed point (at a run's diverged end the map may not step at all)
     if lp.rotation_defect(&zf) > ROTATION_TOL {
-        return Linearised::refused(
-            LinClass::NotApplicable,
-            format!(
-                "not invariant under rotation ({}): its steady state is periodic, not a fixed point",
-                rotation_breakers(cfg)
-            ),
-        );
+        return not_invariant(cfg);
     }
     let j = lp.jacobian(&zf, REL_STEP);
     let j10 = lp.jacobian(&zf, 10.0 * REL_STEP);
@@ -214,8 +213,7 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
         }
     }
     let eig = eigenvalues(&j);
-    let rho_of = |e: &[Complex<f64>]| e.iter().map(|l| l.norm()).fold(0.0, f64::max);
-    let rho = rho_of(&eig);
+    let rho = eig.iter().map(|l| l.norm()).fold(0.0, f64::max);
     let dom = eig
         .iter()
         .copied()

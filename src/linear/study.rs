@@ -40,6 +40,15 @@ struct Item {
     lin: Linearised,
 }
 
+impl Item {
+    /// Its verdict against the simulated outcome, and the disagreement's kind.
+    fn verdict(&self) -> (&'static str, &'static str) {
+        let l = &self.lin;
+        let class = l.lin_class.expect("every instance gets a class");
+        compare(class, self.sim, l.lin_sigma_per_s, self.ripple_pct, self.cfg.sim.t_end_s)
+    }
+}
+
 /// How a linear verdict compares with the simulated outcome.
 pub fn compare(
     lin: LinClass,
@@ -219,7 +228,7 @@ fn write_csv(out: &Path, plan: &Plan, items: &[Item]) -> Result<String, String> 
     for it in items {
         let l = &it.lin;
         let class = l.lin_class.expect("every instance gets a class");
-        let (verdict, kind) = compare(class, it.sim, l.lin_sigma_per_s, it.ripple_pct, run_s(&it.cfg));
+        let (verdict, kind) = it.verdict();
         let mut row: Vec<String> = vec![it.id.to_string(), plan.variants[it.variant].0.clone()];
         row.extend(it.inputs.iter().take(plan.axes.len()).map(|(_, v)| v.to_string()));
         row.push(it.sim.name().into());
@@ -248,11 +257,6 @@ fn write_csv(out: &Path, plan: &Plan, items: &[Item]) -> Result<String, String> 
     Ok("linear.csv".into())
 }
 
-/// The simulated time after the start sequence (s).
-fn run_s(cfg: &crate::params::Config) -> f64 {
-    cfg.sim.t_end_s
-}
-
 /// The summary's section.
 fn summary(
     plan: &Plan,
@@ -278,8 +282,7 @@ fn summary(
         let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
         let (mut compared, mut agree) = (0, 0);
         for it in &mine {
-            let (verdict, kind) =
-                compare(it.lin.lin_class.unwrap(), it.sim, it.lin.lin_sigma_per_s, it.ripple_pct, run_s(&it.cfg));
+            let (verdict, kind) = it.verdict();
             match verdict {
                 "agree" => {
                     compared += 1;
@@ -335,7 +338,7 @@ fn summary(
 }
 
 /// The ρ = 1 contour and the no-equilibrium line of each map case, over the map's axes `x`, `y`
-/// (marching squares between cell centres, as the outcome map draws its cells).
+/// (the refiner's marching squares between cell centres, as the outcome map draws its cells).
 fn overlay(plan: &Plan, items: &[Item], x: &str, y: &str) -> BTreeMap<(String, String), Vec<MapLine>> {
     let mut out = BTreeMap::new();
     let (Some(kx), Some(ky)) =
@@ -382,7 +385,7 @@ fn overlay(plan: &Plan, items: &[Item], x: &str, y: &str) -> BTreeMap<(String, S
                 .iter()
                 .enumerate()
                 .filter(|(a, _)| *a != kx && *a != ky && *a < plan.axes.len() && plan.axes[*a].values.len() > 1)
-                .map(|(_, (p, val))| format!("{p}={val}"))
+                .map(|(_, (p, val))| format!("{p}={}", crate::report::boundary_map::key_text(p, val)))
                 .collect::<Vec<_>>()
                 .join(",");
         }
@@ -407,51 +410,24 @@ fn overlay(plan: &Plan, items: &[Item], x: &str, y: &str) -> BTreeMap<(String, S
                 "no equilibrium",
             ),
         ] {
-            let val = |i: usize, j: usize| grid[j * nx + i].and_then(test);
-            let segs = segments(nx, ny, &val);
+            // the refiner's marching squares over the grid as its coarse cells (no refinement)
+            let cells =
+                (0..ny.saturating_sub(1)).flat_map(|j| (0..nx.saturating_sub(1)).map(move |i| (i as u32, j as u32)));
+            let mut r = crate::study::refine::Refiner::new(cells, 0);
+            for j in 0..ny {
+                for i in 0..nx {
+                    if let Some(v) = grid[j * nx + i].and_then(test) {
+                        r.record((i as u32, j as u32), v, 0);
+                    }
+                }
+            }
+            let segs = r.segments();
             for (n, line) in crate::study::boundary::chain(&segs).into_iter().enumerate() {
                 let points = line.into_iter().map(|(fi, fj)| (value_at(&sx, fi), value_at(&sy, fj))).collect();
                 lines.push(MapLine { points, label: if n == 0 { label.into() } else { String::new() }, rgb });
             }
         }
         out.insert((plan.variants[v].0.clone(), further), lines);
-    }
-    out
-}
-
-/// Marching squares over node values (None: no value, no segment there): segments between the
-/// midpoints of the grid edges whose ends differ, in grid-index coordinates.
-fn segments(nx: usize, ny: usize, val: &dyn Fn(usize, usize) -> Option<bool>) -> Vec<[(f64, f64); 2]> {
-    let mut out = Vec::new();
-    for j in 0..ny.saturating_sub(1) {
-        for i in 0..nx.saturating_sub(1) {
-            let (Some(a), Some(b), Some(c), Some(d)) = (val(i, j), val(i + 1, j), val(i + 1, j + 1), val(i, j + 1))
-            else {
-                continue;
-            };
-            let (x, y) = (i as f64, j as f64);
-            let mut mids = Vec::new();
-            if a != b {
-                mids.push((x + 0.5, y));
-            }
-            if b != c {
-                mids.push((x + 1.0, y + 0.5));
-            }
-            if c != d {
-                mids.push((x + 0.5, y + 1.0));
-            }
-            if d != a {
-                mids.push((x, y + 0.5));
-            }
-            match mids.len() {
-                2 => out.push([mids[0], mids[1]]),
-                4 => {
-                    out.push([mids[0], mids[3]]);
-                    out.push([mids[1], mids[2]]);
-                }
-                _ => {}
-            }
-        }
     }
     out
 }

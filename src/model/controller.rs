@@ -87,9 +87,6 @@ pub struct Controller<T> params CtlParams as "CtlParams" state CtlState as "CtlS
     /// The M/T references of the last sample (for traces).
     pub i_m_ref_last: T,
     pub i_t_ref_last: T,
-    /// The magnitude of the voltage the current PIs asked for at the last sample, before the limit
-    /// (the linearisation's distance to the voltage limit).
-    pub u_demand_last: T,
     /// The unit phasor of the field axis used at the last sample.
     pub field: Vec2<T>,
 }
@@ -133,7 +130,6 @@ impl<T: Real> Controller<T> {
             vhz_angle: T::zero(),
             i_m_ref_last: T::zero(),
             i_t_ref_last: T::zero(),
-            u_demand_last: T::zero(),
             field: Vec2::new(T::one(), T::zero()),
         }
     }
@@ -180,7 +176,6 @@ impl<T: Real> Controller<T> {
         let t_trial = t_int + self.t_pi.ki * e_t * t_s;
         let u_m = self.m_pi.kp * e_m + m_trial - w_field * self.sigma_l_s_h * i_mt.b;
         let u_t = self.t_pi.kp * e_t + t_trial + w_field * (self.sigma_l_s_h * i_mt.a + self.l_m_over_l_r * psi_mag);
-        self.u_demand_last = Vec2::new(u_m, u_t).norm();
         let (u, limited) = self.limit_voltage(Vec2::new(u_m, u_t).from_frame(self.field));
         self.m_pi.integral = T::select(limited, m_int, m_trial);
         self.t_pi.integral = T::select(limited, t_int, t_trial);

@@ -28,7 +28,7 @@ pub struct RefinedEdge {
 }
 
 /// A further axis's value as a map case's key spells it (the results cell read back: booleans 0/1).
-fn key_text(param: &str, v: &AxisValue) -> String {
+pub fn key_text(param: &str, v: &AxisValue) -> String {
     match v {
         AxisValue::Text(t) if column(param).ty == ColType::Bool => if t == "true" { "1" } else { "0" }.into(),
         other => other.to_string(),
