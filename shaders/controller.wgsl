@@ -59,6 +59,9 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
     }
     L.i_m_ref = i_m_ref;
     L.i_t_ref = i_t_ref;
+    S.ctl.i_t_ref_last = i_t_ref;
+    S.ctl.i_limited_last = select(0.0, 1.0, abs(i_t_ref) >= P.ctl.speed_pi.limit);
+    S.ctl.u_limited_last = lim.z;
     return lim.xy;
 }
 

@@ -43,8 +43,9 @@ fn unit_or_alpha(v: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(1.0, 0.0);
 }
 
+// A row every trace_every samples; the samples between widen its extremes of ω̂_m and i_sT*.
 fn write_trace(k: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi_v: vec2<f32>, psi_i: vec2<f32>, u: vec2<f32>) {
-    if (P.trace_slot == NO_TRACE || k % D.trace_every != 0u) {
+    if (P.trace_slot == NO_TRACE) {
         return;
     }
     let row = k / D.trace_every;
@@ -52,6 +53,13 @@ fn write_trace(k: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi
         return;
     }
     let base = (P.trace_slot * D.trace_rows + row) * TRACE_COLS;
+    if (k % D.trace_every != 0u) {
+        trace[base + TRACE_W_HAT_MIN] = min(trace[base + TRACE_W_HAT_MIN], w_m_hat);
+        trace[base + TRACE_W_HAT_MAX] = max(trace[base + TRACE_W_HAT_MAX], w_m_hat);
+        trace[base + TRACE_I_T_MIN] = min(trace[base + TRACE_I_T_MIN], L.i_t_ref);
+        trace[base + TRACE_I_T_MAX] = max(trace[base + TRACE_I_T_MAX], L.i_t_ref);
+        return;
+    }
     let psi_s = x.i_s * P.plant.sigma_l_s_h + x.psi_r * P.plant.l_m_over_l_r;
     write_trace_row(base, x, w_ref, w_m_hat, t_load, psi_v, psi_i, psi_s, u);
 }
@@ -210,7 +218,8 @@ fn instance_step() -> bool {
     let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(obs.psi_v)
         && is_finite_v(obs.psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.trid.t_r_hat_s);
     let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(obs.psi_v), length(obs.psi_i), length(S.x.i_s),
-                        finite, start_stop(k), obs.tr_active);
+                        S.trid.t_r_hat_s, finite, start_stop(k), obs.tr_active, S.ctl.i_t_ref_last,
+                        S.ctl.i_limited_last > 0.5, S.ctl.u_limited_last > 0.5);
     if (!metrics_step(k, sample)) {
         return false;
     }

@@ -132,16 +132,16 @@ pub fn run_sim(
         if let Some(w) = crate::model::tr_correlation::injection_window_note(&p.cfg) {
             eprintln!("[{}] {w}", n + 1);
         }
+        let stopped = outcome.diverged
+            || outcome.outcome == crate::model::OutcomeClass::NoHandover
+            || outcome.outcome == crate::model::OutcomeClass::StartFailed;
         eprintln!(
             "[{}] {}: {}{handover}",
             n + 1,
             p.label,
-            if outcome.diverged
-                || outcome.outcome == crate::model::OutcomeClass::NoHandover
-                || outcome.outcome == crate::model::OutcomeClass::StartFailed
-            {
+            if stopped {
                 outcome.headline().replacen(outcome.outcome.name(), &outcome.outcome.name().to_uppercase(), 1)
-            } else {
+            } else if outcome.outcome == crate::model::OutcomeClass::Settled {
                 format!(
                     "{}; ss speed error ≤ {:.3} % (mean {:.3} %), estimation error ≤ {:.3} %, T̂_r = {:.4} s",
                     outcome.headline(),
@@ -150,9 +150,40 @@ pub fn run_sim(
                     outcome.ss_est_err_max_pct,
                     outcome.t_r_hat_final_s
                 )
+            } else {
+                format!("{}; T̂_r = {:.4} s", outcome.headline(), outcome.t_r_hat_final_s)
             }
         );
+        if let Some(note) = period2_note(&outcome, trace_every) {
+            eprintln!("[{}] {note}", n + 1);
+        }
         results.push(SimResult { label: p.label, cfg: p.cfg, outcome, dir });
     }
     Ok((results, wall_s))
+}
+
+/// What `sim` says when the estimate alternates from one sample to the next (a mode at f_s/2 that a
+/// decimated trace aliases): the window it was found in, its size, and where the trace shows it.
+fn period2_note(o: &Outcome, trace_every: u32) -> Option<String> {
+    use crate::model::{Flag, Reason};
+    let w = o.windows.iter().enumerate().filter(|(_, w)| w.complete).max_by(|a, b| {
+        a.1.period2_w_hat_rad_s.total_cmp(&b.1.period2_w_hat_rad_s)
+    })?;
+    let oscillates = o.outcome_reason == Reason::Period2 || o.outcome_flags.contains(&Flag::Period2);
+    if !oscillates {
+        return None;
+    }
+    let shown = if trace_every > 1 {
+        format!(
+            "; trace.csv keeps every {trace_every}th sample, which aliases it: its w_m_hat_min/max columns (the band in speed.png) show it, `--trace-every 1` shows every sample"
+        )
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "WARNING: the estimate oscillates at f_s/2 (ω̂_m alternates sample to sample by ±{:.3} rad/s, i_sT* by ±{:.3} A, in window {}){shown}",
+        w.1.period2_w_hat_rad_s,
+        w.1.period2_i_t_ref_a,
+        w.0 + 1
+    ))
 }

@@ -43,8 +43,6 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
         x.start.brake as u64,
         x.start.t0_step as u64,
         x.metrics.replay as u64,
-        x.ripple_level_rad_s.to_bits(),
-        x.rated_speed_rad_s.to_bits(),
         m.open_mid as u64,
         x.startup.handover_step_min as u64,
         x.startup.if_delay_steps as u64,
@@ -172,8 +170,9 @@ pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<
         t_r_hat0_s: each!(t_r_hat0_s),
         // per lane in the callers' configurations; the block keeps lane 0's for its snapshot
         t_r_actual_s: xs[0].t_r_actual_s,
-        ripple_level_rad_s: same_f64(|x| x.ripple_level_rad_s),
-        rated_speed_rad_s: same_f64(|x| x.rated_speed_rad_s),
+        // each lane is judged by its own (the callers pass them to `lane_outcome`)
+        levels: xs[0].levels,
+        psi_ref_wb: xs[0].psi_ref_wb,
         u_applied: each!(u_applied),
         u_meas_prev: each!(u_meas_prev),
         i_meas_prev: each!(i_meas_prev),

@@ -84,12 +84,25 @@ pub struct Controller<T> params CtlParams as "CtlParams" state CtlState as "CtlS
     pub vhz_boost_v: T => param f32,
     /// V/Hz voltage angle, kept in [−π, π].
     pub vhz_angle: T => state f32,
-    /// The M/T references of the last sample (for traces).
+    /// The M/T references of the last sample (for traces; i_sT* also for the metrics' sample-rate
+    /// component), and whether its speed PI sat at its limit and its voltage was limited (1 or 0:
+    /// the metrics count them).
     pub i_m_ref_last: T,
-    pub i_t_ref_last: T,
+    pub i_t_ref_last: T => state f32,
+    pub i_limited_last: T => state f32,
+    pub u_limited_last: T => state f32,
     /// The unit phasor of the field axis used at the last sample.
     pub field: Vec2<T>,
 }
+}
+
+/// The speed PI's gains `(K_p, K_i)` (A per rad/s, A per rad): on `J ω̇_m = k_t i_sT` with
+/// `k_t = 1.5 p (L_m/L_r) ψ_r*`, `K_p = 2ω_n J/k_t`, `K_i = ω_n² J/k_t` (nominal values).
+pub fn speed_pi_gains(cfg: &Config) -> (f64, f64) {
+    let n = &cfg.nominal;
+    let k_t = 1.5 * cfg.machine.pole_pairs * (n.l_m_h / n.l_r_h) * cfg.controller.psi_r_ref_wb;
+    let w_n = 2.0 * std::f64::consts::PI * cfg.controller.speed_bw_hz;
+    (2.0 * w_n * n.j_kgm2 / k_t, w_n * w_n * n.j_kgm2 / k_t)
 }
 
 impl<T: Real> Controller<T> {
@@ -101,16 +114,15 @@ impl<T: Real> Controller<T> {
         let k_r = n.l_m_h / n.l_r_h;
         let r_sigma = n.r_s_ohm + k_r * k_r * n.l_r_h / n.t_r_hat0_s;
         let u_max = cfg.inverter.u_dc_v / 3f64.sqrt();
-        let k_t = 1.5 * cfg.machine.pole_pairs * k_r * c.psi_r_ref_wb;
-        let w_n = 2.0 * std::f64::consts::PI * c.speed_bw_hz;
+        let (speed_kp, speed_ki) = speed_pi_gains(cfg);
         let current_pi =
             Pi { kp: T::lit(w_c * sigma_l_s), ki: T::lit(w_c * r_sigma), integral: T::zero(), limit: T::lit(u_max) };
         Self {
             mode: c.mode,
             if_start: crate::model::startup::startup_kind(cfg) == Startup::If,
             speed_pi: Pi {
-                kp: T::lit(2.0 * w_n * n.j_kgm2 / k_t),
-                ki: T::lit(w_n * w_n * n.j_kgm2 / k_t),
+                kp: T::lit(speed_kp),
+                ki: T::lit(speed_ki),
                 integral: T::zero(),
                 limit: T::lit(c.i_t_max_a),
             },
@@ -130,6 +142,8 @@ impl<T: Real> Controller<T> {
             vhz_angle: T::zero(),
             i_m_ref_last: T::zero(),
             i_t_ref_last: T::zero(),
+            i_limited_last: T::zero(),
+            u_limited_last: T::zero(),
             field: Vec2::new(T::one(), T::zero()),
         }
     }
@@ -181,6 +195,8 @@ impl<T: Real> Controller<T> {
         self.t_pi.integral = T::select(limited, t_int, t_trial);
         self.i_m_ref_last = i_m_ref;
         self.i_t_ref_last = i_t_ref;
+        self.i_limited_last = T::select(i_t_ref.abs().ge(self.speed_pi.limit), T::one(), T::zero());
+        self.u_limited_last = T::select(limited, T::one(), T::zero());
         u
     }
 

@@ -23,7 +23,7 @@ use super::integrator::{IntegParams, IntegState};
 use super::inverter::{Inverter, InverterParams};
 use super::lin_state::{LinFields, LinVisitor, visit};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
-use super::metrics::{MetricAcc, MetricParams, MetricState, Outcome, Sample};
+use super::metrics::{Levels, MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
 use super::real::{Mask, Real, Vec2, unit_or_alpha};
 use super::sensors::{SensorParams, Sensors, unit_phasor};
@@ -51,6 +51,10 @@ pub struct TraceRow {
     pub w_ref_rad_s: f64,
     pub w_m_rad_s: f64,
     pub w_m_hat_rad_s: f64,
+    /// The least and largest ω̂_m and i_sT* over the row's samples (this one and the decimated ones
+    /// after it): a mode the decimation would alias (one at f_s/2) shows as a band.
+    pub w_m_hat_min_rad_s: f64,
+    pub w_m_hat_max_rad_s: f64,
     pub t_load_nm: f64,
     pub t_e_nm: f64,
     pub t_r_s: f64,
@@ -72,8 +76,20 @@ pub struct TraceRow {
     pub i_beta_a: f64,
     pub i_m_ref_a: f64,
     pub i_t_ref_a: f64,
+    pub i_t_ref_min_a: f64,
+    pub i_t_ref_max_a: f64,
     pub u_alpha_v: f64,
     pub u_beta_v: f64,
+}
+
+impl TraceRow {
+    /// Widens the row's extremes to a later sample's ω̂_m and i_sT*.
+    pub fn include(&mut self, w_m_hat_rad_s: f64, i_t_ref_a: f64) {
+        self.w_m_hat_min_rad_s = self.w_m_hat_min_rad_s.min(w_m_hat_rad_s);
+        self.w_m_hat_max_rad_s = self.w_m_hat_max_rad_s.max(w_m_hat_rad_s);
+        self.i_t_ref_min_a = self.i_t_ref_min_a.min(i_t_ref_a);
+        self.i_t_ref_max_a = self.i_t_ref_max_a.max(i_t_ref_a);
+    }
 }
 
 #[derive(Clone)]
@@ -109,9 +125,9 @@ pub struct Instance<T: Real> {
     pub inj_phase_inc: u32,
     pub t_r_hat0_s: T,
     pub t_r_actual_s: f64,
-    /// The ripple level and the rated speed (mechanical rad/s), for the outcome class.
-    pub ripple_level_rad_s: f64,
-    pub rated_speed_rad_s: f64,
+    /// The levels the outcome is judged by, and the flux reference (Wb).
+    pub levels: Levels,
+    pub psi_ref_wb: f64,
     pub u_applied: Vec2<T>,
     pub u_meas_prev: Vec2<T>,
     pub i_meas_prev: Vec2<T>,
@@ -186,8 +202,8 @@ impl<T: Real> Instance<T> {
             inj_phase_inc: inj_phase_inc(cfg),
             t_r_hat0_s: T::lit(cfg.nominal.t_r_hat0_s),
             t_r_actual_s: cfg.t_r_actual_s(),
-            ripple_level_rad_s: super::metrics::ripple_level_rad_s(cfg),
-            rated_speed_rad_s: cfg.machine.rated_speed_rad_s,
+            levels: super::metrics::levels(cfg),
+            psi_ref_wb: cfg.controller.psi_r_ref_wb,
             u_applied: Vec2::zero(),
             u_meas_prev: Vec2::zero(),
             i_meas_prev: Vec2::zero(),
@@ -245,6 +261,9 @@ impl<T: Real> Instance<T> {
                 & self.trid.t_r_hat_s.is_finite(),
             start_stop: self.startup.start_stop(k),
             tr_active: obs.tr_active,
+            i_t_ref: self.ctl.i_t_ref_last,
+            i_limited: self.ctl.i_limited_last.gt(T::lit(0.5)),
+            u_limited: self.ctl.u_limited_last.gt(T::lit(0.5)),
         };
         // (in a block, lanes that diverged run on but are no longer measured)
         if !self.metrics.metrics_step(k, &sample).any() {
@@ -428,6 +447,8 @@ impl<T: Real> Instance<T> {
             w_ref_rad_s: f(self.w_ref),
             w_m_rad_s: f(x.w_m),
             w_m_hat_rad_s: f(self.w_m_hat()),
+            w_m_hat_min_rad_s: f(self.w_m_hat()),
+            w_m_hat_max_rad_s: f(self.w_m_hat()),
             t_load_nm: f(self.t_load_nm),
             t_e_nm: f(torque(&self.plant, x)),
             t_r_s: self.t_r_actual_s,
@@ -449,35 +470,40 @@ impl<T: Real> Instance<T> {
             i_beta_a: f(x.i_s.b),
             i_m_ref_a: f(self.ctl.i_m_ref_last),
             i_t_ref_a: f(self.ctl.i_t_ref_last),
+            i_t_ref_min_a: f(self.ctl.i_t_ref_last),
+            i_t_ref_max_a: f(self.ctl.i_t_ref_last),
             u_alpha_v: f(self.u_applied.a),
             u_beta_v: f(self.u_applied.b),
         }
     }
 
     pub fn outcome(&self) -> Outcome {
-        self.lane_outcome(0, self.t_r_actual_s)
+        self.lane_outcome(0, self.t_r_actual_s, &self.levels, self.psi_ref_wb)
     }
 
-    /// The outcome of the instance in lane `lane`, whose true T_r is `t_r_actual_s`.
-    pub fn lane_outcome(&self, lane: usize, t_r_actual_s: f64) -> Outcome {
+    /// The outcome of the instance in lane `lane`, whose true T_r is `t_r_actual_s`, judged by its own
+    /// `levels` and flux reference `psi_ref_wb` (a block's lanes may differ in them).
+    pub fn lane_outcome(&self, lane: usize, t_r_actual_s: f64, levels: &Levels, psi_ref_wb: f64) -> Outcome {
+        let h = T::word_lane(self.startup.handover_step, lane);
+        let handover_s = if h == NEVER { f64::NAN } else { h as f64 * self.t_s_s };
         let mut o = self.metrics.outcome(
             lane,
             self.t_s_s,
             t_r_actual_s,
             self.trid.t_r_hat_s.lane(lane),
             self.k,
-            self.ripple_level_rad_s,
-            self.rated_speed_rad_s,
+            handover_s,
+            psi_ref_wb,
+            levels,
         );
-        let h = T::word_lane(self.startup.handover_step, lane);
-        o.handover_at_s = if h == NEVER { f64::NAN } else { h as f64 * self.t_s_s };
         o.scenario_t0_s = self.start.t0_step as f64 * self.t_s_s;
         o.keep_applicable(self.mode);
         o
     }
 }
 
-/// Runs one instance to the end; records a trace row every `trace_every` samples (0 = no trace).
+/// Runs one instance to the end; records a trace row every `trace_every` samples (0 = no trace), each
+/// with the extremes of ω̂_m and i_sT* over its samples.
 pub fn run_instance<T: Real>(cfg: &Config, replay: Replay, trace_every: u32) -> (Outcome, Vec<TraceRow>) {
     let mut inst = Instance::<T>::new(cfg, replay);
     let mut trace = Vec::new();
@@ -485,8 +511,13 @@ pub fn run_instance<T: Real>(cfg: &Config, replay: Replay, trace_every: u32) -> 
         trace.reserve(rows as usize + 2);
     }
     while inst.step() {
-        if trace_every > 0 && (inst.k - 1).is_multiple_of(trace_every) {
+        if trace_every == 0 {
+            continue;
+        }
+        if (inst.k - 1).is_multiple_of(trace_every) {
             trace.push(inst.snapshot());
+        } else if let Some(row) = trace.last_mut() {
+            row.include(inst.w_m_hat().as_f64(), inst.ctl.i_t_ref_last.as_f64());
         }
     }
     (inst.outcome(), trace)

@@ -27,7 +27,8 @@ pub mod tr_correlation;
 pub mod tr_id;
 pub mod twin;
 pub mod voltage_model;
+pub mod warnings;
 
 pub use instance::{Instance, Replay, TraceRow, run_instance};
-pub use metrics::{Outcome, OutcomeClass, Reason, Stop, WindowMetrics};
+pub use metrics::{Flag, Outcome, OutcomeClass, Reason, Stop, WindowMetrics};
 pub use real::{Mask, Real, Vec2};

@@ -24,6 +24,8 @@ pub const TRACE: &[(&str, &str)] = &[
     ("w_ref_rad_s", "w_ref"),
     ("w_m_rad_s", "x.w_m"),
     ("w_m_hat_rad_s", "w_m_hat"),
+    ("w_m_hat_min_rad_s", "w_m_hat"),
+    ("w_m_hat_max_rad_s", "w_m_hat"),
     ("t_load_nm", "t_load"),
     ("t_e_nm", "torque(x)"),
     ("t_r_hat_s", "S.trid.t_r_hat_s"),
@@ -44,9 +46,16 @@ pub const TRACE: &[(&str, &str)] = &[
     ("i_beta_a", "x.i_s.y"),
     ("i_m_ref_a", "L.i_m_ref"),
     ("i_t_ref_a", "L.i_t_ref"),
+    ("i_t_ref_min_a", "L.i_t_ref"),
+    ("i_t_ref_max_a", "L.i_t_ref"),
     ("u_alpha_v", "u.x"),
     ("u_beta_v", "u.y"),
 ];
+/// The position of a [`TRACE`] column in a row.
+fn trace_col(name: &str) -> u32 {
+    TRACE.iter().position(|t| t.0 == name).expect("a TRACE column") as u32
+}
+
 /// Columns of one trace row in the shader's trace buffer.
 pub const TRACE_COLS: usize = TRACE.len();
 
@@ -64,6 +73,8 @@ pub fn trace_row(c: &[f32], time_s: f64, t0_s: f64, t_r_s: f64) -> crate::model:
         w_ref_rad_s: col("w_ref_rad_s"),
         w_m_rad_s: col("w_m_rad_s"),
         w_m_hat_rad_s: col("w_m_hat_rad_s"),
+        w_m_hat_min_rad_s: col("w_m_hat_min_rad_s"),
+        w_m_hat_max_rad_s: col("w_m_hat_max_rad_s"),
         t_load_nm: col("t_load_nm"),
         t_e_nm: col("t_e_nm"),
         t_r_s,
@@ -85,6 +96,8 @@ pub fn trace_row(c: &[f32], time_s: f64, t0_s: f64, t_r_s: f64) -> crate::model:
         i_beta_a: col("i_beta_a"),
         i_m_ref_a: col("i_m_ref_a"),
         i_t_ref_a: col("i_t_ref_a"),
+        i_t_ref_min_a: col("i_t_ref_min_a"),
+        i_t_ref_max_a: col("i_t_ref_max_a"),
         u_alpha_v: col("u_alpha_v"),
         u_beta_v: col("u_beta_v"),
     }
@@ -101,6 +114,10 @@ pub fn u32_constants() -> Vec<(&'static str, u32)> {
         ("MAX_CHANGES", MAX_CHANGES as u32),
         ("NO_TRACE", NO_TRACE),
         ("TRACE_COLS", TRACE_COLS as u32),
+        ("TRACE_W_HAT_MIN", trace_col("w_m_hat_min_rad_s")),
+        ("TRACE_W_HAT_MAX", trace_col("w_m_hat_max_rad_s")),
+        ("TRACE_I_T_MIN", trace_col("i_t_ref_min_a")),
+        ("TRACE_I_T_MAX", trace_col("i_t_ref_max_a")),
         ("DYNAMIC", DYNAMIC),
         ("NEVER", crate::model::startup::NEVER),
         ("STREAM_VOLTAGE", crate::model::sensors::STREAM_VOLTAGE),
