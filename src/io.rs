@@ -27,10 +27,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
-pub const TRACE_HEADER: &str = "t_s,w_ref_rad_s,w_m_rad_s,w_m_hat_rad_s,t_load_nm,t_e_nm,t_r_s,t_r_hat_s,psi_r_mag_wb,psi_v_mag_wb,psi_i_mag_wb,psi_r_alpha_wb,psi_r_beta_wb,psi_v_alpha_wb,psi_v_beta_wb,psi_i_alpha_wb,psi_i_beta_wb,psi_s_alpha_wb,psi_s_beta_wb,psi_s_vm_alpha_wb,psi_s_vm_beta_wb,i_alpha_a,i_beta_a,i_m_ref_a,i_t_ref_a,u_alpha_v,u_beta_v,t_scenario_s";
+pub const TRACE_HEADER: &str = "t_s,w_ref_rad_s,w_m_rad_s,w_m_hat_rad_s,t_load_nm,t_e_nm,t_r_s,t_r_hat_s,psi_r_mag_wb,psi_v_mag_wb,psi_i_mag_wb,psi_r_alpha_wb,psi_r_beta_wb,psi_v_alpha_wb,psi_v_beta_wb,psi_i_alpha_wb,psi_i_beta_wb,psi_s_alpha_wb,psi_s_beta_wb,psi_s_vm_alpha_wb,psi_s_vm_beta_wb,i_alpha_a,i_beta_a,i_m_ref_a,i_t_ref_a,u_alpha_v,u_beta_v,t_scenario_s,w_m_hat_min_rad_s,w_m_hat_max_rad_s,i_t_ref_min_a,i_t_ref_max_a";
 
-/// The trace as CSV text, columns as [`TRACE_HEADER`] (`t_scenario_s` last: the time from the end of
-/// the start sequence, equal to `t_s` for an immediate start).
+/// The trace as CSV text, columns as [`TRACE_HEADER`] (`t_scenario_s`: the time from the end of the
+/// start sequence, equal to `t_s` for an immediate start; then the extremes of ω̂_m and i_sT* over
+/// each row's samples, which a decimated trace would otherwise alias).
 pub fn trace_csv(trace: &[TraceRow]) -> String {
     use std::fmt::Write;
     let mut s = String::with_capacity(trace.len() * 300 + 400);
@@ -66,6 +67,10 @@ pub fn trace_csv(trace: &[TraceRow]) -> String {
             r.u_alpha_v,
             r.u_beta_v,
             r.t_scenario_s,
+            r.w_m_hat_min_rad_s,
+            r.w_m_hat_max_rad_s,
+            r.i_t_ref_min_a,
+            r.i_t_ref_max_a,
         ];
         for (n, x) in v.iter().enumerate() {
             if n > 0 {

@@ -15,6 +15,11 @@ pub fn sim_figures(label: &str, trace: &[TraceRow]) -> Result<Vec<(&'static str,
     let w_ref = col(|r| r.w_ref_rad_s);
     let w_m = col(|r| r.w_m_rad_s);
     let w_hat = col(|r| r.w_m_hat_rad_s);
+    let (w_hat_lo, w_hat_hi) = (col(|r| r.w_m_hat_min_rad_s), col(|r| r.w_m_hat_max_rad_s));
+    // the estimate's extremes between rows, where they reach beyond 1 % of the largest reference: a
+    // mode the decimated trace would alias (one at f_s/2) then shows as a band
+    let scale = w_ref.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    let banded = w_hat_lo.iter().zip(&w_hat_hi).any(|(lo, hi)| hi - lo > 0.01 * scale);
     let est_err = col(|r| r.w_m_hat_rad_s - r.w_m_rad_s);
     let speed_err = col(|r| r.w_m_rad_s - r.w_ref_rad_s);
     let tr = col(|r| r.t_r_s);
@@ -30,11 +35,18 @@ pub fn sim_figures(label: &str, trace: &[TraceRow]) -> Result<Vec<(&'static str,
             draw(
                 format!("Speed — {label}"),
                 "speed (rad/s, mech.)",
-                vec![
-                    s("reference ω*", &w_ref, true),
-                    s("true ω_m", &w_m, false),
-                    s("estimated ω_m,est", &w_hat, false),
-                ],
+                {
+                    let mut v = vec![
+                        s("reference ω*", &w_ref, true),
+                        s("true ω_m", &w_m, false),
+                        s("estimated ω_m,est", &w_hat, false),
+                    ];
+                    if banded {
+                        v.push(s("ω_m,est least between rows", &w_hat_lo, true));
+                        v.push(s("ω_m,est largest between rows", &w_hat_hi, true));
+                    }
+                    v
+                },
             )?,
         ),
         (
