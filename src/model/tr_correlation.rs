@@ -24,7 +24,9 @@
 //!    the band-passed sensitivity carries at least the power the injection gives it (`m ≥ m_inj/R`,
 //!    [`GATE_POWER_RATIO`], `m_inj` from eq (8) at the commanded amplitude: with the injection off
 //!    nothing moves), and while the drive is in steady state: the speed loop's tracking error
-//!    `|ω* − ω̂_m|` below `trid.corr_gate_pct` % of the rated speed, and for one injection period after
+//!    `|ω* − ω̂_m|` below `trid.corr_gate_pct` % of the rated speed (the gate rule, docs/method.md
+//!    §3.5: above half the largest limit cycle a detuned T̂_r0 causes, below the speed PI's linear
+//!    range [`speed_loop_linear_range_rad_s`]: 10 % at `paper-working`), and for one injection period after
 //!    it was last above (the band-pass's transient, τ = 1/(π f_inj), decays to 5 % in that time).
 //!    While held, m is set to m_inj: a transient's power would otherwise linger in m for several
 //!    periods and slow the law after every step. A speed or load transient excites the band-pass far
@@ -42,6 +44,17 @@ pub const NORM_FLOOR: f64 = 1e-6;
 /// The gate asks for `m ≥ m_inj/R` (power; R = 4 is half the amplitude), `m_inj` the mean g² eq (8)
 /// predicts for the injection alone.
 pub const GATE_POWER_RATIO: f64 = 4.0;
+/// The tracking-error gate (mechanical rad/s): `trid.corr_gate_pct` % of the rated speed.
+pub fn gate_w_rad_s(cfg: &Config) -> f64 {
+    0.01 * cfg.trid.corr_gate_pct * cfg.machine.rated_speed_rad_s
+}
+
+/// The speed PI's linear range `i_T,max/K_p,ω` (mechanical rad/s): the tracking error at which its
+/// proportional answer alone reaches the current limit, the upper side of the gate rule.
+pub fn speed_loop_linear_range_rad_s(cfg: &Config) -> f64 {
+    cfg.controller.i_t_max_a / super::controller::speed_pi_gains(cfg).0
+}
+
 /// The injection window's margins: `1.25·a ≤ ω_inj ≤ ω_e,min − 1.2·ω_c`.
 pub const WINDOW_ABOVE_POLE: f64 = 1.25;
 pub const WINDOW_BELOW_CORNER: f64 = 1.2;
@@ -124,6 +137,12 @@ pub fn path_corner_rad_s(cfg: &Config) -> Option<f64> {
 /// The injection window of a correlation-law configuration, as `sim` prints it (a warning outside it);
 /// `None` for the other laws.
 pub fn injection_window_note(cfg: &Config) -> Option<String> {
+    injection_window_check(cfg).map(|(_, s)| s)
+}
+
+/// The injection window's note and, where the injection cannot work, the warning's kind.
+pub fn injection_window_check(cfg: &Config) -> Option<(Option<super::warnings::Kind>, String)> {
+    use super::warnings::Kind;
     if cfg.trid.method != crate::params::TrIdMethod::Correlation {
         return None;
     }
@@ -133,17 +152,24 @@ pub fn injection_window_note(cfg: &Config) -> Option<String> {
     let (lo, hi) = injection_window_hz(pole, w_e_min, path_corner_rad_s(cfg));
     let f = cfg.trid.inj_freq_hz;
     let mut s = format!(
-        "correlation T_r law: injection {} A at {f} Hz, window {lo:.1}–{hi:.1} Hz (above 1.25·a, a = {pole:.0} rad/s; lower side band above 1.2·ω_c at {w_e_min:.0} rad/s el), τ_id = {} s",
-        cfg.trid.inj_amp_a, cfg.trid.corr_tau_s
+        "correlation T_r law: injection {} A at {f} Hz, window {lo:.1}–{hi:.1} Hz (above 1.25·a, a = {pole:.0} rad/s; lower side band above 1.2·ω_c at {w_e_min:.0} rad/s el), τ_id = {} s, held while |ω* − ω̂_m| > {:.1} rad/s",
+        cfg.trid.inj_amp_a,
+        cfg.trid.corr_tau_s,
+        gate_w_rad_s(cfg)
     );
-    if cfg.trid.inj_amp_a <= 0.0 {
+    let kind = if cfg.trid.inj_amp_a <= 0.0 {
         s += " — WARNING: no injection, the law holds T̂_r";
+        Some(Kind::CorrNoInjection)
     } else if lo > hi {
         s += " — WARNING: the window is empty for this configuration";
+        Some(Kind::CorrWindowEmpty)
     } else if f < lo || f > hi {
         s += " — WARNING: the injection lies outside the window (expect a bias or a slow, noisy estimate)";
-    }
-    Some(s)
+        Some(Kind::CorrOutsideWindow)
+    } else {
+        None
+    };
+    Some((kind, s))
 }
 
 /// The stator flux's response along the flux axis to the injected `i_sM` at `ω` (Wb/A), on the
@@ -264,7 +290,7 @@ impl<T: Real> Correlation<T> {
             m_rate: T::lit(t_s * t.inj_freq_hz),
             w_inj: T::lit(w_inj),
             gate_num: T::lit(n.l_m_h * t.inj_amp_a * w_inj),
-            gate_w_rad_s: T::lit(0.01 * t.corr_gate_pct * cfg.machine.rated_speed_rad_s),
+            gate_w_rad_s: T::lit(gate_w_rad_s(cfg)),
             hold_s: T::lit(1.0 / t.inj_freq_hz),
             hold_left_s: T::zero(),
             p: T::zero(),

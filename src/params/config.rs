@@ -333,8 +333,9 @@ pub struct Observer {
     /// Compensation of the LPF integrator (lpf integrator only).
     pub lpf_comp: LpfComp,
     /// The compensation fades in between ω_0 and 1.5·ω_0 of |ω̂_f| (electrical rad/s), where C is
-    /// singular at standstill; 0 = the corner ω_c of the compensated integrator; negative = the fade
-    /// rule (`compensation::fade_rule_w_rad_s`).
+    /// singular at standstill; 0 = the corner ω_c of the compensated integrator (the "corner fade",
+    /// the default here and `paper-working`'s before the fade rule); negative = the fade rule
+    /// (`speed_mras::fade_rule_w_rad_s`, `paper-working`'s).
     pub comp_fade_w_rad_s: f64,
 }
 
@@ -438,9 +439,17 @@ pub struct Metrics {
     pub div_speed_factor: f64,
     pub div_flux_factor: f64,
     pub div_current_a: f64,
-    /// A run that ends bounded is a limit cycle when the speed error's peak-to-peak in its last window
-    /// exceeds this share of the rated speed (%), else settled.
+    /// A window is a limit cycle when the speed error's (or the estimate's) peak-to-peak exceeds this
+    /// share of the rated speed (%).
     pub ripple_pct: f64,
+    /// A window is at a wrong speed when |mean(ω_m − ω*)| exceeds this share of the rated speed (%):
+    /// 5 %, the rated slip of the seed machine at ψ_r* (R_r·T_N/(1.5·p²·ψ_r*²) = 7.4 rad/s), what an
+    /// open-loop V/Hz drive loses at rated load.
+    pub wrong_speed_pct: f64,
+    /// A window is unsettled when the machine's mean |ψ_r| is off ψ_r* by more than this share (%).
+    pub flux_off_pct: f64,
+    /// The last window is unsettled when T̂_r's mean moves by more than this share per window (%).
+    pub tr_moving_pct: f64,
 }
 
 impl Default for Machine {
@@ -625,6 +634,9 @@ impl Default for Metrics {
             div_flux_factor: 3.0,
             div_current_a: 50.0,
             ripple_pct: 1.0,
+            wrong_speed_pct: 5.0,
+            flux_off_pct: 20.0,
+            tr_moving_pct: 5.0,
         }
     }
 }

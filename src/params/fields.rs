@@ -127,6 +127,9 @@ num_fields! {
     "metrics.div_flux_factor" => F64 metrics.div_flux_factor,
     "metrics.div_current_a" => F64 metrics.div_current_a,
     "metrics.ripple_pct" => F64 metrics.ripple_pct,
+    "metrics.wrong_speed_pct" => F64 metrics.wrong_speed_pct,
+    "metrics.flux_off_pct" => F64 metrics.flux_off_pct,
+    "metrics.tr_moving_pct" => F64 metrics.tr_moving_pct,
 }
 
 /// The numeric field at `path`.

@@ -6,7 +6,7 @@ use super::error::ConfigError;
 pub const PRESETS: &[(&str, &str)] = &[
     (
         "paper-working",
-        "paper + the working point: premagnetise, ramp, sensored start handed over once the observer agrees, exact neuron compensation, pole rule",
+        "paper + the working point: premagnetise, ramp, sensored start handed over once the observer agrees, exact neuron compensation, pole rule, fade rule",
     ),
     (
         "paper-working-corr",
@@ -42,17 +42,31 @@ pub fn paper() -> Config {
 /// The paper's configuration at a working point: the smallest standard set of additions with which
 /// its observer runs at T_s = 100 µs — a sensored start handed over once the observer agrees (from
 /// 0.3 s), exact compensation of the neuron chain at ω̂_f, and the speed-adaptation pole from the
-/// compensation-loop rule — started as a drive starts: premagnetised, the reference ramped, the
-/// observer held below its valid frequency, the paper's scenario after that. The T_r law is the
-/// paper's, as in `paper`.
+/// compensation-loop rule, and the compensation faded in below the frequencies that loop holds at (the
+/// fade rule, docs/method.md §11.5: the default fade at the corner ω_c leaves a sample-to-sample
+/// unstable band at 80–120 rad/s el; `observer.comp_fade_w_rad_s = 0` is that corner fade) — started
+/// as a drive starts: premagnetised, the reference ramped, the observer held below its valid
+/// frequency, the paper's scenario after that. The T_r law is the paper's, as in `paper`; for the
+/// correlation law the gate rule (`trid.corr_gate_pct = 10`).
 pub fn paper_working() -> Config {
     let mut c = paper();
     c.controller.start = StartKind::Premagnetise;
     c.controller.startup = Startup::Sensored;
     c.observer.neuron_comp = NeuronComp::Exact;
     c.observer.speed_pole_auto = true;
+    c.observer.comp_fade_w_rad_s = FADE_RULE;
+    c.trid.corr_gate_pct = GATE_RULE;
     c
 }
+
+/// `observer.comp_fade_w_rad_s` for the fade rule (any negative value).
+pub const FADE_RULE: f64 = -1.0;
+/// `trid.corr_gate_pct` by the correlation law's gate rule (docs/method.md §3.5): above half the
+/// peak-to-peak of the largest limit cycle a detuned T̂_r0 causes over T̂_r0/T_r ∈ [0.5, 2] (8.8 % of
+/// rated speed, at 0.5), so that the law sees whole cycles and ends them, and below the speed PI's
+/// linear range `i_T,max/K_p,ω` (15.5 %), where starts and steps saturate the loop and would kick
+/// T̂_r. The 1 % of before never opened in a limit cycle.
+pub const GATE_RULE: f64 = 10.0;
 
 /// The working point with T_r identified by the correlation law: 0.1 A at 10 Hz on i_sM* (inside the
 /// injection window `1.25·a ≲ 2π f_inj ≤ ω_e,min − 1.2·ω_c`, 7.6–10.1 Hz here), from T̂_r0 = 0.0896 s.

@@ -307,8 +307,16 @@ pub const SPECS: &[Spec] = &[
         "metrics.ripple_pct",
         "%",
         pos(100.0),
-        "limit cycle when the speed error's peak-to-peak in the last window exceeds this share of rated speed",
+        "limit cycle when a window's speed-error (or estimate) peak-to-peak exceeds this share of rated speed",
     ),
+    s(
+        "metrics.wrong_speed_pct",
+        "%",
+        pos(100.0),
+        "wrong_speed when a window's |mean(ω_m − ω*)| exceeds this share of rated speed (5: the rated slip)",
+    ),
+    s("metrics.flux_off_pct", "%", pos(100.0), "unsettled when a window's mean |ψ_r| is off ψ_r* by more than this"),
+    s("metrics.tr_moving_pct", "%", pos(100.0), "unsettled when T̂_r's mean moves by more than this per window at the end"),
 ];
 
 pub fn find(path: &str) -> Option<&'static Spec> {
