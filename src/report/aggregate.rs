@@ -59,6 +59,35 @@ pub struct Aggregates {
     pub grid: Option<Grid>,
     /// Rows `[refine]` added between the grid's values (counted in `rows`, left out of the rest).
     pub refined: usize,
+    /// Per (group, class, reason) of the runs that did not settle, and per (group, flag) of those
+    /// that settled with flags: their count, scenario-time range and first id.
+    pub reasons: BTreeMap<(usize, OutcomeClass, String), Tally>,
+    pub flags: BTreeMap<(usize, String), Tally>,
+    /// Per warning kind (the `warnings` column): its count and first id.
+    pub warnings: BTreeMap<String, Tally>,
+}
+
+/// How often something happened, when (scenario time, s) and an instance it happened to.
+#[derive(Clone, Debug)]
+pub struct Tally {
+    pub count: usize,
+    pub t_min: f64,
+    pub t_max: f64,
+    pub example_id: i64,
+}
+
+impl Tally {
+    fn new(id: i64) -> Self {
+        Self { count: 0, t_min: f64::INFINITY, t_max: f64::NEG_INFINITY, example_id: id }
+    }
+
+    fn add(&mut self, t: f64) {
+        self.count += 1;
+        if t.is_finite() {
+            self.t_min = self.t_min.min(t);
+            self.t_max = self.t_max.max(t);
+        }
+    }
 }
 
 /// The distinct values of the drawn axes x and y (sorted; y is `[0]` for a profile) and each case's
@@ -179,7 +208,19 @@ pub fn figure_layout(study: &StudyFile) -> (Layout, bool) {
 /// axis when it draws heatmaps, and the id of a sensitivity design. The rest stays on disk.
 pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
     let mut wanted: std::collections::HashSet<String> =
-        ["variant", "diverged", "outcome", "comp_loop_gain", "t_r_law_active_s"]
+        [
+            "id",
+            "variant",
+            "diverged",
+            "outcome",
+            "outcome_reason",
+            "outcome_at_s",
+            "outcome_flags",
+            "scenario_t0_s",
+            "warnings",
+            "comp_loop_gain",
+            "t_r_law_active_s",
+        ]
             .iter()
             .map(|s| s.to_string())
             .collect();
@@ -206,6 +247,9 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     let vcol = rows.col("variant").ok_or("results without a variant column").map_err(|e| at(e.into()))?;
     let dcol = rows.col("diverged").ok_or("results without a diverged column").map_err(|e| at(e.into()))?;
     let ocol = rows.col("outcome");
+    let (idcol, rcol, atcol, t0col) =
+        (rows.col("id"), rows.col("outcome_reason"), rows.col("outcome_at_s"), rows.col("scenario_t0_s"));
+    let (flagcol, warncol) = (rows.col("outcome_flags"), rows.col("warnings"));
     // a key column: (its index, its name, whether its type is text)
     let key_col = |a: &crate::study::file::Axis| {
         Some((rows.col(&a.param)?, a.param.clone(), column(&a.param).ty == ColType::Text))
@@ -258,6 +302,9 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
         has_law_active: active_col.is_some(),
         grid: None,
         refined: 0,
+        reasons: BTreeMap::new(),
+        flags: BTreeMap::new(),
+        warnings: BTreeMap::new(),
     };
     let mut index: HashMap<String, usize> = HashMap::new();
     let mut law_on_of_variant: HashMap<String, bool> = HashMap::new();
@@ -305,6 +352,21 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             None => OutcomeClass::Settled,
         };
         let values: Vec<f64> = metrics.iter().map(|c| c.map_or(f64::NAN, |c| row.num(c))).collect();
+        let id = idcol.map_or(-1, |c| row.num(c) as i64);
+        let t_scenario = atcol.map_or(f64::NAN, |c| row.num(c)) - t0col.map_or(0.0, |c| row.num(c));
+        if class != OutcomeClass::Settled {
+            let reason = rcol.map_or(String::new(), |c| row.cell(c).to_string());
+            agg.reasons.entry((g, class, reason)).or_insert_with(|| Tally::new(id)).add(t_scenario);
+        } else if let Some(c) = flagcol {
+            for f in row.cell(c).split(';').filter(|f| !f.is_empty()) {
+                agg.flags.entry((g, f.to_string())).or_insert_with(|| Tally::new(id)).add(t_scenario);
+            }
+        }
+        if let Some(c) = warncol {
+            for w in row.cell(c).split(';').filter(|w| !w.is_empty()) {
+                agg.warnings.entry(w.to_string()).or_insert_with(|| Tally::new(id)).add(f64::NAN);
+            }
+        }
         let group = &mut agg.groups[g];
         group.instances += 1;
         group.classes[OutcomeClass::ALL.iter().position(|c| *c == class).expect("a class")] += 1;

@@ -9,6 +9,8 @@ use plotters::style::RGBColor;
 pub fn class_rgb(c: OutcomeClass) -> RGBColor {
     match c {
         OutcomeClass::Settled => RGBColor(0, 158, 115),
+        OutcomeClass::Unsettled => RGBColor(240, 228, 66),
+        OutcomeClass::WrongSpeed => RGBColor(0, 114, 178),
         OutcomeClass::LimitCycle => RGBColor(230, 159, 0),
         OutcomeClass::Runaway => RGBColor(213, 94, 0),
         OutcomeClass::Tripped => RGBColor(204, 121, 167),
@@ -21,7 +23,8 @@ pub fn class_rgb(c: OutcomeClass) -> RGBColor {
 /// [`OutcomeClass::ALL`]).
 pub fn majority(classes: &[OutcomeClass]) -> Option<OutcomeClass> {
     OutcomeClass::ALL
-        .into_iter()
+        .iter()
+        .copied()
         .map(|c| (classes.iter().filter(|x| **x == c).count(), c))
         .filter(|(n, _)| *n > 0)
         .max_by_key(|&(n, c)| (n, c))

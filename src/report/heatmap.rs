@@ -437,7 +437,7 @@ fn class_legend<DB: DrawingBackend>(
     let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
     let mut y = 10;
     area.draw_text("cells per class", &style, (0, y))?;
-    for c in OutcomeClass::ALL {
+    for &c in OutcomeClass::ALL {
         let n = cells.iter().flatten().flatten().filter(|x| **x == Some(c)).count();
         if n == 0 {
             continue;

@@ -16,6 +16,7 @@ pub mod lines;
 pub mod numbers;
 pub mod paper_report;
 pub mod quadrants;
+pub mod reasons;
 pub mod sensitivity;
 pub mod sim_figures;
 pub mod study_figures;

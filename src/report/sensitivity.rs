@@ -6,7 +6,8 @@
 //! trustworthy metric, and dropping it would leave the design's rows unpaired and the inputs no
 //! longer independent (the indices would describe a conditional model nobody asked about), so a
 //! diverged instance's metric takes the stated cap — `sensitivity.cap.<metric>`, by default the
-//! largest value among the variant's instances that did not diverge — and values above the cap are
+//! largest value among the variant's instances that have one — as does an instance that did not
+//! settle for a steady-state metric (empty there: docs/method.md §6), and values above the cap are
 //! lowered to it. The summary says how many instances that concerns.
 
 use super::bars::{BarPanel, FactorBars, index_bars};
@@ -89,32 +90,31 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
         for metric in sa.metrics(&study.plot) {
             let c = col(metric)?;
             let v: Vec<f64> = rows.iter().map(|&r| table.num(r, c)).collect();
-            let missing = (0..v.len()).filter(|&i| !diverged[i] && !v[i].is_finite()).count();
+            // without a value: diverged, or (a steady-state metric) not settled — the cap stands for both
+            let capped: Vec<bool> = (0..v.len()).map(|i| diverged[i] || !v[i].is_finite()).collect();
+            let ncap = capped.iter().filter(|&&x| x).count();
             let base =
                 OutputIndices { output: metric.clone(), variant: variant.clone(), indices: None, note: String::new() };
-            if missing > 0 {
-                outputs.push(OutputIndices {
-                    note: format!("not analysed: {missing} instances that did not diverge have no value of it"),
-                    ..base
-                });
-                continue;
-            }
-            let largest = (0..v.len()).filter(|&i| !diverged[i]).map(|i| v[i]).fold(f64::NEG_INFINITY, f64::max);
+            let largest = (0..v.len()).filter(|&i| !capped[i]).map(|i| v[i]).fold(f64::NEG_INFINITY, f64::max);
             let (cap, stated) = match sa.cap.get(metric) {
                 Some(&c) => (c, true),
                 None => (largest, false),
             };
             if !cap.is_finite() {
-                outputs.push(OutputIndices { note: "not analysed: every instance diverged".into(), ..base });
+                outputs.push(OutputIndices {
+                    note: "not analysed: no instance has a value (every one diverged or did not settle)".into(),
+                    ..base
+                });
                 continue;
             }
-            let lowered = (0..v.len()).filter(|&i| !diverged[i] && v[i] > cap).count();
-            let y: Vec<f64> = (0..v.len()).map(|i| if diverged[i] { cap } else { v[i].min(cap) }).collect();
+            let lowered = (0..v.len()).filter(|&i| !capped[i] && v[i] > cap).count();
+            let y: Vec<f64> = (0..v.len()).map(|i| if capped[i] { cap } else { v[i].min(cap) }).collect();
             let unit = unit_of(metric);
             let mut note = format!(
-                "cap {} {unit} ({}): {ndiv} diverged instances take it",
+                "cap {} {unit} ({}): {ncap} instances without a value take it ({ndiv} diverged, {} not settled)",
                 fmt(cap),
-                if stated { "sensitivity.cap" } else { "largest value that did not diverge" }
+                if stated { "sensitivity.cap" } else { "largest value of an instance that has one" },
+                ncap - ndiv
             );
             if lowered > 0 {
                 note += &format!(", {lowered} values above it were lowered to it");

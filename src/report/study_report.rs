@@ -9,16 +9,19 @@ use super::numbers::{fmt, percentile};
 pub use super::study_figures::Figure;
 use super::study_figures::{self, Figures, safe};
 use crate::io::write_atomic;
+use crate::model::OutcomeClass;
 use crate::study::file::StudyFile;
 use crate::study::results::Table;
 use crate::study::run::Manifest;
 use std::path::Path;
 
-/// What a study report wrote: the rows it read, how many diverged, and its figures.
+/// What a study report wrote: the rows it read, how many diverged, its figures, and the warnings
+/// the configurations drew (kind, instances, an example id).
 pub struct Report {
     pub rows: usize,
     pub diverged: usize,
     pub figures: Vec<Figure>,
+    pub warnings: Vec<(String, usize, i64)>,
 }
 
 /// Reads `out/results.csv` (one pass, [`aggregate`]), draws the figures, writes `summary.md` and the
@@ -32,7 +35,8 @@ pub fn report_study(out: &Path, manifest: &mut Manifest) -> Result<Report, Strin
     let mp = out.join("manifest.json");
     write_atomic(&mp, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())
         .map_err(|e| format!("{}: {e}", mp.display()))?;
-    Ok(Report { rows: agg.rows, diverged: agg.diverged, figures })
+    let warnings = agg.warnings.iter().map(|(k, t)| (k.clone(), t.count, t.example_id)).collect();
+    Ok(Report { rows: agg.rows, diverged: agg.diverged, figures, warnings })
 }
 
 /// Draws the figures and writes `summary.md`; the figure time is added to `manifest.timings.figures_s`
@@ -180,13 +184,22 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
             );
         }
     }
-    md += "Outcome classes (docs/method.md §6.1): settled, limit_cycle (ripple above `metrics.ripple_pct`), runaway, tripped (protection), no_handover, start_failed. Percentiles over the settled instances.\n\n";
-    md += "| variant | instances | settled | limit_cycle | runaway | tripped | no_handover | start_failed |";
+    md += &format!(
+        "Outcome classes (docs/method.md §6.1): {} — each run judged over every steady-state window after the hand-over, its class the worst window's. Percentiles over the settled instances (steady-state errors exist only for them; `_pct` columns are in % of the window's reference speed).\n\n",
+        OutcomeClass::names(", ")
+    );
+    md += "| variant | instances |";
+    for c in OutcomeClass::ALL {
+        md += &format!(" {} |", c.name());
+    }
     // (groups: variant and categorical axes)
     for m in &study.plot.metrics {
         md += &format!(" {m} p50 | p95 | max |");
     }
-    md += "\n|---|---|---|---|---|---|---|---|";
+    md += "\n|---|---|";
+    for _ in OutcomeClass::ALL {
+        md += "---|";
+    }
     for _ in &study.plot.metrics {
         md += "---|---|---|";
     }
@@ -206,6 +219,7 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
         }
         md += "\n";
     }
+    md += &super::reasons::markdown(&agg);
     if let (Some(grid), Layout::Maps { x, y }) = (&agg.grid, &layout) {
         let along = super::axis_effect::summary(grid, x, y, study.plot.metrics.first().map(String::as_str));
         if !along.is_empty() {

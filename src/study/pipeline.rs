@@ -120,7 +120,7 @@ impl Pipeline<'_> {
         let mut values: Vec<(u64, bool)> = Vec::new();
         let mut results = self.results.take().expect("the results writer");
         let parallel = !self.engine.uses_host_threads();
-        let types = super::row::input_types(plan);
+        let types = super::row::layout(plan);
         let finished = std::thread::scope(|scope| -> Result<ResultsWriter, RunError> {
             let (to_writer, batches) = std::sync::mpsc::sync_channel::<Written>(1);
             let (to_main, acks) = std::sync::mpsc::channel::<Result<(u64, u64, u64, f64), DatasetError>>();

@@ -67,7 +67,7 @@ impl Criterion {
                 Some(m) => m.cell(o, cfg).csv(),
                 None => {
                     let (_, w, m) = window_columns().find(|w| w.0 == name).expect("the criterion's column (checked)");
-                    Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value)).csv()
+                    Cell::Float(m.cell(o.windows.get(w))).csv()
                 }
             })
             .collect();

@@ -16,8 +16,10 @@ use thiserror::Error;
 
 /// The version of this table's layout, recorded in manifest.json (2: booleans 0/1, `_factor` columns;
 /// 3: outcome classes, `diverged` = runaway or tripped, mean error and ripple apart, the T_r law's
-/// active time, the scenario's t0).
-pub const SCHEMA_VERSION: u32 = 3;
+/// active time, the scenario's t0; 4: every window judged after the hand-over, `wrong_speed` and
+/// `unsettled`, steady-state errors only where the run settled, failure descriptions, flags and
+/// warnings, errors also in % of rated speed).
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// The type of a results column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -119,7 +121,7 @@ pub const METRIC_COLUMNS: &[MetricColumn] = &[
         "ss_speed_err_max_pct",
         F,
         "%",
-        "worst steady-state window's mean |ω_m − ω*| in % of mean |ω*|",
+        "worst judged steady-state window's mean |ω_m − ω*| in % of its mean |ω*| (floored at 1 % of rated speed); empty unless the run settled",
         Out(|o| Cell::Float(o.ss_speed_err_max_pct)),
         None,
     ),
@@ -127,7 +129,7 @@ pub const METRIC_COLUMNS: &[MetricColumn] = &[
         "ss_est_err_max_pct",
         F,
         "%",
-        "worst steady-state window's mean |ω̂_m − ω_m| in % of mean |ω*|",
+        "worst judged steady-state window's mean |ω̂_m − ω_m| in % of its mean |ω*|; empty unless the run settled",
         Out(|o| Cell::Float(o.ss_est_err_max_pct)),
         None,
     ),
@@ -135,7 +137,7 @@ pub const METRIC_COLUMNS: &[MetricColumn] = &[
         "ss_speed_err_mean_pct",
         F,
         "%",
-        "worst steady-state window's |mean(ω_m − ω*)| (the offset without the ripple) in % of mean |ω*|",
+        "worst judged steady-state window's |mean(ω_m − ω*)| (the offset without the ripple) in % of its mean |ω*|; empty unless the run settled",
         Out(|o| Cell::Float(o.ss_speed_err_mean_pct)),
         None,
     ),
@@ -143,15 +145,31 @@ pub const METRIC_COLUMNS: &[MetricColumn] = &[
         "ss_speed_ripple_pp_pct",
         F,
         "% of rated speed",
-        "worst steady-state window's peak-to-peak of ω_m − ω* in % of the rated speed",
+        "worst judged steady-state window's peak-to-peak of ω_m − ω*; empty unless the run settled",
         Out(|o| Cell::Float(o.ss_speed_ripple_pp_pct)),
+        None,
+    ),
+    m(
+        "ss_speed_err_max_pct_rated",
+        F,
+        "% of rated speed",
+        "worst judged steady-state window's mean |ω_m − ω*| in % of the rated speed; empty unless the run settled",
+        Out(|o| Cell::Float(o.ss_speed_err_max_pct_rated)),
+        None,
+    ),
+    m(
+        "ss_est_err_max_pct_rated",
+        F,
+        "% of rated speed",
+        "worst judged steady-state window's mean |ω̂_m − ω_m| in % of the rated speed; empty unless the run settled",
+        Out(|o| Cell::Float(o.ss_est_err_max_pct_rated)),
         None,
     ),
     m(
         "speed_err_rms_rad_s",
         F,
         "rad/s",
-        "RMS of ω_m − ω* after metrics.startup_s (mechanical)",
+        "RMS of ω_m − ω* after metrics.startup_s (mechanical; the whole run, whatever its class)",
         Out(|o| Cell::Float(o.speed_err_rms_rad_s)),
         tol(0.02, 0.02),
     ),
@@ -246,7 +264,7 @@ pub const END_COLUMNS: &[MetricColumn] = &[
         "outcome",
         T,
         "",
-        "settled, limit_cycle, runaway, tripped, no_handover or start_failed (docs/method.md §6.1)",
+        "{classes} (docs/method.md §6.1): the worst judged window's verdict, or the stop's",
         Out(|o| Cell::Text(o.outcome.name().into())),
         None,
     ),
@@ -254,7 +272,7 @@ pub const END_COLUMNS: &[MetricColumn] = &[
         "outcome_reason",
         T,
         "",
-        "why: ripple (limit_cycle); nonfinite, speed, flux, current (a bound), reversed, growing (runaway); over_current, over_flux (tripped); observer_disagreed, window_not_reached",
+        "why (docs/method.md §6.1): {reasons}",
         Out(|o| Cell::Text(o.outcome_reason.name().into())),
         None,
     ),
@@ -262,16 +280,88 @@ pub const END_COLUMNS: &[MetricColumn] = &[
         "outcome_at_s",
         F,
         "s",
-        "when the outcome was decided: the stop, or the end of the run",
+        "when the outcome was decided: the stop, the end of the window that decided it, or (settled) the end of the run",
         Out(|o| Cell::Float(o.outcome_at_s)),
+        None,
+    ),
+    m(
+        "outcome_window",
+        F,
+        "1",
+        "the steady-state window that decided the outcome (1 … 8; settled: the worst judged, the earliest of equals; empty for a stop)",
+        Out(|o| Cell::Float(o.outcome_window.map_or(f64::NAN, f64::from))),
+        None,
+    ),
+    m(
+        "outcome_flags",
+        T,
+        "",
+        "a settled run's deviations below a class's level, `;`-joined ({flags}); empty when none",
+        Out(|o| Cell::Text(o.flag_names())),
         None,
     ),
     m(
         "ripple_freq_hz",
         F,
         "Hz",
-        "a limit cycle's dominant frequency in the last window (empty: not a limit cycle, or slower than the window)",
+        "a limit cycle's dominant frequency in its window (f_s/2 for period2; empty: not a limit cycle, or slower than the window)",
         Out(|o| Cell::Float(o.ripple_freq_hz)),
+        None,
+    ),
+    m(
+        "cycle_pp_pct_rated",
+        F,
+        "% of rated speed",
+        "a limit cycle's peak-to-peak in the quantity that cycles: the speed error (ripple), the estimate (estimate_ripple) or twice ω̂'s sample-rate component (period2); empty otherwise",
+        Out(|o| Cell::Float(o.cycle_pp_pct_rated)),
+        None,
+    ),
+    m(
+        "fail_speed_err_pct_rated",
+        F,
+        "% of rated speed",
+        "the deciding window's mean ω_m − ω* (signed) of a run that did not settle and was not stopped",
+        Out(|o| Cell::Float(o.fail_speed_err_pct_rated)),
+        None,
+    ),
+    m(
+        "fail_speed_err_peak_pct_rated",
+        F,
+        "% of rated speed",
+        "the deciding window's largest |ω_m − ω*| of a run that did not settle and was not stopped",
+        Out(|o| Cell::Float(o.fail_speed_err_peak_pct_rated)),
+        None,
+    ),
+    m(
+        "psi_r_ratio",
+        F,
+        "1",
+        "the machine's mean |ψ_r|/ψ_r* in the deciding window (settled: the last judged window)",
+        Out(|o| Cell::Float(o.psi_r_ratio)),
+        None,
+    ),
+    m(
+        "i_limit_share",
+        F,
+        "1",
+        "share of that window's samples with the speed PI at its current limit",
+        Out(|o| Cell::Float(o.i_limit_share)),
+        None,
+    ),
+    m(
+        "u_limit_share",
+        F,
+        "1",
+        "share of that window's samples with the voltage limited",
+        Out(|o| Cell::Float(o.u_limit_share)),
+        None,
+    ),
+    m(
+        "t_r_move_pct",
+        F,
+        "%",
+        "T̂_r's motion over that window: its second half's mean less its first half's, × 2, in % of the second half's",
+        Out(|o| Cell::Float(o.t_r_move_pct)),
         None,
     ),
     m("diverged", B, "", "the run broke: outcome runaway or tripped", Out(|o| Cell::Bool(o.diverged)), None),
@@ -287,12 +377,31 @@ pub const END_COLUMNS: &[MetricColumn] = &[
         "diverged_at_s",
         F,
         "s",
-        "when it broke: the stop, or the end of the run for a runaway judged by its trend (empty: not diverged)",
+        "when it broke: the stop, or the end of the window a runaway judged by its trend was found in (empty: not diverged)",
         Out(|o| Cell::Float(o.diverged_at_s)),
         tol(0.05, 0.05),
     ),
     m("steps_run", I, "1", "samples simulated", Out(|o| Cell::Int(o.steps_run as i64)), None),
+    m(
+        "warnings",
+        T,
+        "",
+        "what the configuration warns of, `;`-joined ({warnings}); empty when nothing",
+        Cfg(|c| Cell::Text(crate::model::warnings::kinds(c))),
+        None,
+    ),
 ];
+
+/// A column's meaning with its closed sets spelled out (`{classes}`, `{reasons}`, `{flags}` in the
+/// table above stand for the names their enums declare).
+pub fn meaning_text(m: &str) -> String {
+    use crate::model::classify::{Flag, OutcomeClass, Reason};
+    let reasons: Vec<&str> = Reason::ALL.iter().map(|r| r.name()).filter(|n| !n.is_empty()).collect();
+    m.replace("{classes}", &OutcomeClass::names(", "))
+        .replace("{reasons}", &reasons.join(", "))
+        .replace("{flags}", &Flag::names(", "))
+        .replace("{warnings}", &crate::model::warnings::Kind::names(", "))
+}
 
 /// A per-window metric: its columns `w1_…` to `w8_…`, and its verify tolerance over every window.
 pub struct WindowMetric {
@@ -305,6 +414,14 @@ pub struct WindowMetric {
     pub of: &'static str,
     pub value: fn(&crate::model::WindowMetrics) -> f64,
     pub tol: Tol,
+}
+
+impl WindowMetric {
+    /// Its results cell for window `w`: the value where the window was judged and settled (the
+    /// observer held the loop and the run was steady), else missing.
+    pub fn cell(&self, w: Option<&crate::model::WindowMetrics>) -> f64 {
+        w.filter(|w| w.counts()).map_or(f64::NAN, self.value)
+    }
 }
 
 /// Steady-state errors: 0.02 percentage points plus 5 % of the value, judged also before a divergence
@@ -375,11 +492,20 @@ pub fn column(name: &str) -> Column {
         _ => {}
     }
     if let Some(mc) = METRIC_COLUMNS.iter().chain(END_COLUMNS).find(|m| m.name == name) {
-        return c(mc.ty, mc.unit, mc.meaning.into());
+        return c(mc.ty, mc.unit, meaning_text(mc.meaning));
     }
     if let Some((_, w, m)) = window_columns().find(|w| w.0 == name) {
         let unit = if m.of == "mean |ω*|" { "%" } else { "% of rated speed" };
-        return c(F, unit, format!("steady-state window {}: {} in % of {} (empty: not reached)", w + 1, m.what, m.of));
+        return c(
+            F,
+            unit,
+            format!(
+                "steady-state window {}: {} in % of {} (empty: not reached, before the hand-over, or not settled)",
+                w + 1,
+                m.what,
+                m.of
+            ),
+        );
     }
     if let Some(p) = name.strip_suffix("_factor")
         && (find(p).is_some() || super::derived::is_derived(p))

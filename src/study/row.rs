@@ -24,7 +24,8 @@ fn column_names(plan: &Plan) -> Vec<String> {
     if plan.refine.is_some() {
         cols.push(REFINE_LEVEL.into());
     }
-    cols.extend(METRIC_COLUMNS.iter().map(|m| m.name.to_string()));
+    let shadowed = shadowed_metrics(plan);
+    cols.extend(METRIC_COLUMNS.iter().zip(&shadowed).filter(|(_, s)| !**s).map(|(m, _)| m.name.to_string()));
     cols.extend(window_columns().map(|w| w.0));
     cols.extend(END_COLUMNS.iter().map(|m| m.name.to_string()));
     cols
@@ -34,16 +35,31 @@ pub fn header(plan: &Plan) -> String {
     csv_line(&column_names(plan))
 }
 
-/// The types of a plan's input columns, in results order (what [`cells`] needs of them, looked up
-/// once per run rather than once per row).
-pub fn input_types(plan: &Plan) -> Vec<ColType> {
-    plan.input_columns().iter().map(|n| column(n).ty).collect()
+/// Per [`METRIC_COLUMNS`] entry: an input column of the plan has its name (an axis `t_r_actual_s`),
+/// so the input's column stands for both and the metric is not written again.
+fn shadowed_metrics(plan: &Plan) -> Vec<bool> {
+    let inputs = plan.input_columns();
+    METRIC_COLUMNS.iter().map(|m| inputs.iter().any(|n| n == m.name)).collect()
 }
 
-/// The cells of one instance's row, in [`columns`] order; `input_types` from [`input_types`].
-pub fn cells(spec: &InstanceSpec, o: &Outcome, input_types: &[ColType]) -> Vec<Cell> {
+/// What [`cells`] needs of a plan, looked up once per run rather than once per row: the types of its
+/// input columns, in results order, and which metric columns an input shadows.
+pub struct RowLayout {
+    input_types: Vec<ColType>,
+    shadowed: Vec<bool>,
+}
+
+pub fn layout(plan: &Plan) -> RowLayout {
+    RowLayout {
+        input_types: plan.input_columns().iter().map(|n| column(n).ty).collect(),
+        shadowed: shadowed_metrics(plan),
+    }
+}
+
+/// The cells of one instance's row, in [`columns`] order; `layout` from [`layout`].
+pub fn cells(spec: &InstanceSpec, o: &Outcome, layout: &RowLayout) -> Vec<Cell> {
     let mut f: Vec<Cell> = vec![Cell::Int(spec.id as i64), Cell::Text(spec.variant.clone())];
-    f.extend(spec.inputs.iter().zip(input_types).map(|((_, v), ty)| match v {
+    f.extend(spec.inputs.iter().zip(&layout.input_types).map(|((_, v), ty)| match v {
         AxisValue::Num(x) if *ty == ColType::Int => Cell::Int(*x as i64),
         AxisValue::Num(x) => Cell::Float(*x),
         AxisValue::Text(t) if *ty == ColType::Bool => Cell::Bool(t == "true"),
@@ -52,12 +68,14 @@ pub fn cells(spec: &InstanceSpec, o: &Outcome, input_types: &[ColType]) -> Vec<C
     if let Some(level) = spec.level {
         f.push(Cell::Int(level as i64));
     }
-    f.extend(METRIC_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
+    f.extend(
+        METRIC_COLUMNS.iter().zip(&layout.shadowed).filter(|(_, s)| !**s).map(|(m, _)| m.cell(o, &spec.cfg)),
+    );
     // the window columns in window_columns()'s order, without building their names
     f.extend(
         (0..MAX_WINDOWS)
             .flat_map(|w| WINDOW_METRICS.iter().map(move |m| (w, m)))
-            .map(|(w, m)| Cell::Float(o.windows.get(w).map_or(f64::NAN, m.value))),
+            .map(|(w, m)| Cell::Float(m.cell(o.windows.get(w)))),
     );
     f.extend(END_COLUMNS.iter().map(|m| m.cell(o, &spec.cfg)));
     f
