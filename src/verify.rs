@@ -10,10 +10,11 @@
 //! the steady-state windows completed before divergence are held to the tolerance; their divergence
 //! times and run-away accumulators are reported (largest difference) but not judged.
 //!
-//! The same holds for an instance on which the observer has failed without crossing a bound (a
-//! steady-state error above `FAILED_LEVEL_PCT` on the reference: the estimate wanders, often
-//! chaotically, and the f32 CPU twin departs from f64 as much as the GPU does). Such an instance is
-//! judged by its class only: the engine under test must also show an error above half that level.
+//! The same holds for an instance on which the observer has failed without crossing a bound (a class
+//! other than settled, or a steady-state error above `FAILED_LEVEL_PCT` on the reference: the
+//! estimate wanders, often chaotically, and the f32 CPU twin departs from f64 as much as the GPU
+//! does). Such an instance is judged by its class only: the engine under test must not settle with an
+//! error below half that level.
 //!
 //! More generally, where the f32 CPU twin (the GPU's arithmetic, in Rust) itself leaves a tolerance
 //! against f64, no f32 implementation can be held to it: such a rounding-sensitive instance (a poorly
@@ -23,7 +24,7 @@
 //! the reference's exactly, except where the f32 twin itself gives another class (listed: f32
 //! rounding decides there, e.g. a ripple at the level) or the divergence flags may differ near a bound.
 
-use crate::model::{Outcome, Replay};
+use crate::model::{Outcome, OutcomeClass, Replay};
 use crate::params::{self, Config, ConfigError, ControlMode};
 use serde::Serialize;
 
@@ -140,6 +141,9 @@ pub struct VerifyReport {
     pub outcome_mismatches: Vec<usize>,
     /// Instances whose class differs where the f32 twin's too differs from the reference's (allowed).
     pub outcome_twin_differs: Vec<usize>,
+    /// Classes that differ only in windows whose verdict lay within `DIVERGENCE_MARGIN` of a class
+    /// rule's threshold on either engine (`classify::threshold_margin`): allowed, as a bound's.
+    pub outcome_near_threshold: Vec<usize>,
     pub pass: bool,
 }
 
@@ -191,19 +195,22 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
         .collect();
     let (mut mismatch, mut near, mut compared) = (Vec::new(), Vec::new(), 0);
     let (mut failed, mut class_mismatch, mut sensitive) = (0, Vec::new(), Vec::new());
-    let (mut outcome_mismatch, mut outcome_twin) = (Vec::new(), Vec::new());
+    let (mut outcome_mismatch, mut outcome_twin, mut outcome_near) = (Vec::new(), Vec::new(), Vec::new());
     for (n, (r, t)) in reference.iter().zip(test).enumerate() {
         let near_bound = (r.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN
             || (t.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN;
+        let near_rule = near_threshold(r, t);
         if r.outcome != t.outcome {
             if twin.is_some_and(|tw| tw[n].outcome != r.outcome) {
                 outcome_twin.push(n);
+            } else if near_rule {
+                outcome_near.push(n);
             } else if !(near_bound && r.diverged != t.diverged) {
                 outcome_mismatch.push(n);
             }
         }
         if r.diverged != t.diverged {
-            if near_bound {
+            if near_bound || near_rule {
                 near.push(n);
             } else {
                 mismatch.push(n);
@@ -211,10 +218,10 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
             continue;
         }
         compared += 1;
-        let failed_here = !r.diverged && worst_ss(r) > FAILED_LEVEL_PCT;
+        let failed_here = !r.diverged && (r.outcome != OutcomeClass::Settled || worst_ss(r) > FAILED_LEVEL_PCT);
         if failed_here {
             failed += 1;
-            if worst_ss(t) <= FAILED_LEVEL_PCT / 2.0 {
+            if t.outcome == OutcomeClass::Settled && worst_ss(t) <= FAILED_LEVEL_PCT / 2.0 {
                 class_mismatch.push(n);
             }
         }
@@ -246,7 +253,7 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
         && class_mismatch.is_empty()
         && outcome_mismatch.is_empty()
         && metrics.iter().all(|m| m.outside == 0);
-    let classes = crate::model::OutcomeClass::ALL
+    let classes = OutcomeClass::ALL
         .iter()
         .map(|c| (c.name(), reference.iter().filter(|o| o.outcome == *c).count()))
         .collect();
@@ -262,8 +269,20 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
         rounding_sensitive: sensitive,
         outcome_mismatches: outcome_mismatch,
         outcome_twin_differs: outcome_twin,
+        outcome_near_threshold: outcome_near,
         pass,
     }
+}
+
+/// The two runs stopped alike and every window whose verdict differs lay within `DIVERGENCE_MARGIN`
+/// of a class rule's threshold on one of them: which side it falls rounding may decide.
+fn near_threshold(r: &Outcome, t: &Outcome) -> bool {
+    if r.stop != t.stop || r.windows.len() != t.windows.len() {
+        return false;
+    }
+    let differing: Vec<(&crate::model::WindowMetrics, &crate::model::WindowMetrics)> =
+        r.windows.iter().zip(&t.windows).filter(|(a, b)| a.verdict != b.verdict).collect();
+    !differing.is_empty() && differing.iter().all(|(a, b)| a.margin.min(b.margin) <= DIVERGENCE_MARGIN)
 }
 
 impl VerifyReport {
@@ -306,12 +325,15 @@ impl VerifyReport {
         );
         let counts: Vec<String> = self.classes.iter().map(|(c, n)| format!("{c} {n}")).collect();
         s += &format!(
-            "outcome classes on the reference: {}; {} differ from the reference {:?}; {} differ where the f32 CPU twin's class differs too (allowed) {:?}\n",
+            "outcome classes on the reference: {}; {} differ from the reference {:?}; {} differ where the f32 CPU twin's class differs too (allowed) {:?}; {} differ where a window's quantity lay within {} % of a rule's threshold (allowed) {:?}\n",
             counts.join(", "),
             self.outcome_mismatches.len(),
             self.outcome_mismatches,
             self.outcome_twin_differs.len(),
-            self.outcome_twin_differs
+            self.outcome_twin_differs,
+            self.outcome_near_threshold.len(),
+            DIVERGENCE_MARGIN * 100.0,
+            self.outcome_near_threshold
         );
         s += &format!(
             "{}: {} instances, {} compared metric by metric\n",
