@@ -85,6 +85,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     let report = report_study(&out, &mut manifest).map_err(CliError::failure)?;
     let t = &manifest.timings;
     let wall = t.plan_s + t.expand_s + t.simulate_s + t.write_s + t.figures_s;
+    print_warnings(&report.warnings, report.rows);
     if a.json {
         let v = serde_json::json!({
             "study": plan.file.name,
@@ -113,6 +114,16 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The configurations' warnings on stderr, a line per kind: what `sim` would print for each.
+fn print_warnings(warnings: &[(String, usize, i64)], rows: usize) {
+    for (kind, n, id) in warnings {
+        let words = crate::model::warnings::Kind::from_name(kind).map_or(kind.as_str(), |k| k.words());
+        eprintln!(
+            "warning: {words} ({kind}): {n} of {rows} instances, e.g. id {id} (`mrasweep sim --results DIR --id {id}` prints it in full; summary.md lists them)"
+        );
+    }
+}
+
 pub fn merge(a: MergeArgs) -> Result<(), CliError> {
     let merged = study::merge::merge(&a.dirs).map_err(CliError::bad)?;
     let out = a.out.clone().unwrap_or_else(|| {
@@ -122,7 +133,9 @@ pub fn merge(a: MergeArgs) -> Result<(), CliError> {
     study::merge::empty_out(&out).map_err(CliError::bad)?;
     merged.write(&out).map_err(CliError::failure)?;
     let mut manifest = merged.manifest.clone();
-    let figures = report_study(&out, &mut manifest).map_err(CliError::failure)?.figures;
+    let report = report_study(&out, &mut manifest).map_err(CliError::failure)?;
+    print_warnings(&report.warnings, report.rows);
+    let figures = report.figures;
     if a.json {
         let v = serde_json::json!({
             "shards": a.dirs.len(),
