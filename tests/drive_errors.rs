@@ -222,15 +222,17 @@ fn rotor_temperature_sets_the_rotor_resistance() {
 
 /// `studies/four-quadrant.toml` on a few of its cells: its summary states the regenerating low-speed
 /// failure of the pure integrator with R̂_s 10 % low (7 rad/s against the rated load) where the same
-/// speed motoring settles, its absence with exact R_s, and the working neuron chain failing
-/// regenerating at 60 rad/s (ω_s below 1.5·ω_c) where motoring settles (ω_s above).
+/// speed motoring settles, its absence with exact R_s, and the neuron chain with the corner fade of
+/// before failing regenerating at 60 rad/s (ω_s inside its fade band ω_c … 1.5·ω_c) where motoring
+/// settles (ω_s above), which the working point's fade rule settles.
 #[test]
 fn four_quadrant_summary_states_the_regenerating_failures_with_their_cells() {
     use crate::support::{fresh_dir, run_cpu};
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/four-quadrant.toml")).unwrap();
     let speeds = text.lines().find(|l| l.starts_with("values = [-150.0")).expect("the speed axis");
     let loads = text.lines().find(|l| l.starts_with("linspace = [-2.5238")).expect("the load axis");
-    let small = text.replace(speeds, "values = [-7.0, 7.0, 60.0]").replace(loads, "values = [-2.5238, 2.5238]");
+    let corner = "\n[[variant]]\nname = \"neuron-corner-fade\"\nset = { \"observer.comp_fade_w_rad_s\" = 0.0 }\n";
+    let small = text.replace(speeds, "values = [-7.0, 7.0, 60.0]").replace(loads, "values = [-2.5238, 2.5238]") + corner;
     let dir = fresh_dir("drive", "four-quadrant");
     let study = dir.join("four-quadrant.toml");
     std::fs::write(&study, small).unwrap();
@@ -247,8 +249,11 @@ fn four_quadrant_summary_states_the_regenerating_failures_with_their_cells() {
     // R̂_s 10 % low: regenerating at ±7 rad/s fails, motoring at the same speed settles
     let low = mirror("pure-rs-10");
     assert!(low.contains("(7, -2.52)") && low.contains("(-7, 2.52)"), "{section}");
-    // the neuron chain: 60 rad/s regenerating (ω_s = 105 rad/s < 1.5·ω_c = 120) fails where motoring
-    // (ω_s = 135 rad/s) settles
-    assert!(mirror("neuron-working").contains("(60, -2.52)"), "{section}");
-    assert!(!row("neuron-working").contains("| 60 |"), "motoring at 60 rad/s settles: {section}");
+    // the neuron chain with the corner fade: 60 rad/s regenerating (ω_s = 105 rad/s < 1.5·ω_c = 120)
+    // fails where motoring (ω_s = 135 rad/s) settles
+    assert!(mirror("neuron-corner-fade").contains("(60, -2.52)"), "{section}");
+    assert!(!row("neuron-corner-fade").contains("| 60 |"), "motoring at 60 rad/s settles: {section}");
+    // the working point's fade rule: the same cell settles (its fade tops out at ω_1 = 63 rad/s el, below 1.5·ω_c)
+    assert!(!mirror("neuron-working").contains("(60, -2.52)"), "{section}");
+    assert!(!row("neuron-working").contains("| 60 |"), "{}", row("neuron-working"));
 }

@@ -64,7 +64,17 @@ fn gpu_agrees_with_the_f64_reference_on_256_varied_instances() {
     let generic: Vec<_> = g.run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
     let generic_report = compare(&reference, &generic, Some(&f32_cpu));
     println!("generic pipeline:\n{}", generic_report.table());
-    assert!(generic_report.pass, "generic GPU pipeline vs f64 CPU:\n{}", generic_report.table());
+    let windows = |o: &mrasweep::model::Outcome| {
+        o.windows.iter().map(|w| format!("{:?}/{:?} ", w.verdict, w.reason)).collect::<String>()
+    };
+    for &n in &generic_report.outcome_mismatches {
+        println!("class differs at {n}: {:?}", cfgs[n].observer.integrator);
+        println!("   f64 {:?} {:?}: {}", reference[n].outcome, reference[n].stop, windows(&reference[n]));
+        println!("   f32 {:?} {:?}: {}", f32_cpu[n].outcome, f32_cpu[n].stop, windows(&f32_cpu[n]));
+        println!("   gpu {:?} {:?}: {}", generic[n].outcome, generic[n].stop, windows(&generic[n]));
+        println!("   f64 windows {:?}", reference[n].windows);
+        println!("   gpu windows {:?}", generic[n].windows);
+    }
     g.specialise_min_steps = 0;
     let device: Vec<_> = g.run(&jobs, 10, &mut |_, _| {}).unwrap().into_iter().map(|r| r.outcome).collect();
     let report = compare(&reference, &device, Some(&f32_cpu));
@@ -72,7 +82,13 @@ fn gpu_agrees_with_the_f64_reference_on_256_varied_instances() {
     println!("{}\n{}", g.describe(), report.table());
     println!("cpu-f32 vs f64:\n{}", compare(&reference, &f32_cpu, None).table());
     println!("gpu vs cpu-f32:\n{}", compare(&f32_cpu, &device, None).table());
-    // the exemption stays an exception: at most 1 instance in 20
+    // the exemptions stay exceptions: at most 1 instance in 20 each
+    assert!(
+        report.outcome_near_threshold.len() * 20 <= cfgs.len(),
+        "{} classes differ near a rule's threshold: {:?}",
+        report.outcome_near_threshold.len(),
+        report.outcome_near_threshold
+    );
     assert!(
         report.rounding_sensitive.len() * 20 <= cfgs.len(),
         "{} rounding-sensitive instances: {:?}",
@@ -96,6 +112,7 @@ fn gpu_agrees_with_the_f64_reference_on_256_varied_instances() {
             println!("   f32 {:?}", f32_cpu[w]);
         }
     }
+    assert!(generic_report.pass, "generic GPU pipeline vs f64 CPU:\n{}", generic_report.table());
     let diverged = reference.iter().filter(|o| o.diverged).count();
     assert!(
         diverged > 0 && diverged < 256,
@@ -301,9 +318,9 @@ fn a_refined_study_runs_its_rounds_on_the_gpu_and_finds_the_f64_edge() {
     let probe = dir.join("probe.toml");
     std::fs::write(&probe, study(&axes(5), "")).unwrap();
     crate::support::run_cpu(&probe, &dir.join("probe"), &[]);
-    let level = median(&dir.join("probe/results.csv"), "ss_speed_err_max_pct");
+    let level = median(&dir.join("probe/results.csv"), "speed_err_rms_rad_s");
     let refine = format!(
-        "[refine]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\nmetric = \"ss_speed_err_max_pct\"\nabove = {level}\nfinest_fraction = [0.03125, 0.03125]\n"
+        "[refine]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\nmetric = \"speed_err_rms_rad_s\"\nabove = {level}\nfinest_fraction = [0.03125, 0.03125]\n"
     );
     let s = dir.join("refined.toml");
     std::fs::write(&s, study(&axes(5), &refine)).unwrap();

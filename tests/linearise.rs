@@ -12,6 +12,9 @@ use mrasweep::model::integrator::Integrator;
 use mrasweep::model::{Instance, Vec2};
 use mrasweep::params::Config;
 
+/// The neuron chain with the corner fade of before (the working point's is the fade rule).
+const CORNER_FADE: [&str; 1] = ["observer.comp_fade_w_rad_s=0"];
+
 /// The four-quadrant study's drive (premagnetised, sensored start at ±100 rad/s, the load ramped in
 /// at 0.5–0.7 s, the speed ramped to `w` at 1.5–2.0 s, 3.5 s), no offset, no T_r law.
 fn drive(w: f64, load: f64, extra: &[&str]) -> Config {
@@ -190,8 +193,8 @@ fn a_push_along_the_dominant_mode_grows_at_ln_rho_over_t_s_at_ten_operating_poin
     let points: [(f64, f64, &[&str]); 10] = [
         (100.0, 0.0, &[]),
         (-100.0, -2.5238, &[]),
-        (50.0, 2.5238, &[]),
-        (-50.0, -2.5238, &[]),
+        (50.0, 2.5238, &CORNER_FADE),
+        (-50.0, -2.5238, &CORNER_FADE),
         (100.0, 2.5238, &LPF),
         (-50.0, 0.0, &LPF),
         (5.0, -2.5238, &LPF),
@@ -213,17 +216,22 @@ fn a_push_along_the_dominant_mode_grows_at_ln_rho_over_t_s_at_ten_operating_poin
 }
 
 #[test]
-fn the_working_neuron_chain_is_unstable_inside_the_compensations_fade_with_a_period_two_mode() {
-    // ω̂_f ≈ 2·50 rad/s + slip: inside the fade (ω_c … 1.5·ω_c, ω_c ≈ 80 rad/s): the fade's slope
-    // reverses ∂arg(C_b²)/∂ω̂_f; the dominant eigenvalue is real and negative (5 kHz at 100 µs), led by ω̂
-    let (_, l) = lin(&drive(50.0, 2.5238, &[]));
+fn the_neuron_chain_is_unstable_inside_the_corner_fade_with_a_period_two_mode_and_stable_with_the_fade_rule() {
+    // ω̂_f ≈ 2·50 rad/s + slip: inside the corner fade (ω_c … 1.5·ω_c, ω_c ≈ 80 rad/s): the fade's
+    // slope reverses ∂arg(C_b²)/∂ω̂_f; the dominant eigenvalue is real and negative (5 kHz at 100 µs),
+    // led by ω̂
+    let (_, l) = lin(&drive(50.0, 2.5238, &CORNER_FADE));
     assert_eq!(l.lin_class, Some(LinClass::Unstable), "{l:?}");
     assert!((l.lin_mode_hz - 5000.0).abs() < 1e-6, "{l:?}");
     assert!(l.lin_mode_states.starts_with("mras.w_e_hat"), "{l:?}");
     assert!(l.lin_active.contains("compensation fade"), "{l:?}");
     // above the fade the same drive is stable
-    let (_, above) = lin(&drive(100.0, 2.5238, &[]));
+    let (_, above) = lin(&drive(100.0, 2.5238, &CORNER_FADE));
     assert_eq!(above.lin_class, Some(LinClass::Stable), "{above:?}");
+    // the working point's fade rule moves the fade below the frequencies the compensated loop holds
+    // at: the same operating point is stable
+    let (_, rule) = lin(&drive(50.0, 2.5238, &[]));
+    assert_eq!(rule.lin_class, Some(LinClass::Stable), "{rule:?}");
 }
 
 #[test]

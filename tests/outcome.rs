@@ -8,6 +8,10 @@ use mrasweep::model::{Outcome, OutcomeClass, Reason, TraceRow, run_instance};
 const RATED: f64 = 1400.0 * std::f64::consts::PI / 30.0;
 const LEVEL: f64 = 0.01 * RATED;
 
+/// The working point as the historical instances below ran: the corner fade and the 1 % gate of the
+/// correlation law, before the fade rule and the gate rule became `paper-working`'s.
+const BEFORE_RULES: [&str; 2] = ["observer.comp_fade_w_rad_s=0", "trid.corr_gate_pct=1"];
+
 fn traced(preset: &str, sets: &[&str]) -> (Outcome, Vec<TraceRow>) {
     run_instance::<f64>(&cfg(preset, sets), vec![], 1)
 }
@@ -57,12 +61,15 @@ fn a_limit_cycle_is_classified_with_its_own_frequency_and_ripple() {
     ] {
         let (o, tr) = traced("paper-working", sets);
         assert_eq!(o.outcome, OutcomeClass::LimitCycle, "{sets:?}: {o:?}");
+        // the deciding window (the worst after the hand-over), the trace's samples of it
+        let wi = o.outcome_window.expect("a judged window decides") as usize - 1;
         let t_end = o.outcome_at_s;
+        assert_eq!(t_end, o.windows[wi].t_end_s, "{sets:?}");
         let w = last_window(&tr, t_end);
         assert_eq!(w.len(), 3000, "{sets:?}");
         let pp = ripple_pp(&w);
         assert!(pp > LEVEL, "{sets:?}: a limit cycle swings more than the level: {pp}");
-        let column = o.windows.last().unwrap().speed_ripple_pp_pct * RATED / 100.0;
+        let column = o.windows[wi].speed_ripple_pp_pct * RATED / 100.0;
         assert!((column - pp).abs() < 1e-9 * pp, "{sets:?}: ripple column {column} against the trace's {pp}");
         // the reported frequency carries (nearly) the largest spectral power of the trace's window: a
         // cycle like this is not one sinusoid (with the premagnetised start its spectrum has peaks
@@ -108,13 +115,17 @@ fn a_rotor_turning_backwards_is_a_runaway_not_a_percentage() {
         "trid.inj_freq_hz=10.0",
         "scenario.load_initial_nm=0.6697743127005791",
     ];
-    let (o, tr) = traced("paper-working", &sets);
+    let (o, tr) = traced("paper-working", &[&sets[..], &BEFORE_RULES].concat());
     assert!(o.peak_bound_ratio < 1.0, "no bound crossed: {o:?}");
     let w = last_window(&tr, 3.0);
     let mean_w = w.iter().map(|r| r.w_m_rad_s).sum::<f64>() / w.len() as f64;
     assert!(mean_w < -LEVEL, "the trace's last window: mean ω_m {mean_w} against ω* = +100");
-    assert_eq!((o.outcome, o.outcome_reason), (OutcomeClass::Runaway, Reason::Reversed), "{o:?}");
-    assert!(o.diverged && (o.diverged_at_s - 3.0).abs() < 1e-9, "{o:?}");
+    // the run is a runaway from its first judged window on (its estimate error growing at 1.0 s); its
+    // last window is the reversal
+    assert_eq!(o.outcome, OutcomeClass::Runaway, "{o:?}");
+    let last = o.windows.iter().rev().find(|w| w.judged).expect("a judged window");
+    assert_eq!((last.verdict, last.reason), (Some(OutcomeClass::Runaway), Reason::Reversed), "{o:?}");
+    assert!(o.diverged && (o.diverged_at_s - 1.0).abs() < 1e-9, "diverged at its first judged window's end: {o:?}");
 }
 
 /// An instance of studies/start-under-load.toml (variant `immediate`): rated-ish load from t = 0 on an
@@ -140,7 +151,8 @@ const UNDER_LOAD: [&str; 16] = [
 
 #[test]
 fn a_wrong_sign_estimate_at_the_hand_over_time_ends_in_no_handover() {
-    let immediate: Vec<&str> = UNDER_LOAD.iter().copied().chain(["controller.start=immediate"]).collect();
+    let immediate: Vec<&str> =
+        UNDER_LOAD.iter().chain(&BEFORE_RULES).copied().chain(["controller.start=immediate"]).collect();
     let (o, tr) = traced("paper-working", &immediate);
     // at the earliest hand-over (0.3 s) the estimate has the wrong sign: ω forward, ω̂ backward
     let at = tr.iter().find(|r| r.time_s >= 0.3 - 1e-9).unwrap();
@@ -257,14 +269,16 @@ fn every_instance_of_a_study_is_classified_as_its_trace_shows() {
             classes.iter().filter(|((w, c), _)| w == v && (c == "runaway" || c == "tripped")).map(|x| x.1).sum();
         assert_eq!(broke, 0, "{v}: {classes:?}");
     }
-    // the class of bounded instances follows from their own trace: the ripple of ω_m − ω* in the
-    // last window against the level (the run replayed alone, traced at every sample; the first ten of
-    // each variant)
+    // the class of bounded instances follows from their own trace: the ripple of ω_m − ω* against
+    // the level, in the last window of a settled run and in the deciding window of a speed-ripple
+    // cycle (the run replayed alone, traced at every sample; the first ten of each variant)
+    let (rc, ac) = (table.col("outcome_reason").unwrap(), table.col("outcome_at_s").unwrap());
     let mut checked = std::collections::BTreeMap::<String, usize>::new();
     for (n, r) in rows.iter().enumerate() {
         let class = OutcomeClass::from_name(&r[oc]).unwrap();
         let seen = checked.entry(r[vc].clone()).or_default();
-        if !matches!(class, OutcomeClass::Settled | OutcomeClass::LimitCycle) || *seen >= 10 {
+        let ripple = class == OutcomeClass::LimitCycle && r[rc] == "ripple";
+        if !(class == OutcomeClass::Settled || ripple) || *seen >= 10 {
             continue;
         }
         *seen += 1;
@@ -286,7 +300,7 @@ fn every_instance_of_a_study_is_classified_as_its_trace_shows() {
                 TraceRow { time_s: f(0), w_ref_rad_s: f(1), w_m_rad_s: f(2), w_m_hat_rad_s: f(3), ..Default::default() }
             })
             .collect();
-        let t_end = rows.last().unwrap().time_s + 1e-4;
+        let t_end = if ripple { r[ac].parse::<f64>().unwrap() } else { rows.last().unwrap().time_s + 1e-4 };
         let pp = ripple_pp(&last_window(&rows, t_end));
         match class {
             OutcomeClass::Settled => assert!(pp <= LEVEL * (1.0 + 1e-6), "id {n} settled with a ripple of {pp} rad/s"),
@@ -294,14 +308,15 @@ fn every_instance_of_a_study_is_classified_as_its_trace_shows() {
         }
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
-    assert!(summary.contains("| settled | limit_cycle |"), "{summary}");
+    assert!(summary.contains("| settled | unsettled | wrong_speed | limit_cycle |"), "{summary}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
-fn a_t_r_law_that_never_ran_is_counted() {
-    // the correlation law at T̂_r0/T_r = 0.5 sits in a limit cycle whose tracking error holds its gate
-    // shut: it never adapts; at T̂_r0/T_r = 1 it does
+fn a_t_r_law_that_never_ran_is_counted_and_the_gate_rule_lets_it_end_the_cycle() {
+    // with the 1 % gate of before, the correlation law at T̂_r0/T_r = 0.5 sits in a limit cycle whose
+    // tracking error holds its gate shut: it never adapts; at T̂_r0/T_r = 1 it does. The gate rule
+    // (10 %, above half the cycle's swing) lets it run through the cycle and end it
     let dir = fresh_dir("outcome", "never");
     let study = dir.join("s.toml");
     std::fs::write(
@@ -310,6 +325,11 @@ fn a_t_r_law_that_never_ran_is_counted() {
 name = "never-adapted"
 [base]
 preset = "paper-working-corr"
+[[variant]]
+name = "gate-1"
+set = { "trid.corr_gate_pct" = 1.0 }
+[[variant]]
+name = "rule"
 [[axis]]
 param = "tr_ratio"
 values = [0.5, 1.0]
@@ -321,9 +341,143 @@ values = [0.5, 1.0]
     let table =
         mrasweep::study::results::Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
     let active = table.numbers("t_r_law_active_s").unwrap();
-    assert_eq!(active[0], 0.0, "T̂_r0/T_r = 0.5: the gate stayed shut");
-    assert!(active[1] > 1.0, "T̂_r0/T_r = 1: the law adapted for {} s", active[1]);
+    let outcome = table.col("outcome").unwrap();
+    assert_eq!(active[0], 0.0, "gate 1 %, T̂_r0/T_r = 0.5: the gate stayed shut");
+    assert_eq!(table.cell(0, outcome), "limit_cycle");
+    assert!(active[1] > 1.0, "gate 1 %, T̂_r0/T_r = 1: the law adapted for {} s", active[1]);
+    assert!(active[2] > 1.0, "the gate rule, T̂_r0/T_r = 0.5: the law adapted for {} s", active[2]);
+    // the cycle decays while the law adapts (window 1: the second half swings less than half the
+    // window, flag `decaying`) and is gone by the last window (w3, filled only where it settled)
+    assert_eq!(table.cell(2, outcome), "settled", "the law ended the cycle");
+    assert!(table.cell(2, table.col("outcome_flags").unwrap()).contains("decaying"));
+    let last = table.numbers("w3_speed_err_pct").unwrap();
+    assert!(last[0].is_nan(), "gate 1 %: still cycling at the end");
+    assert!(last[2] < 0.5, "the gate rule: the law ended the cycle ({} % in the last window)", last[2]);
+    let t_r_err = table.numbers("t_r_err_pct").unwrap();
+    assert!(t_r_err[2].abs() < 3.0, "T̂_r found: {} %", t_r_err[2]);
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
-    assert!(summary.contains("**The T_r law never adapted**") && summary.contains("base: 1 of 2"), "{summary}");
+    assert!(summary.contains("**The T_r law never adapted**") && summary.contains("gate-1: 1 of 2"), "{summary}");
+    assert!(!summary.contains("rule: "), "{summary}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The four-quadrant drive at one operating point (premagnetised, sensored start at 100 rad/s, the
+/// load ramped in at 0.5–0.7 s, the speed ramped to `w` at 1.5–2.0 s, 3.5 s; T_r known, no offset).
+fn four_quadrant_cell(w: f64, load: f64, extra: &[&str]) -> mrasweep::params::Config {
+    let (w, load) = (format!("scenario.speed_changes=[{{t_s=1.5,to={w},ramp_s=0.5}}]"), format!("scenario.load_changes=[{{t_s=0.5,to={load},ramp_s=0.2}}]"));
+    let mut sets = vec![
+        "trid.method=off",
+        "sensors.u_offset_alpha_v=0",
+        "sensors.u_offset_beta_v=0",
+        "sim.t_end_s=3.5",
+        "metrics.startup_s=0.3",
+        "metrics.ss_window_s=0.4",
+        "scenario.speed_initial_rad_s=100",
+        &w,
+        &load,
+    ];
+    sets.extend_from_slice(extra);
+    cfg("paper-working", &sets)
+}
+
+#[test]
+fn a_sample_to_sample_oscillation_is_a_limit_cycle_that_the_decimated_trace_shows_as_a_band() {
+    // inside the corner fade's band (ω_s ≈ 105 rad/s el, between ω_c and 1.5·ω_c) the estimate and
+    // i_sT* alternate from one sample to the next while the shaft, smoothed by inertia, runs steady
+    let c = four_quadrant_cell(51.0, 1.0, &["observer.comp_fade_w_rad_s=0"]);
+    let (o, full) = run_instance::<f64>(&c, vec![], 1);
+    assert_eq!((o.outcome, o.outcome_reason), (OutcomeClass::LimitCycle, Reason::Period2), "{o:?}");
+    assert_eq!(o.ripple_freq_hz, 5000.0, "the mode's frequency is f_s/2");
+    // from the full-rate trace: in the last window successive differences of ω̂_m alternate in sign
+    // and swing by more than the ripple level, while the shaft's own peak-to-peak stays below it
+    let w = last_window(&full, 3.5);
+    let d: Vec<f64> = w.windows(2).map(|p| p[1].w_m_hat_rad_s - p[0].w_m_hat_rad_s).collect();
+    let alternating = d.windows(2).filter(|p| p[0] * p[1] < 0.0).count() as f64 / (d.len() - 1) as f64;
+    assert!(alternating > 0.95, "{:.1} % of successive steps alternate", 100.0 * alternating);
+    let swing = d.iter().map(|x| x.abs()).sum::<f64>() / d.len() as f64;
+    assert!(swing > LEVEL, "ω̂_m steps by {swing} rad/s a sample");
+    assert!(ripple_pp(&w) < LEVEL, "the shaft is steady: {}", ripple_pp(&w));
+    // the default stride keeps one phase of each row's samples, and the band its extremes
+    let (_, dec) = run_instance::<f64>(&c, vec![], 10);
+    let wd = last_window(&dec, 3.5);
+    let one_phase = wd.iter().map(|r| r.w_m_hat_rad_s).fold(f64::MIN, f64::max)
+        - wd.iter().map(|r| r.w_m_hat_rad_s).fold(f64::MAX, f64::min);
+    let band = wd.iter().map(|r| r.w_m_hat_max_rad_s - r.w_m_hat_min_rad_s).sum::<f64>() / wd.len() as f64;
+    assert!(band > 0.9 * swing, "the rows' band {band} against the sample-to-sample swing {swing} (one phase swings {one_phase})");
+    for r in &wd {
+        assert!(r.w_m_hat_min_rad_s <= r.w_m_hat_rad_s && r.w_m_hat_rad_s <= r.w_m_hat_max_rad_s, "{r:?}");
+        assert!(r.i_t_ref_min_a <= r.i_t_ref_max_a, "{r:?}");
+    }
+    // its row: no steady-state error, the failure in its own columns
+    assert!(o.ss_speed_err_max_pct.is_nan() && o.ss_est_err_max_pct.is_nan(), "{o:?}");
+    assert!(o.cycle_pp_pct_rated > 100.0 * LEVEL / RATED, "{o:?}");
+    // the working point's fade rule: the same cell settles, without a sample-rate flag
+    let (o, _) = run_instance::<f64>(&four_quadrant_cell(51.0, 1.0, &[]), vec![], 0);
+    assert_eq!(o.outcome, OutcomeClass::Settled, "{o:?}");
+    assert!(o.outcome_flags.iter().all(|f| f.name() != "period2"), "{o:?}");
+    assert!(o.ss_speed_err_max_pct < 1.0, "{o:?}");
+}
+
+#[test]
+fn run_counts_a_misconfigured_correlation_window_and_the_table_says_it() {
+    // 3 Hz lies below the injection window (1.25·a ≲ 2π f_inj) of paper-working-corr
+    let dir = fresh_dir("outcome", "warn");
+    let study = dir.join("s.toml");
+    std::fs::write(
+        &study,
+        concat!(
+            "name = \"warn\"\n",
+            crate::short_base!("paper-working-corr", "1.0", "0.3"),
+            "\n[[variant]]\nname = \"in\"\n[[variant]]\nname = \"below\"\nset = { \"trid.inj_freq_hz\" = 3.0 }\n",
+            "[[axis]]\nparam = \"tr_ratio\"\nvalues = [0.9, 1.1]\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let st = crate::support::run_cpu(&study, &out, &["--progress", "none"]);
+    let stderr = String::from_utf8_lossy(&st.stderr);
+    let line = stderr.lines().find(|l| l.starts_with("warning:")).unwrap_or_else(|| panic!("{stderr}"));
+    assert!(line.contains("(corr_outside_window): 2 of 4 instances, e.g. id "), "{line}");
+    let table =
+        mrasweep::study::results::Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
+    let (variant, warnings) = (table.col("variant").unwrap(), table.col("warnings").unwrap());
+    assert_eq!(table.len(), 4);
+    for n in 0..table.len() {
+        let v = table.cell(n, variant);
+        assert_eq!(table.cell(n, warnings), if v == "below" { "corr_outside_window" } else { "" }, "{v}");
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("**Warnings**") && summary.contains("corr_outside_window"), "{summary}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_speed_step_at_the_current_limit_outruns_the_filtered_observer_and_a_ramp_does_not() {
+    // 80 → 120 rad/s, no load, T_r known: the step accelerates at the current limit faster than the
+    // neuron chain's estimate follows; the field angle error grows until the plant flux trips
+    let step = ["trid.method=off", "scenario.speed_changes=[{t_s=1.0,to=120.0}]", "scenario.load_changes=[]"];
+    let (o, tr) = traced("paper-working", &step);
+    assert_eq!((o.outcome, o.outcome_reason), (OutcomeClass::Tripped, Reason::OverFlux), "{o:?}");
+    let last = tr.last().unwrap();
+    assert!(last.psi_r_mag_wb > 0.6, "the plant flux at the trip: {}", last.psi_r_mag_wb);
+    // from the trace's own fluxes: the current model's flux (the controller's frame) leaves the
+    // plant's by tens of degrees before the trip, and ω̂ lags the rotor
+    let angle = |r: &TraceRow| {
+        let d = r.psi_r_beta_wb.atan2(r.psi_r_alpha_wb) - r.psi_i_beta_wb.atan2(r.psi_i_alpha_wb);
+        (d + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
+    };
+    let worst = tr.iter().map(|r| angle(r).abs()).fold(0.0, f64::max).to_degrees();
+    assert!(worst > 30.0, "field angle error {worst:.1}°");
+    let lag = tr.iter().map(|r| r.w_m_rad_s - r.w_m_hat_rad_s).fold(0.0, f64::max);
+    assert!(lag > 10.0, "ω̂ lags the rotor by {lag} rad/s at most");
+    // the same target over a 0.3 s ramp settles at the reference
+    let (o, _) = traced("paper-working", &[step[0], "scenario.speed_changes=[{t_s=1.0,to=120.0,ramp_s=0.3}]", step[2]]);
+    assert_eq!(o.outcome, OutcomeClass::Settled, "{o:?}");
+    assert!(o.ss_speed_err_max_pct < 0.1, "{o:?}");
+    // and the unfiltered integrator (exact R_s, no offset) takes the step itself
+    let (o, _) = traced(
+        "paper-working",
+        &[&step[..], &["observer.integrator=pure", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0"]].concat(),
+    );
+    assert_eq!(o.outcome, OutcomeClass::Settled, "{o:?}");
 }

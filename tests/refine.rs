@@ -44,9 +44,9 @@ fn the_refined_edge_matches_a_brute_force_grid_with_a_fraction_of_its_instances(
     // the brute-force grid: 65 × 65 = the lattice of a 9 × 9 grid refined three times
     let grid = write(&dir, "grid.toml", &study(&axes(65), ""));
     run_cpu(&grid, &dir.join("grid"), &[]);
-    let level = median(&dir.join("grid/results.csv"), "ss_speed_err_max_pct");
+    let level = median(&dir.join("grid/results.csv"), "speed_err_rms_rad_s");
     let refine = format!(
-        "[refine]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\nmetric = \"ss_speed_err_max_pct\"\nabove = {level}\nfinest_fraction = [0.015625, 0.015625]\n"
+        "[refine]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\nmetric = \"speed_err_rms_rad_s\"\nabove = {level}\nfinest_fraction = [0.015625, 0.015625]\n"
     );
     let refined = write(&dir, "refined.toml", &study(&axes(9), &refine));
     run_cpu(&refined, &dir.join("refined"), &[]);
@@ -97,11 +97,11 @@ fn the_refined_edge_matches_a_brute_force_grid_with_a_fraction_of_its_instances(
 #[test]
 fn an_interrupted_or_sharded_refinement_gives_the_results_of_one_run() {
     let dir = fresh_dir("refine", "resume");
-    let refine = "[refine]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\nmetric = \"ss_speed_err_max_pct\"\nabove = LEVEL\nfinest_fraction = [0.03125, 0.03125]\n";
+    let refine = "[refine]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\nmetric = \"speed_err_rms_rad_s\"\nabove = LEVEL\nfinest_fraction = [0.03125, 0.03125]\n";
     // a level inside the plane, from a coarse look
     let probe = write(&dir, "probe.toml", &study(&axes(5), ""));
     run_cpu(&probe, &dir.join("probe"), &[]);
-    let level = median(&dir.join("probe/results.csv"), "ss_speed_err_max_pct");
+    let level = median(&dir.join("probe/results.csv"), "speed_err_rms_rad_s");
     let text = study(&axes(5), &refine.replace("LEVEL", &level.to_string()));
     let s = write(&dir, "refined.toml", &text);
     run_cpu(&s, &dir.join("whole"), &["--batch-size", "8"]);

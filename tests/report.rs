@@ -50,7 +50,10 @@ fn quick_report_writes_every_figure_table_and_claim() {
     );
     for n in &names {
         let (w, h, ink) = png_ink(&out.join("studies/paper-tr-dc/figures").join(n));
-        assert!(w > WIDTH && h > 2 * HEIGHT, "{n}: {w}×{h}, 20 panels in 5 rows and 4 columns");
+        // the outcome map draws its 20 panels in 5 rows and 4 columns; a metric's map puts the panels
+        // of observers that settled nowhere (no steady-state value: §6) in thin rows of their word
+        let tall = if n == "outcome.png" { 2 * HEIGHT } else { HEIGHT };
+        assert!(w > WIDTH && h > tall, "{n}: {w}×{h}, 20 panels in 4 columns");
         assert!(ink > 0.3, "{n}: mostly blank");
     }
     assert!(out.join("studies/monte-carlo/figures/ecdf.png").exists());

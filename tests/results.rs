@@ -191,7 +191,7 @@ fn one_study_cell_reruns_alone_to_the_same_metrics() {
 }
 
 #[test]
-fn json_outputs_parse_and_auto_picks_the_faster_engine_here() {
+fn json_outputs_parse_and_auto_follows_its_rule() {
     let dir = scratch("json");
     let study = dir.join("study.toml");
     std::fs::write(&study, TYPED).unwrap();
@@ -220,51 +220,38 @@ fn json_outputs_parse_and_auto_picks_the_faster_engine_here() {
     assert!(st.status.success() && String::from_utf8_lossy(&st.stdout).contains("mrasweep"));
     let st = bin().arg("man").output().unwrap();
     assert!(st.status.success() && String::from_utf8_lossy(&st.stdout).starts_with(".ie"), "roff");
-    // with only CPU adapters (lavapipe here) auto runs the native engine; with a real GPU, the GPU
+    // auto by its rule: a real GPU if there is one, else the native f64 engine (lavapipe is a CPU
+    // adapter); never by a timing, so two runs give the same rows byte for byte
     let real_gpu = mrasweep::engine::gpu::GpuEngine::new()
-        .map(|g| g.adapter_info().device_type != wgpu::DeviceType::Cpu)
+        .map(|g| mrasweep::engine::is_real_gpu(g.adapter_info().device_type))
         .unwrap_or(false);
-    let cache = dir.join("cache");
     let auto = |out: &str| {
         let st = bin()
             .arg("run")
             .arg(&study)
             .args(["--backend", "auto", "--json", "--progress", "none", "--out"])
             .arg(dir.join(out))
-            .env("XDG_CACHE_HOME", &cache)
-            .env_remove("MRASWEEP_AUTO_CACHE")
             .output()
             .unwrap();
         assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
         st
     };
-    let st = auto("auto");
-    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
-    let engine = v["engine"].as_str().unwrap();
-    let err = String::from_utf8_lossy(&st.stderr);
-    if real_gpu {
-        assert!(engine.starts_with("gpu"), "auto chose {engine} beside a real GPU");
-    } else {
-        // the notice gives both probe rates; the engine chosen is the faster
-        let notice: Vec<&str> = err.lines().filter(|l| l.starts_with("notice:")).collect();
-        assert_eq!(notice.len(), 1, "one notice saying why: {err}");
-        let rate = |after: &str| -> f64 {
-            notice[0].split(after).nth(1).unwrap().split([' ', ',', ':']).next().unwrap().parse().unwrap()
-        };
-        let (cpu, adapter) = (rate("CPU engine = "), rate("adapter = "));
-        assert_eq!(engine.starts_with("cpu"), cpu >= adapter, "{engine} after {}", notice[0]);
-        eprintln!("{}", notice[0]);
-        // a CPU choice is remembered: the next run on this build and these drivers skips the probe
-        let again = auto("auto-again");
-        let err = String::from_utf8_lossy(&again.stderr);
-        let v: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
-        if engine.starts_with("cpu") {
-            assert!(err.contains("chose it before") && err.contains("cached in"), "{err}");
-            assert!(v["engine"].as_str().unwrap().starts_with("cpu"));
+    let (one, two) = (auto("auto"), auto("auto-again"));
+    for st in [&one, &two] {
+        let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+        let engine = v["engine"].as_str().unwrap();
+        let err = String::from_utf8_lossy(&st.stderr);
+        if real_gpu {
+            assert!(engine.starts_with("gpu"), "auto chose {engine} beside a real GPU");
         } else {
-            assert!(err.contains("probe in instance-steps/s"), "an adapter choice is probed again: {err}");
+            assert!(engine.starts_with("cpu (f64"), "auto chose {engine} without a real GPU");
+            let notice: Vec<&str> = err.lines().filter(|l| l.starts_with("notice:")).collect();
+            assert_eq!(notice.len(), 1, "one notice saying why: {err}");
+            assert!(!notice[0].contains("probe"), "no timing decides: {}", notice[0]);
         }
     }
+    let rows = |out: &str| std::fs::read(dir.join(out).join("results.csv")).unwrap();
+    assert_eq!(rows("auto"), rows("auto-again"), "the same command, the same rows");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -350,4 +337,31 @@ fn verify_judges_the_columns_that_state_a_tolerance() {
         assert!(with_tol.contains(&m), "{m}");
     }
     assert_eq!(tols.len(), 12);
+}
+
+/// An axis named as an output column (`t_r_actual_s`, the plant's T_r) is one column, not two: a
+/// Parquet file with a name twice does not load in polars or pandas.
+#[test]
+fn an_axis_named_as_an_output_column_is_written_once() {
+    let dir = scratch("axis-output");
+    let study = dir.join("study.toml");
+    let text = concat!(
+        "name = \"axis-output\"\n",
+        crate::short_base!("paper-working", 0.1, 0.05),
+        "[[axis]]\nparam = \"t_r_actual_s\"\nvalues = [0.0896, 0.12]\n"
+    );
+    std::fs::write(&study, text).unwrap();
+    let out = dir.join("out");
+    crate::support::run_cpu(&study, &out, &["--progress", "none"]);
+    let table = Table::parse(&std::fs::read_to_string(out.join("results.csv")).unwrap()).unwrap();
+    let mut names = table.header.clone();
+    names.sort();
+    let n = names.len();
+    names.dedup();
+    assert_eq!(names.len(), n, "a column named twice: {:?}", table.header);
+    let t_r = table.numbers("t_r_actual_s").unwrap();
+    assert!((t_r[0] - 0.0896).abs() < 1e-12 && (t_r[1] - 0.12).abs() < 1e-12, "{t_r:?}");
+    let reader = SerializedFileReader::new(std::fs::File::open(out.join("results.parquet")).unwrap()).unwrap();
+    assert_eq!(reader.metadata().file_metadata().schema_descr().num_columns(), n);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

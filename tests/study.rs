@@ -278,7 +278,9 @@ fn the_default_study_runs_end_to_end() {
         summary.contains("| working+paper |") && summary.contains("| working+correlation |") && summary.contains("p95")
     );
     assert!(
-        summary.contains("| settled | limit_cycle | runaway | tripped | no_handover | start_failed |"),
+        summary.contains(
+            "| settled | unsettled | wrong_speed | limit_cycle | runaway | tripped | no_handover | start_failed |"
+        ),
         "{summary}"
     );
     // the summary's rows, recounted here from results.csv: instances per class and the settled
@@ -287,15 +289,16 @@ fn the_default_study_runs_end_to_end() {
     let head = rd.headers().unwrap().clone();
     let col = |n: &str| head.iter().position(|h| h == n).unwrap();
     let (v, o, m) = (col("variant"), col("outcome"), col("ss_speed_err_max_pct"));
-    let classes = ["settled", "limit_cycle", "runaway", "tripped", "no_handover", "start_failed"];
-    let mut per: std::collections::BTreeMap<String, ([usize; 6], Vec<f64>)> = Default::default();
+    let classes =
+        ["settled", "unsettled", "wrong_speed", "limit_cycle", "runaway", "tripped", "no_handover", "start_failed"];
+    let mut per: std::collections::BTreeMap<String, ([usize; 8], Vec<f64>)> = Default::default();
     for rec in rd.records() {
         let rec = rec.unwrap();
         let e = per.entry(rec[v].to_string()).or_default();
         e.0[classes.iter().position(|c| *c == &rec[o]).unwrap()] += 1;
-        if &rec[o] == "settled"
-            && let Ok(x) = rec[m].parse::<f64>()
-        {
+        // the error column is filled exactly where the run settled
+        assert_eq!(rec[m].is_empty(), &rec[o] != "settled", "{rec:?}");
+        if let Ok(x) = rec[m].parse::<f64>() {
             e.1.push(x);
         }
     }

@@ -19,8 +19,6 @@ pub fn rel(a: f64, b: f64) -> f64 {
 pub fn bin() -> std::process::Command {
     let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_mrasweep"));
     c.env_remove("SLURM_ARRAY_TASK_ID").env_remove("SLURM_ARRAY_TASK_COUNT").env_remove("JOB_COMPLETION_INDEX");
-    // `--backend auto` probes in every test run (the test of its cache sets its own folder)
-    c.env("MRASWEEP_AUTO_CACHE", "off");
     c
 }
 
