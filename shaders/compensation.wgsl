@@ -5,20 +5,23 @@ fn flux_frequency(w_e_hat: f32, t_r_hat_s: f32, psi_i: vec2<f32>, i_s: vec2<f32>
     return w_e_hat + P.comp.l_m_h * cross(psi_i, i_s) / (t_r_hat_s * max(norm2(psi_i), P.comp.psi_floor2));
 }
 
-// The compensated stator flux C_b(ω̂_f)ⁿ · raw.
-fn compensate(raw: vec2<f32>, w_f: f32) -> vec2<f32> {
+// The compensated stator flux C_b(ω̂_f)ⁿ · raw; open: a start-up aid, not the observer, closes the loop.
+fn compensate(raw: vec2<f32>, w_f: f32, open: bool) -> vec2<f32> {
+    let w_fade = select(P.comp.w_fade, P.comp.w_fade_open, open);
+    let inv_fade_width = select(P.comp.inv_fade_width, P.comp.inv_fade_width_open, open);
+    let h_floor = select(P.comp.h_floor, P.comp.h_floor_open, open);
     var c = vec2<f32>(1.0, 0.0);
     if (comp_kind() == COMP_OFF) {
         return raw;
     } else if (comp_kind() == COMP_EXACT) {
         var h = w_f * P.comp.half_t_s;
-        h = select(min(h, -P.comp.h_floor), max(h, P.comp.h_floor), h >= 0.0);
+        h = select(min(h, -h_floor), max(h, h_floor), h >= 0.0);
         c = vec2<f32>(P.comp.re, -P.comp.im * cot(h));
     } else {
-        let w = select(min(w_f, -P.comp.w_fade), max(w_f, P.comp.w_fade), w_f >= 0.0);
+        let w = select(min(w_f, -w_fade), max(w_f, w_fade), w_f >= 0.0);
         c = vec2<f32>(1.0, -P.comp.w_c / w);
     }
-    let b = min(max((abs(w_f) - P.comp.w_fade) * P.comp.inv_fade_width, 0.0), 1.0);
+    let b = min(max((abs(w_f) - w_fade) * inv_fade_width, 0.0), 1.0);
     let one = vec2<f32>(1.0, 0.0);
     var c_n = one + (c - one) * b;
     if (P.comp.squared != 0u) {

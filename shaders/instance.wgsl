@@ -100,7 +100,9 @@ fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observa
         w_sync = flux_frequency(w_e_hat_prev, t_r_hat_prev, S.cm.psi_r, S.i_meas_prev);
     }
     let w_f = select(0.0, w_sync, comp_on);
-    let psi_v = voltage_model_step(S.u_meas_prev, S.i_meas_prev, i_meas, w_f);
+    // a start-up aid closes the loop until the hand-over (observer-only runs as after one)
+    let open = mode() == MODE_SENSORLESS && aided();
+    let psi_v = voltage_model_step(S.u_meas_prev, S.i_meas_prev, i_meas, w_f, open);
     S.cm.psi_r = current_model_step(S.cm.psi_r, i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
     let psi_i = S.cm.psi_r;
     speed_mras_step(psi_i, psi_v, t_s);
@@ -119,7 +121,7 @@ fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observa
     }
     let field_obs = unit_or_alpha(psi_i);
     let w_err = w_ref - S.mras.w_e_hat / P.plant.pole_pairs;
-    let tr_active = tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, w_err, t_s);
+    let tr_active = tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, open, w_err, t_s);
     return Observation(psi_v, psi_i, i_mean, w_sync, tr_active);
 }
 

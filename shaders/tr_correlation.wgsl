@@ -39,7 +39,7 @@ fn matched_step(y0_in: vec2<f32>, y1_in: vec2<f32>, x: vec2<f32>) -> MatchedOut 
 }
 
 // One step: returns (increment of T̂_r, 1 if the lane adapts else 0).
-fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, w_f: f32, w_err: f32,
+fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, w_f: f32, open: bool, w_err: f32,
                     t_r_hat: f32, t_s: f32, l_m_h: f32, enabled: bool) -> vec2<f32> {
     let axis = unit_or_alpha(select(psi_i, psi_v, P.corr.axis_voltage != 0u));
     // 1. eq (8) and its sensitivity, the same zero-order hold
@@ -56,8 +56,8 @@ fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: 
     let sens = matched_step(S.corr.sens_path.y[0], S.corr.sens_path.y[1], axis * S.corr.s);
     S.corr.sens_path.y[0] = sens.y0;
     S.corr.sens_path.y[1] = sens.y1;
-    let psi_vm = compensate(flux.z, w_f) - leak;
-    let sens_f = compensate(sens.z, w_f);
+    let psi_vm = compensate(flux.z, w_f, open) - leak;
+    let sens_f = compensate(sens.z, w_f, open);
     // 3. error and sensitivity along the axis, band-passed
     let e_bp = band_pass_step(S.corr.e_bp, dot(psi_v - psi_vm, axis));
     S.corr.e_bp = e_bp.bp;

@@ -165,7 +165,7 @@ fn exact_compensation_makes_the_neuron_chain_respond_as_the_pure_integrator_at_t
         i.x = Vec2::new(z[2], z[3]);
         i.n2.y = Vec2::new(z[4], z[5]);
         let raw = i.integrate(Vec2::new(z[6], z[7]));
-        let out = Compensation::<f64>::new(&c).compensate(raw, w_f);
+        let out = Compensation::<f64>::new(&c).compensate(raw, w_f, false);
         (vec![i.n1.y.a, i.n1.y.b, i.x.a, i.x.b, i.n2.y.a, i.n2.y.b], vec![out.a, out.b])
     };
     let z0 = [0.0; 8];

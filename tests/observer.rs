@@ -176,7 +176,7 @@ fn chain_over_pure(cfg: &mrasweep::params::Config, w: f64) -> (f64, f64) {
     let n = 12_000; // the neurons' double pole 0.992: transients below 1e-30 by then
     for k in 0..n {
         let e = Vec2::new((th * k as f64).cos(), (th * k as f64).sin());
-        let y = comp.compensate(it.integrate(e), w);
+        let y = comp.compensate(it.integrate(e), w, false);
         if k == n - 1 {
             // pure: T_s·e^{jθ}/(e^{jθ} − 1)·e_k ; ratio = y / pure
             let (ca, sa) = (th.cos(), th.sin());

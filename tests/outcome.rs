@@ -481,3 +481,29 @@ fn a_speed_step_at_the_current_limit_outruns_the_filtered_observer_and_a_ramp_do
     );
     assert_eq!(o.outcome, OutcomeClass::Settled, "{o:?}");
 }
+
+/// The fade rule answers an instability of the closed loop; while the sensored start closes it the
+/// compensation fades in at the corner. studies/working-neuron-limits.toml's instance 494 (paper-t1,
+/// 150 rad/s, T̂_r0/T_r = 2, the immediate start at the current limit, handed over at 0.6 s): with the
+/// rule's fade from standstill its observer flux ran away at 0.163 s, before the hand-over; with the
+/// corner fade it settles. Both fades now settle it, handed over at 0.6 s.
+#[test]
+fn the_fade_rule_waits_for_the_hand_over() {
+    let sets = [
+        "trid.method=off",
+        "scenario.speed_changes=[]",
+        "scenario.load_changes=[]",
+        "sim.t_end_s=2.0",
+        "controller.start=immediate",
+        "controller.handover_t_s=0.6",
+        "controller.handover_min_w_e_rad_s=0.0",
+        "controller.handover_agree_s=0.0",
+        "scenario.speed_initial_rad_s=150.0",
+        "nominal.t_r_hat0_s=0.1792",
+    ];
+    for fade in ["observer.comp_fade_w_rad_s=-1", "observer.comp_fade_w_rad_s=0"] {
+        let (o, _) = traced("paper-working", &[&sets[..], &[fade]].concat());
+        assert_eq!(o.outcome, OutcomeClass::Settled, "{fade}: {o:?}");
+        assert!((o.handover_at_s - 0.6).abs() < 1e-3, "{fade}: handed over at {}", o.handover_at_s);
+    }
+}

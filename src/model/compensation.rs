@@ -56,12 +56,16 @@ pub struct Compensation<T> params CompParams as "CompParams" {
     pub im: T => param f32,
     /// Continuous form `C = 1 − j·w_c/ω̂_f`.
     pub w_c: T => param f32,
-    /// Fade-in: ω_0 and 1/(0.5·ω_0).
+    /// Fade-in: ω_0 and 1/(0.5·ω_0) once the observer closes the loop, and while a start-up aid still
+    /// closes it (`_open`: the corner fade where the fade rule is chosen, docs/method.md §11.5).
     pub w_fade: T => param f32,
     pub inv_fade_width: T => param f32,
+    pub w_fade_open: T => param f32,
+    pub inv_fade_width_open: T => param f32,
     /// `T_s/2`, and the smallest |h| evaluated (`ω_0·T_s/2`: below it b = 0 and C is not used).
     pub half_t_s: T => param f32,
     pub h_floor: T => param f32,
+    pub h_floor_open: T => param f32,
     /// For ω̂_f: `L_m` and the floor of |ψ̂_i|² ((0.1·ψ_r*)², as the controller's slip).
     pub l_m_h: T => param f32,
     pub psi_floor2: T => param f32,
@@ -84,6 +88,9 @@ impl<T: Real> Compensation<T> {
             }
         };
         let w_fade = fade_w_rad_s(cfg, w_c);
+        // the fade rule answers an instability of the closed loop: while an aid closes it the
+        // compensation fades in at the corner, as the rule's alternative does
+        let w_fade_open = if cfg.observer.comp_fade_w_rad_s < 0.0 { w_c } else { w_fade };
         let psi_floor = 0.1 * cfg.controller.psi_r_ref_wb;
         Self {
             kind,
@@ -93,8 +100,11 @@ impl<T: Real> Compensation<T> {
             w_c: T::lit(w_c),
             w_fade: T::lit(w_fade),
             inv_fade_width: T::lit(1.0 / (0.5 * w_fade)),
+            w_fade_open: T::lit(w_fade_open),
+            inv_fade_width_open: T::lit(1.0 / (0.5 * w_fade_open)),
             half_t_s: T::lit(t_s / 2.0),
             h_floor: T::lit(w_fade * t_s / 2.0),
+            h_floor_open: T::lit(w_fade_open * t_s / 2.0),
             l_m_h: T::lit(cfg.nominal.l_m_h),
             psi_floor2: T::lit(psi_floor * psi_floor),
         }
@@ -107,22 +117,26 @@ impl<T: Real> Compensation<T> {
         w_e_hat + self.l_m_h * psi_i.cross(i_s) / (t_r_hat_s * psi_i.norm2().max(self.psi_floor2))
     }
 
-    /// The compensated stator flux `C_b(ω̂_f)ⁿ · raw`.
+    /// The compensated stator flux `C_b(ω̂_f)ⁿ · raw`; `open`: a start-up aid, not the observer, closes
+    /// the loop (the open-loop fade).
     #[inline(always)]
-    pub fn compensate(&self, raw: Vec2<T>, w_f: T) -> Vec2<T> {
+    pub fn compensate(&self, raw: Vec2<T>, w_f: T, open: T::Mask) -> Vec2<T> {
+        let w_fade = T::select(open, self.w_fade_open, self.w_fade);
+        let inv_fade_width = T::select(open, self.inv_fade_width_open, self.inv_fade_width);
+        let h_floor = T::select(open, self.h_floor_open, self.h_floor);
         let c = match self.kind {
             CompKind::Off => return raw,
             CompKind::Exact => {
                 let h = w_f * self.half_t_s;
-                let h = T::select(h.ge(T::zero()), h.max(self.h_floor), h.min(-self.h_floor));
+                let h = T::select(h.ge(T::zero()), h.max(h_floor), h.min(-h_floor));
                 Vec2::new(self.re, -self.im * cot(h))
             }
             CompKind::Continuous => {
-                let w = T::select(w_f.ge(T::zero()), w_f.max(self.w_fade), w_f.min(-self.w_fade));
+                let w = T::select(w_f.ge(T::zero()), w_f.max(w_fade), w_f.min(-w_fade));
                 Vec2::new(T::one(), -self.w_c / w)
             }
         };
-        let b = ((w_f.abs() - self.w_fade) * self.inv_fade_width).max(T::zero()).min(T::one());
+        let b = ((w_f.abs() - w_fade) * inv_fade_width).max(T::zero()).min(T::one());
         let one = Vec2::new(T::one(), T::zero());
         let c_b = one.add(c.sub(one).scale(b));
         let c_n = if self.squared { c_b.cmul(c_b) } else { c_b };

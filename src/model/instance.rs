@@ -313,7 +313,10 @@ impl<T: Real> Instance<T> {
             T::zero()
         };
         let w_f = if comp_on { w_sync } else { T::zero() };
-        let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, w_f);
+        // a start-up aid closes the loop until the hand-over (observer-only: the observer never does,
+        // but its estimate is what is judged, so it runs as after one)
+        let open = if self.mode == ControlMode::Sensorless { self.startup.aided() } else { T::Mask::splat(false) };
+        let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, w_f, open);
         let psi_i = self.cm.current_model_step(i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
         self.mras.speed_mras_step(psi_i, psi_v, t_s);
         if self.startup.kind == Startup::If {
@@ -333,7 +336,7 @@ impl<T: Real> Instance<T> {
         let w_err = self.w_ref - self.w_m_hat();
         let vm = &self.vm;
         let tr_active =
-            self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, w_err, t_s);
+            self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, open, w_err, t_s);
         Observation { psi_v, psi_i, i_mean, w_sync, tr_active }
     }
 

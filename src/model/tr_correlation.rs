@@ -318,6 +318,7 @@ impl<T: Real> Correlation<T> {
         i_mean: Vec2<T>,
         i_s: Vec2<T>,
         w_f: T,
+        open: T::Mask,
         w_err: T,
         t_r_hat: T,
         t_s: T,
@@ -335,8 +336,8 @@ impl<T: Real> Correlation<T> {
         let leak = i_s.scale(vm.l_r_over_l_m * vm.sigma_l_s_h);
         let flux = self.flux_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.p).add(leak));
         let sens = self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.s));
-        let psi_vm = vm.comp.compensate(flux, w_f).sub(leak);
-        let sens_f = vm.comp.compensate(sens, w_f);
+        let psi_vm = vm.comp.compensate(flux, w_f, open).sub(leak);
+        let sens_f = vm.comp.compensate(sens, w_f, open);
         // 3. error and sensitivity along the axis, band-passed
         let e = self.e_bp.band_pass_step(&self.bp, psi_v.sub(psi_vm).dot(axis));
         let g = self.g_bp.band_pass_step(&self.bp, sens_f.dot(axis));

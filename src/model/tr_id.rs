@@ -73,7 +73,7 @@ impl<T: Real> TrId<T> {
 
     /// One identification step at sample `k`. `field` is the unit phasor of the field axis, `inj` the
     /// injection phasor's sine at this sample; `i_mean` the sample's trapezoidal mean current, `vm`
-    /// the voltage model and `w_f` the ω̂_f its compensation was evaluated at, `w_err` the speed
+    /// the voltage model and `w_f` the ω̂_f its compensation was evaluated at (`open` where an aid closes the loop), `w_err` the speed
     /// loop's tracking error ω* − ω̂_m (correlation law). Returns the instances whose T̂_r adapted.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the WGSL twin takes the same flat argument list
@@ -88,6 +88,7 @@ impl<T: Real> TrId<T> {
         inj_sin: T,
         vm: &VoltageModel<T>,
         w_f: T,
+        open: T::Mask,
         w_err: T,
         t_s: T,
     ) -> T::Mask {
@@ -130,6 +131,7 @@ impl<T: Real> TrId<T> {
                     i_mean,
                     i_s,
                     w_f,
+                    open,
                     w_err,
                     self.t_r_hat_s,
                     t_s,

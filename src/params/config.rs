@@ -335,7 +335,8 @@ pub struct Observer {
     /// The compensation fades in between ω_0 and 1.5·ω_0 of |ω̂_f| (electrical rad/s), where C is
     /// singular at standstill; 0 = the corner ω_c of the compensated integrator (the "corner fade",
     /// the default here and `paper-working`'s before the fade rule); negative = the fade rule
-    /// (`speed_mras::fade_rule_w_rad_s`, `paper-working`'s).
+    /// (`speed_mras::fade_rule_w_rad_s`, `paper-working`'s) once the observer closes the loop, the
+    /// corner fade while a start-up aid still closes it.
     pub comp_fade_w_rad_s: f64,
 }
 
