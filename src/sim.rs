@@ -166,9 +166,12 @@ pub fn run_sim(
 /// decimated trace aliases): the window it was found in, its size, and where the trace shows it.
 fn period2_note(o: &Outcome, trace_every: u32) -> Option<String> {
     use crate::model::{Flag, Reason};
-    let w = o.windows.iter().enumerate().filter(|(_, w)| w.complete).max_by(|a, b| {
-        a.1.period2_w_hat_rad_s.total_cmp(&b.1.period2_w_hat_rad_s)
-    })?;
+    let w = o
+        .windows
+        .iter()
+        .enumerate()
+        .filter(|(_, w)| w.complete)
+        .max_by(|a, b| a.1.period2_w_hat_rad_s.total_cmp(&b.1.period2_w_hat_rad_s))?;
     let oscillates = o.outcome_reason == Reason::Period2 || o.outcome_flags.contains(&Flag::Period2);
     if !oscillates {
         return None;

@@ -253,10 +253,8 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
         && class_mismatch.is_empty()
         && outcome_mismatch.is_empty()
         && metrics.iter().all(|m| m.outside == 0);
-    let classes = OutcomeClass::ALL
-        .iter()
-        .map(|c| (c.name(), reference.iter().filter(|o| o.outcome == *c).count()))
-        .collect();
+    let classes =
+        OutcomeClass::ALL.iter().map(|c| (c.name(), reference.iter().filter(|o| o.outcome == *c).count())).collect();
     VerifyReport {
         instances: reference.len(),
         classes,

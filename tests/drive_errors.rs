@@ -232,7 +232,8 @@ fn four_quadrant_summary_states_the_regenerating_failures_with_their_cells() {
     let speeds = text.lines().find(|l| l.starts_with("values = [-150.0")).expect("the speed axis");
     let loads = text.lines().find(|l| l.starts_with("linspace = [-2.5238")).expect("the load axis");
     let corner = "\n[[variant]]\nname = \"neuron-corner-fade\"\nset = { \"observer.comp_fade_w_rad_s\" = 0.0 }\n";
-    let small = text.replace(speeds, "values = [-7.0, 7.0, 60.0]").replace(loads, "values = [-2.5238, 2.5238]") + corner;
+    let small =
+        text.replace(speeds, "values = [-7.0, 7.0, 60.0]").replace(loads, "values = [-2.5238, 2.5238]") + corner;
     let dir = fresh_dir("drive", "four-quadrant");
     let study = dir.join("four-quadrant.toml");
     std::fs::write(&study, small).unwrap();

@@ -364,7 +364,10 @@ values = [0.5, 1.0]
 /// The four-quadrant drive at one operating point (premagnetised, sensored start at 100 rad/s, the
 /// load ramped in at 0.5–0.7 s, the speed ramped to `w` at 1.5–2.0 s, 3.5 s; T_r known, no offset).
 fn four_quadrant_cell(w: f64, load: f64, extra: &[&str]) -> mrasweep::params::Config {
-    let (w, load) = (format!("scenario.speed_changes=[{{t_s=1.5,to={w},ramp_s=0.5}}]"), format!("scenario.load_changes=[{{t_s=0.5,to={load},ramp_s=0.2}}]"));
+    let (w, load) = (
+        format!("scenario.speed_changes=[{{t_s=1.5,to={w},ramp_s=0.5}}]"),
+        format!("scenario.load_changes=[{{t_s=0.5,to={load},ramp_s=0.2}}]"),
+    );
     let mut sets = vec![
         "trid.method=off",
         "sensors.u_offset_alpha_v=0",
@@ -403,7 +406,10 @@ fn a_sample_to_sample_oscillation_is_a_limit_cycle_that_the_decimated_trace_show
     let one_phase = wd.iter().map(|r| r.w_m_hat_rad_s).fold(f64::MIN, f64::max)
         - wd.iter().map(|r| r.w_m_hat_rad_s).fold(f64::MAX, f64::min);
     let band = wd.iter().map(|r| r.w_m_hat_max_rad_s - r.w_m_hat_min_rad_s).sum::<f64>() / wd.len() as f64;
-    assert!(band > 0.9 * swing, "the rows' band {band} against the sample-to-sample swing {swing} (one phase swings {one_phase})");
+    assert!(
+        band > 0.9 * swing,
+        "the rows' band {band} against the sample-to-sample swing {swing} (one phase swings {one_phase})"
+    );
     for r in &wd {
         assert!(r.w_m_hat_min_rad_s <= r.w_m_hat_rad_s && r.w_m_hat_rad_s <= r.w_m_hat_max_rad_s, "{r:?}");
         assert!(r.i_t_ref_min_a <= r.i_t_ref_max_a, "{r:?}");

@@ -305,7 +305,8 @@ pub fn transition_frequency_hz(n: f64, first: f64, last: f64, t_s_s: f64) -> f64
 /// window (the convergence rules judge only that one).
 pub fn judge_window(w: &WindowMetrics, lv: &Levels, t_r_end: Option<f64>) -> Judgement {
     let level = lv.ripple_rad_s;
-    let j = |class, reason, freq_hz, cycle_pp_rad_s| Judgement { class, reason, freq_hz, cycle_pp_rad_s, flags: vec![] };
+    let j =
+        |class, reason, freq_hz, cycle_pp_rad_s| Judgement { class, reason, freq_hz, cycle_pp_rad_s, flags: vec![] };
     let nan = f64::NAN;
     let ref_mean = w.ref_mean_rad_s;
     let w_mean = ref_mean + w.speed_err_mean_rad_s;
@@ -366,15 +367,11 @@ pub fn judge_window(w: &WindowMetrics, lv: &Levels, t_r_end: Option<f64>) -> Jud
     flag(w.i_limit_share > 0.0, Flag::CurrentLimit);
     flag(w.u_limit_share > 0.0, Flag::VoltageLimit);
     flag(
-        !lv.replay
-            && (p2_w > FLAG_PERIOD2_PER_LEVEL * level || p2_i > FLAG_PERIOD2_PER_LEVEL * lv.ripple_i_t_a),
+        !lv.replay && (p2_w > FLAG_PERIOD2_PER_LEVEL * level || p2_i > FLAG_PERIOD2_PER_LEVEL * lv.ripple_i_t_a),
         Flag::Period2,
     );
     flag(!lv.replay && w.est_swing_pp_rad_s > FLAG_SWING_PER_LEVEL * level, Flag::EstimateSwing);
-    flag(
-        w.speed_ripple_pp_rad_s > level || (!lv.replay && w.est_swing_pp_rad_s > level),
-        Flag::Decaying,
-    );
+    flag(w.speed_ripple_pp_rad_s > level || (!lv.replay && w.est_swing_pp_rad_s > level), Flag::Decaying);
     Judgement { flags, ..j(OutcomeClass::Settled, Reason::None, nan, nan) }
 }
 
@@ -573,19 +570,31 @@ mod tests {
         let growing = WindowMetrics { est_err_early_max_rad_s: 2.0, est_err_late_max_rad_s: 9.0, ..steady() };
         assert_eq!(class_of(growing), (Runaway, Reason::Growing));
         // instance 30101 of four-quadrant-refined: ω̂ 27.8 / 66.9 rad/s from one sample to the next
-        let p2 = WindowMetrics { period2_w_hat_rad_s: 19.55, est_swing_pp_rad_s: 39.1, est_swing_late_pp_rad_s: 39.1, ..steady() };
+        let p2 = WindowMetrics {
+            period2_w_hat_rad_s: 19.55,
+            est_swing_pp_rad_s: 39.1,
+            est_swing_late_pp_rad_s: 39.1,
+            ..steady()
+        };
         let v = judge_window(&p2, &levels(), None);
         assert_eq!((v.class, v.reason, v.freq_hz), (LimitCycle, Reason::Period2, 5000.0));
         let p2_i = WindowMetrics { period2_i_t_ref_a: 0.2, ..steady() };
         assert_eq!(class_of(p2_i), (LimitCycle, Reason::Period2));
-        let cycle = WindowMetrics { speed_ripple_pp_rad_s: 23.4, speed_ripple_late_pp_rad_s: 23.0, cycle_hz: 7.1, ..steady() };
+        let cycle =
+            WindowMetrics { speed_ripple_pp_rad_s: 23.4, speed_ripple_late_pp_rad_s: 23.0, cycle_hz: 7.1, ..steady() };
         assert_eq!(class_of(cycle), (LimitCycle, Reason::Ripple));
-        assert_eq!(class_of(WindowMetrics { est_swing_pp_rad_s: 3.0, est_swing_late_pp_rad_s: 2.9, ..steady() }), (LimitCycle, Reason::EstimateRipple));
+        assert_eq!(
+            class_of(WindowMetrics { est_swing_pp_rad_s: 3.0, est_swing_late_pp_rad_s: 2.9, ..steady() }),
+            (LimitCycle, Reason::EstimateRipple)
+        );
         let held = WindowMetrics { speed_err_mean_rad_s: -20.0, i_limit_share: 1.0, ..steady() };
         assert_eq!(class_of(held), (WrongSpeed, Reason::CurrentLimit));
         let volts = WindowMetrics { speed_err_mean_rad_s: -20.0, u_limit_share: 0.7, ..steady() };
         assert_eq!(class_of(volts), (WrongSpeed, Reason::VoltageLimit));
-        assert_eq!(class_of(WindowMetrics { speed_err_mean_rad_s: 8.0, ..steady() }), (WrongSpeed, Reason::SpeedOffset));
+        assert_eq!(
+            class_of(WindowMetrics { speed_err_mean_rad_s: 8.0, ..steady() }),
+            (WrongSpeed, Reason::SpeedOffset)
+        );
         assert_eq!(class_of(WindowMetrics { psi_r_ratio: 0.75, ..steady() }), (Unsettled, Reason::FluxOff));
         assert_eq!(class_of(WindowMetrics { t_r_move_pct: 6.0, ..steady() }), (Unsettled, Reason::TrMoving));
         let bound = judge_window(&steady(), &levels(), Some(0.5));
@@ -598,7 +607,8 @@ mod tests {
     #[test]
     fn a_swing_that_decays_below_the_level_within_the_window_is_not_a_cycle() {
         // 3.1 rad/s peak-to-peak over the window, 1.40 over its second half (the level: 1.47)
-        let w = WindowMetrics { speed_ripple_pp_rad_s: 3.1, speed_ripple_late_pp_rad_s: 1.40, cycle_hz: 29.0, ..steady() };
+        let w =
+            WindowMetrics { speed_ripple_pp_rad_s: 3.1, speed_ripple_late_pp_rad_s: 1.40, cycle_hz: 29.0, ..steady() };
         let v = judge_window(&w, &levels(), Some(0.09));
         assert_eq!(v.class, OutcomeClass::Settled);
         assert!(v.flags.contains(&Flag::Decaying), "{:?}", v.flags);
@@ -606,7 +616,8 @@ mod tests {
         assert_eq!(judge_window(&w, &levels(), Some(0.09)).class, OutcomeClass::LimitCycle);
         // above the level in the second half too, but a third of the window's swing: pure-rs-10's
         // 29 Hz estimate swing after the hand-over (10.1 rad/s over the window, 3.3 over its second half)
-        let w = WindowMetrics { est_swing_pp_rad_s: 10.1, est_swing_late_pp_rad_s: 3.3, est_cycle_hz: 29.4, ..steady() };
+        let w =
+            WindowMetrics { est_swing_pp_rad_s: 10.1, est_swing_late_pp_rad_s: 3.3, est_cycle_hz: 29.4, ..steady() };
         let v = judge_window(&w, &levels(), Some(0.09));
         assert_eq!(v.class, OutcomeClass::Settled);
         assert!(v.flags.contains(&Flag::Decaying), "{:?}", v.flags);
@@ -639,7 +650,8 @@ mod tests {
 
     #[test]
     fn the_run_takes_its_worst_window_after_the_hand_over() {
-        let cycling = WindowMetrics { speed_ripple_pp_rad_s: 5.0, speed_ripple_late_pp_rad_s: 5.0, cycle_hz: 9.0, ..steady() };
+        let cycling =
+            WindowMetrics { speed_ripple_pp_rad_s: 5.0, speed_ripple_late_pp_rad_s: 5.0, cycle_hz: 9.0, ..steady() };
         let before = WindowMetrics { t_start_s: 0.2, t_end_s: 0.5, ..cycling.clone() };
         // begins 0.1 s after the hand-over at 0.6 s: the hand-over's transient, not a steady state
         let just_after = WindowMetrics { t_start_s: 0.7, t_end_s: 1.0, ..cycling.clone() };

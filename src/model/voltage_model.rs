@@ -45,7 +45,14 @@ impl<T: Real> VoltageModel<T> {
     /// `w_f` is the synchronous-frequency estimate ω̂_f the compensation is evaluated at, `open` where a
     /// start-up aid still closes the loop.
     #[inline(always)]
-    pub fn voltage_model_step(&mut self, u_prev: Vec2<T>, i_prev: Vec2<T>, i: Vec2<T>, w_f: T, open: T::Mask) -> Vec2<T> {
+    pub fn voltage_model_step(
+        &mut self,
+        u_prev: Vec2<T>,
+        i_prev: Vec2<T>,
+        i: Vec2<T>,
+        w_f: T,
+        open: T::Mask,
+    ) -> Vec2<T> {
         let i_mean = i_prev.add(i).scale(T::lit(0.5));
         let emf = u_prev.sub(i_mean.scale(self.r_s_ohm));
         self.psi_s = self.comp.compensate(self.integrator.integrate(emf), w_f, open);

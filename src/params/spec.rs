@@ -316,7 +316,12 @@ pub const SPECS: &[Spec] = &[
         "wrong_speed when a window's |mean(ω_m − ω*)| exceeds this share of rated speed (5: the rated slip)",
     ),
     s("metrics.flux_off_pct", "%", pos(100.0), "unsettled when a window's mean |ψ_r| is off ψ_r* by more than this"),
-    s("metrics.tr_moving_pct", "%", pos(100.0), "unsettled when T̂_r's mean moves by more than this per window at the end"),
+    s(
+        "metrics.tr_moving_pct",
+        "%",
+        pos(100.0),
+        "unsettled when T̂_r's mean moves by more than this per window at the end",
+    ),
 ];
 
 pub fn find(path: &str) -> Option<&'static Spec> {

@@ -207,23 +207,22 @@ pub fn figure_layout(study: &StudyFile) -> (Layout, bool) {
 /// own columns; the metrics it plots or analyses; the categorical axes (they name the groups), every
 /// axis when it draws heatmaps, and the id of a sensitivity design. The rest stays on disk.
 pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
-    let mut wanted: std::collections::HashSet<String> =
-        [
-            "id",
-            "variant",
-            "diverged",
-            "outcome",
-            "outcome_reason",
-            "outcome_at_s",
-            "outcome_flags",
-            "scenario_t0_s",
-            "warnings",
-            "comp_loop_gain",
-            "t_r_law_active_s",
-        ]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+    let mut wanted: std::collections::HashSet<String> = [
+        "id",
+        "variant",
+        "diverged",
+        "outcome",
+        "outcome_reason",
+        "outcome_at_s",
+        "outcome_flags",
+        "scenario_t0_s",
+        "warnings",
+        "comp_loop_gain",
+        "t_r_law_active_s",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     wanted.insert(crate::study::row::REFINE_LEVEL.into());
     wanted.extend(study.plot.metrics.iter().cloned());
     let drawn = figure_layout(study).0 != Layout::Nothing;

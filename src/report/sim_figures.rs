@@ -32,22 +32,18 @@ pub fn sim_figures(label: &str, trace: &[TraceRow]) -> Result<Vec<(&'static str,
     Ok(vec![
         (
             "speed.png",
-            draw(
-                format!("Speed — {label}"),
-                "speed (rad/s, mech.)",
-                {
-                    let mut v = vec![
-                        s("reference ω*", &w_ref, true),
-                        s("true ω_m", &w_m, false),
-                        s("estimated ω_m,est", &w_hat, false),
-                    ];
-                    if banded {
-                        v.push(s("ω_m,est least between rows", &w_hat_lo, true));
-                        v.push(s("ω_m,est largest between rows", &w_hat_hi, true));
-                    }
-                    v
-                },
-            )?,
+            draw(format!("Speed — {label}"), "speed (rad/s, mech.)", {
+                let mut v = vec![
+                    s("reference ω*", &w_ref, true),
+                    s("true ω_m", &w_m, false),
+                    s("estimated ω_m,est", &w_hat, false),
+                ];
+                if banded {
+                    v.push(s("ω_m,est least between rows", &w_hat_lo, true));
+                    v.push(s("ω_m,est largest between rows", &w_hat_hi, true));
+                }
+                v
+            })?,
         ),
         (
             "speed_error.png",

@@ -68,9 +68,7 @@ pub fn cells(spec: &InstanceSpec, o: &Outcome, layout: &RowLayout) -> Vec<Cell> 
     if let Some(level) = spec.level {
         f.push(Cell::Int(level as i64));
     }
-    f.extend(
-        METRIC_COLUMNS.iter().zip(&layout.shadowed).filter(|(_, s)| !**s).map(|(m, _)| m.cell(o, &spec.cfg)),
-    );
+    f.extend(METRIC_COLUMNS.iter().zip(&layout.shadowed).filter(|(_, s)| !**s).map(|(m, _)| m.cell(o, &spec.cfg)));
     // the window columns in window_columns()'s order, without building their names
     f.extend(
         (0..MAX_WINDOWS)
