@@ -129,11 +129,21 @@ fn trace_of(e: &mut dyn Engine, c: &Config) -> Vec<TraceRow> {
 #[test]
 fn gpu_traces_match_the_f64_reference() {
     let Some(mut g) = engine("gpu_traces_match_the_f64_reference") else { return };
-    for sets in [
-        &["observer.integrator=pure", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0", "trid.method=off"][..],
-        &["observer.neuron_corner_hz=0.5", "controller.mode=observer_only", "trid.method=off"][..],
+    // the third: paper-working's sensored start, whose compensation fades in at the corner until the
+    // hand-over and by the fade rule after it (the `open` fade of both twins)
+    for (preset, sets) in [
+        (
+            "paper",
+            &["observer.integrator=pure", "sensors.u_offset_alpha_v=0", "sensors.u_offset_beta_v=0", "trid.method=off"]
+                [..],
+        ),
+        ("paper", &["observer.neuron_corner_hz=0.5", "controller.mode=observer_only", "trid.method=off"][..]),
+        (
+            "paper-working",
+            &["trid.method=off", "sim.t_end_s=1.5", "scenario.load_changes=[]", "scenario.speed_changes=[]"][..],
+        ),
     ] {
-        let c = cfg("paper", sets);
+        let c = cfg(preset, sets);
         let a = trace_of(&mut CpuEngine::<f64>::new(), &c);
         let b = trace_of(&mut g, &c);
         assert_eq!(a.len(), b.len(), "{sets:?}");
