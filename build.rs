@@ -1,8 +1,10 @@
 // Records the git revision the binary was built from (for manifests); "unknown" outside a checkout.
 // Lists the shader files (shaders/*.wgsl) for `engine::gpu::shader`, so that a new twin file is
-// embedded without being named anywhere else.
+// embedded without being named anywhere else; likewise the shipped studies (studies/*.toml), so that
+// `mrasweep run NAME` finds each of them in an installed binary.
 fn main() {
     shader_files();
+    study_files();
     let rev = std::process::Command::new("git")
         .args(["rev-parse", "--short=12", "HEAD"])
         .output()
@@ -41,4 +43,28 @@ fn shader_files() {
     out += "]\n";
     let path = std::path::Path::new(&std::env::var("OUT_DIR").expect("OUT_DIR")).join("shader_files.rs");
     std::fs::write(path, out).expect("writing shader_files.rs");
+}
+
+/// `$OUT_DIR/study_files.rs`: `[(study name, include_str!(its path)), ...]` of studies/*.toml in name
+/// order, the name being the file's stem.
+fn study_files() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    println!("cargo:rerun-if-changed={}", dir.display());
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("studies/")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    let mut out = String::from("&[\n");
+    for n in &names {
+        println!("cargo:rerun-if-changed={}", dir.join(n).display());
+        let stem = n.trim_end_matches(".toml");
+        out += &format!("    ({stem:?}, include_str!({:?})),\n", dir.join(n).display().to_string());
+    }
+    out += "]\n";
+    let path = std::path::Path::new(&std::env::var("OUT_DIR").expect("OUT_DIR")).join("study_files.rs");
+    std::fs::write(path, out).expect("writing study_files.rs");
 }

@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod cli;
 pub mod engine;
+pub mod interrupt;
 pub mod io;
 pub mod linear;
 pub mod model;
@@ -15,6 +16,7 @@ pub mod sample;
 pub mod sensitivity;
 pub mod sim;
 pub mod study;
+pub mod suggest;
 pub mod threads;
 pub mod verify;
 

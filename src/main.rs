@@ -14,6 +14,8 @@ fn main() -> ExitCode {
             Command::Sim(a) => cli::sim::sim(a),
             Command::Params { json } => cli::info::params(json),
             Command::Presets { json } => cli::info::presets(json),
+            Command::Studies { json } => cli::info::studies(json),
+            Command::Metrics { json } => cli::info::metrics(json),
             Command::Devices { json } => cli::engines::devices(json),
             Command::Verify(a) => cli::engines::verify(a),
             Command::Bench(a) => cli::engines::bench(a),

@@ -8,6 +8,7 @@ mod blocks;
 mod cli;
 mod closed_loop;
 mod drive_errors;
+mod first_hour;
 mod gpu;
 mod linearise;
 mod observer;

@@ -61,7 +61,7 @@ fn bad_inputs_name_the_parameter_its_value_and_the_range() {
         (&["nominal.l_m_h=0.33"], &["nominal.l_m_h", "0.33"]),
         (&["sim.t_s_s=0.005"], &["sim.t_s_s", "unstable", "plant_substeps"]),
         (&["sim.t_s_s=1"], &["sim.t_s_s", "1"]),
-        (&["machine.pole_pairs=2.5"], &["machine.pole_pairs", "2.5", "integer"]),
+        (&["machine.pole_pairs=2.5"], &["machine.pole_pairs", "2.5", "must be a whole number", "[1, 32]"]),
         (&["no.such=1"], &["no.such", "mrasweep params"]),
         (&["machine.r_s_oh=1"], &["machine.r_s_oh"]),
         (&["observer.integrator=trapezoid"], &["trapezoid", "pure", "neuron"]),

@@ -40,6 +40,18 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// List the shipped studies (`mrasweep run NAME` runs one), one line each.
+    Studies {
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the metric columns (what `[plot] metrics` may name) with unit and meaning.
+    Metrics {
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// List the GPU adapters wgpu finds (WGPU_BACKEND and WGPU_ADAPTER_NAME select).
     Devices {
         /// Print as JSON.
@@ -93,7 +105,8 @@ pub struct ReportArgs {
 
 #[derive(clap::Args)]
 pub struct RunArgs {
-    /// Study file (TOML); without it the built-in default study.
+    /// Study file (TOML), or a shipped study's name (`mrasweep studies` lists them); without it the
+    /// built-in default study.
     pub study: Option<PathBuf>,
     /// Engine: auto (GPU when an adapter exists, else CPU), gpu, cpu, cpu-f32.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]

@@ -1,4 +1,5 @@
-//! What the tool knows, printed: parameter paths, presets, shell completions and the manual page.
+//! What the tool knows, printed: parameter paths, presets, shipped studies, metric columns, shell
+//! completions and the manual page.
 
 use super::CliError;
 use super::args::Cli;
@@ -33,8 +34,62 @@ pub fn presets(json: bool) -> Result<(), CliError> {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
         for (name, what) in PRESETS {
-            println!("{name:<12} {what}");
+            println!(
+                "{name:<20} {what}{}",
+                if *name == crate::params::load::DEFAULT_PRESET { " [the default]" } else { "" }
+            );
         }
+    }
+    Ok(())
+}
+
+/// The shipped studies, one line each: the name `mrasweep run NAME` takes and the question it asks.
+pub fn studies(json: bool) -> Result<(), CliError> {
+    use crate::study::shipped::{SHIPPED, summary};
+    if json {
+        let rows: Vec<_> =
+            SHIPPED.iter().map(|(n, t)| serde_json::json!({"name": n, "question": summary(t)})).collect();
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    let w = SHIPPED.iter().map(|s| s.0.len()).max().unwrap_or(0);
+    for (n, t) in SHIPPED {
+        println!("{n:<w$}  {}", summary(t));
+    }
+    println!("\n`mrasweep run NAME` runs one (`--dry-run` first says what it costs); its file is studies/NAME.toml.");
+    Ok(())
+}
+
+/// The metric columns of results.csv/.parquet that `[plot] metrics` (and `[sensitivity] metrics`,
+/// `[refine] metric`) may name, with unit and meaning.
+pub fn metrics(json: bool) -> Result<(), CliError> {
+    use crate::study::results::{END_COLUMNS, METRIC_COLUMNS, meaning_text};
+    let windows = crate::params::validate::MAX_WINDOWS;
+    if json {
+        let rows: Vec<_> = METRIC_COLUMNS
+            .iter()
+            .map(|m| (m, true))
+            .chain(END_COLUMNS.iter().map(|m| (m, false)))
+            .map(|(m, plot)| serde_json::json!({"name": m.name, "unit": m.unit, "meaning": meaning_text(m.meaning), "plottable": plot}))
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    let w = METRIC_COLUMNS.iter().map(|m| m.name.len()).max().unwrap_or(0);
+    for m in METRIC_COLUMNS {
+        let unit = if m.unit.is_empty() { "—" } else { m.unit };
+        println!("{:<w$}  {unit:<8}  {}", m.name, meaning_text(m.meaning));
+    }
+    println!(
+        "{:<w$}  {:<8}  steady-state window k's mean speed error / estimate error, k = 1 … {windows}, empty unless the run settled",
+        "w<k>_speed_err_pct, w<k>_est_err_pct", "%"
+    );
+    println!(
+        "\nFurther columns of results.csv/.parquet (not plotted as maps; the inputs come first, results.schema.json has all):"
+    );
+    for m in END_COLUMNS {
+        let unit = if m.unit.is_empty() { "—" } else { m.unit };
+        println!("{:<w$}  {unit:<8}  {}", m.name, meaning_text(m.meaning));
     }
     Ok(())
 }

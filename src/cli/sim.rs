@@ -31,8 +31,9 @@ pub fn study_instance(study: Option<&Path>, results: Option<&Path>, id: u64) -> 
             None => "",
         };
         return Err(CliError::bad(format!(
-            "--id {id}: the study {} has instances 0..{}{more}",
-            plan.file.name, plan.n_instances
+            "--id {id}: the study {} has instances 0 to {}{more}",
+            plan.file.name,
+            plan.n_instances.saturating_sub(1)
         )));
     }
     let spec = plan.instance(id)?;

@@ -18,7 +18,13 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     if let Some(out) = a.out.as_deref().filter(|_| !a.dry_run) {
         crate::study::run::FolderLock::check_free(out)?;
     }
-    // the engine first: without --force, the run's estimated time on it decides whether it may run
+    // the study's text first (a file, or a shipped study by name), so that a missing file is said
+    // before the engine's notices
+    let (text, name) = match &a.study {
+        Some(p) => study::shipped::read(p)?,
+        None => (study::DEFAULT_STUDY.to_string(), "built-in default study (studies/default.toml)".to_string()),
+    };
+    // then the engine: without --force, the run's estimated time on it decides whether it may run
     let mut engine = if a.dry_run { None } else { Some(engine_for(a.backend)?) };
     let mut gate = |p: &study::Plan| match engine.as_mut() {
         Some(e) if !a.force => {
@@ -27,14 +33,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
         }
         _ => Ok(()),
     };
-    let plan = match &a.study {
-        Some(p) => study::expand::plan_from_path_gated(p, &mut gate)?,
-        None => study::expand::plan_from_str_gated(
-            study::DEFAULT_STUDY,
-            "built-in default study (studies/default.toml)",
-            &mut gate,
-        )?,
-    };
+    let plan = study::expand::plan_from_str_gated(&text, &name, &mut gate)?;
     if let Some(out) = &a.out {
         check_out_folder(out).map_err(CliError::bad)?;
     }
@@ -70,7 +69,15 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     );
     let plan_s = started.elapsed().as_secs_f64();
     let abort_after = std::env::var("MRASWEEP_ABORT_AFTER_BATCHES").ok().and_then(|v| v.parse().ok());
-    let reporter = crate::progress::Reporter::new(a.progress, "run", (hi - lo) * steps);
+    let mut reporter = crate::progress::Reporter::new(a.progress, "run", (hi - lo) * steps);
+    reporter.counts.instances_total.store(hi - lo, std::sync::atomic::Ordering::Relaxed);
+    let (counts, shown) = (reporter.counts.clone(), out.display().to_string());
+    crate::interrupt::on_interrupt(move || {
+        let (_, _, written, total) = counts.get();
+        format!(
+            "interrupted: {written} of {total} instances done (their rows are durable in {shown}); rerun the same command to resume"
+        )
+    });
     let (mut manifest, _lock) = run_study(
         &plan,
         shard,

@@ -136,12 +136,61 @@ fn rotation_breakers(cfg: &Config) -> String {
     if why.is_empty() { "a rotation-variant part".into() } else { why.join(", ") }
 }
 
-/// The verdict on a loop that is not invariant under rotation.
+/// The settings that would make the loop invariant under rotation, as `--set` arguments.
+fn rotation_fixes(cfg: &Config) -> Vec<String> {
+    let s = &cfg.sensors;
+    let mut fix = Vec::new();
+    let mut zero = |path: &str, x: f64| {
+        if x != 0.0 {
+            fix.push(format!("{path}=0"));
+        }
+    };
+    for (p, x) in [
+        ("sensors.u_offset_alpha_v", s.u_offset_alpha_v),
+        ("sensors.u_offset_beta_v", s.u_offset_beta_v),
+        ("sensors.u_offset_a_v", s.u_offset_a_v),
+        ("sensors.u_offset_b_v", s.u_offset_b_v),
+        ("sensors.u_offset_c_v", s.u_offset_c_v),
+        ("sensors.i_offset_alpha_a", s.i_offset_alpha_a),
+        ("sensors.i_offset_beta_a", s.i_offset_beta_a),
+        ("sensors.i_offset_a_a", s.i_offset_a_a),
+        ("sensors.i_offset_b_a", s.i_offset_b_a),
+        ("sensors.i_offset_c_a", s.i_offset_c_a),
+        ("sensors.u_noise_std_v", s.u_noise_std_v),
+        ("sensors.i_noise_std_a", s.i_noise_std_a),
+    ] {
+        zero(p, x);
+    }
+    for (p, g) in [("sensors.i_gain_a", s.i_gain_a), ("sensors.i_gain_b", s.i_gain_b), ("sensors.i_gain_c", s.i_gain_c)]
+    {
+        if g != 1.0 {
+            fix.push(format!("{p}=1"));
+        }
+    }
+    if cfg.inverter.model == InverterModel::Averaged {
+        fix.push("inverter.model=ideal".into());
+    }
+    if cfg.trid.method.injects() {
+        fix.push("trid.method=off".into());
+    }
+    fix
+}
+
+/// The verdict on a loop that is not invariant under rotation, with the settings that would make it so.
 fn not_invariant(cfg: &Config) -> Linearised {
+    let fixes = rotation_fixes(cfg);
+    let how = if fixes.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; it becomes applicable with {}",
+            fixes.iter().map(|f| format!("--set {f}")).collect::<Vec<_>>().join(" ")
+        )
+    };
     Linearised::refused(
         LinClass::NotApplicable,
         format!(
-            "not invariant under rotation ({}): its steady state is periodic, not a fixed point",
+            "not invariant under rotation ({}): its steady state is periodic, not a fixed point{how}",
             rotation_breakers(cfg)
         ),
     )
@@ -151,7 +200,11 @@ fn not_invariant(cfg: &Config) -> Linearised {
 /// starting points for Newton (fixed points of neighbouring instances: continuation).
 pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)]) -> Linearised {
     if !matches!(cfg.controller.mode, ControlMode::Sensorless | ControlMode::ObserverOnly) {
-        return Linearised::refused(LinClass::NotApplicable, "not a closed observer loop (V/Hz or replay)".into());
+        return Linearised::refused(
+            LinClass::NotApplicable,
+            "not a closed observer loop (V/Hz or replay): it applies to controller.mode = sensorless or observer_only"
+                .into(),
+        );
     }
     let aid = &end.startup;
     if (aid.kind != Startup::None && cfg.controller.mode == ControlMode::Sensorless && aid.aided())
@@ -159,7 +212,7 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
     {
         return Linearised::refused(
             LinClass::NotApplicable,
-            "the start-up aid still runs the loop (never handed over)".into(),
+            "the start-up aid still runs the loop (never handed over): linearise a run that hands over (see `sim`'s outcome), or set controller.startup=none".into(),
         );
     }
     let mut lp = Loop::about(end.clone(), cfg);

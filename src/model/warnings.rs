@@ -11,6 +11,7 @@ pub enum Kind {
     CorrNoInjection => "corr_no_injection", "correlation T_r law without injection: it holds T̂_r";
     CorrWindowEmpty => "corr_window_empty", "correlation T_r law: the injection window is empty";
     CorrOutsideWindow => "corr_outside_window", "correlation T_r law: the injection lies outside its window";
+    SpeedAboveRated => "speed_above_2x_rated", "a speed reference above twice the rated speed (a value in r/min given as rad/s?)";
 }
 }
 
@@ -28,6 +29,20 @@ pub fn warnings(cfg: &Config) -> Vec<Warning> {
         && let Some(kind) = kind
     {
         out.push(Warning { kind, text: note });
+    }
+    let sc = &cfg.scenario;
+    let top = sc.speed_changes.iter().map(|c| c.to.abs()).fold(sc.speed_initial_rad_s.abs(), f64::max);
+    let rated = cfg.machine.rated_speed_rad_s;
+    if top > 2.0 * rated {
+        out.push(Warning {
+            kind: Kind::SpeedAboveRated,
+            text: format!(
+                "the speed reference reaches {top} rad/s, {:.1} × the rated {rated:.1} rad/s ({:.0} r/min); speeds are mechanical rad/s (r/min × π/30 = {:.1} rad/s if {top} was meant in r/min)",
+                top / rated,
+                rated * 30.0 / std::f64::consts::PI,
+                top * std::f64::consts::PI / 30.0
+            ),
+        });
     }
     out
 }

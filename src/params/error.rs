@@ -7,16 +7,24 @@ pub enum ConfigError {
     OutOfRange { path: String, value: String, allowed: String },
     #[error("{path} = {value}: {why}")]
     Inconsistent { path: String, value: String, why: String },
-    #[error("unknown parameter path `{path}` (run `mrasweep params` for the list)")]
-    UnknownPath { path: String },
+    #[error("unknown parameter path `{path}`{hint} (run `mrasweep params` for the list)")]
+    UnknownPath { path: String, hint: String },
     #[error("--set {arg}: expected PATH=VALUE")]
     BadSet { arg: String },
-    #[error("unknown preset {name:?} (known: {known})")]
-    UnknownPreset { name: String, known: String },
+    #[error("unknown preset {name:?}{hint} (known: {known})")]
+    UnknownPreset { name: String, known: String, hint: String },
     #[error("{source_name}: {message}")]
     Parse { source_name: String, message: String },
     #[error("cannot read {path}: {message}")]
     Io { path: String, message: String },
+}
+
+impl ConfigError {
+    /// An unknown parameter path, with the nearest known ones.
+    pub fn unknown_path(path: &str) -> Self {
+        let hint = crate::suggest::did_you_mean(path, super::spec::SPECS.iter().map(|s| s.path));
+        ConfigError::UnknownPath { path: path.into(), hint }
+    }
 }
 
 /// TOML's error on one line: "line L, column C (`the line`): message" — the line names the key.

@@ -20,7 +20,7 @@ fn merge(base: &mut toml::Value, over: &toml::Value, prefix: &str) -> Result<(),
         (toml::Value::Table(b), toml::Value::Table(o)) => {
             for (k, v) in o {
                 let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-                let slot = b.get_mut(k).ok_or_else(|| ConfigError::UnknownPath { path: path.clone() })?;
+                let slot = b.get_mut(k).ok_or_else(|| ConfigError::unknown_path(&path))?;
                 if slot.is_table() {
                     merge(slot, v, &path)?;
                 } else {
@@ -133,7 +133,7 @@ pub fn load(
     for s in sets {
         let (path, value) = parse_set(s)?;
         if super::spec::find(&path).is_none() {
-            return Err(ConfigError::UnknownPath { path });
+            return Err(ConfigError::unknown_path(&path));
         }
         overrides.push((s.clone(), nest(&path, value)));
     }

@@ -21,7 +21,10 @@ pub const PRESETS: &[(&str, &str)] = &[
         "table2",
         "Table 2: actual T_r ∈ {0.089, 0.094, 0.127, 0.156} s, coupled, law (21) and the correlation law at the working point, T̂_r0 = 0.0896 s, 0.1 A at 10 Hz",
     ),
-    ("default", "the seed machine with defaults only: neuron integrator, no offset, T_r identification off"),
+    (
+        "bare",
+        "the seed machine with the parameter table's defaults only (`mrasweep params`): neuron integrator, no offset, T_r identification off, no start-up aid (also accepted as `default`; the default preset is paper-working)",
+    ),
 ];
 
 /// The actual rotor time constants of the paper's Table 2 and the paper's printed estimates
@@ -131,10 +134,11 @@ pub fn preset(name: &str) -> Result<Vec<(String, Config)>, ConfigError> {
         "paper-working-corr" => Ok(vec![("paper-working-corr".into(), paper_working_corr())]),
         "experiment" => Ok(vec![("experiment".into(), experiment())]),
         "table2" => Ok(table2()),
-        "default" => Ok(vec![("default".into(), Config::default())]),
+        "bare" | "default" => Ok(vec![(name.into(), Config::default())]),
         _ => Err(ConfigError::UnknownPreset {
             name: name.into(),
             known: PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", "),
+            hint: crate::suggest::did_you_mean(name, PRESETS.iter().map(|p| p.0)),
         }),
     }
 }

@@ -36,11 +36,7 @@ pub struct Spec {
 impl Kind {
     pub fn describe(&self) -> String {
         match *self {
-            Kind::Num { min, max, min_open, integer } => {
-                let l = if min_open { "(" } else { "[" };
-                let w = if integer { " integer" } else { "" };
-                format!("{l}{min}, {max}]{w}")
-            }
+            Kind::Num { min, max, min_open, integer } => range_words(min, max, min_open, integer, ""),
             Kind::Enum(names) => names.join(" | "),
             Kind::Bool => "true | false".into(),
             Kind::Path => "file path or \"\"".into(),
@@ -49,6 +45,24 @@ impl Kind {
             }
         }
     }
+}
+
+impl Spec {
+    /// The allowed values in words, a number's with its unit ("(0, 100000] rad/s").
+    pub fn allowed(&self) -> String {
+        match self.kind {
+            Kind::Num { min, max, min_open, integer } => range_words(min, max, min_open, integer, self.unit),
+            k => k.describe(),
+        }
+    }
+}
+
+/// A numeric range in words: "[0, 0.5] V", "(0, 100000] rad/s", "whole numbers in [1, 32]"; a
+/// ratio's unit ("1") is not printed.
+pub fn range_words(min: f64, max: f64, min_open: bool, integer: bool, unit: &str) -> String {
+    let l = if min_open { "(" } else { "[" };
+    let unit = if unit.is_empty() || unit == "1" || unit == "-" { String::new() } else { format!(" {unit}") };
+    if integer { format!("whole numbers in {l}{min}, {max}]{unit}") } else { format!("{l}{min}, {max}]{unit}") }
 }
 
 const fn pos(max: f64) -> Kind {

@@ -22,15 +22,22 @@ fn catalogue_fields() -> &'static [(&'static Spec, Option<NumField>)] {
     })
 }
 
-fn out_of_range(path: &str, value: impl ToString, kind: &Kind) -> ConfigError {
-    ConfigError::OutOfRange { path: path.into(), value: value.to_string(), allowed: kind.describe() }
-}
-
-fn check_num(path: &str, x: f64, kind: &Kind) -> Result<(), ConfigError> {
-    if let Kind::Num { min, max, min_open, integer } = *kind {
+fn check_num(spec: &Spec, x: f64) -> Result<(), ConfigError> {
+    if let Kind::Num { min, max, min_open, integer } = spec.kind {
         let below = if min_open { x <= min } else { x < min };
-        if !x.is_finite() || below || x > max || (integer && x.fract() != 0.0) {
-            return Err(out_of_range(path, x, kind));
+        if !x.is_finite() || below || x > max {
+            return Err(ConfigError::OutOfRange {
+                path: spec.path.into(),
+                value: x.to_string(),
+                allowed: spec.allowed(),
+            });
+        }
+        if integer && x.fract() != 0.0 {
+            return Err(ConfigError::Inconsistent {
+                path: spec.path.into(),
+                value: x.to_string(),
+                why: format!("must be a whole number ({})", spec.allowed()),
+            });
         }
     }
     Ok(())
@@ -125,7 +132,7 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
         match spec.kind {
             Kind::Num { .. } => {
                 let x = num.map_or(f64::NAN, |f| (f.get)(cfg));
-                check_num(spec.path, x, &spec.kind)?;
+                check_num(spec, x)?;
             }
             Kind::Enum(_) | Kind::Bool | Kind::Path => {}
             Kind::Changes { to_min, to_max } => {

@@ -7,7 +7,7 @@
 use super::check::{check_set_value, finite, not_managed};
 use super::derived::{DERIVED, derived, is_derived};
 use super::error::{StudyError, field};
-use crate::params::spec::{Kind, find};
+use crate::params::spec::{Kind, SPECS, find};
 
 /// A value an axis takes.
 #[derive(Clone, Debug, PartialEq)]
@@ -133,7 +133,7 @@ pub(super) fn resolve_axis(i: usize, a: &super::file::Axis) -> Result<ResolvedAx
                 && !in_range(x, r)
             {
                 let key = if a.values.is_some() { format!("{f}.values[{j}]") } else { format!("{f} point {j}") };
-                return Err(field(key, x, format!("{} allows {}", a.param, describe_range(r))));
+                return Err(field(key, x, format!("{} allows {}", a.param, describe_range(&a.param, r))));
             }
         }
     }
@@ -152,7 +152,8 @@ pub(super) fn check_param(path: &str, field_name: &str) -> Result<Option<Kind>, 
             field_name,
             path,
             format!(
-                "unknown parameter path (see `mrasweep params`; derived: {})",
+                "unknown parameter path{} (see `mrasweep params`; derived: {})",
+                crate::suggest::did_you_mean(path, SPECS.iter().map(|s| s.path).chain(DERIVED.iter().map(|d| d.name))),
                 DERIVED.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
             ),
         )),
@@ -175,6 +176,8 @@ pub(super) fn in_range(x: f64, (lo, hi, lo_open, integer): (f64, f64, bool, bool
     x.is_finite() && !below && x <= hi && !(integer && x.fract() != 0.0)
 }
 
-pub(super) fn describe_range((lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> String {
-    format!("{}{lo}, {hi}]{}", if lo_open { "(" } else { "[" }, if integer { " integer" } else { "" })
+/// A parameter's allowed range in words, with its unit: "(0, 100000] rad/s", "whole numbers in [1, 32]".
+pub(super) fn describe_range(path: &str, (lo, hi, lo_open, integer): (f64, f64, bool, bool)) -> String {
+    let unit = derived(path).map(|d| d.unit).or_else(|| find(path).map(|s| s.unit)).unwrap_or("");
+    crate::params::spec::range_words(lo, hi, lo_open, integer, unit)
 }

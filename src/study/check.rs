@@ -105,12 +105,15 @@ pub fn check_set_value(field_name: &str, path: &str, v: &toml::Value) -> Result<
                 toml::Value::Float(x) => *x,
                 toml::Value::Integer(i) => *i as f64,
                 other => {
-                    return Err(field(field_name, other, format!("expected a number in {}", spec.kind.describe())));
+                    return Err(field(field_name, other, format!("expected a number in {}", spec.allowed())));
                 }
             };
             let below = if min_open { x <= min } else { x < min };
-            if below || x > max || (integer && x.fract() != 0.0) {
-                return Err(field(field_name, x, format!("{path} allows {}", spec.kind.describe())));
+            if below || x > max {
+                return Err(field(field_name, x, format!("{path} allows {}", spec.allowed())));
+            }
+            if integer && x.fract() != 0.0 {
+                return Err(field(field_name, x, format!("must be a whole number ({path} allows {})", spec.allowed())));
             }
         }
         Kind::Bool => {
@@ -157,7 +160,10 @@ pub fn flatten_sets(
             _ => Err(field(
                 format!("{ctx}.set"),
                 prefix,
-                "unknown parameter path (see `mrasweep params`; write paths as quoted keys: { \"sim.t_end_s\" = 0.2 })",
+                format!(
+                    "unknown parameter path{} (see `mrasweep params`; write paths as quoted keys: {{ \"sim.t_end_s\" = 0.2 }})",
+                    crate::suggest::did_you_mean(prefix, crate::params::spec::SPECS.iter().map(|s| s.path))
+                ),
             )),
         }
     }
@@ -196,9 +202,10 @@ pub fn check_metrics(key: &str, names: &[String]) -> Result<(), StudyError> {
             return Err(field(
                 format!("{key}[{i}]"),
                 m,
-                format!("not a metric; one of {}, or w1…w{MAX_WINDOWS}_speed_err_pct / _est_err_pct", {
-                    super::results::METRIC_COLUMNS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
-                }),
+                format!(
+                    "not a metric{} (`mrasweep metrics` lists them with unit and meaning)",
+                    crate::suggest::did_you_mean(m, metrics.iter().map(String::as_str))
+                ),
             ));
         }
     }

@@ -35,6 +35,9 @@ pub struct DryRun {
     pub gpu_bytes_per_batch: u64,
     pub batch_size: u64,
     pub cpu_estimate_s: f64,
+    /// A study with `[refine]`: the most instances its rounds may add after the grid (its budget,
+    /// or every node of the finest lattice), this shard's share; their time is in `cpu_estimate_s`.
+    pub refine_max_instances: Option<u64>,
     pub cpu_rate_steps_per_s: f64,
     pub cpu_engine: String,
     pub out: String,
@@ -152,7 +155,14 @@ pub fn dry_run(
     let gpu_bytes = batch * (std::mem::size_of::<GpuParams>() + 2 * std::mem::size_of::<GpuState>()) as u64;
     let mut cpu = CpuEngine::<f64>::new();
     let rate = if hi > lo { probe_rate(plan, lo, hi, 256, 1000.0, &mut cpu)?.0 } else { f64::NAN };
-    let total = (hi - lo) * steps;
+    let grid_steps = (hi - lo) * steps;
+    let refine_max = plan.refine.as_ref().map(|rp| {
+        let (w, h) = rp.lattice();
+        let all = rp.budget.min(rp.n_planes.saturating_mul(w).saturating_mul(h));
+        let extra = all.saturating_sub(rp.n_grid);
+        ((extra as u128 * (hi - lo) as u128) / plan.n_instances.max(1) as u128) as u64
+    });
+    let total = grid_steps + refine_max.unwrap_or(0) * steps;
     Ok(DryRun {
         study: plan.file.name.clone(),
         file: file.map(|p| p.display().to_string()),
@@ -164,6 +174,7 @@ pub fn dry_run(
         gpu_bytes_per_batch: gpu_bytes,
         batch_size: batch,
         cpu_estimate_s: if total == 0 { 0.0 } else { total as f64 / rate },
+        refine_max_instances: refine_max,
         cpu_rate_steps_per_s: rate,
         cpu_engine: cpu.describe(),
         out: out.display().to_string(),
@@ -183,8 +194,8 @@ impl DryRun {
         let out = &self.out;
         format!(
             "study {} ({}), fingerprint {}\n\
-             instances: {} in the study, {} in shard {}/{} (ids {lo}..{hi})\n\
-             instance-steps: {} ({} samples per instance at most)\n\
+             instances: {} in the study, {} in shard {}/{} (ids {lo} to {})\n{}\
+             instance-steps: {} ({} samples per instance at most{})\n\
              memory: ≈ {:.1} MiB per batch of {} on the GPU, results stream to disk\n\
              time on the f64 CPU engine: ≈ {:.1} s at most, less where instances diverge and stop ({:.2e} instance-steps/s measured here on a sample, {}); `mrasweep bench` gives GPU throughput\n\
              outputs: {}\n",
@@ -195,8 +206,16 @@ impl DryRun {
             hi - lo,
             self.shard.index,
             self.shard.count,
-            self.instance_steps,
+            hi.saturating_sub(1),
+            match self.refine_max_instances {
+                Some(n) => format!(
+                    "refinement ([refine]): up to {n} more instances after the grid (its budget, or the finest lattice's every node)\n"
+                ),
+                None => String::new(),
+            },
+            self.instance_steps + self.refine_max_instances.unwrap_or(0) * self.steps_per_instance_max,
             self.steps_per_instance_max,
+            if self.refine_max_instances.is_some() { ", the refinement's at most included" } else { "" },
             self.gpu_bytes_per_batch as f64 / 1048576.0,
             self.batch_size,
             self.cpu_estimate_s,

@@ -133,6 +133,9 @@ pub struct InstanceSpec {
     pub level: Option<u32>,
 }
 
+/// Up to this many instances a study is validated instance by instance before its cost is checked.
+const VALIDATE_FIRST_MAX: u64 = 1 << 22;
+
 /// Reads and validates a study file's text. `name` is used in messages (a path or "built-in default").
 pub fn plan_from_str_gated(text: &str, name: &str, gate: Gate) -> Result<Plan, StudyError> {
     let file: StudyFile = toml::from_str(text)
@@ -140,10 +143,10 @@ pub fn plan_from_str_gated(text: &str, name: &str, gate: Gate) -> Result<Plan, S
     plan_gated(file, gate)
 }
 
+/// The study at `path`, or the shipped study of that name ([`super::shipped::read`]).
 pub fn plan_from_path_gated(path: &std::path::Path, gate: Gate) -> Result<Plan, StudyError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| StudyError::Io { path: path.display().to_string(), message: e.to_string() })?;
-    plan_from_str_gated(&text, &path.display().to_string(), gate)
+    let (text, name) = super::shipped::read(path)?;
+    plan_from_str_gated(&text, &name, gate)
 }
 
 /// A `set` table checked value by value: known paths, not set by the study itself, values of the
@@ -206,7 +209,7 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
         return Err(field(
             "base.preset",
             &preset,
-            "a study's base must be a single-instance preset (paper, experiment, default)",
+            "a study's base must be a single-instance preset (paper, paper-working, experiment, bare, …; `mrasweep presets`)",
         ));
     }
     let base = apply_sets(&base_list[0].1, &set_tree(&file.base.set, "base")?, "base.set")?;
@@ -334,11 +337,19 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
         input_fields,
         refine,
     };
+    // a study whose instances are invalid is refused for that, naming the field, before its cost is
+    // measured; beyond VALIDATE_FIRST_MAX instances validating them all takes long, and the gate first
+    // refuses a study too large to run
+    let validate_first = validate_instances && plan.n_instances <= VALIDATE_FIRST_MAX;
+    let replay_keys = if validate_first { Some(plan.validate_all()?) } else { None };
     gate(&plan)?;
     if !validate_instances {
         return Ok(plan);
     }
-    let replay_keys = plan.validate_all()?;
+    let replay_keys = match replay_keys {
+        Some(k) => k,
+        None => plan.validate_all()?,
+    };
     plan.read_replays(replay_keys)?;
     plan.notes.extend(plan.load_at_start_notes());
     if let Some(r) = &plan.refine {
@@ -352,6 +363,16 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
             1u64 << r.levels,
             if r.budget == u64::MAX { String::new() } else { format!(", at most {} instances in all", r.budget) }
         ));
+    }
+    for (key, p) in [("plot.x", &plan.file.plot.x), ("plot.y", &plan.file.plot.y)] {
+        if let Some(a) = p.as_ref().and_then(|p| plan.axes.iter().find(|a| &a.param == p))
+            && a.values.len() == 1
+        {
+            plan.notes.push(format!(
+                "{key} = {} has one value: its heatmaps are a single row or column (give the axis more points, or plot other axes)",
+                a.param
+            ));
+        }
     }
     if folder_name(&plan.file.name) != plan.file.name {
         plan.notes.push(format!(
@@ -506,7 +527,7 @@ impl Plan {
                     value,
                     format!(
                         "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
-                        describe_range(r)
+                        describe_range(name, r)
                     ),
                 ));
             }
@@ -550,7 +571,7 @@ impl Plan {
                             format!("{x} × base {} = {applied}", base_value(name)),
                             format!(
                                 "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
-                                describe_range(r)
+                                describe_range(name, r)
                             ),
                         ));
                     }
@@ -565,7 +586,7 @@ impl Plan {
                             x,
                             format!(
                                 "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
-                                describe_range(r)
+                                describe_range(name, r)
                             ),
                         ));
                     }
@@ -610,7 +631,7 @@ impl Plan {
                     x,
                     format!(
                         "instance {id}'s draw lies outside {name}'s allowed {}: bound the distribution (min/max)",
-                        describe_range(r)
+                        describe_range(name, r)
                     ),
                 ));
             }

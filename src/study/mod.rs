@@ -19,6 +19,7 @@ pub mod refine_run;
 pub mod results;
 pub mod row;
 pub mod run;
+pub mod shipped;
 
 pub use error::StudyError;
 pub use expand::{InstanceSpec, Plan};

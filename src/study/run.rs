@@ -23,10 +23,24 @@ use std::time::Instant;
 /// The file holds the holder's pid, host and start time, for the refusal's message.
 pub const LOCK_FILE: &str = ".mrasweep.lock";
 
-/// A held output-folder lock; dropping it releases the folder.
+/// A held output-folder lock; dropping it releases the folder — and removes the lock file once the
+/// run it guarded is complete, so a finished folder holds its results only.
 #[derive(Debug)]
 pub struct FolderLock {
     _file: std::fs::File,
+    path: std::path::PathBuf,
+    /// This run created the lock file (and perhaps the folder): a refusal removes what it created.
+    created: (bool, bool),
+    /// Remove the lock file when released (set once the run is complete).
+    remove: bool,
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        if self.remove {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
 }
 
 impl FolderLock {
@@ -41,15 +55,16 @@ impl FolderLock {
 
     /// Creates `out` if needed and takes its lock, or refuses at once, naming the holder.
     pub fn acquire(out: &Path) -> Result<Self, RunError> {
-        use std::io::{Seek, Write};
         if out.exists() && !out.is_dir() {
             return Err(RunError::Refused(format!(
                 "--out {} exists and is not a folder: give a folder",
                 out.display()
             )));
         }
+        let created_dir = !out.exists();
         std::fs::create_dir_all(out).map_err(|e| out_err(out, e))?;
         let p = out.join(LOCK_FILE);
+        let created_file = !p.exists();
         let file = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
@@ -58,17 +73,44 @@ impl FolderLock {
             .open(&p)
             .map_err(|e| out_err(&p, e))?;
         let mut lock = Self::take(out, file)?;
-        let who = format!("pid {} on {}, since {}", std::process::id(), crate::io::host_name(), crate::io::utc_iso());
-        let f = &mut lock._file;
-        f.set_len(0).and_then(|_| f.rewind()).and_then(|_| f.write_all(who.as_bytes())).map_err(|e| out_err(&p, e))?;
+        lock.created = (created_dir, created_file);
         Ok(lock)
+    }
+
+    /// Writes the holder (pid, host, start time) into the lock file, for another run's refusal:
+    /// done once this run is accepted, so that a refused run changes nothing.
+    pub fn stamp(&mut self) -> Result<(), RunError> {
+        use std::io::{Seek, Write};
+        let who = format!("pid {} on {}, since {}", std::process::id(), crate::io::host_name(), crate::io::utc_iso());
+        let f = &mut self._file;
+        f.set_len(0)
+            .and_then(|_| f.rewind())
+            .and_then(|_| f.write_all(who.as_bytes()))
+            .map_err(|e| out_err(&self.path, e))
+    }
+
+    /// A refused run: removes the lock file and the folder if this run created them, leaving the
+    /// folder as it found it.
+    fn refused(mut self) {
+        let (dir, file) = self.created;
+        self.remove = file;
+        let folder = self.path.parent().map(Path::to_path_buf);
+        drop(self);
+        if let (true, Some(d)) = (dir, folder) {
+            let _ = std::fs::remove_dir(d); // only if empty
+        }
+    }
+
+    /// Marks the guarded run complete: the lock file goes when the lock is released.
+    pub fn complete(&mut self) {
+        self.remove = true;
     }
 
     /// Takes the lock of the open lock file, or refuses naming its holder.
     fn take(out: &Path, mut file: std::fs::File) -> Result<Self, RunError> {
         use std::io::Read;
         match file.try_lock() {
-            Ok(()) => Ok(Self { _file: file }),
+            Ok(()) => Ok(Self { _file: file, path: out.join(LOCK_FILE), created: (false, false), remove: false }),
             Err(std::fs::TryLockError::WouldBlock) => {
                 let mut holder = String::new();
                 let _ = file.read_to_string(&mut holder);
@@ -204,8 +246,15 @@ pub fn run_study(
     progress: &mut dyn FnMut(RunProgress),
     abort_after: Option<u64>,
 ) -> Result<(Manifest, FolderLock), RunError> {
-    let lock = FolderLock::acquire(out)?;
-    let resume = resume_point(out, plan, shard, batch_size, &engine.numerics())?;
+    let mut lock = FolderLock::acquire(out)?;
+    let resume = match resume_point(out, plan, shard, batch_size, &engine.numerics()) {
+        Ok(r) => r,
+        Err(e) => {
+            lock.refused();
+            return Err(e);
+        }
+    };
+    lock.stamp()?;
     let (lo, hi) = match &plan.refine {
         None => shard.range(plan.n_instances),
         Some(rp) => rp.shard_cells(shard),
@@ -214,12 +263,28 @@ pub fn run_study(
     if resume == Resume::Complete {
         let text = std::fs::read_to_string(&mpath).map_err(|e| out_err(&mpath, e))?;
         let m: Manifest = serde_json::from_str(&text).map_err(|e| out_err(&mpath, e))?;
+        eprintln!(
+            "{}: holds this study's complete results already; nothing to run (the report is rewritten)",
+            out.display()
+        );
+        lock.complete();
         return Ok((m, lock));
     }
     let skip = match resume {
         Resume::After { batches, .. } => batches,
         _ => 0,
     };
+    if skip > 0 {
+        let done = match &plan.refine {
+            None => (skip * batch_size).min(hi - lo).to_string(),
+            Some(_) => format!("{skip} batches of {batch_size}"),
+        };
+        let of = if plan.refine.is_none() { format!(" of {}", hi - lo) } else { String::new() };
+        eprintln!(
+            "resuming: {done}{of} instances done in {} by an earlier run of this study; running the rest",
+            out.display()
+        );
+    }
     let steps_max = plan.variants.iter().map(|v| crate::model::start_sequence::run_steps(&v.1)).max().unwrap_or(0);
     let manifest = Manifest {
         schema_version: super::results::SCHEMA_VERSION,
@@ -293,5 +358,6 @@ pub fn run_study(
     manifest.provenance.finished_utc = crate::io::utc_iso();
     write_atomic(&mpath, serde_json::to_string_pretty(&manifest).expect("serialisable").as_bytes())
         .map_err(|e| out_err(&mpath, e))?;
+    lock.complete();
     Ok((manifest, lock))
 }
