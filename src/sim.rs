@@ -117,7 +117,7 @@ pub fn run_sim(
             config: &p.cfg,
         };
         write("metrics.json", serde_json::to_string_pretty(&mf).expect("serialisable").as_bytes())?;
-        for (name, img) in sim_figures(&p.label, &r.trace).map_err(|e| out_err(&dir, e))? {
+        for (name, img) in sim_figures(&p.label, &r.trace, &outcome).map_err(|e| out_err(&dir, e))? {
             img.write(&dir, name).map_err(|e| out_err(&dir.join(name), e))?;
         }
         let aided = crate::model::startup::startup_kind(&p.cfg) != crate::params::Startup::None;

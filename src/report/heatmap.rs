@@ -6,7 +6,7 @@
 //! cells by their class, one fixed colour per class. A panel with nothing to compare (no cell settled,
 //! or one value, or one class) is drawn small with its one word instead of taking a full panel.
 
-use super::axis::{Keyed, decade_ticks, grid_ticks, nice_ticks, tick, tick_label};
+use super::axis::{Keyed, decade_ticks, nice_ticks, round_grid_ticks, tick, tick_label};
 use super::class_map::class_rgb;
 use super::draw_error::DrawError;
 use super::lines::Image;
@@ -262,7 +262,7 @@ fn panel<DB: DrawingBackend>(
     scale: (f64, f64, bool),
 ) -> Result<(), DrawError> {
     let (nx, ny) = (s.x_values.len(), s.y_values.len());
-    let (xt, yt) = (grid_ticks(s.x_values, 6), grid_ticks(s.y_values, 6));
+    let (xt, yt) = (round_grid_ticks(s.x_values, 6), round_grid_ticks(s.y_values, 6));
     let (xr, yr) = (Keyed::new(0.0..nx as f64, &xt), Keyed::new(0.0..ny as f64, &yt));
     let mut chart = ChartBuilder::on(area)
         .caption(&s.names[k], (FONT_NAME, PANEL_TITLE_PX))

@@ -22,7 +22,7 @@ pub struct Image {
     pub svg: Option<String>,
 }
 
-type BitmapArea<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+type BitmapArea<'a> = DrawingArea<super::typeset::Typeset<BitMapBackend<'a>>, plotters::coord::Shift>;
 type SvgArea<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 
 impl Image {
@@ -41,7 +41,7 @@ impl Image {
         svg: impl FnOnce(&SvgArea) -> Result<(), DrawError>,
     ) -> Result<Image, DrawError> {
         let mut rgb = vec![255u8; (w * h * 3) as usize];
-        bitmap(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area())?;
+        bitmap(&super::typeset::Typeset(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area())?;
         let svg = if super::style::figure_format() == super::style::FigureFormat::Png {
             None
         } else {
@@ -115,10 +115,27 @@ fn emptiest_corner(series: &[Series], (x0, x1): (f64, f64), (y0, y1): (f64, f64)
 
 /// Draws `series` against a shared x axis. Non-finite points break the curve.
 pub fn line_chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<Image, DrawError> {
+    line_chart_marked(title, x_label, y_label, series, &[])
+}
+
+/// [`line_chart`] with events marked: a vertical dotted line at each x, its name at the top.
+/// Title, axis labels and series names are typeset ([`super::typeset::label`]).
+pub fn line_chart_marked(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    marks: &[(f64, String)],
+) -> Result<Image, DrawError> {
     ensure_font();
+    let (title, x_label, y_label) =
+        (super::typeset::label(title), super::typeset::label(x_label), super::typeset::label(y_label));
+    let names: Vec<String> = series.iter().map(|s| super::typeset::label(s.name)).collect();
+    let series: Vec<Series> =
+        series.iter().zip(&names).map(|(s, n)| Series { name: n, x: s.x, y: s.y, dashed: s.dashed }).collect();
     Image::render(
-        |root| draw_lines(root, title, x_label, y_label, series),
-        |root| draw_lines(root, title, x_label, y_label, series),
+        |root| draw_lines(root, &title, &x_label, &y_label, &series, marks),
+        |root| draw_lines(root, &title, &x_label, &y_label, &series, marks),
     )
 }
 
@@ -128,6 +145,7 @@ fn draw_lines<DB: DrawingBackend>(
     x_label: &str,
     y_label: &str,
     series: &[Series],
+    marks: &[(f64, String)],
 ) -> Result<(), DrawError> {
     {
         root.fill(&WHITE)?;
@@ -172,6 +190,15 @@ fn draw_lines<DB: DrawingBackend>(
                     first = false;
                 }
             }
+        }
+        let grey = RGBColor(110, 110, 110);
+        for (k, (x, name)) in marks.iter().enumerate().filter(|(_, m)| m.0.is_finite() && m.0 >= x0 && m.0 <= x1) {
+            let line = ShapeStyle { color: grey.to_rgba(), filled: false, stroke_width: 1 };
+            chart.draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 2, 3, line))?;
+            // names stagger down so that marks close together stay legible
+            let at = chart.backend_coord(&(*x, y1));
+            let style = (FONT_NAME, TICK_PX).into_font().color(&grey);
+            root.draw_text(name, &style, (at.0 + 3, at.1 + 2 + (k as i32 % 3) * (TICK_PX as i32 + 2)))?;
         }
         chart
             .configure_series_labels()

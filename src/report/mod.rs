@@ -24,3 +24,5 @@ pub mod study_report;
 pub mod style;
 pub mod table2;
 pub mod tr_law_lm;
+pub mod typeset;
+pub mod why;

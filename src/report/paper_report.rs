@@ -147,7 +147,7 @@ pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> R
     let mut md = String::from("# The seed paper, redone\n\n");
     md += "Che, Li, Huo & Wu, *Speed Measurement of Induction Motor Based on On-Line Correction of Rotor Time Constant*, \
            Electric Machines & Control Application 2019(1):101–107 — the corrected seed machine (inductances in H, 2 pole pairs), \
-           T_s = 100 µs, assumptions as in README.md. Single instances: f64 CPU reference. ";
+           T_s = 100 µs, assumptions as in docs/guide.md (Assumptions). Single instances: f64 CPU reference. ";
     md += &format!("Studies: {}{}.\n\n", engine.describe(), if quick { ", shrunk by --quick" } else { "" });
 
     // the paper's figures, Table 2 (after the claims and the map of where each observer breaks)

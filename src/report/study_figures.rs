@@ -15,7 +15,6 @@ use super::numbers::{fmt, percentile};
 use crate::model::OutcomeClass;
 use crate::params::Config;
 use crate::study::file::StudyFile;
-use crate::study::results::unit_of;
 use plotters::style::RGBColor;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -53,10 +52,10 @@ impl<'a> Figures<'a> {
 /// An axis label with its unit: the derived parameters' names, else the path and its catalogue unit.
 pub fn axis_label(param: &str) -> String {
     if let Some(d) = crate::study::derived::derived(param) {
-        return d.label.into();
+        return super::typeset::label(d.label);
     }
     match crate::params::spec::find(param) {
-        Some(s) if !s.unit.is_empty() => format!("{param} ({})", s.unit),
+        Some(s) if !s.unit.is_empty() && s.unit != "1" => format!("{param} ({})", s.unit),
         _ => param.to_string(),
     }
 }
@@ -272,10 +271,9 @@ pub fn maps(
                 cells.chunks(xs.len()).map(<[Cell]>::to_vec).collect()
             })
             .collect();
-        let unit = unit_of(metric);
-        let label = format!("{metric} ({unit})");
+        let label = super::typeset::metric_label(metric);
         // the outcome map's axes, panels and placement, with a title and a paint of its own
-        let title = format!("{metric}, median per cell — {}", study.name);
+        let title = format!("{}, median per cell — {}", label, study.name);
         let paint = Paint::Metric { cells: &cells, label: &label, contour: study.plot.contour };
         let img = draw_maps(&MapSpec { title: &title, paint, ..spec_outcome })?;
         let name = figs.name(format!("map_{}", safe(metric)));
@@ -293,7 +291,12 @@ pub fn maps(
                     t += &format!(", {} ≤ {}", ok.iter().filter(|v| **v <= level).count(), tick(level));
                 }
                 if !ok.is_empty() {
-                    t += &format!(", {}–{} {unit}", fmt(percentile(&ok, 0.0)), fmt(percentile(&ok, 100.0)));
+                    t += &format!(
+                        ", {}–{} {}",
+                        fmt(percentile(&ok, 0.0)),
+                        fmt(percentile(&ok, 100.0)),
+                        crate::study::results::unit_of(metric)
+                    );
                 }
                 t
             })
@@ -348,12 +351,11 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
             curves.push(Curve { name, x: xs.clone(), y: med, band: Some((lo, hi)), markers: true });
         }
         let log_y = wants_log(curves.iter().flat_map(|c| c.y.iter().copied()));
-        let unit = unit_of(metric);
         let panels = [
             Panel {
-                title: format!("{metric} where settled"),
+                title: "where settled".into(),
                 x_label: axis_label(x),
-                y_label: format!("{metric} ({unit})"),
+                y_label: super::typeset::metric_label(metric),
                 log_x,
                 log_y,
                 x_ticks: Some(xs.clone()),
@@ -420,7 +422,7 @@ pub fn ecdfs(figs: &mut Figures, study: &StudyFile, agg: &Aggregates) -> Result<
                 .collect();
             Panel {
                 title: metric.clone(),
-                x_label: format!("{metric} ({})", unit_of(metric)),
+                x_label: super::typeset::metric_label(metric),
                 y_label: "fraction of all instances ≤ x".into(),
                 log_x: wants_log(agg.groups.iter().flat_map(|g| g.settled[m].iter().copied())),
                 log_y: false,

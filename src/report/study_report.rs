@@ -77,6 +77,8 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     if !mc_names.is_empty() || (layout == Layout::Nothing && study.sensitivity.is_none()) {
         study_figures::ecdfs(&mut figs, study, agg)?;
     }
+    // and why its runs fail: each class's share along each drawn parameter, and the rank test
+    let why_md = why_it_fails(out, study, &mut figs)?;
     // a sensitivity design: its indices, their table and bar charts (a panel per variant)
     let mut sensitivity_md = String::new();
     if let Some(sa) = &study.sensitivity {
@@ -220,6 +222,10 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
         md += "\n";
     }
     md += &super::reasons::markdown(&agg);
+    if !why_md.is_empty() {
+        md += "\n";
+        md += &why_md;
+    }
     if let (Some(grid), Layout::Maps { x, y }) = (&agg.grid, &layout) {
         let along = super::axis_effect::summary(grid, x, y, study.plot.metrics.first().map(String::as_str));
         if !along.is_empty() {
@@ -280,4 +286,45 @@ pub fn write_report(out: &Path, agg: &Aggregates, manifest: &mut Manifest) -> Re
     let p = out.join("summary.md");
     write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
     Ok(figures)
+}
+
+/// A Monte Carlo's figures of why its runs fail (one per variant with failures) and summary.md's
+/// section naming the parameters that separate them ([`super::why`]).
+fn why_it_fails(out: &Path, study: &StudyFile, figs: &mut Figures) -> Result<String, String> {
+    let draws = super::why::read_draws(&out.join("results.csv"), study)?;
+    if draws.is_empty() {
+        return Ok(String::new());
+    }
+    let seps = super::why::separations(&draws);
+    let mut variants: Vec<&str> = Vec::new();
+    for d in &draws {
+        if !variants.contains(&d.variant.as_str()) {
+            variants.push(&d.variant);
+        }
+    }
+    for v in variants {
+        let failed = seps.iter().find(|s| s.variant == v).map_or(0, |s| s.failed);
+        if failed == 0 {
+            continue;
+        }
+        let mine: Vec<&super::why::Draws> = draws.iter().filter(|d| d.variant == v).collect();
+        let title = format!("Outcome along each drawn parameter — {v}, {}", study.name);
+        let Some(img) = super::why::figure(&mine, &title).map_err(|e| e.to_string())? else { continue };
+        let name = figs.name(format!("why_{}", safe(v)));
+        figs.save(&name, img).map_err(|e| e.to_string())?;
+        let named: Vec<String> = seps
+            .iter()
+            .filter(|s| s.variant == v && s.separates)
+            .map(|s| format!("{} (A = {:.2})", s.param, s.a))
+            .collect();
+        figs.list.push(Figure {
+            name,
+            question: format!("Which drawn parameter decides whether {v} settles?"),
+            caption: format!(
+                "a panel per drawn parameter: the share of each outcome class in ten equal-count bins of its draws; {failed} runs failed; {}",
+                if named.is_empty() { "no parameter separates them (rank test, summary.md)".to_string() } else { format!("separated by {}", named.join(", ")) }
+            ),
+        });
+    }
+    Ok(super::why::summary(&seps))
 }

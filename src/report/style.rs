@@ -32,7 +32,7 @@ pub fn figure_link(name: &str) -> String {
 
 /// DejaVu Sans (Bitstream Vera licence, see assets/fonts/LICENSE): embedded so that figures render on a
 /// bare machine without fontconfig.
-static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+pub(crate) static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 pub const FONT_NAME: &str = "sans-serif";
 
 /// Registers the embedded font once (before any drawing).

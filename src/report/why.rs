@@ -1,0 +1,247 @@
+//! Why a Monte Carlo fails: per variant and drawn parameter, the share of each outcome class along
+//! the parameter's range (a small-multiple figure, a panel per parameter), and the parameters that
+//! separate the runs that failed from those that settled, by the Mann–Whitney rank test.
+//!
+//! The statistic: A = U/(n_f·n_s), the probability that a failed run's draw exceeds a settled run's
+//! (0.5: no separation; ties count half), with a two-sided p from the normal approximation of U
+//! (mean n_f·n_s/2, variance n_f·n_s·(n_f + n_s + 1)/12). A parameter *separates* a variant's
+//! failures when p < 0.001/k (Bonferroni over its k parameters) and |A − 0.5| ≥ 0.1 — a shift a
+//! reader can see in the figure, not only one a large sample makes significant.
+
+use super::curves::{Curve, Panel, curve_panels};
+use super::draw_error::DrawError;
+use super::lines::Image;
+use crate::model::OutcomeClass;
+use crate::study::file::StudyFile;
+use crate::study::results::Rows;
+use std::path::Path;
+
+/// Bins along each parameter's range (equal counts: quantile bins).
+const BINS: usize = 10;
+/// The separation rule's effect size: |A − 0.5| at least this.
+pub const MIN_EFFECT: f64 = 0.1;
+/// The separation rule's family-wise level, split over a variant's parameters.
+pub const ALPHA: f64 = 0.001;
+
+/// One variant's draws of one parameter, with the outcome class of each run.
+pub struct Draws {
+    pub variant: String,
+    pub param: String,
+    pub values: Vec<(f64, OutcomeClass)>,
+}
+
+/// The rank test of one parameter's draws: failed (not settled) against settled.
+#[derive(Clone, Debug)]
+pub struct Separation {
+    pub variant: String,
+    pub param: String,
+    pub failed: usize,
+    pub settled: usize,
+    /// P(a failed run's draw > a settled run's), ties half.
+    pub a: f64,
+    pub p: f64,
+    pub separates: bool,
+}
+
+/// The Mann–Whitney A and two-sided p of `x` (failed) against `y` (settled), by ranks (midranks for
+/// ties); NaN when either is empty.
+pub fn mann_whitney(x: &[f64], y: &[f64]) -> (f64, f64) {
+    let (n1, n2) = (x.len() as f64, y.len() as f64);
+    if x.is_empty() || y.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut all: Vec<(f64, bool)> = x.iter().map(|&v| (v, true)).chain(y.iter().map(|&v| (v, false))).collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut rank_sum = 0.0;
+    let mut i = 0;
+    while i < all.len() {
+        let mut j = i;
+        while j + 1 < all.len() && all[j + 1].0 == all[i].0 {
+            j += 1;
+        }
+        let mid = (i + j) as f64 / 2.0 + 1.0;
+        rank_sum += all[i..=j].iter().filter(|e| e.1).count() as f64 * mid;
+        i = j + 1;
+    }
+    let u = rank_sum - n1 * (n1 + 1.0) / 2.0;
+    let mean = n1 * n2 / 2.0;
+    let sd = (n1 * n2 * (n1 + n2 + 1.0) / 12.0).sqrt();
+    let z = (u - mean) / sd;
+    (u / (n1 * n2), 2.0 * (1.0 - crate::sample::normal_cdf(z.abs())))
+}
+
+/// The column a drawn parameter's values are in: the parameter, or its `_factor` for a relative draw.
+fn column_of(rows_header: &[String], param: &str) -> Option<usize> {
+    let factor = format!("{param}_factor");
+    rows_header.iter().position(|h| h == &factor).or_else(|| rows_header.iter().position(|h| h == param))
+}
+
+/// Every variant's draws of every Monte Carlo parameter, from results.csv.
+pub fn read_draws(results: &Path, study: &StudyFile) -> Result<Vec<Draws>, String> {
+    let params: Vec<String> =
+        study.monte_carlo.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
+    if params.is_empty() {
+        return Ok(Vec::new());
+    }
+    let keep =
+        |h: &str| h == "variant" || h == "outcome" || params.iter().any(|p| h == p || h == format!("{p}_factor"));
+    let mut rows = Rows::open(results, &keep).map_err(|e| e.to_string())?;
+    let (Some(cv), Some(co)) = (rows.col("variant"), rows.col("outcome")) else { return Ok(Vec::new()) };
+    let cols: Vec<(String, usize)> =
+        params.iter().filter_map(|p| column_of(&rows.header, p).map(|c| (p.clone(), c))).collect();
+    let mut out: Vec<Draws> = Vec::new();
+    while let Some(r) = rows.next_row().map_err(|e| e.to_string())? {
+        let Some(class) = OutcomeClass::from_name(r.cell(co)) else { continue };
+        let variant = r.cell(cv);
+        for (p, c) in &cols {
+            let x = r.num(*c);
+            if !x.is_finite() {
+                continue;
+            }
+            match out.iter_mut().find(|d| d.variant == variant && &d.param == p) {
+                Some(d) => d.values.push((x, class)),
+                None => out.push(Draws { variant: variant.to_string(), param: p.clone(), values: vec![(x, class)] }),
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The rank test of every variant's every parameter.
+pub fn separations(draws: &[Draws]) -> Vec<Separation> {
+    let per_variant = |v: &str| draws.iter().filter(|d| d.variant == v).count().max(1) as f64;
+    draws
+        .iter()
+        .map(|d| {
+            let pick = |settled: bool| -> Vec<f64> {
+                d.values.iter().filter(|(_, c)| (*c == OutcomeClass::Settled) == settled).map(|v| v.0).collect()
+            };
+            let (f, s) = (pick(false), pick(true));
+            let (a, p) = mann_whitney(&f, &s);
+            let separates = p < ALPHA / per_variant(&d.variant) && (a - 0.5).abs() >= MIN_EFFECT;
+            Separation {
+                variant: d.variant.clone(),
+                param: d.param.clone(),
+                failed: f.len(),
+                settled: s.len(),
+                a,
+                p,
+                separates,
+            }
+        })
+        .collect()
+}
+
+/// One variant's figure: a panel per parameter, the share of each outcome class in each of
+/// [`BINS`] equal-count bins of the parameter's draws, at the bin's median.
+pub fn figure(draws: &[&Draws], title: &str) -> Result<Option<Image>, DrawError> {
+    let mut panels = Vec::new();
+    for d in draws {
+        let mut v = d.values.clone();
+        if v.len() < 2 * BINS {
+            continue;
+        }
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let classes: Vec<OutcomeClass> =
+            OutcomeClass::ALL.iter().copied().filter(|c| v.iter().any(|x| x.1 == *c)).collect();
+        let bins: Vec<&[(f64, OutcomeClass)]> =
+            (0..BINS).map(|b| &v[b * v.len() / BINS..(b + 1) * v.len() / BINS]).collect();
+        let xs: Vec<f64> = bins.iter().map(|b| b[b.len() / 2].0).collect();
+        let curves = classes
+            .iter()
+            .map(|c| Curve {
+                name: c.name().replace('_', " "),
+                x: xs.clone(),
+                y: bins.iter().map(|b| b.iter().filter(|x| x.1 == *c).count() as f64 / b.len() as f64).collect(),
+                band: None,
+                markers: true,
+            })
+            .collect();
+        panels.push(Panel {
+            title: super::typeset::label(&d.param),
+            x_label: super::study_figures::axis_label(&d.param),
+            y_label: "share of the runs in the bin".into(),
+            log_x: false,
+            log_y: false,
+            x_ticks: None,
+            y_range: Some((0.0, 1.03)),
+            curves,
+        });
+    }
+    if panels.is_empty() {
+        return Ok(None);
+    }
+    curve_panels(title, &panels).map(Some)
+}
+
+/// summary.md's section: per variant, the parameters that separate its failures, with the statistic.
+pub fn summary(seps: &[Separation]) -> String {
+    if seps.is_empty() {
+        return String::new();
+    }
+    let mut md = format!(
+        "## Which drawn parameter separates the failures\n\nPer variant and Monte Carlo parameter: the Mann–Whitney A = P(a failed run's draw > a settled run's) \
+         (0.5: no separation; above: failures at high values) and its two-sided p. A parameter separates a variant's failures when p < {ALPHA}/k \
+         (Bonferroni over the variant's k parameters) and |A − 0.5| ≥ {MIN_EFFECT}. The figures named why_VARIANT show each class's share along each range.\n\n"
+    );
+    md += "| variant | parameter | failed | settled | A | p | separates |\n|---|---|---|---|---|---|---|\n";
+    for s in seps {
+        let p = if s.p.is_nan() { "—".into() } else { format!("{:.1e}", s.p) };
+        let a = if s.a.is_nan() { "—".into() } else { format!("{:.3}", s.a) };
+        md += &format!(
+            "| {} | {} | {} | {} | {a} | {p} | {} |\n",
+            s.variant,
+            s.param,
+            s.failed,
+            s.settled,
+            if s.separates {
+                if s.a > 0.5 { "yes, failures at high values" } else { "yes, failures at low values" }
+            } else {
+                "no"
+            }
+        );
+    }
+    let mut variants: Vec<&str> = Vec::new();
+    for s in seps {
+        if !variants.contains(&s.variant.as_str()) {
+            variants.push(&s.variant);
+        }
+    }
+    md += "\n";
+    for v in variants {
+        let mut named: Vec<&Separation> = seps.iter().filter(|s| s.variant == v && s.separates).collect();
+        named.sort_by(|a, b| (b.a - 0.5).abs().total_cmp(&(a.a - 0.5).abs()));
+        let failed = seps.iter().find(|s| s.variant == v).map_or(0, |s| s.failed);
+        md += &match (failed, named.is_empty()) {
+            (0, _) => format!("- {v}: no run failed.\n"),
+            (_, true) => format!(
+                "- {v}: {failed} runs failed; no drawn parameter separates them (the failures are spread over every range).\n"
+            ),
+            (_, false) => format!(
+                "- {v}: {failed} runs failed, separated by {}.\n",
+                named.iter().map(|s| format!("{} (A = {:.2})", s.param, s.a)).collect::<Vec<_>>().join(", ")
+            ),
+        };
+    }
+    md + "\n"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rank_test_gives_the_published_u_and_sees_a_shift() {
+        // U of x = {1, 2, 4} against y = {3, 5, 6}: x ranks 1, 2, 4 → R = 7, U = 7 − 6 = 1, A = 1/9
+        let (a, _) = mann_whitney(&[1.0, 2.0, 4.0], &[3.0, 5.0, 6.0]);
+        assert!((a - 1.0 / 9.0).abs() < 1e-12);
+        // ties count half: identical samples give A = 0.5, p = 1
+        let (a, p) = mann_whitney(&[1.0, 1.0], &[1.0, 1.0]);
+        assert!((a - 0.5).abs() < 1e-12 && p > 0.99, "{a} {p}");
+        // 200 draws each, failures shifted up by a quarter of the range: clearly separated
+        let f: Vec<f64> = (0..200).map(|k| 0.25 + k as f64 / 200.0).collect();
+        let s: Vec<f64> = (0..200).map(|k| k as f64 / 200.0).collect();
+        let (a, p) = mann_whitney(&f, &s);
+        assert!(a > 0.7 && p < 1e-10, "{a} {p}");
+    }
+}
