@@ -169,7 +169,8 @@ fn bench_rejects_bad_sizes() {
     assert_eq!(st.status.code(), Some(2));
 }
 
-/// Every `docs/method.md §N` the code, the shaders, the studies and the README cite is a section of
+/// Every `docs/method.md §N` the code, the shaders, the studies, the README and docs/guide.md and
+/// docs/findings.md cite is a section of
 /// docs/method.md, and the README links the document.
 #[test]
 fn every_cited_method_section_exists() {
@@ -180,7 +181,7 @@ fn every_cited_method_section_exists() {
         .filter(|l| l.starts_with("## ") || l.starts_with("### "))
         .filter_map(|l| l.split_whitespace().nth(1).map(|n| n.trim_end_matches('.').to_string()))
         .collect();
-    let mut files = vec![root.join("README.md")];
+    let mut files = vec![root.join("README.md"), root.join("docs/guide.md"), root.join("docs/findings.md")];
     for dir in ["src", "shaders", "studies", "tests"] {
         let mut stack = vec![root.join(dir)];
         while let Some(d) = stack.pop() {

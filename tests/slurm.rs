@@ -14,11 +14,11 @@ fn repo() -> PathBuf {
 
 #[test]
 fn the_readme_shows_the_example_script_verbatim() {
-    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(repo().join("docs/guide.md")).unwrap();
     let script = std::fs::read_to_string(repo().join("examples/slurm-array.sh")).unwrap();
     assert!(
         readme.contains(&format!("```sh\n{script}```")),
-        "README's Slurm block differs from examples/slurm-array.sh"
+        "docs/guide.md's Slurm block differs from examples/slurm-array.sh"
     );
 }
 
