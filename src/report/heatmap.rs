@@ -416,15 +416,21 @@ fn colour_bar<DB: DrawingBackend>(
         Rectangle::new([(0.0, t), (1.0, t + 1.0 / n as f64)], ViridisRGB::get_color(t + 0.5 / n as f64).filled())
     }))?;
     let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
-    key.draw_text(label, &style, (0, 4))?;
-    if log {
-        key.draw_text("log scale", &style, (0, 22))?;
+    // the label wrapped to the key's width (a metric's meaning is longer than a column is wide)
+    let text = if log { format!("{label}, log scale") } else { label.to_string() };
+    let lines = super::typeset::wrap(&text, key.dim_in_pixel().0.saturating_sub(4), |t| {
+        key.estimate_text_size(t, &style).map(|s| s.0).unwrap_or(0)
+    });
+    let line_h = PANEL_TICK_PX as i32 + 3;
+    for (k, l) in lines.iter().enumerate() {
+        key.draw_text(l, &style, (0, 4 + k as i32 * line_h))?;
     }
-    key.draw(&Rectangle::new([(0, 44), (14, 58)], UNSETTLED_RGB.filled()))?;
-    key.draw_text("not settled", &style, (20, 44))?;
+    let y = 4 + lines.len() as i32 * line_h + 6;
+    key.draw(&Rectangle::new([(0, y), (14, y + 14)], UNSETTLED_RGB.filled()))?;
+    key.draw_text("not settled", &style, (20, y))?;
     if let Some(level) = contour {
-        key.draw(&PathElement::new(vec![(0, 78), (14, 78)], CONTOUR_RGB.stroke_width(3)))?;
-        key.draw_text(&format!("contour {}", tick(level)), &style, (20, 70))?;
+        key.draw(&PathElement::new(vec![(0, y + 30), (14, y + 30)], CONTOUR_RGB.stroke_width(3)))?;
+        key.draw_text(&format!("contour {}", tick(level)), &style, (20, y + 22))?;
     }
     Ok(())
 }

@@ -198,7 +198,11 @@ fn draw_lines<DB: DrawingBackend>(
             // names stagger down so that marks close together stay legible
             let at = chart.backend_coord(&(*x, y1));
             let style = (FONT_NAME, TICK_PX).into_font().color(&grey);
-            root.draw_text(name, &style, (at.0 + 3, at.1 + 2 + (k as i32 % 3) * (TICK_PX as i32 + 2)))?;
+            // right of the line, or left of it where the name would run past the plot
+            let w = root.estimate_text_size(name, &style).map_or(0, |s| s.0 as i32);
+            let right = chart.backend_coord(&(x1, y1)).0;
+            let left = if at.0 + 3 + w > right { at.0 - 3 - w } else { at.0 + 3 };
+            root.draw_text(name, &style, (left, at.1 + 2 + (k as i32 % 3) * (TICK_PX as i32 + 2)))?;
         }
         chart
             .configure_series_labels()

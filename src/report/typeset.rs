@@ -103,6 +103,22 @@ pub fn metric_label(name: &str) -> String {
     if unit.is_empty() || unit == "1" { name.to_string() } else { format!("{name} ({unit})") }
 }
 
+/// `text` broken at spaces into lines no wider than `width` by `measure` (a word wider than that
+/// stands on a line of its own).
+pub fn wrap(text: &str, width: u32, measure: impl Fn(&str) -> u32) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split(' ') {
+        match lines.last_mut() {
+            Some(l) if measure(&format!("{l} {word}")) <= width => {
+                l.push(' ');
+                l.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    lines
+}
+
 fn font() -> &'static FontRef<'static> {
     static F: OnceLock<FontRef<'static>> = OnceLock::new();
     F.get_or_init(|| FontRef::try_from_slice(FONT).expect("the embedded font parses"))
@@ -239,6 +255,12 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrapped_lines_fit_the_width() {
+        let w = wrap("speed error, worst steady-state window (% of ω*)", 20, |t| t.chars().count() as u32);
+        assert_eq!(w, ["speed error, worst", "steady-state window", "(% of ω*)"]);
+    }
 
     #[test]
     fn labels_get_real_subscripts_and_no_unit_one() {

@@ -158,7 +158,7 @@ pub fn figure(draws: &[&Draws], title: &str) -> Result<Option<Image>, DrawError>
             })
             .collect();
         panels.push(Panel {
-            title: super::typeset::label(&d.param),
+            title: d.param.clone(),
             x_label: super::study_figures::axis_label(&d.param),
             y_label: "share of the runs in the bin".into(),
             log_x: false,
