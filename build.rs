@@ -21,50 +21,57 @@ fn main() {
 /// `$OUT_DIR/shader_files.rs`: `[(file name, include_str!(its path)), ...]`, `layout.wgsl` (the
 /// bindings) first, `instance.wgsl` (the entry point) last, the twins between in name order.
 fn shader_files() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-    println!("cargo:rerun-if-changed={}", dir.display());
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .expect("shaders/")
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".wgsl"))
-        .collect();
     let rank = |n: &str| match n {
         "layout.wgsl" => 0,
         "instance.wgsl" => 2,
         _ => 1,
     };
-    names.sort_by(|a, b| (rank(a), a).cmp(&(rank(b), b)));
+    embed(
+        "shaders",
+        ".wgsl",
+        |n| n.to_string(),
+        &|a: &String, b: &String| (rank(a), a).cmp(&(rank(b), b)),
+        "shader_files.rs",
+    );
+}
+
+/// `$OUT_DIR/<out>`: `[(key(file name), include_str!(its path)), ...]` of the files `<dir>/*<ext>`,
+/// in `order`.
+fn embed(
+    dir: &str,
+    ext: &str,
+    key: impl Fn(&str) -> String,
+    order: &dyn Fn(&String, &String) -> std::cmp::Ordering,
+    out_name: &str,
+) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+    println!("cargo:rerun-if-changed={}", dir.display());
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("the embedded folder")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(ext))
+        .collect();
+    names.sort_by(order);
     let mut out = String::from("&[\n");
     for n in &names {
         println!("cargo:rerun-if-changed={}", dir.join(n).display());
-        out += &format!("    ({n:?}, include_str!({:?})),\n", dir.join(n).display().to_string());
+        out += &format!("    ({:?}, include_str!({:?})),\n", key(n), dir.join(n).display().to_string());
     }
     out += "]\n";
-    let path = std::path::Path::new(&std::env::var("OUT_DIR").expect("OUT_DIR")).join("shader_files.rs");
-    std::fs::write(path, out).expect("writing shader_files.rs");
+    let path = std::path::Path::new(&std::env::var("OUT_DIR").expect("OUT_DIR")).join(out_name);
+    std::fs::write(path, out).expect("writing the embedded files' list");
 }
 
 /// `$OUT_DIR/study_files.rs`: `[(study name, include_str!(its path)), ...]` of studies/*.toml in name
 /// order, the name being the file's stem.
 fn study_files() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
-    println!("cargo:rerun-if-changed={}", dir.display());
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .expect("studies/")
-        .filter_map(|e| e.ok())
-        .filter(|e| e.path().is_file())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".toml"))
-        .collect();
-    names.sort();
-    let mut out = String::from("&[\n");
-    for n in &names {
-        println!("cargo:rerun-if-changed={}", dir.join(n).display());
-        let stem = n.trim_end_matches(".toml");
-        out += &format!("    ({stem:?}, include_str!({:?})),\n", dir.join(n).display().to_string());
-    }
-    out += "]\n";
-    let path = std::path::Path::new(&std::env::var("OUT_DIR").expect("OUT_DIR")).join("study_files.rs");
-    std::fs::write(path, out).expect("writing study_files.rs");
+    embed(
+        "studies",
+        ".toml",
+        |n| n.trim_end_matches(".toml").to_string(),
+        &|a: &String, b: &String| a.cmp(b),
+        "study_files.rs",
+    );
 }

@@ -26,17 +26,9 @@ pub fn si(x: f64) -> String {
     format!("{v:.d$}{p}").trim_end().to_string()
 }
 
-/// Seconds as people read an ETA: `42 s`, `3 min 05 s`, `2 h 10 min`.
+/// Seconds as people read an ETA ([`crate::study::estimate::duration_words`]), "…" while unknown.
 pub fn eta_words(s: f64) -> String {
-    if !s.is_finite() {
-        return "…".into();
-    }
-    let s = s.max(0.0).round() as u64;
-    match s {
-        0..=99 => format!("{s} s"),
-        100..=3599 => format!("{} min {:02} s", s / 60, s % 60),
-        _ => format!("{} h {:02} min", s / 3600, (s % 3600) / 60),
-    }
+    if s.is_finite() { crate::study::estimate::duration_words(s.max(0.0)) } else { "…".into() }
 }
 
 /// The mean rate since the first progress: (elapsed since then, units done since then).
@@ -282,8 +274,8 @@ mod tests {
         let got: Vec<String> = [950.0, 12_345.0, 3_763_801.5786, 1.05e9].iter().map(|x| si(*x)).collect();
         assert_eq!(got, ["950", "12.3 k", "3.76 M", "1.05 G"]);
         assert_eq!(eta_words(42.4), "42 s");
-        assert_eq!(eta_words(185.0), "3 min 05 s");
-        assert_eq!(eta_words(7800.0), "2 h 10 min");
+        assert_eq!(eta_words(185.0), "3.1 min");
+        assert_eq!(eta_words(7800.0), "2.2 h");
         assert_eq!(eta_words(f64::NAN), "…");
     }
 }

@@ -111,88 +111,67 @@ impl Linearised {
     }
 }
 
-/// What in a configuration breaks rotation invariance (for the note).
-fn rotation_breakers(cfg: &Config) -> String {
+/// What in a configuration breaks rotation invariance: each part in words (for the note) with the
+/// `--set` settings that remove it.
+fn rotation_breakers(cfg: &Config) -> Vec<(&'static str, Vec<String>)> {
     let s = &cfg.sensors;
-    let mut why = Vec::new();
-    if [s.u_offset_alpha_v, s.u_offset_beta_v, s.u_offset_a_v, s.u_offset_b_v, s.u_offset_c_v].iter().any(|x| *x != 0.0)
-    {
-        why.push("a voltage-sensor offset");
-    }
-    if [s.i_offset_alpha_a, s.i_offset_beta_a, s.i_offset_a_a, s.i_offset_b_a, s.i_offset_c_a].iter().any(|x| *x != 0.0)
-        || [s.i_gain_a, s.i_gain_b, s.i_gain_c] != [1.0; 3]
-    {
-        why.push("a current-sensor offset or phase gain");
-    }
-    if s.u_noise_std_v > 0.0 || s.i_noise_std_a > 0.0 {
-        why.push("sensor noise");
-    }
-    if cfg.inverter.model == InverterModel::Averaged {
-        why.push("the inverter's dead time (its error follows each phase current's sign)");
-    }
-    if cfg.trid.method.injects() {
-        why.push("the T_r law's injection");
-    }
-    if why.is_empty() { "a rotation-variant part".into() } else { why.join(", ") }
-}
-
-/// The settings that would make the loop invariant under rotation, as `--set` arguments.
-fn rotation_fixes(cfg: &Config) -> Vec<String> {
-    let s = &cfg.sensors;
-    let mut fix = Vec::new();
-    let mut zero = |path: &str, x: f64| {
-        if x != 0.0 {
-            fix.push(format!("{path}=0"));
-        }
+    let set = |pairs: &[(&str, f64)], neutral: f64| -> Vec<String> {
+        pairs.iter().filter(|(_, x)| *x != neutral).map(|(p, _)| format!("sensors.{p}={neutral}")).collect()
     };
-    for (p, x) in [
-        ("sensors.u_offset_alpha_v", s.u_offset_alpha_v),
-        ("sensors.u_offset_beta_v", s.u_offset_beta_v),
-        ("sensors.u_offset_a_v", s.u_offset_a_v),
-        ("sensors.u_offset_b_v", s.u_offset_b_v),
-        ("sensors.u_offset_c_v", s.u_offset_c_v),
-        ("sensors.i_offset_alpha_a", s.i_offset_alpha_a),
-        ("sensors.i_offset_beta_a", s.i_offset_beta_a),
-        ("sensors.i_offset_a_a", s.i_offset_a_a),
-        ("sensors.i_offset_b_a", s.i_offset_b_a),
-        ("sensors.i_offset_c_a", s.i_offset_c_a),
-        ("sensors.u_noise_std_v", s.u_noise_std_v),
-        ("sensors.i_noise_std_a", s.i_noise_std_a),
-    ] {
-        zero(p, x);
-    }
-    for (p, g) in [("sensors.i_gain_a", s.i_gain_a), ("sensors.i_gain_b", s.i_gain_b), ("sensors.i_gain_c", s.i_gain_c)]
-    {
-        if g != 1.0 {
-            fix.push(format!("{p}=1"));
-        }
-    }
+    let voltage = set(
+        &[
+            ("u_offset_alpha_v", s.u_offset_alpha_v),
+            ("u_offset_beta_v", s.u_offset_beta_v),
+            ("u_offset_a_v", s.u_offset_a_v),
+            ("u_offset_b_v", s.u_offset_b_v),
+            ("u_offset_c_v", s.u_offset_c_v),
+        ],
+        0.0,
+    );
+    let mut current = set(
+        &[
+            ("i_offset_alpha_a", s.i_offset_alpha_a),
+            ("i_offset_beta_a", s.i_offset_beta_a),
+            ("i_offset_a_a", s.i_offset_a_a),
+            ("i_offset_b_a", s.i_offset_b_a),
+            ("i_offset_c_a", s.i_offset_c_a),
+        ],
+        0.0,
+    );
+    current.extend(set(&[("i_gain_a", s.i_gain_a), ("i_gain_b", s.i_gain_b), ("i_gain_c", s.i_gain_c)], 1.0));
+    let noise = set(&[("u_noise_std_v", s.u_noise_std_v), ("i_noise_std_a", s.i_noise_std_a)], 0.0);
+    let mut why = vec![
+        ("a voltage-sensor offset", voltage),
+        ("a current-sensor offset or phase gain", current),
+        ("sensor noise", noise),
+    ];
     if cfg.inverter.model == InverterModel::Averaged {
-        fix.push("inverter.model=ideal".into());
+        why.push((
+            "the inverter's dead time (its error follows each phase current's sign)",
+            vec!["inverter.model=ideal".into()],
+        ));
     }
     if cfg.trid.method.injects() {
-        fix.push("trid.method=off".into());
+        why.push(("the T_r law's injection", vec!["trid.method=off".into()]));
     }
-    fix
+    why.retain(|(_, fixes)| !fixes.is_empty());
+    why
 }
 
 /// The verdict on a loop that is not invariant under rotation, with the settings that would make it so.
 fn not_invariant(cfg: &Config) -> Linearised {
-    let fixes = rotation_fixes(cfg);
-    let how = if fixes.is_empty() {
-        String::new()
+    let parts = rotation_breakers(cfg);
+    let words = if parts.is_empty() {
+        "a rotation-variant part".to_string()
     } else {
-        format!(
-            "; it becomes applicable with {}",
-            fixes.iter().map(|f| format!("--set {f}")).collect::<Vec<_>>().join(" ")
-        )
+        parts.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
     };
+    let fixes: Vec<String> = parts.iter().flat_map(|p| p.1.iter().map(|f| format!("--set {f}"))).collect();
+    let how =
+        if fixes.is_empty() { String::new() } else { format!("; it becomes applicable with {}", fixes.join(" ")) };
     Linearised::refused(
         LinClass::NotApplicable,
-        format!(
-            "not invariant under rotation ({}): its steady state is periodic, not a fixed point{how}",
-            rotation_breakers(cfg)
-        ),
+        format!("not invariant under rotation ({words}): its steady state is periodic, not a fixed point{how}"),
     )
 }
 
