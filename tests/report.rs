@@ -27,6 +27,10 @@ fn quick_report_writes_every_figure_table_and_claim() {
         .output()
         .unwrap();
     assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    // every figure's text inside its canvas and clear of the others (Image::write warns otherwise)
+    let err = String::from_utf8_lossy(&st.stderr);
+    let faults: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: figure")).collect();
+    assert!(faults.is_empty(), "{}", faults.join("\n"));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for f in REPORT_FIGURES {
         let p = out.join(f);
@@ -165,5 +169,75 @@ set = { "observer.integrator" = "pure" }
             assert!(summary.contains("neuron, machine.r_s_ohm=4.8"), "{summary}");
         }
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every figure type a study draws, at three grid sizes (2 × 2, 5 × 4, 21 × 21 cells; 4, 12, 48
+/// speeds on the four-quadrant plane; 12, 60, 240 Monte Carlo draws): no text is cut at the canvas's
+/// edge or overlaps another. `Image::write` measures each text's ink as the bitmap backend lays it
+/// out (report/typeset.rs) and warns per fault; the runs here must print none. The grids cover maps
+/// with a third axis (facets, collapsed panels), a signed metric, a contour, stator-frequency lines,
+/// profiles, Monte Carlo ECDFs and why figures, and one sim's figures.
+#[test]
+fn no_figure_text_is_cut_or_overlaps_at_three_grid_sizes() {
+    use crate::support::{bin, fresh_dir};
+    let dir = fresh_dir("figures", "extents");
+    let base = r#"[base]
+preset = "paper-working"
+set = { "sim.t_end_s" = 0.3, "metrics.startup_s" = 0.15, "metrics.ss_window_s" = 0.05, "scenario.speed_changes" = [], "scenario.load_changes" = [] }
+"#;
+    let base4q = r#"[base]
+preset = "paper-working"
+set = { "sim.t_end_s" = 0.3, "metrics.startup_s" = 0.1, "metrics.ss_window_s" = 0.05, "scenario.speed_initial_rad_s" = 100.0, "scenario.speed_changes" = [{ t_s = 0.2, to = 100.0, ramp_s = 0.02 }], "scenario.load_changes" = [{ t_s = 0.15, to = 0.0, ramp_s = 0.02 }] }
+"#;
+    let mut faults = Vec::new();
+    for (size, (nx, ny, mc)) in [("S", (2, 2, 6)), ("M", (5, 4, 30)), ("L", (21, 21, 120))] {
+        let speeds: Vec<String> =
+            (0..2 * nx + 2 * (nx / 5)).map(|i| format!("{}", -150 + 300 * i / (2 * nx + 2 * (nx / 5) - 1))).collect();
+        let studies = [
+            format!(
+                "name = \"maps-{size}\"\n{base}[[variant]]\nname = \"working+paper\"\nlabel = \"neuron chain, law (21)\"\n\
+                 [[variant]]\nname = \"lpf\"\nset = {{ \"observer.integrator\" = \"lpf\", \"trid.method\" = \"off\" }}\n\
+                 [[axis]]\nparam = \"tr_ratio\"\nlogspace = [0.5, 2.0, {nx}]\n[[axis]]\nparam = \"u_offset_v\"\nlinspace = [0.0, 1.0, {ny}]\n\
+                 [[axis]]\nparam = \"machine.j_kgm2\"\nvalues = [0.01, 0.02]\n\
+                 [plot]\nmetrics = [\"ss_speed_err_max_pct\", \"t_r_err_pct\"]\nx = \"tr_ratio\"\ny = \"u_offset_v\"\ncontour = 0.2\n"
+            ),
+            format!(
+                "name = \"4q-{size}\"\n{base4q}[[variant]]\nname = \"neuron\"\n[[variant]]\nname = \"lpf-comp\"\n\
+                 set = {{ \"observer.integrator\" = \"lpf\", \"observer.lpf_comp\" = \"exact\" }}\n\
+                 [[axis]]\nparam = \"speed_step_rad_s\"\nvalues = [{}]\n[[axis]]\nparam = \"load_step_nm\"\nlinspace = [-2.5, 2.5, {ny}]\n\
+                 [plot]\nmetrics = [\"ss_speed_err_max_pct\"]\nx = \"speed_step_rad_s\"\ny = \"load_step_nm\"\ncontour = 1.0\n\
+                 stator_lines = [0.0, 1.2, -1.2, 1.5, -1.5]\n",
+                speeds.join(", ")
+            ),
+            format!(
+                "name = \"profile-{size}\"\n{base}[[variant]]\nname = \"working\"\n[[variant]]\nname = \"pure\"\n\
+                 set = {{ \"observer.integrator\" = \"pure\" }}\n[[axis]]\nparam = \"tr_ratio\"\nlogspace = [0.5, 2.0, {nx}]\n\
+                 [[axis]]\nparam = \"trid.method\"\nvalues = [\"off\", \"paper\"]\n"
+            ),
+            format!(
+                "name = \"mc-{size}\"\n{base}[[variant]]\nname = \"working\"\n[[variant]]\nname = \"pure\"\n\
+                 set = {{ \"observer.integrator\" = \"pure\" }}\n[monte_carlo]\nn = {mc}\n\
+                 [[monte_carlo.param]]\nparam = \"tr_ratio\"\ndist = \"uniform\"\nmin = 0.5\nmax = 2.0\n\
+                 [[monte_carlo.param]]\nparam = \"machine.r_s_ohm\"\ndist = \"uniform\"\nmin = 0.8\nmax = 1.2\nrelative = true\n\
+                 [plot]\nmetrics = [\"ss_speed_err_max_pct\", \"t_r_err_pct\"]\n"
+            ),
+        ];
+        for text in studies {
+            let name = text.lines().next().unwrap().trim_start_matches("name = ").trim_matches('"').to_string();
+            let study = dir.join(format!("{name}.toml"));
+            std::fs::write(&study, &text).unwrap();
+            let st = crate::support::run_cpu(&study, &dir.join(&name), &["--progress", "none"]);
+            let figures = std::fs::read_dir(dir.join(&name).join("figures")).unwrap().count();
+            assert!(figures > 0, "{name}: no figures");
+            let err = String::from_utf8_lossy(&st.stderr).into_owned();
+            faults.extend(err.lines().filter(|l| l.starts_with("warning: figure")).map(|l| format!("{name}: {l}")));
+        }
+    }
+    let st = bin().args(["sim", "--out"]).arg(dir.join("sim")).output().unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let err = String::from_utf8_lossy(&st.stderr).into_owned();
+    faults.extend(err.lines().filter(|l| l.starts_with("warning: figure")).map(|l| format!("sim: {l}")));
+    assert!(faults.is_empty(), "{}", faults.join("\n"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

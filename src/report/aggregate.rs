@@ -39,6 +39,8 @@ pub struct Case {
     pub y: Vec<f64>,
     pub class: Vec<OutcomeClass>,
     pub diverged: Vec<bool>,
+    /// Whether the row did not settle because T̂_r sat at its bound (reason `tr_at_bound`).
+    pub at_bound: Vec<bool>,
     /// Per plotted metric, one value per row.
     pub metric: Vec<Vec<f64>>,
 }
@@ -353,8 +355,10 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
         let values: Vec<f64> = metrics.iter().map(|c| c.map_or(f64::NAN, |c| row.num(c))).collect();
         let id = idcol.map_or(-1, |c| row.num(c) as i64);
         let t_scenario = atcol.map_or(f64::NAN, |c| row.num(c)) - t0col.map_or(0.0, |c| row.num(c));
+        let reason = rcol.map_or("", |c| row.cell(c));
+        let at_bound = class == OutcomeClass::Unsettled && reason == "tr_at_bound";
         if class != OutcomeClass::Settled {
-            let reason = rcol.map_or(String::new(), |c| row.cell(c).to_string());
+            let reason = reason.to_string();
             agg.reasons.entry((g, class, reason)).or_insert_with(|| Tally::new(id)).add(t_scenario);
         } else if let Some(c) = flagcol {
             for f in row.cell(c).split(';').filter(|f| !f.is_empty()) {
@@ -413,6 +417,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             case.y.push(y);
             case.class.push(class);
             case.diverged.push(diverged);
+            case.at_bound.push(at_bound);
             case.metric.resize(values.len(), Vec::new());
             for (m, v) in case.metric.iter_mut().zip(&values) {
                 m.push(*v);
@@ -426,6 +431,9 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
             v.dedup();
             v
         };
+        // the panels' order: plot.panel_order's variants first, the rest as they came
+        let order = &study.plot.panel_order;
+        variants.sort_by_key(|v| order.iter().position(|o| o == v).unwrap_or(usize::MAX));
         agg.grid = Some(Grid { xs: sorted(xs), ys: sorted(ys), cases, variants, others });
     }
     Ok(agg)

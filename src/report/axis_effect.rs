@@ -78,6 +78,7 @@ mod tests {
             y: cells.iter().map(|c| c.1).collect(),
             class: cells.iter().map(|c| c.2).collect(),
             diverged: vec![false; cells.len()],
+            at_bound: vec![false; cells.len()],
             metric: vec![cells.iter().map(|c| c.3).collect()],
         }
     }

@@ -4,7 +4,7 @@
 use super::aggregate::{Layout, figure_layout};
 use super::heatmap::MapLine;
 use super::lines::{Series, line_chart};
-use super::study_figures::{Figure, Figures, axis_label, safe};
+use super::study_figures::{Figure, Figures, safe, study_axis_label};
 use crate::io::write_atomic;
 use crate::study::axes::AxisValue;
 use crate::study::boundary::{Replayed, replay};
@@ -69,7 +69,7 @@ pub fn refined_edge(
                             if swap { (v, u) } else { (u, v) }
                         })
                         .collect();
-                    MapLine { points, label: String::new(), rgb: EDGE_RGB }
+                    MapLine { points, label: "refined edge".into(), rgb: EDGE_RGB }
                 })
                 .collect();
             overlay.insert((plane.variant.clone(), key), lines);
@@ -100,7 +100,8 @@ pub fn refined_edge(
             ys.push(y);
             counts.push(format!("{} ({} points)", plane.variant, plane.refiner.boundary().len()));
         }
-        let names: Vec<String> = planes.iter().map(|&k| rep.planes[k].variant.clone()).collect();
+        let names: Vec<String> =
+            planes.iter().map(|&k| study.variant_label(&rep.planes[k].variant).to_string()).collect();
         let mut series: Vec<Series> =
             names.iter().zip(xs.iter().zip(&ys)).map(|(n, (x, y))| Series { name: n, x, y, dashed: false }).collect();
         // the refined plane's extent, so that every variant's edge is seen against the whole plane
@@ -111,12 +112,12 @@ pub fn refined_edge(
         let (bx, by) = ([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0]);
         series.push(Series { name: "refined plane", x: &bx, y: &by, dashed: true });
         let title = if others.is_empty() {
-            format!("Where each variant's edge lies — {}", study.name)
+            format!("Where each variant's edge lies — {}", study.title())
         } else {
-            format!("Where each variant's edge lies — {}, {others}", study.name)
+            format!("Where each variant's edge lies — {}, {others}", study.title())
         };
-        let img =
-            line_chart(&title, &axis_label(&ax.param), &axis_label(&ay.param), &series).map_err(|e| e.to_string())?;
+        let img = line_chart(&title, &study_axis_label(study, &ax.param), &study_axis_label(study, &ay.param), &series)
+            .map_err(|e| e.to_string())?;
         let stem = if others.is_empty() { "boundaries".to_string() } else { format!("boundaries_{}", safe(others)) };
         let name = figs.name(stem);
         figs.save(&name, img).map_err(|e| e.to_string())?;

@@ -1,13 +1,17 @@
 //! Maps over two grid axes as small multiples: one figure, a panel per case (a variant, and a value of
-//! each further axis), one colour scale and one legend for all of them. A metric's cells are coloured
-//! by the median of their settled instances (log scale when the values span more than two decades),
-//! cells where most instances did not settle dark grey with a cross, the contour at a chosen level
-//! drawn along the cell edges that separate "≤ level" from "> level or not settled"; an outcome map's
-//! cells by their class, one fixed colour per class. A panel with nothing to compare (no cell settled,
-//! or one value, or one class) is drawn small with its one word instead of taking a full panel.
+//! each further axis) in the order given, one colour scale and one legend for all of them. A metric's
+//! cells are coloured by the median of their settled instances (log scale when the values span more
+//! than two decades; a diverging scale centred at 0 when they have both signs), cells where most
+//! instances did not settle dark grey with a cross (with a bar instead where T̂_r sat at its bound),
+//! the contour at a chosen level (on |value| for a signed metric) drawn along the cell edges that
+//! separate "within the level" from "outside or not settled"; an outcome map's cells by their class,
+//! one fixed colour and mark per class. A panel with nothing to compare (no cell settled, or one
+//! value, or one class) is drawn small with its one word instead of taking a full panel. Lines over
+//! the maps are named in a key under the legend, not on the panels (where labels of lines close
+//! together overlap).
 
 use super::axis::{Keyed, decade_ticks, nice_ticks, round_grid_ticks, tick, tick_label};
-use super::class_map::class_rgb;
+use super::class_map::{class_mark, class_rgb, mark_ink};
 use super::draw_error::DrawError;
 use super::lines::Image;
 use super::style::{FONT_NAME, ensure_font};
@@ -22,6 +26,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 pub struct Cell {
     pub value: f64,
     pub unsettled: bool,
+    /// Not settled because T̂_r sat at its bound (the reason `tr_at_bound`): marked as such.
+    pub at_bound: bool,
 }
 
 /// What the panels' cells show: `[panel][j][i]` for y index j, x index i.
@@ -72,22 +78,82 @@ const FLAT_RGB: RGBColor = RGBColor(225, 225, 225);
 const NOT_SETTLED: &str = "not settled";
 pub const CONTOUR_RGB: RGBColor = RGBColor(230, 30, 30);
 
-/// The colour scale: (lo, hi, log?) over the finite values of settled cells of every panel.
-pub fn color_scale(panels: &[Vec<Vec<Cell>>]) -> (f64, f64, bool) {
+/// How values map to colours.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ScaleKind {
+    /// Viridis from lo to hi.
+    Linear,
+    /// Viridis over log(value): values > 0 spanning more than two decades.
+    Log,
+    /// Blue through white (0) to red, symmetric: lo = −hi. Values of both signs (a signed error).
+    Diverging,
+}
+
+/// The colour scale shared by every panel of a metric's map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scale {
+    pub lo: f64,
+    pub hi: f64,
+    pub kind: ScaleKind,
+}
+
+impl Scale {
+    /// Whether `v` lies within the contour `level`: `v ≤ level`, on a diverging scale `|v| ≤ level`
+    /// (a signed error meets a bound by its size, whichever its sign).
+    pub fn within(&self, v: f64, level: f64) -> bool {
+        if self.kind == ScaleKind::Diverging { v.abs() <= level } else { v <= level }
+    }
+
+    /// The position 0 … 1 of `v` along the scale.
+    fn position(&self, v: f64) -> f64 {
+        let t = match self.kind {
+            ScaleKind::Log => (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln()),
+            _ => (v - self.lo) / (self.hi - self.lo),
+        };
+        t.clamp(0.0, 1.0)
+    }
+
+    /// The colour at position `t` (0 … 1) along the scale.
+    pub fn color_at(&self, t: f64) -> RGBColor {
+        match self.kind {
+            ScaleKind::Diverging => diverging(t),
+            _ => ViridisRGB::get_color(t.clamp(0.0, 1.0)),
+        }
+    }
+}
+
+/// ColorBrewer's RdBu (five classes, colour-blind safe), interpolated: blue below 0, white at 0, red above.
+fn diverging(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] =
+        [(5.0, 113.0, 176.0), (146.0, 197.0, 222.0), (247.0, 247.0, 247.0), (244.0, 165.0, 130.0), (202.0, 0.0, 32.0)];
+    let u = t.clamp(0.0, 1.0) * 4.0;
+    let k = (u.floor() as usize).min(3);
+    let f = u - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let mix = |x: f64, y: f64| (x + (y - x) * f).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// The colour scale over the finite values of settled cells of every panel: log when they are
+/// positive and span more than two decades, diverging (symmetric about 0) when they have both signs.
+pub fn color_scale(panels: &[Vec<Vec<Cell>>]) -> Scale {
     let vals: Vec<f64> =
         panels.iter().flatten().flatten().filter(|c| !c.unsettled && c.value.is_finite()).map(|c| c.value).collect();
     if vals.is_empty() {
-        return (0.0, 1.0, false);
+        return Scale { lo: 0.0, hi: 1.0, kind: ScaleKind::Linear };
     }
     let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let log = lo > 0.0 && hi / lo > 100.0;
-    if hi <= lo { (lo, lo + lo.abs().max(1e-9), false) } else { (lo, hi, log) }
+    if lo < 0.0 && hi > 0.0 {
+        let m = lo.abs().max(hi);
+        return Scale { lo: -m, hi: m, kind: ScaleKind::Diverging };
+    }
+    let kind = if lo > 0.0 && hi / lo > 100.0 { ScaleKind::Log } else { ScaleKind::Linear };
+    if hi <= lo { Scale { lo, hi: lo + lo.abs().max(1e-9), kind: ScaleKind::Linear } } else { Scale { lo, hi, kind } }
 }
 
-pub fn cell_color(v: f64, (lo, hi, log): (f64, f64, bool)) -> RGBColor {
-    let t = if log { (v.ln() - lo.ln()) / (hi.ln() - lo.ln()) } else { (v - lo) / (hi - lo) };
-    ViridisRGB::get_color(t.clamp(0.0, 1.0))
+pub fn cell_color(v: f64, scale: Scale) -> RGBColor {
+    scale.color_at(scale.position(v))
 }
 
 /// The one word a panel with nothing to compare is shown by: "not settled" (every cell), the one
@@ -125,7 +191,11 @@ const SOLE_W: u32 = 560;
 const SOLE_H: u32 = 420;
 /// A row of panels that are all flat: their words only.
 const THIN_H: u32 = 40;
-const TITLE_H: u32 = 44;
+/// The title's band: a line of the title's size, and the lines it wraps to.
+const TITLE_PX: u32 = 22;
+const TITLE_LINE_H: u32 = 28;
+const TITLE_PAD: u32 = 16;
+const AXIS_LABEL_PX: u32 = 17;
 const LEFT: u32 = 30;
 const BOTTOM: u32 = 34;
 const RIGHT: u32 = 210;
@@ -139,29 +209,23 @@ pub struct Layout {
     pub height: u32,
     pub rects: Vec<(u32, u32, u32, u32)>,
     pub flat: Vec<Option<String>>,
+    /// The title's lines (wrapped to the figure's width) and the band they take.
+    pub title: Vec<String>,
+    pub title_h: u32,
 }
 
-/// Lays the panels out: facets in their rows and columns, a list wrapped (the panels to draw first,
-/// the flat ones after); a row of only flat panels is thin, a flat panel in a full row a small box.
+/// Lays the panels out: facets in their rows and columns, a list wrapped into a near-square grid,
+/// both in the order given (every figure of a study the same); a row of only flat panels is thin, a
+/// flat panel in a full row a small box. The figure is at least as tall as its legend and its y
+/// label need, and its title wraps to its width.
 pub fn layout(s: &MapSpec) -> Layout {
     let n = s.names.len();
     let flat: Vec<Option<String>> = (0..n).map(|k| flat_word(&s.paint, k)).collect();
     let place: Vec<(usize, usize)> = match s.facets {
         Some(f) => f.to_vec(),
         None => {
-            let full = flat.iter().filter(|f| f.is_none()).count();
-            let cols = ((full.max(1) as f64).sqrt().ceil() as usize).max(1);
-            // the flat ones after the full rows, up to three to a thin row
-            let flat_cols = cols.max((n - full).min(3));
-            let full_rows = full.div_ceil(cols);
-            let mut p = vec![(0, 0); n];
-            for (slot, k) in (0..n).filter(|&k| flat[k].is_none()).enumerate() {
-                p[k] = (slot / cols, slot % cols);
-            }
-            for (slot, k) in (0..n).filter(|&k| flat[k].is_some()).enumerate() {
-                p[k] = (full_rows + slot / flat_cols, slot % flat_cols);
-            }
-            p
+            let cols = ((n.max(1) as f64).sqrt().ceil() as usize).max(1);
+            (0..n).map(|k| (k / cols, k % cols)).collect()
         }
     };
     let rows = place.iter().map(|p| p.0 + 1).max().unwrap_or(1);
@@ -169,15 +233,85 @@ pub fn layout(s: &MapSpec) -> Layout {
     let thin: Vec<bool> = (0..rows).map(|r| (0..n).filter(|&k| place[k].0 == r).all(|k| flat[k].is_some())).collect();
     let (pw, ph) =
         if cols == 1 && thin.iter().filter(|t| !**t).count() == 1 { (SOLE_W, SOLE_H) } else { (PANEL_W, PANEL_H) };
-    let mut top = vec![TITLE_H; rows + 1];
+    let width = LEFT + cols as u32 * pw + RIGHT;
+    let title = super::typeset::wrap(s.title, width.saturating_sub(24), |t| super::typeset::text_width(t, TITLE_PX));
+    let title_h = TITLE_PAD + TITLE_LINE_H * title.len() as u32;
+    let mut top = vec![title_h; rows + 1];
     for r in 0..rows {
         top[r + 1] = top[r] + if thin[r] { THIN_H } else { ph };
     }
-    let width = LEFT + cols as u32 * pw + RIGHT;
-    let height = top[rows] + BOTTOM;
+    let need = legend_height(s).max(super::typeset::text_width(s.y_label, AXIS_LABEL_PX) + 16);
+    let height = top[rows].max(title_h + need) + BOTTOM;
     let rects =
         place.iter().map(|&(r, c)| (LEFT + c as u32 * pw, top[r], pw, if thin[r] { THIN_H } else { ph })).collect();
-    Layout { width, height, rects, flat }
+    Layout { width, height, rects, flat, title, title_h }
+}
+
+/// The lines' key: one entry per colour and name, a line and its negative (`k` and `-k`) as `±k`.
+pub fn line_key(lines: &[Vec<MapLine>]) -> Vec<(RGBColor, String)> {
+    let mut key: Vec<(RGBColor, String)> = Vec::new();
+    for l in lines.iter().flatten().filter(|l| !l.label.is_empty()) {
+        if !key.iter().any(|(c, t)| *c == l.rgb && *t == l.label) {
+            key.push((l.rgb, l.label.clone()));
+        }
+    }
+    let mut out: Vec<(RGBColor, String)> = Vec::new();
+    for (c, t) in &key {
+        let (neg, pos) = match t.strip_prefix('-') {
+            Some(p) => (true, p.to_string()),
+            None => (false, t.clone()),
+        };
+        let twin = if neg { pos.clone() } else { format!("-{pos}") };
+        let paired = key.iter().any(|(c2, t2)| c2 == c && *t2 == twin);
+        let text = if paired { format!("±{pos}") } else { t.clone() };
+        if !out.iter().any(|(c2, t2)| c2 == c && *t2 == text) {
+            out.push((*c, text));
+        }
+    }
+    out.into_iter().map(|(c, t)| (c, super::typeset::label(&t))).collect()
+}
+
+const KEY_PX: u32 = PANEL_TICK_PX;
+const KEY_LINE_H: u32 = 22;
+/// The legend column's inner width (for the colour bar label's wrapping).
+const LEGEND_W: u32 = RIGHT - 8;
+
+/// The colour bar's (or class list's) label lines, as wrapped to the legend column.
+fn legend_label_lines(label: &str, scale: Scale) -> Vec<String> {
+    let text = match scale.kind {
+        ScaleKind::Log => format!("{label}, log scale"),
+        ScaleKind::Diverging => format!("{label}, 0 at the centre"),
+        ScaleKind::Linear => label.to_string(),
+    };
+    super::typeset::wrap(&text, LEGEND_W.saturating_sub(4), |t| super::typeset::text_width(t, KEY_PX))
+}
+
+/// The height of the lines' key under the legend (0: no lines).
+fn key_height(lines: &[Vec<MapLine>]) -> u32 {
+    match line_key(lines).len() as u32 {
+        0 => 0,
+        n => 8 + n * KEY_LINE_H,
+    }
+}
+
+/// The smallest bar that still reads.
+const MIN_BAR_H: u32 = 120;
+
+/// The height the legend column needs: the colour bar at its smallest and its key, or the classes.
+fn legend_height(s: &MapSpec) -> u32 {
+    let keys = key_height(s.lines);
+    match &s.paint {
+        Paint::Metric { cells, label, contour } => {
+            let lines = legend_label_lines(label, color_scale(cells)).len() as u32;
+            let bound = cells.iter().flatten().flatten().any(|c| c.unsettled && c.at_bound) as u32;
+            MIN_BAR_H + 20 + 4 + lines * (KEY_PX + 3) + 6 + KEY_LINE_H * (1 + bound + contour.is_some() as u32) + keys
+        }
+        Paint::Classes { cells } => {
+            let present =
+                OutcomeClass::ALL.iter().filter(|&&c| cells.iter().flatten().flatten().any(|x| *x == Some(c))).count();
+            10 + KEY_LINE_H * (present as u32 + 1) + keys
+        }
+    }
 }
 
 /// Draws the small multiples.
@@ -189,16 +323,19 @@ pub fn maps(s: &MapSpec) -> Result<Image, DrawError> {
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &MapSpec, l: &Layout) -> Result<(), DrawError> {
     root.fill(&WHITE)?;
-    let title_style = TextStyle::from((FONT_NAME, 22).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
-    root.draw_text(s.title, &title_style, ((l.width / 2) as i32, (TITLE_H / 2) as i32))?;
-    let label_style = TextStyle::from((FONT_NAME, 17).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+    let title_style = TextStyle::from((FONT_NAME, TITLE_PX).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+    for (k, line) in l.title.iter().enumerate() {
+        let y = TITLE_PAD / 2 + TITLE_LINE_H * k as u32 + TITLE_LINE_H / 2;
+        root.draw_text(line, &title_style, ((l.width / 2) as i32, y as i32))?;
+    }
+    let label_style = TextStyle::from((FONT_NAME, AXIS_LABEL_PX).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
     let grid_right = l.rects.iter().map(|r| r.0 + r.2).max().unwrap_or(LEFT);
     root.draw_text(s.x_label, &label_style, (((LEFT + grid_right) / 2) as i32, (l.height - BOTTOM / 2) as i32))?;
     let rotated = label_style.clone().transform(FontTransform::Rotate270);
-    root.draw_text(s.y_label, &rotated, ((LEFT / 2) as i32, ((TITLE_H + l.height - BOTTOM) / 2) as i32))?;
+    root.draw_text(s.y_label, &rotated, ((LEFT / 2) as i32, ((l.title_h + l.height - BOTTOM) / 2) as i32))?;
     let scale = match &s.paint {
         Paint::Metric { cells, .. } => color_scale(cells),
-        Paint::Classes { .. } => (0.0, 1.0, false),
+        Paint::Classes { .. } => Scale { lo: 0.0, hi: 1.0, kind: ScaleKind::Linear },
     };
     for (k, name) in s.names.iter().enumerate() {
         let (x, y, w, h) = l.rects[k];
@@ -217,10 +354,19 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: &MapSpec, l: &Layo
         }
     }
     let legend =
-        root.clone().shrink((grid_right + 8, TITLE_H), (l.width - grid_right - 8, l.height - TITLE_H - BOTTOM));
-    match &s.paint {
-        Paint::Metric { label, contour, .. } => colour_bar(&legend, scale, label, *contour)?,
+        root.clone().shrink((grid_right + 8, l.title_h), (l.width - grid_right - 8, l.height - l.title_h - BOTTOM));
+    let key_y = match &s.paint {
+        Paint::Metric { label, contour, cells } => {
+            let bound = cells.iter().flatten().flatten().any(|c| c.unsettled && c.at_bound);
+            colour_bar(&legend, scale, label, *contour, bound, key_height(s.lines))?
+        }
         Paint::Classes { cells } => class_legend(&legend, cells)?,
+    };
+    let style = TextStyle::from((FONT_NAME, KEY_PX).into_font());
+    for (k, (rgb, text)) in line_key(s.lines).iter().enumerate() {
+        let y = key_y + 8 + k as i32 * KEY_LINE_H as i32;
+        legend.draw(&PathElement::new(vec![(0, y + 7), (14, y + 7)], rgb.stroke_width(2)))?;
+        legend.draw_text(text, &style, (20, y))?;
     }
     root.present()?;
     Ok(())
@@ -259,7 +405,7 @@ fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     s: &MapSpec,
     k: usize,
-    scale: (f64, f64, bool),
+    scale: Scale,
 ) -> Result<(), DrawError> {
     let (nx, ny) = (s.x_values.len(), s.y_values.len());
     let (xt, yt) = (round_grid_ticks(s.x_values, 6), round_grid_ticks(s.y_values, 6));
@@ -282,11 +428,29 @@ fn panel<DB: DrawingBackend>(
     let rect = |i: usize, j: usize, color: RGBColor| {
         Rectangle::new([(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)], color.filled())
     };
+    // marks where a cell is large enough to carry one
+    let (pw, ph) = chart.plotting_area().dim_in_pixel();
+    let marked = pw as usize >= 9 * nx && ph as usize >= 9 * ny;
+    let mark = |i: usize, j: usize, shape: Vec<Vec<(f64, f64)>>, ink: RGBColor| {
+        shape
+            .into_iter()
+            .map(move |l| {
+                PathElement::new(
+                    l.into_iter().map(|(u, v)| (i as f64 + u, j as f64 + v)).collect::<Vec<_>>(),
+                    ink.stroke_width(1),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
     match &s.paint {
         Paint::Classes { cells } => {
             for (j, row) in cells[k].iter().enumerate() {
                 for (i, c) in row.iter().enumerate() {
-                    chart.draw_series(std::iter::once(rect(i, j, c.map_or(WHITE, class_rgb))))?;
+                    let fill = c.map_or(WHITE, class_rgb);
+                    chart.draw_series(std::iter::once(rect(i, j, fill)))?;
+                    if let (Some(c), true) = (c, marked) {
+                        chart.draw_series(mark(i, j, class_mark(*c), mark_ink(fill)))?;
+                    }
                 }
             }
         }
@@ -302,20 +466,15 @@ fn panel<DB: DrawingBackend>(
                         WHITE
                     };
                     chart.draw_series(std::iter::once(rect(i, j, color)))?;
-                    if c.unsettled && nx * ny <= 900 {
-                        let (x0, y0, x1, y1) = (i as f64, j as f64, i as f64 + 1.0, j as f64 + 1.0);
-                        let cross = WHITE.stroke_width(1);
-                        chart.draw_series([
-                            PathElement::new(vec![(x0 + 0.2, y0 + 0.2), (x1 - 0.2, y1 - 0.2)], cross),
-                            PathElement::new(vec![(x0 + 0.2, y1 - 0.2), (x1 - 0.2, y0 + 0.2)], cross),
-                        ])?;
+                    if c.unsettled && marked {
+                        chart.draw_series(mark(i, j, unsettled_mark(c.at_bound), WHITE))?;
                     }
                 }
             }
             if let Some(level) = contour {
                 let inside = |j: usize, i: usize| {
                     let c = cells[j][i];
-                    !c.unsettled && c.value.is_finite() && c.value <= *level
+                    !c.unsettled && c.value.is_finite() && scale.within(c.value, *level)
                 };
                 let line = CONTOUR_RGB.stroke_width(3);
                 let mut segs = Vec::new();
@@ -336,8 +495,18 @@ fn panel<DB: DrawingBackend>(
     draw_lines(&mut chart, s, k)
 }
 
-/// Draws a panel's lines: each a polyline through the points inside the map, broken where it leaves,
-/// its label at its last point inside.
+/// The mark of a metric map's cell that did not settle: a cross, or where T̂_r sat at its bound two
+/// bars (the bound, not the observer's error, decides the cell).
+fn unsettled_mark(at_bound: bool) -> Vec<Vec<(f64, f64)>> {
+    if at_bound {
+        vec![vec![(0.2, 0.38), (0.8, 0.38)], vec![(0.2, 0.62), (0.8, 0.62)]]
+    } else {
+        vec![vec![(0.2, 0.2), (0.8, 0.8)], vec![(0.2, 0.8), (0.8, 0.2)]]
+    }
+}
+
+/// Draws a panel's lines: each a polyline through the points inside the map, broken where it leaves
+/// (their names are in the legend's key).
 fn draw_lines<DB: DrawingBackend, X, Y>(
     chart: &mut ChartContext<DB, Cartesian2d<X, Y>>,
     s: &MapSpec,
@@ -348,8 +517,6 @@ where
     Y: Ranged<ValueType = f64>,
 {
     let Some(lines) = s.lines.get(k) else { return Ok(()) };
-    // labels at a line's upper end, or at its lower end where another label already sits near it
-    let mut placed: Vec<(f64, f64)> = Vec::new();
     for line in lines {
         let style = line.rgb.stroke_width(2);
         let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
@@ -361,23 +528,15 @@ where
             }
         }
         runs.retain(|r| r.len() > 1);
-        let ends = [runs.last().and_then(|r| r.last()).copied(), runs.first().and_then(|r| r.first()).copied()];
-        let clear = |p: &(f64, f64)| placed.iter().all(|q| (p.0 - q.0).abs() > 2.5 || (p.1 - q.1).abs() > 1.0);
-        let at = ends.iter().flatten().find(|p| clear(p)).or(ends[0].as_ref()).copied();
         chart.draw_series(runs.into_iter().map(|r| PathElement::new(r, style)))?;
-        if let Some((px, py)) = at.filter(|_| !line.label.is_empty()) {
-            placed.push((px, py));
-            let text = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font()).color(&line.rgb);
-            chart.draw_series(std::iter::once(Text::new(line.label.clone(), (px, py), text)))?;
-        }
     }
     Ok(())
 }
 
 /// The colour bar's ticks, at round values of the scale (1-2-5 per decade on a log scale), as
 /// positions 0 … 1 along the bar.
-pub fn bar_ticks((lo, hi, log): (f64, f64, bool)) -> Vec<(f64, String)> {
-    if log {
+pub fn bar_ticks(Scale { lo, hi, kind }: Scale) -> Vec<(f64, String)> {
+    if kind == ScaleKind::Log {
         let (a, b) = (lo.log10(), hi.log10());
         decade_ticks(a, b).into_iter().map(|u| ((u - a) / (b - a), tick(10f64.powf(u)))).collect()
     } else {
@@ -385,17 +544,22 @@ pub fn bar_ticks((lo, hi, log): (f64, f64, bool)) -> Vec<(f64, String)> {
     }
 }
 
-/// The shared colour bar, and the contour's key under it.
+/// The shared colour bar, and under it its label and the key of its marks and contour; returns the
+/// y (in `area`) where the key ends.
 fn colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    (lo, hi, log): (f64, f64, bool),
+    scale: Scale,
     label: &str,
     contour: Option<f64>,
-) -> Result<(), DrawError> {
+    bound: bool,
+    keys: u32,
+) -> Result<i32, DrawError> {
     let (_, h) = area.dim_in_pixel();
-    let bar_h = h.saturating_sub(90).clamp(120, 420);
+    let lines = legend_label_lines(label, scale);
+    let below = 4 + lines.len() as u32 * (KEY_PX + 3) + 6 + KEY_LINE_H * (1 + bound as u32 + contour.is_some() as u32);
+    let bar_h = h.saturating_sub(below + 20 + keys).clamp(MIN_BAR_H, 420);
     let (bar, key) = area.split_vertically(bar_h + 20);
-    let ticks = bar_ticks((lo, hi, log));
+    let ticks = bar_ticks(scale);
     let mut cb = ChartBuilder::on(&bar)
         .margin_top(10)
         .margin_bottom(10)
@@ -413,34 +577,51 @@ fn colour_bar<DB: DrawingBackend>(
     let n = 100;
     cb.draw_series((0..n).map(|k| {
         let t = k as f64 / n as f64;
-        Rectangle::new([(0.0, t), (1.0, t + 1.0 / n as f64)], ViridisRGB::get_color(t + 0.5 / n as f64).filled())
+        Rectangle::new([(0.0, t), (1.0, t + 1.0 / n as f64)], scale.color_at(t + 0.5 / n as f64).filled())
     }))?;
-    let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
+    let style = TextStyle::from((FONT_NAME, KEY_PX).into_font());
     // the label wrapped to the key's width (a metric's meaning is longer than a column is wide)
-    let text = if log { format!("{label}, log scale") } else { label.to_string() };
-    let lines = super::typeset::wrap(&text, key.dim_in_pixel().0.saturating_sub(4), |t| {
-        key.estimate_text_size(t, &style).map(|s| s.0).unwrap_or(0)
-    });
-    let line_h = PANEL_TICK_PX as i32 + 3;
+    let line_h = KEY_PX as i32 + 3;
     for (k, l) in lines.iter().enumerate() {
         key.draw_text(l, &style, (0, 4 + k as i32 * line_h))?;
     }
-    let y = 4 + lines.len() as i32 * line_h + 6;
-    key.draw(&Rectangle::new([(0, y), (14, y + 14)], UNSETTLED_RGB.filled()))?;
+    let mut y = 4 + lines.len() as i32 * line_h + 6;
+    let swatch = |y: i32, at_bound: bool| -> Result<(), DrawError> {
+        key.draw(&Rectangle::new([(0, y), (14, y + 14)], UNSETTLED_RGB.filled()))?;
+        for l in unsettled_mark(at_bound) {
+            let pts: Vec<(i32, i32)> =
+                l.iter().map(|(u, v)| ((u * 14.0) as i32, y + ((1.0 - v) * 14.0) as i32)).collect();
+            key.draw(&PathElement::new(pts, WHITE.stroke_width(1)))?;
+        }
+        Ok(())
+    };
+    swatch(y, false)?;
     key.draw_text("not settled", &style, (20, y))?;
-    if let Some(level) = contour {
-        key.draw(&PathElement::new(vec![(0, y + 30), (14, y + 30)], CONTOUR_RGB.stroke_width(3)))?;
-        key.draw_text(&format!("contour {}", tick(level)), &style, (20, y + 22))?;
+    if bound {
+        y += KEY_LINE_H as i32;
+        swatch(y, true)?;
+        key.draw_text(&super::typeset::label("T̂_r at its bound"), &style, (20, y))?;
     }
-    Ok(())
+    if let Some(level) = contour {
+        y += KEY_LINE_H as i32;
+        key.draw(&PathElement::new(vec![(0, y + 8), (14, y + 8)], CONTOUR_RGB.stroke_width(3)))?;
+        let text = if scale.kind == ScaleKind::Diverging {
+            format!("contour |value| = {}", tick(level))
+        } else {
+            format!("contour {}", tick(level))
+        };
+        key.draw_text(&text, &style, (20, y))?;
+    }
+    Ok(bar_h as i32 + 20 + y + KEY_LINE_H as i32)
 }
 
-/// The classes present, each with its colour and its cell count over every panel.
+/// The classes present, each with its colour, its mark and its cell count over every panel; returns
+/// the y where the list ends.
 fn class_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     cells: &[Vec<Vec<Option<OutcomeClass>>>],
-) -> Result<(), DrawError> {
-    let style = TextStyle::from((FONT_NAME, PANEL_TICK_PX).into_font());
+) -> Result<i32, DrawError> {
+    let style = TextStyle::from((FONT_NAME, KEY_PX).into_font());
     let mut y = 10;
     area.draw_text("cells per class", &style, (0, y))?;
     for &c in OutcomeClass::ALL {
@@ -448,11 +629,17 @@ fn class_legend<DB: DrawingBackend>(
         if n == 0 {
             continue;
         }
-        y += 24;
-        area.draw(&Rectangle::new([(0, y), (14, y + 14)], class_rgb(c).filled()))?;
-        area.draw_text(&format!("{} ({n})", c.name()), &style, (20, y))?;
+        y += KEY_LINE_H as i32;
+        let fill = class_rgb(c);
+        area.draw(&Rectangle::new([(0, y), (16, y + 16)], fill.filled()))?;
+        for l in class_mark(c) {
+            let pts: Vec<(i32, i32)> =
+                l.iter().map(|(u, v)| ((u * 16.0) as i32, y + ((1.0 - v) * 16.0) as i32)).collect();
+            area.draw(&PathElement::new(pts, mark_ink(fill).stroke_width(1)))?;
+        }
+        area.draw_text(&format!("{} ({n})", c.name()), &style, (22, y))?;
     }
-    Ok(())
+    Ok(y + KEY_LINE_H as i32)
 }
 
 #[cfg(test)]
@@ -473,7 +660,9 @@ mod tests {
 
     #[test]
     fn one_value_has_one_colour_in_every_panel() {
-        let row = |v: [f64; 3]| vec![v.iter().map(|&value| Cell { value, unsettled: false }).collect::<Vec<_>>()];
+        let row = |v: [f64; 3]| {
+            vec![v.iter().map(|&value| Cell { value, unsettled: false, at_bound: false }).collect::<Vec<_>>()]
+        };
         // panel a holds 1, 2, 3 and panel b 3, 4, 5: 3 is the middle of the shared scale, the top of
         // a's own and the bottom of b's
         let cells = vec![row([1.0, 2.0, 3.0]), row([3.0, 4.0, 5.0])];
@@ -492,7 +681,7 @@ mod tests {
         let img = maps(&s).unwrap();
         let l = layout(&s);
         let shared = color_scale(&cells);
-        assert_eq!(shared, (1.0, 5.0, false));
+        assert_eq!(shared, Scale { lo: 1.0, hi: 5.0, kind: ScaleKind::Linear });
         let three = cell_color(3.0, shared);
         let (a, b) = (count(&img, l.rects[0], three), count(&img, l.rects[1], three));
         assert!(a > 500 && b > 500, "3 drawn in the shared colour in both panels: {a}, {b} pixels");
@@ -504,10 +693,12 @@ mod tests {
     #[test]
     fn the_colour_bar_ticks_at_round_values() {
         let labels = |s| bar_ticks(s).into_iter().map(|t| t.1).collect::<Vec<_>>();
-        assert_eq!(labels((0.059, 0.255, false)), ["0.1", "0.15", "0.2", "0.25"]);
-        assert_eq!(labels((0.002, 18.7, true)), ["0.003", "0.01", "0.03", "0.1", "0.3", "1", "3", "10"]);
+        let lin = |lo, hi| Scale { lo, hi, kind: ScaleKind::Linear };
+        let log = |lo, hi| Scale { lo, hi, kind: ScaleKind::Log };
+        assert_eq!(labels(lin(0.059, 0.255)), ["0.1", "0.15", "0.2", "0.25"]);
+        assert_eq!(labels(log(0.002, 18.7)), ["0.003", "0.01", "0.03", "0.1", "0.3", "1", "3", "10"]);
         // every position on the bar, and at its value
-        for (p, s) in bar_ticks((0.002, 18.7, true)) {
+        for (p, s) in bar_ticks(log(0.002, 18.7)) {
             let v: f64 = s.parse().unwrap();
             assert!(
                 (0.0..=1.0).contains(&p)
@@ -518,8 +709,8 @@ mod tests {
 
     #[test]
     fn a_panel_with_nothing_to_compare_is_drawn_small_with_its_word() {
-        let d = Cell { value: f64::NAN, unsettled: true };
-        let v = |value| Cell { value, unsettled: false };
+        let d = Cell { value: f64::NAN, unsettled: true, at_bound: false };
+        let v = |value| Cell { value, unsettled: false, at_bound: false };
         let cells = vec![vec![vec![v(1.0), v(2.0)]], vec![vec![d, d]], vec![vec![v(0.3), v(0.3)]]];
         let paint = Paint::Metric { cells: &cells, label: "m", contour: None };
         let words: Vec<Option<String>> = (0..3).map(|k| flat_word(&paint, k)).collect();
@@ -537,8 +728,9 @@ mod tests {
             lines: &[],
         };
         let l = layout(&s);
-        // the one full panel takes a full row; the two flat ones share a thin row below it
-        assert_eq!((l.rects[0].3, l.rects[1].3, l.rects[2].3), (PANEL_H, THIN_H, THIN_H));
-        assert!(l.rects[1].1 > l.rects[0].1);
+        // in the order given: the full panel and a flat one (a small box in a full row) side by
+        // side, the last flat one alone in a thin row below
+        assert_eq!((l.rects[0].3, l.rects[1].3, l.rects[2].3), (PANEL_H, PANEL_H, THIN_H));
+        assert!(l.rects[1].0 > l.rects[0].0 && l.rects[2].1 > l.rects[0].1);
     }
 }

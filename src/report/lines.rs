@@ -20,6 +20,8 @@ pub struct Image {
     pub height: u32,
     pub rgb: Vec<u8>,
     pub svg: Option<String>,
+    /// Where each text's ink went on the bitmap (for [`Image::text_faults`]).
+    pub texts: Vec<super::typeset::TextBox>,
 }
 
 type BitmapArea<'a> = DrawingArea<super::typeset::Typeset<BitMapBackend<'a>>, plotters::coord::Shift>;
@@ -41,7 +43,12 @@ impl Image {
         svg: impl FnOnce(&SvgArea) -> Result<(), DrawError>,
     ) -> Result<Image, DrawError> {
         let mut rgb = vec![255u8; (w * h * 3) as usize];
-        bitmap(&super::typeset::Typeset(BitMapBackend::with_buffer(&mut rgb, (w, h))).into_drawing_area())?;
+        let boxes = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        bitmap(
+            &super::typeset::Typeset::new(BitMapBackend::with_buffer(&mut rgb, (w, h)), boxes.clone())
+                .into_drawing_area(),
+        )?;
+        let texts = boxes.take();
         let svg = if super::style::figure_format() == super::style::FigureFormat::Png {
             None
         } else {
@@ -49,12 +56,21 @@ impl Image {
             svg(&SVGBackend::with_string(&mut text, (w, h)).into_drawing_area())?;
             Some(text)
         };
-        Ok(Image { width: w, height: h, rgb, svg })
+        Ok(Image { width: w, height: h, rgb, svg, texts })
+    }
+
+    /// Texts cut at the canvas's edge or overlapping each other ([`super::typeset::text_faults`]).
+    pub fn text_faults(&self) -> Vec<String> {
+        super::typeset::text_faults(&self.texts, (self.width, self.height))
     }
 
     /// Writes the figure named `name` (`….png`) into `dir` in the chosen format: the PNG, the SVG
-    /// (`….svg`) or both.
+    /// (`….svg`) or both. A figure whose text is cut or overlaps is written and warned of on stderr
+    /// (`warning: figure NAME: …`), one line per fault.
     pub fn write(&self, dir: &std::path::Path, name: &str) -> Result<(), DrawError> {
+        for fault in self.text_faults() {
+            eprintln!("warning: figure {name}: {fault}");
+        }
         use super::style::FigureFormat;
         let format = super::style::figure_format();
         let path = dir.join(name);
@@ -151,8 +167,8 @@ fn draw_lines<DB: DrawingBackend>(
         root.fill(&WHITE)?;
         let (x0, x1) = range_of(series.iter().flat_map(|s| s.x.iter()));
         let (y0, y1) = range_of(series.iter().flat_map(|s| s.y.iter()));
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, (FONT_NAME, TITLE_PX))
+        let body = title_band(root, title, TITLE_PX)?;
+        let mut chart = ChartBuilder::on(&body)
             .margin(12)
             .x_label_area_size(48)
             .y_label_area_size(72)
@@ -214,6 +230,24 @@ fn draw_lines<DB: DrawingBackend>(
         root.present()?;
     }
     Ok(())
+}
+
+/// Draws `title` centred at the top of `root`, wrapped to its width (a long title takes two lines
+/// instead of running off the canvas), and returns the area below it.
+pub fn title_band<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    px: u32,
+) -> Result<DrawingArea<DB, plotters::coord::Shift>, DrawError> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let (w, _) = root.dim_in_pixel();
+    let lines = super::typeset::wrap(title, w.saturating_sub(24), |t| super::typeset::text_width(t, px));
+    let line_h = px + 6;
+    let style = TextStyle::from((FONT_NAME, px).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+    for (k, line) in lines.iter().enumerate() {
+        root.draw_text(line, &style, ((w / 2) as i32, 8 + (k as u32 * line_h) as i32))?;
+    }
+    Ok(root.split_vertically(8 + lines.len() as u32 * line_h).1)
 }
 
 impl Image {

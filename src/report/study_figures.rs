@@ -60,6 +60,17 @@ pub fn axis_label(param: &str) -> String {
     }
 }
 
+/// An axis's label on this study's figures: `[plot] x_label` / `y_label` where set for that axis,
+/// else [`axis_label`].
+pub fn study_axis_label(study: &StudyFile, param: &str) -> String {
+    let p = &study.plot;
+    match (&p.x, &p.x_label, &p.y, &p.y_label) {
+        (Some(x), Some(l), _, _) if x == param => l.clone(),
+        (_, _, Some(y), Some(l)) if y == param => l.clone(),
+        _ => axis_label(param),
+    }
+}
+
 pub fn safe(s: &str) -> String {
     crate::study::check::file_stem(s)
 }
@@ -121,7 +132,7 @@ pub fn stator_line(cfg: &Config, k: f64, y0: f64, y1: f64) -> Option<MapLine> {
         .map(|n| y0 + (y1 - y0) * n as f64 / 200.0)
         .map(|t_l| ((w_s - gain * t_l) / (m.pole_pairs + gain * m.b_nms), t_l))
         .collect();
-    let label = if k == 0.0 { "ω_s=0".to_string() } else { format!("{}ω_c", tick(k)) };
+    let label = if k == 0.0 { "ω_s = 0".to_string() } else { format!("{}ω_c", tick(k)) };
     let rgb = match k.abs() {
         0.0 => RGBColor(0, 0, 0),
         a if a < 1.35 => RGBColor(20, 60, 200),
@@ -163,7 +174,7 @@ pub fn maps(
         Some(j * xs.len() + i)
     };
     let keys: Vec<&(String, String)> = cases.iter().map(|c| c.0).collect();
-    let names: Vec<String> = keys.iter().map(|(v, o)| case_name(v, o)).collect();
+    let names: Vec<String> = keys.iter().map(|(v, o)| case_name(study.variant_label(v), o)).collect();
     // variants × the other axes' values as a grid of panels, when both vary and it stays readable
     let place: Vec<(usize, usize)> = keys
         .iter()
@@ -173,7 +184,7 @@ pub fn maps(
         })
         .collect();
     let facets = (variants.len() > 1 && (2..=6).contains(&others.len())).then_some(&place[..]);
-    let (xl, yl) = (axis_label(x), axis_label(y));
+    let (xl, yl) = (study_axis_label(study, x), study_axis_label(study, y));
     let classes: Vec<Vec<Vec<Option<OutcomeClass>>>> = cases
         .iter()
         .map(|(_, case)| {
@@ -206,7 +217,7 @@ pub fn maps(
             }
         }
     }
-    let title = format!("Outcome class per cell — {}", study.name);
+    let title = format!("Outcome class per cell — {}", study.title());
     let spec_outcome = MapSpec {
         title: &title,
         x_label: &xl,
@@ -253,19 +264,27 @@ pub fn maps(
             .zip(&classes)
             .map(|((_, case), class_cells)| {
                 let mut bucket: Vec<Vec<f64>> = vec![Vec::new(); xs.len() * ys.len()];
+                // per cell: its rows, and those of them held at the T̂_r bound
+                let mut bound: Vec<(usize, usize)> = vec![(0, 0); xs.len() * ys.len()];
                 for n in 0..case.x.len() {
                     let Some(k) = at(case.x[n], case.y[n]) else { continue };
                     if case.class[n] == OutcomeClass::Settled {
                         bucket[k].push(case.metric[m][n]);
                     }
+                    bound[k].0 += 1;
+                    bound[k].1 += case.at_bound.get(n).copied().unwrap_or(false) as usize;
                 }
                 let cells: Vec<Cell> = bucket
                     .into_iter()
                     .zip(class_cells.iter().flatten())
-                    .map(|(vals, class)| match class {
-                        None => Cell { value: f64::NAN, unsettled: false },
-                        Some(OutcomeClass::Settled) => Cell { value: percentile(&vals, 50.0), unsettled: false },
-                        Some(_) => Cell { value: f64::NAN, unsettled: true },
+                    .zip(bound)
+                    .map(|((vals, class), (rows, at_bound))| match class {
+                        None => Cell { value: f64::NAN, unsettled: false, at_bound: false },
+                        Some(OutcomeClass::Settled) => {
+                            Cell { value: percentile(&vals, 50.0), unsettled: false, at_bound: false }
+                        }
+                        // marked "at its bound" where most of the cell's rows are
+                        Some(_) => Cell { value: f64::NAN, unsettled: true, at_bound: 2 * at_bound > rows },
                     })
                     .collect();
                 cells.chunks(xs.len()).map(<[Cell]>::to_vec).collect()
@@ -273,8 +292,9 @@ pub fn maps(
             .collect();
         let label = super::typeset::metric_label(metric);
         // the outcome map's axes, panels and placement, with a title and a paint of its own
-        let title = format!("{}, median per cell — {}", label, study.name);
+        let title = format!("{}, median per cell — {}", label, study.title());
         let paint = Paint::Metric { cells: &cells, label: &label, contour: study.plot.contour };
+        let scale = super::heatmap::color_scale(&cells);
         let img = draw_maps(&MapSpec { title: &title, paint, ..spec_outcome })?;
         let name = figs.name(format!("map_{}", safe(metric)));
         figs.save(&name, img)?;
@@ -288,7 +308,9 @@ pub fn maps(
                 let ok: Vec<f64> = flat.iter().filter(|c| !c.unsettled).map(|c| c.value).collect();
                 let mut t = format!("{case}: {nun} of {} not settled", flat.len());
                 if let Some(level) = study.plot.contour {
-                    t += &format!(", {} ≤ {}", ok.iter().filter(|v| **v <= level).count(), tick(level));
+                    let within = ok.iter().filter(|v| scale.within(**v, level)).count();
+                    let op = if scale.kind == super::heatmap::ScaleKind::Diverging { "|value| ≤" } else { "≤" };
+                    t += &format!(", {within} {op} {}", tick(level));
                 }
                 if !ok.is_empty() {
                     t += &format!(
@@ -343,7 +365,7 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
                 lo.push(percentile(&vals, 5.0));
                 hi.push(percentile(&vals, 95.0));
             }
-            let name = case_name(variant, other);
+            let name = case_name(study.variant_label(variant), other);
             if !none_at.is_empty() {
                 unsettled.push(format!("{name} at {}", none_at.join(", ")));
             }
@@ -354,7 +376,7 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
         let panels = [
             Panel {
                 title: "where settled".into(),
-                x_label: axis_label(x),
+                x_label: study_axis_label(study, x),
                 y_label: super::typeset::metric_label(metric),
                 log_x,
                 log_y,
@@ -364,7 +386,7 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
             },
             Panel {
                 title: "instances settled".into(),
-                x_label: axis_label(x),
+                x_label: study_axis_label(study, x),
                 y_label: "share settled (%)".into(),
                 log_x,
                 log_y: false,
@@ -373,7 +395,7 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
                 curves: shares,
             },
         ];
-        let img = curve_panels(&format!("{metric} along {x} — {}", study.name), &panels)?;
+        let img = curve_panels(&format!("{metric} along {x} — {}", study.title()), &panels)?;
         let name = figs.name(format!("profile_{}", safe(metric)));
         figs.save(&name, img)?;
         let mut caption =
@@ -412,7 +434,10 @@ pub fn ecdfs(figs: &mut Figures, study: &StudyFile, agg: &Aggregates) -> Result<
                     let not = share(g.instances - count(OutcomeClass::Settled));
                     let diverged = share(count(OutcomeClass::Runaway) + count(OutcomeClass::Tripped));
                     Curve {
-                        name: format!("{}: {not:.1} % not settled, {diverged:.1} % diverged", g.name),
+                        name: format!(
+                            "{}: {not:.1} % not settled, {diverged:.1} % diverged",
+                            study.variant_label(&g.name)
+                        ),
                         x,
                         y: f,
                         band: None,
@@ -434,7 +459,7 @@ pub fn ecdfs(figs: &mut Figures, study: &StudyFile, agg: &Aggregates) -> Result<
         .collect();
     if !panels.is_empty() {
         let name = figs.name("ecdf".into());
-        figs.save(&name, curve_panels(&format!("Empirical CDFs — {}", study.name), &panels)?)?;
+        figs.save(&name, curve_panels(&format!("Empirical CDFs — {}", study.title()), &panels)?)?;
         let empty: Vec<String> = agg
             .groups
             .iter()

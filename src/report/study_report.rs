@@ -308,7 +308,7 @@ fn why_it_fails(out: &Path, study: &StudyFile, figs: &mut Figures) -> Result<Str
             continue;
         }
         let mine: Vec<&super::why::Draws> = draws.iter().filter(|d| d.variant == v).collect();
-        let title = format!("Outcome along each drawn parameter — {v}, {}", study.name);
+        let title = format!("Outcome along each drawn parameter — {}, {}", study.variant_label(v), study.title());
         let Some(img) = super::why::figure(&mine, &title).map_err(|e| e.to_string())? else { continue };
         let name = figs.name(format!("why_{}", safe(v)));
         figs.save(&name, img).map_err(|e| e.to_string())?;

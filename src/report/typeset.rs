@@ -44,7 +44,13 @@ fn subscript(c: char) -> Option<char> {
 /// left as they are: they are names to type, not symbols.
 pub fn label(s: &str) -> String {
     let s = s.replace(" (1)", "");
-    let path_like = s.split_whitespace().any(|w| w.contains('.') && w.contains('_') && !w.contains('/'));
+    // a path: a word with a '.' between letters (not a number's decimal point) and a '_'
+    let dotted = |w: &str| {
+        let b = w.as_bytes();
+        (1..b.len().saturating_sub(1))
+            .any(|i| b[i] == b'.' && b[i - 1].is_ascii_alphabetic() && b[i + 1].is_ascii_alphabetic())
+    };
+    let path_like = s.split_whitespace().any(|w| dotted(w) && w.contains('_') && !w.contains('/'));
     if path_like || !s.contains('_') {
         return s;
     }
@@ -119,28 +125,106 @@ pub fn wrap(text: &str, width: u32, measure: impl Fn(&str) -> u32) -> Vec<String
     lines
 }
 
+/// The width in pixels of `text` set at `px` in the embedded font (advances and kerning), for
+/// layouts that must know a text's extent before drawing it.
+pub fn text_width(text: &str, px: u32) -> u32 {
+    let font = font().as_scaled(px as f32);
+    let mut prev = None;
+    let mut w = 0f32;
+    for c in text.chars() {
+        let id = font.glyph_id(c);
+        if let Some(p) = prev {
+            w += font.kern(p, id);
+        }
+        w += font.h_advance(id);
+        prev = Some(id);
+    }
+    w.ceil() as u32
+}
+
 fn font() -> &'static FontRef<'static> {
     static F: OnceLock<FontRef<'static>> = OnceLock::new();
     F.get_or_init(|| FontRef::try_from_slice(FONT).expect("the embedded font parses"))
 }
 
-/// A drawing backend that draws text with [`font`]'s bearings (everything else passes through).
-pub struct Typeset<B>(pub B);
+/// Where one drawn text's ink lies on the canvas (pixels, inclusive min, exclusive max; not clipped).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TextBox {
+    pub text: String,
+    pub x0: i32,
+    pub y0: i32,
+    pub x1: i32,
+    pub y1: i32,
+}
+
+impl TextBox {
+    /// The pixels this box shares with `o` along x and along y (≤ 0: apart).
+    fn overlap(&self, o: &TextBox) -> (i32, i32) {
+        (self.x1.min(o.x1) - self.x0.max(o.x0), self.y1.min(o.y1) - self.y0.max(o.y0))
+    }
+}
+
+/// What is wrong with a figure's text (empty: nothing): a text whose ink runs past the canvas
+/// (`width` × `height`), and two texts whose inks overlap by more than a pixel each way.
+pub fn text_faults(boxes: &[TextBox], (width, height): (u32, u32)) -> Vec<String> {
+    let mut out = Vec::new();
+    for b in boxes {
+        let mut edges = Vec::new();
+        if b.x0 < 0 {
+            edges.push("left");
+        }
+        if b.y0 < 0 {
+            edges.push("top");
+        }
+        if b.x1 > width as i32 {
+            edges.push("right");
+        }
+        if b.y1 > height as i32 {
+            edges.push("bottom");
+        }
+        if !edges.is_empty() {
+            out.push(format!("'{}' is cut at the {} edge", b.text, edges.join(" and ")));
+        }
+    }
+    for (i, a) in boxes.iter().enumerate() {
+        for b in &boxes[i + 1..] {
+            let (dx, dy) = a.overlap(b);
+            if dx > 1 && dy > 1 {
+                out.push(format!("'{}' overlaps '{}'", a.text, b.text));
+            }
+        }
+    }
+    out
+}
+
+/// A drawing backend that draws text with [`font`]'s bearings (everything else passes through),
+/// and notes where each text's ink went ([`Typeset::boxes`]).
+pub struct Typeset<B> {
+    inner: B,
+    boxes: std::rc::Rc<std::cell::RefCell<Vec<TextBox>>>,
+}
+
+impl<B> Typeset<B> {
+    /// `inner` with text typeset; the boxes of the texts drawn are pushed onto `boxes`.
+    pub fn new(inner: B, boxes: std::rc::Rc<std::cell::RefCell<Vec<TextBox>>>) -> Typeset<B> {
+        Typeset { inner, boxes }
+    }
+}
 
 impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
     type ErrorType = B::ErrorType;
 
     fn get_size(&self) -> (u32, u32) {
-        self.0.get_size()
+        self.inner.get_size()
     }
     fn ensure_prepared(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.ensure_prepared()
+        self.inner.ensure_prepared()
     }
     fn present(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.present()
+        self.inner.present()
     }
     fn draw_pixel(&mut self, p: BackendCoord, c: BackendColor) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_pixel(p, c)
+        self.inner.draw_pixel(p, c)
     }
     fn draw_line<S: BackendStyle>(
         &mut self,
@@ -148,7 +232,7 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
         b: BackendCoord,
         s: &S,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_line(a, b, s)
+        self.inner.draw_line(a, b, s)
     }
     fn draw_rect<S: BackendStyle>(
         &mut self,
@@ -157,14 +241,14 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
         s: &S,
         fill: bool,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_rect(a, b, s, fill)
+        self.inner.draw_rect(a, b, s, fill)
     }
     fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
         &mut self,
         path: I,
         s: &S,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_path(path, s)
+        self.inner.draw_path(path, s)
     }
     fn draw_circle<S: BackendStyle>(
         &mut self,
@@ -173,14 +257,14 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
         s: &S,
         fill: bool,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.draw_circle(c, r, s, fill)
+        self.inner.draw_circle(c, r, s, fill)
     }
     fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
         &mut self,
         v: I,
         s: &S,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.fill_polygon(v, s)
+        self.inner.fill_polygon(v, s)
     }
     fn blit_bitmap(
         &mut self,
@@ -188,7 +272,7 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
         size: (u32, u32),
         src: &[u8],
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.0.blit_bitmap(pos, size, src)
+        self.inner.blit_bitmap(pos, size, src)
     }
 
     /// plotters' text box and anchoring (so layouts are unchanged), each glyph drawn at its pen
@@ -221,6 +305,7 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
         let trans = style.transform();
         let (w, h) = self.get_size();
         let (mut pen, mut prev, mut prev_upper) = (0f32, None, false);
+        let mut ink = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
         for c in text.chars() {
             let id = font.glyph_id(c);
             if let Some(p) = prev {
@@ -231,14 +316,21 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
             let glyph = id.with_scale_and_position(size, ab_glyph::point(pen, 0.0));
             if let Some(q) = font.outline_glyph(glyph) {
                 let b = q.px_bounds();
-                let (gx, gy) = (b.min.x as i32, (size / 2.0 + b.min.y - raise) as i32);
+                // px_bounds are whole pixels: one rounding of the baseline for every glyph keeps a
+                // text's glyphs on one baseline (truncating each glyph's own offset toward zero
+                // raised the decimal point a pixel or two above the digits)
+                let (gx, gy) = (b.min.x as i32, (size / 2.0 - raise).round() as i32 + b.min.y as i32);
                 let mut px = Vec::new();
                 q.draw(|x, y, cov| px.push((x as i32 + gx, y as i32 + gy, cov)));
                 for (x, y, cov) in px {
                     let (x, y) = trans.transform(x + dx - min_x, y + dy - min_y);
                     let (x, y) = (pos.0 + x, pos.1 + y);
+                    if cov > 0.25 {
+                        ink = (ink.0.min(x), ink.1.min(y), ink.2.max(x + 1), ink.3.max(y + 1));
+                    }
                     if x >= 0 && x < w as i32 && y >= 0 && y < h as i32 && cov > 0.0 {
-                        self.0.draw_pixel((x, y), BackendColor { alpha: color.alpha * cov as f64, rgb: color.rgb })?;
+                        self.inner
+                            .draw_pixel((x, y), BackendColor { alpha: color.alpha * cov as f64, rgb: color.rgb })?;
                     }
                 }
             }
@@ -247,6 +339,10 @@ impl<B: DrawingBackend> DrawingBackend for Typeset<B> {
             }
             pen += advance;
             prev = Some(id);
+        }
+        if ink.0 < ink.2 {
+            let (x0, y0, x1, y1) = ink;
+            self.boxes.borrow_mut().push(TextBox { text: text.to_string(), x0, y0, x1, y1 });
         }
         Ok(())
     }
@@ -270,6 +366,8 @@ mod tests {
         assert_eq!(label("L_m scale (1)"), "Lₘ scale");
         // a parameter path stays a path
         assert_eq!(label("observer.speed_pole_rad_s (rad/s)"), "observer.speed_pole_rad_s (rad/s)");
+        // a number's decimal point is not a path's
+        assert_eq!(label("±1.2ω_s"), "±1.2ωₛ");
     }
 
     /// T̂ drawn alone at 40 px: (the hat's centre column, the T bar's centre column, hat above the bar).
@@ -282,7 +380,10 @@ mod tests {
             let style = plotters::style::TextStyle::from((super::super::style::FONT_NAME, 40.0));
             let bitmap = plotters::prelude::BitMapBackend::with_buffer(&mut rgb, (w, h));
             if typeset {
-                Typeset(bitmap).into_drawing_area().draw_text("T\u{302}", &style, (10, 25)).unwrap();
+                Typeset::new(bitmap, Default::default())
+                    .into_drawing_area()
+                    .draw_text("T\u{302}", &style, (10, 25))
+                    .unwrap();
             } else {
                 bitmap.into_drawing_area().draw_text("T\u{302}", &style, (10, 25)).unwrap();
             }
@@ -306,5 +407,73 @@ mod tests {
         // plotters' own layout puts it beside the T (what this backend is for)
         let (hat, bar, _) = hat_and_bar(false);
         assert!((hat - bar).abs() > 8.0, "plotters' layout: {hat} vs {bar}");
+    }
+
+    /// The lowest row with strong ink of `text` drawn alone at 13 px (a tick label's size).
+    fn ink_bottom(text: &str) -> u32 {
+        use plotters::prelude::IntoDrawingArea;
+        super::super::style::ensure_font();
+        let (w, h) = (40u32, 30u32);
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
+        {
+            let style = plotters::style::TextStyle::from((super::super::style::FONT_NAME, 13.0));
+            let bitmap = plotters::prelude::BitMapBackend::with_buffer(&mut rgb, (w, h));
+            Typeset::new(bitmap, Default::default()).into_drawing_area().draw_text(text, &style, (5, 5)).unwrap();
+        }
+        (0..h).filter(|&y| (0..w).any(|x| rgb[((y * w + x) * 3) as usize] < 128)).max().unwrap()
+    }
+
+    #[test]
+    fn a_decimal_point_sits_on_the_digits_baseline() {
+        // "0.5" as a tick reads it: the point's ink ends no higher than the digits' (it ended a
+        // pixel above them when each glyph's offset was truncated on its own)
+        let (dot, digit, five) = (ink_bottom("."), ink_bottom("0"), ink_bottom("5"));
+        assert!(dot >= digit.min(five) && dot <= digit.max(five) + 1, "point {dot}, 0 {digit}, 5 {five}");
+    }
+
+    #[test]
+    fn cut_and_overlapping_texts_are_found() {
+        let b = |text: &str, x0, y0, x1, y1| TextBox { text: text.into(), x0, y0, x1, y1 };
+        let boxes = [
+            b("inside", 10, 10, 50, 20),
+            b("apart", 60, 10, 90, 20),
+            b("touching", 49, 19, 55, 30),
+            b("over", 40, 15, 58, 25),
+        ];
+        let faults = text_faults(&boxes, (100, 40));
+        // "touching" shares one pixel with "inside" (not a fault); "over" overlaps "inside" and
+        // "touching", and ends two pixels short of "apart"
+        assert_eq!(faults, ["'inside' overlaps 'over'", "'touching' overlaps 'over'"]);
+        let cut = text_faults(&[b("wide", -3, 5, 120, 15), b("low", 5, 30, 20, 41)], (100, 40));
+        assert_eq!(cut, ["'wide' is cut at the left and right edge", "'low' is cut at the bottom edge"]);
+    }
+
+    /// The boxes a real drawing records: one per text, where its ink is.
+    #[test]
+    fn a_drawn_text_records_its_ink_box() {
+        use plotters::prelude::IntoDrawingArea;
+        super::super::style::ensure_font();
+        let (w, h) = (120u32, 40u32);
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
+        let boxes = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        {
+            let style = plotters::style::TextStyle::from((super::super::style::FONT_NAME, 20.0));
+            let bitmap = plotters::prelude::BitMapBackend::with_buffer(&mut rgb, (w, h));
+            let area = Typeset::new(bitmap, boxes.clone()).into_drawing_area();
+            area.draw_text("T\u{302}ᵣ 1.5", &style, (100, 10)).unwrap();
+        }
+        let boxes = boxes.take();
+        assert_eq!(boxes.len(), 1);
+        let b = &boxes[0];
+        // every inked pixel inside the box, and the box runs past the canvas's right edge
+        for y in 0..h as i32 {
+            for x in 0..w as i32 {
+                if rgb[((y as u32 * w + x as u32) * 3) as usize] < 128 {
+                    assert!(x >= b.x0 && x < b.x1 && y >= b.y0 && y < b.y1, "ink at {x},{y} outside {b:?}");
+                }
+            }
+        }
+        assert!(b.x1 > w as i32 && b.x0 >= 100 && b.y0 >= 0, "{b:?}");
+        assert_eq!(text_faults(&boxes, (w, h)).len(), 1);
     }
 }

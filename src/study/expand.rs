@@ -271,6 +271,20 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
     };
     let names = |cat: bool| axes.iter().filter(|a| a.categorical == cat).map(|a| a.param.clone()).collect::<Vec<_>>();
     check_plot(&file.plot, &names(false), &names(true), &mc.iter().map(|p| p.param.clone()).collect::<Vec<_>>())?;
+    for (i, name) in file.plot.panel_order.iter().enumerate() {
+        if !variants.iter().any(|(n, _)| n == name) {
+            let known: Vec<&str> = variants.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(field(
+                &format!("plot.panel_order[{i}]"),
+                name,
+                format!(
+                    "is not a variant of this study (its variants: {}){}",
+                    known.join(", "),
+                    crate::suggest::did_you_mean(name, known.iter().copied())
+                ),
+            ));
+        }
+    }
     // the instance count, without overflow: variants × grid × samples
     let n_instances = axes
         .iter()
@@ -317,7 +331,7 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
         .chain(mc.iter().map(|p| &p.param))
         .map(|p| if is_derived(p) { None } else { num_field(p) })
         .collect();
-    let canonical = serde_json::to_string(&file).expect("serialisable");
+    let canonical = serde_json::to_string(&file.without_presentation()).expect("serialisable");
     let fingerprint = fnv1a_hex(format!("{}\n{canonical}", env!("CARGO_PKG_VERSION")).as_bytes());
     let mut plan = Plan {
         file,

@@ -153,6 +153,10 @@ pub struct Base {
 #[serde(deny_unknown_fields)]
 pub struct Variant {
     pub name: String,
+    /// What figures call the variant (default: its name); presentation only, outside the
+    /// fingerprint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
     #[serde(default)]
     pub set: BTreeMap<String, toml::Value>,
 }
@@ -287,6 +291,45 @@ pub struct Plot {
     /// ω_s = 0; ω_c the corner of each variant's integrator): x must be the speed reference, y the load.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stator_lines: Vec<f64>,
+    /// What figure titles call the study (default: its name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub title: Option<String>,
+    /// The x and y axis labels of maps and profiles (default: the parameter and its unit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_label: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_label: Option<String>,
+    /// The variants' order in the maps' and profiles' panels (names; the ones left out follow in
+    /// the file's order).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub panel_order: Vec<String>,
+}
+
+impl StudyFile {
+    /// What figures call the variant `name`: its `label`, else its name.
+    pub fn variant_label<'a>(&'a self, name: &'a str) -> &'a str {
+        self.variant.iter().find(|v| v.name == name).and_then(|v| v.label.as_deref()).unwrap_or(name)
+    }
+
+    /// The study without its presentation keys (variant labels, plot title, axis labels, panel
+    /// order): what its fingerprint is taken of, so that relabelling a finished study redraws it
+    /// instead of being refused as another study.
+    pub fn without_presentation(&self) -> StudyFile {
+        let mut f = self.clone();
+        for v in &mut f.variant {
+            v.label = None;
+        }
+        f.plot.title = None;
+        f.plot.x_label = None;
+        f.plot.y_label = None;
+        f.plot.panel_order.clear();
+        f
+    }
+
+    /// What figure titles call the study: `plot.title`, else its name.
+    pub fn title(&self) -> &str {
+        self.plot.title.as_deref().unwrap_or(&self.name)
+    }
 }
 
 fn default_metrics() -> Vec<String> {
@@ -295,6 +338,16 @@ fn default_metrics() -> Vec<String> {
 
 impl Default for Plot {
     fn default() -> Self {
-        Self { metrics: default_metrics(), x: None, y: None, contour: None, stator_lines: Vec::new() }
+        Self {
+            metrics: default_metrics(),
+            x: None,
+            y: None,
+            contour: None,
+            stator_lines: Vec::new(),
+            title: None,
+            x_label: None,
+            y_label: None,
+            panel_order: Vec::new(),
+        }
     }
 }
