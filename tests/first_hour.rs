@@ -257,3 +257,41 @@ fn a_refused_run_leaves_the_folder_byte_identical() {
     assert!(snapshot(&out) == before, "the refused run rewrote the lock");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Labels are presentation: a finished study given variant labels, a title, axis labels and a
+/// panel order redraws under them when rerun into the same folder (not refused as another study,
+/// nothing simulated again), and a panel order naming no variant is refused with the nearest name.
+#[test]
+fn a_study_relabelled_after_its_run_redraws_with_its_labels_in_its_order() {
+    let dir = fresh_dir("first-hour", "labels");
+    let out = dir.join("out");
+    let plain = study(1, 0.2);
+    let f = write(&dir, "s.toml", &plain);
+    crate::support::run_cpu(&f, &out, &["--progress", "none"]);
+    let results = std::fs::read(out.join("results.csv")).unwrap();
+    let labelled = plain
+        .replace("name = \"pure\"\n", "name = \"pure\"\nlabel = \"pure integrator\"\n")
+        .replace("name = \"lpf\"\n", "name = \"lpf\"\nlabel = \"low-pass filter\"\n")
+        .replace("[plot]\n", "[plot]\ntitle = \"Figure 3\"\ny_label = \"sensor offset (V)\"\npanel_order = [\"lpf\", \"pure\"]\n");
+    write(&dir, "s.toml", &labelled);
+    let st = bin()
+        .args(["--figure-format", "both", "run"])
+        .arg(&f)
+        .args(["--backend", "cpu", "--progress", "none", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert_eq!(std::fs::read(out.join("results.csv")).unwrap(), results, "nothing simulated again");
+    for fig in ["outcome.svg", "map_ss_speed_err_max_pct.svg"] {
+        let svg = std::fs::read_to_string(out.join("figures").join(fig)).unwrap();
+        let (lpf, pure) = (svg.find("low-pass filter"), svg.find("pure integrator"));
+        assert!(lpf.is_some() && pure.is_some() && lpf < pure, "{fig}: labels in the order asked");
+        assert!(svg.contains("Figure 3") && svg.contains("sensor offset (V)"), "{fig}: title and y label");
+    }
+    write(&dir, "bad.toml", &labelled.replace("[\"lpf\", \"pure\"]", "[\"lfp\"]"));
+    let (code, msg) = stderr_of(&["run", dir.join("bad.toml").to_str().unwrap(), "--dry-run"]);
+    assert_eq!(code, Some(2), "{msg}");
+    assert!(msg.contains("plot.panel_order[0]") && msg.contains("did you mean `lpf`?"), "{msg}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -262,11 +262,18 @@ pub fn run_study(
     let mpath = out.join("manifest.json");
     if resume == Resume::Complete {
         let text = std::fs::read_to_string(&mpath).map_err(|e| out_err(&mpath, e))?;
-        let m: Manifest = serde_json::from_str(&text).map_err(|e| out_err(&mpath, e))?;
+        let mut m: Manifest = serde_json::from_str(&text).map_err(|e| out_err(&mpath, e))?;
         eprintln!(
             "{}: holds this study's complete results already; nothing to run (the report is rewritten)",
             out.display()
         );
+        // the same fingerprint: at most the presentation keys differ (labels, titles, panel
+        // order), and the report is drawn with the file's
+        if m.study != plan.file {
+            m.study = plan.file.clone();
+            write_atomic(&mpath, serde_json::to_string_pretty(&m).expect("serialisable").as_bytes())
+                .map_err(|e| out_err(&mpath, e))?;
+        }
         lock.complete();
         return Ok((m, lock));
     }
