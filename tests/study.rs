@@ -225,7 +225,8 @@ fn a_dry_run_prints_the_plan_and_a_time_estimate_and_writes_nothing() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A folder with finished batches resumes only on the build and engine numerics that wrote them.
+/// A folder with finished batches resumes only on the build and engine numerics that wrote them; a
+/// complete one is redrawn by any build.
 #[test]
 fn a_run_refuses_to_resume_on_another_engine_or_build() {
     let dir = scratch("resume-engine");
@@ -253,6 +254,16 @@ fn a_run_refuses_to_resume_on_another_engine_or_build() {
     std::fs::write(out.join("manifest.json"), &before).unwrap();
     assert!(run("cpu", None).status.success());
     assert!(out.join("results.csv").exists());
+    // a complete folder mixes nothing: another build redraws its report without simulating
+    let done = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    let mut other: serde_json::Value = serde_json::from_str(&done).unwrap();
+    other["git_revision"] = "0123456789ab".into();
+    std::fs::write(out.join("manifest.json"), serde_json::to_string_pretty(&other).unwrap()).unwrap();
+    let rows = std::fs::read(out.join("results.csv")).unwrap();
+    let st = run("cpu", None);
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(String::from_utf8_lossy(&st.stderr).contains("nothing to run"));
+    assert_eq!(std::fs::read(out.join("results.csv")).unwrap(), rows);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

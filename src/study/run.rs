@@ -160,8 +160,8 @@ pub enum Resume {
 }
 
 /// Reads an existing manifest in `out` and decides whether this run may continue there: the same
-/// study, shard and batch size, and — once a batch is done — the same mrasweep build and engine
-/// numerics, so one folder never mixes results of two builds or of f32 and f64.
+/// study, shard and batch size, and — once a batch is done and more are to come — the same mrasweep
+/// build and engine numerics, so one folder never mixes results of two builds or of f32 and f64.
 pub fn resume_point(
     out: &Path,
     plan: &Plan,
@@ -211,7 +211,8 @@ pub fn resume_point(
     let done = if complete || out.join(super::dataset::CSV_PART).exists() { m.batches_done } else { 0 };
     let then = (m.tool_version.as_str(), m.git_revision.as_str(), m.numerics.as_str());
     let now = (env!("CARGO_PKG_VERSION"), GIT_REVISION, numerics);
-    if done > 0 && then != now {
+    // a complete folder mixes nothing: any build of this study redraws its report from its rows
+    if done > 0 && then != now && !complete {
         let show = |(v, r, n): (&str, &str, &str)| {
             format!("mrasweep {v} ({r}) on {}", if n.is_empty() { "an unrecorded engine" } else { n })
         };
