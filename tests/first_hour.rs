@@ -272,7 +272,10 @@ fn a_study_relabelled_after_its_run_redraws_with_its_labels_in_its_order() {
     let labelled = plain
         .replace("name = \"pure\"\n", "name = \"pure\"\nlabel = \"pure integrator\"\n")
         .replace("name = \"lpf\"\n", "name = \"lpf\"\nlabel = \"low-pass filter\"\n")
-        .replace("[plot]\n", "[plot]\ntitle = \"Figure 3\"\ny_label = \"sensor offset (V)\"\npanel_order = [\"lpf\", \"pure\"]\n");
+        .replace(
+            "[plot]\n",
+            "[plot]\ntitle = \"Figure 3\"\ny_label = \"sensor offset (V)\"\npanel_order = [\"lpf\", \"pure\"]\n",
+        );
     write(&dir, "s.toml", &labelled);
     let st = bin()
         .args(["--figure-format", "both", "run"])
