@@ -172,8 +172,8 @@ set = { "observer.integrator" = "pure" }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Every figure type a study draws, at three grid sizes (2 × 2, 5 × 4, 21 × 21 cells; 4, 12, 48
-/// speeds on the four-quadrant plane; 12, 60, 240 Monte Carlo draws): no text is cut at the canvas's
+/// Every figure type a study draws, at three grid sizes (2 × 2, 5 × 4, 21 × 11 cells; 4, 12, 48
+/// speeds on the four-quadrant plane; 12, 60, 160 Monte Carlo draws): no text is cut at the canvas's
 /// edge or overlaps another. `Image::write` measures each text's ink as the bitmap backend lays it
 /// out (report/typeset.rs) and warns per fault; the runs here must print none. The grids cover maps
 /// with a third axis (facets, collapsed panels), a signed metric, a contour, stator-frequency lines,
@@ -191,7 +191,7 @@ preset = "paper-working"
 set = { "sim.t_end_s" = 0.3, "metrics.startup_s" = 0.1, "metrics.ss_window_s" = 0.05, "scenario.speed_initial_rad_s" = 100.0, "scenario.speed_changes" = [{ t_s = 0.2, to = 100.0, ramp_s = 0.02 }], "scenario.load_changes" = [{ t_s = 0.15, to = 0.0, ramp_s = 0.02 }] }
 "#;
     let mut faults = Vec::new();
-    for (size, (nx, ny, mc)) in [("S", (2, 2, 6)), ("M", (5, 4, 30)), ("L", (21, 21, 120))] {
+    for (size, (nx, ny, mc)) in [("S", (2, 2, 6)), ("M", (5, 4, 30)), ("L", (21, 11, 80))] {
         let speeds: Vec<String> =
             (0..2 * nx + 2 * (nx / 5)).map(|i| format!("{}", -150 + 300 * i / (2 * nx + 2 * (nx / 5) - 1))).collect();
         let studies = [

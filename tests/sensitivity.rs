@@ -204,6 +204,16 @@ fn a_parameter_the_model_ignores_has_zero_total_index_and_shards_give_the_same_t
     let summary = std::fs::read_to_string(dir.join("whole/summary.md")).unwrap();
     assert!(summary.contains("## Sensitivity") && summary.contains("no detectable effect"), "{summary}");
     assert!(dir.join("whole/figures/sensitivity_ss_speed_err_max_pct.png").exists());
+    // why it fails, as for a Monte Carlo: the rank test over the design's rows, and the figure
+    // of each class's share along each parameter for a variant with failures
+    assert!(summary.contains("## Which drawn parameter separates the failures"), "{summary}");
+    let failed = std::fs::read_to_string(dir.join("whole/results.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter(|l| !l.contains(",settled,"))
+        .count();
+    assert_eq!(dir.join("whole/figures/why_base.png").exists(), failed > 0, "{failed} failed");
     // two shards, each alone not analysable, merged: the same table byte for byte
     for i in 0..2 {
         run(&study, &dir.join(format!("shard{i}")), &["--shard", &format!("{i}/2")]);

@@ -19,6 +19,15 @@ pub struct Curve {
     pub band: Option<(Vec<f64>, Vec<f64>)>,
     /// Circles at the points (a curve over grid values).
     pub markers: bool,
+    /// Its colour where it has one of its own (an outcome class's); `None`: the palette's, by
+    /// its place among the panel's curves.
+    pub color: Option<RGBColor>,
+}
+
+impl Curve {
+    fn rgb(&self, n: usize) -> RGBColor {
+        self.color.unwrap_or(PALETTE[n % PALETTE.len()])
+    }
 }
 
 /// One panel: its axes and curves.
@@ -71,8 +80,10 @@ const LEGEND_ROW_H: u32 = 22;
 /// under the panels (where no curve can hide behind the legend; every panel draws the same cases).
 pub fn curve_panels(title: &str, panels: &[Panel]) -> Result<Image, DrawError> {
     ensure_font();
-    let entries: Vec<&str> =
-        panels.first().map(|p| p.curves.iter().map(|c| c.name.as_str()).collect()).unwrap_or_default();
+    let entries: Vec<(&str, RGBColor)> = panels
+        .first()
+        .map(|p| p.curves.iter().enumerate().map(|(n, c)| (c.name.as_str(), c.rgb(n))).collect())
+        .unwrap_or_default();
     let (w, h) = if panels.len() <= 1 { (WIDTH, HEIGHT) } else { (PANEL_W * panels.len() as u32, PANEL_H + TITLE_H) };
     // two entries to a row when the figure is wide enough
     let per_row = if w >= 1000 { 2 } else { 1 };
@@ -89,7 +100,7 @@ fn draw<DB: DrawingBackend>(
     title: &str,
     panels: &[Panel],
     h: u32,
-    entries: &[&str],
+    entries: &[(&str, RGBColor)],
     per_row: usize,
 ) -> Result<(), DrawError> {
     root.fill(&WHITE)?;
@@ -103,10 +114,9 @@ fn draw<DB: DrawingBackend>(
         panel(area, p)?;
     }
     let text = TextStyle::from((FONT_NAME, TICK_PX - 2).into_font());
-    for (k, name) in entries.iter().enumerate() {
+    for (k, (name, color)) in entries.iter().enumerate() {
         let (col, row) = ((k % per_row) as i32, (k / per_row) as i32);
         let (x, y) = (40 + col * (w as i32 / per_row as i32), 4 + row * LEGEND_ROW_H as i32);
-        let color = PALETTE[k % PALETTE.len()];
         below.draw(&PathElement::new(vec![(x, y + 8), (x + 24, y + 8)], color.stroke_width(3)))?;
         below.draw_text(name, &text, (x + 32, y))?;
     }
@@ -173,7 +183,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result
         .light_line_style(WHITE)
         .draw()?;
     for (n, c) in p.curves.iter().enumerate() {
-        let color = PALETTE[n % PALETTE.len()];
+        let color = c.rgb(n);
         // the band: one polygon per run of points where both ends are finite
         if let Some((lo, hi)) = &c.band {
             let mut run: Vec<(f64, f64, f64)> = Vec::new();

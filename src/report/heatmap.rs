@@ -431,12 +431,16 @@ fn panel<DB: DrawingBackend>(
     // marks where a cell is large enough to carry one
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
     let marked = pw as usize >= 9 * nx && ph as usize >= 9 * ny;
+    // a mark at most MARK_PX across, however large the cell
+    let (sx, sy) = ((MARK_PX * nx as f64 / pw as f64).min(1.0), (MARK_PX * ny as f64 / ph as f64).min(1.0));
     let mark = |i: usize, j: usize, shape: Vec<Vec<(f64, f64)>>, ink: RGBColor| {
         shape
             .into_iter()
             .map(move |l| {
                 PathElement::new(
-                    l.into_iter().map(|(u, v)| (i as f64 + u, j as f64 + v)).collect::<Vec<_>>(),
+                    l.into_iter()
+                        .map(|(u, v)| (i as f64 + 0.5 + (u - 0.5) * sx, j as f64 + 0.5 + (v - 0.5) * sy))
+                        .collect::<Vec<_>>(),
                     ink.stroke_width(1),
                 )
             })
@@ -494,6 +498,9 @@ fn panel<DB: DrawingBackend>(
     }
     draw_lines(&mut chart, s, k)
 }
+
+/// The largest a cell's mark is drawn (pixels across).
+const MARK_PX: f64 = 22.0;
 
 /// The mark of a metric map's cell that did not settle: a cross, or where T̂_r sat at its bound two
 /// bars (the bound, not the observer's error, decides the cell).

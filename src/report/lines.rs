@@ -168,13 +168,20 @@ fn draw_lines<DB: DrawingBackend>(
         let (x0, x1) = range_of(series.iter().flat_map(|s| s.x.iter()));
         let (y0, y1) = range_of(series.iter().flat_map(|s| s.y.iter()));
         let body = title_band(root, title, TITLE_PX)?;
+        // ticks at round values, written by axis::tick (plotters' own labels print "-0.0" where a
+        // tick lands a rounding error below 0)
+        use super::axis::{Keyed, nice_ticks, tick_label};
+        let (xt, yt) = (nice_ticks(x0, x1, 8), nice_ticks(y0, y1, 7));
         let mut chart = ChartBuilder::on(&body)
             .margin(12)
             .x_label_area_size(48)
             .y_label_area_size(72)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
+            .build_cartesian_2d(Keyed::new(x0..x1, &xt), Keyed::new(y0..y1, &yt))?;
+        let (xlab, ylab) = (|v: &f64| tick_label(&xt, *v), |v: &f64| tick_label(&yt, *v));
         chart
             .configure_mesh()
+            .x_label_formatter(&xlab)
+            .y_label_formatter(&ylab)
             .x_desc(x_label)
             .y_desc(y_label)
             .axis_desc_style((FONT_NAME, LABEL_PX))

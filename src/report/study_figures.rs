@@ -369,8 +369,8 @@ pub fn profiles(figs: &mut Figures, study: &StudyFile, grid: &Grid, x: &str) -> 
             if !none_at.is_empty() {
                 unsettled.push(format!("{name} at {}", none_at.join(", ")));
             }
-            shares.push(Curve { name: name.clone(), x: xs.clone(), y: share, band: None, markers: true });
-            curves.push(Curve { name, x: xs.clone(), y: med, band: Some((lo, hi)), markers: true });
+            shares.push(Curve { name: name.clone(), x: xs.clone(), y: share, band: None, markers: true, color: None });
+            curves.push(Curve { name, x: xs.clone(), y: med, band: Some((lo, hi)), markers: true, color: None });
         }
         let log_y = wants_log(curves.iter().flat_map(|c| c.y.iter().copied()));
         let panels = [
@@ -442,6 +442,7 @@ pub fn ecdfs(figs: &mut Figures, study: &StudyFile, agg: &Aggregates) -> Result<
                         y: f,
                         band: None,
                         markers: false,
+                        color: None,
                     }
                 })
                 .collect();

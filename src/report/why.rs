@@ -27,6 +27,8 @@ pub const ALPHA: f64 = 0.001;
 pub struct Draws {
     pub variant: String,
     pub param: String,
+    /// Drawn relative to the base value: the values are factors.
+    pub relative: bool,
     pub values: Vec<(f64, OutcomeClass)>,
 }
 
@@ -76,10 +78,12 @@ fn column_of(rows_header: &[String], param: &str) -> Option<usize> {
     rows_header.iter().position(|h| h == &factor).or_else(|| rows_header.iter().position(|h| h == param))
 }
 
-/// Every variant's draws of every Monte Carlo parameter, from results.csv.
+/// Every variant's draws of every drawn parameter (of `[monte_carlo]`, or of `[sensitivity]`'s
+/// design: every row of its matrices A, B and AB_i is a point of the same distributions), from
+/// results.csv.
 pub fn read_draws(results: &Path, study: &StudyFile) -> Result<Vec<Draws>, String> {
-    let params: Vec<String> =
-        study.monte_carlo.as_ref().map(|m| m.param.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
+    let drawn = study.monte_carlo.as_ref().map(|m| &m.param).or(study.sensitivity.as_ref().map(|s| &s.param));
+    let params: Vec<String> = drawn.map(|ps| ps.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
     if params.is_empty() {
         return Ok(Vec::new());
     }
@@ -89,22 +93,34 @@ pub fn read_draws(results: &Path, study: &StudyFile) -> Result<Vec<Draws>, Strin
     let (Some(cv), Some(co)) = (rows.col("variant"), rows.col("outcome")) else { return Ok(Vec::new()) };
     let cols: Vec<(String, usize)> =
         params.iter().filter_map(|p| column_of(&rows.header, p).map(|c| (p.clone(), c))).collect();
+    let factor: Vec<bool> = cols.iter().map(|(_, c)| rows.header[*c].ends_with("_factor")).collect();
     let mut out: Vec<Draws> = Vec::new();
     while let Some(r) = rows.next_row().map_err(|e| e.to_string())? {
         let Some(class) = OutcomeClass::from_name(r.cell(co)) else { continue };
         let variant = r.cell(cv);
-        for (p, c) in &cols {
+        for ((p, c), &relative) in cols.iter().zip(&factor) {
             let x = r.num(*c);
             if !x.is_finite() {
                 continue;
             }
             match out.iter_mut().find(|d| d.variant == variant && &d.param == p) {
                 Some(d) => d.values.push((x, class)),
-                None => out.push(Draws { variant: variant.to_string(), param: p.clone(), values: vec![(x, class)] }),
+                None => out.push(Draws {
+                    variant: variant.to_string(),
+                    param: p.clone(),
+                    relative,
+                    values: vec![(x, class)],
+                }),
             }
         }
     }
     Ok(out)
+}
+
+/// A drawn parameter's axis label: its name and unit, or "× base value" for a relative draw (the
+/// values are then the factor).
+fn drawn_label(d: &Draws) -> String {
+    if d.relative { format!("{} (× base value)", d.param) } else { super::study_figures::axis_label(&d.param) }
 }
 
 /// The rank test of every variant's every parameter.
@@ -155,11 +171,13 @@ pub fn figure(draws: &[&Draws], title: &str) -> Result<Option<Image>, DrawError>
                 y: bins.iter().map(|b| b.iter().filter(|x| x.1 == *c).count() as f64 / b.len() as f64).collect(),
                 band: None,
                 markers: true,
+                // the class's colour of the outcome maps
+                color: Some(super::class_map::class_rgb(*c)),
             })
             .collect();
         panels.push(Panel {
             title: d.param.clone(),
-            x_label: super::study_figures::axis_label(&d.param),
+            x_label: drawn_label(d),
             y_label: "share of the runs in the bin".into(),
             log_x: false,
             log_y: false,
@@ -180,7 +198,7 @@ pub fn summary(seps: &[Separation]) -> String {
         return String::new();
     }
     let mut md = format!(
-        "## Which drawn parameter separates the failures\n\nPer variant and Monte Carlo parameter: the Mann–Whitney A = P(a failed run's draw > a settled run's) \
+        "## Which drawn parameter separates the failures\n\nPer variant and drawn parameter: the Mann–Whitney A = P(a failed run's draw > a settled run's) \
          (0.5: no separation; above: failures at high values) and its two-sided p. A parameter separates a variant's failures when p < {ALPHA}/k \
          (Bonferroni over the variant's k parameters) and |A − 0.5| ≥ {MIN_EFFECT}. The figures named why_VARIANT show each class's share along each range.\n\n"
     );
