@@ -83,13 +83,31 @@ pub fn trace_csv(trace: &[TraceRow]) -> String {
     s
 }
 
+/// Why a replay CSV cannot be read (the messages name the line; the caller names the file).
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error("{0}")]
+    Read(std::io::Error),
+    #[error("line {line}: expected 3 columns t_s,u_alpha_v,u_beta_v, found {found}")]
+    Columns { line: usize, found: usize },
+    #[error("line {line}: `{cell}` is not a number")]
+    NotANumber { line: usize, cell: String },
+    #[error("line {line}: `{cell}` is not a finite number")]
+    NotFinite { line: usize, cell: String },
+    #[error("line {line}: t_s = {t} is negative or earlier than the row before")]
+    Earlier { line: usize, t: f64 },
+    #[error("line {line}: t_s = {t} lies beyond 2^32 samples")]
+    Beyond { line: usize, t: f64 },
+    #[error("no rows")]
+    Empty,
+}
+
 /// Reads a replay CSV (`t_s,u_alpha_v,u_beta_v`, header line optional, times not decreasing) into
 /// the first sample each row is in force at: a row holds from the first sample whose time is not
 /// before its `t_s` (k₀ = ⌈t_s/T_s⌉, within 1e-9 of a sample counting as on it) until the next row
-/// takes over, so at every sample the last row at or before the sample time applies. Messages name
-/// the line; the caller names the file.
-pub fn read_replay_csv(path: &Path, t_s_s: f64) -> Result<Replay, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+/// takes over, so at every sample the last row at or before the sample time applies.
+pub fn read_replay_csv(path: &Path, t_s_s: f64) -> Result<Replay, ReplayError> {
+    let text = std::fs::read_to_string(path).map_err(ReplayError::Read)?;
     let mut out: Replay = Vec::new();
     let mut t_prev = 0.0;
     // a byte-order mark (spreadsheets write one) is not part of the header
@@ -103,26 +121,28 @@ pub fn read_replay_csv(path: &Path, t_s_s: f64) -> Result<Replay, String> {
             continue;
         }
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let line = n + 1;
         if f.len() != 3 {
-            return Err(format!("line {}: expected 3 columns t_s,u_alpha_v,u_beta_v, found {}", n + 1, f.len()));
+            return Err(ReplayError::Columns { line, found: f.len() });
         }
-        let parse = |i: usize| -> Result<f64, String> {
-            let x: f64 = f[i].parse().map_err(|_| format!("line {}: `{}` is not a number", n + 1, f[i]))?;
-            if x.is_finite() { Ok(x) } else { Err(format!("line {}: `{}` is not a finite number", n + 1, f[i])) }
+        let parse = |i: usize| -> Result<f64, ReplayError> {
+            let cell = f[i].to_string();
+            let x: f64 = f[i].parse().map_err(|_| ReplayError::NotANumber { line, cell: cell.clone() })?;
+            if x.is_finite() { Ok(x) } else { Err(ReplayError::NotFinite { line, cell }) }
         };
         let (t, a, b) = (parse(0)?, parse(1)?, parse(2)?);
         if t < t_prev {
-            return Err(format!("line {}: t_s = {t} is negative or earlier than the row before", n + 1));
+            return Err(ReplayError::Earlier { line, t });
         }
         let k = (t / t_s_s - 1e-9).ceil().max(0.0);
         if k > u32::MAX as f64 {
-            return Err(format!("line {}: t_s = {t} lies beyond 2^32 samples", n + 1));
+            return Err(ReplayError::Beyond { line, t });
         }
         out.push((k as u32, a, b));
         t_prev = t;
     }
     if out.is_empty() {
-        return Err("no rows".into());
+        return Err(ReplayError::Empty);
     }
     Ok(out)
 }
@@ -135,14 +155,6 @@ pub fn replay_clamp_note(name: &str, rows: &Replay, u_dc_v: f64) -> Option<Strin
     (over > 0).then(|| {
         format!("{name}: {over} of {} rows exceed |u| ≤ u_dc/√3 = {limit:.1} V and are clamped to it", rows.len())
     })
-}
-
-/// `--out` must name a folder (existing or not), never an existing file.
-pub fn check_out_folder(out: &Path) -> Result<(), String> {
-    if out.exists() && !out.is_dir() {
-        return Err(format!("--out {} exists and is not a folder: give a folder", out.display()));
-    }
-    Ok(())
 }
 
 /// The UTC calendar time now: (year, month, day, hour, minute, second).

@@ -9,6 +9,7 @@ pub mod interrupt;
 pub mod io;
 pub mod linear;
 pub mod model;
+pub mod paper;
 pub mod params;
 pub mod progress;
 pub mod report;

@@ -28,13 +28,15 @@ pub struct Prepared {
     pub replay: Replay,
 }
 
-/// Reads every input file the configurations name, so that bad input fails before output exists;
-/// returns them with the notes the user should see (replay rows the inverter clamps).
+/// Checks what only the model can check ([`crate::model::check`]: `params::load` validated the
+/// rest) and reads every input file the configurations name, so that bad input fails before output
+/// exists; returns them with the notes the user should see (replay rows the inverter clamps).
 pub fn prepare(cfgs: Vec<(String, Config)>) -> Result<(Vec<Prepared>, Vec<String>), SimError> {
     let mut notes = Vec::new();
     let prepared = cfgs
         .into_iter()
         .map(|(label, cfg)| {
+            crate::model::check::check(&cfg).map_err(|e| SimError::Input(e.to_string()))?;
             let replay = if cfg.controller.mode == ControlMode::Replay {
                 let path = &cfg.controller.replay_csv;
                 let rows = read_replay_csv(Path::new(path), cfg.sim.t_s_s)

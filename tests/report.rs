@@ -1,7 +1,7 @@
 //! `mrasweep report --quick`: every listed file, each figure non-blank and of the stated size, Table 2
 //! with its rows, a claims table.
 
-use mrasweep::report::paper_report::REPORT_FIGURES;
+use mrasweep::paper::REPORT_FIGURES;
 use mrasweep::report::style::{HEIGHT, WIDTH};
 use std::path::Path;
 

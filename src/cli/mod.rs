@@ -12,3 +12,11 @@ pub mod study;
 
 pub use args::{Cli, Command};
 pub use error::CliError;
+
+/// `--out` must name a folder (existing or not), never an existing file.
+pub fn check_out_folder(out: &std::path::Path) -> Result<(), CliError> {
+    if out.exists() && !out.is_dir() {
+        return Err(CliError::bad(format!("--out {} exists and is not a folder: give a folder", out.display())));
+    }
+    Ok(())
+}

@@ -2,10 +2,10 @@
 //! Job's completion index, or the whole study.
 
 use super::args::RunArgs;
-use crate::study::run::Shard;
+use crate::study::run::{Shard, ShardError};
 
 /// The shard: `--shard`, else Slurm job arrays, else Kubernetes Indexed Jobs, else the whole study.
-pub fn resolve_shard(a: &RunArgs) -> Result<Shard, String> {
+pub fn resolve_shard(a: &RunArgs) -> Result<Shard, ShardError> {
     if let Some(s) = &a.shard {
         return Shard::parse(s);
     }
@@ -20,12 +20,11 @@ pub fn resolve_shard(a: &RunArgs) -> Result<Shard, String> {
         );
     }
     if let Some(idx) = env("JOB_COMPLETION_INDEX") {
-        let n =
-            a.shard_count.ok_or("JOB_COMPLETION_INDEX is set: give --shard-count N (the Indexed Job's completions)")?;
+        let n = a.shard_count.ok_or(ShardError::NeedsCount)?;
         return Shard::parse(&format!("{idx}/{n}"));
     }
     if a.shard_count.is_some() {
-        return Err("--shard-count needs JOB_COMPLETION_INDEX (or use --shard i/N)".into());
+        return Err(ShardError::CountAlone);
     }
     Ok(Shard::WHOLE)
 }
@@ -39,9 +38,9 @@ pub fn slurm_shard(
     min: Option<String>,
     max: Option<String>,
     step: Option<String>,
-) -> Result<Shard, String> {
-    let num = |name: &str, v: &str| -> Result<u64, String> {
-        v.trim().parse().map_err(|_| format!("{name} = {v} is not a number"))
+) -> Result<Shard, ShardError> {
+    let num = |var: &'static str, v: &str| -> Result<u64, ShardError> {
+        v.trim().parse().map_err(|_| ShardError::Variable { var, value: v.to_string() })
     };
     let id = num("SLURM_ARRAY_TASK_ID", id)?;
     let count = num("SLURM_ARRAY_TASK_COUNT", count)?;
@@ -50,9 +49,7 @@ pub fn slurm_shard(
     let max = max.map_or(Ok(min + step * count.saturating_sub(1)), |m| num("SLURM_ARRAY_TASK_MAX", &m))?;
     let regular = max >= min && (max - min) % step == 0 && (max - min) / step + 1 == count;
     if !regular || id < min || (id - min) % step != 0 {
-        return Err(format!(
-            "this Slurm array ({count} tasks from {min} to {max}, step {step}) is not a range: the shard of task {id} is not certain; pass --shard i/N explicitly (i = the task's place in the list, N = {count})"
-        ));
+        return Err(ShardError::NotARange { count, min, max, step, id });
     }
     Shard::parse(&format!("{}/{count}", (id - min) / step))
 }

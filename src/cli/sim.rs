@@ -2,8 +2,9 @@
 
 use super::CliError;
 use super::args::SimArgs;
+use super::check_out_folder;
 use crate::engine::engine_for;
-use crate::io::{check_out_folder, timestamp, write_atomic};
+use crate::io::{timestamp, write_atomic};
 use crate::params;
 use crate::report::table2::{table2_csv, table2_markdown, table2_rows};
 use crate::sim::{Prepared, prepare, run_sim};
@@ -16,10 +17,7 @@ pub fn study_instance(study: Option<&Path>, results: Option<&Path>, id: u64) -> 
     let plan = match (study, results) {
         (Some(f), _) => crate::study::plan_from_path(f, true)?,
         (None, Some(dir)) => {
-            let p = dir.join("manifest.json");
-            let bad = |e: &dyn std::fmt::Display| CliError::bad(format!("--results {}: {e}", p.display()));
-            let text = std::fs::read_to_string(&p).map_err(|e| bad(&e))?;
-            let m: crate::study::run::Manifest = serde_json::from_str(&text).map_err(|e| bad(&e))?;
+            let m = crate::study::run::Manifest::read(dir).map_err(|e| CliError::bad(format!("--results: {e}")))?;
             crate::study::plan(m.study, true)?
         }
         (None, None) => return Err(CliError::bad("--id needs --study FILE or --results DIR")),
@@ -66,13 +64,13 @@ pub fn sim(a: SimArgs) -> Result<(), CliError> {
 }
 
 fn sim_prepared(a: &SimArgs, prepared: Vec<Prepared>, notes: Vec<String>, out: PathBuf) -> Result<(), CliError> {
-    check_out_folder(&out).map_err(CliError::bad)?;
+    check_out_folder(&out)?;
     for n in notes {
         eprintln!("note: {n}");
     }
     let mut engine = engine_for(a.backend)?;
     let (results, wall_s) = run_sim(prepared, &out, a.trace_every, engine.as_mut())?;
-    let rows = table2_rows(&results);
+    let rows = table2_rows(&results.iter().map(|r| (r.cfg.trid.method, &r.outcome)).collect::<Vec<_>>());
     if !rows.is_empty() {
         write_atomic(&out.join("table2.csv"), table2_csv(&rows).as_bytes()).context("writing table2.csv")?;
         let md = table2_markdown(&rows);

@@ -2,9 +2,10 @@
 
 use super::CliError;
 use super::args::{MergeArgs, ReportArgs, RunArgs};
+use super::check_out_folder;
 use super::shard::resolve_shard;
 use crate::engine::engine_for;
-use crate::io::{check_out_folder, timestamp};
+use crate::io::timestamp;
 use crate::report::study_report::report_study;
 use crate::study::check::folder_name;
 use crate::study::estimate::{cost_check, dry_run, max_steps_sampled};
@@ -35,7 +36,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     };
     let plan = study::expand::plan_from_str_gated(&text, &name, &mut gate)?;
     if let Some(out) = &a.out {
-        check_out_folder(out).map_err(CliError::bad)?;
+        check_out_folder(out)?;
     }
     for n in &plan.notes {
         eprintln!("note: {n}");
@@ -89,9 +90,10 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     )?;
     reporter.finish();
     manifest.timings.plan_s = plan_s;
+    manifest.timings.linearise_s = crate::linear::study::stage(&out, &plan).map_err(CliError::failure)?;
     let report = report_study(&out, &mut manifest).map_err(CliError::failure)?;
     let t = &manifest.timings;
-    let wall = t.plan_s + t.expand_s + t.simulate_s + t.write_s + t.figures_s;
+    let wall = t.plan_s + t.expand_s + t.simulate_s + t.write_s + t.linearise_s + t.figures_s;
     print_warnings(&report.warnings, report.rows);
     if a.json {
         let v = serde_json::json!({
@@ -136,10 +138,12 @@ pub fn merge(a: MergeArgs) -> Result<(), CliError> {
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("{}-merged-{}", folder_name(&merged.manifest.study.name), timestamp()))
     });
-    check_out_folder(&out).map_err(CliError::bad)?;
+    check_out_folder(&out)?;
     study::merge::empty_out(&out).map_err(CliError::bad)?;
     merged.write(&out).map_err(CliError::failure)?;
     let mut manifest = merged.manifest.clone();
+    let plan = study::expand::plan_unvalidated(manifest.study.clone())?;
+    manifest.timings.linearise_s = crate::linear::study::stage(&out, &plan).map_err(CliError::failure)?;
     let report = report_study(&out, &mut manifest).map_err(CliError::failure)?;
     print_warnings(&report.warnings, report.rows);
     let figures = report.figures;
@@ -166,10 +170,10 @@ pub fn merge(a: MergeArgs) -> Result<(), CliError> {
 
 pub fn report(a: ReportArgs) -> Result<(), CliError> {
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("report-{}", timestamp())));
-    check_out_folder(&out).map_err(CliError::bad)?;
+    check_out_folder(&out)?;
     let mut engine = engine_for(a.backend)?;
     let t0 = std::time::Instant::now();
-    crate::report::paper_report::write_paper_report(&out, a.quick, engine.as_mut()).map_err(CliError::failure)?;
+    crate::paper::write_paper_report(&out, a.quick, engine.as_mut()).map_err(CliError::failure)?;
     println!("wrote {}/report.md in {:.1} s", out.display(), t0.elapsed().as_secs_f64());
     Ok(())
 }

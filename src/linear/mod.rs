@@ -16,46 +16,7 @@ use nalgebra::Complex;
 use point::{Loop, REL_STEP, eigenvalues, eigenvector};
 use serde::Serialize;
 
-/// A linear verdict.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
-pub enum LinClass {
-    /// Every eigenvalue inside the unit circle.
-    Stable,
-    /// One outside.
-    Unstable,
-    /// The largest on it within [`NEUTRAL_SIGMA`] (the pure integrator's DC mode with exact R_s).
-    Neutral,
-    /// Newton found no fixed point from any start it was given.
-    NoEquilibrium,
-    /// The operating point sits on a non-smooth point (within the differencing step, or the
-    /// Jacobian changes with the step).
-    NotSmooth,
-    /// No fixed point to look for: not a closed observer loop, not handed over, or not invariant
-    /// under rotation (its steady state is periodic).
-    NotApplicable,
-}
-
-impl LinClass {
-    pub const ALL: [LinClass; 6] = [
-        LinClass::Stable,
-        LinClass::Unstable,
-        LinClass::Neutral,
-        LinClass::NoEquilibrium,
-        LinClass::NotSmooth,
-        LinClass::NotApplicable,
-    ];
-    pub fn name(self) -> &'static str {
-        match self {
-            LinClass::Stable => "stable",
-            LinClass::Unstable => "unstable",
-            LinClass::Neutral => "neutral",
-            LinClass::NoEquilibrium => "no_equilibrium",
-            LinClass::NotSmooth => "not_smooth",
-            LinClass::NotApplicable => "not_applicable",
-        }
-    }
-}
+pub use crate::model::classify::LinClass;
 
 /// |σ| below this (1/s: a time constant beyond 500 s) is neutral.
 pub const NEUTRAL_SIGMA: f64 = 2e-3;

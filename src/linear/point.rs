@@ -15,6 +15,24 @@ pub const NEWTON_TOL: f64 = 1e-12;
 /// The smallest scale a coordinate is given (its units': A, Wb, V, rad/s).
 const SCALE_FLOOR: f64 = 1e-3;
 
+/// Why Newton found no fixed point from a start (written into linear.csv's `lin_why`).
+#[derive(Debug, thiserror::Error)]
+pub enum NewtonError {
+    #[error("the map stops the run at the start")]
+    StopsAtStart,
+    #[error("the map stops the run")]
+    Stops,
+    #[error("singular Newton matrix")]
+    Singular,
+    #[error("Newton stalled at residual {0:.2e}")]
+    Stalled(f64),
+    #[error("Newton did not converge (residual {0:.2e})")]
+    NotConverged(f64),
+    /// Direct Newton failed (`direct`), and the homotopy folded at `t`.
+    #[error("{direct}; the homotopy folds at t = {t:.3}")]
+    Folds { direct: Box<NewtonError>, t: f64 },
+}
+
 /// The loop of one instance about the state it ends in: the one-sample map on the live coordinates.
 pub struct Loop {
     base: Instance<f64>,
@@ -168,10 +186,10 @@ impl Loop {
     /// Newton homotopy `G(z) − z = (1 − t)·(G(z₀) − z₀)` followed from t = 0 (where z₀ solves it)
     /// to 1 in adaptive steps. Returns the point and the iterations, or why not (a fold in t: no
     /// equilibrium reachable from this start).
-    pub fn newton(&self, start: &[f64]) -> Result<(Vec<f64>, u32), String> {
+    pub fn newton(&self, start: &[f64]) -> Result<(Vec<f64>, u32), NewtonError> {
         let r0 = self.residual(start);
         if self.scaled_norm(&r0).is_nan() {
-            return Err("the map stops the run at the start".into());
+            return Err(NewtonError::StopsAtStart);
         }
         let zero = vec![0.0; start.len()];
         let direct = match self.newton_shifted(start, &zero, 60) {
@@ -190,7 +208,7 @@ impl Loop {
                 Err(_) => {
                     dt *= 0.5;
                     if dt < 1e-3 {
-                        return Err(format!("{direct}; the homotopy folds at t = {t:.3}"));
+                        return Err(NewtonError::Folds { direct: Box::new(direct), t });
                     }
                 }
             }
@@ -199,7 +217,7 @@ impl Loop {
     }
 
     /// Damped Newton on `G(z) − z = shift` from `start`, at most `max_iter` iterations.
-    fn newton_shifted(&self, start: &[f64], shift: &[f64], max_iter: u32) -> Result<(Vec<f64>, u32), String> {
+    fn newton_shifted(&self, start: &[f64], shift: &[f64], max_iter: u32) -> Result<(Vec<f64>, u32), NewtonError> {
         let mut z = start.to_vec();
         let residual = |z: &[f64]| -> Vec<f64> { self.residual(z).iter().zip(shift).map(|(r, s)| r - s).collect() };
         // the merit: the scaled residual's 2-norm (Newton's step descends on it)
@@ -210,7 +228,7 @@ impl Loop {
         let mut nr = self.scaled_norm(&r);
         let mut mr = merit(&r);
         if nr.is_nan() {
-            return Err("the map stops the run".into());
+            return Err(NewtonError::Stops);
         }
         for it in 0..max_iter {
             if nr < NEWTON_TOL {
@@ -221,7 +239,7 @@ impl Loop {
                 a[(k, k)] -= 1.0;
             }
             let rhs = -DVector::from_vec(r.clone());
-            let Some(d) = a.lu().solve(&rhs) else { return Err("singular Newton matrix".into()) };
+            let Some(d) = a.lu().solve(&rhs) else { return Err(NewtonError::Singular) };
             let mut lam = 1.0;
             loop {
                 let zt: Vec<f64> = z.iter().zip(d.iter()).map(|(x, dx)| x + lam * dx).collect();
@@ -235,11 +253,11 @@ impl Loop {
                 lam *= 0.5;
                 if lam < 1e-6 {
                     // no decrease at the rounding floor counts as converged
-                    return if nr < 1e-9 { Ok((z, it)) } else { Err(format!("Newton stalled at residual {nr:.2e}")) };
+                    return if nr < 1e-9 { Ok((z, it)) } else { Err(NewtonError::Stalled(nr)) };
                 }
             }
         }
-        if nr < 1e-9 { Ok((z, max_iter)) } else { Err(format!("Newton did not converge (residual {nr:.2e})")) }
+        if nr < 1e-9 { Ok((z, max_iter)) } else { Err(NewtonError::NotConverged(nr)) }
     }
 
     /// Whether the loop is invariant under rotation at `z`: the map in the base frame and in one

@@ -9,19 +9,24 @@
 
 use super::{LinClass, Linearised, linearise, mode_growth, sensored_twin_start, simulate};
 use crate::model::{Instance, OutcomeClass};
-use crate::report::heatmap::MapLine;
 use crate::study::axes::AxisValue;
 use crate::study::expand::Plan;
-use crate::study::file::StudyFile;
-use plotters::style::RGBColor;
 use rayon::prelude::*;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-/// The ρ = 1 contour's colour (white: the maps' stator-frequency lines are black, blue and purple),
-/// and the no-equilibrium line's.
-const RHO_RGB: RGBColor = RGBColor(255, 255, 255);
-const FOLD_RGB: RGBColor = RGBColor(240, 140, 0);
+/// Why the linearisation pass over a folder could not be done.
+#[derive(Debug, thiserror::Error)]
+pub enum LinearError {
+    #[error(transparent)]
+    Study(#[from] crate::study::StudyError),
+    #[error(transparent)]
+    Results(#[from] crate::study::results::ResultsError),
+    #[error("linear.csv: {0}")]
+    Csv(#[from] csv::Error),
+    #[error("writing {}: {source}", path.display())]
+    Write { path: std::path::PathBuf, source: std::io::Error },
+}
 
 /// A named starting point for Newton (every coordinate).
 type Start = (String, Vec<f64>);
@@ -78,33 +83,27 @@ pub fn compare(
     }
 }
 
-/// What the report takes from the pass.
-pub struct LinearReport {
-    pub markdown: String,
-    /// Per map case (variant, the further axes' key), the ρ = 1 contour and the no-equilibrium line.
-    pub overlay: BTreeMap<(String, String), Vec<MapLine>>,
-}
+use crate::study::estimate::LINEAR_SECTION;
 
-/// Runs the pass over the grid instances of `out/results.csv` (a shard's own, a merged folder's every
-/// one) and writes linear.csv.
-pub fn linearise_study(
-    out: &Path,
-    study: &StudyFile,
-    map: Option<(&str, &str)>,
-) -> Result<Option<LinearReport>, String> {
-    let Some(cfg_lin) = &study.linearise else { return Ok(None) };
-    let plan = crate::study::expand::plan_unvalidated(study.clone()).map_err(|e| e.to_string())?;
+/// The run stage of a study with `[linearise]` (after its instances, before its report): the pass
+/// over the grid instances of `out/results.csv` (a shard's own, a merged folder's every one), written
+/// as linear.csv and its summary section linear.md. Returns the seconds it took (0 for a study
+/// without `[linearise]`).
+pub fn stage(out: &Path, plan: &Plan) -> Result<f64, LinearError> {
+    let study = &plan.file;
+    let Some(cfg_lin) = &study.linearise else { return Ok(0.0) };
     let started = std::time::Instant::now();
     // the grid ids this folder holds (a shard's, a merge's: every one)
-    let held =
-        crate::study::results::Table::read(&out.join("results.csv"), &|c| c == "id").map_err(|e| e.to_string())?;
-    let id_col = held.col("id").ok_or("results.csv has no id column")?;
+    let results = out.join("results.csv");
+    let held = crate::study::results::Table::read(&results, &|c| c == "id")?;
+    let id_col =
+        held.col("id").ok_or_else(|| crate::study::results::ResultsError::NoColumn("id".into()).in_file(&results))?;
     let ids: Vec<u64> =
         (0..held.len()).map(|n| held.num(n, id_col) as u64).filter(|&id| id < plan.n_instances).collect();
     let mut items: Vec<Item> = ids
         .par_iter()
-        .map(|&id| -> Result<Item, String> {
-            let spec = plan.instance(id).map_err(|e| e.to_string())?;
+        .map(|&id| -> Result<Item, LinearError> {
+            let spec = plan.instance(id)?;
             let (variant, picks, _) = plan.grid_position(id);
             let replay = plan.replay_for(&spec.cfg).clone();
             let end = simulate(&spec.cfg, replay.clone());
@@ -139,10 +138,11 @@ pub fn linearise_study(
             Some((it.id, p, m))
         })
         .collect();
-    let csv = write_csv(out, &plan, &items)?;
-    let md = summary(&plan, &items, &checks, continued, started.elapsed().as_secs_f64(), &csv);
-    let overlay = map.map(|(x, y)| overlay(&plan, &items, x, y)).unwrap_or_default();
-    Ok(Some(LinearReport { markdown: md, overlay }))
+    let csv = write_csv(out, plan, &items)?;
+    let md = summary(plan, &items, &checks, continued, started.elapsed().as_secs_f64(), &csv);
+    let p = out.join(LINEAR_SECTION);
+    crate::io::write_atomic(&p, md.as_bytes()).map_err(|source| LinearError::Write { path: p.clone(), source })?;
+    Ok(started.elapsed().as_secs_f64())
 }
 
 /// Continuation: instances without a fixed point try their neighbours' (same variant, one axis one
@@ -218,13 +218,13 @@ fn num(x: f64) -> String {
 }
 
 /// Writes linear.csv; returns its name.
-fn write_csv(out: &Path, plan: &Plan, items: &[Item]) -> Result<String, String> {
+fn write_csv(out: &Path, plan: &Plan, items: &[Item]) -> Result<String, LinearError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut head: Vec<String> = vec!["id".into(), "variant".into()];
     head.extend(plan.axes.iter().map(|a| a.param.clone()));
     head.push("outcome".into());
     head.extend(COLUMNS.iter().map(|c| c.to_string()));
-    w.write_record(&head).map_err(|e| e.to_string())?;
+    w.write_record(&head)?;
     for it in items {
         let l = &it.lin;
         let class = l.lin_class.expect("every instance gets a class");
@@ -249,11 +249,11 @@ fn write_csv(out: &Path, plan: &Plan, items: &[Item]) -> Result<String, String> 
             verdict.into(),
             kind.into(),
         ]);
-        w.write_record(&row).map_err(|e| e.to_string())?;
+        w.write_record(&row)?;
     }
-    let bytes = w.into_inner().map_err(|e| e.to_string())?;
+    let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
     let p = out.join("linear.csv");
-    crate::io::write_atomic(&p, &bytes).map_err(|e| format!("{}: {e}", p.display()))?;
+    crate::io::write_atomic(&p, &bytes).map_err(|source| LinearError::Write { path: p.clone(), source })?;
     Ok("linear.csv".into())
 }
 
@@ -335,99 +335,4 @@ fn summary(
         }
     }
     md
-}
-
-/// The ρ = 1 contour and the no-equilibrium line of each map case, over the map's axes `x`, `y`
-/// (the refiner's marching squares between cell centres, as the outcome map draws its cells).
-fn overlay(plan: &Plan, items: &[Item], x: &str, y: &str) -> BTreeMap<(String, String), Vec<MapLine>> {
-    let mut out = BTreeMap::new();
-    let (Some(kx), Some(ky)) =
-        (plan.axes.iter().position(|a| a.param == x), plan.axes.iter().position(|a| a.param == y))
-    else {
-        return out;
-    };
-    let (xs, ys) = (&plan.axes[kx].values, &plan.axes[ky].values);
-    let (Some(xv), Some(yv)) = (
-        xs.iter().map(AxisValue::as_f64).collect::<Option<Vec<f64>>>(),
-        ys.iter().map(AxisValue::as_f64).collect::<Option<Vec<f64>>>(),
-    ) else {
-        return out;
-    };
-    // the map's cells are the sorted values
-    let order = |v: &[f64]| {
-        let mut o: Vec<usize> = (0..v.len()).collect();
-        o.sort_by(|a, b| v[*a].total_cmp(&v[*b]));
-        o
-    };
-    let (ox, oy) = (order(&xv), order(&yv));
-    let (sx, sy): (Vec<f64>, Vec<f64>) = (ox.iter().map(|&i| xv[i]).collect(), oy.iter().map(|&j| yv[j]).collect());
-    let mut planes: BTreeMap<(usize, Vec<usize>), Vec<&Item>> = BTreeMap::new();
-    for it in items {
-        let mut rest = it.picks.clone();
-        rest[kx] = 0;
-        rest[ky] = 0;
-        planes.entry((it.variant, rest)).or_default().push(it);
-    }
-    let value_at = |vals: &[f64], f: f64| {
-        let i = f.floor() as usize;
-        if i + 1 >= vals.len() { vals[vals.len() - 1] } else { vals[i] + (f - i as f64) * (vals[i + 1] - vals[i]) }
-    };
-    for ((v, _), members) in planes {
-        let (nx, ny) = (sx.len(), sy.len());
-        let mut grid: Vec<Option<&Linearised>> = vec![None; nx * ny];
-        let mut further = String::new();
-        for it in &members {
-            let i = ox.iter().position(|&o| o == it.picks[kx]).expect("a pick is a value");
-            let j = oy.iter().position(|&o| o == it.picks[ky]).expect("a pick is a value");
-            grid[j * nx + i] = Some(&it.lin);
-            further = it
-                .inputs
-                .iter()
-                .enumerate()
-                .filter(|(a, _)| *a != kx && *a != ky && *a < plan.axes.len() && plan.axes[*a].values.len() > 1)
-                .map(|(_, (p, val))| format!("{p}={}", crate::report::boundary_map::key_text(p, val)))
-                .collect::<Vec<_>>()
-                .join(",");
-        }
-        let mut lines = Vec::new();
-        for (test, rgb, label) in [
-            (
-                (|l: &Linearised| match l.lin_class {
-                    Some(LinClass::Stable) => Some(true),
-                    Some(LinClass::Unstable | LinClass::Neutral) => Some(false),
-                    _ => None,
-                }) as fn(&Linearised) -> Option<bool>,
-                RHO_RGB,
-                "ρ = 1",
-            ),
-            (
-                |l: &Linearised| match l.lin_class {
-                    Some(LinClass::NoEquilibrium) => Some(false),
-                    Some(LinClass::NotApplicable) | None => None,
-                    _ => Some(true),
-                },
-                FOLD_RGB,
-                "no equilibrium",
-            ),
-        ] {
-            // the refiner's marching squares over the grid as its coarse cells (no refinement)
-            let cells =
-                (0..ny.saturating_sub(1)).flat_map(|j| (0..nx.saturating_sub(1)).map(move |i| (i as u32, j as u32)));
-            let mut r = crate::study::refine::Refiner::new(cells, 0);
-            for j in 0..ny {
-                for i in 0..nx {
-                    if let Some(v) = grid[j * nx + i].and_then(test) {
-                        r.record((i as u32, j as u32), v, 0);
-                    }
-                }
-            }
-            let segs = r.segments();
-            for (n, line) in crate::study::boundary::chain(&segs).into_iter().enumerate() {
-                let points = line.into_iter().map(|(fi, fj)| (value_at(&sx, fi), value_at(&sy, fj))).collect();
-                lines.push(MapLine { points, label: if n == 0 { label.into() } else { String::new() }, rgb });
-            }
-        }
-        out.insert((plan.variants[v].0.clone(), further), lines);
-    }
-    out
 }

@@ -156,6 +156,27 @@ pub enum Reason {
 }
 
 named_set! {
+/// A linear verdict (`linear`, docs/method.md §11): the closed loop linearised at the state its run
+/// ends in. Beside the outcome classes, as linear.csv and the report read it.
+pub enum LinClass {
+    /// Every eigenvalue inside the unit circle.
+    Stable => "stable", "every eigenvalue inside the unit circle";
+    /// One outside.
+    Unstable => "unstable", "an eigenvalue outside the unit circle";
+    /// The largest on it within `linear::NEUTRAL_SIGMA` (the pure integrator's DC mode with exact R_s).
+    Neutral => "neutral", "the largest eigenvalue on the unit circle";
+    /// Newton found no fixed point from any start it was given.
+    NoEquilibrium => "no_equilibrium", "no fixed point found";
+    /// The operating point sits on a non-smooth point (within the differencing step, or the
+    /// Jacobian changes with the step).
+    NotSmooth => "not_smooth", "the operating point is not smooth";
+    /// No fixed point to look for: not a closed observer loop, not handed over, or not invariant
+    /// under rotation (its steady state is periodic).
+    NotApplicable => "not_applicable", "no fixed point to look for";
+}
+}
+
+named_set! {
 /// Settled, but worth a look: a deviation below its class's level.
 pub enum Flag {
     SpeedOffset => "speed_offset", "a mean speed error above 1 % of rated speed";

@@ -1,9 +1,12 @@
 //! ONE instance: plant, sensors, controller, observer, scenario profiles and metrics (docs/method.md).
 //!
 //! Generic over the float type ([`Real`]): f64 is the reference, f32 the mirror of the WGSL shader.
-//! Nothing here knows about files, GPUs or plots.
+//! Nothing here reads or writes files, talks to a GPU or draws: each component declares its GPU twin
+//! beside its state (`component!`, [`twin`]), so that the shader's buffers follow from the model, and
+//! the engines do the rest. [`check`] holds the configuration checks that need the model.
 
 pub mod block;
+pub mod check;
 pub mod classify;
 pub mod codes;
 pub mod compensation;

@@ -182,9 +182,6 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             format!("the run (sim.t_end_s = {}) must hold at least 10 samples", sim.t_end_s),
         ));
     }
-    if crate::model::start_sequence::run_steps(cfg) > u32::MAX as u64 {
-        return Err(inc("sim.t_end_s", sim.t_end_s, "more than 2^32 samples".into()));
-    }
     // RK4 stability of the plant at the fastest speed the run can reach before it is flagged.
     let w_e_max = m.pole_pairs * cfg.metrics.div_speed_factor * m.rated_speed_rad_s;
     let h = sim.t_s_s / sim.plant_substeps as f64;
@@ -258,16 +255,6 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
         if (x < 0.0 && x != -1.0) || (x == 0.0 && !zero_ok) {
             let lowest = if zero_ok { "≥ 0" } else { "> 0" };
             return Err(inc(path, x, format!("must be -1 (automatic: {auto}) or {lowest}")));
-        }
-    }
-    if c.handover_timeout_s >= 0.0 {
-        let earliest = crate::model::startup::earliest_handover_s(cfg).unwrap_or(0.0);
-        if c.handover_timeout_s <= earliest {
-            return Err(inc(
-                "controller.handover_timeout_s",
-                c.handover_timeout_s,
-                format!("must come after the earliest hand-over at {earliest} s"),
-            ));
         }
     }
     let inv = &cfg.inverter;

@@ -3,9 +3,11 @@
 //! values, a heatmap's points), not with every row's columns: a study with no plotted metric and no
 //! heatmap is reported in memory independent of its size.
 
+use super::error::ReportError;
 use crate::model::OutcomeClass;
+use crate::study::expand::Plan;
 use crate::study::file::StudyFile;
-use crate::study::results::{ColType, Rows, column};
+use crate::study::results::{ColType, ResultsError, Rows, column};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -241,12 +243,13 @@ pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
 }
 
 /// Reads `path` (a results CSV) once and gathers what the report of `study` needs.
-pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
+pub fn aggregate(path: &Path, plan: &Plan) -> Result<Aggregates, ReportError> {
+    let study = &plan.file;
     let needed = report_columns(study);
     let mut rows = Rows::open(path, &needed)?;
-    let at = |e: String| format!("{}: {e}", path.display());
-    let vcol = rows.col("variant").ok_or("results without a variant column").map_err(|e| at(e.into()))?;
-    let dcol = rows.col("diverged").ok_or("results without a diverged column").map_err(|e| at(e.into()))?;
+    let needs = |c: Option<usize>, name: &str| c.ok_or_else(|| ResultsError::NoColumn(name.into()).in_file(path));
+    let (vcol, dcol) = (needs(rows.col("variant"), "variant")?, needs(rows.col("diverged"), "diverged")?);
+    let plot = |key: &'static str, value: &str| ReportError::PlotColumn { path: path.into(), key, value: value.into() };
     let ocol = rows.col("outcome");
     let (idcol, rcol, atcol, t0col) =
         (rows.col("id"), rows.col("outcome_reason"), rows.col("outcome_at_s"), rows.col("scenario_t0_s"));
@@ -261,11 +264,8 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     let active_col = rows.col("t_r_law_active_s");
     let law_col = rows.col("trid.method");
     // the T_r law of each variant, for results without a `trid.method` axis
-    let plan = crate::study::expand::plan_unvalidated(study.clone()).ok();
     let law_of_variant = |v: &str| {
-        plan.as_ref().is_some_and(|p| {
-            p.variants.iter().find(|x| x.0 == v).is_some_and(|x| x.1.trid.method != crate::params::TrIdMethod::Off)
-        })
+        plan.variants.iter().find(|x| x.0 == v).is_some_and(|x| x.1.trid.method != crate::params::TrIdMethod::Off)
     };
     let (layout, _) = figure_layout(study);
     let (x, y) = match &layout {
@@ -275,9 +275,9 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     };
     let grid_cols = match x {
         Some(x) => Some((
-            rows.col(x).ok_or(format!("plot.x = {x} is not a results column")).map_err(&at)?,
+            rows.col(x).ok_or_else(|| plot("x", x))?,
             match y {
-                Some(y) => Some(rows.col(y).ok_or(format!("plot.y = {y} is not a results column")).map_err(&at)?),
+                Some(y) => Some(rows.col(y).ok_or_else(|| plot("y", y))?),
                 None => None,
             },
             study
@@ -292,7 +292,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     if grid_cols.is_some()
         && let Some(m) = study.plot.metrics.iter().zip(&metrics).find(|(_, c)| c.is_none())
     {
-        return Err(at(format!("plot.metrics: `{}` is not a results column", m.0)));
+        return Err(plot("metrics", m.0));
     }
     let mut agg = Aggregates {
         rows: 0,
@@ -316,7 +316,7 @@ pub fn aggregate(path: &Path, study: &StudyFile) -> Result<Aggregates, String> {
     let (mut seen_variants, mut seen_others) =
         (std::collections::HashSet::<String>::new(), std::collections::HashSet::<String>::new());
     let level_col = rows.col(crate::study::row::REFINE_LEVEL);
-    while let Some(row) = rows.next_row().map_err(|e| at(e.into()))? {
+    while let Some(row) = rows.next_row().map_err(|e| e.in_file(path))? {
         agg.rows += 1;
         // the grid's statistics and maps: instances refinement added sit near the edge by design
         if level_col.is_some_and(|c| row.num(c) > 0.0) {

@@ -2,22 +2,19 @@
 //! the outcome map at its refined resolution, and every variant's edge together on one figure.
 
 use super::aggregate::{Layout, figure_layout};
-use super::heatmap::MapLine;
+use super::error::{ReportError, file_err};
 use super::lines::{Series, line_chart};
 use super::study_figures::{Figure, Figures, safe, study_axis_label};
 use crate::io::write_atomic;
-use crate::study::axes::AxisValue;
 use crate::study::boundary::{Replayed, replay};
-use crate::study::expand::plan_unvalidated;
-use crate::study::file::StudyFile;
-use crate::study::results::{ColType, column};
+use crate::study::expand::Plan;
+use crate::study::map_line::{MapLine, key_text};
 use crate::study::run::Manifest;
-use plotters::style::RGBColor;
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The edge's colour over an outcome map.
-const EDGE_RGB: RGBColor = RGBColor(0, 0, 0);
+const EDGE_RGB: (u8, u8, u8) = (0, 0, 0);
 
 /// What the report takes from a refined folder.
 pub struct RefinedEdge {
@@ -27,29 +24,21 @@ pub struct RefinedEdge {
     pub overlay: BTreeMap<(String, String), Vec<MapLine>>,
 }
 
-/// A further axis's value as a map case's key spells it (the results cell read back: booleans 0/1).
-pub fn key_text(param: &str, v: &AxisValue) -> String {
-    match v {
-        AxisValue::Text(t) if column(param).ty == ColType::Bool => if t == "true" { "1" } else { "0" }.into(),
-        other => other.to_string(),
-    }
-}
-
 /// Replays the refinement over `out/results.csv`, writes boundary.csv and the figure of every
 /// variant's edge; `None` for a study without `[refine]`.
 pub fn refined_edge(
     out: &Path,
-    study: &StudyFile,
+    plan: &Plan,
     manifest: &Manifest,
     figs: &mut Figures,
-) -> Result<Option<RefinedEdge>, String> {
+) -> Result<Option<RefinedEdge>, ReportError> {
+    let study = &plan.file;
     let Some(r) = &study.refine else { return Ok(None) };
-    let plan = plan_unvalidated(study.clone()).map_err(|e| e.to_string())?;
     let rp = plan.refine.as_ref().expect("a plan of a study with [refine] has its refinement");
     let cells = manifest.refine.as_ref().map_or((0, rp.n_cells()), |r| r.cells);
-    let rep: Replayed = replay(&plan, rp, &out.join("results.csv"), cells)?;
+    let rep: Replayed = replay(plan, rp, &out.join("results.csv"), cells)?;
     let p = out.join("boundary.csv");
-    write_atomic(&p, rep.csv(&plan, rp).as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
+    write_atomic(&p, rep.csv(plan, rp).as_bytes()).map_err(file_err(&p))?;
     let (ax, ay) = (&plan.axes[rp.kx], &plan.axes[rp.ky]);
     // over the outcome map, when the map's axes are the refined ones
     let mut overlay = BTreeMap::new();
@@ -116,11 +105,11 @@ pub fn refined_edge(
         } else {
             format!("Where each variant's edge lies — {}, {others}", study.title())
         };
-        let img = line_chart(&title, &study_axis_label(study, &ax.param), &study_axis_label(study, &ay.param), &series)
-            .map_err(|e| e.to_string())?;
+        let img =
+            line_chart(&title, &study_axis_label(study, &ax.param), &study_axis_label(study, &ay.param), &series)?;
         let stem = if others.is_empty() { "boundaries".to_string() } else { format!("boundaries_{}", safe(others)) };
         let name = figs.name(stem);
-        figs.save(&name, img).map_err(|e| e.to_string())?;
+        figs.save(&name, img)?;
         figs.list.push(Figure {
             name,
             question: "Where does each observer stop working, side by side?".into(),

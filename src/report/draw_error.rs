@@ -33,10 +33,3 @@ impl From<png::EncodingError> for DrawError {
         DrawError::Png(e.to_string())
     }
 }
-
-/// The layers above the figures still report in text.
-impl From<DrawError> for String {
-    fn from(e: DrawError) -> String {
-        e.to_string()
-    }
-}

@@ -54,13 +54,11 @@ pub struct MapSpec<'a> {
     pub lines: &'a [Vec<MapLine>],
 }
 
-/// A line over a map, in the axes' values (drawn between the cells it passes, interpolated between
-/// the values of their centres), and its label.
-#[derive(Clone, Debug)]
-pub struct MapLine {
-    pub points: Vec<(f64, f64)>,
-    pub label: String,
-    pub rgb: RGBColor,
+pub use crate::study::map_line::MapLine;
+
+/// A line's colour as plotters takes it.
+fn line_rgb(l: &MapLine) -> RGBColor {
+    RGBColor(l.rgb.0, l.rgb.1, l.rgb.2)
 }
 
 /// Position of the value `v` on a map axis whose cells are centred on `values` (sorted): cell i spans
@@ -251,8 +249,8 @@ pub fn layout(s: &MapSpec) -> Layout {
 pub fn line_key(lines: &[Vec<MapLine>]) -> Vec<(RGBColor, String)> {
     let mut key: Vec<(RGBColor, String)> = Vec::new();
     for l in lines.iter().flatten().filter(|l| !l.label.is_empty()) {
-        if !key.iter().any(|(c, t)| *c == l.rgb && *t == l.label) {
-            key.push((l.rgb, l.label.clone()));
+        if !key.iter().any(|(c, t)| *c == line_rgb(l) && *t == l.label) {
+            key.push((line_rgb(l), l.label.clone()));
         }
     }
     let mut out: Vec<(RGBColor, String)> = Vec::new();
@@ -525,7 +523,7 @@ where
 {
     let Some(lines) = s.lines.get(k) else { return Ok(()) };
     for line in lines {
-        let style = line.rgb.stroke_width(2);
+        let style = line_rgb(line).stroke_width(2);
         let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
         for &(x, y) in &line.points {
             match (cell_position(s.x_values, x), cell_position(s.y_values, y)) {

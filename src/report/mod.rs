@@ -11,10 +11,11 @@ pub mod class_map;
 pub mod curves;
 pub mod distribution;
 pub mod draw_error;
+pub mod error;
 pub mod heatmap;
+pub mod linear_lines;
 pub mod lines;
 pub mod numbers;
-pub mod paper_report;
 pub mod quadrants;
 pub mod reasons;
 pub mod sensitivity;
@@ -26,3 +27,5 @@ pub mod table2;
 pub mod tr_law_lm;
 pub mod typeset;
 pub mod why;
+
+pub use error::ReportError;

@@ -9,7 +9,7 @@ use super::axis::tick;
 use super::study_figures::{integrator_corner_rad_s, steady_stator_frequency};
 use crate::model::OutcomeClass;
 use crate::params::Config;
-use crate::study::file::StudyFile;
+use crate::study::expand::Plan;
 
 /// One cell of a case: speed (mechanical, rad/s), load (N·m), its class (the majority of its rows)
 /// and its steady-state stator frequency (rad/s, electrical).
@@ -38,11 +38,10 @@ const MAX_LISTED: usize = 12;
 
 /// The section "Four quadrants" of a speed × load study's summary; empty unless the study draws
 /// stator lines (which requires x = the speed and y = the load, `study::check`).
-pub fn summary(study: &StudyFile, grid: &Grid) -> Result<String, String> {
-    if study.plot.stator_lines.is_empty() {
-        return Ok(String::new());
+pub fn summary(plan: &Plan, grid: &Grid) -> String {
+    if plan.file.plot.stator_lines.is_empty() {
+        return String::new();
     }
-    let plan = crate::study::expand::plan_unvalidated(study.clone()).map_err(|e| e.to_string())?;
     let mut md = String::from(
         "## Four quadrants\n\n\
          Motoring where speed and load have the same sign, regenerating where they differ. ω_s is the \
@@ -101,7 +100,7 @@ pub fn summary(study: &StudyFile, grid: &Grid) -> Result<String, String> {
     md += "\nRegenerating cells (ω_m rad/s, T_L N·m) that failed where the same speed motoring (the load reversed) settled:\n\n";
     md += if mirrors.is_empty() { "- none\n" } else { &mirrors };
     md += "\n";
-    Ok(md)
+    md
 }
 
 /// Whether two loads are each other's negative (a linspace's values to rounding).

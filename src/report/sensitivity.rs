@@ -11,11 +11,12 @@
 //! lowered to it. The summary says how many instances that concerns.
 
 use super::bars::{BarPanel, FactorBars, index_bars};
+use super::error::ReportError;
 use super::numbers::fmt;
 use crate::sensitivity::{Indices, Options, sobol_indices};
 use crate::study::draws::SensitivityPlan;
 use crate::study::file::StudyFile;
-use crate::study::results::{Table, unit_of};
+use crate::study::results::{ResultsError, Table, unit_of};
 
 /// The indices of one output of one variant.
 pub struct OutputIndices {
@@ -35,18 +36,18 @@ pub struct Analysis {
 
 /// Analyses a sensitivity study's results: Ok(None) for another kind of study, Err when the results
 /// do not hold the whole design (a single shard).
-pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, String> {
+pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, ReportError> {
     let (Some(sp), Some(sa)) = (SensitivityPlan::of(study), study.sensitivity.as_ref()) else { return Ok(None) };
     let d = sp.design;
     let points = d.points();
-    let col = |n: &str| table.col(n).ok_or(format!("results without a {n} column"));
+    let col = |n: &str| table.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()));
     let (idc, vc, dc) = (col("id")?, col("variant")?, col("diverged")?);
     // each variant's rows in design order (ids: variant × design point)
     let mut variants: Vec<(String, Vec<Option<usize>>)> = Vec::new();
     for r in 0..table.len() {
         let id = table.num(r, idc);
         if !(id >= 0.0 && id.fract() == 0.0) {
-            return Err(format!("results: bad id {}", table.cell(r, idc)));
+            return Err(ResultsError::NoId(r + 2).into());
         }
         let id = id as u64;
         let (v, s) = ((id / points) as usize, (id % points) as usize);
@@ -59,18 +60,18 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
     let expected = study.variant.len().max(1);
     if variants.len() < expected || variants.iter().any(|v| v.0.is_empty()) {
         let have = variants.iter().filter(|v| !v.0.is_empty()).count();
-        return Err(format!(
+        return Err(ReportError::Partial(format!(
             "the results hold instances of {have} of the study's {expected} variants; the indices need all of them (merge every shard first)"
-        ));
+        )));
     }
     let opt = Options { resamples: sa.resamples, confidence: sa.confidence, seed: study.seed };
     let mut outputs = Vec::new();
     for (variant, rows) in &variants {
         let have = rows.iter().filter(|r| r.is_some()).count();
         if have < points as usize {
-            return Err(format!(
+            return Err(ReportError::Partial(format!(
                 "variant {variant}: the results hold {have} of the design's {points} points; the indices need all of them (merge every shard first)"
-            ));
+            )));
         }
         let rows: Vec<usize> = rows.iter().map(|r| r.unwrap()).collect();
         let diverged: Vec<bool> = rows.iter().map(|&r| table.is_true(r, dc)).collect();
@@ -131,10 +132,9 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Str
 
 /// `sensitivity.csv`: metric, variant, parameter, S1, S1_conf, ST, ST_conf (empty cells where an
 /// output was not analysed).
-pub fn csv(a: &Analysis) -> Result<Vec<u8>, String> {
+pub fn csv(a: &Analysis) -> Result<Vec<u8>, csv::Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let e = |e: csv::Error| e.to_string();
-    w.write_record(["metric", "variant", "parameter", "S1", "S1_conf", "ST", "ST_conf"]).map_err(e)?;
+    w.write_record(["metric", "variant", "parameter", "S1", "S1_conf", "ST", "ST_conf"])?;
     let num = |x: f64| if x.is_finite() { format!("{x}") } else { String::new() };
     for o in &a.outputs {
         for (j, name) in a.factors.iter().enumerate() {
@@ -145,10 +145,10 @@ pub fn csv(a: &Analysis) -> Result<Vec<u8>, String> {
             };
             let mut rec = vec![o.output.clone(), o.variant.clone(), name.clone()];
             rec.extend(cells);
-            w.write_record(&rec).map_err(e)?;
+            w.write_record(&rec)?;
         }
     }
-    w.into_inner().map_err(|e| e.to_string())
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
 }
 
 /// The bar chart of one output: a panel per variant that could be analysed, side by side on one

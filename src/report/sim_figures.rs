@@ -1,5 +1,6 @@
 //! The figures of one simulated instance, drawn from its trace.
 
+use super::draw_error::DrawError;
 use super::lines::{Image, Series, line_chart, line_chart_marked};
 use crate::model::{Outcome, TraceRow};
 
@@ -27,7 +28,11 @@ fn last_periods(t: &[f64], a: &[f64], periods: usize) -> usize {
 
 /// (file name, image) for each figure of a `mrasweep sim` run, on the scenario's time (0 at t0,
 /// the start-up before it negative) with t0, the hand-over and the outcome's time marked.
-pub fn sim_figures(label: &str, trace: &[TraceRow], outcome: &Outcome) -> Result<Vec<(&'static str, Image)>, String> {
+pub fn sim_figures(
+    label: &str,
+    trace: &[TraceRow],
+    outcome: &Outcome,
+) -> Result<Vec<(&'static str, Image)>, DrawError> {
     let col = |f: fn(&TraceRow) -> f64| trace.iter().map(f).collect::<Vec<f64>>();
     let t0 = if outcome.scenario_t0_s.is_finite() { outcome.scenario_t0_s } else { 0.0 };
     let t: Vec<f64> = trace.iter().map(|r| r.time_s - t0).collect();

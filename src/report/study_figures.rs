@@ -15,7 +15,6 @@ use super::numbers::{fmt, percentile};
 use crate::model::OutcomeClass;
 use crate::params::Config;
 use crate::study::file::StudyFile;
-use plotters::style::RGBColor;
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -134,9 +133,9 @@ pub fn stator_line(cfg: &Config, k: f64, y0: f64, y1: f64) -> Option<MapLine> {
         .collect();
     let label = if k == 0.0 { "ω_s = 0".to_string() } else { format!("{}ω_c", tick(k)) };
     let rgb = match k.abs() {
-        0.0 => RGBColor(0, 0, 0),
-        a if a < 1.35 => RGBColor(20, 60, 200),
-        _ => RGBColor(150, 0, 160),
+        0.0 => (0, 0, 0),
+        a if a < 1.35 => (20, 60, 200),
+        _ => (150, 0, 160),
     };
     Some(MapLine { points, label, rgb })
 }
@@ -159,12 +158,13 @@ pub fn integrator_corner_rad_s(cfg: &Config) -> Option<f64> {
 /// `overlay`: lines drawn over the panel of a case (variant, further axes' key), e.g. a refined edge.
 pub fn maps(
     figs: &mut Figures,
-    study: &StudyFile,
+    plan: &crate::study::expand::Plan,
     grid: &Grid,
     x: &str,
     y: &str,
     overlay: &std::collections::BTreeMap<(String, String), Vec<MapLine>>,
 ) -> Result<(), DrawError> {
+    let study = &plan.file;
     let Grid { xs, ys, variants, others, .. } = grid;
     let cases = grid.ordered();
     // a row's cell of the grid (xs and ys are sorted)
@@ -199,8 +199,6 @@ pub fn maps(
     let mut lines: Vec<Vec<MapLine>> = if study.plot.stator_lines.is_empty() {
         Vec::new()
     } else {
-        let plan = crate::study::expand::plan_unvalidated(study.clone())
-            .map_err(|e| DrawError::Draw(format!("the variants of plot.stator_lines: {e}")))?;
         let (y0, y1) = (ys[0], ys[ys.len() - 1]);
         keys.iter()
             .map(|(v, _)| {

@@ -1,8 +1,8 @@
 //! Table 2 of the paper beside what this tool measures: every law of [`TABLE2_LAWS`] per actual T_r.
 
+use crate::model::Outcome;
 use crate::params::TrIdMethod;
 use crate::params::presets::{TABLE2_LAWS, TABLE2_PAPER, law_name};
-use crate::sim::SimResult;
 
 /// One law's measured final T̂_r.
 #[derive(Clone, Copy, Debug)]
@@ -27,15 +27,15 @@ impl Table2Row {
     }
 }
 
-pub fn table2_rows(results: &[SimResult]) -> Vec<Table2Row> {
+/// The rows from each run's law and outcome (runs of other actual T_r are left out).
+pub fn table2_rows(runs: &[(TrIdMethod, &Outcome)]) -> Vec<Table2Row> {
     TABLE2_PAPER
         .iter()
         .filter_map(|&(t_r, trad, prop)| {
             let laws = TABLE2_LAWS.map(|m| {
-                results
-                    .iter()
-                    .find(|r| (r.outcome.t_r_actual_s - t_r).abs() < 1e-9 && r.cfg.trid.method == m)
-                    .map(|r| LawResult { t_r_hat_s: r.outcome.t_r_hat_final_s, diverged: r.outcome.diverged })
+                runs.iter()
+                    .find(|(law, o)| (o.t_r_actual_s - t_r).abs() < 1e-9 && *law == m)
+                    .map(|(_, o)| LawResult { t_r_hat_s: o.t_r_hat_final_s, diverged: o.diverged })
             });
             laws.iter().any(Option::is_some).then_some(Table2Row {
                 t_r_actual_s: t_r,

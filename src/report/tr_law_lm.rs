@@ -21,9 +21,9 @@ struct Row {
 }
 
 /// The report's section text for the study's results `t` (its `file` builds each row's configuration).
-pub fn section(t: &Table, file: &StudyFile) -> Result<String, String> {
-    let plan = crate::study::expand::plan_unvalidated(file.clone()).map_err(|e| e.to_string())?;
-    let col = |name: &str| t.col(name).ok_or_else(|| format!("tr-law-lm results: no column {name}"));
+pub fn section(t: &Table, file: &StudyFile) -> Result<String, super::ReportError> {
+    let plan = crate::study::expand::plan_unvalidated(file.clone())?;
+    let col = |name: &str| t.col(name).ok_or_else(|| crate::study::results::ResultsError::NoColumn(name.into()));
     let (id, scale, r_s, load, t_r, err) = (
         col("id")?,
         col("l_m_scale")?,
@@ -34,7 +34,7 @@ pub fn section(t: &Table, file: &StudyFile) -> Result<String, String> {
     );
     let mut rows = Vec::with_capacity(t.len());
     for n in 0..t.len() {
-        let cfg = plan.instance(t.num(n, id) as u64).map_err(|e| e.to_string())?.cfg;
+        let cfg = plan.instance(t.num(n, id) as u64)?.cfg;
         rows.push(Row {
             l_m_scale: t.num(n, scale),
             r_s_exact: (t.num(n, r_s) - cfg.nominal.r_s_ohm).abs() < 1e-9,

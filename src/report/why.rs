@@ -13,7 +13,7 @@ use super::draw_error::DrawError;
 use super::lines::Image;
 use crate::model::OutcomeClass;
 use crate::study::file::StudyFile;
-use crate::study::results::Rows;
+use crate::study::results::{ResultsError, Rows};
 use std::path::Path;
 
 /// Bins along each parameter's range (equal counts: quantile bins).
@@ -81,7 +81,7 @@ fn column_of(rows_header: &[String], param: &str) -> Option<usize> {
 /// Every variant's draws of every drawn parameter (of `[monte_carlo]`, or of `[sensitivity]`'s
 /// design: every row of its matrices A, B and AB_i is a point of the same distributions), from
 /// results.csv.
-pub fn read_draws(results: &Path, study: &StudyFile) -> Result<Vec<Draws>, String> {
+pub fn read_draws(results: &Path, study: &StudyFile) -> Result<Vec<Draws>, ResultsError> {
     let drawn = study.monte_carlo.as_ref().map(|m| &m.param).or(study.sensitivity.as_ref().map(|s| &s.param));
     let params: Vec<String> = drawn.map(|ps| ps.iter().map(|p| p.param.clone()).collect()).unwrap_or_default();
     if params.is_empty() {
@@ -89,13 +89,13 @@ pub fn read_draws(results: &Path, study: &StudyFile) -> Result<Vec<Draws>, Strin
     }
     let keep =
         |h: &str| h == "variant" || h == "outcome" || params.iter().any(|p| h == p || h == format!("{p}_factor"));
-    let mut rows = Rows::open(results, &keep).map_err(|e| e.to_string())?;
+    let mut rows = Rows::open(results, &keep)?;
     let (Some(cv), Some(co)) = (rows.col("variant"), rows.col("outcome")) else { return Ok(Vec::new()) };
     let cols: Vec<(String, usize)> =
         params.iter().filter_map(|p| column_of(&rows.header, p).map(|c| (p.clone(), c))).collect();
     let factor: Vec<bool> = cols.iter().map(|(_, c)| rows.header[*c].ends_with("_factor")).collect();
     let mut out: Vec<Draws> = Vec::new();
-    while let Some(r) = rows.next_row().map_err(|e| e.to_string())? {
+    while let Some(r) = rows.next_row().map_err(|e| e.in_file(results))? {
         let Some(class) = OutcomeClass::from_name(r.cell(co)) else { continue };
         let variant = r.cell(cv);
         for ((p, c), &relative) in cols.iter().zip(&factor) {

@@ -4,11 +4,32 @@
 //! two ends disagree.
 
 use super::axes::AxisValue;
+use super::error::StudyError;
 use super::expand::Plan;
+use super::manifest::{Manifest, ManifestError};
 use super::refine::{Refiner, refine_planes};
 use super::refine_plan::RefinePlan;
 use super::refine_run::{budget_of, planes_of, read_values};
-use std::path::Path;
+use super::results::ResultsError;
+use std::path::{Path, PathBuf};
+
+/// Why a refined study's edge could not be replayed or checked against a uniform grid.
+#[derive(Debug, thiserror::Error)]
+pub enum BoundaryError {
+    #[error(transparent)]
+    Manifest(#[from] ManifestError),
+    #[error(transparent)]
+    Study(#[from] StudyError),
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    #[error("{}: grid instance {id} is missing: the results are incomplete", path.display())]
+    Incomplete { path: PathBuf, id: u64 },
+    #[error("{}: not a refined study", .0.display())]
+    NotRefined(PathBuf),
+    /// The uniform grid's folder does not hold the refined study's lattice.
+    #[error("{}: {what}", grid.display())]
+    Grid { grid: PathBuf, what: String },
+}
 
 /// One plane's refinement, replayed.
 #[derive(Debug)]
@@ -34,7 +55,7 @@ pub struct Replayed {
 }
 
 /// Replays the refinement of cells `[lo, hi)` over the results at `results`.
-pub fn replay(plan: &Plan, rp: &RefinePlan, results: &Path, cells: (u64, u64)) -> Result<Replayed, String> {
+pub fn replay(plan: &Plan, rp: &RefinePlan, results: &Path, cells: (u64, u64)) -> Result<Replayed, BoundaryError> {
     let values = read_values(results, &rp.criterion)?;
     let (planes, mut refiners) = planes_of(rp, cells);
     let budget = budget_of(rp, cells);
@@ -61,7 +82,7 @@ pub fn replay(plan: &Plan, rp: &RefinePlan, results: &Path, cells: (u64, u64)) -
             (e.level, e.rounds, why)
         }
         (Err(()), Some((id, 0))) => {
-            return Err(format!("{}: grid instance {id} is missing: the results are incomplete", results.display()));
+            return Err(BoundaryError::Incomplete { path: results.to_path_buf(), id });
         }
         (Err(()), Some((id, l))) => (
             done_level,
@@ -74,7 +95,7 @@ pub fn replay(plan: &Plan, rp: &RefinePlan, results: &Path, cells: (u64, u64)) -
         .iter()
         .zip(refiners)
         .map(|(&plane, refiner)| {
-            let spec = plan.instance(rp.id(&plan.axes, plane, (0, 0))).map_err(|e| e.to_string())?;
+            let spec = plan.instance(rp.id(&plan.axes, plane, (0, 0)))?;
             let others = spec
                 .inputs
                 .iter()
@@ -84,7 +105,7 @@ pub fn replay(plan: &Plan, rp: &RefinePlan, results: &Path, cells: (u64, u64)) -
                 .collect();
             Ok(PlaneEdge { plane, variant: spec.variant, others, refiner })
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, BoundaryError>>()?;
     Ok(Replayed { planes, level, rounds, instances: values.len() as u64, stopped })
 }
 
@@ -277,39 +298,34 @@ pub struct EdgeCheck {
 /// Compares the refined folder `refined` with the uniform grid's folder `grid` (a study with the
 /// same variants and further axes, and the refined axes at (n − 1)·2^level + 1 values over the same
 /// ranges).
-pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, String> {
+pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, BoundaryError> {
     use std::collections::{HashMap, HashSet};
-    let manifest = |d: &Path| -> Result<super::run::Manifest, String> {
-        let p = d.join("manifest.json");
-        let t = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-        serde_json::from_str(&t).map_err(|e| format!("{}: {e}", p.display()))
-    };
-    let (mr, mg) = (manifest(refined)?, manifest(grid)?);
-    let plan = super::expand::plan_unvalidated(mr.study.clone()).map_err(|e| e.to_string())?;
-    let rp = plan.refine.as_ref().ok_or(format!("{}: not a refined study", refined.display()))?;
-    let gplan = super::expand::plan_unvalidated(mg.study.clone()).map_err(|e| e.to_string())?;
+    let (mr, mg) = (Manifest::read(refined)?, Manifest::read(grid)?);
+    let plan = super::expand::plan_unvalidated(mr.study.clone())?;
+    let rp = plan.refine.as_ref().ok_or_else(|| BoundaryError::NotRefined(refined.to_path_buf()))?;
+    let gplan = super::expand::plan_unvalidated(mg.study.clone())?;
+    let off = |what: String| BoundaryError::Grid { grid: grid.to_path_buf(), what };
     let cells = mr.refine.as_ref().map_or((0, rp.n_cells()), |r| r.cells);
     let rep = replay(&plan, rp, &refined.join("results.csv"), cells)?;
     let (ax, ay) = (&plan.axes[rp.kx], &plan.axes[rp.ky]);
     let shift = rp.levels - rep.level; // lattice units per step of the reached level
     let side = |n: u32| (((n - 1) as usize) << rep.level) + 1;
     // the grid's refined axes: their values' indices, checked against the lattice's
-    let index_of = |param: &str, n: usize, a: &super::axes::ResolvedAxis| -> Result<HashMap<u64, u32>, String> {
-        let g = gplan.axes.iter().find(|g| g.param == param).ok_or(format!("{}: no axis {param}", grid.display()))?;
+    let index_of = |param: &str, n: usize, a: &super::axes::ResolvedAxis| -> Result<HashMap<u64, u32>, BoundaryError> {
+        let g = gplan.axes.iter().find(|g| g.param == param).ok_or_else(|| off(format!("no axis {param}")))?;
         if g.values.len() != n {
-            return Err(format!(
-                "{}: axis {param} has {} values; the refined edge (level {}) needs {n}",
-                grid.display(),
+            return Err(off(format!(
+                "axis {param} has {} values; the refined edge (level {}) needs {n}",
                 g.values.len(),
                 rep.level
-            ));
+            )));
         }
         let mut out = HashMap::new();
         for (k, v) in g.values.iter().enumerate() {
-            let x = v.as_f64().ok_or(format!("{param}: not numeric"))?;
+            let x = v.as_f64().ok_or_else(|| off(format!("{param}: not numeric")))?;
             let want = rp.value(a, (k as u32) << shift);
             if (x - want).abs() > 1e-9 * want.abs().max(1e-12) {
-                return Err(format!("{}: {param}'s value {k} is {x}, the lattice's {want}", grid.display()));
+                return Err(off(format!("{param}'s value {k} is {x}, the lattice's {want}")));
             }
             out.insert(x.to_bits(), (k as u32) << shift);
         }
@@ -332,21 +348,21 @@ pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, String> {
             || others.iter().any(|o| o == n)
     };
     let path = grid.join("results.csv");
-    let mut rows = super::results::Rows::open(&path, &want).map_err(|e| format!("{}: {e}", path.display()))?;
-    let col = |n: &str| rows.col(n).ok_or(format!("{}: no column {n}", path.display()));
+    let mut rows = super::results::Rows::open(&path, &want)?;
+    let col = |n: &str| rows.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()).in_file(&path));
     let (vc, xc, yc) = (col("variant")?, col(&ax.param)?, col(&ay.param)?);
     let cc: Vec<usize> = rp.criterion.columns().into_iter().map(col).collect::<Result<_, _>>()?;
     let oc: Vec<usize> = others.iter().map(|o| col(o)).collect::<Result<_, _>>()?;
     let mut gvals: HashMap<(String, (u32, u32)), bool> = HashMap::new();
     let mut grid_instances = 0u64;
-    while let Some(row) = rows.next_row().map_err(|e| format!("{}: {e}", path.display()))? {
+    while let Some(row) = rows.next_row().map_err(|e| e.in_file(&path))? {
         grid_instances += 1;
         let key = std::iter::once(row.cell(vc).to_string())
             .chain(oc.iter().map(|&c| norm(row.cell(c))))
             .collect::<Vec<_>>()
             .join("|");
         let (Some(&i), Some(&j)) = (xi.get(&row.num(xc).to_bits()), yi.get(&row.num(yc).to_bits())) else {
-            return Err(format!("{} line {}: a value off the lattice", path.display(), row.line));
+            return Err(off(format!("results.csv line {}: a value off the lattice", row.line)));
         };
         let cells: Vec<&str> = cc.iter().map(|&k| row.cell(k)).collect();
         gvals.insert((key, (i, j)), rp.criterion.holds(&cells));
@@ -383,8 +399,7 @@ pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, String> {
         for j in 0..gh {
             for i in 0..gw {
                 let p = (i as u32 * step, j as u32 * step);
-                field[j * gw + i] =
-                    g(p).ok_or(format!("{}: node {p:?} of {} missing", grid.display(), plane.variant))?;
+                field[j * gw + i] = g(p).ok_or_else(|| off(format!("node {p:?} of {} missing", plane.variant)))?;
             }
         }
         // its regions (4-connected, one value), and whether each holds a coarse node

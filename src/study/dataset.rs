@@ -324,7 +324,7 @@ impl ResultsWriter {
 impl ResultsWriter {
     /// Starts the tables in `out` for rows under this CSV header (the columns as [`super::results::column`] names them).
     pub fn for_header(out: &Path, header: &str) -> Result<Self, DatasetError> {
-        let names = Table::parse(&format!("{header}\n")).map_err(|e| DatasetError::Content(e.into()))?.header;
+        let names = Table::parse(&format!("{header}\n")).map_err(|e| DatasetError::Content(e.to_string()))?.header;
         let columns: Vec<Column> = names.iter().map(|h| super::results::column(h)).collect();
         Self::create(out, columns, header)
     }

@@ -9,6 +9,10 @@ use crate::engine::{Engine, Job, cpu::CpuEngine, total_steps};
 use serde::Serialize;
 use std::path::Path;
 
+/// A linearised study's summary section, written by the run's `[linearise]` stage beside linear.csv
+/// and taken into summary.md as it is.
+pub const LINEAR_SECTION: &str = "linear.md";
+
 /// The files a run writes into its folder.
 pub const OUTPUTS: &[&str] =
     &["results.csv", "results.parquet", "results.schema.json", "manifest.json", "figures/", "summary.md"];
@@ -183,6 +187,7 @@ pub fn dry_run(
             .map(|s| s.to_string())
             .chain(plan.refine.is_some().then(|| "boundary.csv".to_string()))
             .chain(plan.file.linearise.is_some().then(|| "linear.csv".to_string()))
+            .chain(plan.file.linearise.is_some().then(|| LINEAR_SECTION.to_string()))
             .collect(),
     })
 }

@@ -21,9 +21,10 @@ use super::file::{McParam, Sampling, StudyFile};
 use super::refine_plan::{RefinePlan, check_refine};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
+use crate::model::check::validate_runnable;
 use crate::params::fields::{NumField, num_field};
 use crate::params::spec::{Kind, find};
-use crate::params::{Config, ControlMode, load, toml_error_line, validate};
+use crate::params::{Config, ControlMode, load, toml_error_line};
 use crate::sample::{fnv1a_hex, lhs_permutation, mc_uniform};
 
 /// What a plan asks once it knows the study's size and before it validates every instance: whether
@@ -242,7 +243,7 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
     if file.axis.is_empty() && file.monte_carlo.is_none() {
         for (name, c) in &variants {
             let context = if file.variant.is_empty() { "base".into() } else { format!("variant {name}") };
-            validate(c).map_err(|e| StudyError::Config { context, source: e })?;
+            validate_runnable(c).map_err(|e| StudyError::Config { context, source: e })?;
         }
     }
     let mut axes: Vec<ResolvedAxis> = Vec::new();
@@ -703,7 +704,7 @@ impl Plan {
         use rayon::prelude::*;
         let check = |id: u64| -> Result<Option<ReplayKey>, StudyError> {
             let inst = self.instance(id)?;
-            validate(&inst.cfg).map_err(|e| {
+            validate_runnable(&inst.cfg).map_err(|e| {
                 let inputs: Vec<String> =
                     self.input_columns().iter().zip(&inst.inputs).map(|(n, (_, v))| format!("{n} = {v}")).collect();
                 let inputs = if inputs.is_empty() { String::new() } else { format!(", {}", inputs.join(", ")) };
@@ -734,7 +735,7 @@ impl Plan {
         for key in keys {
             let t_s = f64::from_bits(key.t_s_bits);
             let rows = read_replay_csv(std::path::Path::new(&key.path), t_s)
-                .map_err(|m| field("controller.replay_csv", &key.path, m))?;
+                .map_err(|m| field("controller.replay_csv", &key.path, m.to_string()))?;
             let u_dc = self
                 .variants
                 .iter()

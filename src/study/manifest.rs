@@ -4,9 +4,31 @@
 
 use crate::engine::EngineError;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::error::StudyError;
+
+/// Why the shard of this process cannot be told: `--shard`, `--shard-count` or a cluster's variables.
+#[derive(Debug, thiserror::Error)]
+pub enum ShardError {
+    #[error("--shard {0}: expected i/N, e.g. 0/4")]
+    Form(String),
+    #[error("--shard {spec}: `{part}` is not a shard {what}")]
+    NotANumber { spec: String, part: String, what: &'static str },
+    #[error("--shard {0}: need 0 ≤ i < N")]
+    Range(String),
+    #[error("JOB_COMPLETION_INDEX is set: give --shard-count N (the Indexed Job's completions)")]
+    NeedsCount,
+    #[error("--shard-count needs JOB_COMPLETION_INDEX (or use --shard i/N)")]
+    CountAlone,
+    #[error("{var} = {value} is not a number")]
+    Variable { var: &'static str, value: String },
+    #[error(
+        "this Slurm array ({count} tasks from {min} to {max}, step {step}) is not a range: the shard of task {id} is \
+         not certain; pass --shard i/N explicitly (i = the task's place in the list, N = {count})"
+    )]
+    NotARange { count: u64, min: u64, max: u64, step: u64, id: u64 },
+}
 
 /// Which part of the study this process runs: ids `[lo, hi)` for shard `index` of `count`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -19,14 +41,18 @@ impl Shard {
     pub const WHOLE: Shard = Shard { index: 0, count: 1 };
 
     /// Parses `i/N` (0 ≤ i < N).
-    pub fn parse(s: &str) -> Result<Self, String> {
-        let (i, n) = s.split_once('/').ok_or_else(|| format!("--shard {s}: expected i/N, e.g. 0/4"))?;
-        let (i, n): (u32, u32) = (
-            i.trim().parse().map_err(|_| format!("--shard {s}: `{i}` is not a shard index"))?,
-            n.trim().parse().map_err(|_| format!("--shard {s}: `{n}` is not a shard count"))?,
-        );
+    pub fn parse(s: &str) -> Result<Self, ShardError> {
+        let (i, n) = s.split_once('/').ok_or_else(|| ShardError::Form(s.to_string()))?;
+        let number = |part: &str, what: &'static str| {
+            part.trim().parse().map_err(|_| ShardError::NotANumber {
+                spec: s.to_string(),
+                part: part.to_string(),
+                what,
+            })
+        };
+        let (i, n): (u32, u32) = (number(i, "index")?, number(n, "count")?);
         if n == 0 || i >= n {
-            return Err(format!("--shard {s}: need 0 ≤ i < N"));
+            return Err(ShardError::Range(s.to_string()));
         }
         Ok(Self { index: i, count: n })
     }
@@ -47,6 +73,13 @@ pub struct Timings {
     pub write_s: f64,
     /// The report: reading the results back (one pass) and drawing the figures and summary.
     pub figures_s: f64,
+    /// The `[linearise]` stage after the run (0 without it, and in manifests before it was a stage).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub linearise_s: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// What `manifest.json` records.
@@ -85,6 +118,42 @@ pub struct Manifest {
     /// A study with `[refine]`: how its refinement went (`ids` are then coarse cells, not instances).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine: Option<RefineRecord>,
+}
+
+/// A folder's manifest file.
+pub const MANIFEST_FILE: &str = "manifest.json";
+
+/// Why a folder's manifest could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestError {
+    #[error("cannot read {}: {source}", path.display())]
+    Read { path: PathBuf, source: std::io::Error },
+    #[error("{}: unreadable manifest ({source})", path.display())]
+    Parse { path: PathBuf, source: serde_json::Error },
+    #[error("writing {}: {source}", path.display())]
+    Write { path: PathBuf, source: std::io::Error },
+}
+
+impl Manifest {
+    /// `dir/manifest.json`.
+    pub fn path(dir: &Path) -> PathBuf {
+        dir.join(MANIFEST_FILE)
+    }
+
+    /// Reads `dir/manifest.json`.
+    pub fn read(dir: &Path) -> Result<Self, ManifestError> {
+        let path = Self::path(dir);
+        let text =
+            std::fs::read_to_string(&path).map_err(|source| ManifestError::Read { path: path.clone(), source })?;
+        serde_json::from_str(&text).map_err(|source| ManifestError::Parse { path, source })
+    }
+
+    /// Writes `dir/manifest.json` atomically (pretty-printed JSON).
+    pub fn write(&self, dir: &Path) -> Result<(), ManifestError> {
+        let path = Self::path(dir);
+        let text = serde_json::to_string_pretty(self).expect("a manifest serialises");
+        crate::io::write_atomic(&path, text.as_bytes()).map_err(|source| ManifestError::Write { path, source })
+    }
 }
 
 /// Where a run came from: the command line, the host, start and end (UTC), and the cluster's job
@@ -165,6 +234,8 @@ pub enum RunError {
     Engine(#[from] EngineError),
     #[error("writing {path}: {message}")]
     Output { path: String, message: String },
+    #[error(transparent)]
+    Manifest(#[from] ManifestError),
     /// The results tables.
     #[error("writing {path}: {source}")]
     Results { path: String, source: super::dataset::DatasetError },

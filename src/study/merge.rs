@@ -15,8 +15,8 @@ pub enum MergeError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("{}: empty", .0.display())]
     Empty(PathBuf),
-    #[error("{}: {source}", path.display())]
-    Manifest { path: PathBuf, source: serde_json::Error },
+    #[error(transparent)]
+    Manifest(#[from] super::manifest::ManifestError),
     #[error("{}: fingerprint {got} differs from {want} ({}): not shards of one study", dir.display(), first.display())]
     Fingerprint { dir: PathBuf, got: String, want: String, first: PathBuf },
     #[error("{}: shard {index}/{count} is not complete ({done} batches done); rerun it first", dir.display())]
@@ -69,17 +69,11 @@ fn rows_of(p: &Path) -> Result<(String, impl Iterator<Item = Result<String, Merg
     ))
 }
 
-fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
-    let path = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&path).map_err(|source| MergeError::Io { path: path.clone(), source })?;
-    serde_json::from_str(&text).map_err(|source| MergeError::Manifest { path, source })
-}
-
 pub fn merge(dirs: &[PathBuf]) -> Result<Merged, MergeError> {
     if dirs.is_empty() {
         return Err(MergeError::NoShards);
     }
-    let manifests: Vec<Manifest> = dirs.iter().map(|d| read_manifest(d)).collect::<Result<_, _>>()?;
+    let manifests: Vec<Manifest> = dirs.iter().map(|d| Manifest::read(d)).collect::<Result<_, _>>()?;
     let first = &manifests[0];
     for (d, m) in dirs.iter().zip(&manifests) {
         if m.fingerprint != first.fingerprint {

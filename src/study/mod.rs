@@ -11,6 +11,7 @@ pub mod estimate;
 pub mod expand;
 pub mod file;
 pub mod manifest;
+pub mod map_line;
 pub mod merge;
 pub mod pipeline;
 pub mod refine;

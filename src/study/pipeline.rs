@@ -10,7 +10,6 @@ use super::refine_plan::Criterion;
 use super::results::Cell;
 use super::row::cells;
 use crate::engine::{Engine, Job, JobResult};
-use crate::io::write_atomic;
 use std::path::Path;
 use std::time::Instant;
 
@@ -43,9 +42,7 @@ type Written = (u64, Vec<InstanceSpec>, Vec<JobResult>);
 
 impl Pipeline<'_> {
     pub(super) fn write_manifest(&self) -> Result<(), RunError> {
-        let mpath = self.out.join("manifest.json");
-        write_atomic(&mpath, serde_json::to_string_pretty(&self.manifest).expect("serialisable").as_bytes())
-            .map_err(|e| out_err(&mpath, e))
+        Ok(self.manifest.write(self.out)?)
     }
 
     /// Counts `n` more instances into the progress totals (a refinement knows a round's size only
@@ -107,7 +104,7 @@ impl Pipeline<'_> {
                 .map(|id| {
                     let spec = plan.instance(id)?;
                     if id >= plan.n_instances {
-                        crate::params::validate(&spec.cfg).map_err(|e| StudyError::Config {
+                        crate::model::check::validate_runnable(&spec.cfg).map_err(|e| StudyError::Config {
                             context: format!("refined instance {id} (variant {})", spec.variant),
                             source: e,
                         })?;

@@ -1,5 +1,7 @@
-//! Adaptive refinement of where a criterion changes on a two-axis grid (issue 28; the planner only:
-//! not yet wired into `[refine]`, rounds through the engine, results or figures).
+//! Adaptive refinement of where a criterion changes on a two-axis grid: the refiner itself, which
+//! asks for positions and records their values. A study's `[refine]` is checked into a plan by
+//! `refine_plan`, run round by round through the engine by `refine_run`, and replayed from the
+//! results (for the edge, boundary.csv and its figures) by `boundary`.
 //!
 //! Positions live on a dyadic lattice over the coarse grid: at the finest level `L`, node `(i, j)`
 //! with `0 ≤ i ≤ (nx − 1)·2^L`, `0 ≤ j ≤ (ny − 1)·2^L`; a coarse node `(a, b)` is `(a·2^L, b·2^L)`.

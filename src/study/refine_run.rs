@@ -17,7 +17,7 @@ use super::manifest::{RefineRecord, RunError};
 use super::pipeline::Pipeline;
 use super::refine::{Ended, Refiner, refine_planes};
 use super::refine_plan::{Criterion, RefinePlan};
-use super::results::Rows;
+use super::results::{ResultsError, Rows};
 use std::collections::HashMap;
 
 /// The budget of a folder that refines cells `[lo, hi)`: the study's, or a shard's share of it.
@@ -44,18 +44,16 @@ pub fn planes_of(rp: &RefinePlan, (lo, hi): (u64, u64)) -> (Vec<u64>, Vec<Refine
 
 /// Every row's id and whether the criterion holds, from a results CSV (the run's part, or a
 /// finished results.csv).
-pub fn read_values(path: &std::path::Path, c: &Criterion) -> Result<HashMap<u64, bool>, String> {
+pub fn read_values(path: &std::path::Path, c: &Criterion) -> Result<HashMap<u64, bool>, ResultsError> {
     let cols = c.columns();
     let want = |n: &str| n == "id" || cols.contains(&n);
-    let mut rows = Rows::open(path, &want).map_err(|e| format!("{}: {e}", path.display()))?;
-    let ic = rows.col("id").ok_or(format!("{}: no id column", path.display()))?;
-    let vc: Vec<usize> = cols
-        .iter()
-        .map(|n| rows.col(n).ok_or(format!("{}: no {n} column", path.display())))
-        .collect::<Result<_, _>>()?;
+    let mut rows = Rows::open(path, &want)?;
+    let column = |rows: &Rows<_>, n: &str| rows.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()).in_file(path));
+    let ic = column(&rows, "id")?;
+    let vc: Vec<usize> = cols.iter().map(|n| column(&rows, n)).collect::<Result<_, _>>()?;
     let mut out = HashMap::new();
-    while let Some(row) = rows.next_row().map_err(|e| format!("{}: {e}", path.display()))? {
-        let id: u64 = row.cell(ic).parse().map_err(|_| format!("{} line {}: no id", path.display(), row.line))?;
+    while let Some(row) = rows.next_row().map_err(|e| e.in_file(path))? {
+        let id: u64 = row.cell(ic).parse().map_err(|_| ResultsError::NoId(row.line).in_file(path))?;
         let cells: Vec<&str> = vc.iter().map(|&k| row.cell(k)).collect();
         out.insert(id, c.holds(&cells));
     }
@@ -69,7 +67,7 @@ pub fn run_rounds(p: &mut Pipeline, rp: &RefinePlan, cells: (u64, u64)) -> Resul
     let budget = budget_of(rp, cells);
     // a resumed run: the values of the instances its folder already holds
     let held: HashMap<u64, bool> = if p.skip > 0 {
-        read_values(&p.out.join(CSV_PART), &rp.criterion).map_err(RunError::Refused)?
+        read_values(&p.out.join(CSV_PART), &rp.criterion).map_err(|e| RunError::Refused(e.to_string()))?
     } else {
         HashMap::new()
     };

@@ -641,21 +641,19 @@ pub enum ResultsError {
     Width { line: usize, got: usize, want: usize },
     #[error("row {line}: column {name}: `{cell}` is not a number")]
     NotANumber { line: usize, name: String, cell: String },
+    #[error("no column {0}")]
+    NoColumn(String),
+    #[error("line {0}: no id")]
+    NoId(usize),
     /// Another error, in the file at `path`.
     #[error("{}: {source}", path.display())]
     In { path: PathBuf, source: Box<ResultsError> },
 }
 
 impl ResultsError {
-    fn in_file(self, path: &std::path::Path) -> Self {
+    /// This error, in the file at `path`.
+    pub fn in_file(self, path: &std::path::Path) -> Self {
         ResultsError::In { path: path.to_path_buf(), source: Box::new(self) }
-    }
-}
-
-/// The layers above still take it as text.
-impl From<ResultsError> for String {
-    fn from(e: ResultsError) -> String {
-        e.to_string()
     }
 }
 

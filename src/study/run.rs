@@ -8,12 +8,14 @@
 use super::dataset::ResultsWriter;
 use super::expand::Plan;
 use super::manifest::out_err;
-pub use super::manifest::{CLUSTER_VARS, Manifest, Provenance, RefineRecord, RunError, RunProgress, Shard, Timings};
+pub use super::manifest::{
+    CLUSTER_VARS, MANIFEST_FILE, Manifest, ManifestError, Provenance, RefineRecord, RunError, RunProgress, Shard,
+    ShardError, Timings,
+};
 use super::pipeline::Pipeline;
 use super::row::{columns, header};
 pub use crate::GIT_REVISION;
 use crate::engine::Engine;
-use crate::io::write_atomic;
 use std::path::Path;
 use std::time::Instant;
 
@@ -132,10 +134,9 @@ pub fn choose_batch_size(given: Option<u64>, out: &Path, engine: &dyn Engine) ->
     if let Some(n) = given {
         return (n, "--batch-size".into());
     }
-    let folder = std::fs::read_to_string(out.join("manifest.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<Manifest>(&t).ok())
-        .filter(|m| m.batch_size > 0);
+    // a folder without a readable manifest is not resumed (the run's resume check refuses an
+    // unreadable one, naming it): its batch size does not apply
+    let folder = Manifest::read(out).ok().filter(|m| m.batch_size > 0);
     match folder {
         Some(m) => (
             m.batch_size,
@@ -172,8 +173,7 @@ pub fn resume_point(
     if out.exists() && !out.is_dir() {
         return Err(RunError::Refused(format!("--out {} exists and is not a folder: give a folder", out.display())));
     }
-    let mpath = out.join("manifest.json");
-    if !mpath.exists() {
+    if !Manifest::path(out).exists() {
         let holds_more = |d: std::fs::ReadDir| d.flatten().any(|e| e.file_name() != LOCK_FILE);
         if out.exists() && std::fs::read_dir(out).map(holds_more).unwrap_or(false) {
             return Err(RunError::Refused(format!(
@@ -183,10 +183,11 @@ pub fn resume_point(
         }
         return Ok(Resume::Fresh);
     }
-    let text = std::fs::read_to_string(&mpath).map_err(|e| out_err(&mpath, e))?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| {
-        RunError::Refused(format!("{}: unreadable manifest ({e}); choose another --out", mpath.display()))
-    })?;
+    let m = match Manifest::read(out) {
+        Ok(m) => m,
+        Err(e @ ManifestError::Parse { .. }) => return Err(RunError::Refused(format!("{e}; choose another --out"))),
+        Err(e) => return Err(e.into()),
+    };
     if m.fingerprint != plan.fingerprint {
         return Err(RunError::Refused(format!(
             "--out {} holds results of a different study (fingerprint {} there, {} now): refusing to resume; choose another --out",
@@ -260,10 +261,8 @@ pub fn run_study(
         None => shard.range(plan.n_instances),
         Some(rp) => rp.shard_cells(shard),
     };
-    let mpath = out.join("manifest.json");
     if resume == Resume::Complete {
-        let text = std::fs::read_to_string(&mpath).map_err(|e| out_err(&mpath, e))?;
-        let mut m: Manifest = serde_json::from_str(&text).map_err(|e| out_err(&mpath, e))?;
+        let mut m = Manifest::read(out)?;
         eprintln!(
             "{}: holds this study's complete results already; nothing to run (the report is rewritten)",
             out.display()
@@ -272,8 +271,7 @@ pub fn run_study(
         // order), and the report is drawn with the file's
         if m.study != plan.file {
             m.study = plan.file.clone();
-            write_atomic(&mpath, serde_json::to_string_pretty(&m).expect("serialisable").as_bytes())
-                .map_err(|e| out_err(&mpath, e))?;
+            m.write(out)?;
         }
         lock.complete();
         return Ok((m, lock));
@@ -364,8 +362,7 @@ pub fn run_study(
     manifest.timings.write_s += t3.elapsed().as_secs_f64();
     manifest.complete = true;
     manifest.provenance.finished_utc = crate::io::utc_iso();
-    write_atomic(&mpath, serde_json::to_string_pretty(&manifest).expect("serialisable").as_bytes())
-        .map_err(|e| out_err(&mpath, e))?;
+    manifest.write(out)?;
     lock.complete();
     Ok((manifest, lock))
 }

@@ -82,7 +82,7 @@ choices! {
     integrator_kind(): "INTEGRATOR_KIND", code = "P.integ.kind", |p: &GpuParams| p.integ.kind;
     /// `trid.method`
     tr_method(): "TR_METHOD", code = "P.trid.method", |p: &GpuParams| p.trid.method;
-    /// `observer.mras_normalise`
+    /// `observer.normalise`
     mras_normalise(): "MRAS_NORMALISE", flag = "P.mras.normalise != 0u", |p: &GpuParams| (p.mras.normalise != 0) as u32;
     /// whether the voltage sensor is noisy
     u_noise(): "U_NOISE", flag = "P.sensors.u_noise_std_v > 0.0", |p: &GpuParams| (p.sensors.u_noise_std_v > 0.0) as u32;
