@@ -5,6 +5,16 @@ use mrasweep::paper::REPORT_FIGURES;
 use mrasweep::report::style::{HEIGHT, WIDTH};
 use std::path::Path;
 
+/// The share of coloured pixels (channels more than 60 apart: the curves and their legend swatches,
+/// not the black and grey frame, text and grid) of RGB(A) pixels with `ch` channels.
+fn coloured(px: &[u8], ch: usize) -> f64 {
+    let n = px.chunks(ch).filter(|p| {
+        let rgb = &p[..3];
+        rgb.iter().max().unwrap() - rgb.iter().min().unwrap() > 60
+    });
+    n.count() as f64 / (px.len() / ch) as f64
+}
+
 /// (width, height, fraction of non-white pixels) of a PNG.
 fn png_ink(path: &Path) -> (u32, u32, f64) {
     let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
@@ -15,6 +25,32 @@ fn png_ink(path: &Path) -> (u32, u32, f64) {
     let px = &buf[..info.buffer_size()];
     let ink = px.chunks(ch).filter(|p| p.iter().take(3).any(|&c| c < 250)).count();
     (info.width, info.height, ink as f64 / (info.width * info.height) as f64)
+}
+
+/// The coloured share of a time chart's frame alone — title, axes, grid, labels and a three-entry
+/// legend (its swatches the only colour), each curve a single point: what a figure whose curves were
+/// lost still shows in colour.
+fn frame_colour() -> f64 {
+    use mrasweep::report::lines::{Series, line_chart};
+    let (x, y) = ([0.0, 3.0], [0.0, 100.0]);
+    let one = |name, k: usize| Series { name, x: &x[k..k + 1], y: &y[k..k + 1], dashed: false };
+    let img = line_chart(
+        "Fig. 8 — working point (sensored start, compensation, pole rule; 0.5 V, T_r law)",
+        "scenario time (s; the start sequence before 0)",
+        "speed (rad/s, mech.)",
+        &[Series { dashed: true, ..one("reference ω*", 0) }, one("true ω_m", 1), one("estimated ω_m,est", 0)],
+    )
+    .unwrap();
+    coloured(&img.rgb, 3)
+}
+
+/// The coloured share of a PNG.
+fn png_colour(path: &Path) -> f64 {
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap();
+    coloured(&buf[..info.buffer_size()], info.color_type.samples())
 }
 
 #[test]
@@ -32,12 +68,18 @@ fn quick_report_writes_every_figure_table_and_claim() {
     let faults: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: figure")).collect();
     assert!(faults.is_empty(), "{}", faults.join("\n"));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    // not blank, not flooded, and its curves drawn: ten times the colour of a frame whose curves are
+    // single points (measured 2026-12-24: the report's charts 0.54–21 % coloured, the frame alone
+    // 0.03 %; the non-white share, 4.6–39 %, is mostly the frame's own ≈ 4.5 %)
+    let frame = frame_colour();
     for f in REPORT_FIGURES {
         let p = out.join(f);
         assert!(p.exists(), "{f} missing");
         let (w, h, ink) = png_ink(&p);
         assert_eq!((w, h), (WIDTH, HEIGHT), "{f}");
-        assert!(ink > 0.05 && ink < 0.95, "{f}: {:.1} % ink", ink * 100.0);
+        assert!(ink > 0.02 && ink < 0.95, "{f}: {:.1} % ink", ink * 100.0);
+        let colour = png_colour(&p);
+        assert!(colour > 10.0 * frame, "{f}: {:.3} % coloured, the frame alone {:.3} %", colour * 100.0, frame * 100.0);
         assert!(md.contains(&format!("]({f})")), "{f} not in report.md");
     }
     // the study folders: the outcome map and a map per metric (a panel per observer and T_r law),
