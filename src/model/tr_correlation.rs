@@ -140,9 +140,16 @@ pub fn injection_window_note(cfg: &Config) -> Option<String> {
     injection_window_check(cfg).map(|(_, s)| s)
 }
 
-/// The injection window's note and, where the injection cannot work, the warning's kind.
-pub fn injection_window_check(cfg: &Config) -> Option<(Option<super::warnings::Kind>, String)> {
-    use super::warnings::Kind;
+/// Why the injection cannot work (each a warning of its own, `warnings::Kind`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InjectionFault {
+    NoInjection,
+    WindowEmpty,
+    OutsideWindow,
+}
+
+/// The injection window's note and, where the injection cannot work, why.
+pub fn injection_window_check(cfg: &Config) -> Option<(Option<InjectionFault>, String)> {
     if cfg.trid.method != crate::params::TrIdMethod::Correlation {
         return None;
     }
@@ -159,13 +166,13 @@ pub fn injection_window_check(cfg: &Config) -> Option<(Option<super::warnings::K
     );
     let kind = if cfg.trid.inj_amp_a <= 0.0 {
         s += " — WARNING: no injection, the law holds T̂_r";
-        Some(Kind::CorrNoInjection)
+        Some(InjectionFault::NoInjection)
     } else if lo > hi {
         s += " — WARNING: the window is empty for this configuration";
-        Some(Kind::CorrWindowEmpty)
+        Some(InjectionFault::WindowEmpty)
     } else if f < lo || f > hi {
         s += " — WARNING: the injection lies outside the window (expect a bias or a slow, noisy estimate)";
-        Some(Kind::CorrOutsideWindow)
+        Some(InjectionFault::OutsideWindow)
     } else {
         None
     };

@@ -25,9 +25,13 @@ pub struct Warning {
 /// The warnings of a configuration, in a fixed order.
 pub fn warnings(cfg: &Config) -> Vec<Warning> {
     let mut out = Vec::new();
-    if let Some((kind, note)) = super::tr_correlation::injection_window_check(cfg)
-        && let Some(kind) = kind
-    {
+    if let Some((Some(fault), note)) = super::tr_correlation::injection_window_check(cfg) {
+        use super::tr_correlation::InjectionFault as F;
+        let kind = match fault {
+            F::NoInjection => Kind::CorrNoInjection,
+            F::WindowEmpty => Kind::CorrWindowEmpty,
+            F::OutsideWindow => Kind::CorrOutsideWindow,
+        };
         out.push(Warning { kind, text: note });
     }
     let sc = &cfg.scenario;

@@ -11,9 +11,7 @@ mod studies;
 
 use crate::engine::Engine;
 use crate::io::write_atomic;
-use crate::report::ReportError;
 use crate::report::draw_error::DrawError;
-use crate::report::error::file_err;
 use crate::report::lines::Image;
 use crate::report::style::{FigureFormat, figure_format};
 use std::path::Path;
@@ -33,6 +31,36 @@ pub const REPORT_FIGURES: &[&str] = &[
     "fig12_speed_change_error.png",
     "fig13_steady_error.png",
 ];
+
+/// Why the paper report could not be made: a run, a study, a figure or a file.
+#[derive(Debug, thiserror::Error)]
+pub enum PaperError {
+    #[error(transparent)]
+    Report(#[from] crate::report::ReportError),
+    #[error(transparent)]
+    Draw(#[from] DrawError),
+    #[error(transparent)]
+    Study(#[from] crate::study::StudyError),
+    #[error(transparent)]
+    Run(#[from] crate::study::run::RunError),
+    #[error(transparent)]
+    Results(#[from] crate::study::results::ResultsError),
+    #[error(transparent)]
+    Linear(#[from] crate::linear::study::LinearError),
+    /// A configuration of the single runs.
+    #[error(transparent)]
+    Config(#[from] crate::params::ConfigError),
+    /// A study file shipped with the tool.
+    #[error("a shipped study: {0}")]
+    Shipped(#[from] toml::de::Error),
+    #[error("{}: {source}", path.display())]
+    File { path: std::path::PathBuf, source: std::io::Error },
+}
+
+/// An I/O error on `path`.
+fn file_err(path: &Path) -> impl FnOnce(std::io::Error) -> PaperError + '_ {
+    move |source| PaperError::File { path: path.to_path_buf(), source }
+}
 
 /// The report's figures written so far and not yet placed: each written once, and its Markdown
 /// link gathered for the section that shows it (each name in [`REPORT_FIGURES`], the list the report
@@ -62,7 +90,7 @@ impl<'a> Shown<'a> {
 }
 
 /// Writes the report into `out`; returns report.md's text.
-pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> Result<String, ReportError> {
+pub fn write_paper_report(out: &Path, quick: bool, engine: &mut dyn Engine) -> Result<String, PaperError> {
     std::fs::create_dir_all(out).map_err(file_err(out))?;
     let mut md = String::from("# The seed paper, redone\n\n");
     md += "Che, Li, Huo & Wu, *Speed Measurement of Induction Motor Based on On-Line Correction of Rotor Time Constant*, \

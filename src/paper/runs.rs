@@ -2,12 +2,11 @@
 //! and Table 2. What the claims need of them is kept in [`Facts`].
 
 use super::Shown;
+use super::{PaperError, file_err};
 use crate::io::{trace_csv, write_atomic};
 use crate::model::{Outcome, TraceRow, run_instance};
 use crate::params::{Config, TrIdMethod, load, presets};
-use crate::report::ReportError;
 use crate::report::draw_error::DrawError;
-use crate::report::error::file_err;
 use crate::report::lines::{Image, Series, line_chart};
 use crate::report::table2::{Table2Row, table2_csv, table2_markdown, table2_rows};
 use std::path::Path;
@@ -85,7 +84,7 @@ pub struct Facts {
 
 /// The single runs' sections, in order, and their facts; writes trace_reference.csv and
 /// trace_working.csv.
-pub fn single_runs(out: &Path, shown: &mut Shown) -> Result<(String, Facts), ReportError> {
+pub fn single_runs(out: &Path, shown: &mut Shown) -> Result<(String, Facts), PaperError> {
     let (mut body, mean7, paper_ki) = flux(shown)?;
     let (md, o8p, o8w, t8r) = paper_scenario(shown)?;
     body += &md;
@@ -113,7 +112,7 @@ pub fn single_runs(out: &Path, shown: &mut Shown) -> Result<(String, Facts), Rep
 
 /// Fig. 6/7: the voltage model's flux with a 0.5 V DC offset; returns the section, Fig. 7's mean
 /// ψ_sα and the paper law's default gain.
-fn flux(shown: &mut Shown) -> Result<(String, f64, f64), ReportError> {
+fn flux(shown: &mut Shown) -> Result<(String, f64, f64), PaperError> {
     let mut body = String::new();
     // Fig. 6: the pure integrator with 0.5 V offset, loop closed on the true speed so that the voltage
     // model's own drift shows. Fig. 7: the neuron chain at the working point, sensorless, same offset.
@@ -167,7 +166,7 @@ fn flux(shown: &mut Shown) -> Result<(String, f64, f64), ReportError> {
 }
 
 /// Fig. 8/9: the paper's scenario: the literal configuration, the working point, a reference.
-fn paper_scenario(shown: &mut Shown) -> Result<(String, Outcome, Outcome, Vec<TraceRow>), ReportError> {
+fn paper_scenario(shown: &mut Shown) -> Result<(String, Outcome, Outcome, Vec<TraceRow>), PaperError> {
     let mut body = String::new();
     let paper = cfg("paper", &[])?;
     let working = cfg("paper-working", &[])?;
@@ -242,7 +241,7 @@ fn paper_scenario(shown: &mut Shown) -> Result<(String, Outcome, Outcome, Vec<Tr
 }
 
 /// Fig. 10/11: wrong T_r without identification, and with the paper's law.
-fn wrong_tr(shown: &mut Shown) -> Result<(String, Outcome, Outcome), ReportError> {
+fn wrong_tr(shown: &mut Shown) -> Result<(String, Outcome, Outcome), PaperError> {
     let mut body = String::new();
     let speeds = speeds();
     let wrong = [
@@ -292,7 +291,7 @@ fn wrong_tr(shown: &mut Shown) -> Result<(String, Outcome, Outcome), ReportError
 }
 
 /// Fig. 11 redone at the working point: law (21) and the correlation law, T̂_r(t) beside the speed.
-fn laws_at_the_working_point(shown: &mut Shown) -> Result<String, ReportError> {
+fn laws_at_the_working_point(shown: &mut Shown) -> Result<String, PaperError> {
     let mut body = String::new();
     let speeds = speeds();
     let at_127 = ["machine.r_r_ohm=2.512"];
@@ -348,7 +347,7 @@ fn laws_at_the_working_point(shown: &mut Shown) -> Result<String, ReportError> {
 
 /// Fig. 12/13: speed error around the speed change and in steady state, at the working point with
 /// T_r known (the T_r law's own drift is the subject of the T_r sections).
-fn speed_error(shown: &mut Shown) -> Result<(String, Outcome, Vec<TraceRow>), ReportError> {
+fn speed_error(shown: &mut Shown) -> Result<(String, Outcome, Vec<TraceRow>), PaperError> {
     let mut body = String::new();
     let errs = errs();
     let w12 = cfg("paper-working", &["trid.method=off"])?;
@@ -386,7 +385,7 @@ fn speed_error(shown: &mut Shown) -> Result<(String, Outcome, Vec<TraceRow>), Re
 }
 
 /// Table 2: every law's final T̂_r per actual T_r; writes table2.csv.
-pub fn table2(out: &Path) -> Result<(String, Vec<Table2Row>), ReportError> {
+pub fn table2(out: &Path) -> Result<(String, Vec<Table2Row>), PaperError> {
     let mut body = String::new();
     let t2: Vec<(TrIdMethod, Outcome)> =
         presets::table2().into_iter().map(|(_, c)| (c.trid.method, run_instance::<f64>(&c, Vec::new(), 0).0)).collect();

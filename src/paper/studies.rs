@@ -4,9 +4,8 @@
 //! appendix.
 
 use super::runs::Facts;
+use super::{PaperError, file_err};
 use crate::engine::Engine;
-use crate::report::ReportError;
-use crate::report::error::file_err;
 use crate::report::study_report::{Figure, report_study};
 use crate::study::file::StudyFile;
 use crate::study::plan;
@@ -57,7 +56,7 @@ fn shrink(mut f: StudyFile) -> StudyFile {
 }
 
 /// Runs a study into `dir` and draws its figures; returns its results table.
-fn run_and_draw(file: StudyFile, dir: &Path, engine: &mut dyn Engine) -> Result<(Table, Vec<Figure>), ReportError> {
+fn run_and_draw(file: StudyFile, dir: &Path, engine: &mut dyn Engine) -> Result<(Table, Vec<Figure>), PaperError> {
     let p = plan(file, false)?;
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(file_err(dir))?;
@@ -84,7 +83,7 @@ fn run_and_draw(file: StudyFile, dir: &Path, engine: &mut dyn Engine) -> Result<
 }
 
 /// Runs the studies and writes their sections.
-pub fn robustness(out: &Path, quick: bool, engine: &mut dyn Engine, facts: &Facts) -> Result<Robustness, ReportError> {
+pub fn robustness(out: &Path, quick: bool, engine: &mut dyn Engine, facts: &Facts) -> Result<Robustness, PaperError> {
     let mut robust = String::new();
     let mut appendix = String::from(
         "## Appendix — every figure of the studies\n\nEach study folder's `summary.md` shows these with their captions; listed here by the question each answers.\n\n",

@@ -5,7 +5,7 @@ use super::draw_error::DrawError;
 use crate::study::StudyError;
 use crate::study::boundary::BoundaryError;
 use crate::study::results::ResultsError;
-use crate::study::run::{ManifestError, RunError};
+use crate::study::run::ManifestError;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
@@ -20,17 +20,6 @@ pub enum ReportError {
     Manifest(#[from] ManifestError),
     #[error(transparent)]
     Boundary(#[from] BoundaryError),
-    #[error(transparent)]
-    Linear(#[from] crate::linear::study::LinearError),
-    /// A study the paper report runs.
-    #[error(transparent)]
-    Run(#[from] RunError),
-    /// A configuration the paper report builds.
-    #[error(transparent)]
-    Config(#[from] crate::params::ConfigError),
-    /// A study file shipped with the tool.
-    #[error("a shipped study: {0}")]
-    Shipped(#[from] toml::de::Error),
     #[error("a table: {0}")]
     Csv(#[from] csv::Error),
     #[error("{}: {source}", path.display())]

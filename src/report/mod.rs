@@ -1,6 +1,7 @@
-//! Figures, tables and summaries: a study folder's report from its results and manifest
-//! (`study_report`, `sensitivity`), single-run figures (`sim_figures`), and the paper's figure set,
-//! which runs its own studies (`paper_report`).
+//! Figures, tables and summaries from what was computed: a study folder's report from its results,
+//! manifest and stage files (`study_report`, `sensitivity`, `linear_lines`), single-run figures
+//! (`sim_figures`), Table 2 (`table2`), and the charts the paper driver (`crate::paper`) draws with.
+//! Nothing here simulates: the drivers run the instances and the stages, this room reads and draws.
 
 pub mod aggregate;
 pub mod axis;

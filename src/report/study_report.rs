@@ -1,5 +1,7 @@
-//! A study's report, from its results and manifest only: its figures (`study_figures`), the
-//! sensitivity analysis of a `[sensitivity]` design, and `summary.md`.
+//! A study's report, from its folder only (results.csv, the manifest, and the stage files its run
+//! wrote: linear.md and linear.csv): its figures (`study_figures`), a refined study's edge, the
+//! sensitivity analysis of a `[sensitivity]` design, and `summary.md`. The study is planned once
+//! and every section reads that plan.
 
 use super::aggregate::{
     Aggregates, Layout, MAX_AUTO_MAP_VALUES, aggregate, figure_layout, report_columns, too_fine_to_map,
