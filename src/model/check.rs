@@ -3,16 +3,12 @@
 //! sequence and the run take, and when a start can hand over at the earliest. Every configuration
 //! that runs passes both: `params::validate`, then [`check`].
 
+use crate::params::validate::inc;
 use crate::params::{Config, ConfigError};
 
 /// Refuses a configuration whose run the model cannot hold (more than 2^32 samples) or whose start
 /// times out before it could hand over.
 pub fn check(cfg: &Config) -> Result<(), ConfigError> {
-    let inc = |path: &str, value: f64, why: String| ConfigError::Inconsistent {
-        path: path.to_string(),
-        value: format!("{value}"),
-        why,
-    };
     if super::start_sequence::run_steps(cfg) > u32::MAX as u64 {
         return Err(inc("sim.t_end_s", cfg.sim.t_end_s, "more than 2^32 samples".into()));
     }

@@ -128,6 +128,22 @@ fn spectral_radius_uncached(cfg: &Config, w_e: f64) -> f64 {
 
 /// Checks every parameter against its range, then the relations between parameters.
 pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
+    check_ranges(cfg)?;
+    check_inductances(cfg)?;
+    check_sampling(cfg)?;
+    check_tr_bounds(cfg)?;
+    check_automatic(cfg)?;
+    check_drive(cfg)?;
+    check_windows(cfg)
+}
+
+/// A value inconsistent with another parameter.
+pub(crate) fn inc(path: &str, value: f64, why: String) -> ConfigError {
+    ConfigError::Inconsistent { path: path.into(), value: value.to_string(), why }
+}
+
+/// Every numeric parameter and every change list against its range in the catalogue.
+fn check_ranges(cfg: &Config) -> Result<(), ConfigError> {
     for (spec, num) in catalogue_fields() {
         match spec.kind {
             Kind::Num { .. } => {
@@ -145,12 +161,11 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             }
         }
     }
+    Ok(())
+}
 
-    let inc = |path: &str, value: f64, why: String| ConfigError::Inconsistent {
-        path: path.into(),
-        value: value.to_string(),
-        why,
-    };
+/// The leakage must stay positive: L_m below L_s and L_r, for the machine and the nominal model.
+fn check_inductances(cfg: &Config) -> Result<(), ConfigError> {
     let m = &cfg.machine;
     if m.l_m_h >= m.l_s_h {
         return Err(inc(
@@ -174,6 +189,13 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             format!("must be below nominal.l_s_h = {} and nominal.l_r_h = {}", n.l_s_h, n.l_r_h),
         ));
     }
+    Ok(())
+}
+
+/// The sample time against the run, the plant's RK4 stability, the current loop's bandwidth and the
+/// Nyquist frequency.
+fn check_sampling(cfg: &Config) -> Result<(), ConfigError> {
+    let m = &cfg.machine;
     let sim = &cfg.sim;
     if sim.t_s_s * 10.0 > sim.t_end_s {
         return Err(inc(
@@ -217,6 +239,12 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             return Err(inc(path, f, format!("must be below the Nyquist frequency {nyquist} Hz of sim.t_s_s")));
         }
     }
+    Ok(())
+}
+
+/// T̂_r's clamps, and T̂_r0 within them when a T_r law runs.
+fn check_tr_bounds(cfg: &Config) -> Result<(), ConfigError> {
+    let n = &cfg.nominal;
     let t = &cfg.trid;
     if t.t_r_min_s >= t.t_r_max_s {
         return Err(inc("trid.t_r_min_s", t.t_r_min_s, format!("must be below trid.t_r_max_s = {}", t.t_r_max_s)));
@@ -228,6 +256,11 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             format!("must lie within [trid.t_r_min_s, trid.t_r_max_s] = [{}, {}]", t.t_r_min_s, t.t_r_max_s),
         ));
     }
+    Ok(())
+}
+
+/// The settings whose -1 means "automatic": -1 or a value in their range.
+fn check_automatic(cfg: &Config) -> Result<(), ConfigError> {
     let c = &cfg.controller;
     let p = &cfg.protection;
     for (path, x, auto, zero_ok) in [
@@ -257,6 +290,12 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             return Err(inc(path, x, format!("must be -1 (automatic: {auto}) or {lowest}")));
         }
     }
+    Ok(())
+}
+
+/// The inverter's dead times within its PWM period, no voltage-sensor errors without voltage
+/// sensors, a replay file for a replay.
+fn check_drive(cfg: &Config) -> Result<(), ConfigError> {
     let inv = &cfg.inverter;
     for (path, t_d) in [("inverter.dead_time_s", inv.dead_time_s), ("inverter.comp_dead_time_s", inv.comp_dead_time_s)]
     {
@@ -297,6 +336,13 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
             why: "controller.mode = replay needs a CSV file".into(),
         });
     }
+    Ok(())
+}
+
+/// The steady-state windows: after the start-up, each within its change interval, at most
+/// [`MAX_WINDOWS`].
+fn check_windows(cfg: &Config) -> Result<(), ConfigError> {
+    let sim = &cfg.sim;
     let me = &cfg.metrics;
     if me.startup_s >= sim.t_end_s {
         return Err(inc(

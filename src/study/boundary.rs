@@ -299,74 +299,23 @@ pub struct EdgeCheck {
 /// same variants and further axes, and the refined axes at (n − 1)·2^level + 1 values over the same
 /// ranges).
 pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, BoundaryError> {
-    use std::collections::{HashMap, HashSet};
+    use std::collections::HashSet;
     let (mr, mg) = (Manifest::read(refined)?, Manifest::read(grid)?);
     let plan = super::expand::plan_unvalidated(mr.study.clone())?;
     let rp = plan.refine.as_ref().ok_or_else(|| BoundaryError::NotRefined(refined.to_path_buf()))?;
     let gplan = super::expand::plan_unvalidated(mg.study.clone())?;
     let off = |what: String| BoundaryError::Grid { grid: grid.to_path_buf(), what };
+    let off = &off;
     let cells = mr.refine.as_ref().map_or((0, rp.n_cells()), |r| r.cells);
     let rep = replay(&plan, rp, &refined.join("results.csv"), cells)?;
     let (ax, ay) = (&plan.axes[rp.kx], &plan.axes[rp.ky]);
     let shift = rp.levels - rep.level; // lattice units per step of the reached level
     let side = |n: u32| (((n - 1) as usize) << rep.level) + 1;
-    // the grid's refined axes: their values' indices, checked against the lattice's
-    let index_of = |param: &str, n: usize, a: &super::axes::ResolvedAxis| -> Result<HashMap<u64, u32>, BoundaryError> {
-        let g = gplan.axes.iter().find(|g| g.param == param).ok_or_else(|| off(format!("no axis {param}")))?;
-        if g.values.len() != n {
-            return Err(off(format!(
-                "axis {param} has {} values; the refined edge (level {}) needs {n}",
-                g.values.len(),
-                rep.level
-            )));
-        }
-        let mut out = HashMap::new();
-        for (k, v) in g.values.iter().enumerate() {
-            let x = v.as_f64().ok_or_else(|| off(format!("{param}: not numeric")))?;
-            let want = rp.value(a, (k as u32) << shift);
-            if (x - want).abs() > 1e-9 * want.abs().max(1e-12) {
-                return Err(off(format!("{param}'s value {k} is {x}, the lattice's {want}")));
-            }
-            out.insert(x.to_bits(), (k as u32) << shift);
-        }
-        Ok(out)
-    };
-    let (xi, yi) = (index_of(&ax.param, side(rp.nx), ax)?, index_of(&ay.param, side(rp.ny), ay)?);
-    // the grid's values by (plane key, lattice position)
-    let norm = |t: &str| match t {
-        "true" => "1".to_string(),
-        "false" => "0".to_string(),
-        _ => t.parse::<f64>().map_or(t.to_string(), |x| format!("{x}")),
-    };
+    let index_of = |a: &super::axes::ResolvedAxis, n: u32| lattice_index(&gplan, rp, a, side(n), rep.level, &off);
+    let (xi, yi) = (index_of(ax, rp.nx)?, index_of(ay, rp.ny)?);
     let others: Vec<String> =
         rep.planes.first().map(|p| p.others.iter().map(|o| o.0.clone()).collect()).unwrap_or_default();
-    let want = |n: &str| {
-        n == "variant"
-            || n == ax.param
-            || n == ay.param
-            || rp.criterion.columns().contains(&n)
-            || others.iter().any(|o| o == n)
-    };
-    let path = grid.join("results.csv");
-    let mut rows = super::results::Rows::open(&path, &want)?;
-    let col = |n: &str| rows.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()).in_file(&path));
-    let (vc, xc, yc) = (col("variant")?, col(&ax.param)?, col(&ay.param)?);
-    let cc: Vec<usize> = rp.criterion.columns().into_iter().map(col).collect::<Result<_, _>>()?;
-    let oc: Vec<usize> = others.iter().map(|o| col(o)).collect::<Result<_, _>>()?;
-    let mut gvals: HashMap<(String, (u32, u32)), bool> = HashMap::new();
-    let mut grid_instances = 0u64;
-    while let Some(row) = rows.next_row().map_err(|e| e.in_file(&path))? {
-        grid_instances += 1;
-        let key = std::iter::once(row.cell(vc).to_string())
-            .chain(oc.iter().map(|&c| norm(row.cell(c))))
-            .collect::<Vec<_>>()
-            .join("|");
-        let (Some(&i), Some(&j)) = (xi.get(&row.num(xc).to_bits()), yi.get(&row.num(yc).to_bits())) else {
-            return Err(off(format!("results.csv line {}: a value off the lattice", row.line)));
-        };
-        let cells: Vec<&str> = cc.iter().map(|&k| row.cell(k)).collect();
-        gvals.insert((key, (i, j)), rp.criterion.holds(&cells));
-    }
+    let (gvals, grid_instances) = grid_values(grid, rp, (&ax.param, &ay.param), &others, (&xi, &yi), &off)?;
     let step = 1u32 << shift;
     let (w, h) = (((rp.nx - 1) << rp.levels) + 1, ((rp.ny - 1) << rp.levels) + 1);
     let mut check = EdgeCheck {
@@ -402,57 +351,7 @@ pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, BoundaryErro
                 field[j * gw + i] = g(p).ok_or_else(|| off(format!("node {p:?} of {} missing", plane.variant)))?;
             }
         }
-        // its regions (4-connected, one value), and whether each holds a coarse node
-        let mut region = vec![usize::MAX; gw * gh];
-        let mut seen_region: Vec<bool> = Vec::new();
-        let coarse = (s0 / step) as usize;
-        for start in 0..gw * gh {
-            if region[start] != usize::MAX {
-                continue;
-            }
-            let r = seen_region.len();
-            let mut has_coarse = false;
-            let mut stack = vec![start];
-            region[start] = r;
-            while let Some(k) = stack.pop() {
-                let (i, j) = (k % gw, k / gw);
-                has_coarse |= i % coarse == 0 && j % coarse == 0;
-                let mut push = |n: usize| {
-                    if region[n] == usize::MAX && field[n] == field[k] {
-                        region[n] = r;
-                        stack.push(n);
-                    }
-                };
-                if i > 0 {
-                    push(k - 1);
-                }
-                if i + 1 < gw {
-                    push(k + 1);
-                }
-                if j > 0 {
-                    push(k - gw);
-                }
-                if j + 1 < gh {
-                    push(k + gw);
-                }
-            }
-            seen_region.push(has_coarse);
-        }
-        // the grid's edges, as midpoints in lattice units, and whether both regions are seen
-        let mut gmid: Vec<(f64, f64)> = Vec::new();
-        let mut gseen: Vec<bool> = Vec::new();
-        for j in 0..gh {
-            for i in 0..gw {
-                let k = j * gw + i;
-                for (n, ok) in [(k + 1, i + 1 < gw), (k + gw, j + 1 < gh)] {
-                    if ok && field[n] != field[k] {
-                        let (ni, nj) = (n % gw, n / gw);
-                        gmid.push((0.5 * ((i + ni) as u32 * step) as f64, 0.5 * ((j + nj) as u32 * step) as f64));
-                        gseen.push(seen_region[region[k]] && seen_region[region[n]]);
-                    }
-                }
-            }
-        }
+        let (gmid, gseen) = grid_edges(&field, (gw, gh), (s0 / step) as usize, step);
         let rmid: Vec<(f64, f64)> = plane.refiner.boundary().iter().map(|e| e.mid()).collect();
         for (p, (v, _)) in plane.refiner.values() {
             if let Some(gv) = g(*p) {
@@ -503,4 +402,140 @@ pub fn edge_check(refined: &Path, grid: &Path) -> Result<EdgeCheck, BoundaryErro
         check.per_plane.push((name, gmid.len(), matched, rmid.len(), rmatched));
     }
     Ok(check)
+}
+
+/// The uniform grid's values of the refined axis `a` by their lattice position (their bits → the
+/// lattice index at the finest level), checked against the lattice: `n` values, each the lattice's.
+fn lattice_index(
+    gplan: &Plan,
+    rp: &RefinePlan,
+    a: &super::axes::ResolvedAxis,
+    n: usize,
+    level: u32,
+    off: &dyn Fn(String) -> BoundaryError,
+) -> Result<std::collections::HashMap<u64, u32>, BoundaryError> {
+    let param = &a.param;
+    let shift = rp.levels - level;
+    let g = gplan.axes.iter().find(|g| g.param == *param).ok_or_else(|| off(format!("no axis {param}")))?;
+    if g.values.len() != n {
+        return Err(off(format!(
+            "axis {param} has {} values; the refined edge (level {level}) needs {n}",
+            g.values.len()
+        )));
+    }
+    let mut out = std::collections::HashMap::new();
+    for (k, v) in g.values.iter().enumerate() {
+        let x = v.as_f64().ok_or_else(|| off(format!("{param}: not numeric")))?;
+        let want = rp.value(a, (k as u32) << shift);
+        if (x - want).abs() > 1e-9 * want.abs().max(1e-12) {
+            return Err(off(format!("{param}'s value {k} is {x}, the lattice's {want}")));
+        }
+        out.insert(x.to_bits(), (k as u32) << shift);
+    }
+    Ok(out)
+}
+
+/// A results cell as a plane's key spells it (booleans 0/1, numbers in their shortest form).
+fn norm(t: &str) -> String {
+    match t {
+        "true" => "1".to_string(),
+        "false" => "0".to_string(),
+        _ => t.parse::<f64>().map_or(t.to_string(), |x| format!("{x}")),
+    }
+}
+
+/// Grid values by (plane key, lattice position).
+type GridValues = std::collections::HashMap<(String, (u32, u32)), bool>;
+
+/// The uniform grid's criterion by (plane key: the variant and the further axes' values, lattice
+/// position), and its instance count, from `grid/results.csv`.
+fn grid_values(
+    grid: &Path,
+    rp: &RefinePlan,
+    (x, y): (&str, &str),
+    others: &[String],
+    (xi, yi): (&std::collections::HashMap<u64, u32>, &std::collections::HashMap<u64, u32>),
+    off: &dyn Fn(String) -> BoundaryError,
+) -> Result<(GridValues, u64), BoundaryError> {
+    let want = |n: &str| {
+        n == "variant" || n == x || n == y || rp.criterion.columns().contains(&n) || others.iter().any(|o| o == n)
+    };
+    let path = grid.join("results.csv");
+    let mut rows = super::results::Rows::open(&path, &want)?;
+    let col = |n: &str| rows.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()).in_file(&path));
+    let (vc, xc, yc) = (col("variant")?, col(x)?, col(y)?);
+    let cc: Vec<usize> = rp.criterion.columns().into_iter().map(col).collect::<Result<_, _>>()?;
+    let oc: Vec<usize> = others.iter().map(|o| col(o)).collect::<Result<_, _>>()?;
+    let mut gvals = GridValues::new();
+    let mut grid_instances = 0u64;
+    while let Some(row) = rows.next_row().map_err(|e| e.in_file(&path))? {
+        grid_instances += 1;
+        let key = std::iter::once(row.cell(vc).to_string())
+            .chain(oc.iter().map(|&c| norm(row.cell(c))))
+            .collect::<Vec<_>>()
+            .join("|");
+        let (Some(&i), Some(&j)) = (xi.get(&row.num(xc).to_bits()), yi.get(&row.num(yc).to_bits())) else {
+            return Err(off(format!("results.csv line {}: a value off the lattice", row.line)));
+        };
+        let cells: Vec<&str> = cc.iter().map(|&k| row.cell(k)).collect();
+        gvals.insert((key, (i, j)), rp.criterion.holds(&cells));
+    }
+    Ok((gvals, grid_instances))
+}
+
+/// The edges of a plane's uniform-grid field (`gw × gh` nodes, `step` lattice units apart) as
+/// midpoints in lattice units, and whether the regions on both sides are seen by the coarse grid:
+/// each 4-connected region of one value holds a coarse node (every `coarse`-th node).
+fn grid_edges(field: &[bool], (gw, gh): (usize, usize), coarse: usize, step: u32) -> (Vec<(f64, f64)>, Vec<bool>) {
+    // its regions (4-connected, one value), and whether each holds a coarse node
+    let mut region = vec![usize::MAX; gw * gh];
+    let mut seen_region: Vec<bool> = Vec::new();
+    for start in 0..gw * gh {
+        if region[start] != usize::MAX {
+            continue;
+        }
+        let r = seen_region.len();
+        let mut has_coarse = false;
+        let mut stack = vec![start];
+        region[start] = r;
+        while let Some(k) = stack.pop() {
+            let (i, j) = (k % gw, k / gw);
+            has_coarse |= i % coarse == 0 && j % coarse == 0;
+            let mut push = |n: usize| {
+                if region[n] == usize::MAX && field[n] == field[k] {
+                    region[n] = r;
+                    stack.push(n);
+                }
+            };
+            if i > 0 {
+                push(k - 1);
+            }
+            if i + 1 < gw {
+                push(k + 1);
+            }
+            if j > 0 {
+                push(k - gw);
+            }
+            if j + 1 < gh {
+                push(k + gw);
+            }
+        }
+        seen_region.push(has_coarse);
+    }
+    // the grid's edges, as midpoints in lattice units, and whether both regions are seen
+    let mut gmid: Vec<(f64, f64)> = Vec::new();
+    let mut gseen: Vec<bool> = Vec::new();
+    for j in 0..gh {
+        for i in 0..gw {
+            let k = j * gw + i;
+            for (n, ok) in [(k + 1, i + 1 < gw), (k + gw, j + 1 < gh)] {
+                if ok && field[n] != field[k] {
+                    let (ni, nj) = (n % gw, n / gw);
+                    gmid.push((0.5 * ((i + ni) as u32 * step) as f64, 0.5 * ((j + nj) as u32 * step) as f64));
+                    gseen.push(seen_region[region[k]] && seen_region[region[n]]);
+                }
+            }
+        }
+    }
+    (gmid, gseen)
 }

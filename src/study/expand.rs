@@ -1,5 +1,7 @@
 //! A study file → a validated plan → per-instance configurations. The plan's parts live beside it:
-//! the axes (`axes`), the sampled parameters (`draws`) and the derived parameters (`derived`).
+//! the base and variants with their templates (`variants`), the axes (`axes`), the sampled
+//! parameters (`draws`), the derived parameters (`derived`), the replay files (`replays`) and the
+//! notes before a run (`notes`).
 //!
 //! Instance ids enumerate variant × grid axes (in file order, the last fastest) × Monte Carlo sample.
 //! Overrides apply in order: preset, `base.set`, the variant's `set`, grid axes and Monte Carlo draws
@@ -11,7 +13,7 @@
 
 use super::axes::{AxisValue, ResolvedAxis};
 use super::axes::{describe_range, in_range, num_range, resolve_axis};
-use super::check::{check_name, check_plot, check_set_value, file_stem, flatten_sets, folder_name, not_managed};
+use super::check::{check_name, check_plot};
 use super::derived::{DERIVED, is_derived};
 use super::draws::{SensitivityPlan, quantile};
 use super::draws::{check_mc_param, check_sensitivity};
@@ -19,12 +21,13 @@ use super::error::StudyError;
 use super::error::field;
 use super::file::{McParam, Sampling, StudyFile};
 use super::refine_plan::{RefinePlan, check_refine};
-use crate::io::{read_replay_csv, replay_clamp_note};
+pub use super::replays::ReplayKey;
+use super::variants::{build_templates, categorical_combos, check_panel_order, resolve_variants, set_leaf};
 use crate::model::Replay;
 use crate::model::check::validate_runnable;
 use crate::params::fields::{NumField, num_field};
 use crate::params::spec::{Kind, find};
-use crate::params::{Config, ControlMode, load, toml_error_line};
+use crate::params::{Config, toml_error_line};
 use crate::sample::{fnv1a_hex, lhs_permutation, mc_uniform};
 
 /// What a plan asks once it knows the study's size and before it validates every instance: whether
@@ -65,63 +68,6 @@ pub struct Plan {
     pub refine: Option<RefinePlan>,
 }
 
-/// At most this many combinations of categorical axis values (each is a configuration the plan builds).
-const MAX_CATEGORICAL_COMBOS: usize = 1 << 16;
-
-/// The configuration each variant × combination of categorical axis values starts from, built the way
-/// the study file reads (a TOML tree, each value set as a leaf).
-fn build_templates(
-    variants: &[(String, Config)],
-    axes: &[ResolvedAxis],
-    cat_axes: &[usize],
-    combos: usize,
-) -> Result<Vec<Config>, StudyError> {
-    let mut out = Vec::with_capacity(variants.len() * combos);
-    for (vname, vcfg) in variants {
-        for combo in 0..combos {
-            let mut tree = toml::Value::try_from(vcfg).expect("serialisable");
-            let mut rest = combo;
-            let mut what = Vec::new();
-            for &k in cat_axes.iter().rev() {
-                let a = &axes[k];
-                let v = &a.values[rest % a.values.len()];
-                rest /= a.values.len();
-                let leaf = match v {
-                    AxisValue::Text(t) if matches!(find(&a.param).map(|s| s.kind), Some(Kind::Bool)) => {
-                        toml::Value::Boolean(t == "true")
-                    }
-                    _ => v.to_toml(),
-                };
-                set_leaf(&mut tree, &a.param, leaf);
-                what.push(format!("{} = {v}", a.param));
-            }
-            let cfg: Config = tree.try_into().map_err(|e: toml::de::Error| {
-                field(
-                    format!("variant {vname} with {}", what.join(", ")),
-                    "…",
-                    e.message().split_whitespace().collect::<Vec<_>>().join(" "),
-                )
-            })?;
-            out.push(cfg);
-        }
-    }
-    Ok(out)
-}
-
-/// A replay sequence is read per file and sample time (rows are mapped to sample indices).
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct ReplayKey {
-    pub path: String,
-    pub t_s_bits: u64,
-}
-
-impl ReplayKey {
-    pub fn of(cfg: &Config) -> Option<Self> {
-        (cfg.controller.mode == ControlMode::Replay)
-            .then(|| Self { path: cfg.controller.replay_csv.clone(), t_s_bits: cfg.sim.t_s_s.to_bits() })
-    }
-}
-
 /// One expanded instance.
 #[derive(Clone, Debug)]
 pub struct InstanceSpec {
@@ -150,44 +96,6 @@ pub fn plan_from_path_gated(path: &std::path::Path, gate: Gate) -> Result<Plan, 
     plan_from_str_gated(&text, &name, gate)
 }
 
-/// A `set` table checked value by value: known paths, not set by the study itself, values of the
-/// parameter's kind. Field names as the user wrote them: `variant[0].set."sim.t_end_s"`.
-fn set_tree(
-    sets: &std::collections::BTreeMap<String, toml::Value>,
-    ctx: &str,
-) -> Result<Vec<(String, toml::Value)>, StudyError> {
-    let mut flat = flatten_sets(sets, ctx)?;
-    for (k, v) in &mut flat {
-        let key = format!("{ctx}.set.\"{k}\"");
-        not_managed(&key, k)?;
-        check_set_value(&key, k, v)?;
-        // a whole float for an integer parameter (2.0 for 2) is that integer
-        if let (Some((.., true)), toml::Value::Float(x)) = (num_range(k), &*v) {
-            *v = toml::Value::Integer(*x as i64);
-        }
-    }
-    Ok(flat)
-}
-
-fn apply_sets(cfg: &Config, sets: &[(String, toml::Value)], ctx: &str) -> Result<Config, StudyError> {
-    let mut tree = toml::Value::try_from(cfg).expect("a Config always serialises");
-    for (path, v) in sets {
-        set_leaf(&mut tree, path, v.clone());
-    }
-    tree.try_into::<Config>().map_err(|e| field(ctx, "…", e.message().split_whitespace().collect::<Vec<_>>().join(" ")))
-}
-
-fn set_leaf(tree: &mut toml::Value, path: &str, v: toml::Value) {
-    let mut node = tree;
-    let parts: Vec<&str> = path.split('.').collect();
-    for p in &parts[..parts.len() - 1] {
-        node = node.get_mut(*p).expect("path checked against the catalogue");
-    }
-    if let Some(t) = node.as_table_mut() {
-        t.insert(parts[parts.len() - 1].to_string(), v);
-    }
-}
-
 /// Validates the study and resolves its axes; asks `gate` (the cost check of
 /// [`super::estimate::cost_check`], or nothing) once the study's size is known; validates every
 /// instance it expands to. Nothing is created: every check a run could fail on later runs here.
@@ -203,49 +111,7 @@ pub fn plan_unvalidated(file: StudyFile) -> Result<Plan, StudyError> {
 
 fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result<Plan, StudyError> {
     check_name("name", &file.name)?;
-    let preset = file.base.preset.clone().unwrap_or_else(|| "paper".into());
-    let base_list =
-        load(Some(&preset), None, &[]).map_err(|e| StudyError::Config { context: "base.preset".into(), source: e })?;
-    if base_list.len() != 1 {
-        return Err(field(
-            "base.preset",
-            &preset,
-            "a study's base must be a single-instance preset (paper, paper-working, experiment, bare, …; `mrasweep presets`)",
-        ));
-    }
-    let base = apply_sets(&base_list[0].1, &set_tree(&file.base.set, "base")?, "base.set")?;
-    let mut variants = Vec::new();
-    let mut stems: Vec<(String, String)> = Vec::new();
-    for (i, v) in file.variant.iter().enumerate() {
-        let key = format!("variant[{i}].name");
-        check_name(&key, &v.name)?;
-        if variants.iter().any(|(n, _): &(String, Config)| n == &v.name) {
-            return Err(field(key, &v.name, "names a variant twice"));
-        }
-        let stem = file_stem(&v.name);
-        if let Some((other, _)) = stems.iter().find(|(_, s)| *s == stem) {
-            return Err(field(
-                key,
-                &v.name,
-                format!("and variant `{other}` have the same file name `{stem}` (only A-Z a-z 0-9 - . are kept)"),
-            ));
-        }
-        stems.push((v.name.clone(), stem));
-        let ctx = format!("variant[{i}]");
-        let c = apply_sets(&base, &set_tree(&v.set, &ctx)?, &format!("{ctx}.set"))?;
-        variants.push((v.name.clone(), c));
-    }
-    if variants.is_empty() {
-        variants.push(("base".into(), base));
-    }
-    // a variant nothing varies is checked as such; otherwise its instances are (an axis may supply
-    // what the variant lacks, e.g. the replay file)
-    if file.axis.is_empty() && file.monte_carlo.is_none() {
-        for (name, c) in &variants {
-            let context = if file.variant.is_empty() { "base".into() } else { format!("variant {name}") };
-            validate_runnable(c).map_err(|e| StudyError::Config { context, source: e })?;
-        }
-    }
+    let variants = resolve_variants(&file)?;
     let mut axes: Vec<ResolvedAxis> = Vec::new();
     for (i, a) in file.axis.iter().enumerate() {
         if axes.iter().any(|x| x.param == a.param) {
@@ -253,58 +119,11 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
         }
         axes.push(resolve_axis(i, a)?);
     }
-    let (mc_n, mc) = match &file.monte_carlo {
-        None => (1, Vec::new()),
-        Some(m) => {
-            if m.n == 0 || m.n > 10_000_000 {
-                return Err(field("monte_carlo.n", m.n, "needs 1 to 10000000 samples"));
-            }
-            for (j, p) in m.param.iter().enumerate() {
-                check_mc_param("monte_carlo", j, p, &axes, &m.param[..j])?;
-            }
-            (m.n, m.param.clone())
-        }
-    };
-    let sensitivity = check_sensitivity(&file, &axes)?;
-    let (mc_n, mc) = match (&sensitivity, &file.sensitivity) {
-        (Some(sp), Some(sa)) => (sp.design.points() as u32, sa.param.clone()),
-        _ => (mc_n, mc),
-    };
+    let (mc_n, mc, sensitivity) = resolve_draws(&file, &axes)?;
     let names = |cat: bool| axes.iter().filter(|a| a.categorical == cat).map(|a| a.param.clone()).collect::<Vec<_>>();
     check_plot(&file.plot, &names(false), &names(true), &mc.iter().map(|p| p.param.clone()).collect::<Vec<_>>())?;
-    for (i, name) in file.plot.panel_order.iter().enumerate() {
-        if !variants.iter().any(|(n, _)| n == name) {
-            let known: Vec<&str> = variants.iter().map(|(n, _)| n.as_str()).collect();
-            return Err(field(
-                &format!("plot.panel_order[{i}]"),
-                name,
-                format!(
-                    "is not a variant of this study (its variants: {}){}",
-                    known.join(", "),
-                    crate::suggest::did_you_mean(name, known.iter().copied())
-                ),
-            ));
-        }
-    }
-    // the instance count, without overflow: variants × grid × samples
-    let n_instances = axes
-        .iter()
-        .try_fold(variants.len() as u64, |n, a| n.checked_mul(a.values.len() as u64))
-        .and_then(|n| n.checked_mul(mc_n as u64));
-    let Some(n_instances) = n_instances else {
-        return Err(field(
-            "study",
-            "variants × axis lengths × monte_carlo.n",
-            "more than 2^64 instances: shrink the axes or the samples",
-        ));
-    };
-    if n_instances > u32::MAX as u64 {
-        return Err(field(
-            "study",
-            n_instances,
-            "more than 2^32 instances (instance ids key the noise as 32-bit words): shrink the axes or the samples",
-        ));
-    }
+    check_panel_order(&file, &variants)?;
+    let n_instances = count_instances(variants.len(), &axes, mc_n)?;
     let refine = check_refine(&file, &axes, variants.len(), n_instances)?;
     let lhs = match &file.monte_carlo {
         Some(m) if m.sampling == Sampling::Lhs => {
@@ -312,19 +131,7 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
         }
         _ => Vec::new(),
     };
-    let cat_axes: Vec<usize> =
-        (0..axes.len()).filter(|&k| axes[k].values.iter().any(|v| matches!(v, AxisValue::Text(_)))).collect();
-    let cat_combos = cat_axes
-        .iter()
-        .try_fold(1usize, |n, &k| n.checked_mul(axes[k].values.len()))
-        .filter(|&n| n.saturating_mul(variants.len()) <= MAX_CATEGORICAL_COMBOS);
-    let Some(cat_combos) = cat_combos else {
-        return Err(field(
-            "study",
-            "variants × categorical axis lengths",
-            format!("more than {MAX_CATEGORICAL_COMBOS} combinations of variants and categorical values"),
-        ));
-    };
+    let (cat_axes, cat_combos) = categorical_combos(&axes, variants.len())?;
     let templates = build_templates(&variants, &axes, &cat_axes, cat_combos)?;
     let input_fields = axes
         .iter()
@@ -366,64 +173,61 @@ fn plan_checked(file: StudyFile, gate: Gate, validate_instances: bool) -> Result
         None => plan.validate_all()?,
     };
     plan.read_replays(replay_keys)?;
-    plan.notes.extend(plan.load_at_start_notes());
-    if let Some(r) = &plan.refine {
-        plan.notes.push(format!(
-            "[refine]: after the grid's {} instances, up to {} rounds refine the cells of {} × {} where {} changes (to 1/{} of a cell{}); each round's size depends on the edge",
-            plan.n_instances,
-            r.levels,
-            plan.axes[r.kx].param,
-            plan.axes[r.ky].param,
-            r.criterion.describe(),
-            1u64 << r.levels,
-            if r.budget == u64::MAX { String::new() } else { format!(", at most {} instances in all", r.budget) }
-        ));
-    }
-    for (key, p) in [("plot.x", &plan.file.plot.x), ("plot.y", &plan.file.plot.y)] {
-        if let Some(a) = p.as_ref().and_then(|p| plan.axes.iter().find(|a| &a.param == p))
-            && a.values.len() == 1
-        {
-            plan.notes.push(format!(
-                "{key} = {} has one value: its heatmaps are a single row or column (give the axis more points, or plot other axes)",
-                a.param
-            ));
-        }
-    }
-    if folder_name(&plan.file.name) != plan.file.name {
-        plan.notes.push(format!(
-            "the study's name `{}` is written `{}` in folder names",
-            plan.file.name,
-            folder_name(&plan.file.name)
-        ));
-    }
+    plan.add_notes();
     Ok(plan)
 }
 
-impl Plan {
-    /// One note per variant that applies an active load from t = 0 (`scenario.load_initial_nm`, set or
-    /// varied): its start is a start under load, which a drive meets only with a holding brake and
-    /// premagnetisation.
-    fn load_at_start_notes(&self) -> Vec<String> {
-        let varied = self.axes.iter().any(|a| a.param == "scenario.load_initial_nm")
-            || self.mc.iter().any(|p| p.param == "scenario.load_initial_nm");
-        self.variants
-            .iter()
-            .filter(|(_, c)| varied || c.scenario.load_initial_nm != 0.0)
-            .map(|(name, c)| {
-                let how = if crate::model::start_sequence::start_plan(c).is_some() {
-                    if c.controller.brake {
-                        "premagnetised with the holding brake on, the load pulls from its release"
-                    } else {
-                        "premagnetised without a brake: the load turns the rotor while it premagnetises"
-                    }
-                } else {
-                    "an immediate start: the load pulls at standstill before any flux exists"
-                };
-                format!("variant `{name}` starts under load (scenario.load_initial_nm from t = 0; {how})")
-            })
-            .collect()
-    }
+/// The drawn parameters: `[monte_carlo]`'s samples, or `[sensitivity]`'s design (its points per
+/// grid cell), each parameter checked.
+fn resolve_draws(
+    file: &StudyFile,
+    axes: &[ResolvedAxis],
+) -> Result<(u32, Vec<McParam>, Option<SensitivityPlan>), StudyError> {
+    let (mc_n, mc) = match &file.monte_carlo {
+        None => (1, Vec::new()),
+        Some(m) => {
+            if m.n == 0 || m.n > 10_000_000 {
+                return Err(field("monte_carlo.n", m.n, "needs 1 to 10000000 samples"));
+            }
+            for (j, p) in m.param.iter().enumerate() {
+                check_mc_param("monte_carlo", j, p, &axes, &m.param[..j])?;
+            }
+            (m.n, m.param.clone())
+        }
+    };
+    let sensitivity = check_sensitivity(&file, &axes)?;
+    let (mc_n, mc) = match (&sensitivity, &file.sensitivity) {
+        (Some(sp), Some(sa)) => (sp.design.points() as u32, sa.param.clone()),
+        _ => (mc_n, mc),
+    };
+    Ok((mc_n, mc, sensitivity))
+}
 
+/// The instance count, without overflow: variants × grid × samples, at most 2^32.
+fn count_instances(n_variants: usize, axes: &[ResolvedAxis], mc_n: u32) -> Result<u64, StudyError> {
+    // the instance count, without overflow: variants × grid × samples
+    let n_instances = axes
+        .iter()
+        .try_fold(n_variants as u64, |n, a| n.checked_mul(a.values.len() as u64))
+        .and_then(|n| n.checked_mul(mc_n as u64));
+    let Some(n_instances) = n_instances else {
+        return Err(field(
+            "study",
+            "variants × axis lengths × monte_carlo.n",
+            "more than 2^64 instances: shrink the axes or the samples",
+        ));
+    };
+    if n_instances > u32::MAX as u64 {
+        return Err(field(
+            "study",
+            n_instances,
+            "more than 2^32 instances (instance ids key the noise as 32-bit words): shrink the axes or the samples",
+        ));
+    }
+    Ok(n_instances)
+}
+
+impl Plan {
     /// Column names of the varied inputs, in results order. A relative draw is a factor on the
     /// variant's value, and its column says so: `machine.r_s_ohm_factor`.
     pub fn input_columns(&self) -> Vec<String> {
@@ -727,35 +531,6 @@ impl Plan {
                 .find_first(|&id| check(id).is_err())
                 .and_then(|id| check(id).err())
                 .expect("an instance failed")),
-        }
-    }
-
-    /// Reads each replay file the study names once, before anything runs.
-    fn read_replays(&mut self, keys: Vec<ReplayKey>) -> Result<(), StudyError> {
-        for key in keys {
-            let t_s = f64::from_bits(key.t_s_bits);
-            let rows = read_replay_csv(std::path::Path::new(&key.path), t_s)
-                .map_err(|m| field("controller.replay_csv", &key.path, m.to_string()))?;
-            let u_dc = self
-                .variants
-                .iter()
-                .map(|v| &v.1)
-                .find(|c| ReplayKey::of(c).as_ref() == Some(&key))
-                .map_or(self.variants[0].1.inverter.u_dc_v, |c| c.inverter.u_dc_v);
-            if let Some(note) = replay_clamp_note(&key.path, &rows, u_dc) {
-                self.notes.push(note);
-            }
-            self.replays.push((key, rows));
-        }
-        Ok(())
-    }
-
-    /// The replay sequence an instance's configuration names (empty when it does not replay).
-    pub fn replay_for(&self, cfg: &Config) -> &Replay {
-        static EMPTY: Replay = Vec::new();
-        match ReplayKey::of(cfg) {
-            Some(k) => self.replays.iter().find(|(key, _)| *key == k).map_or(&EMPTY, |(_, r)| r),
-            None => &EMPTY,
         }
     }
 }

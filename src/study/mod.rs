@@ -13,14 +13,17 @@ pub mod file;
 pub mod manifest;
 pub mod map_line;
 pub mod merge;
+pub mod notes;
 pub mod pipeline;
 pub mod refine;
 pub mod refine_plan;
 pub mod refine_run;
+pub mod replays;
 pub mod results;
 pub mod row;
 pub mod run;
 pub mod shipped;
+pub mod variants;
 
 pub use error::StudyError;
 pub use expand::{InstanceSpec, Plan};

@@ -68,10 +68,10 @@ impl Pipeline<'_> {
     /// a run after its very last batch).
     ///
     /// The pipeline: while batch k simulates, batch k + 1 is expanded (a scoped thread) and batch
-    /// k − 1 is written (the writer thread: rows appended and synced, then acknowledged; the manifest
-    /// counts a batch only once it is acknowledged). At most one batch waits for the writer. The test
-    /// hook `abort_after` waits for each acknowledgement, so an aborted run has written exactly that
-    /// many batches.
+    /// k − 1 is written (the writer thread, [`write_batches`]: rows appended and synced, then
+    /// acknowledged; the manifest counts a batch only once it is acknowledged, [`Self::acknowledged`]).
+    /// At most one batch waits for the writer. The test hook `abort_after` waits for each
+    /// acknowledgement, so an aborted run has written exactly that many batches.
     pub fn run(
         &mut self,
         n_batches: u64,
@@ -81,112 +81,27 @@ impl Pipeline<'_> {
     ) -> Result<Vec<(u64, bool)>, RunError> {
         let first = self.next;
         self.next += n_batches;
-        // batches a resumed folder holds: counted, not run
-        let held = self.skip.saturating_sub(first).min(n_batches);
-        for b in 0..held {
-            let n = batch_ids(b).len() as u64;
-            self.instances_done += n;
-            self.done_steps += n * self.steps_max;
-        }
+        let held = self.count_held(first, n_batches, batch_ids);
         if held == n_batches {
             return Ok(Vec::new());
         }
         let plan = self.plan;
         let out = self.out;
-        let results_err = |source| RunError::Results { path: out.display().to_string(), source };
-        // a batch's instances, expanded in parallel (an instance refinement adds between grid values
-        // is validated here: the plan validated the grid's)
-        let expand = |b: u64| -> Result<(Vec<InstanceSpec>, f64), StudyError> {
-            use rayon::prelude::*;
-            let t = Instant::now();
-            let specs = batch_ids(b)
-                .into_par_iter()
-                .map(|id| {
-                    let spec = plan.instance(id)?;
-                    if id >= plan.n_instances {
-                        crate::model::check::validate_runnable(&spec.cfg).map_err(|e| StudyError::Config {
-                            context: format!("refined instance {id} (variant {})", spec.variant),
-                            source: e,
-                        })?;
-                    }
-                    Ok(spec)
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok((specs, t.elapsed().as_secs_f64()))
-        };
+        let end = Batches { first, n: n_batches, last };
+        let expand = |b: u64| expand_batch(plan, batch_ids(b));
         let mut values: Vec<(u64, bool)> = Vec::new();
-        let mut results = self.results.take().expect("the results writer");
+        let results = self.results.take().expect("the results writer");
         let parallel = !self.engine.uses_host_threads();
-        let types = super::row::layout(plan);
         let finished = std::thread::scope(|scope| -> Result<ResultsWriter, RunError> {
             let (to_writer, batches) = std::sync::mpsc::sync_channel::<Written>(1);
-            let (to_main, acks) = std::sync::mpsc::channel::<Result<(u64, u64, u64, f64), DatasetError>>();
-            // beside a GPU the host's cores are free: rows are formatted in parallel, in chunks; beside
-            // the CPU engine the writer is one thread sharing the cores with the simulation
-            let writer = scope.spawn(move || {
-                use rayon::prelude::*;
-                let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), DatasetError> {
-                    let c = cells(s, &r.outcome, &types);
-                    let (mut line, mut scratch) = (Vec::with_capacity(512), String::new());
-                    super::dataset::format_row(&c, &mut line, &mut scratch)?;
-                    Ok((line, c))
-                };
-                for (b, specs, outcomes) in batches {
-                    let t = Instant::now();
-                    let wrote = if parallel {
-                        specs.chunks(4096).zip(outcomes.chunks(4096)).try_for_each(|(s, o)| {
-                            let rows: Vec<_> = s.par_iter().zip(o).map(format).collect::<Result<_, _>>()?;
-                            rows.iter().try_for_each(|(line, c)| results.push_formatted(line, c))
-                        })
-                    } else {
-                        specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome, &types)))
-                    }
-                    .and_then(|_| results.sync());
-                    let failed = wrote.is_err();
-                    let n = specs.len() as u64;
-                    if to_main.send(wrote.map(|bytes| (b, bytes, n, t.elapsed().as_secs_f64()))).is_err() || failed {
-                        break;
-                    }
-                }
-                results
-            });
-            // a written batch: counted in the manifest, reported, and the abort hook asked
-            let written = |p: &mut Self, ack: Result<(u64, u64, u64, f64), DatasetError>| -> Result<(), RunError> {
-                let (b, bytes, n, write_s) = ack.map_err(results_err)?;
-                p.manifest.timings.write_s += write_s;
-                p.manifest.results_bytes = bytes;
-                p.manifest.batches_done = b + 1;
-                p.write_manifest()?;
-                p.instances_done += n;
-                let now = p.at(p.done_steps, true);
-                (p.progress)(now);
-                p.new_batches += 1;
-                if p.abort_after == Some(p.new_batches) && !(last && b + 1 == first + n_batches) {
-                    return Err(RunError::Aborted(p.new_batches));
-                }
-                Ok(())
-            };
+            let (to_main, acks) = std::sync::mpsc::channel::<Result<Ack, DatasetError>>();
+            let writer = scope.spawn(move || write_batches(results, plan, parallel, batches, to_main));
             let mut next = Some(expand(held)).transpose()?;
             for b in held..n_batches {
                 let (specs, expand_s) = next.take().expect("expanded ahead");
                 self.manifest.timings.expand_s += expand_s;
                 let ahead = (b + 1 < n_batches).then(|| scope.spawn(move || expand(b + 1)));
-                let t1 = Instant::now();
-                let jobs: Vec<Job> =
-                    specs.iter().map(|s| Job { cfg: &s.cfg, replay: plan.replay_for(&s.cfg), trace: false }).collect();
-                let before = self.done_steps;
-                let (total, done, all) = (self.steps_total, self.instances_done, self.instances_total);
-                let report = move |d: u64| RunProgress {
-                    steps_done: (before + d).min(total),
-                    steps_total: total,
-                    batch_written: false,
-                    instances_done: done,
-                    instances_total: all,
-                };
-                let outcomes = self.engine.run(&jobs, 0, &mut |d, _| (self.progress)(report(d)))?;
-                self.manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
-                self.done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(j.cfg)).sum::<u64>();
-                drop(jobs);
+                let outcomes = self.simulate(&specs)?;
                 if let Some(c) = criterion {
                     values
                         .extend(specs.iter().zip(&outcomes).map(|(s, r)| (s.id, c.holds_outcome(&r.outcome, &s.cfg))));
@@ -199,16 +114,16 @@ impl Pipeline<'_> {
                 }
                 if self.abort_after.is_some() {
                     let ack = acks.recv().map_err(|_| out_err(out, "the results writer stopped"))?;
-                    written(self, ack)?;
+                    self.acknowledged(ack, end)?;
                 }
                 while let Ok(ack) = acks.try_recv() {
-                    written(self, ack)?;
+                    self.acknowledged(ack, end)?;
                 }
             }
             drop(to_writer);
             let results = writer.join().expect("the results writer");
             while let Ok(ack) = acks.recv() {
-                written(self, ack)?;
+                self.acknowledged(ack, end)?;
             }
             if self.manifest.batches_done < first + n_batches {
                 return Err(out_err(
@@ -221,4 +136,135 @@ impl Pipeline<'_> {
         self.results = Some(finished);
         Ok(values)
     }
+
+    /// Counts the batches among `first … first + n_batches` that a resumed folder holds (they are
+    /// not run) into the progress; returns how many.
+    fn count_held(&mut self, first: u64, n_batches: u64, batch_ids: &dyn Fn(u64) -> Vec<u64>) -> u64 {
+        let held = self.skip.saturating_sub(first).min(n_batches);
+        for b in 0..held {
+            let n = batch_ids(b).len() as u64;
+            self.instances_done += n;
+            self.done_steps += n * self.steps_max;
+        }
+        held
+    }
+
+    /// Simulates one batch on the engine, reporting its progress as it goes.
+    fn simulate(&mut self, specs: &[InstanceSpec]) -> Result<Vec<JobResult>, RunError> {
+        let plan = self.plan;
+        let t1 = Instant::now();
+        let jobs: Vec<Job> =
+            specs.iter().map(|s| Job { cfg: &s.cfg, replay: plan.replay_for(&s.cfg), trace: false }).collect();
+        let before = self.done_steps;
+        let (total, done, all) = (self.steps_total, self.instances_done, self.instances_total);
+        let report = move |d: u64| RunProgress {
+            steps_done: (before + d).min(total),
+            steps_total: total,
+            batch_written: false,
+            instances_done: done,
+            instances_total: all,
+        };
+        let progress = &mut self.progress;
+        let outcomes = self.engine.run(&jobs, 0, &mut |d, _| progress(report(d)))?;
+        self.manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
+        self.done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(j.cfg)).sum::<u64>();
+        Ok(outcomes)
+    }
+
+    /// A written batch: counted in the manifest (written before anything else counts it), reported,
+    /// and the abort hook asked.
+    fn acknowledged(&mut self, ack: Result<Ack, DatasetError>, end: Batches) -> Result<(), RunError> {
+        let ack = ack.map_err(|source| RunError::Results { path: self.out.display().to_string(), source })?;
+        self.manifest.timings.write_s += ack.write_s;
+        self.manifest.results_bytes = ack.bytes;
+        self.manifest.batches_done = ack.batch + 1;
+        self.write_manifest()?;
+        self.instances_done += ack.instances;
+        let now = self.at(self.done_steps, true);
+        (self.progress)(now);
+        self.new_batches += 1;
+        if self.abort_after == Some(self.new_batches) && !(end.last && ack.batch + 1 == end.first + end.n) {
+            return Err(RunError::Aborted(self.new_batches));
+        }
+        Ok(())
+    }
+}
+
+/// The batches one [`Pipeline::run`] runs: from run-wide batch `first`, `n` of them, and whether
+/// they are the run's last.
+#[derive(Clone, Copy)]
+struct Batches {
+    first: u64,
+    n: u64,
+    last: bool,
+}
+
+/// The writer's acknowledgement of a batch made durable: its run-wide number, the length of the
+/// results part after it, its instances and the seconds writing took.
+struct Ack {
+    batch: u64,
+    bytes: u64,
+    instances: u64,
+    write_s: f64,
+}
+
+/// A batch's instances, expanded in parallel (an instance refinement adds between grid values is
+/// validated here: the plan validated the grid's), and the seconds it took.
+fn expand_batch(plan: &Plan, ids: Vec<u64>) -> Result<(Vec<InstanceSpec>, f64), StudyError> {
+    use rayon::prelude::*;
+    let t = Instant::now();
+    let specs = ids
+        .into_par_iter()
+        .map(|id| {
+            let spec = plan.instance(id)?;
+            if id >= plan.n_instances {
+                crate::model::check::validate_runnable(&spec.cfg).map_err(|e| StudyError::Config {
+                    context: format!("refined instance {id} (variant {})", spec.variant),
+                    source: e,
+                })?;
+            }
+            Ok(spec)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((specs, t.elapsed().as_secs_f64()))
+}
+
+/// The writer thread: each batch's rows appended to the results and synced, then acknowledged;
+/// stops at the first error (its acknowledgement carries it) and hands the writer back. Beside a GPU
+/// (`parallel`) the host's cores are free: rows are formatted in parallel, in chunks; beside the CPU
+/// engine the writer is one thread sharing the cores with the simulation.
+fn write_batches(
+    mut results: ResultsWriter,
+    plan: &Plan,
+    parallel: bool,
+    batches: std::sync::mpsc::Receiver<Written>,
+    to_main: std::sync::mpsc::Sender<Result<Ack, DatasetError>>,
+) -> ResultsWriter {
+    use rayon::prelude::*;
+    let types = super::row::layout(plan);
+    let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), DatasetError> {
+        let c = cells(s, &r.outcome, &types);
+        let (mut line, mut scratch) = (Vec::with_capacity(512), String::new());
+        super::dataset::format_row(&c, &mut line, &mut scratch)?;
+        Ok((line, c))
+    };
+    for (batch, specs, outcomes) in batches {
+        let t = Instant::now();
+        let wrote = if parallel {
+            specs.chunks(4096).zip(outcomes.chunks(4096)).try_for_each(|(s, o)| {
+                let rows: Vec<_> = s.par_iter().zip(o).map(format).collect::<Result<_, _>>()?;
+                rows.iter().try_for_each(|(line, c)| results.push_formatted(line, c))
+            })
+        } else {
+            specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome, &types)))
+        }
+        .and_then(|_| results.sync());
+        let failed = wrote.is_err();
+        let instances = specs.len() as u64;
+        let ack = wrote.map(|bytes| Ack { batch, bytes, instances, write_s: t.elapsed().as_secs_f64() });
+        if to_main.send(ack).is_err() || failed {
+            break;
+        }
+    }
+    results
 }
