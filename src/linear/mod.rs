@@ -12,7 +12,7 @@ pub mod study;
 
 use crate::model::Instance;
 use crate::params::{Config, ControlMode, InverterModel, Startup};
-use nalgebra::Complex;
+use nalgebra::{Complex, DMatrix, DVector};
 use point::{Loop, REL_STEP, eigenvalues, eigenvector};
 use serde::Serialize;
 
@@ -139,21 +139,8 @@ fn not_invariant(cfg: &Config) -> Linearised {
 /// Linearises the loop of `cfg` about the state `end` it ended its run in; `starts` are further
 /// starting points for Newton (fixed points of neighbouring instances: continuation).
 pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)]) -> Linearised {
-    if !matches!(cfg.controller.mode, ControlMode::Sensorless | ControlMode::ObserverOnly) {
-        return Linearised::refused(
-            LinClass::NotApplicable,
-            "not a closed observer loop (V/Hz or replay): it applies to controller.mode = sensorless or observer_only"
-                .into(),
-        );
-    }
-    let aid = &end.startup;
-    if (aid.kind != Startup::None && cfg.controller.mode == ControlMode::Sensorless && aid.aided())
-        || (aid.hold_start && aid.observer_held())
-    {
-        return Linearised::refused(
-            LinClass::NotApplicable,
-            "the start-up aid still runs the loop (never handed over): linearise a run that hands over (see `sim`'s outcome), or set controller.startup=none".into(),
-        );
+    if let Some(refused) = not_a_closed_loop(cfg, end) {
+        return refused;
     }
     let mut lp = Loop::about(end.clone(), cfg);
     let z_end = lp.z0.clone();
@@ -162,27 +149,7 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
     if defect > ROTATION_TOL {
         return not_invariant(cfg);
     }
-    // Newton from each start in turn, the loop's live states found at the start and again at the
-    // fixed point (a clamp active at one may not be at the other)
-    let mut found = None;
-    let mut why = String::new();
-    let tries = std::iter::once(("end state".to_string(), z_end)).chain(starts.iter().cloned());
-    for (name, full) in tries {
-        lp.prune_at(&full);
-        let attempt = lp.newton(&lp.start()).and_then(|(zf, it)| {
-            let fixed = lp.expand(&zf);
-            let before = lp.live.clone();
-            lp.prune_at(&fixed);
-            if lp.live == before { Ok((zf, it)) } else { lp.newton(&lp.start()).map(|(z, i)| (z, it + i)) }
-        });
-        match attempt {
-            Ok((zf, it)) => {
-                found = Some((zf, it, name));
-                break;
-            }
-            Err(e) => why += &format!("{}{name}: {e}", if why.is_empty() { "" } else { "; " }),
-        }
-    }
+    let (found, why) = fixed_point(&mut lp, z_end, starts);
     let (dead, frozen) = lp.prune_at(&lp.z0.clone());
     let held = dead.iter().chain(&frozen).cloned().collect::<Vec<_>>().join(" ");
     let Some((zf, iters, start)) = found else {
@@ -196,15 +163,7 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
     }
     let j = lp.jacobian(&zf, REL_STEP);
     let j10 = lp.jacobian(&zf, 10.0 * REL_STEP);
-    // the two Jacobians, each entry relative to its states' scales (ρ itself is no test: a repeated
-    // eigenvalue moves with the square root of any error)
-    let scales: Vec<f64> = lp.live.iter().map(|&c| lp.scale[c]).collect();
-    let mut jump = 0.0f64;
-    for r in 0..j.nrows() {
-        for c in 0..j.ncols() {
-            jump = jump.max(((j[(r, c)] - j10[(r, c)]) * scales[c] / scales[r]).abs());
-        }
-    }
+    let jump = jacobian_jump(&lp, &j, &j10);
     let eig = eigenvalues(&j);
     let rho = eig.iter().map(|l| l.norm()).fold(0.0, f64::max);
     let dom = eig
@@ -213,21 +172,7 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
         .filter(|l| l.norm() >= rho * (1.0 - 1e-12))
         .max_by(|a, b| a.im.total_cmp(&b.im))
         .unwrap_or(Complex::new(f64::NAN, 0.0));
-    let v = eigenvector(&j, dom);
-    // the dominant mode's parts, a vector's d and q together, relative to each state's scale
-    let mut parts: Vec<(String, f64)> = Vec::new();
-    for (k, &c) in lp.live.iter().enumerate() {
-        let name = lp.coords[c].name.trim_end_matches(".d").trim_end_matches(".q").to_string();
-        let w = (v[k].norm() / lp.scale[c]).powi(2);
-        match parts.iter_mut().find(|p| p.0 == name) {
-            Some(p) => p.1 += w,
-            None => parts.push((name, w)),
-        }
-    }
-    let top = parts.iter().map(|p| p.1.sqrt()).fold(0.0, f64::max);
-    parts.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let mode_states =
-        parts.iter().take(4).map(|(n, w)| format!("{n} {:.2}", w.sqrt() / top)).collect::<Vec<_>>().join(", ");
+    let mode_states = mode_states(&lp, &eigenvector(&j, dom));
     let ks = kinks::kinks(&lp.instance_at_point(&zf));
     let (near, active) = kinks::nearest(&ks);
     let sigma = rho.ln() / lp.t_s;
@@ -265,6 +210,90 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
         fixed_point: Some(lp.expand(&zf)),
         eigenvalues: eig,
     }
+}
+
+/// Refused before any work: not a closed observer loop, or the start-up aid still runs it.
+fn not_a_closed_loop(cfg: &Config, end: &Instance<f64>) -> Option<Linearised> {
+    if !matches!(cfg.controller.mode, ControlMode::Sensorless | ControlMode::ObserverOnly) {
+        return Some(Linearised::refused(
+            LinClass::NotApplicable,
+            "not a closed observer loop (V/Hz or replay): it applies to controller.mode = sensorless or observer_only"
+                .into(),
+        ));
+    }
+    let aid = &end.startup;
+    if (aid.kind != Startup::None && cfg.controller.mode == ControlMode::Sensorless && aid.aided())
+        || (aid.hold_start && aid.observer_held())
+    {
+        return Some(Linearised::refused(
+            LinClass::NotApplicable,
+            "the start-up aid still runs the loop (never handed over): linearise a run that hands over (see `sim`'s outcome), or set controller.startup=none".into(),
+        ));
+    }
+    None
+}
+
+/// Newton from each start in turn (the end state first), the loop's live states found at the start
+/// and again at the fixed point (a clamp active at one may not be at the other): the point, its
+/// iterations and the start's name, or why every start failed.
+fn fixed_point(
+    lp: &mut Loop,
+    z_end: Vec<f64>,
+    starts: &[(String, Vec<f64>)],
+) -> (Option<(Vec<f64>, u32, String)>, String) {
+    let mut found = None;
+    let mut why = String::new();
+    let tries = std::iter::once(("end state".to_string(), z_end)).chain(starts.iter().cloned());
+    for (name, full) in tries {
+        lp.prune_at(&full);
+        let attempt = lp.newton(&lp.start()).and_then(|(zf, it)| {
+            let fixed = lp.expand(&zf);
+            let before = lp.live.clone();
+            lp.prune_at(&fixed);
+            if lp.live == before { Ok((zf, it)) } else { lp.newton(&lp.start()).map(|(z, i)| (z, it + i)) }
+        });
+        match attempt {
+            Ok((zf, it)) => {
+                found = Some((zf, it, name));
+                break;
+            }
+            Err(e) => why += &format!("{}{name}: {e}", if why.is_empty() { "" } else { "; " }),
+        }
+    }
+    (found, why)
+}
+
+/// How much the Jacobian changes between the differencing steps, each entry relative to its states'
+/// scales (ρ itself is no test: a repeated eigenvalue moves with the square root of any error).
+fn jacobian_jump(lp: &Loop, j: &DMatrix<f64>, j10: &DMatrix<f64>) -> f64 {
+    let scales: Vec<f64> = lp.live.iter().map(|&c| lp.scale[c]).collect();
+    let mut jump = 0.0f64;
+    for r in 0..j.nrows() {
+        for c in 0..j.ncols() {
+            jump = jump.max(((j[(r, c)] - j10[(r, c)]) * scales[c] / scales[r]).abs());
+        }
+    }
+    jump
+}
+
+/// The dominant mode's parts, a vector's d and q together, relative to each state's scale: the four
+/// largest, as "state share" relative to the largest.
+fn mode_states(lp: &Loop, v: &DVector<Complex<f64>>) -> String {
+    // the dominant mode's parts, a vector's d and q together, relative to each state's scale
+    let mut parts: Vec<(String, f64)> = Vec::new();
+    for (k, &c) in lp.live.iter().enumerate() {
+        let name = lp.coords[c].name.trim_end_matches(".d").trim_end_matches(".q").to_string();
+        let w = (v[k].norm() / lp.scale[c]).powi(2);
+        match parts.iter_mut().find(|p| p.0 == name) {
+            Some(p) => p.1 += w,
+            None => parts.push((name, w)),
+        }
+    }
+    let top = parts.iter().map(|p| p.1.sqrt()).fold(0.0, f64::max);
+    parts.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mode_states =
+        parts.iter().take(4).map(|(n, w)| format!("{n} {:.2}", w.sqrt() / top)).collect::<Vec<_>>().join(", ");
+    mode_states
 }
 
 /// A start for Newton that does not depend on the observer holding the loop: the same run with the

@@ -7,7 +7,7 @@ use super::error::ReportError;
 use crate::model::OutcomeClass;
 use crate::study::expand::Plan;
 use crate::study::file::StudyFile;
-use crate::study::results::{ColType, ResultsError, Rows, column};
+use crate::study::results::{ColType, ResultsError, Row, Rows, column};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -242,65 +242,174 @@ pub fn report_columns(study: &StudyFile) -> impl Fn(&str) -> bool + use<> {
     move |name: &str| wanted.contains(name)
 }
 
-/// Reads `path` (a results CSV) once and gathers what the report of `study` needs.
+/// A key column of the results: its index, its name, whether its type is text.
+type KeyCol = (usize, String, bool);
+
+/// The columns of a results file the report reads (None: the file has none of that name).
+struct Columns {
+    variant: usize,
+    diverged: usize,
+    outcome: Option<usize>,
+    id: Option<usize>,
+    reason: Option<usize>,
+    at: Option<usize>,
+    t0: Option<usize>,
+    flags: Option<usize>,
+    warnings: Option<usize>,
+    refine_level: Option<usize>,
+    /// The categorical axes, which name the summary groups.
+    cat: Vec<KeyCol>,
+    metrics: Vec<Option<usize>>,
+    gain: Option<usize>,
+    law_active: Option<usize>,
+    law: Option<usize>,
+    /// A figure's x and y axes and the further axes that name its cases.
+    grid: Option<(usize, Option<usize>, Vec<KeyCol>)>,
+}
+
+impl Columns {
+    fn find<R: std::io::Read>(rows: &Rows<R>, study: &StudyFile, path: &Path) -> Result<Self, ReportError> {
+        let needs = |name: &str| rows.col(name).ok_or_else(|| ResultsError::NoColumn(name.into()).in_file(path));
+        let plot =
+            |key: &'static str, value: &str| ReportError::PlotColumn { path: path.into(), key, value: value.into() };
+        let key_col = |a: &crate::study::file::Axis| {
+            Some((rows.col(&a.param)?, a.param.clone(), column(&a.param).ty == ColType::Text))
+        };
+        let (layout, _) = figure_layout(study);
+        let (x, y) = match &layout {
+            Layout::Maps { x, y } => (Some(x.as_str()), Some(y.as_str())),
+            Layout::Profile { x } => (Some(x.as_str()), None),
+            Layout::Nothing => (None, None),
+        };
+        let grid = match x {
+            Some(x) => Some((
+                rows.col(x).ok_or_else(|| plot("x", x))?,
+                match y {
+                    Some(y) => Some(rows.col(y).ok_or_else(|| plot("y", y))?),
+                    None => None,
+                },
+                study.axis.iter().filter(|a| a.param != x && Some(a.param.as_str()) != y).filter_map(key_col).collect(),
+            )),
+            None => None,
+        };
+        let metrics: Vec<Option<usize>> = study.plot.metrics.iter().map(|m| rows.col(m)).collect();
+        if grid.is_some()
+            && let Some(m) = study.plot.metrics.iter().zip(&metrics).find(|(_, c)| c.is_none())
+        {
+            return Err(plot("metrics", m.0));
+        }
+        Ok(Columns {
+            variant: needs("variant")?,
+            diverged: needs("diverged")?,
+            outcome: rows.col("outcome"),
+            id: rows.col("id"),
+            reason: rows.col("outcome_reason"),
+            at: rows.col("outcome_at_s"),
+            t0: rows.col("scenario_t0_s"),
+            flags: rows.col("outcome_flags"),
+            warnings: rows.col("warnings"),
+            refine_level: rows.col(crate::study::row::REFINE_LEVEL),
+            cat: study.axis.iter().filter(|a| is_categorical(a)).filter_map(key_col).collect(),
+            metrics,
+            gain: rows.col("comp_loop_gain"),
+            law_active: rows.col("t_r_law_active_s"),
+            law: rows.col("trid.method"),
+            grid,
+        })
+    }
+}
+
+/// A figure's grid as it is gathered: the axis values met, each case's rows, the variants and the
+/// further axes' combinations in order of first appearance.
+#[derive(Default)]
+struct GridAcc {
+    xs: std::collections::HashSet<u64>,
+    ys: std::collections::HashSet<u64>,
+    cases: BTreeMap<(String, String), Case>,
+    variants: Vec<String>,
+    others: Vec<String>,
+    // (what is already in `variants` and `others`: looked up by &str, a String made only when new)
+    seen_variants: std::collections::HashSet<String>,
+    seen_others: std::collections::HashSet<String>,
+}
+
+/// One row as the grid takes it.
+struct GridRow<'a> {
+    variant: &'a str,
+    other: String,
+    x: f64,
+    y: f64,
+    class: OutcomeClass,
+    diverged: bool,
+    at_bound: bool,
+    values: &'a [f64],
+}
+
+impl GridAcc {
+    fn add(&mut self, r: GridRow) {
+        if !self.seen_variants.contains(r.variant) {
+            self.seen_variants.insert(r.variant.to_string());
+            self.variants.push(r.variant.to_string());
+        }
+        if !self.seen_others.contains(&r.other) {
+            self.seen_others.insert(r.other.clone());
+            self.others.push(r.other.clone());
+        }
+        let case = self.cases.entry((r.variant.to_string(), r.other)).or_default();
+        if !r.x.is_nan() {
+            self.xs.insert(r.x.to_bits());
+        }
+        if !r.y.is_nan() {
+            self.ys.insert(r.y.to_bits());
+        }
+        case.x.push(r.x);
+        case.y.push(r.y);
+        case.class.push(r.class);
+        case.diverged.push(r.diverged);
+        case.at_bound.push(r.at_bound);
+        case.metric.resize(r.values.len(), Vec::new());
+        for (m, v) in case.metric.iter_mut().zip(r.values) {
+            m.push(*v);
+        }
+    }
+
+    /// The grid, its axes sorted, its panels in `plot.panel_order` (its variants first, the rest as
+    /// they came).
+    fn finish(mut self, order: &[String]) -> Grid {
+        let sorted = |s: std::collections::HashSet<u64>| {
+            let mut v: Vec<f64> = s.into_iter().map(f64::from_bits).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        self.variants.sort_by_key(|v| order.iter().position(|o| o == v).unwrap_or(usize::MAX));
+        Grid {
+            xs: sorted(self.xs),
+            ys: sorted(self.ys),
+            cases: self.cases,
+            variants: self.variants,
+            others: self.others,
+        }
+    }
+}
+
+/// Reads `path` (a results CSV) once and gathers what the report of `plan`'s study needs.
 pub fn aggregate(path: &Path, plan: &Plan) -> Result<Aggregates, ReportError> {
     let study = &plan.file;
     let needed = report_columns(study);
     let mut rows = Rows::open(path, &needed)?;
-    let needs = |c: Option<usize>, name: &str| c.ok_or_else(|| ResultsError::NoColumn(name.into()).in_file(path));
-    let (vcol, dcol) = (needs(rows.col("variant"), "variant")?, needs(rows.col("diverged"), "diverged")?);
-    let plot = |key: &'static str, value: &str| ReportError::PlotColumn { path: path.into(), key, value: value.into() };
-    let ocol = rows.col("outcome");
-    let (idcol, rcol, atcol, t0col) =
-        (rows.col("id"), rows.col("outcome_reason"), rows.col("outcome_at_s"), rows.col("scenario_t0_s"));
-    let (flagcol, warncol) = (rows.col("outcome_flags"), rows.col("warnings"));
-    // a key column: (its index, its name, whether its type is text)
-    let key_col = |a: &crate::study::file::Axis| {
-        Some((rows.col(&a.param)?, a.param.clone(), column(&a.param).ty == ColType::Text))
-    };
-    let cat: Vec<(usize, String, bool)> = study.axis.iter().filter(|a| is_categorical(a)).filter_map(key_col).collect();
-    let metrics: Vec<Option<usize>> = study.plot.metrics.iter().map(|m| rows.col(m)).collect();
-    let gain_col = rows.col("comp_loop_gain");
-    let active_col = rows.col("t_r_law_active_s");
-    let law_col = rows.col("trid.method");
+    let cols = Columns::find(&rows, study, path)?;
     // the T_r law of each variant, for results without a `trid.method` axis
     let law_of_variant = |v: &str| {
         plan.variants.iter().find(|x| x.0 == v).is_some_and(|x| x.1.trid.method != crate::params::TrIdMethod::Off)
     };
-    let (layout, _) = figure_layout(study);
-    let (x, y) = match &layout {
-        Layout::Maps { x, y } => (Some(x.as_str()), Some(y.as_str())),
-        Layout::Profile { x } => (Some(x.as_str()), None),
-        Layout::Nothing => (None, None),
-    };
-    let grid_cols = match x {
-        Some(x) => Some((
-            rows.col(x).ok_or_else(|| plot("x", x))?,
-            match y {
-                Some(y) => Some(rows.col(y).ok_or_else(|| plot("y", y))?),
-                None => None,
-            },
-            study
-                .axis
-                .iter()
-                .filter(|a| a.param != x && Some(a.param.as_str()) != y)
-                .filter_map(key_col)
-                .collect::<Vec<_>>(),
-        )),
-        None => None,
-    };
-    if grid_cols.is_some()
-        && let Some(m) = study.plot.metrics.iter().zip(&metrics).find(|(_, c)| c.is_none())
-    {
-        return Err(plot("metrics", m.0));
-    }
     let mut agg = Aggregates {
         rows: 0,
         diverged: 0,
         groups: Vec::new(),
-        metric_present: metrics.iter().map(Option::is_some).collect(),
-        comp_gain: gain_col.map(|_| (0, 0)),
-        has_law_active: active_col.is_some(),
+        metric_present: cols.metrics.iter().map(Option::is_some).collect(),
+        comp_gain: cols.gain.map(|_| (0, 0)),
+        has_law_active: cols.law_active.is_some(),
         grid: None,
         refined: 0,
         reasons: BTreeMap::new(),
@@ -309,67 +418,27 @@ pub fn aggregate(path: &Path, plan: &Plan) -> Result<Aggregates, ReportError> {
     };
     let mut index: HashMap<String, usize> = HashMap::new();
     let mut law_on_of_variant: HashMap<String, bool> = HashMap::new();
-    let (mut xs, mut ys) = (std::collections::HashSet::<u64>::new(), std::collections::HashSet::<u64>::new());
-    let mut cases: BTreeMap<(String, String), Case> = BTreeMap::new();
-    let (mut variants, mut others): (Vec<String>, Vec<String>) = (Vec::new(), Vec::new());
-    // (what is already in `variants` and `others`: looked up by &str, a String made only when new)
-    let (mut seen_variants, mut seen_others) =
-        (std::collections::HashSet::<String>::new(), std::collections::HashSet::<String>::new());
-    let level_col = rows.col(crate::study::row::REFINE_LEVEL);
+    let mut grid = GridAcc::default();
     while let Some(row) = rows.next_row().map_err(|e| e.in_file(path))? {
         agg.rows += 1;
         // the grid's statistics and maps: instances refinement added sit near the edge by design
-        if level_col.is_some_and(|c| row.num(c) > 0.0) {
+        if cols.refine_level.is_some_and(|c| row.num(c) > 0.0) {
             agg.refined += 1;
             continue;
         }
-        let variant = row.cell(vcol);
-        let mut name = variant.to_string();
-        for (c, param, text) in &cat {
-            name += &format!(", {param}={}", row.key(*c, *text));
-        }
-        let g = match index.get(&name) {
-            Some(&g) => g,
-            None => {
-                agg.groups.push(Group {
-                    name: name.clone(),
-                    variant: variant.to_string(),
-                    instances: 0,
-                    classes: [0; OutcomeClass::ALL.len()],
-                    settled: vec![Vec::new(); metrics.len()],
-                    law_on: 0,
-                    never_adapted: 0,
-                });
-                index.insert(name, agg.groups.len() - 1);
-                agg.groups.len() - 1
-            }
-        };
-        let diverged = row.num(dcol) == 1.0;
+        let variant = row.cell(cols.variant);
+        let g = agg.group_of(&row, variant, &cols, &mut index);
+        let diverged = row.num(cols.diverged) == 1.0;
         agg.diverged += diverged as usize;
         // results before schema 3 have no outcome column: then not diverged = settled
-        let class = match ocol {
+        let class = match cols.outcome {
             Some(c) => OutcomeClass::from_name(row.cell(c)).unwrap_or(OutcomeClass::Runaway),
             None if diverged => OutcomeClass::Runaway,
             None => OutcomeClass::Settled,
         };
-        let values: Vec<f64> = metrics.iter().map(|c| c.map_or(f64::NAN, |c| row.num(c))).collect();
-        let id = idcol.map_or(-1, |c| row.num(c) as i64);
-        let t_scenario = atcol.map_or(f64::NAN, |c| row.num(c)) - t0col.map_or(0.0, |c| row.num(c));
-        let reason = rcol.map_or("", |c| row.cell(c));
-        let at_bound = class == OutcomeClass::Unsettled && reason == "tr_at_bound";
-        if class != OutcomeClass::Settled {
-            let reason = reason.to_string();
-            agg.reasons.entry((g, class, reason)).or_insert_with(|| Tally::new(id)).add(t_scenario);
-        } else if let Some(c) = flagcol {
-            for f in row.cell(c).split(';').filter(|f| !f.is_empty()) {
-                agg.flags.entry((g, f.to_string())).or_insert_with(|| Tally::new(id)).add(t_scenario);
-            }
-        }
-        if let Some(c) = warncol {
-            for w in row.cell(c).split(';').filter(|w| !w.is_empty()) {
-                agg.warnings.entry(w.to_string()).or_insert_with(|| Tally::new(id)).add(f64::NAN);
-            }
-        }
+        let values: Vec<f64> = cols.metrics.iter().map(|c| c.map_or(f64::NAN, |c| row.num(c))).collect();
+        let reason = cols.reason.map_or("", |c| row.cell(c));
+        agg.tally(&row, &cols, g, class, reason);
         let group = &mut agg.groups[g];
         group.instances += 1;
         group.classes[OutcomeClass::ALL.iter().position(|c| *c == class).expect("a class")] += 1;
@@ -378,13 +447,13 @@ pub fn aggregate(path: &Path, plan: &Plan) -> Result<Aggregates, ReportError> {
                 s.push(*v);
             }
         }
-        if let (Some(c), Some(count)) = (gain_col, agg.comp_gain.as_mut()) {
+        if let (Some(c), Some(count)) = (cols.gain, agg.comp_gain.as_mut()) {
             let gain = row.num(c);
             count.0 += (gain >= 1.0) as usize;
             count.1 += gain.is_finite() as usize;
         }
-        if let Some(c) = active_col {
-            let on = match law_col {
+        if let Some(c) = cols.law_active {
+            let on = match cols.law {
                 Some(l) => row.cell(l) != "off",
                 None => *law_on_of_variant.entry(variant.to_string()).or_insert_with(|| law_of_variant(variant)),
             };
@@ -393,48 +462,67 @@ pub fn aggregate(path: &Path, plan: &Plan) -> Result<Aggregates, ReportError> {
                 group.never_adapted += (row.num(c) == 0.0 && !diverged) as usize;
             }
         }
-        if let Some((xc, yc, other_cols)) = &grid_cols {
+        if let Some((xc, yc, other_cols)) = &cols.grid {
             let key: Vec<String> =
                 other_cols.iter().map(|(c, p, text)| format!("{p}={}", row.key(*c, *text))).collect();
-            let key = key.join(",");
-            if !seen_variants.contains(variant) {
-                seen_variants.insert(variant.to_string());
-                variants.push(variant.to_string());
+            grid.add(GridRow {
+                variant,
+                other: key.join(","),
+                x: row.num(*xc),
+                y: yc.map_or(0.0, |c| row.num(c)),
+                class,
+                diverged,
+                at_bound: class == OutcomeClass::Unsettled && reason == "tr_at_bound",
+                values: &values,
+            });
+        }
+    }
+    if cols.grid.is_some() {
+        agg.grid = Some(grid.finish(&study.plot.panel_order));
+    }
+    Ok(agg)
+}
+
+impl Aggregates {
+    /// The summary group of a row (its variant and categorical axes' values), made when new.
+    fn group_of(&mut self, row: &Row, variant: &str, cols: &Columns, index: &mut HashMap<String, usize>) -> usize {
+        let mut name = variant.to_string();
+        for (c, param, text) in &cols.cat {
+            name += &format!(", {param}={}", row.key(*c, *text));
+        }
+        if let Some(&g) = index.get(&name) {
+            return g;
+        }
+        self.groups.push(Group {
+            name: name.clone(),
+            variant: variant.to_string(),
+            instances: 0,
+            classes: [0; OutcomeClass::ALL.len()],
+            settled: vec![Vec::new(); cols.metrics.len()],
+            law_on: 0,
+            never_adapted: 0,
+        });
+        index.insert(name, self.groups.len() - 1);
+        self.groups.len() - 1
+    }
+
+    /// A row's reason (when it did not settle) or flags (when it did), and its warnings, counted
+    /// with an example id and the scenario time.
+    fn tally(&mut self, row: &Row, cols: &Columns, g: usize, class: OutcomeClass, reason: &str) {
+        let id = cols.id.map_or(-1, |c| row.num(c) as i64);
+        let t_scenario = cols.at.map_or(f64::NAN, |c| row.num(c)) - cols.t0.map_or(0.0, |c| row.num(c));
+        if class != OutcomeClass::Settled {
+            let reason = reason.to_string();
+            self.reasons.entry((g, class, reason)).or_insert_with(|| Tally::new(id)).add(t_scenario);
+        } else if let Some(c) = cols.flags {
+            for f in row.cell(c).split(';').filter(|f| !f.is_empty()) {
+                self.flags.entry((g, f.to_string())).or_insert_with(|| Tally::new(id)).add(t_scenario);
             }
-            if !seen_others.contains(&key) {
-                seen_others.insert(key.clone());
-                others.push(key.clone());
-            }
-            let case = cases.entry((variant.to_string(), key)).or_default();
-            let (x, y) = (row.num(*xc), yc.map_or(0.0, |c| row.num(c)));
-            if !x.is_nan() {
-                xs.insert(x.to_bits());
-            }
-            if !y.is_nan() {
-                ys.insert(y.to_bits());
-            }
-            case.x.push(x);
-            case.y.push(y);
-            case.class.push(class);
-            case.diverged.push(diverged);
-            case.at_bound.push(at_bound);
-            case.metric.resize(values.len(), Vec::new());
-            for (m, v) in case.metric.iter_mut().zip(&values) {
-                m.push(*v);
+        }
+        if let Some(c) = cols.warnings {
+            for w in row.cell(c).split(';').filter(|w| !w.is_empty()) {
+                self.warnings.entry(w.to_string()).or_insert_with(|| Tally::new(id)).add(f64::NAN);
             }
         }
     }
-    if grid_cols.is_some() {
-        let sorted = |s: std::collections::HashSet<u64>| {
-            let mut v: Vec<f64> = s.into_iter().map(f64::from_bits).collect();
-            v.sort_by(f64::total_cmp);
-            v.dedup();
-            v
-        };
-        // the panels' order: plot.panel_order's variants first, the rest as they came
-        let order = &study.plot.panel_order;
-        variants.sort_by_key(|v| order.iter().position(|o| o == v).unwrap_or(usize::MAX));
-        agg.grid = Some(Grid { xs: sorted(xs), ys: sorted(ys), cases, variants, others });
-    }
-    Ok(agg)
 }

@@ -3,7 +3,7 @@
 //! draws (docs/method.md §10 gives the rules). Each figure comes with the question it answers and a
 //! caption that states its numbers.
 
-use super::aggregate::{Aggregates, Grid};
+use super::aggregate::{Aggregates, Case, Grid};
 use super::axis::tick;
 use super::class_map::majority;
 use super::curves::{Curve, Panel, curve_panels, wants_log};
@@ -167,12 +167,6 @@ pub fn maps(
     let study = &plan.file;
     let Grid { xs, ys, variants, others, .. } = grid;
     let cases = grid.ordered();
-    // a row's cell of the grid (xs and ys are sorted)
-    let at = |xv: f64, yv: f64| -> Option<usize> {
-        let i = xs.binary_search_by(|v| v.total_cmp(&xv)).ok()?;
-        let j = ys.binary_search_by(|v| v.total_cmp(&yv)).ok()?;
-        Some(j * xs.len() + i)
-    };
     let keys: Vec<&(String, String)> = cases.iter().map(|c| c.0).collect();
     let names: Vec<String> = keys.iter().map(|(v, o)| case_name(study.variant_label(v), o)).collect();
     // variants × the other axes' values as a grid of panels, when both vary and it stays readable
@@ -185,17 +179,58 @@ pub fn maps(
         .collect();
     let facets = (variants.len() > 1 && (2..=6).contains(&others.len())).then_some(&place[..]);
     let (xl, yl) = (study_axis_label(study, x), study_axis_label(study, y));
-    let classes: Vec<Vec<Vec<Option<OutcomeClass>>>> = cases
-        .iter()
-        .map(|(_, case)| {
-            let mut bucket: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
-            for n in 0..case.x.len() {
-                let Some(k) = at(case.x[n], case.y[n]) else { continue };
-                bucket[k].push(case.class[n]);
-            }
-            bucket.chunks(xs.len()).map(|row| row.iter().map(|cl| majority(cl)).collect()).collect()
-        })
-        .collect();
+    let classes: Vec<Vec<Vec<Option<OutcomeClass>>>> =
+        cases.iter().map(|(_, case)| class_cells(case, xs, ys)).collect();
+    let lines = map_lines(plan, &keys, ys, overlay);
+    let title = format!("Outcome class per cell — {}", study.title());
+    let spec_outcome = MapSpec {
+        title: &title,
+        x_label: &xl,
+        y_label: &yl,
+        x_values: xs,
+        y_values: ys,
+        names: &names,
+        facets,
+        paint: Paint::Classes { cells: &classes },
+        lines: &lines,
+    };
+    outcome_map(figs, &spec_outcome, &classes)?;
+    for (m, metric) in study.plot.metrics.iter().enumerate() {
+        // each cell: the median over its settled instances (Monte Carlo samples); not settled when
+        // its majority class is another (the outcome map says which)
+        let cells: Vec<Vec<Vec<Cell>>> =
+            cases.iter().zip(&classes).map(|((_, case), cc)| metric_cells(case, cc, xs, ys, m)).collect();
+        metric_map(figs, study, &spec_outcome, metric, &cells)?;
+    }
+    Ok(())
+}
+
+/// A row's cell of the grid (`xs` and `ys` sorted), row-major.
+fn cell_index(xs: &[f64], ys: &[f64], xv: f64, yv: f64) -> Option<usize> {
+    let i = xs.binary_search_by(|v| v.total_cmp(&xv)).ok()?;
+    let j = ys.binary_search_by(|v| v.total_cmp(&yv)).ok()?;
+    Some(j * xs.len() + i)
+}
+
+/// A case's cells, each the majority class of its rows (None: no row), as rows of the grid.
+fn class_cells(case: &Case, xs: &[f64], ys: &[f64]) -> Vec<Vec<Option<OutcomeClass>>> {
+    let mut bucket: Vec<Vec<OutcomeClass>> = vec![Vec::new(); xs.len() * ys.len()];
+    for n in 0..case.x.len() {
+        let Some(k) = cell_index(xs, ys, case.x[n], case.y[n]) else { continue };
+        bucket[k].push(case.class[n]);
+    }
+    bucket.chunks(xs.len()).map(|row| row.iter().map(|cl| majority(cl)).collect()).collect()
+}
+
+/// The lines over each case's panel: the stator-frequency lines of `plot.stator_lines` for its
+/// variant, then the overlay's (a refined edge, a linearised study's lines).
+fn map_lines(
+    plan: &crate::study::expand::Plan,
+    keys: &[&(String, String)],
+    ys: &[f64],
+    overlay: &std::collections::BTreeMap<(String, String), Vec<MapLine>>,
+) -> Vec<Vec<MapLine>> {
+    let study = &plan.file;
     let mut lines: Vec<Vec<MapLine>> = if study.plot.stator_lines.is_empty() {
         Vec::new()
     } else {
@@ -215,20 +250,19 @@ pub fn maps(
             }
         }
     }
-    let title = format!("Outcome class per cell — {}", study.title());
-    let spec_outcome = MapSpec {
-        title: &title,
-        x_label: &xl,
-        y_label: &yl,
-        x_values: xs,
-        y_values: ys,
-        names: &names,
-        facets,
-        paint: Paint::Classes { cells: &classes },
-        lines: &lines,
-    };
+    lines
+}
+
+/// outcome.png: a panel per case, each cell its majority class; its caption counts the cells per
+/// class and names the panels of one class throughout.
+fn outcome_map(
+    figs: &mut Figures,
+    spec: &MapSpec,
+    classes: &[Vec<Vec<Option<OutcomeClass>>>],
+) -> Result<(), DrawError> {
     let name = figs.name("outcome".into());
-    figs.save(&name, draw_maps(&spec_outcome)?)?;
+    figs.save(&name, draw_maps(spec)?)?;
+    let names = spec.names;
     let counts: Vec<String> = OutcomeClass::ALL
         .iter()
         .filter_map(|c| {
@@ -236,14 +270,13 @@ pub fn maps(
             (k > 0).then(|| format!("{k} {}", c.name()))
         })
         .collect();
-    let flat: Vec<String> = (0..names.len())
-        .filter_map(|k| flat_word(&spec_outcome.paint, k).map(|w| format!("{} ({w})", names[k])))
-        .collect();
+    let flat: Vec<String> =
+        (0..names.len()).filter_map(|k| flat_word(&spec.paint, k).map(|w| format!("{} ({w})", names[k]))).collect();
     let mut caption = format!(
         "{} panels of {} × {} cells, each cell the class most of its instances have; cells per class: {}",
         names.len(),
-        xs.len(),
-        ys.len(),
+        spec.x_values.len(),
+        spec.y_values.len(),
         counts.join(", ")
     );
     if !flat.is_empty() {
@@ -254,81 +287,92 @@ pub fn maps(
         question: "Where does each observer work, and how does it fail elsewhere?".into(),
         caption,
     });
-    for (m, metric) in study.plot.metrics.iter().enumerate() {
-        // each cell: the median over its settled instances (Monte Carlo samples); not settled when
-        // its majority class is another (the outcome map says which)
-        let cells: Vec<Vec<Vec<Cell>>> = cases
-            .iter()
-            .zip(&classes)
-            .map(|((_, case), class_cells)| {
-                let mut bucket: Vec<Vec<f64>> = vec![Vec::new(); xs.len() * ys.len()];
-                // per cell: its rows, and those of them held at the T̂_r bound
-                let mut bound: Vec<(usize, usize)> = vec![(0, 0); xs.len() * ys.len()];
-                for n in 0..case.x.len() {
-                    let Some(k) = at(case.x[n], case.y[n]) else { continue };
-                    if case.class[n] == OutcomeClass::Settled {
-                        bucket[k].push(case.metric[m][n]);
-                    }
-                    bound[k].0 += 1;
-                    bound[k].1 += case.at_bound.get(n).copied().unwrap_or(false) as usize;
-                }
-                let cells: Vec<Cell> = bucket
-                    .into_iter()
-                    .zip(class_cells.iter().flatten())
-                    .zip(bound)
-                    .map(|((vals, class), (rows, at_bound))| match class {
-                        None => Cell { value: f64::NAN, unsettled: false, at_bound: false },
-                        Some(OutcomeClass::Settled) => {
-                            Cell { value: percentile(&vals, 50.0), unsettled: false, at_bound: false }
-                        }
-                        // marked "at its bound" where most of the cell's rows are
-                        Some(_) => Cell { value: f64::NAN, unsettled: true, at_bound: 2 * at_bound > rows },
-                    })
-                    .collect();
-                cells.chunks(xs.len()).map(<[Cell]>::to_vec).collect()
-            })
-            .collect();
-        let label = super::typeset::metric_label(metric);
-        // the outcome map's axes, panels and placement, with a title and a paint of its own
-        let title = format!("{}, median per cell — {}", label, study.title());
-        let paint = Paint::Metric { cells: &cells, label: &label, contour: study.plot.contour };
-        let scale = super::heatmap::color_scale(&cells);
-        let img = draw_maps(&MapSpec { title: &title, paint, ..spec_outcome })?;
-        let name = figs.name(format!("map_{}", safe(metric)));
-        figs.save(&name, img)?;
-        // the caption's numbers per panel: cells diverged, cells within the contour, range of the rest
-        let per: Vec<String> = names
-            .iter()
-            .zip(&cells)
-            .map(|(case, cells)| {
-                let flat: Vec<&Cell> = cells.iter().flatten().filter(|c| c.unsettled || c.value.is_finite()).collect();
-                let nun = flat.iter().filter(|c| c.unsettled).count();
-                let ok: Vec<f64> = flat.iter().filter(|c| !c.unsettled).map(|c| c.value).collect();
-                let mut t = format!("{case}: {nun} of {} not settled", flat.len());
-                if let Some(level) = study.plot.contour {
-                    let within = ok.iter().filter(|v| scale.within(**v, level)).count();
-                    let op = if scale.kind == super::heatmap::ScaleKind::Diverging { "|value| ≤" } else { "≤" };
-                    t += &format!(", {within} {op} {}", tick(level));
-                }
-                if !ok.is_empty() {
-                    t += &format!(
-                        ", {}–{} {}",
-                        fmt(percentile(&ok, 0.0)),
-                        fmt(percentile(&ok, 100.0)),
-                        crate::study::results::unit_of(metric)
-                    );
-                }
-                t
-            })
-            .collect();
-        let question = match study.plot.contour {
-            Some(level) => {
-                format!("How large is {metric} where each observer settles, and where does it meet {}?", fmt(level))
-            }
-            None => format!("How large is {metric} where each observer settles?"),
-        };
-        figs.list.push(Figure { name, question, caption: per.join("; ") });
+    Ok(())
+}
+
+/// A case's cells for plotted metric `m`: the median over the settled rows where the cell mostly
+/// settled, not settled (marked at the T̂_r bound where most of its rows are) where another class
+/// holds it, empty where no row is.
+fn metric_cells(
+    case: &Case,
+    class_cells: &[Vec<Option<OutcomeClass>>],
+    xs: &[f64],
+    ys: &[f64],
+    m: usize,
+) -> Vec<Vec<Cell>> {
+    let mut bucket: Vec<Vec<f64>> = vec![Vec::new(); xs.len() * ys.len()];
+    // per cell: its rows, and those of them held at the T̂_r bound
+    let mut bound: Vec<(usize, usize)> = vec![(0, 0); xs.len() * ys.len()];
+    for n in 0..case.x.len() {
+        let Some(k) = cell_index(xs, ys, case.x[n], case.y[n]) else { continue };
+        if case.class[n] == OutcomeClass::Settled {
+            bucket[k].push(case.metric[m][n]);
+        }
+        bound[k].0 += 1;
+        bound[k].1 += case.at_bound.get(n).copied().unwrap_or(false) as usize;
     }
+    let cells: Vec<Cell> = bucket
+        .into_iter()
+        .zip(class_cells.iter().flatten())
+        .zip(bound)
+        .map(|((vals, class), (rows, at_bound))| match class {
+            None => Cell { value: f64::NAN, unsettled: false, at_bound: false },
+            Some(OutcomeClass::Settled) => Cell { value: percentile(&vals, 50.0), unsettled: false, at_bound: false },
+            // marked "at its bound" where most of the cell's rows are
+            Some(_) => Cell { value: f64::NAN, unsettled: true, at_bound: 2 * at_bound > rows },
+        })
+        .collect();
+    cells.chunks(xs.len()).map(<[Cell]>::to_vec).collect()
+}
+
+/// map_METRIC.png: the outcome map's axes, panels and placement, painted with the metric; its
+/// caption gives per panel the cells not settled, within the contour, and the range of the rest.
+fn metric_map(
+    figs: &mut Figures,
+    study: &StudyFile,
+    spec_outcome: &MapSpec,
+    metric: &str,
+    cells: &[Vec<Vec<Cell>>],
+) -> Result<(), DrawError> {
+    let label = super::typeset::metric_label(metric);
+    let title = format!("{}, median per cell — {}", label, study.title());
+    let paint = Paint::Metric { cells, label: &label, contour: study.plot.contour };
+    let scale = super::heatmap::color_scale(cells);
+    let img = draw_maps(&MapSpec { title: &title, paint, ..*spec_outcome })?;
+    let name = figs.name(format!("map_{}", safe(metric)));
+    figs.save(&name, img)?;
+    let per: Vec<String> = spec_outcome
+        .names
+        .iter()
+        .zip(cells)
+        .map(|(case, cells)| {
+            let flat: Vec<&Cell> = cells.iter().flatten().filter(|c| c.unsettled || c.value.is_finite()).collect();
+            let nun = flat.iter().filter(|c| c.unsettled).count();
+            let ok: Vec<f64> = flat.iter().filter(|c| !c.unsettled).map(|c| c.value).collect();
+            let mut t = format!("{case}: {nun} of {} not settled", flat.len());
+            if let Some(level) = study.plot.contour {
+                let within = ok.iter().filter(|v| scale.within(**v, level)).count();
+                let op = if scale.kind == super::heatmap::ScaleKind::Diverging { "|value| ≤" } else { "≤" };
+                t += &format!(", {within} {op} {}", tick(level));
+            }
+            if !ok.is_empty() {
+                t += &format!(
+                    ", {}–{} {}",
+                    fmt(percentile(&ok, 0.0)),
+                    fmt(percentile(&ok, 100.0)),
+                    crate::study::results::unit_of(metric)
+                );
+            }
+            t
+        })
+        .collect();
+    let question = match study.plot.contour {
+        Some(level) => {
+            format!("How large is {metric} where each observer settles, and where does it meet {}?", fmt(level))
+        }
+        None => format!("How large is {metric} where each observer settles?"),
+    };
+    figs.list.push(Figure { name, question, caption: per.join("; ") });
     Ok(())
 }
 

@@ -9,7 +9,7 @@
 
 use super::axes::{AxisValue, ResolvedAxis, num_range};
 use super::error::{StudyError, field};
-use super::file::StudyFile;
+use super::file::{Refine, StudyFile};
 use super::refine::Pos;
 use super::results::{Cell, ColType, END_COLUMNS, METRIC_COLUMNS, window_columns};
 use crate::model::{Outcome, OutcomeClass};
@@ -276,36 +276,8 @@ pub fn check_refine(
             "refines a grid's cells, and random draws make every cell's outcome a distribution: remove one of the two",
         ));
     }
-    let axis = |key: &str, param: &str| -> Result<usize, StudyError> {
-        let k = axes.iter().position(|a| a.param == param).ok_or_else(|| {
-            let names: Vec<&str> = axes.iter().map(|a| a.param.as_str()).collect();
-            field(
-                key,
-                param,
-                format!(
-                    "is not one of the study's [[axis]] params ({})",
-                    if names.is_empty() { "none".into() } else { names.join(", ") }
-                ),
-            )
-        })?;
-        let a = &axes[k];
-        if a.categorical || a.values.iter().any(|v| v.as_f64().is_none()) {
-            return Err(field(key, param, "is a categorical axis: refinement needs values in between"));
-        }
-        if num_range(param).is_some_and(|r| r.3) {
-            return Err(field(key, param, "is an integer parameter: there are no values between its grid values"));
-        }
-        if a.values.len() < 2 {
-            return Err(field(key, param, "has one value: refinement needs two or more"));
-        }
-        let v: Vec<f64> = a.values.iter().map(num).collect();
-        if v.windows(2).any(|w| w[0] >= w[1] || w[0].is_nan() || w[1].is_nan()) {
-            return Err(field(key, param, "its values must rise from first to last to be refined between"));
-        }
-        Ok(k)
-    };
-    let kx = axis("refine.x", &r.x)?;
-    let ky = axis("refine.y", &r.y)?;
+    let kx = refined_axis(axes, "refine.x", &r.x)?;
+    let ky = refined_axis(axes, "refine.y", &r.y)?;
     if kx == ky {
         return Err(field("refine.y", &r.y, "is refine.x as well: give two different axes"));
     }
@@ -316,58 +288,8 @@ pub fn check_refine(
             "give fails = [outcome classes], or metric = \"…\" with above = or below = a level, or both",
         ));
     }
-    let mut classes = Vec::new();
-    if let Some(names) = &r.fails {
-        if names.is_empty() {
-            return Err(field("refine.fails", "[]", "empty: name the outcome classes that count as failing"));
-        }
-        for (j, n) in names.iter().enumerate() {
-            let key = format!("refine.fails[{j}]");
-            let c = OutcomeClass::from_name(n).ok_or_else(|| {
-                let all: Vec<&str> = OutcomeClass::ALL.iter().map(|c| c.name()).collect();
-                field(&key, n, format!("not an outcome class ({})", all.join(", ")))
-            })?;
-            if classes.contains(&c) {
-                return Err(field(key, n, "names a class twice"));
-            }
-            classes.push(c);
-        }
-        if classes.len() == OutcomeClass::ALL.len() {
-            return Err(field("refine.fails", "every class", "every instance would fail: there is no edge to find"));
-        }
-    }
-    let metric = match &r.metric {
-        None => {
-            if r.above.is_some() || r.below.is_some() {
-                return Err(field(
-                    "refine.above",
-                    "without metric",
-                    "above/below give a metric's level: name the metric",
-                ));
-            }
-            None
-        }
-        Some(m) => {
-            let numeric = METRIC_COLUMNS
-                .iter()
-                .chain(END_COLUMNS)
-                .find(|c| c.name == m)
-                .map(|c| c.ty)
-                .or_else(|| window_columns().find(|w| &w.0 == m).map(|_| ColType::Float));
-            if !matches!(numeric, Some(ColType::Float | ColType::Int)) {
-                return Err(field("refine.metric", m, "is not a numeric results column (see results.schema.json)"));
-            }
-            let (above, level) = match (r.above, r.below) {
-                (Some(l), None) => (true, l),
-                (None, Some(l)) => (false, l),
-                _ => return Err(field("refine.metric", m, "give exactly one of above = or below = a level")),
-            };
-            if !level.is_finite() {
-                return Err(field(if above { "refine.above" } else { "refine.below" }, level, "needs a finite level"));
-            }
-            Some(Level { metric: m.clone(), above, level })
-        }
-    };
+    let classes = failing_classes(r)?;
+    let metric = metric_level(r)?;
     let criterion = Criterion { classes, metric };
     let levels = levels_for(r, axes, kx, ky)?;
     let n_planes = n_grid / (axes[kx].values.len() * axes[ky].values.len()) as u64;
@@ -399,6 +321,98 @@ pub fn check_refine(
         ));
     }
     Ok(Some(plan))
+}
+
+/// The axis `param` of `refine.x` / `refine.y` (`key`): one of the study's numeric, non-integer axes
+/// with two or more rising values.
+fn refined_axis(axes: &[ResolvedAxis], key: &str, param: &str) -> Result<usize, StudyError> {
+    let k = axes.iter().position(|a| a.param == param).ok_or_else(|| {
+        let names: Vec<&str> = axes.iter().map(|a| a.param.as_str()).collect();
+        field(
+            key,
+            param,
+            format!(
+                "is not one of the study's [[axis]] params ({})",
+                if names.is_empty() { "none".into() } else { names.join(", ") }
+            ),
+        )
+    })?;
+    let a = &axes[k];
+    if a.categorical || a.values.iter().any(|v| v.as_f64().is_none()) {
+        return Err(field(key, param, "is a categorical axis: refinement needs values in between"));
+    }
+    if num_range(param).is_some_and(|r| r.3) {
+        return Err(field(key, param, "is an integer parameter: there are no values between its grid values"));
+    }
+    if a.values.len() < 2 {
+        return Err(field(key, param, "has one value: refinement needs two or more"));
+    }
+    let v: Vec<f64> = a.values.iter().map(num).collect();
+    if v.windows(2).any(|w| w[0] >= w[1] || w[0].is_nan() || w[1].is_nan()) {
+        return Err(field(key, param, "its values must rise from first to last to be refined between"));
+    }
+    Ok(k)
+}
+
+/// `refine.fails`: the outcome classes that count as failing, each named once, not every class.
+fn failing_classes(r: &Refine) -> Result<Vec<OutcomeClass>, StudyError> {
+    let mut classes = Vec::new();
+    if let Some(names) = &r.fails {
+        if names.is_empty() {
+            return Err(field("refine.fails", "[]", "empty: name the outcome classes that count as failing"));
+        }
+        for (j, n) in names.iter().enumerate() {
+            let key = format!("refine.fails[{j}]");
+            let c = OutcomeClass::from_name(n).ok_or_else(|| {
+                let all: Vec<&str> = OutcomeClass::ALL.iter().map(|c| c.name()).collect();
+                field(&key, n, format!("not an outcome class ({})", all.join(", ")))
+            })?;
+            if classes.contains(&c) {
+                return Err(field(key, n, "names a class twice"));
+            }
+            classes.push(c);
+        }
+        if classes.len() == OutcomeClass::ALL.len() {
+            return Err(field("refine.fails", "every class", "every instance would fail: there is no edge to find"));
+        }
+    }
+    Ok(classes)
+}
+
+/// `refine.metric` with `above` or `below`: a numeric results column and a finite level.
+fn metric_level(r: &Refine) -> Result<Option<Level>, StudyError> {
+    Ok(match &r.metric {
+        None => {
+            if r.above.is_some() || r.below.is_some() {
+                return Err(field(
+                    "refine.above",
+                    "without metric",
+                    "above/below give a metric's level: name the metric",
+                ));
+            }
+            None
+        }
+        Some(m) => {
+            let numeric = METRIC_COLUMNS
+                .iter()
+                .chain(END_COLUMNS)
+                .find(|c| c.name == m)
+                .map(|c| c.ty)
+                .or_else(|| window_columns().find(|w| &w.0 == m).map(|_| ColType::Float));
+            if !matches!(numeric, Some(ColType::Float | ColType::Int)) {
+                return Err(field("refine.metric", m, "is not a numeric results column (see results.schema.json)"));
+            }
+            let (above, level) = match (r.above, r.below) {
+                (Some(l), None) => (true, l),
+                (None, Some(l)) => (false, l),
+                _ => return Err(field("refine.metric", m, "give exactly one of above = or below = a level")),
+            };
+            if !level.is_finite() {
+                return Err(field(if above { "refine.above" } else { "refine.below" }, level, "needs a finite level"));
+            }
+            Some(Level { metric: m.clone(), above, level })
+        }
+    })
 }
 
 /// The halvings of a coarse cell that reach the finest resolution asked for on both axes.

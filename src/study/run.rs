@@ -262,17 +262,7 @@ pub fn run_study(
         Some(rp) => rp.shard_cells(shard),
     };
     if resume == Resume::Complete {
-        let mut m = Manifest::read(out)?;
-        eprintln!(
-            "{}: holds this study's complete results already; nothing to run (the report is rewritten)",
-            out.display()
-        );
-        // the same fingerprint: at most the presentation keys differ (labels, titles, panel
-        // order), and the report is drawn with the file's
-        if m.study != plan.file {
-            m.study = plan.file.clone();
-            m.write(out)?;
-        }
+        let m = already_complete(out, plan)?;
         lock.complete();
         return Ok((m, lock));
     }
@@ -281,37 +271,12 @@ pub fn run_study(
         _ => 0,
     };
     if skip > 0 {
-        let done = match &plan.refine {
-            None => (skip * batch_size).min(hi - lo).to_string(),
-            Some(_) => format!("{skip} batches of {batch_size}"),
-        };
-        let of = if plan.refine.is_none() { format!(" of {}", hi - lo) } else { String::new() };
-        eprintln!(
-            "resuming: {done}{of} instances done in {} by an earlier run of this study; running the rest",
-            out.display()
-        );
+        say_resuming(plan, out, skip, batch_size, hi - lo);
     }
     let steps_max = plan.variants.iter().map(|v| crate::model::start_sequence::run_steps(&v.1)).max().unwrap_or(0);
     let manifest = Manifest {
-        schema_version: super::results::SCHEMA_VERSION,
-        study: plan.file.clone(),
-        fingerprint: plan.fingerprint.clone(),
-        tool_version: env!("CARGO_PKG_VERSION").into(),
-        git_revision: GIT_REVISION.into(),
-        engine: engine.describe(),
-        numerics: engine.numerics(),
-        instances_total: plan.n_instances,
-        shard,
-        ids: (lo, hi),
-        batch_size,
-        batch_size_from: batch_size_from.to_string(),
         batches_done: skip,
-        results_bytes: 0,
-        complete: false,
-        timings: Timings::default(),
-        steps_per_instance_max: steps_max,
-        provenance: Provenance::now(),
-        refine: None,
+        ..Manifest::start(plan, engine, shard, (lo, hi), (batch_size, batch_size_from), steps_max)
     };
     let head = header(plan);
     let results_err = |source| RunError::Results { path: out.display().to_string(), source };
@@ -365,4 +330,70 @@ pub fn run_study(
     manifest.write(out)?;
     lock.complete();
     Ok((manifest, lock))
+}
+
+/// A folder that holds this study's complete results: nothing runs, its manifest takes the study
+/// file's presentation keys (the same fingerprint: at most labels, titles and panel order differ),
+/// and the report is drawn again.
+fn already_complete(out: &Path, plan: &Plan) -> Result<Manifest, RunError> {
+    let mut m = Manifest::read(out)?;
+    eprintln!(
+        "{}: holds this study's complete results already; nothing to run (the report is rewritten)",
+        out.display()
+    );
+    // the same fingerprint: at most the presentation keys differ (labels, titles, panel
+    // order), and the report is drawn with the file's
+    if m.study != plan.file {
+        m.study = plan.file.clone();
+        m.write(out)?;
+    }
+    Ok(m)
+}
+
+/// Says how far the earlier run into `out` got.
+fn say_resuming(plan: &Plan, out: &Path, skip: u64, batch_size: u64, n: u64) {
+    let done = match &plan.refine {
+        None => (skip * batch_size).min(n).to_string(),
+        Some(_) => format!("{skip} batches of {batch_size}"),
+    };
+    let of = if plan.refine.is_none() { format!(" of {}", n) } else { String::new() };
+    eprintln!(
+        "resuming: {done}{of} instances done in {} by an earlier run of this study; running the rest",
+        out.display()
+    );
+}
+
+impl Manifest {
+    /// The manifest of a run starting now: the study, the build, the engine, this shard's ids and
+    /// its batches, nothing durable yet.
+    fn start(
+        plan: &Plan,
+        engine: &dyn Engine,
+        shard: Shard,
+        ids: (u64, u64),
+        (batch_size, batch_size_from): (u64, &str),
+        steps_max: u64,
+    ) -> Self {
+        Manifest {
+            schema_version: super::results::SCHEMA_VERSION,
+            study: plan.file.clone(),
+            fingerprint: plan.fingerprint.clone(),
+            tool_version: env!("CARGO_PKG_VERSION").into(),
+            git_revision: GIT_REVISION.into(),
+            engine: engine.describe(),
+            numerics: engine.numerics(),
+            instances_total: plan.n_instances,
+            shard,
+            ids,
+            batch_size,
+            batch_size_from: batch_size_from.to_string(),
+            batches_done: 0,
+            results_bytes: 0,
+            complete: false,
+            timings: Timings::default(),
+            steps_per_instance_max: steps_max,
+            provenance: Provenance::now(),
+            refine: None,
+        }
+    }
 }

@@ -281,86 +281,9 @@ impl GpuEngine {
     /// dispatches share each chunk's compute pass, so groups of different kernel variants run side by
     /// side on the device rather than one after another.
     fn run_wave(&self, wave: &[Batch], progress: &mut dyn FnMut(u64)) -> Result<WaveOutput, EngineError> {
-        let dev = &self.device;
         let n_all: usize = wave.iter().map(|b| b.params.len()).sum();
-        let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let storage = |label, contents: &[u8], extra: wgpu::BufferUsages| {
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents,
-                usage: wgpu::BufferUsages::STORAGE | extra,
-            })
-        };
-        let readback = |label, size: u64| {
-            dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        };
-        struct OnDevice {
-            bind: wgpu::BindGroup,
-            state_buf: wgpu::Buffer,
-            trace_buf: wgpu::Buffer,
-            read_state: wgpu::Buffer,
-            read_trace: wgpu::Buffer,
-            state_bytes: u64,
-            trace_bytes: u64,
-            n: u32,
-            max_steps: u32,
-        }
-        let mut on_device = Vec::with_capacity(wave.len());
-        for b in wave {
-            let n = b.params.len() as u32;
-            let params_buf = storage("params", bytemuck::cast_slice(b.params), wgpu::BufferUsages::empty());
-            let state_buf = storage("states", bytemuck::cast_slice(b.states), wgpu::BufferUsages::COPY_SRC);
-            let trace_len = (b.traced.max(1) as usize) * (b.trace_rows.max(1) as usize) * TRACE_COLS;
-            let trace_buf =
-                storage("trace", bytemuck::cast_slice(&vec![f32::NAN; trace_len]), wgpu::BufferUsages::COPY_SRC);
-            let replay_rows: Vec<GpuReplayRow> =
-                if b.replay.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { b.replay.to_vec() };
-            let replay_buf = storage("replay", bytemuck::cast_slice(&replay_rows), wgpu::BufferUsages::empty());
-            let dispatch = GpuDispatch {
-                n_instances: n,
-                chunk_steps: self.chunk_steps,
-                trace_every: b.trace_every.max(1),
-                trace_rows: b.trace_rows,
-                replay_len: b.replay.len() as u32,
-                pad0: 0,
-                pad1: 0,
-                pad2: 0,
-            };
-            let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("dispatch"),
-                contents: bytemuck::bytes_of(&dispatch),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-            let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("mrasweep bind group"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: state_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 2, resource: trace_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 3, resource: replay_buf.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 4, resource: uniform.as_entire_binding() },
-                ],
-            });
-            let state_bytes = std::mem::size_of_val(b.states) as u64;
-            let trace_bytes = (trace_len * 4) as u64;
-            on_device.push(OnDevice {
-                bind,
-                state_buf,
-                trace_buf,
-                read_state: readback("states readback", state_bytes),
-                read_trace: readback("trace readback", trace_bytes),
-                state_bytes,
-                trace_bytes,
-                n,
-                max_steps: b.params.iter().map(|p| p.n_steps).max().unwrap_or(0),
-            });
-        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let on_device: Vec<OnDevice> = wave.iter().map(|b| self.upload(b)).collect();
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(EngineError::Gpu {
                 during: format!("allocating buffers for {n_all} instances"),
@@ -369,59 +292,10 @@ impl GpuEngine {
         }
         let chunk = self.chunk_steps.max(1);
         let chunks = on_device.iter().map(|d| d.max_steps.div_ceil(chunk)).max().unwrap_or(0);
-        let queries = if self.timestamps && chunks > 0 {
-            let set = dev.create_query_set(&wgpu::QuerySetDescriptor {
-                label: Some("kernel time"),
-                ty: wgpu::QueryType::Timestamp,
-                count: 2 * chunks,
-            });
-            let resolve = dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("timestamps"),
-                size: 16 * chunks as u64,
-                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            });
-            Some((set, resolve, readback("timestamps readback", 16 * chunks as u64)))
-        } else {
-            None
-        };
-        let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+        let queries = (self.timestamps && chunks > 0).then(|| self.timestamp_queries(chunks));
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         for c in 0..chunks {
-            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk") });
-            {
-                let tw = queries.as_ref().map(|(set, _, _)| wgpu::ComputePassTimestampWrites {
-                    query_set: set,
-                    beginning_of_pass_write_index: Some(2 * c),
-                    end_of_pass_write_index: Some(2 * c + 1),
-                });
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("run_chunk"),
-                    timestamp_writes: tw,
-                });
-                for (b, d) in wave.iter().zip(&on_device) {
-                    if c * chunk < d.max_steps {
-                        pass.set_pipeline(b.pipeline);
-                        pass.set_bind_group(0, &d.bind, &[]);
-                        pass.dispatch_workgroups(d.n.div_ceil(WORKGROUP_SIZE), 1, 1);
-                    }
-                }
-            }
-            if c + 1 == chunks {
-                for d in &on_device {
-                    enc.copy_buffer_to_buffer(&d.state_buf, 0, &d.read_state, 0, d.state_bytes);
-                    enc.copy_buffer_to_buffer(&d.trace_buf, 0, &d.read_trace, 0, d.trace_bytes);
-                }
-                if let Some((set, resolve, read)) = &queries {
-                    enc.resolve_query_set(set, 0..2 * chunks, resolve, 0);
-                    enc.copy_buffer_to_buffer(resolve, 0, read, 0, 16 * chunks as u64);
-                }
-            }
-            self.queue.submit([enc.finish()]);
-            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| EngineError::Gpu {
-                during: format!("chunk {} of {chunks}", c + 1),
-                message: e.to_string(),
-            })?;
-            self.check(&format!("chunk {} of {chunks}", c + 1))?;
+            self.dispatch_chunk(wave, &on_device, queries.as_ref(), (c, chunks))?;
             let done = (c + 1) as u64 * chunk as u64;
             progress(on_device.iter().map(|d| done.min(d.max_steps as u64) * d.n as u64).sum());
         }
@@ -435,8 +309,8 @@ impl GpuEngine {
             batches.push((states, trace));
         }
         let kernel_s = match &queries {
-            Some((_, _, rb)) => {
-                let ts: Vec<u64> = bytemuck::pod_collect_to_vec(&self.read_buffer(rb, "timestamps")?);
+            Some(q) => {
+                let ts: Vec<u64> = bytemuck::pod_collect_to_vec(&self.read_buffer(&q.read, "timestamps")?);
                 let period_ns = self.queue.get_timestamp_period() as f64;
                 Some(ts.chunks(2).map(|p| p[1].saturating_sub(p[0]) as f64).sum::<f64>() * period_ns * 1e-9)
             }
@@ -445,6 +319,158 @@ impl GpuEngine {
         };
         Ok(WaveOutput { batches, kernel_s })
     }
+
+    /// A storage buffer holding `contents`.
+    fn storage(&self, label: &str, contents: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
+        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents,
+            usage: wgpu::BufferUsages::STORAGE | extra,
+        })
+    }
+
+    /// A buffer the host maps to read `size` bytes back.
+    fn readback(&self, label: &str, size: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// A batch's buffers on the device (params, states, trace, replay, the dispatch uniform) and its
+    /// bind group.
+    fn upload(&self, b: &Batch) -> OnDevice {
+        let n = b.params.len() as u32;
+        let params_buf = self.storage("params", bytemuck::cast_slice(b.params), wgpu::BufferUsages::empty());
+        let state_buf = self.storage("states", bytemuck::cast_slice(b.states), wgpu::BufferUsages::COPY_SRC);
+        let trace_len = (b.traced.max(1) as usize) * (b.trace_rows.max(1) as usize) * TRACE_COLS;
+        let trace_buf =
+            self.storage("trace", bytemuck::cast_slice(&vec![f32::NAN; trace_len]), wgpu::BufferUsages::COPY_SRC);
+        let replay_rows: Vec<GpuReplayRow> =
+            if b.replay.is_empty() { vec![bytemuck::Zeroable::zeroed()] } else { b.replay.to_vec() };
+        let replay_buf = self.storage("replay", bytemuck::cast_slice(&replay_rows), wgpu::BufferUsages::empty());
+        let dispatch = GpuDispatch {
+            n_instances: n,
+            chunk_steps: self.chunk_steps,
+            trace_every: b.trace_every.max(1),
+            trace_rows: b.trace_rows,
+            replay_len: b.replay.len() as u32,
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
+        };
+        let uniform = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("dispatch"),
+            contents: bytemuck::bytes_of(&dispatch),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("mrasweep bind group"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: state_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: trace_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: replay_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: uniform.as_entire_binding() },
+            ],
+        });
+        let state_bytes = std::mem::size_of_val(b.states) as u64;
+        let trace_bytes = (trace_len * 4) as u64;
+        OnDevice {
+            bind,
+            state_buf,
+            trace_buf,
+            read_state: self.readback("states readback", state_bytes),
+            read_trace: self.readback("trace readback", trace_bytes),
+            state_bytes,
+            trace_bytes,
+            n,
+            max_steps: b.params.iter().map(|p| p.n_steps).max().unwrap_or(0),
+        }
+    }
+
+    /// Two timestamps per chunk (the pass's start and end), resolved and read back after the last.
+    fn timestamp_queries(&self, chunks: u32) -> Queries {
+        let set = self.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("kernel time"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2 * chunks,
+        });
+        let resolve = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("timestamps"),
+            size: 16 * chunks as u64,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        Queries { set, resolve, read: self.readback("timestamps readback", 16 * chunks as u64) }
+    }
+
+    /// Chunk `c` of `chunks`: one compute pass dispatching every batch not yet done; after the last,
+    /// the states, traces and timestamps copied for reading back. Waits for the device.
+    fn dispatch_chunk(
+        &self,
+        wave: &[Batch],
+        on_device: &[OnDevice],
+        queries: Option<&Queries>,
+        (c, chunks): (u32, u32),
+    ) -> Result<(), EngineError> {
+        let chunk = self.chunk_steps.max(1);
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk") });
+        {
+            let tw = queries.map(|q| wgpu::ComputePassTimestampWrites {
+                query_set: &q.set,
+                beginning_of_pass_write_index: Some(2 * c),
+                end_of_pass_write_index: Some(2 * c + 1),
+            });
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("run_chunk"), timestamp_writes: tw });
+            for (b, d) in wave.iter().zip(on_device) {
+                if c * chunk < d.max_steps {
+                    pass.set_pipeline(b.pipeline);
+                    pass.set_bind_group(0, &d.bind, &[]);
+                    pass.dispatch_workgroups(d.n.div_ceil(WORKGROUP_SIZE), 1, 1);
+                }
+            }
+        }
+        if c + 1 == chunks {
+            for d in on_device {
+                enc.copy_buffer_to_buffer(&d.state_buf, 0, &d.read_state, 0, d.state_bytes);
+                enc.copy_buffer_to_buffer(&d.trace_buf, 0, &d.read_trace, 0, d.trace_bytes);
+            }
+            if let Some(q) = queries {
+                enc.resolve_query_set(&q.set, 0..2 * chunks, &q.resolve, 0);
+                enc.copy_buffer_to_buffer(&q.resolve, 0, &q.read, 0, 16 * chunks as u64);
+            }
+        }
+        self.queue.submit([enc.finish()]);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| EngineError::Gpu { during: format!("chunk {} of {chunks}", c + 1), message: e.to_string() })?;
+        self.check(&format!("chunk {} of {chunks}", c + 1))
+    }
+}
+
+/// A batch's buffers on the device, its bind group, and what reading it back needs.
+struct OnDevice {
+    bind: wgpu::BindGroup,
+    state_buf: wgpu::Buffer,
+    trace_buf: wgpu::Buffer,
+    read_state: wgpu::Buffer,
+    read_trace: wgpu::Buffer,
+    state_bytes: u64,
+    trace_bytes: u64,
+    n: u32,
+    max_steps: u32,
+}
+
+/// The kernel-time queries of a wave: the query set, its resolve buffer and its readback.
+struct Queries {
+    set: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    read: wgpu::Buffer,
 }
 
 impl Engine for GpuEngine {
