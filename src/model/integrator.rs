@@ -32,16 +32,27 @@ pub fn lpf_coefficients(o: &Observer, t_s_s: f64) -> (f64, f64, f64) {
     (w_c, (-w_c * t_s_s).exp(), -(-w_c * t_s_s).exp_m1() / w_c)
 }
 
+/// The corner ω_c (rad/s, electrical) of a configuration's voltage-model integrator, the frequency
+/// below which it blocks DC: the neuron chain's, the LPF's; `None` for the pure integrator. The one
+/// place each integrator's corner is computed (the hand-over threshold, the injection window and
+/// the four-quadrant maps all read it).
+pub fn corner_rad_s(cfg: &Config) -> Option<f64> {
+    let o = &cfg.observer;
+    let t_s = cfg.sim.t_s_s;
+    match o.integrator {
+        IntegratorKind::Pure => None,
+        IntegratorKind::Lpf => Some(lpf_coefficients(o, t_s).0),
+        IntegratorKind::Neuron => Some(neuron_corner_rad_s(neuron_t1(o, t_s), t_s)),
+    }
+}
+
 /// The compensated first-order stages `n` and their corner ω_c (rad/s) of a configuration, or `None`
 /// when nothing is compensated. The neuron chain has two, the LPF one.
 pub fn compensated_stages(cfg: &Config) -> Option<(u32, f64)> {
     let o = &cfg.observer;
-    let t_s = cfg.sim.t_s_s;
     match o.integrator {
-        IntegratorKind::Neuron if o.neuron_comp != NeuronComp::Off => {
-            Some((2, neuron_corner_rad_s(neuron_t1(o, t_s), t_s)))
-        }
-        IntegratorKind::Lpf if o.lpf_comp != LpfComp::Off => Some((1, 2.0 * std::f64::consts::PI * o.lpf_corner_hz)),
+        IntegratorKind::Neuron if o.neuron_comp != NeuronComp::Off => corner_rad_s(cfg).map(|w_c| (2, w_c)),
+        IntegratorKind::Lpf if o.lpf_comp != LpfComp::Off => corner_rad_s(cfg).map(|w_c| (1, w_c)),
         _ => None,
     }
 }

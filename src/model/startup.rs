@@ -33,7 +33,7 @@
 
 use super::classify::Stop;
 use super::component::component;
-use super::integrator::{lpf_coefficients, neuron_corner_rad_s, neuron_t1};
+use super::integrator::{neuron_corner_rad_s, neuron_t1};
 use super::real::{Real, Vec2, wrap_angle};
 use crate::params::{Config, ControlMode, IntegratorKind, StartKind, Startup};
 
@@ -68,14 +68,7 @@ pub fn handover_min_w_e(cfg: &Config) -> f64 {
 /// the compensation has faded in and the pole rule keeps its margin — and 0 for the pure integrator,
 /// valid at any frequency but zero.
 pub fn valid_w_e(cfg: &Config) -> f64 {
-    let o = &cfg.observer;
-    let t_s = cfg.sim.t_s_s;
-    let w_c = match o.integrator {
-        IntegratorKind::Neuron => neuron_corner_rad_s(neuron_t1(o, t_s), t_s),
-        IntegratorKind::Lpf => lpf_coefficients(o, t_s).0,
-        IntegratorKind::Pure => 0.0,
-    };
-    RULE_W_MIN_PER_W_C * w_c
+    RULE_W_MIN_PER_W_C * super::integrator::corner_rad_s(cfg).unwrap_or(0.0)
 }
 
 /// When a start that has not handed over ends the run (s): as set, or 1 s after the earliest

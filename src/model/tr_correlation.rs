@@ -122,18 +122,6 @@ pub fn injection_window_hz(pole_rad_s: f64, w_e_min_rad_s: f64, corner_rad_s: Op
     (lo, hi)
 }
 
-/// The corner ω_c (rad/s) of the voltage model's DC-blocking path, if it has one.
-pub fn path_corner_rad_s(cfg: &Config) -> Option<f64> {
-    let o = &cfg.observer;
-    match o.integrator {
-        IntegratorKind::Pure => None,
-        IntegratorKind::Lpf => Some(lpf_coefficients(o, cfg.sim.t_s_s).0),
-        IntegratorKind::Neuron => {
-            Some(super::integrator::neuron_corner_rad_s(neuron_t1(o, cfg.sim.t_s_s), cfg.sim.t_s_s))
-        }
-    }
-}
-
 /// The injection window of a correlation-law configuration, as `sim` prints it (a warning outside it);
 /// `None` for the other laws.
 pub fn injection_window_note(cfg: &Config) -> Option<String> {
@@ -156,7 +144,7 @@ pub fn injection_window_check(cfg: &Config) -> Option<(Option<InjectionFault>, S
     let pole = super::speed_mras::speed_pole(cfg);
     let t0 = super::startup::earliest_handover_s(cfg).unwrap_or(0.0);
     let w_e_min = super::startup::lowest_w_e_after(cfg, t0);
-    let (lo, hi) = injection_window_hz(pole, w_e_min, path_corner_rad_s(cfg));
+    let (lo, hi) = injection_window_hz(pole, w_e_min, super::integrator::corner_rad_s(cfg));
     let f = cfg.trid.inj_freq_hz;
     let mut s = format!(
         "correlation T_r law: injection {} A at {f} Hz, window {lo:.1}–{hi:.1} Hz (above 1.25·a, a = {pole:.0} rad/s; lower side band above 1.2·ω_c at {w_e_min:.0} rad/s el), τ_id = {} s, held while |ω* − ω̂_m| > {:.1} rad/s",

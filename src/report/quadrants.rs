@@ -6,8 +6,9 @@
 
 use super::aggregate::Grid;
 use super::axis::tick;
-use super::study_figures::{integrator_corner_rad_s, steady_stator_frequency};
+use super::study_figures::steady_stator_frequency;
 use crate::model::OutcomeClass;
+use crate::model::integrator::corner_rad_s as integrator_corner_rad_s;
 use crate::params::Config;
 use crate::study::expand::Plan;
 

@@ -123,7 +123,7 @@ pub fn steady_stator_frequency(cfg: &Config, w_m: f64, t_l: f64) -> f64 {
 /// corner (the pure integrator): [`steady_stator_frequency`] solved for the speed,
 /// `ω_m = (ω_s − K·T_L)/(p + K·B)`.
 pub fn stator_line(cfg: &Config, k: f64, y0: f64, y1: f64) -> Option<MapLine> {
-    let w_c = integrator_corner_rad_s(cfg);
+    let w_c = crate::model::integrator::corner_rad_s(cfg);
     let w_s = if k == 0.0 { 0.0 } else { k * w_c? };
     let m = &cfg.machine;
     let gain = slip_gain(cfg);
@@ -138,19 +138,6 @@ pub fn stator_line(cfg: &Config, k: f64, y0: f64, y1: f64) -> Option<MapLine> {
         _ => (150, 0, 160),
     };
     Some(MapLine { points, label, rgb })
-}
-
-/// The corner ω_c (rad/s, electrical) of a configuration's voltage-model integrator: the neuron
-/// chain's, the LPF's; `None` for the pure integrator.
-pub fn integrator_corner_rad_s(cfg: &Config) -> Option<f64> {
-    use crate::model::integrator::{neuron_corner_rad_s, neuron_t1};
-    use crate::params::IntegratorKind;
-    let o = &cfg.observer;
-    match o.integrator {
-        IntegratorKind::Pure => None,
-        IntegratorKind::Lpf => Some(2.0 * std::f64::consts::PI * o.lpf_corner_hz),
-        IntegratorKind::Neuron => Some(neuron_corner_rad_s(neuron_t1(o, cfg.sim.t_s_s), cfg.sim.t_s_s)),
-    }
 }
 
 /// The outcome map, then one small multiple per metric: a panel per case (variant × the other axes'
