@@ -291,9 +291,7 @@ fn mode_states(lp: &Loop, v: &DVector<Complex<f64>>) -> String {
     }
     let top = parts.iter().map(|p| p.1.sqrt()).fold(0.0, f64::max);
     parts.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let mode_states =
-        parts.iter().take(4).map(|(n, w)| format!("{n} {:.2}", w.sqrt() / top)).collect::<Vec<_>>().join(", ");
-    mode_states
+    parts.iter().take(4).map(|(n, w)| format!("{n} {:.2}", w.sqrt() / top)).collect::<Vec<_>>().join(", ")
 }
 
 /// A start for Newton that does not depend on the observer holding the loop: the same run with the

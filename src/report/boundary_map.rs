@@ -121,5 +121,5 @@ pub fn refined_edge(
             ),
         });
     }
-    Ok(Some(RefinedEdge { statement: rep.statement(&plan, rp), overlay }))
+    Ok(Some(RefinedEdge { statement: rep.statement(plan, rp), overlay }))
 }

@@ -190,12 +190,12 @@ fn resolve_draws(
                 return Err(field("monte_carlo.n", m.n, "needs 1 to 10000000 samples"));
             }
             for (j, p) in m.param.iter().enumerate() {
-                check_mc_param("monte_carlo", j, p, &axes, &m.param[..j])?;
+                check_mc_param("monte_carlo", j, p, axes, &m.param[..j])?;
             }
             (m.n, m.param.clone())
         }
     };
-    let sensitivity = check_sensitivity(&file, &axes)?;
+    let sensitivity = check_sensitivity(file, axes)?;
     let (mc_n, mc) = match (&sensitivity, &file.sensitivity) {
         (Some(sp), Some(sa)) => (sp.design.points() as u32, sa.param.clone()),
         _ => (mc_n, mc),

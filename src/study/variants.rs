@@ -104,7 +104,7 @@ pub(super) fn check_panel_order(file: &StudyFile, variants: &[(String, Config)])
         if !variants.iter().any(|(n, _)| n == name) {
             let known: Vec<&str> = variants.iter().map(|(n, _)| n.as_str()).collect();
             return Err(field(
-                &format!("plot.panel_order[{i}]"),
+                format!("plot.panel_order[{i}]"),
                 name,
                 format!(
                     "is not a variant of this study (its variants: {}){}",
