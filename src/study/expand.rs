@@ -21,13 +21,12 @@ use super::error::StudyError;
 use super::error::field;
 use super::file::{McParam, Sampling, StudyFile};
 use super::refine_plan::{RefinePlan, check_refine};
-pub use super::replays::ReplayKey;
 use super::variants::{build_templates, categorical_combos, check_panel_order, resolve_variants, set_leaf};
 use crate::model::Replay;
 use crate::model::check::validate_runnable;
 use crate::params::fields::{NumField, num_field};
 use crate::params::spec::{Kind, find};
-use crate::params::{Config, toml_error_line};
+use crate::params::{Config, ControlMode, toml_error_line};
 use crate::sample::{fnv1a_hex, lhs_permutation, mc_uniform};
 
 /// What a plan asks once it knows the study's size and before it validates every instance: whether
@@ -66,6 +65,20 @@ pub struct Plan {
     input_fields: Vec<Option<NumField>>,
     /// The study's `[refine]`, checked against its grid.
     pub refine: Option<RefinePlan>,
+}
+
+/// A replay sequence is read per file and sample time (rows are mapped to sample indices).
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct ReplayKey {
+    pub path: String,
+    pub t_s_bits: u64,
+}
+
+impl ReplayKey {
+    pub fn of(cfg: &Config) -> Option<Self> {
+        (cfg.controller.mode == ControlMode::Replay)
+            .then(|| Self { path: cfg.controller.replay_csv.clone(), t_s_bits: cfg.sim.t_s_s.to_bits() })
+    }
 }
 
 /// One expanded instance.

@@ -1,25 +1,11 @@
-//! The voltage sequences a replay study names: each file read once per sample time, before anything
-//! runs, and handed to every instance that replays it.
+//! The voltage sequences a replay study names: each file read once per sample time (its
+//! [`ReplayKey`]), before anything runs, and handed to every instance that replays it.
 
 use super::error::{StudyError, field};
-use super::expand::Plan;
+use super::expand::{Plan, ReplayKey};
 use crate::io::{read_replay_csv, replay_clamp_note};
 use crate::model::Replay;
-use crate::params::{Config, ControlMode};
-
-/// A replay sequence is read per file and sample time (rows are mapped to sample indices).
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct ReplayKey {
-    pub path: String,
-    pub t_s_bits: u64,
-}
-
-impl ReplayKey {
-    pub fn of(cfg: &Config) -> Option<Self> {
-        (cfg.controller.mode == ControlMode::Replay)
-            .then(|| Self { path: cfg.controller.replay_csv.clone(), t_s_bits: cfg.sim.t_s_s.to_bits() })
-    }
-}
+use crate::params::Config;
 
 impl Plan {
     /// Reads each replay file the study names once, before anything runs.
