@@ -4,7 +4,9 @@
 //! Each lane is built by the ordinary constructor ([`Instance::new`] in the scalar float) and gathered
 //! field by field ([`FromLanes`]); a block of fewer than N instances repeats its last one in the spare
 //! lanes. Each component's struct is declared with `component!` (`model::component`), which writes
-//! its gather from its fields, so a field added to a component needs nothing here.
+//! its gather and its part of the block key from its fields' types, so a field added to a component
+//! needs nothing here; a field added to `Instance` itself is a line in `gather` (and in `block_key`
+//! when every lane must share it).
 
 use super::compensation::CompKind;
 use super::instance::Instance;
@@ -25,7 +27,9 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
     if x.mode == ControlMode::Replay || !x.replay.is_empty() || x.done {
         return None;
     }
-    let m = &x.metrics;
+    // the instance's own shared fields (as `gather` takes them), then every component's shared
+    // fields, found by their type in the block (a block of one lane: what is shared does not depend
+    // on the lane count)
     let mut k = vec![
         x.n_steps as u64,
         x.k as u64,
@@ -33,39 +37,17 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
         x.substeps as u64,
         x.mode as u64,
         x.field_angle as u64,
-        x.plant.fixed_speed as u64,
-        x.vm.integrator.kind as u64,
-        x.vm.comp.kind as u64,
-        x.vm.comp.squared as u64,
-        x.startup.kind as u64,
-        x.startup.hold_start as u64,
-        x.start.premagnetise as u64,
-        x.start.brake as u64,
-        x.start.t0_step as u64,
-        x.metrics.replay as u64,
-        m.open_mid as u64,
-        x.startup.handover_step_min as u64,
-        x.startup.if_delay_steps as u64,
-        x.ctl.if_start as u64,
-        x.mras.normalise as u64,
-        x.trid.method as u64,
-        x.trid.start_step as u64,
-        x.trid.corr.stages as u64,
-        x.trid.corr.axis_voltage as u64,
         x.inj_phase_inc as u64,
-        m.n_windows as u64,
-        m.win_open as u64,
-        m.open_start as u64,
-        m.open_end as u64,
-        m.open_n as u64,
-        m.startup_step as u64,
-        m.n_after as u64,
     ];
-    k.extend(m.win_start.iter().chain(&m.win_end).chain(&m.win_n).map(|&w| w as u64));
-    for p in [&x.speed_ref, &x.load] {
-        k.push(p.count as u64);
-        k.extend(p.start_step.iter().chain(&p.ramp_steps).map(|&w| w as u64));
+    macro_rules! part {
+        ($($f:ident),*) => {$(
+            field_key_part::<Instance<S>, Block<S, 1>, _, _, 1>(x, |b| &b.$f, |s| &s.$f, &mut k);
+        )*};
     }
+    part!(
+        plant, x, x_sample, sensors, inverter, vm, cm, cm_ctl, mras, trid, ctl, start, startup, speed_ref, load,
+        metrics
+    );
     Some(BlockKey(k))
 }
 
@@ -76,6 +58,22 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
 /// enum of the configuration) stays one value, checked equal across the lanes.
 pub trait FromLanes<X, const N: usize>: Sized {
     fn from_lanes(xs: [&X; N]) -> Self;
+
+    /// Appends to a block key what of `x` every instance of a block must share: nothing for a value
+    /// a block keeps per lane, the value itself for a shared one, each part for a vector, an array or a
+    /// component. [`block_key`] is made of these, so it holds exactly what `from_lanes` checks equal.
+    fn key_part(_x: &X, _key: &mut Vec<u64>) {}
+}
+
+/// The key part of one field of a component: the block's field type (`B`'s, named by `block`) decides
+/// whether and how the scalar field (`S`'s, named by `scalar`) is shared.
+pub fn field_key_part<S, B, FS, FB: FromLanes<FS, N>, const N: usize>(
+    x: &S,
+    _block: impl Fn(&B) -> &FB,
+    scalar: impl Fn(&S) -> &FS,
+    key: &mut Vec<u64>,
+) {
+    FB::key_part(scalar(x), key)
 }
 
 impl<S: Real<Mask = bool, Word = u32>, const N: usize> FromLanes<S, N> for Lanes<S, N> {
@@ -88,11 +86,20 @@ impl<X, Y: FromLanes<X, N>, const N: usize> FromLanes<Vec2<X>, N> for Vec2<Y> {
     fn from_lanes(xs: [&Vec2<X>; N]) -> Self {
         Vec2 { a: Y::from_lanes(xs.map(|x| &x.a)), b: Y::from_lanes(xs.map(|x| &x.b)) }
     }
+    fn key_part(x: &Vec2<X>, key: &mut Vec<u64>) {
+        Y::key_part(&x.a, key);
+        Y::key_part(&x.b, key);
+    }
 }
 
 impl<X, Y: FromLanes<X, N>, const M: usize, const N: usize> FromLanes<[X; M], N> for [Y; M] {
     fn from_lanes(xs: [&[X; M]; N]) -> Self {
         std::array::from_fn(|j| Y::from_lanes(xs.map(|x| &x[j])))
+    }
+    fn key_part(x: &[X; M], key: &mut Vec<u64>) {
+        for v in x {
+            Y::key_part(v, key);
+        }
     }
 }
 
@@ -117,6 +124,9 @@ macro_rules! shared {
             fn from_lanes(xs: [&$t; N]) -> Self {
                 assert!(xs.iter().all(|x| *x == xs[0]), "instances of different block keys gathered into one block");
                 *xs[0]
+            }
+            fn key_part(x: &$t, key: &mut Vec<u64>) {
+                key.push(*x as u64);
             }
         }
     )*};

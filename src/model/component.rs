@@ -124,6 +124,10 @@ macro_rules! component {
             fn from_lanes(xs: [&$name<S>; N]) -> Self {
                 Self { $($f: $crate::model::block::FromLanes::from_lanes(xs.map(|x| &x.$f)),)* }
             }
+            #[allow(unused_variables)]
+            fn key_part(x: &$name<S>, key: &mut Vec<u64>) {
+                $($crate::model::block::field_key_part::<$name<S>, Self, _, _, N>(x, |b| &b.$f, |s| &s.$f, key);)*
+            }
         }
 
         impl $crate::model::lin_state::LinFields for $name<f64> {
