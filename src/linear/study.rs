@@ -96,8 +96,7 @@ pub fn stage(out: &Path, plan: &Plan) -> Result<f64, LinearError> {
     // the grid ids this folder holds (a shard's, a merge's: every one)
     let results = out.join("results.csv");
     let held = crate::study::results::Table::read(&results, &|c| c == "id")?;
-    let id_col =
-        held.col("id").ok_or_else(|| crate::study::results::ResultsError::NoColumn("id".into()).in_file(&results))?;
+    let id_col = held.need("id").map_err(|e| e.in_file(&results))?;
     let ids: Vec<u64> =
         (0..held.len()).map(|n| held.num(n, id_col) as u64).filter(|&id| id < plan.n_instances).collect();
     let mut items: Vec<Item> = ids

@@ -7,7 +7,7 @@ use super::error::ReportError;
 use crate::model::OutcomeClass;
 use crate::study::expand::Plan;
 use crate::study::file::StudyFile;
-use crate::study::results::{ColType, ResultsError, Row, Rows, column};
+use crate::study::results::{ColType, Row, Rows, column};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -269,7 +269,7 @@ struct Columns {
 
 impl Columns {
     fn find<R: std::io::Read>(rows: &Rows<R>, study: &StudyFile, path: &Path) -> Result<Self, ReportError> {
-        let needs = |name: &str| rows.col(name).ok_or_else(|| ResultsError::NoColumn(name.into()).in_file(path));
+        let needs = |name: &str| rows.need(name).map_err(|e| e.in_file(path));
         let plot =
             |key: &'static str, value: &str| ReportError::PlotColumn { path: path.into(), key, value: value.into() };
         let key_col = |a: &crate::study::file::Axis| {

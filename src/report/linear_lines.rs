@@ -31,8 +31,8 @@ struct Item {
 fn read_items(out: &Path, plan: &Plan) -> Result<Vec<Item>, ReportError> {
     let path = out.join("linear.csv");
     let mut rows = Rows::open(&path, &|c| c == "id" || c == "lin_class")?;
-    let column = |rows: &Rows<_>, n: &str| rows.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()).in_file(&path));
-    let (ic, cc) = (column(&rows, "id")?, column(&rows, "lin_class")?);
+    let (ic, cc) =
+        (rows.need("id").map_err(|e| e.in_file(&path))?, rows.need("lin_class").map_err(|e| e.in_file(&path))?);
     let mut items = Vec::new();
     while let Some(row) = rows.next_row().map_err(|e| e.in_file(&path))? {
         let id: u64 = row.cell(ic).parse().map_err(|_| ResultsError::NoId(row.line).in_file(&path))?;

@@ -40,7 +40,7 @@ pub fn analyse(table: &Table, study: &StudyFile) -> Result<Option<Analysis>, Rep
     let (Some(sp), Some(sa)) = (SensitivityPlan::of(study), study.sensitivity.as_ref()) else { return Ok(None) };
     let d = sp.design;
     let points = d.points();
-    let col = |n: &str| table.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()));
+    let col = |n: &str| table.need(n);
     let (idc, vc, dc) = (col("id")?, col("variant")?, col("diverged")?);
     // each variant's rows in design order (ids: variant × design point)
     let mut variants: Vec<(String, Vec<Option<usize>>)> = Vec::new();

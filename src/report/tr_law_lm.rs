@@ -23,7 +23,7 @@ struct Row {
 /// The report's section text for the study's results `t` (its `file` builds each row's configuration).
 pub fn section(t: &Table, file: &StudyFile) -> Result<String, super::ReportError> {
     let plan = crate::study::expand::plan_unvalidated(file.clone())?;
-    let col = |name: &str| t.col(name).ok_or_else(|| crate::study::results::ResultsError::NoColumn(name.into()));
+    let col = |name: &str| t.need(name);
     let (id, scale, r_s, load, t_r, err) = (
         col("id")?,
         col("l_m_scale")?,

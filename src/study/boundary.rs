@@ -462,7 +462,7 @@ fn grid_values(
     };
     let path = grid.join("results.csv");
     let mut rows = super::results::Rows::open(&path, &want)?;
-    let col = |n: &str| rows.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()).in_file(&path));
+    let col = |n: &str| rows.need(n).map_err(|e| e.in_file(&path));
     let (vc, xc, yc) = (col("variant")?, col(x)?, col(y)?);
     let cc: Vec<usize> = rp.criterion.columns().into_iter().map(col).collect::<Result<_, _>>()?;
     let oc: Vec<usize> = others.iter().map(|o| col(o)).collect::<Result<_, _>>()?;

@@ -48,7 +48,7 @@ pub fn read_values(path: &std::path::Path, c: &Criterion) -> Result<HashMap<u64,
     let cols = c.columns();
     let want = |n: &str| n == "id" || cols.contains(&n);
     let mut rows = Rows::open(path, &want)?;
-    let column = |rows: &Rows<_>, n: &str| rows.col(n).ok_or_else(|| ResultsError::NoColumn(n.into()).in_file(path));
+    let column = |rows: &Rows<_>, n: &str| rows.need(n).map_err(|e| e.in_file(path));
     let ic = column(&rows, "id")?;
     let vc: Vec<usize> = cols.iter().map(|n| column(&rows, n)).collect::<Result<_, _>>()?;
     let mut out = HashMap::new();

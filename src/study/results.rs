@@ -694,6 +694,11 @@ impl<R: std::io::Read> Rows<R> {
         self.header.iter().position(|h| h == name)
     }
 
+    /// The column called `name`, or the error that names it missing.
+    pub fn need(&self, name: &str) -> Result<usize, ResultsError> {
+        self.col(name).ok_or_else(|| ResultsError::NoColumn(name.into()))
+    }
+
     /// The next row (None at the end), its cells in the order of `header`.
     pub fn next_row(&mut self) -> Result<Option<Row<'_>>, ResultsError> {
         let line = self.n + 2;
@@ -782,6 +787,11 @@ impl Table {
 
     pub fn col(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
+    }
+
+    /// The column called `name`, or the error that names it missing.
+    pub fn need(&self, name: &str) -> Result<usize, ResultsError> {
+        self.col(name).ok_or_else(|| ResultsError::NoColumn(name.into()))
     }
 
     /// Row `n`'s cell of column `c` as the CSV wrote it (empty for a missing number).
