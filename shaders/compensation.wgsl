@@ -2,29 +2,29 @@
 
 // ω̂_f = ω̂_e + (L_m/T̂_r)·(ψ̂_i × i_s)/|ψ̂_i|², previous-sample values
 fn flux_frequency(w_e_hat: f32, t_r_hat_s: f32, psi_i: vec2<f32>, i_s: vec2<f32>) -> f32 {
-    return w_e_hat + P.comp.l_m_h * cross(psi_i, i_s) / (t_r_hat_s * max(norm2(psi_i), P.comp.psi_floor2));
+    return w_e_hat + P.vm.comp.l_m_h * cross(psi_i, i_s) / (t_r_hat_s * max(norm2(psi_i), P.vm.comp.psi_floor2));
 }
 
 // The compensated stator flux C_b(ω̂_f)ⁿ · raw; open: a start-up aid, not the observer, closes the loop.
 fn compensate(raw: vec2<f32>, w_f: f32, open: bool) -> vec2<f32> {
-    let w_fade = select(P.comp.w_fade, P.comp.w_fade_open, open);
-    let inv_fade_width = select(P.comp.inv_fade_width, P.comp.inv_fade_width_open, open);
-    let h_floor = select(P.comp.h_floor, P.comp.h_floor_open, open);
+    let w_fade = select(P.vm.comp.w_fade, P.vm.comp.w_fade_open, open);
+    let inv_fade_width = select(P.vm.comp.inv_fade_width, P.vm.comp.inv_fade_width_open, open);
+    let h_floor = select(P.vm.comp.h_floor, P.vm.comp.h_floor_open, open);
     var c = vec2<f32>(1.0, 0.0);
     if (comp_kind() == COMP_OFF) {
         return raw;
     } else if (comp_kind() == COMP_EXACT) {
-        var h = w_f * P.comp.half_t_s;
+        var h = w_f * P.vm.comp.half_t_s;
         h = select(min(h, -h_floor), max(h, h_floor), h >= 0.0);
-        c = vec2<f32>(P.comp.re, -P.comp.im * cot(h));
+        c = vec2<f32>(P.vm.comp.re, -P.vm.comp.im * cot(h));
     } else {
         let w = select(min(w_f, -w_fade), max(w_f, w_fade), w_f >= 0.0);
-        c = vec2<f32>(1.0, -P.comp.w_c / w);
+        c = vec2<f32>(1.0, -P.vm.comp.w_c / w);
     }
     let b = min(max((abs(w_f) - w_fade) * inv_fade_width, 0.0), 1.0);
     let one = vec2<f32>(1.0, 0.0);
     var c_n = one + (c - one) * b;
-    if (P.comp.squared != 0u) {
+    if (P.vm.comp.squared != 0u) {
         c_n = cmul(c_n, c_n);
     }
     return cmul(c_n, raw);

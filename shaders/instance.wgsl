@@ -115,7 +115,7 @@ fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observa
         if (observer_held()) {
             speed_mras_hold_estimate(select(0.0, P.plant.pole_pairs * S.x.w_m, startup_kind() == STARTUP_SENSORED));
             if (integrator_kind() == INTEGRATOR_PURE) {
-                S.integ.x = i_meas * P.vm.sigma_l_s_h + psi_i * (1.0 / P.vm.l_r_over_l_m);
+                S.vm.integrator.x = i_meas * P.vm.sigma_l_s_h + psi_i * (1.0 / P.vm.l_r_over_l_m);
             }
         }
     }

@@ -9,19 +9,19 @@ fn neuron_step(y: ptr<function, vec2<f32>>, rate: f32, d: vec2<f32>) -> vec2<f32
 
 fn integrate(e: vec2<f32>) -> vec2<f32> {
     if (integrator_kind() == INTEGRATOR_PURE) {
-        S.integ.x = S.integ.x + e * P.t_s;
-        return S.integ.x;
+        S.vm.integrator.x = S.vm.integrator.x + e * P.t_s;
+        return S.vm.integrator.x;
     }
     if (integrator_kind() == INTEGRATOR_LPF) {
-        S.integ.x = S.integ.x * P.integ.lpf_decay + e * P.integ.lpf_gain;
-        return S.integ.x;
+        S.vm.integrator.x = S.vm.integrator.x * P.vm.integrator.lpf_decay + e * P.vm.integrator.lpf_gain;
+        return S.vm.integrator.x;
     }
-    var y1 = S.integ.n1.y;
-    let z1 = neuron_step(&y1, P.integ.n1.rate, e);
-    S.integ.n1.y = y1;
-    S.integ.x = S.integ.x + z1 * P.t_s;
-    var y2 = S.integ.n2.y;
-    let z2 = neuron_step(&y2, P.integ.n2.rate, S.integ.x);
-    S.integ.n2.y = y2;
+    var y1 = S.vm.integrator.n1.y;
+    let z1 = neuron_step(&y1, P.vm.integrator.n1.rate, e);
+    S.vm.integrator.n1.y = y1;
+    S.vm.integrator.x = S.vm.integrator.x + z1 * P.t_s;
+    var y2 = S.vm.integrator.n2.y;
+    let z2 = neuron_step(&y2, P.vm.integrator.n2.rate, S.vm.integrator.x);
+    S.vm.integrator.n2.y = y2;
     return z2;
 }

@@ -10,9 +10,9 @@ struct BandPassOut {
 
 fn band_pass_step(b: BandPassLive, v0: f32) -> BandPassOut {
     let v3 = v0 - b.ic2;
-    let v1 = P.corr.bp[0] * b.ic1 + P.corr.bp[1] * v3;
-    let v2 = b.ic2 + P.corr.bp[1] * b.ic1 + P.corr.bp[2] * v3;
-    return BandPassOut(P.corr.bp[3] * v1, BandPassLive(2.0 * v1 - b.ic1, 2.0 * v2 - b.ic2));
+    let v1 = P.trid.corr.bp[0] * b.ic1 + P.trid.corr.bp[1] * v3;
+    let v2 = b.ic2 + P.trid.corr.bp[1] * b.ic1 + P.trid.corr.bp[2] * v3;
+    return BandPassOut(P.trid.corr.bp[3] * v1, BandPassLive(2.0 * v1 - b.ic1, 2.0 * v2 - b.ic2));
 }
 
 // The voltage model's integrator path relative to the pure integrator, on a flux signal: the output
@@ -27,54 +27,54 @@ fn matched_step(y0_in: vec2<f32>, y1_in: vec2<f32>, x: vec2<f32>) -> MatchedOut 
     var z = x;
     var y0 = y0_in;
     var y1 = y1_in;
-    if (P.corr.stages >= 1u) {
+    if (P.trid.corr.stages >= 1u) {
         z = z - y0;
-        y0 = y0 + z * P.corr.rate;
+        y0 = y0 + z * P.trid.corr.rate;
     }
-    if (P.corr.stages >= 2u) {
+    if (P.trid.corr.stages >= 2u) {
         z = z - y1;
-        y1 = y1 + z * P.corr.rate;
+        y1 = y1 + z * P.trid.corr.rate;
     }
-    return MatchedOut(z * P.corr.gain, y0, y1);
+    return MatchedOut(z * P.trid.corr.gain, y0, y1);
 }
 
 // One step: returns (increment of T̂_r, 1 if the lane adapts else 0).
 fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, w_f: f32, open: bool, w_err: f32,
                     t_r_hat: f32, t_s: f32, l_m_h: f32, enabled: bool) -> vec2<f32> {
-    let axis = unit_or_alpha(select(psi_i, psi_v, P.corr.axis_voltage != 0u));
+    let axis = unit_or_alpha(select(psi_i, psi_v, P.trid.corr.axis_voltage != 0u));
     // 1. eq (8) and its sensitivity, the same zero-order hold
     let l_m_i_sm = l_m_h * dot(i_mean, axis);
     let d = exp_small(-t_s / t_r_hat);
-    S.corr.s = d * S.corr.s + d * (t_s / (t_r_hat * t_r_hat)) * (S.corr.p - l_m_i_sm);
-    S.corr.p = d * S.corr.p + (1.0 - d) * l_m_i_sm;
+    S.trid.corr.s = d * S.trid.corr.s + d * (t_s / (t_r_hat * t_r_hat)) * (S.trid.corr.p - l_m_i_sm);
+    S.trid.corr.p = d * S.trid.corr.p + (1.0 - d) * l_m_i_sm;
     // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
     //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them)
     let leak = i_s * (P.vm.l_r_over_l_m * P.vm.sigma_l_s_h);
-    let flux = matched_step(S.corr.flux_path.y[0], S.corr.flux_path.y[1], axis * S.corr.p + leak);
-    S.corr.flux_path.y[0] = flux.y0;
-    S.corr.flux_path.y[1] = flux.y1;
-    let sens = matched_step(S.corr.sens_path.y[0], S.corr.sens_path.y[1], axis * S.corr.s);
-    S.corr.sens_path.y[0] = sens.y0;
-    S.corr.sens_path.y[1] = sens.y1;
+    let flux = matched_step(S.trid.corr.flux_path.y[0], S.trid.corr.flux_path.y[1], axis * S.trid.corr.p + leak);
+    S.trid.corr.flux_path.y[0] = flux.y0;
+    S.trid.corr.flux_path.y[1] = flux.y1;
+    let sens = matched_step(S.trid.corr.sens_path.y[0], S.trid.corr.sens_path.y[1], axis * S.trid.corr.s);
+    S.trid.corr.sens_path.y[0] = sens.y0;
+    S.trid.corr.sens_path.y[1] = sens.y1;
     let psi_vm = compensate(flux.z, w_f, open) - leak;
     let sens_f = compensate(sens.z, w_f, open);
     // 3. error and sensitivity along the axis, band-passed
-    let e_bp = band_pass_step(S.corr.e_bp, dot(psi_v - psi_vm, axis));
-    S.corr.e_bp = e_bp.bp;
-    let g_bp = band_pass_step(S.corr.g_bp, dot(sens_f, axis));
-    S.corr.g_bp = g_bp.bp;
+    let e_bp = band_pass_step(S.trid.corr.e_bp, dot(psi_v - psi_vm, axis));
+    S.trid.corr.e_bp = e_bp.bp;
+    let g_bp = band_pass_step(S.trid.corr.g_bp, dot(sens_f, axis));
+    S.trid.corr.g_bp = g_bp.bp;
     let e = e_bp.y;
     let g = g_bp.y;
     // 4. normalisation; while the steady-state gate holds, the power eq (8) predicts for the injection
-    let wt = P.corr.w_inj * t_r_hat;
-    let amp = P.corr.gate_num / (1.0 + wt * wt);
+    let wt = P.trid.corr.w_inj * t_r_hat;
+    let amp = P.trid.corr.gate_num / (1.0 + wt * wt);
     let m_inj = 0.5 * amp * amp;
-    let steady = P.corr.gate_w_rad_s >= abs(w_err);
-    S.corr.hold_left_s = select(P.corr.hold_s, max(S.corr.hold_left_s - t_s, 0.0), steady);
-    let held = S.corr.hold_left_s > 0.0;
-    S.corr.m = select(S.corr.m + P.corr.m_rate * (g * g - S.corr.m), m_inj, held);
+    let steady = P.trid.corr.gate_w_rad_s >= abs(w_err);
+    S.trid.corr.hold_left_s = select(P.trid.corr.hold_s, max(S.trid.corr.hold_left_s - t_s, 0.0), steady);
+    let held = S.trid.corr.hold_left_s > 0.0;
+    S.trid.corr.m = select(S.trid.corr.m + P.trid.corr.m_rate * (g * g - S.trid.corr.m), m_inj, held);
     // 5. the MIT-rule increment, and the gate: excitation present, steady state
-    let step = t_s * P.corr.inv_tau * e * g / (S.corr.m + NORM_FLOOR);
-    let excited = S.corr.m > m_inj * (1.0 / GATE_POWER_RATIO) && P.corr.gate_num > 0.0;
+    let step = t_s * P.trid.corr.inv_tau * e * g / (S.trid.corr.m + NORM_FLOOR);
+    let excited = S.trid.corr.m > m_inj * (1.0 / GATE_POWER_RATIO) && P.trid.corr.gate_num > 0.0;
     return vec2<f32>(step, select(0.0, 1.0, enabled && excited && !held));
 }

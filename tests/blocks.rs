@@ -47,7 +47,7 @@ fn check_blocks<T: Real<Mask = bool, Word = u32>, const N: usize>(cfgs: &[Config
         let mut b = gather::<T, N>(&refs);
         while b.step() {}
         for (lane, &i) in idx.iter().enumerate() {
-            let in_block = b.lane_outcome(lane, cfgs[i].t_r_actual_s(), &xs[lane].levels, xs[lane].psi_ref_wb);
+            let in_block = b.lane_outcome(lane, &xs[lane].judging);
             assert_eq!(
                 text(&in_block),
                 text(&alone[i]),

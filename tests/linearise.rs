@@ -55,8 +55,8 @@ fn the_state_coordinates_are_the_tagged_states_in_the_flux_frame_and_round_trip(
         "x.i_s.q",
         "x.psi_r.d",
         "x.w_m",
-        "integrator.x.d",
-        "integrator.n1.y.q",
+        "vm.integrator.x.d",
+        "vm.integrator.n1.y.q",
         "cm.psi_r.d",
         "mras.w_e_hat",
         "ctl.speed_pi.integral",
@@ -67,7 +67,7 @@ fn the_state_coordinates_are_the_tagged_states_in_the_flux_frame_and_round_trip(
     }
     // the frame's own vector gives its magnitude only; the gauge's neuron none at all
     assert!(!names.contains(&"cm.psi_r.q".to_string()));
-    assert!(!names.iter().any(|n| n.starts_with("integrator.n2")), "{names:?}");
+    assert!(!names.iter().any(|n| n.starts_with("vm.integrator.n2")), "{names:?}");
     let mut a = end.clone();
     let (z, u) = read(&mut a);
     let d_psi = z[names.iter().position(|n| n == "cm.psi_r.d").unwrap()];

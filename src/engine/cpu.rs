@@ -128,7 +128,7 @@ impl CpuFloat for f64 {
 }
 
 fn lane_outcomes<const N: usize>(b: &Block<f64, N>, xs: &[&Instance<f64>]) -> Vec<Outcome> {
-    xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, x.t_r_actual_s, &x.levels, x.psi_ref_wb)).collect()
+    xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, &x.judging)).collect()
 }
 
 impl CpuFloat for f32 {

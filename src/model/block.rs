@@ -3,16 +3,16 @@
 //!
 //! Each lane is built by the ordinary constructor ([`Instance::new`] in the scalar float) and gathered
 //! field by field ([`FromLanes`]); a block of fewer than N instances repeats its last one in the spare
-//! lanes. Each component's struct is declared with `component!` (`model::component`), which writes
-//! its gather and its part of the block key from its fields' types, so a field added to a component
-//! needs nothing here; a field added to `Instance` itself is a line in `gather` (and in `block_key`
-//! when every lane must share it).
+//! lanes. `Instance` and each of its components are declared with `component!`
+//! (`model::component`), which writes the gather and the block key from the fields' types: a
+//! field whose block type is a float or a per-lane word is kept per lane, one whose block type is a
+//! count, a flag or a discrete choice is shared (in the key, checked equal when gathered). A field
+//! added anywhere in the instance needs nothing here unless its type is new to [`FromLanes`].
 
-use super::compensation::CompKind;
-use super::instance::Instance;
+use super::instance::{Instance, Judging, Replay};
 use super::lanes::{LaneMask, Lanes};
 use super::real::{Real, Vec2};
-use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
+use crate::params::ControlMode;
 
 /// The float of a block of `N` instances of scalar `S`.
 pub type Block<S, const N: usize> = Instance<Lanes<S, N>>;
@@ -22,32 +22,15 @@ pub type Block<S, const N: usize> = Instance<Lanes<S, N>>;
 pub struct BlockKey(Vec<u64>);
 
 /// The key of a scalar instance, or `None` when it cannot run in a block (replay mode, which reads
-/// its own voltage table).
+/// its own voltage table, or an instance that has ended). The key is what `Instance`'s declaration
+/// marks shared, field by field ([`FromLanes::key_part`], written by `component!`; a block of one
+/// lane: what is shared does not depend on the lane count).
 pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<BlockKey> {
     if x.mode == ControlMode::Replay || !x.replay.is_empty() || x.done {
         return None;
     }
-    // the instance's own shared fields (as `gather` takes them), then every component's shared
-    // fields, found by their type in the block (a block of one lane: what is shared does not depend
-    // on the lane count)
-    let mut k = vec![
-        x.n_steps as u64,
-        x.k as u64,
-        x.t_s_s.to_bits(),
-        x.substeps as u64,
-        x.mode as u64,
-        x.field_angle as u64,
-        x.inj_phase_inc as u64,
-    ];
-    macro_rules! part {
-        ($($f:ident),*) => {$(
-            field_key_part::<Instance<S>, Block<S, 1>, _, _, 1>(x, |b| &b.$f, |s| &s.$f, &mut k);
-        )*};
-    }
-    part!(
-        plant, x, x_sample, sensors, inverter, vm, cm, cm_ctl, mras, trid, ctl, start, startup, speed_ref, load,
-        metrics
-    );
+    let mut k = Vec::new();
+    <Block<S, 1> as FromLanes<Instance<S>, 1>>::key_part(x, &mut k);
     Some(BlockKey(k))
 }
 
@@ -131,66 +114,39 @@ macro_rules! shared {
         }
     )*};
 }
-shared!(u32, bool, usize, CompKind, ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod);
+shared!(u32, bool, usize);
+// (every discrete choice with a code is shared too: `codes!` writes its impl)
+
+/// A value every instance of a block shares exactly (T_s in f64): one value, checked by its bits.
+impl<const N: usize> FromLanes<f64, N> for f64 {
+    fn from_lanes(xs: [&f64; N]) -> Self {
+        assert!(xs.iter().all(|x| x.to_bits() == xs[0].to_bits()), "instances of different block keys gathered into one block");
+        *xs[0]
+    }
+    fn key_part(x: &f64, key: &mut Vec<u64>) {
+        key.push(x.to_bits());
+    }
+}
+
+/// What an outcome is judged against: per lane in the callers' configurations (they pass each lane's
+/// to `lane_outcome`); the block keeps lane 0's for its snapshot.
+impl<const N: usize> FromLanes<Judging, N> for Judging {
+    fn from_lanes(xs: [&Judging; N]) -> Self {
+        *xs[0]
+    }
+}
+
+/// A replay table: a block holds none ([`block_key`] refuses an instance with one).
+impl<const N: usize> FromLanes<Replay, N> for Replay {
+    fn from_lanes(xs: [&Replay; N]) -> Self {
+        assert!(xs.iter().all(|x| x.is_empty()), "replay-mode instances cannot run in a block");
+        Vec::new()
+    }
+}
 
 /// Gathers 1 ..= N scalar instances of equal [`block_key`] into one block.
 pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<S>]) -> Block<S, N> {
     assert!(!xs.is_empty() && xs.len() <= N, "a block holds 1 ..= {N} instances");
     assert!(xs.iter().all(|x| block_key(x).is_some()), "replay-mode instances cannot run in a block");
-    let lanes: [&Instance<S>; N] = std::array::from_fn(|i| xs[i.min(xs.len() - 1)]);
-    macro_rules! each {
-        ($f:ident) => {
-            FromLanes::from_lanes(lanes.map(|x| &x.$f))
-        };
-    }
-    let same_f64 = |g: fn(&Instance<S>) -> f64| {
-        let v = g(xs[0]);
-        assert!(
-            xs.iter().all(|x| g(x).to_bits() == v.to_bits()),
-            "instances of different block keys gathered into one block"
-        );
-        v
-    };
-    Instance {
-        n_steps: each!(n_steps),
-        k: each!(k),
-        t_s: each!(t_s),
-        t_s_s: same_f64(|x| x.t_s_s),
-        h_plant: each!(h_plant),
-        substeps: each!(substeps),
-        mode: each!(mode),
-        field_angle: each!(field_angle),
-        plant: each!(plant),
-        x: each!(x),
-        x_sample: each!(x_sample),
-        sensors: each!(sensors),
-        inverter: each!(inverter),
-        vm: each!(vm),
-        cm: each!(cm),
-        cm_ctl: each!(cm_ctl),
-        mras: each!(mras),
-        trid: each!(trid),
-        ctl: each!(ctl),
-        start: each!(start),
-        startup: each!(startup),
-        speed_ref: each!(speed_ref),
-        load: each!(load),
-        metrics: each!(metrics),
-        inj_phase_inc: each!(inj_phase_inc),
-        t_r_hat0_s: each!(t_r_hat0_s),
-        // per lane in the callers' configurations; the block keeps lane 0's for its snapshot
-        t_r_actual_s: xs[0].t_r_actual_s,
-        // each lane is judged by its own (the callers pass them to `lane_outcome`)
-        levels: xs[0].levels,
-        psi_ref_wb: xs[0].psi_ref_wb,
-        u_applied: each!(u_applied),
-        u_meas_prev: each!(u_meas_prev),
-        i_meas_prev: each!(i_meas_prev),
-        i_meas: each!(i_meas),
-        t_load_nm: each!(t_load_nm),
-        w_ref: each!(w_ref),
-        replay: Vec::new(),
-        replay_idx: 0,
-        done: false,
-    }
+    FromLanes::from_lanes(std::array::from_fn(|i| xs[i.min(xs.len() - 1)]))
 }

@@ -1,6 +1,7 @@
 //! The numeric code of each discrete choice, declared once: the Rust function that encodes it (an
 //! exhaustive `match`: a new variant without a code does not compile) and the WGSL constant the
-//! shader compares against ([`CODES`]). The components' GPU twins (`model::twin`) store these codes.
+//! shader compares against ([`CODES`]). The components' GPU twins (`model::twin`) store these codes,
+//! and a block ([`super::block`]) shares each choice, keyed by its code.
 
 use super::classify::Stop;
 use super::compensation::CompKind;
@@ -21,6 +22,16 @@ macro_rules! codes {
         }
         impl Coded for $ty {
             const ALL: &'static [(Self, &'static str)] = &[$(($ty::$v, stringify!($c)),)*];
+        }
+        /// A discrete choice every instance of a block shares: one value, checked; its code in the key.
+        impl<const N: usize> super::block::FromLanes<$ty, N> for $ty {
+            fn from_lanes(xs: [&$ty; N]) -> Self {
+                assert!(xs.iter().all(|x| **x == *xs[0]), "instances of different block keys gathered into one block");
+                *xs[0]
+            }
+            fn key_part(x: &$ty, key: &mut Vec<u64>) {
+                key.push($fname(*x) as u64);
+            }
         })*
         /// (WGSL constant, code) of every discrete choice.
         pub const CODES: &[(&str, u32)] = &[$($((stringify!($c), $code),)*)*];

@@ -18,8 +18,10 @@
 //! ([`super::block::FromLanes`]); and, where the header names them (`params Name as "Wgsl"`,
 //! `state Name as "Wgsl" live "WgslLive"`), its GPU twins ([`super::twin::gpu_struct!`]: the Pod
 //! structs, their WGSL declarations and the layout test's tables) with [`Twin`](super::twin::Twin):
-//! `params()`, `state()` and `set_state()`. A field added to a component therefore touches its model
-//! file and the shader that reads it, nothing else.
+//! `params()`, `state()` and `set_state()`. `model::instance::Instance` is declared the same way
+//! (its twins are the shader's `Params` and `State`, nested as the model nests its components:
+//! `P.vm.integrator`, `S.trid.corr`). A field added to a component or to the instance therefore
+//! touches its model file and the shader that reads it, nothing else.
 
 /// A model value as its GPU twin stores it (f32 stays f32; a flag, count or coded choice becomes
 /// `u32`; a nested component becomes its twin).
@@ -57,6 +59,18 @@ impl ToGpu<u32> for bool {
 impl ToGpu<u32> for usize {
     fn to_gpu(&self) -> u32 {
         *self as u32
+    }
+}
+
+impl FromGpu<u32> for bool {
+    fn take_gpu(&mut self, g: &u32) {
+        *self = *g != 0;
+    }
+}
+
+impl FromGpu<u32> for usize {
+    fn take_gpu(&mut self, g: &u32) {
+        *self = *g as usize;
     }
 }
 

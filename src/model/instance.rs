@@ -15,13 +15,11 @@
 //! With a `premagnetise` start ([`super::start_sequence`]) the speed reference of the first `t0`
 //! samples is the start's (0, then ramped), and every scenario time counts from t0.
 
-use super::codes::{field_angle_code, mode_code};
-use super::compensation::{CompKind, CompParams};
+use super::compensation::CompKind;
+use super::component::component;
 use super::controller::{ControlInput, Controller, CtlParams, CtlState};
 use super::current_model::{CmParams, CmState, CurrentModel};
-use super::integrator::{IntegParams, IntegState};
 use super::inverter::{Inverter, InverterParams};
-use super::lin_state::{LinFields, LinVisitor, visit};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{Levels, MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
@@ -30,10 +28,9 @@ use super::sensors::{SensorParams, Sensors, unit_phasor};
 use super::speed_mras::{MrasParams, MrasState, SpeedMras};
 use super::start_sequence::{StartParams, StartSequence, StartState, implied_stator_flux};
 use super::startup::{NEVER, StartupAid, StartupParams, StartupState};
-use super::tr_correlation::{CorrParams, CorrState};
 use super::tr_id::{TrId, TrIdParams, TrIdState};
-use super::twin::{Twin, gpu_struct};
-use super::voltage_model::{VmParams, VoltageModel};
+use super::twin::Twin;
+use super::voltage_model::{VmParams, VmState, VoltageModel};
 use crate::params::{Config, ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
 use serde::Serialize;
 
@@ -92,51 +89,69 @@ impl TraceRow {
     }
 }
 
+component! {
+/// One instance: its components, each declared with its model (`model::component`), and its own
+/// fields. Declared once, as its components are: its block gather and block key
+/// ([`super::block`]), its GPU twins `Params` and `State` ([`GpuParams`], [`GpuState`]) and its
+/// states to the linearised loop follow from the `=>` after each field.
 #[derive(Clone)]
-pub struct Instance<T: Real> {
-    pub n_steps: u32,
-    pub k: u32,
-    pub t_s: T,
+pub struct Instance<T: Real> params GpuParams as "Params" state GpuState as "State" live "Live" {
+    pub n_steps: u32 => param u32,
+    pub k: u32 => state u32,
+    pub t_s: T => param f32,
     /// T_s exactly (f64), for the times the outcome and traces report.
     pub t_s_s: f64,
-    pub h_plant: T,
-    pub substeps: u32,
-    pub mode: ControlMode,
-    pub field_angle: FieldAngle,
-    pub plant: PlantParams<T>,
-    pub x: PlantState<T>,
+    pub h_plant: T => param f32,
+    pub substeps: u32 => param u32,
+    pub mode: ControlMode => param u32,
+    pub field_angle: FieldAngle => param u32,
+    pub plant: PlantParams<T> => param PlantConsts,
+    pub x: PlantState<T> => state PlantSaved as nested,
     /// The plant's state at the last sample taken (what traces show beside that sample's estimates).
     pub x_sample: PlantState<T>,
-    pub sensors: Sensors<T>,
-    pub inverter: Inverter<T>,
-    pub vm: VoltageModel<T>,
-    pub cm: CurrentModel<T>,
-    /// The controller's own current model in observer-only mode (fed the true speed and T̂_r0).
-    pub cm_ctl: CurrentModel<T>,
-    pub mras: SpeedMras<T>,
-    pub trid: TrId<T>,
-    pub ctl: Controller<T>,
-    pub start: StartSequence<T>,
-    pub startup: StartupAid<T>,
-    pub speed_ref: Profile<T>,
-    pub load: Profile<T>,
-    pub metrics: MetricAcc<T>,
+    pub sensors: Sensors<T> => param SensorParams,
+    pub inverter: Inverter<T> => param InverterParams,
+    pub vm: VoltageModel<T> => split [VmParams, VmState] as nested,
+    pub cm: CurrentModel<T> => split [CmParams, CmState] as nested,
+    /// The controller's own current model in observer-only mode (fed the true speed and T̂_r0; the
+    /// shader steps it with `cm`'s constants).
+    pub cm_ctl: CurrentModel<T> => state CmState as nested,
+    pub mras: SpeedMras<T> => split [MrasParams, MrasState] as nested,
+    pub trid: TrId<T> => split [TrIdParams, TrIdState] as nested,
+    pub ctl: Controller<T> => split [CtlParams, CtlState] as nested,
+    pub start: StartSequence<T> => split [StartParams, StartState],
+    pub startup: StartupAid<T> => split [StartupParams, StartupState],
+    pub speed_ref: Profile<T> => param ProfileParams,
+    pub load: Profile<T> => param ProfileParams,
+    pub metrics: MetricAcc<T> => split [MetricParams, MetricState],
     /// Injection phase increment per sample in units of 2^-32 turns (exact integer phase).
-    pub inj_phase_inc: u32,
+    pub inj_phase_inc: u32 => param u32,
     pub t_r_hat0_s: T,
-    pub t_r_actual_s: f64,
-    /// The levels the outcome is judged by, and the flux reference (Wb).
-    pub levels: Levels,
-    pub psi_ref_wb: f64,
+    /// What the outcome is judged against (the true T_r, the levels, the flux reference).
+    pub judging: Judging,
     pub u_applied: Vec2<T>,
-    pub u_meas_prev: Vec2<T>,
-    pub i_meas_prev: Vec2<T>,
+    /// The observer's voltage and current of sample k−1 (states of the one-sample map).
+    pub u_meas_prev: Vec2<T> => state Vec2<f32> as vector,
+    pub i_meas_prev: Vec2<T> => state Vec2<f32> as vector,
     pub i_meas: Vec2<T>,
     pub t_load_nm: T,
     pub w_ref: T,
     pub replay: Replay,
-    pub replay_idx: usize,
-    pub done: bool,
+    pub replay_idx: usize => state u32,
+    pub done: bool => state u32,
+    /// The GPU trace buffer's slot for this instance's rows (the GPU engine sets it; 0 elsewhere).
+    pub trace_slot: u32 => param u32,
+}
+}
+
+/// What an instance's outcome is judged against (host-only): its true T_r, the levels of
+/// docs/method.md §6.1 and the flux reference (Wb). A block keeps lane 0's, for its snapshot; each
+/// lane is judged by its own, which the callers pass to [`Instance::lane_outcome`].
+#[derive(Clone, Copy, Debug)]
+pub struct Judging {
+    pub t_r_actual_s: f64,
+    pub levels: Levels,
+    pub psi_ref_wb: f64,
 }
 
 /// What the observer gives the rest of a sample: the voltage and current models' rotor fluxes, the
@@ -201,9 +216,11 @@ impl<T: Real> Instance<T> {
             metrics: MetricAcc::new(cfg),
             inj_phase_inc: inj_phase_inc(cfg),
             t_r_hat0_s: T::lit(cfg.nominal.t_r_hat0_s),
-            t_r_actual_s: cfg.t_r_actual_s(),
-            levels: super::metrics::levels(cfg),
-            psi_ref_wb: cfg.controller.psi_r_ref_wb,
+            judging: Judging {
+                t_r_actual_s: cfg.t_r_actual_s(),
+                levels: super::metrics::levels(cfg),
+                psi_ref_wb: cfg.controller.psi_r_ref_wb,
+            },
             u_applied: Vec2::zero(),
             u_meas_prev: Vec2::zero(),
             i_meas_prev: Vec2::zero(),
@@ -213,6 +230,7 @@ impl<T: Real> Instance<T> {
             replay,
             replay_idx: 0,
             done: false,
+            trace_slot: 0,
         };
         inst.i_meas_prev = inst.sensors.measure_current(inst.x.i_s, 0);
         inst
@@ -454,7 +472,7 @@ impl<T: Real> Instance<T> {
             w_m_hat_max_rad_s: f(self.w_m_hat()),
             t_load_nm: f(self.t_load_nm),
             t_e_nm: f(torque(&self.plant, x)),
-            t_r_s: self.t_r_actual_s,
+            t_r_s: self.judging.t_r_actual_s,
             t_r_hat_s: f(self.trid.t_r_hat_s),
             psi_r_mag_wb: f(x.psi_r.norm()),
             psi_v_mag_wb: f(self.vm.psi_r.norm()),
@@ -481,12 +499,13 @@ impl<T: Real> Instance<T> {
     }
 
     pub fn outcome(&self) -> Outcome {
-        self.lane_outcome(0, self.t_r_actual_s, &self.levels, self.psi_ref_wb)
+        self.lane_outcome(0, &self.judging)
     }
 
-    /// The outcome of the instance in lane `lane`, whose true T_r is `t_r_actual_s`, judged by its own
-    /// `levels` and flux reference `psi_ref_wb` (a block's lanes may differ in them).
-    pub fn lane_outcome(&self, lane: usize, t_r_actual_s: f64, levels: &Levels, psi_ref_wb: f64) -> Outcome {
+    /// The outcome of the instance in lane `lane`, judged against that lane's own `judging` (a block's
+    /// lanes may differ in it).
+    pub fn lane_outcome(&self, lane: usize, judging: &Judging) -> Outcome {
+        let Judging { t_r_actual_s, ref levels, psi_ref_wb } = *judging;
         let h = T::word_lane(self.startup.handover_step, lane);
         let handover_s = if h == NEVER { f64::NAN } else { h as f64 * self.t_s_s };
         let mut o = self.metrics.outcome(
@@ -526,155 +545,14 @@ pub fn run_instance<T: Real>(cfg: &Config, replay: Replay, trace_every: u32) -> 
     (inst.outcome(), trace)
 }
 
-// ---- The instance's GPU twin: its components' twins and its own fields (`model::component`) ----
+// ---- The instance's GPU twin (generated above: `GpuParams`, `GpuState`) ----
 
-gpu_struct! {
-    /// Twin of WGSL `Params`: per-instance constants, a struct per component (each declared with its
-    /// model) and the instance's own.
-    pub struct GpuParams as "Params" {
-    pub plant: PlantConsts,
-    pub sensors: SensorParams,
-    pub inverter: InverterParams,
-    pub vm: VmParams,
-    pub integ: IntegParams,
-    pub comp: CompParams,
-    pub cm: CmParams,
-    pub mras: MrasParams,
-    pub trid: TrIdParams,
-    pub corr: CorrParams,
-    pub ctl: CtlParams,
-    pub startup: StartupParams,
-    pub start: StartParams,
-    pub speed_ref: ProfileParams,
-    pub load: ProfileParams,
-    pub metrics: MetricParams,
-    pub h_plant: f32,
-    pub substeps: u32,
-    pub n_steps: u32,
-    pub t_s: f32,
-    pub inj_phase_inc: u32,
-    pub mode: u32,
-    pub field_angle: u32,
-    pub trace_slot: u32,}
-}
-
-gpu_struct! {
-    /// Twin of WGSL `State`: per-instance state between dispatches, a struct per component and the
-    /// instance's own (the sample count, the held measurements, the replay position).
-    pub struct GpuState as "State" live "Live" {
-    pub k: u32,
-    pub done: u32,
-    pub x: PlantSaved,
-    pub integ: IntegState,
-    pub cm: CmState,
-    pub cm_ctl: CmState,
-    pub mras: MrasState,
-    pub trid: TrIdState,
-    pub corr: CorrState,
-    pub ctl: CtlState,
-    pub startup: StartupState,
-    pub start: StartState,
-    pub metrics: MetricState,
-    pub u_meas_prev: Vec2<f32>,
-    pub i_meas_prev: Vec2<f32>,
-    pub replay_idx: u32,}
-}
-
-impl GpuParams {
-    /// The constants of an f32 instance, as the shader reads them.
-    pub fn from_instance(m: &Instance<f32>, trace_slot: u32) -> Self {
-        Self {
-            plant: m.plant.params(),
-            sensors: m.sensors.params(),
-            inverter: m.inverter.params(),
-            vm: m.vm.params(),
-            integ: m.vm.integrator.params(),
-            comp: m.vm.comp.params(),
-            cm: m.cm.params(),
-            mras: m.mras.params(),
-            trid: m.trid.params(),
-            corr: m.trid.corr.params(),
-            ctl: m.ctl.params(),
-            startup: m.startup.params(),
-            start: m.start.params(),
-            speed_ref: m.speed_ref.params(),
-            load: m.load.params(),
-            metrics: m.metrics.params(),
-            h_plant: m.h_plant,
-            substeps: m.substeps,
-            n_steps: m.n_steps,
-            t_s: m.t_s,
-            inj_phase_inc: m.inj_phase_inc,
-            mode: mode_code(m.mode),
-            field_angle: field_angle_code(m.field_angle),
-            trace_slot,
-        }
-    }
-}
-
-impl GpuState {
-    /// The state of an f32 instance (its initial state, before the first dispatch).
-    pub fn from_instance(m: &Instance<f32>) -> Self {
-        Self {
-            k: m.k,
-            done: m.done as u32,
-            x: m.x.state(),
-            integ: m.vm.integrator.state(),
-            cm: m.cm.state(),
-            cm_ctl: m.cm_ctl.state(),
-            mras: m.mras.state(),
-            trid: m.trid.state(),
-            corr: m.trid.corr.state(),
-            ctl: m.ctl.state(),
-            startup: m.startup.state(),
-            start: m.start.state(),
-            metrics: m.metrics.state(),
-            u_meas_prev: m.u_meas_prev,
-            i_meas_prev: m.i_meas_prev,
-            replay_idx: m.replay_idx as u32,
-        }
-    }
-
-    /// Puts the state back into the instance after a dispatch (the outcome reads its metrics, T̂_r,
-    /// hand-over step and sample count).
-    pub fn write_back(&self, m: &mut Instance<f32>) {
-        m.x.set_state(&self.x);
-        m.vm.integrator.set_state(&self.integ);
-        m.cm.set_state(&self.cm);
-        m.cm_ctl.set_state(&self.cm_ctl);
-        m.mras.set_state(&self.mras);
-        m.trid.set_state(&self.trid);
-        m.trid.corr.set_state(&self.corr);
-        m.ctl.set_state(&self.ctl);
-        m.startup.set_state(&self.startup);
-        m.start.set_state(&self.start);
-        m.metrics.set_state(&self.metrics);
-        m.metrics.t_r_hat_at_stop = self.trid.t_r_hat_s;
-        m.u_meas_prev = self.u_meas_prev;
-        m.i_meas_prev = self.i_meas_prev;
-        m.replay_idx = self.replay_idx as usize;
-        m.k = self.k;
-        m.done = self.done != 0;
-    }
-}
-
-// ---- The instance's states to the linearised loop (`model::lin_state`) ----
-
-impl LinFields for Instance<f64> {
-    /// Its components' tagged states and its own: the samples held from the previous sample (the
-    /// observer's voltage and current of k−1 are states of the one-sample map).
-    fn lin_visit(&mut self, v: &mut dyn LinVisitor) {
-        visit::nested(v, "x", &mut self.x);
-        visit::nested(v, "integrator", &mut self.vm.integrator);
-        visit::nested(v, "cm", &mut self.cm);
-        visit::nested(v, "cm_ctl", &mut self.cm_ctl);
-        visit::nested(v, "mras", &mut self.mras);
-        visit::nested(v, "trid", &mut self.trid);
-        visit::nested(v, "ctl", &mut self.ctl);
-        visit::vector(v, "u_meas_prev", &mut self.u_meas_prev);
-        visit::vector(v, "i_meas_prev", &mut self.i_meas_prev);
-    }
-    fn lin_gauge(&mut self) {
-        self.vm.integrator.lin_gauge();
+impl Instance<f32> {
+    /// Takes the state back from the shader after a dispatch (the outcome reads its metrics, T̂_r,
+    /// hand-over step and sample count). The shader stops an instance at the sample it diverges in,
+    /// so its T̂_r is the one at the stop.
+    pub fn take_gpu_state(&mut self, s: &GpuState) {
+        self.set_state(s);
+        self.metrics.t_r_hat_at_stop = self.trid.t_r_hat_s;
     }
 }

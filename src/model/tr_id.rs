@@ -18,7 +18,7 @@
 
 use super::component::component;
 use super::real::{Mask, Real, Vec2, exp_small};
-use super::tr_correlation::Correlation;
+use super::tr_correlation::{Correlation, CorrParams, CorrState};
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, TrIdMethod};
 
@@ -41,7 +41,7 @@ pub struct TrId<T> params TrIdParams as "TrIdParams" state TrIdState as "TrIdSta
     /// Field-frame magnitude model |ψ̂_r|, eq (8) (Wb).
     pub psi_mag_hat_wb: T => state f32 as scalar,
     /// The correlation law's constants and filters.
-    pub corr: Correlation<T>,
+    pub corr: Correlation<T> => split [CorrParams, CorrState],
 }
 }
 

@@ -2,7 +2,7 @@
 //!
 //! A component's constants and state reach the shader as `#[repr(C)]` Pod structs of 4-byte scalars
 //! ([`gpu_struct!`]): each declaration is at once the Rust type the host fills, the WGSL struct the
-//! shader reads (`P.corr.inv_tau`, `S.corr.m`), its field table for the layout test, and, for a state,
+//! shader reads (`P.trid.corr.inv_tau`, `S.trid.corr.m`), its field table for the layout test, and, for a state,
 //! its *working* twin: the struct the shader keeps in private memory between samples, with every αβ
 //! pair ([`Vec2<f32>`], stored as `array<f32, 2>`) as a `vec2<f32>`. `load_state`/`store_state`
 //! follow from the same declaration ([`WgslType::wgsl_copy`]).

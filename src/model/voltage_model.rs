@@ -6,20 +6,20 @@
 //! With a compensated integrator the stator flux is the integrator's output times `C_b(ω̂_f)ⁿ`
 //! ([`super::compensation`]).
 
-use super::compensation::Compensation;
+use super::compensation::{CompParams, Compensation};
 use super::component::component;
-use super::integrator::Integrator;
+use super::integrator::{IntegParams, IntegState, Integrator};
 use super::real::{Real, Vec2};
 use crate::params::Config;
 
 component! {
 #[derive(Clone, Copy, Debug)]
-pub struct VoltageModel<T> params VmParams as "VmParams" {
+pub struct VoltageModel<T> params VmParams as "VmParams" state VmState as "VmState" live "VmLive" {
     pub r_s_ohm: T => param f32,
     pub sigma_l_s_h: T => param f32,
     pub l_r_over_l_m: T => param f32,
-    pub integrator: Integrator<T>,
-    pub comp: Compensation<T>,
+    pub integrator: Integrator<T> => split [IntegParams, IntegState] as nested,
+    pub comp: Compensation<T> => param CompParams,
     /// Stator flux from the integrator, compensated where that is on (Wb).
     pub psi_s: Vec2<T>,
     /// Rotor flux of the voltage model (Wb).

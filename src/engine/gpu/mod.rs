@@ -9,6 +9,7 @@ pub mod variant;
 pub mod waves;
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
+use crate::model::twin::Twin;
 use crate::model::{Instance, TraceRow};
 use layout::{GpuDispatch, GpuParams, GpuReplayRow, GpuState, NO_TRACE, TRACE_COLS};
 use std::collections::HashMap;
@@ -271,7 +272,7 @@ impl GpuEngine {
         let kernels: Vec<(Variant, u64)> = jobs
             .iter()
             .zip(&instances)
-            .map(|(j, m)| (Variant::of(&GpuParams::from_instance(m, NO_TRACE), j.trace), m.n_steps as u64))
+            .map(|(j, m)| (Variant::of(&GpuParams { trace_slot: NO_TRACE, ..m.params() }, j.trace), m.n_steps as u64))
             .collect();
         let waves = waves::plan_waves(&kernels, self.specialise_min_steps, self.max_batch());
         (waves, instances.into_iter().map(Some).collect())
@@ -553,9 +554,9 @@ impl Engine for GpuEngine {
                 let params: Vec<GpuParams> = instances
                     .iter()
                     .enumerate()
-                    .map(|(slot, m)| GpuParams::from_instance(m, if tracing { slot as u32 } else { NO_TRACE }))
+                    .map(|(slot, m)| GpuParams { trace_slot: if tracing { slot as u32 } else { NO_TRACE }, ..m.params() })
                     .collect();
-                let states: Vec<GpuState> = instances.iter().map(GpuState::from_instance).collect();
+                let states: Vec<GpuState> = instances.iter().map(|m| m.state()).collect();
                 let trace_rows = if tracing {
                     instances.iter().map(|m| m.n_steps.div_ceil(trace_every.max(1))).max().unwrap_or(0)
                 } else {
@@ -582,7 +583,7 @@ impl Engine for GpuEngine {
             for (p, (states, trace)) in prepared.iter_mut().zip(out) {
                 done_before += p.instances.iter().map(|m| m.n_steps as u64).sum::<u64>();
                 for ((&i, m), (s, gp)) in p.idx.iter().zip(p.instances.iter_mut()).zip(states.iter().zip(&p.params)) {
-                    s.write_back(m);
+                    m.take_gpu_state(s);
                     let rows = if p.tracing {
                         trace_rows_of(&trace, gp.trace_slot, p.trace_rows, trace_every, m)
                     } else {
@@ -613,7 +614,7 @@ fn trace_rows_of(trace: &[f32], slot: u32, rows: u32, every: u32, m: &Instance<f
             &trace[b..b + TRACE_COLS],
             k as f64 * t_s,
             m.start.t0_step as f64 * t_s,
-            m.t_r_actual_s,
+            m.judging.t_r_actual_s,
         ));
     }
     out

@@ -79,7 +79,7 @@ choices! {
     /// `controller.field_angle`
     field_angle(): "FIELD_ANGLE", code = "P.field_angle", |p: &GpuParams| p.field_angle;
     /// `observer.integrator`
-    integrator_kind(): "INTEGRATOR_KIND", code = "P.integ.kind", |p: &GpuParams| p.integ.kind;
+    integrator_kind(): "INTEGRATOR_KIND", code = "P.vm.integrator.kind", |p: &GpuParams| p.vm.integrator.kind;
     /// `trid.method`
     tr_method(): "TR_METHOD", code = "P.trid.method", |p: &GpuParams| p.trid.method;
     /// `observer.normalise`
@@ -93,5 +93,5 @@ choices! {
     /// `controller.startup`
     startup_kind(): "STARTUP", code = "P.startup.kind", |p: &GpuParams| p.startup.kind;
     /// the integrator's compensation
-    comp_kind(): "COMP_KIND", code = "P.comp.kind", |p: &GpuParams| p.comp.kind;
+    comp_kind(): "COMP_KIND", code = "P.vm.comp.kind", |p: &GpuParams| p.vm.comp.kind;
 }
