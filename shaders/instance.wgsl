@@ -84,9 +84,14 @@ fn scenario_step(k: u32) -> vec2<f32> {
     return vec2<f32>(w_ref, profile_value(&LOAD, k));
 }
 
+// The observer's speed estimate ω̂_e (Instance::w_e_hat).
+fn w_e_hat() -> f32 {
+    return S.mras.w_e_hat;
+}
+
 // 2. The observer over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1), the current
 // model, the speed MRAS (held by the start-up aid while it holds), the T_r law. A second observer
-// would be a second arm here, with its own model file and WGSL twin.
+// is a second arm here (and in w_e_hat), with its own model file and WGSL twin.
 fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observation {
     let t_s = P.t_s;
     let w_e_hat_prev = S.mras.w_e_hat;
@@ -120,7 +125,7 @@ fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observa
         }
     }
     let field_obs = unit_or_alpha(psi_i);
-    let w_err = w_ref - S.mras.w_e_hat / P.plant.pole_pairs;
+    let w_err = w_ref - w_e_hat() / P.plant.pole_pairs;
     let tr_active = tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, w_f, open, w_err, t_s);
     return Observation(psi_v, psi_i, i_mean, w_sync, tr_active);
 }
@@ -128,7 +133,7 @@ fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observa
 // 4. The start-up aid (its hand-over) and the controller: the voltage u_k.
 fn control_step(k: u32, obs: Observation, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> vec2<f32> {
     let t_s = P.t_s;
-    let w_m_hat = S.mras.w_e_hat / P.plant.pole_pairs;
+    let w_m_hat = w_e_hat() / P.plant.pole_pairs;
     var u = vec2<f32>(0.0, 0.0);
     L.i_m_ref = 0.0;
     L.i_t_ref = 0.0;
@@ -141,7 +146,7 @@ fn control_step(k: u32, obs: Observation, i_meas: vec2<f32>, inj_sin: f32, w_ref
             on_aid = true;
         } else if (startup_kind() == STARTUP_SENSORED) {
             sensored = true;
-            on_aid = sensored_step(k, S.mras.w_e_hat, P.plant.pole_pairs * S.x.w_m, w_ref);
+            on_aid = sensored_step(k, w_e_hat(), P.plant.pole_pairs * S.x.w_m, w_ref);
         }
         var w_fb = w_m_hat;
         var t_r_ctl = S.trid.t_r_hat_s;
@@ -216,7 +221,7 @@ fn instance_step() -> bool {
     // 2. observer
     let obs = observer_step(k, i_meas, inj_sin, w_ref);
     // 3. metrics
-    let w_m_hat = S.mras.w_e_hat / P.plant.pole_pairs;
+    let w_m_hat = w_e_hat() / P.plant.pole_pairs;
     let finite = is_finite_v(S.x.i_s) && is_finite_v(S.x.psi_r) && is_finite_f(S.x.w_m) && is_finite_v(obs.psi_v)
         && is_finite_v(obs.psi_i) && is_finite_f(w_m_hat) && is_finite_f(S.trid.t_r_hat_s);
     let sample = Sample(w_ref, S.x.w_m, w_m_hat, length(S.x.psi_r), length(obs.psi_v), length(obs.psi_i), length(S.x.i_s),

@@ -305,9 +305,7 @@ pub fn sensored_twin_start(cfg: &Config, replay: crate::model::Replay) -> Option
     }
     let mut end = Instance::<f64>::new(cfg, replay);
     loop {
-        let w_e = end.plant.pole_pairs * end.x.w_m;
-        end.mras.w_e_hat = w_e;
-        end.mras.integral = w_e;
+        end.set_speed_estimate(end.plant.pole_pairs * end.x.w_m);
         if !end.step() {
             break;
         }

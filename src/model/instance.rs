@@ -236,9 +236,22 @@ impl<T: Real> Instance<T> {
         inst
     }
 
+    /// The observer's speed estimate ω̂_e (electrical rad/s), what the drive and the metrics read.
+    /// A second observer is an arm here, in [`Self::set_speed_estimate`] and in `observer_step`.
+    #[inline(always)]
+    pub fn w_e_hat(&self) -> T {
+        self.mras.w_e_hat
+    }
+
+    /// Sets the observer's speed estimate and the state that carries it (the MRAS's PI integral).
+    pub fn set_speed_estimate(&mut self, w_e: T) {
+        self.mras.w_e_hat = w_e;
+        self.mras.integral = w_e;
+    }
+
     /// Mechanical speed estimate ω̂_m (rad/s).
     pub fn w_m_hat(&self) -> T {
-        self.mras.w_e_hat / self.plant.pole_pairs
+        self.w_e_hat() / self.plant.pole_pairs
     }
 
     /// Runs one sample. Returns false when the run has ended or diverged.
@@ -249,12 +262,7 @@ impl<T: Real> Instance<T> {
             return false;
         }
         let k = self.k;
-        // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
-        // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
-        // (No effect on a running instance.)
         let live = self.metrics.alive;
-        self.mras.w_e_hat = T::select(live, self.mras.w_e_hat, T::zero());
-        self.trid.t_r_hat_s = T::select(live, self.trid.t_r_hat_s, self.t_r_hat0_s);
         // 1. measure; the scenario's speed reference and load at k
         self.i_meas = self.sensors.measure_current(self.x.i_s, k);
         let inj_sin: T = phase_sin(k, self.inj_phase_inc);
@@ -314,9 +322,15 @@ impl<T: Real> Instance<T> {
 
     /// The observer (step 2) over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1),
     /// the current model, the speed MRAS (held by the start-up aid while it holds), the T_r law.
-    /// A second observer would be a second arm here, with its own model file and WGSL twin.
+    /// A second observer is a second arm here (and in `w_e_hat`), with its own model file and WGSL
+    /// twin.
     #[inline(always)]
     fn observer_step(&mut self, k: u32, inj_sin: T, live: T::Mask) -> Observation<T> {
+        // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
+        // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
+        // (No effect on a running instance.)
+        self.mras.w_e_hat = T::select(live, self.mras.w_e_hat, T::zero());
+        self.trid.t_r_hat_s = T::select(live, self.trid.t_r_hat_s, self.t_r_hat0_s);
         let t_s = self.t_s;
         let w_e_hat_prev = self.mras.w_e_hat;
         let t_r_hat_prev = self.trid.t_r_hat_s;
@@ -370,7 +384,7 @@ impl<T: Real> Instance<T> {
                     (ControlMode::ObserverOnly, _) => (true, T::Mask::splat(true)),
                     (_, Startup::Sensored) => {
                         let w_e = self.plant.pole_pairs * self.x.w_m;
-                        (true, self.startup.sensored_step(k, self.mras.w_e_hat, w_e, self.w_ref, self.metrics.alive))
+                        (true, self.startup.sensored_step(k, self.w_e_hat(), w_e, self.w_ref, self.metrics.alive))
                     }
                     _ => (false, T::Mask::splat(false)),
                 };
