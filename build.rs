@@ -44,7 +44,9 @@ fn embed(
     order: &dyn Fn(&String, &String) -> std::cmp::Ordering,
     out_name: &str,
 ) {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+    // (the run-time variable: a build script compiled in another checkout, e.g. a copied target/,
+    // must still read this one)
+    let dir = std::path::Path::new(&std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR")).join(dir);
     println!("cargo:rerun-if-changed={}", dir.display());
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .expect("the embedded folder")

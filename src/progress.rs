@@ -271,7 +271,7 @@ mod tests {
 
     #[test]
     fn rates_and_etas_read_as_people_write_them() {
-        let got: Vec<String> = [950.0, 12_345.0, 3_763_801.5786, 1.05e9].iter().map(|x| si(*x)).collect();
+        let got: Vec<String> = [950.0, 12_345.0, 3_763_801.578_6, 1.05e9].iter().map(|x| si(*x)).collect();
         assert_eq!(got, ["950", "12.3 k", "3.76 M", "1.05 G"]);
         assert_eq!(eta_words(42.4), "42 s");
         assert_eq!(eta_words(185.0), "3.1 min");

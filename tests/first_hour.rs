@@ -182,7 +182,7 @@ fn an_interrupted_run_says_how_far_it_got_and_the_rerun_that_it_resumes() {
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).ok()?).ok()
     };
     let t0 = std::time::Instant::now();
-    while !manifest().is_some_and(|m| m["batches_done"].as_u64() >= Some(1)) {
+    while manifest().is_none_or(|m| m["batches_done"].as_u64() < Some(1)) {
         assert!(t0.elapsed().as_secs() < 120, "no batch written");
         std::thread::sleep(Duration::from_millis(5));
     }

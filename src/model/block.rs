@@ -9,7 +9,8 @@
 //! count, a flag or a discrete choice is shared (in the key, checked equal when gathered). A field
 //! added anywhere in the instance needs nothing here unless its type is new to [`FromLanes`].
 
-use super::instance::{Instance, Judging, Replay};
+use super::instance::{Instance, Replay};
+use super::metrics::Judging;
 use super::lanes::{LaneMask, Lanes};
 use super::real::{Real, Vec2};
 use crate::params::ControlMode;

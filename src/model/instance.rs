@@ -21,7 +21,7 @@ use super::controller::{ControlInput, Controller, CtlParams, CtlState};
 use super::current_model::{CmParams, CmState, CurrentModel};
 use super::inverter::{Inverter, InverterParams};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
-use super::metrics::{Levels, MetricAcc, MetricParams, MetricState, Outcome, Sample};
+use super::metrics::{Judging, MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
 use super::real::{Mask, Real, Vec2, unit_or_alpha};
 use super::sensors::{SensorParams, Sensors, unit_phasor};
@@ -142,16 +142,6 @@ pub struct Instance<T: Real> params GpuParams as "Params" state GpuState as "Sta
     /// The GPU trace buffer's slot for this instance's rows (the GPU engine sets it; 0 elsewhere).
     pub trace_slot: u32 => param u32,
 }
-}
-
-/// What an instance's outcome is judged against (host-only): its true T_r, the levels of
-/// docs/method.md §6.1 and the flux reference (Wb). A block keeps lane 0's, for its snapshot; each
-/// lane is judged by its own, which the callers pass to [`Instance::lane_outcome`].
-#[derive(Clone, Copy, Debug)]
-pub struct Judging {
-    pub t_r_actual_s: f64,
-    pub levels: Levels,
-    pub psi_ref_wb: f64,
 }
 
 /// What the observer gives the rest of a sample: the voltage and current models' rotor fluxes, the
@@ -519,19 +509,9 @@ impl<T: Real> Instance<T> {
     /// The outcome of the instance in lane `lane`, judged against that lane's own `judging` (a block's
     /// lanes may differ in it).
     pub fn lane_outcome(&self, lane: usize, judging: &Judging) -> Outcome {
-        let Judging { t_r_actual_s, ref levels, psi_ref_wb } = *judging;
         let h = T::word_lane(self.startup.handover_step, lane);
         let handover_s = if h == NEVER { f64::NAN } else { h as f64 * self.t_s_s };
-        let mut o = self.metrics.outcome(
-            lane,
-            self.t_s_s,
-            t_r_actual_s,
-            self.trid.t_r_hat_s.lane(lane),
-            self.k,
-            handover_s,
-            psi_ref_wb,
-            levels,
-        );
+        let mut o = self.metrics.outcome(lane, self.t_s_s, self.trid.t_r_hat_s.lane(lane), self.k, handover_s, judging);
         o.scenario_t0_s = self.start.t0_step as f64 * self.t_s_s;
         o.keep_applicable(self.mode);
         o

@@ -46,6 +46,20 @@ pub fn corner_rad_s(cfg: &Config) -> Option<f64> {
     }
 }
 
+/// The integrator's DC-blocking chain as the correlation T_r law models it (`trid.corr_match`):
+/// `stages` first-order stages `y ← y + rate·(x − y)`, then `gain` — none for the pure integrator,
+/// the neuron chain's two, the LPF's one.
+pub fn blocking_chain(o: &Observer, t_s_s: f64) -> (u32, f64, f64) {
+    match o.integrator {
+        IntegratorKind::Pure => (0, 0.0, 1.0),
+        IntegratorKind::Neuron => (2, 2.0 * neuron_t1(o, t_s_s), 1.0),
+        IntegratorKind::Lpf => {
+            let (_, d, g) = lpf_coefficients(o, t_s_s);
+            (1, 1.0 - d, g / t_s_s)
+        }
+    }
+}
+
 /// The compensated first-order stages `n` and their corner ω_c (rad/s) of a configuration, or `None`
 /// when nothing is compensated. The neuron chain has two, the LPF one.
 pub fn compensated_stages(cfg: &Config) -> Option<(u32, f64)> {

@@ -45,7 +45,7 @@ pub const TRIP_MARGIN_OVER_LIMIT: f64 = 1.2;
 pub fn i_trip_a(cfg: &Config) -> f64 {
     match cfg.protection.i_trip_a {
         x if x > 0.0 => x,
-        x if x == 0.0 => OFF_BOUND,
+        0.0 => OFF_BOUND,
         _ => (2.5 * rated_current_a(cfg)).max(TRIP_MARGIN_OVER_LIMIT * current_limit_a(cfg)),
     }
 }
@@ -54,7 +54,7 @@ pub fn i_trip_a(cfg: &Config) -> f64 {
 pub fn psi_max_wb(cfg: &Config) -> f64 {
     match cfg.protection.psi_max_wb {
         x if x > 0.0 => x,
-        x if x == 0.0 => OFF_BOUND,
+        0.0 => OFF_BOUND,
         _ => 1.5 * cfg.controller.psi_r_ref_wb,
     }
 }
@@ -214,6 +214,16 @@ pub struct Sample<T: Real> {
     pub i_t_ref: T,
     pub i_limited: T::Mask,
     pub u_limited: T::Mask,
+}
+
+/// What an instance's outcome is judged against (host-only): its true T_r, the levels of
+/// docs/method.md §6.1 and the flux reference (Wb). A block keeps lane 0's, for its snapshot; each
+/// lane is judged by its own, which the callers pass to `Instance::lane_outcome`.
+#[derive(Clone, Copy, Debug)]
+pub struct Judging {
+    pub t_r_actual_s: f64,
+    pub levels: Levels,
+    pub psi_ref_wb: f64,
 }
 
 /// The levels a run of `cfg` is judged by (docs/method.md §6.1).
@@ -772,18 +782,9 @@ impl<T: Real> MetricAcc<T> {
     }
 
     /// The outcome of instance `lane`: `t_r_hat_s` is its T̂_r now, `k` the block's sample count,
-    /// `handover_s` when the loop closed on ω̂ (NaN: never), `lv` the levels it is judged by.
-    pub fn outcome(
-        &self,
-        lane: usize,
-        t_s_s: f64,
-        t_r_actual_s: f64,
-        t_r_hat_s: f64,
-        k: u32,
-        handover_s: f64,
-        psi_ref_wb: f64,
-        lv: &Levels,
-    ) -> Outcome {
+    /// `handover_s` when the loop closed on ω̂ (NaN: never), `judging` what it is judged against.
+    pub fn outcome(&self, lane: usize, t_s_s: f64, t_r_hat_s: f64, k: u32, handover_s: f64, judging: &Judging) -> Outcome {
+        let Judging { t_r_actual_s, levels: ref lv, psi_ref_wb } = *judging;
         let code = T::word_lane(self.diverged, lane);
         let stopped = code != Stop::None as u32;
         let stop = if stopped { T::word_lane(self.diverged_step, lane) } else { k };

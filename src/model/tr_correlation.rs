@@ -33,10 +33,10 @@
 //!    more than the injection does and would otherwise kick T̂_r by tens of per cent. The filters run on while the law holds.
 
 use super::component::component;
-use super::integrator::{lpf_coefficients, neuron_t1};
+use super::integrator::blocking_chain;
 use super::real::{Real, Vec2};
 use super::voltage_model::VoltageModel;
-use crate::params::{Config, CorrAxis, IntegratorKind};
+use crate::params::{Config, CorrAxis};
 use std::f64::consts::PI;
 
 /// δ of the normalisation `m + δ` ((Wb/s)²).
@@ -266,14 +266,7 @@ impl<T: Real> Correlation<T> {
         let n = &cfg.nominal;
         let o = &cfg.observer;
         let t_s = cfg.sim.t_s_s;
-        let (stages, rate, gain) = match (t.corr_match, o.integrator) {
-            (false, _) | (true, IntegratorKind::Pure) => (0, 0.0, 1.0),
-            (true, IntegratorKind::Neuron) => (2, 2.0 * neuron_t1(o, t_s), 1.0),
-            (true, IntegratorKind::Lpf) => {
-                let (_, d, g) = lpf_coefficients(o, t_s);
-                (1, 1.0 - d, g / t_s)
-            }
-        };
+        let (stages, rate, gain) = if t.corr_match { blocking_chain(o, t_s) } else { (0, 0.0, 1.0) };
         let w_inj = 2.0 * PI * t.inj_freq_hz;
         Self {
             inv_tau: T::lit(1.0 / t.corr_tau_s),
