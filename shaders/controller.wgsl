@@ -52,7 +52,13 @@ fn vector_control(w_ref: f32, w_fb: f32, i_s: vec2<f32>, psi_field: vec2<f32>, t
     let t_trial = S.ctl.t_pi.integral + P.ctl.t_pi.ki * e_t * t_s;
     let u_m = P.ctl.m_pi.kp * e_m + m_trial - w_field * P.ctl.sigma_l_s_h * i_mt.y;
     let u_t = P.ctl.t_pi.kp * e_t + t_trial + w_field * (P.ctl.sigma_l_s_h * i_mt.x + P.ctl.l_m_over_l_r * psi_mag);
-    let lim = limit_voltage(from_frame(vec2<f32>(u_m, u_t), field));
+    // with a computation delay, the frame the voltage will be applied in (on average)
+    var frame = field;
+    if (P.ctl.lead != 0u) {
+        let th = w_field * P.ctl.lead_s;
+        frame = from_frame(vec2<f32>(cos(th), sin(th)), field);
+    }
+    let lim = limit_voltage(from_frame(vec2<f32>(u_m, u_t), frame));
     if (lim.z == 0.0) {
         S.ctl.m_pi.integral = m_trial;
         S.ctl.t_pi.integral = t_trial;

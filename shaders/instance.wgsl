@@ -231,7 +231,7 @@ fn instance_step() -> bool {
         return false;
     }
     // 4. controller, the inverter, and the observer's voltage for its next sample
-    let u_cmd = control_step(k, obs, i_meas, inj_sin, w_ref);
+    let u_cmd = delayed(control_step(k, obs, i_meas, inj_sin, w_ref));
     let u = output_voltage(modulator_reference(u_cmd, i_meas), S.x.i_s);
     if (TRACING) {
         write_trace(k, S.x, w_ref, w_m_hat, t_load, obs.psi_v, obs.psi_i, u);

@@ -16,6 +16,16 @@ fn estimated_error(i_meas: vec2<f32>) -> vec2<f32> {
     return signed_error(i_meas, P.inverter.comp_u_e_v, P.inverter.comp_inv_band);
 }
 
+// the command the modulator gets now: u_cmd, or with a computation delay the previous sample's
+fn delayed(u_cmd: vec2<f32>) -> vec2<f32> {
+    if (P.inverter.delay == 0u) {
+        return u_cmd;
+    }
+    let u = S.inverter.pending;
+    S.inverter.pending = u_cmd;
+    return u;
+}
+
 fn modulator_reference(u_cmd: vec2<f32>, i_meas: vec2<f32>) -> vec2<f32> {
     if (P.inverter.averaged != 0u && P.inverter.comp != 0u) {
         return u_cmd + estimated_error(i_meas);

@@ -258,3 +258,39 @@ fn four_quadrant_summary_states_the_regenerating_failures_with_their_cells() {
     assert!(!mirror("neuron-working").contains("(60, -2.52)"), "{section}");
     assert!(!row("neuron-working").contains("| 60 |"), "{}", row("neuron-working"));
 }
+
+/// With one sample of computation delay every command reaches the machine one sample later: a replayed
+/// voltage sequence (no feedback, the machine at rest and unloaded before it) gives, sample for
+/// sample, the undelayed run's plant state one sample later — exactly, in f64.
+#[test]
+fn a_one_sample_delay_applies_each_command_one_sample_later() {
+    let sets = |delay: &str| {
+        averaged(&[
+            "controller.mode=replay",
+            "controller.replay_csv=(in memory)",
+            &format!("inverter.delay_samples={delay}"),
+            "metrics.div_speed_factor=50",
+            "metrics.div_flux_factor=999",
+            "scenario.speed_changes=[]",
+            "scenario.load_changes=[]",
+            "sim.t_end_s=0.1",
+            "protection.psi_max_wb=0",
+            "metrics.startup_s=0.05",
+            "metrics.ss_window_s=0.04",
+        ])
+    };
+    // (the observer runs on too, on different samples' noise: wide divergence bounds let it, and only
+    // the plant is compared)
+    let table = vec![(0, 20.0, 0.0), (300, 0.0, 25.0), (700, -30.0, 10.0)];
+    let mut now = Instance::<f64>::new(&sets("0"), table.clone());
+    let mut late = Instance::<f64>::new(&sets("1"), table);
+    assert!(late.step(), "the delayed run's first sample");
+    assert_eq!(late.x, now.x, "nothing is applied in the delayed run's first sample");
+    let mut n = 0;
+    while now.step() && late.step() {
+        assert_eq!(late.x, now.x, "sample {n}: the delayed run one sample behind");
+        assert_eq!(late.u_applied, now.u_applied, "sample {n}: the applied voltage");
+        n += 1;
+    }
+    assert!(n + 2 >= now.n_steps as usize && now.x.i_s.norm() > 1.0, "{n} samples, i_s = {:?}", now.x.i_s);
+}

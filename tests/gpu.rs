@@ -142,6 +142,17 @@ fn gpu_traces_match_the_f64_reference() {
             "paper-working",
             &["trid.method=off", "sim.t_end_s=1.5", "scenario.load_changes=[]", "scenario.speed_changes=[]"][..],
         ),
+        // one sample of computation delay with its compensation (the pending command, the rotation)
+        (
+            "paper-working",
+            &[
+                "trid.method=off",
+                "sim.t_end_s=1.5",
+                "scenario.load_changes=[]",
+                "scenario.speed_changes=[]",
+                "inverter.delay_samples=1",
+            ][..],
+        ),
     ] {
         let c = cfg(preset, sets);
         let a = trace_of(&mut CpuEngine::<f64>::new(), &c);

@@ -337,3 +337,17 @@ fn the_fade_rule_moves_the_fade_below_the_frequencies_the_compensation_loop_hold
     assert_eq!(l.lin_class, Some(LinClass::Stable), "{l:?}");
     assert!(!l.lin_active.contains("compensation fade"), "{l:?}");
 }
+
+/// The command a computation delay holds is a state of the one-sample map where the delay is on, and
+/// only there (off, the coordinates are those of before).
+#[test]
+fn a_computation_delay_adds_its_pending_command_to_the_loop() {
+    let names = |extra: &[&str]| -> Vec<String> {
+        coords(&simulate(&drive(100.0, 1.0, extra), Vec::new())).into_iter().map(|c| c.name).collect()
+    };
+    let off = names(&[]);
+    let on = names(&["inverter.delay_samples=1"]);
+    assert!(!off.iter().any(|n| n.starts_with("inverter.")), "{off:?}");
+    let extra: Vec<&String> = on.iter().filter(|n| !off.contains(n)).collect();
+    assert_eq!(extra, ["inverter.pending.d", "inverter.pending.q"], "{on:?}");
+}

@@ -11,7 +11,8 @@
 //! ([`super::lin_state`]): `as vector` (an αβ vector, rotated into the flux frame), `as scalar`,
 //! `as nested` (a nested component's own tagged states), `as gauge(x)` (a nested component whose
 //! vectors act only through their difference from the vector `x`: absorbed into `x`, no coordinate of
-//! their own). A state without a tag is not part of the loop (a metric's accumulator, a counter of
+//! their own), `as vector_if(flag)` (an αβ vector that is a state only where the bool field `flag`
+//! is set: the pending command of a computation delay). A state without a tag is not part of the loop (a metric's accumulator, a counter of
 //! the start sequence): the linearisation holds it.
 //!
 //! and writes from it: the struct as declared; its lane-by-lane gather for a block
@@ -147,7 +148,7 @@ macro_rules! component {
         impl $crate::model::lin_state::LinFields for $name<f64> {
             #[allow(unused_variables)]
             fn lin_visit(&mut self, v: &mut dyn $crate::model::lin_state::LinVisitor) {
-                $($crate::model::lin_state::visit::$lt(v, stringify!($lf), &mut self.$lf);)*
+                $($crate::model::lin_state::visit::$lt(v, stringify!($lf), &mut self.$lf $(, &self.$la)?);)*
             }
             fn lin_gauge(&mut self) {
                 $($crate::model::lin_state::gauge::$lt(&mut self.$lf $(, &mut self.$la)?);)*

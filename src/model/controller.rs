@@ -68,6 +68,10 @@ pub struct Controller<T> params CtlParams as "CtlParams" state CtlState as "CtlS
     pub mode: ControlMode,
     /// Whether the I-f inputs are read at all (only with an I-f start).
     pub if_start: bool,
+    /// The computation delay's compensation (`controller.delay_comp` with one sample of delay): the
+    /// voltage is rotated by ω_field·`lead_s`, `lead_s` = 1.5·T_s (docs/method.md §2.2).
+    pub lead: bool => param u32,
+    pub lead_s: T => param f32,
     pub speed_pi: Pi<T> => split [PiParams, PiState] as nested,
     pub m_pi: Pi<T> => split [PiParams, PiState] as nested,
     pub t_pi: Pi<T> => split [PiParams, PiState] as nested,
@@ -120,6 +124,8 @@ impl<T: Real> Controller<T> {
         Self {
             mode: c.mode,
             if_start: crate::model::startup::startup_kind(cfg) == Startup::If,
+            lead: c.delay_comp && cfg.inverter.delay_samples == 1,
+            lead_s: T::lit(1.5 * cfg.sim.t_s_s),
             speed_pi: Pi {
                 kp: T::lit(speed_kp),
                 ki: T::lit(speed_ki),
@@ -190,7 +196,14 @@ impl<T: Real> Controller<T> {
         let t_trial = t_int + self.t_pi.ki * e_t * t_s;
         let u_m = self.m_pi.kp * e_m + m_trial - w_field * self.sigma_l_s_h * i_mt.b;
         let u_t = self.t_pi.kp * e_t + t_trial + w_field * (self.sigma_l_s_h * i_mt.a + self.l_m_over_l_r * psi_mag);
-        let (u, limited) = self.limit_voltage(Vec2::new(u_m, u_t).from_frame(self.field));
+        // with a computation delay, the frame the voltage will be applied in (on average)
+        let frame = if self.lead {
+            let th = w_field * self.lead_s;
+            Vec2::new(th.cos(), th.sin()).from_frame(self.field)
+        } else {
+            self.field
+        };
+        let (u, limited) = self.limit_voltage(Vec2::new(u_m, u_t).from_frame(frame));
         self.m_pi.integral = T::select(limited, m_int, m_trial);
         self.t_pi.integral = T::select(limited, t_int, t_trial);
         self.i_m_ref_last = i_m_ref;

@@ -19,7 +19,7 @@ use super::compensation::CompKind;
 use super::component::component;
 use super::controller::{ControlInput, Controller, CtlParams, CtlState};
 use super::current_model::{CmParams, CmState, CurrentModel};
-use super::inverter::{Inverter, InverterParams};
+use super::inverter::{InvState, Inverter, InverterParams};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{Judging, MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
@@ -110,7 +110,7 @@ pub struct Instance<T: Real> params GpuParams as "Params" state GpuState as "Sta
     /// The plant's state at the last sample taken (what traces show beside that sample's estimates).
     pub x_sample: PlantState<T>,
     pub sensors: Sensors<T> => param SensorParams,
-    pub inverter: Inverter<T> => param InverterParams,
+    pub inverter: Inverter<T> => split [InverterParams, InvState] as nested,
     pub vm: VoltageModel<T> => split [VmParams, VmState] as nested,
     pub cm: CurrentModel<T> => split [CmParams, CmState] as nested,
     /// The controller's own current model in observer-only mode (fed the true speed and T̂_r0; the
@@ -288,6 +288,7 @@ impl<T: Real> Instance<T> {
         }
         // 4. controller, the inverter, and the observer's voltage for its next sample
         let u_cmd = self.control_step(k, &obs, inj_sin);
+        let u_cmd = self.inverter.delayed(u_cmd);
         let u_mod = self.inverter.modulator_reference(u_cmd, self.i_meas);
         let u = self.inverter.output_voltage(u_mod, self.x.i_s);
         self.u_applied = u;

@@ -44,7 +44,7 @@ fn inverse_band(band_a: f64) -> f64 {
 component! {
 /// The inverter of one instance.
 #[derive(Clone, Copy, Debug)]
-pub struct Inverter<T: Real> params InverterParams as "InverterParams" {
+pub struct Inverter<T: Real> params InverterParams as "InverterParams" state InvState as "InvState" live "InvLive" {
     /// `inverter.model = averaged`.
     pub averaged: T::Mask => param u32,
     /// `U_e = t_d·f_sw·U_dc + v_on` (V) and the slope r_on (Ω).
@@ -57,6 +57,10 @@ pub struct Inverter<T: Real> params InverterParams as "InverterParams" {
     /// The drive's estimate: Û_e and 1/Î_b.
     pub comp_u_e_v: T => param f32,
     pub comp_inv_band: T => param f32,
+    /// `inverter.delay_samples = 1`: a command reaches the modulator one sample after it is computed;
+    /// `pending` is the one computed at the previous sample.
+    pub delay: bool => param u32,
+    pub pending: Vec2<T> => state Vec2<f32> as vector_if(delay),
 }
 }
 
@@ -74,7 +78,19 @@ impl<T: Real> Inverter<T> {
             comp: T::Mask::splat(inv.comp),
             comp_u_e_v: T::lit(comp_t_d * inv.f_sw_hz * inv.u_dc_v + comp_v_on),
             comp_inv_band: T::lit(inverse_band(cfg.inverter_band_a(inv.comp_band_a))),
+            delay: inv.delay_samples == 1,
+            pending: Vec2::zero(),
         }
+    }
+
+    /// The command the modulator gets at this sample for the controller's `u_cmd`: `u_cmd` itself, or
+    /// with a computation delay the previous sample's (`u_cmd` waits for the next).
+    #[inline(always)]
+    pub fn delayed(&mut self, u_cmd: Vec2<T>) -> Vec2<T> {
+        if !self.delay {
+            return u_cmd;
+        }
+        std::mem::replace(&mut self.pending, u_cmd)
     }
 
     /// The drive's estimate of the inverter's error at the measured current `i_meas`.

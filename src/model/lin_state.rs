@@ -43,13 +43,20 @@ pub mod visit {
         v.leave();
     }
     /// A gauge component has no coordinates of its own.
-    pub fn gauge<C: LinFields>(_: &mut dyn LinVisitor, _: &str, _: &mut C) {}
+    pub fn gauge<C: LinFields>(_: &mut dyn LinVisitor, _: &str, _: &mut C, _: &Vec2<f64>) {}
+    /// A vector that is a state only where its feature is on.
+    pub fn vector_if(v: &mut dyn LinVisitor, name: &str, x: &mut Vec2<f64>, on: &bool) {
+        if *on {
+            v.vector(name, x);
+        }
+    }
 }
 
 /// What the component macro calls for a tagged field, by its tag, while fixing the gauge.
 pub mod gauge {
     use super::{LinFields, LinVisitor, Vec2};
     pub fn vector(_: &mut Vec2<f64>) {}
+    pub fn vector_if(_: &mut Vec2<f64>, _: &mut bool) {}
     pub fn scalar(_: &mut f64) {}
     pub fn nested<C: LinFields>(c: &mut C) {
         c.lin_gauge();

@@ -102,6 +102,9 @@ pub struct Inverter {
     pub comp_v_on_v: f64,
     /// The zero-current band of the drive's estimate; negative = the automatic band.
     pub comp_band_a: f64,
+    /// Computation delay in samples: 0 = the voltage computed from the currents sampled at k is
+    /// applied over [k, k+1]; 1 = over [k+1, k+2], as in a DSP drive (docs/method.md §2.2).
+    pub delay_samples: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -214,6 +217,9 @@ pub enum FieldAngle {
 pub struct Controller {
     pub mode: ControlMode,
     pub field_angle: FieldAngle,
+    /// With a computation delay: the voltage is rotated by 1.5·ω̂_s·T_s, the mean angle the field
+    /// turns through before and while it is applied (the standard compensation).
+    pub delay_comp: bool,
     /// Rotor-flux reference ψ_r* (assumed: the paper names none).
     pub psi_r_ref_wb: f64,
     /// Current-loop bandwidth; PI gains `K_p = ω_c σL_s`, `K_i = ω_c R_σ` (pole–zero cancellation).
@@ -501,6 +507,7 @@ impl Default for Inverter {
             comp_dead_time_s: -1.0,
             comp_v_on_v: -1.0,
             comp_band_a: -1.0,
+            delay_samples: 0,
         }
     }
 }
@@ -541,6 +548,7 @@ impl Default for Controller {
         Self {
             mode: ControlMode::Sensorless,
             field_angle: FieldAngle::CurrentModel,
+            delay_comp: true,
             psi_r_ref_wb: 0.45,
             current_bw_hz: 200.0,
             speed_bw_hz: 5.0,

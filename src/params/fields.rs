@@ -59,6 +59,7 @@ num_fields! {
     "inverter.comp_band_a" => F64 inverter.comp_band_a,
     "sim.t_end_s" => F64 sim.t_end_s,
     "sim.t_s_s" => F64 sim.t_s_s,
+    "inverter.delay_samples" => U32 inverter.delay_samples,
     "sim.plant_substeps" => U32 sim.plant_substeps,
     "sim.seed" => U32 sim.seed,
     "sim.instance_id" => U32 sim.instance_id,
