@@ -10,8 +10,8 @@
 //! added anywhere in the instance needs nothing here unless its type is new to [`FromLanes`].
 
 use super::instance::{Instance, Replay};
-use super::metrics::Judging;
 use super::lanes::{LaneMask, Lanes};
+use super::metrics::Judging;
 use super::real::{Real, Vec2};
 use crate::params::ControlMode;
 
@@ -121,7 +121,10 @@ shared!(u32, bool, usize);
 /// A value every instance of a block shares exactly (T_s in f64): one value, checked by its bits.
 impl<const N: usize> FromLanes<f64, N> for f64 {
     fn from_lanes(xs: [&f64; N]) -> Self {
-        assert!(xs.iter().all(|x| x.to_bits() == xs[0].to_bits()), "instances of different block keys gathered into one block");
+        assert!(
+            xs.iter().all(|x| x.to_bits() == xs[0].to_bits()),
+            "instances of different block keys gathered into one block"
+        );
         *xs[0]
     }
     fn key_part(x: &f64, key: &mut Vec<u64>) {

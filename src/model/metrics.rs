@@ -783,7 +783,15 @@ impl<T: Real> MetricAcc<T> {
 
     /// The outcome of instance `lane`: `t_r_hat_s` is its T̂_r now, `k` the block's sample count,
     /// `handover_s` when the loop closed on ω̂ (NaN: never), `judging` what it is judged against.
-    pub fn outcome(&self, lane: usize, t_s_s: f64, t_r_hat_s: f64, k: u32, handover_s: f64, judging: &Judging) -> Outcome {
+    pub fn outcome(
+        &self,
+        lane: usize,
+        t_s_s: f64,
+        t_r_hat_s: f64,
+        k: u32,
+        handover_s: f64,
+        judging: &Judging,
+    ) -> Outcome {
         let Judging { t_r_actual_s, levels: ref lv, psi_ref_wb } = *judging;
         let code = T::word_lane(self.diverged, lane);
         let stopped = code != Stop::None as u32;

@@ -18,7 +18,7 @@
 
 use super::component::component;
 use super::real::{Mask, Real, Vec2, exp_small};
-use super::tr_correlation::{Correlation, CorrParams, CorrState};
+use super::tr_correlation::{CorrParams, CorrState, Correlation};
 use super::voltage_model::VoltageModel;
 use crate::params::{Config, TrIdMethod};
 

@@ -554,7 +554,10 @@ impl Engine for GpuEngine {
                 let params: Vec<GpuParams> = instances
                     .iter()
                     .enumerate()
-                    .map(|(slot, m)| GpuParams { trace_slot: if tracing { slot as u32 } else { NO_TRACE }, ..m.params() })
+                    .map(|(slot, m)| GpuParams {
+                        trace_slot: if tracing { slot as u32 } else { NO_TRACE },
+                        ..m.params()
+                    })
                     .collect();
                 let states: Vec<GpuState> = instances.iter().map(|m| m.state()).collect();
                 let trace_rows = if tracing {
