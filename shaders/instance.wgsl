@@ -60,7 +60,7 @@ fn write_trace(k: u32, x: PlantState, w_ref: f32, w_m_hat: f32, t_load: f32, psi
         trace[base + TRACE_I_T_MAX] = max(trace[base + TRACE_I_T_MAX], L.i_t_ref);
         return;
     }
-    let psi_s = x.i_s * P.plant.sigma_l_s_h + x.psi_r * P.plant.l_m_over_l_r;
+    let psi_s = stator_flux(x);
     write_trace_row(base, x, w_ref, w_m_hat, t_load, psi_v, psi_i, psi_s, u);
 }
 

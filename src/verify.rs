@@ -433,7 +433,7 @@ pub fn covering_rows(sizes: &[usize], seeds: &[Vec<Option<usize>>]) -> Vec<Vec<u
 /// core, so every value and every pair of values of two choices appears; DC offsets 0–1 V (none on a
 /// reconstructed voltage), T̂_r0/T_r 0.5–2, a quarter with sensor noise, a quarter with per-phase
 /// current-sensor errors, a sixth with the rotor at 100 °C, a fifth with one sample of computation
-/// delay.
+/// delay, a seventh with main-flux saturation.
 pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
     let choices = discrete_choices();
     let sizes: Vec<usize> = choices.iter().map(|c| c.1.len()).collect();
@@ -472,7 +472,7 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
             let sensed = !sets.iter().any(|s| s == "sensors.voltage=reconstructed");
             let (offset, u_noisy) = if sensed { (offset, noisy) } else { (0.0, false) };
             // every fourth instance has per-phase current-sensor errors, every sixth a hot rotor, every
-            // fifth one sample of computation delay
+            // fifth one sample of computation delay, every seventh a saturating machine
             if i % 4 == 3 {
                 sets.extend(["sensors.i_offset_a_a=0.05".into(), "sensors.i_gain_b=1.02".into()]);
             }
@@ -481,6 +481,9 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
             }
             if i % 5 == 1 {
                 sets.push("inverter.delay_samples=1".into());
+            }
+            if i % 7 == 4 {
+                sets.push("machine.saturation=true".into());
             }
             sets.extend([
                 format!("sensors.u_offset_alpha_v={offset}"),

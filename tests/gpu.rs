@@ -153,6 +153,18 @@ fn gpu_traces_match_the_f64_reference() {
                 "inverter.delay_samples=1",
             ][..],
         ),
+        // the real drive: the delay and a saturating machine (the Γ model's flux states)
+        (
+            "paper-working",
+            &[
+                "trid.method=off",
+                "sim.t_end_s=1.5",
+                "scenario.load_changes=[]",
+                "scenario.speed_changes=[]",
+                "inverter.delay_samples=1",
+                "machine.saturation=true",
+            ][..],
+        ),
     ] {
         let c = cfg(preset, sets);
         let a = trace_of(&mut CpuEngine::<f64>::new(), &c);

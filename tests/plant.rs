@@ -99,3 +99,126 @@ fn power_balance_holds_along_a_trajectory() {
     assert!(e_in > 10.0, "the trajectory should carry energy (E_in = {e_in} J)");
     assert!(residual.abs() / e_in < 1e-5, "energy residual {residual:.3e} J of E_in {e_in:.3} J (ΔW {dw:.3} J)");
 }
+
+/// The saturated machine of `Machine::default()` (the shipped curve), or with `beta` instead.
+fn saturated_plant(beta: Option<f64>) -> (Machine, PlantParams<f64>) {
+    let mut m = Machine { saturation: true, ..Machine::default() };
+    if let Some(b) = beta {
+        m.sat_beta_per_wb = b;
+    }
+    let mut p = PlantParams::<f64>::new(&Config { machine: m.clone(), ..Config::default() });
+    p.fixed_speed = true;
+    (m, p)
+}
+
+/// Slemon's Γ equivalent of the T circuit: `γ = L_s/L_m`, `L_σ = γ²L_r − L_s`, `R_R = γ²R_r`.
+fn gamma_circuit(m: &Machine) -> (f64, f64, f64) {
+    let g = m.l_s_h / m.l_m_h;
+    (g, g * g * m.l_r_h - m.l_s_h, g * g * m.r_r_ohm)
+}
+
+/// The stated magnetising curve, written out here: `i_m(ψ) = ψ·(1 + (β·ψ)^S)/L_u` with `L_u` the
+/// inductance that makes the curve's secant `ψ_ref/i_m(ψ_ref)` equal to the table's `L_s`.
+fn magnetising_current(m: &Machine, psi: f64) -> f64 {
+    let s = m.sat_exponent as i32;
+    let l_u = m.l_s_h * (1.0 + (m.sat_beta_per_wb * m.sat_ref_flux_wb).powi(s));
+    psi * (1.0 + (m.sat_beta_per_wb * psi).powi(s)) / l_u
+}
+
+#[test]
+fn the_saturated_form_with_beta_zero_is_the_linear_machine() {
+    // β = 0: L_M = L_s at every flux, the Γ model is the T model in other coordinates (a linear
+    // change of variables, which RK4 commutes with): the same trajectory to rounding
+    let lin = PlantParams::<f64>::new(&Config::default());
+    let (_, mut sat) = saturated_plant(Some(0.0));
+    sat.fixed_speed = false;
+    let (mut a, mut b) = (PlantState::default(), PlantState { saturated: true, ..Default::default() });
+    let h = 1e-4;
+    for k in 0..5000 {
+        let t = k as f64 * h;
+        let u = Vec2::new(150.0 * (60.0 * t).cos(), 150.0 * (60.0 * t).sin());
+        let t_load = if k > 2500 { 2.0 } else { 0.0 };
+        a = plant_rk4_step(&lin, &a, u, t_load, h, false);
+        b = plant_rk4_step(&sat, &b, u, t_load, h, false);
+    }
+    let rel = |x: f64, y: f64, scale: f64| (x - y).abs() / scale;
+    assert!(a.w_m.abs() > 10.0 && a.i_s.norm() > 1.0, "the run did something: {a:?}");
+    for (x, y, s, what) in [
+        (a.i_s.a, b.i_s.a, a.i_s.norm(), "i_sα"),
+        (a.i_s.b, b.i_s.b, a.i_s.norm(), "i_sβ"),
+        (a.psi_r.a, b.psi_r.a, a.psi_r.norm(), "ψ_rα"),
+        (a.psi_r.b, b.psi_r.b, a.psi_r.norm(), "ψ_rβ"),
+        (a.w_m, b.w_m, a.w_m.abs(), "ω_m"),
+        (torque(&lin, &a), torque(&sat, &b), 1.0, "T_e"),
+    ] {
+        assert!(rel(x, y, s) < 1e-9, "{what}: linear {x}, Γ form {y}");
+    }
+}
+
+#[test]
+fn no_load_flux_follows_the_stated_magnetising_curve() {
+    // at standstill on DC, i_R → 0 and ψ_s = ψ_R = L_M(ψ_s)·i_s: the flux the plant settles to is the
+    // curve's ψ at that current, from below the knee (0.5 A) to well past it (4 A)
+    let (m, p) = saturated_plant(None);
+    let (gamma, _, _) = gamma_circuit(&m);
+    for i0 in [0.5, 1.0, 1.5, 2.5, 4.0] {
+        let mut x = PlantState { saturated: true, ..Default::default() };
+        let h = 1e-4;
+        for _ in 0..40_000 {
+            x = plant_rk4_step(&p, &x, Vec2::new(m.r_s_ohm * i0, 0.0), 0.0, h, false);
+        }
+        let psi = x.psi_s.norm();
+        assert!((x.i_s.a - i0).abs() < 1e-6 && x.i_s.b.abs() < 1e-9, "i0 = {i0}: settled current {:?}", x.i_s);
+        let i_curve = magnetising_current(&m, psi);
+        assert!(
+            (i_curve - i0).abs() / i0 < 1e-6,
+            "i0 = {i0} A: ψ_s = {psi:.6} Wb, the curve's i_m(ψ_s) = {i_curve:.6} A"
+        );
+        // the rotor flux, in the T model's scale, is ψ_R/γ = ψ_s/γ at no load
+        assert!((x.psi_r.norm() - psi / gamma).abs() < 1e-6, "i0 = {i0}: |ψ_r| = {}", x.psi_r.norm());
+    }
+    // and the curve is the stated one: the table's L_s at ψ_ref, half the unsaturated value at 1/β
+    let l = |psi: f64| psi / magnetising_current(&m, psi);
+    assert!((l(m.sat_ref_flux_wb) - m.l_s_h).abs() < 1e-12);
+    assert!((l(1.0 / m.sat_beta_per_wb) / l(1e-6) - 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn saturated_steady_state_matches_the_gamma_circuit_at_its_operating_point() {
+    // a supply U at ω_s, the rotor held at a slip ω_r: the Γ circuit's phasors with L_M at the
+    // operating point's |Ψ_s| (found here by bisection), against the simulated machine
+    let (m, p) = saturated_plant(None);
+    let (_, l_sigma, r_rr) = gamma_circuit(&m);
+    let j = Complex::new(0.0, 1.0);
+    for &(u, f_hz, w_r) in &[(180.0, 50.0, 6.0), (100.0, 25.0, -4.0), (60.0, 20.0, 3.0)] {
+        let w_s = 2.0 * std::f64::consts::PI * f_hz;
+        // per unit Ψ_R: Ψ_s = a·Ψ_R, I_s = (a/L_M(|Ψ_s|) + jω_r/R_R)·Ψ_R, U = R_s·I_s + jω_s·Ψ_s
+        let a = 1.0 + j * w_r * l_sigma / r_rr;
+        let u_per_psi = |psi_rr: f64| {
+            let psi_s = psi_rr * a.norm();
+            let l_m = psi_s / magnetising_current(&m, psi_s);
+            m.r_s_ohm * (a / l_m + j * w_r / r_rr) + j * w_s * a
+        };
+        let (mut lo, mut hi) = (1e-6, 3.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid * u_per_psi(mid).norm() < u { lo = mid } else { hi = mid }
+        }
+        let psi_rr = 0.5 * (lo + hi);
+        let i_s = psi_rr * (a / (psi_rr * a.norm() / magnetising_current(&m, psi_rr * a.norm())) + j * w_r / r_rr);
+        let t_e = 1.5 * m.pole_pairs * psi_rr * psi_rr * w_r / r_rr;
+
+        let h = 1e-5;
+        let mut x = PlantState { saturated: true, w_m: (w_s - w_r) / m.pole_pairs, ..Default::default() };
+        for k in 0..200_000 {
+            let t_mid = (k as f64 + 0.5) * h;
+            x = plant_rk4_step(&p, &x, Vec2::new(u * (w_s * t_mid).cos(), u * (w_s * t_mid).sin()), 0.0, h, false);
+        }
+        let psi_s = x.psi_s.norm();
+        assert!(psi_s > 0.3, "the point is in the curve's bend: |ψ_s| = {psi_s}");
+        let di = (x.i_s.norm() - i_s.norm()).abs() / i_s.norm();
+        let dt = (torque(&p, &x) - t_e).abs() / t_e.abs();
+        assert!(di < 1e-4, "U = {u} V, {f_hz} Hz, ω_r = {w_r}: |i_s| {} vs the circuit's {}", x.i_s.norm(), i_s.norm());
+        assert!(dt < 1e-4, "U = {u} V, {f_hz} Hz, ω_r = {w_r}: T_e {} vs the circuit's {t_e}", torque(&p, &x));
+    }
+}

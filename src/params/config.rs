@@ -46,6 +46,15 @@ pub struct Machine {
     /// Temperature coefficient of the cage's resistance referred to 20 °C (1/K; aluminium 0.00403,
     /// copper 0.00393).
     pub rotor_alpha_per_k: f64,
+    /// Main-flux saturation (docs/method.md §1.1): off = the linear machine of the table; on = its
+    /// Γ-equivalent with `L_M(ψ_s) = L_u/(1 + (β·|ψ_s|)^S)`, `L_M(sat_ref_flux_wb) = l_s_h`.
+    pub saturation: bool,
+    /// The curve's β (1/Wb): 1/β is the stator flux where L_M has fallen to half of L_u.
+    pub sat_beta_per_wb: f64,
+    /// The curve's exponent S (an integer).
+    pub sat_exponent: u32,
+    /// The stator flux (Wb) at which the table's inductances hold (its secant L_M equals `l_s_h`).
+    pub sat_ref_flux_wb: f64,
 }
 
 /// The machine parameters the controller and observer believe (they may differ from the plant's).
@@ -474,6 +483,12 @@ impl Default for Machine {
             rated_torque_nm: 370.0 / (1400.0 * std::f64::consts::PI / 30.0),
             rotor_temp_c: 20.0,
             rotor_alpha_per_k: 0.00403,
+            saturation: false,
+            // the shape of a published 2.2-kW fit (S = 7, β·ψ_sN = 0.873 at its rated stator flux ψ_sN),
+            // scaled to this machine's rated stator flux ψ_r*·L_s/L_m = 0.483 Wb (docs/method.md §1.1)
+            sat_beta_per_wb: 1.81,
+            sat_exponent: 7,
+            sat_ref_flux_wb: 0.483,
         }
     }
 }
@@ -687,6 +702,22 @@ impl Machine {
     /// Leakage coefficient `σ = 1 − L_m²/(L_s L_r)`.
     pub fn sigma(&self) -> f64 {
         1.0 - self.l_m_h * self.l_m_h / (self.l_s_h * self.l_r_h)
+    }
+}
+
+impl Machine {
+    /// The Γ model's unsaturated magnetising inductance `L_u = L_s·(1 + (β·ψ_ref)^S)` (H).
+    pub fn unsaturated_inductance_h(&self) -> f64 {
+        self.l_s_h * (1.0 + (self.sat_beta_per_wb * self.sat_ref_flux_wb).powi(self.sat_exponent as i32))
+    }
+    /// The saturated magnetising inductance `L_M(ψ_s) = L_u/(1 + (β·ψ_s)^S)` (H) at stator flux `psi_s_wb`.
+    pub fn magnetising_inductance_h(&self, psi_s_wb: f64) -> f64 {
+        self.unsaturated_inductance_h() / (1.0 + (self.sat_beta_per_wb * psi_s_wb).powi(self.sat_exponent as i32))
+    }
+    /// The Γ model's leakage `L_σ = γ²·L_r − L_s`, `γ = L_s/L_m` (H).
+    pub fn gamma_leakage_h(&self) -> f64 {
+        let gamma = self.l_s_h / self.l_m_h;
+        gamma * gamma * self.l_r_h - self.l_s_h
     }
 }
 
