@@ -29,17 +29,15 @@ fn axpy(x: PlantState, h: f32, d: PlantState) -> PlantState {
     return PlantState(x.i_s + d.i_s * h, x.psi_r + d.psi_r * h, x.psi_s, x.w_m + d.w_m * h);
 }
 
-// x^n by repeated squaring (the saturation curve's integer exponent)
+// x^n by repeated squaring (the saturation curve's integer exponent, at most 15: four bits)
 fn powi(x: f32, n: u32) -> f32 {
     var r = 1.0;
     var b = x;
-    var e = n;
-    while (e > 0u) {
-        if ((e & 1u) == 1u) {
+    for (var bit = 0u; bit < 4u; bit = bit + 1u) {
+        if (((n >> bit) & 1u) == 1u) {
             r = r * b;
         }
         b = b * b;
-        e = e >> 1u;
     }
     return r;
 }

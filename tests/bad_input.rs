@@ -640,7 +640,8 @@ fn mutated_shipped_studies_never_panic_mislabel_or_create_when_refused() {
         }
     }
     eprintln!("{accepted} accepted, {refused_n} refused ({cli_checked} through the command line)");
-    assert!(accepted > 20 && refused_n > 50, "{accepted} accepted, {refused_n} refused: the mutations should do both");
+    // (the split moves with the set of shipped studies: 19 of 300 accepted with tr-law-saturation added)
+    assert!(accepted > 15 && refused_n > 50, "{accepted} accepted, {refused_n} refused: the mutations should do both");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -294,3 +294,65 @@ fn a_one_sample_delay_applies_each_command_one_sample_later() {
     }
     assert!(n + 2 >= now.n_steps as usize && now.x.i_s.norm() > 1.0, "{n} samples, i_s = {:?}", now.x.i_s);
 }
+
+/// Each phase's ripple over one carrier period, by brute force: the three legs switched by a
+/// triangle carrier against their duties on a fine time grid, the phase-to-neutral voltage's
+/// deviation from its mean integrated, half of its peak-to-peak (A).
+fn ripple_by_simulation(d: [f64; 3], u_dc: f64, f_sw: f64, l: f64) -> [f64; 3] {
+    let n = 200_000;
+    let dt = 1.0 / (f_sw * n as f64);
+    let mean: f64 = d.iter().sum::<f64>() / 3.0;
+    let mut r = [0.0f64; 3];
+    let (mut lo, mut hi) = ([0.0f64; 3], [0.0f64; 3]);
+    for k in 0..n {
+        // triangle carrier 0 → 1 → 0 over the period; a leg is on where its duty is above it
+        let t = (k as f64 + 0.5) / n as f64;
+        let carrier = if t < 0.5 { 1.0 - 2.0 * t } else { 2.0 * t - 1.0 };
+        let s = d.map(|dx| if dx > carrier { 1.0 } else { 0.0 });
+        let s_mean = (s[0] + s[1] + s[2]) / 3.0;
+        for x in 0..3 {
+            r[x] += u_dc * ((s[x] - s_mean) - (d[x] - mean)) * dt / l;
+            lo[x] = lo[x].min(r[x]);
+            hi[x] = hi[x].max(r[x]);
+        }
+    }
+    [0, 1, 2].map(|x| 0.5 * (hi[x] - lo[x]))
+}
+
+#[test]
+fn the_ripple_band_matches_the_switched_legs_and_vanishes_at_zero_modulation() {
+    use mrasweep::model::inverter::{duties, ripple_bands};
+    let c = Config::default();
+    let (u_dc, f_sw) = (c.inverter.u_dc_v, c.inverter.f_sw_hz);
+    let l = c.machine.sigma() * c.machine.l_s_h;
+    let scale = u_dc / (f_sw * l);
+    let worst = u_dc / (8.0 * l * f_sw);
+    let mut low = 0.0f64;
+    for (u, angle) in [(0.0, 0.0), (5.0, 0.3), (20.0, 1.0), (60.0, 2.0), (120.0, 0.1), (170.0, 4.0)] {
+        let u_mod = Vec2::new(u * f64::cos(angle), u * f64::sin(angle));
+        let d = duties(u_mod, 1.0 / u_dc);
+        let band = ripple_bands(d, scale);
+        let brute = ripple_by_simulation(d, u_dc, f_sw, l);
+        for x in 0..3 {
+            assert!(
+                (band[x] - brute[x]).abs() < 1e-4 * worst + 1e-9,
+                "|u| = {u} V: phase {x}: closed form {} A, switched legs {} A",
+                band[x],
+                brute[x]
+            );
+            assert!(
+                band[x] <= worst * (1.0 + 1e-9),
+                "|u| = {u} V: {} A above the single-leg worst case {worst} A",
+                band[x]
+            );
+        }
+        if u == 5.0 {
+            low = band.iter().cloned().fold(0.0, f64::max);
+        }
+        if u == 0.0 {
+            assert!(band.iter().all(|b| *b < 1e-12), "no modulation, no ripple: {band:?}");
+        }
+    }
+    // at low modulation the single-leg worst case overstates the band many times over
+    assert!(low < 0.2 * worst, "5 V: band {low} A against the single-leg {worst} A");
+}

@@ -153,7 +153,8 @@ fn gpu_traces_match_the_f64_reference() {
                 "inverter.delay_samples=1",
             ][..],
         ),
-        // the real drive: the delay and a saturating machine (the Γ model's flux states)
+        // the real drive: the delay, a saturating machine (the Γ model's flux states) and the averaged
+        // inverter with its band per carrier period
         (
             "paper-working",
             &[
@@ -163,6 +164,8 @@ fn gpu_traces_match_the_f64_reference() {
                 "scenario.speed_changes=[]",
                 "inverter.delay_samples=1",
                 "machine.saturation=true",
+                "inverter.model=averaged",
+                "inverter.ripple_band=true",
             ][..],
         ),
     ] {

@@ -14,6 +14,9 @@
 //! Evaluated once per sample from the phase currents at its start (the plant holds the voltage over
 //! the sample), so a current crossing zero within a sample keeps the old sign until the next one.
 //!
+//! With `inverter.ripple_band` the band is each phase's own, per carrier period: half the
+//! peak-to-peak ripple of its current, from the three legs' duties of that sample ([`ripple_bands`]).
+//!
 //! Dead-time compensation adds the drive's estimate `Û_e·ŝ(î_x)` (its own t̂_d, v̂_on and band, signed
 //! by the measured current) to the modulator's reference; it leaves the residual
 //! `U_e·s(i_x) − Û_e·ŝ(î_x) + r_on·i_x` (the slope is part of the machine's apparent R_s).
@@ -34,6 +37,43 @@ pub fn band_sign<T: Real>(i: T, inv_band: T) -> T {
 pub fn signed_error<T: Real>(i: Vec2<T>, u_e: T, inv_band: T) -> Vec2<T> {
     let [a, b, c] = phases(i).map(|x| band_sign(x, inv_band));
     clarke(a, b, c).scale(u_e)
+}
+
+/// The αβ vector of `u_e·s_x(i_x)` with each phase's own `1/I_b` (`inv_bands`).
+#[inline(always)]
+pub fn signed_error_banded<T: Real>(i: Vec2<T>, u_e: T, inv_bands: [T; 3]) -> Vec2<T> {
+    let p = phases(i);
+    let [a, b, c] = [0, 1, 2].map(|x| band_sign(p[x], inv_bands[x]));
+    clarke(a, b, c).scale(u_e)
+}
+
+/// The duties of the three legs for the reference `u_mod` (V): space-vector PWM (min-max zero
+/// sequence), `d_x = 1/2 + (u_x − (max + min)/2)/U_dc`, clamped to [0, 1].
+#[inline(always)]
+pub fn duties<T: Real>(u_mod: Vec2<T>, inv_u_dc: T) -> [T; 3] {
+    let [a, b, c] = phases(u_mod);
+    let mid = (a.max(b).max(c) + a.min(b).min(c)) * T::lit(0.5);
+    [a, b, c].map(|x| (T::lit(0.5) + (x - mid) * inv_u_dc).max(T::zero()).min(T::one()))
+}
+
+/// Each phase's half peak-to-peak current ripple over a carrier period (A), for centre-aligned PWM
+/// with duties `d`; `scale` = `U_dc/(f_sw·σL_s)`. In the first half of the period, θ ∈ [0, ½] (units
+/// of the carrier period), leg y is on from `θ_y = (1 − d_y)/2`, so the ripple of phase x is
+/// `r_x(θ) = scale·[(θ − θ_x)⁺ − ⅓·Σ_y (θ − θ_y)⁺ − (d_x − d̄)·θ]`: piecewise linear, zero at 0 and ½
+/// and odd about ½, so its extremes lie at the θ_y and the band is `max_y |r_x(θ_y)|`.
+#[inline(always)]
+pub fn ripple_bands<T: Real>(d: [T; 3], scale: T) -> [T; 3] {
+    let third = T::lit(1.0 / 3.0);
+    let mean = (d[0] + d[1] + d[2]) * third;
+    let theta = d.map(|dy| (T::one() - dy) * T::lit(0.5));
+    let ramp = |t: T, t0: T| (t - t0).max(T::zero());
+    [0, 1, 2].map(|x| {
+        let r = |t: T| {
+            let all = ramp(t, theta[0]) + ramp(t, theta[1]) + ramp(t, theta[2]);
+            (ramp(t, theta[x]) - all * third - (d[x] - mean) * t).abs()
+        };
+        r(theta[0]).max(r(theta[1])).max(r(theta[2])) * scale
+    })
 }
 
 /// `1/I_b`, where a band of 0 is the sign itself.
@@ -57,6 +97,11 @@ pub struct Inverter<T: Real> params InverterParams as "InverterParams" state Inv
     /// The drive's estimate: Û_e and 1/Î_b.
     pub comp_u_e_v: T => param f32,
     pub comp_inv_band: T => param f32,
+    /// `inverter.ripple_band`: the plant's band per carrier period from the duties; `1/U_dc` and the
+    /// ripple's scale `U_dc/(f_sw·σL_s)` (A).
+    pub ripple: bool => param u32,
+    pub inv_u_dc: T => param f32,
+    pub ripple_scale_a: T => param f32,
     /// `inverter.delay_samples = 1`: a command reaches the modulator one sample after it is computed;
     /// `pending` is the one computed at the previous sample.
     pub delay: bool => param u32,
@@ -78,6 +123,9 @@ impl<T: Real> Inverter<T> {
             comp: T::Mask::splat(inv.comp),
             comp_u_e_v: T::lit(comp_t_d * inv.f_sw_hz * inv.u_dc_v + comp_v_on),
             comp_inv_band: T::lit(inverse_band(cfg.inverter_band_a(inv.comp_band_a))),
+            ripple: inv.ripple_band,
+            inv_u_dc: T::lit(1.0 / inv.u_dc_v),
+            ripple_scale_a: T::lit(inv.u_dc_v / (inv.f_sw_hz * cfg.machine.sigma() * cfg.machine.l_s_h)),
             delay: inv.delay_samples == 1,
             pending: Vec2::zero(),
         }
@@ -116,7 +164,15 @@ impl<T: Real> Inverter<T> {
         if !self.averaged.any() {
             return u_mod;
         }
-        let e = signed_error(i_s, self.u_e_v, self.inv_band).add(i_s.scale(self.r_on_ohm));
+        let signed = if self.ripple {
+            // a band below 1 µA is the sign itself
+            let inv =
+                ripple_bands(duties(u_mod, self.inv_u_dc), self.ripple_scale_a).map(|b| T::one() / b.max(T::lit(1e-6)));
+            signed_error_banded(i_s, self.u_e_v, inv)
+        } else {
+            signed_error(i_s, self.u_e_v, self.inv_band)
+        };
+        let e = signed.add(i_s.scale(self.r_on_ohm));
         Vec2::select(self.averaged, u_mod.sub(e), u_mod)
     }
 

@@ -89,16 +89,16 @@ impl<T: Real> PlantParams<T> {
     }
 }
 
-/// `x^n` by repeated squaring (n an integer ≥ 0: the saturation curve's exponent).
+/// `x^n` by repeated squaring (n the saturation curve's integer exponent, at most 15: four bits; the
+/// shader's loop has the same fixed count).
 #[inline(always)]
 pub fn powi<T: Real>(x: T, n: u32) -> T {
-    let (mut r, mut b, mut e) = (T::one(), x, n);
-    while e > 0 {
-        if e & 1 == 1 {
+    let (mut r, mut b) = (T::one(), x);
+    for bit in 0..4 {
+        if (n >> bit) & 1 == 1 {
             r = r * b;
         }
         b = b * b;
-        e >>= 1;
     }
     r
 }

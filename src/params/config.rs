@@ -102,6 +102,10 @@ pub struct Inverter {
     /// and the error goes linearly through zero; negative = automatic, half the worst-case ripple
     /// `U_dc/(8·σL_s·f_sw)`; 0 = the sign itself.
     pub zero_band_a: f64,
+    /// The plant's zero-current band per carrier period instead: each phase's half peak-to-peak
+    /// current ripple from the three legs' duties of that sample (docs/method.md §2.1); needs
+    /// `zero_band_a = -1`.
+    pub ripple_band: bool,
     /// Dead-time compensation: the modulator adds the drive's estimate of each phase's error, signed by
     /// the measured current.
     pub comp: bool,
@@ -518,6 +522,7 @@ impl Default for Inverter {
             v_on_v: 1.0,
             r_on_ohm: 0.1,
             zero_band_a: -1.0,
+            ripple_band: false,
             comp: false,
             comp_dead_time_s: -1.0,
             comp_v_on_v: -1.0,

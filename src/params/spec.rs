@@ -161,6 +161,12 @@ pub const SPECS: &[Spec] = &[
         span(-1.0, 100.0),
         "half-width of the zero-current band (error linear through zero); -1 = U_dc/(8·σL_s·f_sw); 0 = the sign",
     ),
+    s(
+        "inverter.ripple_band",
+        "",
+        Kind::Bool,
+        "zero-current band per carrier period: each phase's half ripple from the three duties (zero_band_a = -1)",
+    ),
     s("inverter.comp", "", Kind::Bool, "dead-time compensation: the modulator adds the drive's estimate of the error"),
     s("inverter.comp_dead_time_s", "s", span(-1.0, 1e-4), "dead time the drive believes; -1 = the actual"),
     s("inverter.comp_v_on_v", "V", span(-1.0, 50.0), "on-state drop (constant) the drive believes; -1 = the actual"),

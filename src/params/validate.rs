@@ -297,6 +297,13 @@ fn check_automatic(cfg: &Config) -> Result<(), ConfigError> {
 /// sensors, a replay file for a replay.
 fn check_drive(cfg: &Config) -> Result<(), ConfigError> {
     let inv = &cfg.inverter;
+    if inv.ripple_band && inv.zero_band_a != -1.0 {
+        return Err(inc(
+            "inverter.zero_band_a",
+            inv.zero_band_a,
+            "inverter.ripple_band = true computes the band from the duties: inverter.zero_band_a must be -1".into(),
+        ));
+    }
     for (path, t_d) in [("inverter.dead_time_s", inv.dead_time_s), ("inverter.comp_dead_time_s", inv.comp_dead_time_s)]
     {
         if t_d * inv.f_sw_hz >= 0.5 {
