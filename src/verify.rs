@@ -7,7 +7,10 @@
 //! An instance that diverges runs away: from the moment it leaves the operating region, rounding
 //! differences grow exponentially, and two correct implementations reach the bound at different times
 //! with different RMS and maximum errors on the way. For instances that diverge on both engines only
-//! the steady-state windows completed before divergence are held to the tolerance; their divergence
+//! the steady-state windows completed before divergence, and settled on the reference, are held to
+//! the tolerance (a window already in a limit cycle is on the chaotic part of the way: a saturated
+//! pure-integrator run at the current limit, whose f32 and f64 estimates part by 1 rad/s within
+//! 0.6 s, is the case that showed it); their divergence
 //! times and run-away accumulators are reported (largest difference) but not judged.
 //!
 //! The same holds for an instance on which the observer has failed without crossing a bound (a class
@@ -154,8 +157,12 @@ fn judge(r: &Outcome, t: &Outcome, tol: &Tolerance) -> (bool, f64) {
     let (rv, tv) = (values(r, tol.metric), values(t, tol.metric));
     let mut bad = rv.len() != tv.len();
     let mut worst: f64 = 0.0;
-    for (a, b) in tv.iter().zip(&rv) {
-        if (a.is_nan() && b.is_nan()) || (r.diverged && (a.is_nan() || b.is_nan())) {
+    // a diverged run's window is held to the tolerance only where the reference settled in it: a
+    // window already in a limit cycle or running away is on the chaotic part of the way
+    let window = crate::study::results::WINDOW_METRICS.iter().any(|w| w.name == tol.metric);
+    let unsettled = |w: usize| window && r.windows.get(w).is_some_and(|x| x.verdict != Some(OutcomeClass::Settled));
+    for (w, (a, b)) in tv.iter().zip(&rv).enumerate() {
+        if (a.is_nan() && b.is_nan()) || (r.diverged && (a.is_nan() || b.is_nan() || unsettled(w))) {
             continue;
         }
         let d = (a - b).abs();
@@ -344,18 +351,11 @@ impl VerifyReport {
 }
 
 /// Discrete choices the verification batch holds fixed, and why.
-pub const PINNED: &[(&str, &str, &str)] = &[
-    (
-        "observer.speed_pole_auto",
-        "true",
-        "the pole rule keeps compensated integrators stable (docs/method.md §3.4); without it most compensated instances diverge and little is compared",
-    ),
-    (
-        "machine.saturation",
-        "false",
-        "not yet in the batch: one instance with it left the speed-ripple tolerance on lavapipe (0.91 % of rated, its f32 CPU twin inside); its GPU twin is checked by tests/gpu.rs's real-drive trace",
-    ),
-];
+pub const PINNED: &[(&str, &str, &str)] = &[(
+    "observer.speed_pole_auto",
+    "true",
+    "the pole rule keeps compensated integrators stable (docs/method.md §3.4); without it most compensated instances diverge and little is compared",
+)];
 
 /// Every discrete choice the parameter catalogue lists — each enumeration's names and each switch's
 /// true/false — but the [`PINNED`] ones. A new integrator, compensation, T_r law, start-up aid,

@@ -219,11 +219,13 @@ fn a_push_along_the_dominant_mode_grows_at_ln_rho_over_t_s_at_ten_operating_poin
 fn the_neuron_chain_is_unstable_inside_the_corner_fade_with_a_period_two_mode_and_stable_with_the_fade_rule() {
     // ω̂_f ≈ 2·50 rad/s + slip: inside the corner fade (ω_c … 1.5·ω_c, ω_c ≈ 80 rad/s): the fade's
     // slope reverses ∂arg(C_b²)/∂ω̂_f; the dominant eigenvalue is real and negative (5 kHz at 100 µs),
-    // led by ω̂
+    // closed through ω̂ and, relative to the states' sizes at the fixed point, mostly the observer's
+    // voltage of k − 1 (as the independent model of the next test finds)
     let (_, l) = lin(&drive(50.0, 2.5238, &CORNER_FADE));
     assert_eq!(l.lin_class, Some(LinClass::Unstable), "{l:?}");
     assert!((l.lin_mode_hz - 5000.0).abs() < 1e-6, "{l:?}");
-    assert!(l.lin_mode_states.starts_with("mras.w_e_hat"), "{l:?}");
+    assert!(l.lin_mode_states.starts_with("u_meas_prev"), "{l:?}");
+    assert!(l.lin_mode_states.contains("mras.w_e_hat"), "{l:?}");
     assert!(l.lin_active.contains("compensation fade"), "{l:?}");
     // above the fade the same drive is stable
     let (_, above) = lin(&drive(100.0, 2.5238, &CORNER_FADE));
@@ -232,6 +234,29 @@ fn the_neuron_chain_is_unstable_inside_the_corner_fade_with_a_period_two_mode_an
     // at: the same operating point is stable
     let (_, rule) = lin(&drive(50.0, 2.5238, &[]));
     assert_eq!(rule.lin_class, Some(LinClass::Stable), "{rule:?}");
+}
+
+/// The fade band's verdict, with and without one sample of delay, against a model of the same loop
+/// written again from docs/method.md alone (tests/independent/fade_band_delay.py, numpy): dominant
+/// eigenvalue within 1e-6, verdict, the state leading the mode, the fixed point's distance to the
+/// fade top. Needs python3 with numpy; without it the test prints SKIP — unless REQUIRE_NUMPY is set
+/// (CI), when it fails.
+#[test]
+fn the_fade_band_verdict_with_and_without_delay_matches_an_independent_discrete_model() {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/independent/fade_band_delay.py");
+    let numpy = std::process::Command::new("python3").args(["-c", "import numpy"]).output();
+    if !numpy.is_ok_and(|o| o.status.success()) {
+        assert!(std::env::var("REQUIRE_NUMPY").is_err(), "REQUIRE_NUMPY is set and python3 with numpy is not there");
+        println!("SKIP the independent model: no python3 with numpy (apt-get install python3-numpy)");
+        return;
+    }
+    let out = std::process::Command::new("python3")
+        .args([script, "--tool", env!("CARGO_BIN_EXE_mrasweep")])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("delay 1, fade corner") && text.trim_end().ends_with("agree"), "{text}");
 }
 
 #[test]

@@ -172,7 +172,8 @@ pub fn linearise(cfg: &Config, end: &Instance<f64>, starts: &[(String, Vec<f64>)
         .filter(|l| l.norm() >= rho * (1.0 - 1e-12))
         .max_by(|a, b| a.im.total_cmp(&b.im))
         .unwrap_or(Complex::new(f64::NAN, 0.0));
-    let mode_states = mode_states(&lp, &eigenvector(&j, dom));
+    // the mode's parts relative to the scales at the fixed point (the base may be a run's tripped end)
+    let mode_states = mode_states(&lp, &lp.scales_at(&lp.expand(&zf)), &eigenvector(&j, dom));
     let ks = kinks::kinks(&lp.instance_at_point(&zf));
     let (near, active) = kinks::nearest(&ks);
     let sigma = rho.ln() / lp.t_s;
@@ -276,14 +277,13 @@ fn jacobian_jump(lp: &Loop, j: &DMatrix<f64>, j10: &DMatrix<f64>) -> f64 {
     jump
 }
 
-/// The dominant mode's parts, a vector's d and q together, relative to each state's scale: the four
-/// largest, as "state share" relative to the largest.
-fn mode_states(lp: &Loop, v: &DVector<Complex<f64>>) -> String {
-    // the dominant mode's parts, a vector's d and q together, relative to each state's scale
+/// The dominant mode's parts, a vector's d and q together, relative to each state's scale (`scale`,
+/// every coordinate's): the four largest, as "state share" relative to the largest.
+fn mode_states(lp: &Loop, scale: &[f64], v: &DVector<Complex<f64>>) -> String {
     let mut parts: Vec<(String, f64)> = Vec::new();
     for (k, &c) in lp.live.iter().enumerate() {
         let name = lp.coords[c].name.trim_end_matches(".d").trim_end_matches(".q").to_string();
-        let w = (v[k].norm() / lp.scale[c]).powi(2);
+        let w = (v[k].norm() / scale[c]).powi(2);
         match parts.iter_mut().find(|p| p.0 == name) {
             Some(p) => p.1 += w,
             None => parts.push((name, w)),

@@ -47,6 +47,19 @@ pub struct Loop {
     pub t_s: f64,
 }
 
+/// Each coordinate's scale: its vector's magnitude (d and q together), or |value|, at least
+/// [`SCALE_FLOOR`].
+fn scales(coords: &[Coord], z: &[f64]) -> Vec<f64> {
+    coords
+        .iter()
+        .map(|c| {
+            let m: f64 =
+                coords.iter().zip(z).filter(|(d, _)| d.group == c.group).map(|(_, z)| z * z).sum::<f64>().sqrt();
+            m.max(SCALE_FLOOR)
+        })
+        .collect()
+}
+
 impl Loop {
     /// The loop about `end` (an instance after its run), at the operating point of its last sample:
     /// the run's stop and its metrics are lifted so the map can step on.
@@ -57,14 +70,14 @@ impl Loop {
         end.metrics = MetricAcc::new(cfg);
         let coords = coords(&end);
         let (z0, u0) = read(&mut end);
-        let mut scale = vec![SCALE_FLOOR; z0.len()];
-        for (j, c) in coords.iter().enumerate() {
-            let m: f64 =
-                coords.iter().zip(&z0).filter(|(d, _)| d.group == c.group).map(|(_, z)| z * z).sum::<f64>().sqrt();
-            scale[j] = m.max(SCALE_FLOOR);
-        }
+        let scale = scales(&coords, &z0);
         let live = (0..z0.len()).collect();
         Self { base: end, u0, coords, z0, live, scale, t_s: cfg.sim.t_s_s }
+    }
+
+    /// Each coordinate's scale at the point `z` (all coordinates), as [`Loop::scale`] is at the base.
+    pub fn scales_at(&self, z: &[f64]) -> Vec<f64> {
+        scales(&self.coords, z)
     }
 
     /// The instance at the live coordinates `z` (the held ones at the base's values), in frame `u`.

@@ -67,7 +67,7 @@ pub const FADE_RULE: f64 = -1.0;
 /// `trid.corr_gate_pct` by the correlation law's gate rule (docs/method.md §3.5): above half the
 /// peak-to-peak of the largest limit cycle a detuned T̂_r0 causes over T̂_r0/T_r ∈ [0.5, 2] (8.8 % of
 /// rated speed, at 0.5), so that the law sees whole cycles and ends them, and below the speed PI's
-/// linear range `i_T,max/K_p,ω` (15.5 %), where starts and steps saturate the loop and would kick
+/// linear range `i_T,max/K_p,ω` (16.4 %, 24.0 rad/s at `paper-working`), where starts and steps saturate the loop and would kick
 /// T̂_r. The 1 % of before never opened in a limit cycle.
 pub const GATE_RULE: f64 = 10.0;
 
