@@ -130,7 +130,19 @@ pub fn run_sim(
         } else {
             String::new()
         };
-        eprintln!("[{}] {}", n + 1, design.describe());
+        if p.cfg.observer.kind == crate::params::ObserverKind::ReducedOrder {
+            let o = &p.cfg.observer;
+            eprintln!(
+                "[{}] reduced-order observer: gain k = ({}·α + {}·|ω̂_m|)/(α − jω̂_m), α = 1/T̂_r0 = {:.2} /s; speed estimate at {} Hz",
+                n + 1,
+                o.ro_gain_alpha,
+                o.ro_gain_speed,
+                1.0 / p.cfg.nominal.t_r_hat0_s,
+                o.ro_speed_bw_hz
+            );
+        } else {
+            eprintln!("[{}] {}", n + 1, design.describe());
+        }
         if let Some(w) = crate::model::tr_correlation::injection_window_note(&p.cfg) {
             eprintln!("[{}] {w}", n + 1);
         }

@@ -181,6 +181,20 @@ fn rounding_sensitive(r: &Outcome, twin: &Outcome, tolerances: &[Tolerance]) -> 
         || tolerances.iter().filter(|t| !r.diverged || t.judged_when_diverged).any(|t| judge(r, twin, t).0)
 }
 
+/// Both engines failed, and the f32 CPU twin's own failure came at another time than the reference's
+/// (outside the divergence-time tolerance): f32 rounding decides how the failure runs, and the class
+/// it ends in (a trip or a run-away, say) is not the shader's to match. (A pure integrator on a
+/// saturating machine in the batch: f32 and f64 part by 1 rad/s in ω̂ at 1.03 s; the twin trips at
+/// 1.74 s, the reference at 1.97 s, the GPU runs away.)
+fn failure_timed_by_rounding(r: &Outcome, t: &Outcome, twin: &Outcome, tolerances: &[Tolerance]) -> bool {
+    let failed = |o: &Outcome| o.outcome != OutcomeClass::Settled;
+    failed(r)
+        && failed(t)
+        && r.diverged
+        && twin.diverged
+        && tolerances.iter().find(|x| x.metric == "diverged_at_s").is_some_and(|tol| judge(r, twin, tol).0)
+}
+
 /// Compares `test` against `reference`, instance by instance. With `twin` (the f32 CPU engine on
 /// the same instances), an instance on which the twin itself leaves the tolerance is rounding-sensitive:
 /// it is judged by its divergence flag only, and counted.
@@ -208,7 +222,8 @@ pub fn compare(reference: &[Outcome], test: &[Outcome], twin: Option<&[Outcome]>
             || (t.peak_bound_ratio - 1.0).abs() <= DIVERGENCE_MARGIN;
         let near_rule = near_threshold(r, t);
         if r.outcome != t.outcome {
-            if twin.is_some_and(|tw| tw[n].outcome != r.outcome) {
+            if twin.is_some_and(|tw| tw[n].outcome != r.outcome || failure_timed_by_rounding(r, t, &tw[n], &tolerances))
+            {
                 outcome_twin.push(n);
             } else if near_rule {
                 outcome_near.push(n);
@@ -330,7 +345,7 @@ impl VerifyReport {
         );
         let counts: Vec<String> = self.classes.iter().map(|(c, n)| format!("{c} {n}")).collect();
         s += &format!(
-            "outcome classes on the reference: {}; {} differ from the reference {:?}; {} differ where the f32 CPU twin's class differs too (allowed) {:?}; {} differ where a window's quantity lay within {} % of a rule's threshold (allowed) {:?}\n",
+            "outcome classes on the reference: {}; {} differ from the reference {:?}; {} differ where the f32 CPU twin's class or its failure's time differs too (allowed) {:?}; {} differ where a window's quantity lay within {} % of a rule's threshold (allowed) {:?}\n",
             counts.join(", "),
             self.outcome_mismatches.len(),
             self.outcome_mismatches,
@@ -452,6 +467,10 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
     if let (Some(mode), Some(sensorless)) = (at(CORE[0]), value(CORE[0], "sensorless")) {
         seeds[0][mode] = Some(sensorless);
     }
+    // the core is the MRAS's (its integrators and compensations)
+    if let (Some(kind), Some(mras)) = (at("observer.kind"), value("observer.kind", "mras")) {
+        seeds[0][kind] = Some(mras);
+    }
     for path in &CORE[1..] {
         let Some(j) = at(path) else { continue };
         seeds = seeds
@@ -476,6 +495,17 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
             let mut sets: Vec<String> =
                 choices.iter().zip(row).map(|((path, values), &v)| format!("{path}={}", values[v])).collect();
             sets.extend(PINNED.iter().map(|(path, value, _)| format!("{path}={value}")));
+            // another observer than the MRAS has no T_r law, integrator chain or second flux: those
+            // settings take their "none" on its rows (the MRAS's rows cover them)
+            if !sets.iter().any(|s| s == "observer.kind=mras") {
+                for s in sets.iter_mut() {
+                    for (path, none) in params::validate::MRAS_ONLY {
+                        if s.starts_with(&format!("{path}=")) {
+                            *s = format!("{path}={none}");
+                        }
+                    }
+                }
+            }
             // a reconstructed voltage has no voltage sensors, so none of their errors
             let sensed = !sets.iter().any(|s| s == "sensors.voltage=reconstructed");
             let (offset, u_noisy) = if sensed { (offset, noisy) } else { (0.0, false) };

@@ -15,6 +15,7 @@ mod observer;
 mod outcome;
 mod params;
 mod plant;
+mod reference_observers;
 mod refine;
 mod report;
 mod results;

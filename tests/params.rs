@@ -149,6 +149,7 @@ fn each_catalogue_enumeration_lists_exactly_its_enum_variants() {
         ("controller.field_angle", serde_names::<FieldAngle>()),
         ("observer.neuron_comp", serde_names::<NeuronComp>()),
         ("observer.lpf_comp", serde_names::<LpfComp>()),
+        ("observer.kind", serde_names::<ObserverKind>()),
         ("observer.integrator", serde_names::<IntegratorKind>()),
         ("trid.method", serde_names::<TrIdMethod>()),
         ("trid.corr_axis", serde_names::<CorrAxis>()),

@@ -10,8 +10,14 @@ use crate::model::Instance;
 use crate::model::Vec2;
 use crate::model::lin_state::{LinFields, LinVisitor};
 
-/// The vector that sets the frame.
-pub const FRAME: &str = "cm.psi_r";
+/// The vector that sets the frame: the flux the drive orients on, the MRAS's current model's or
+/// the reduced-order observer's.
+pub fn frame_path(inst: &Instance<f64>) -> &'static str {
+    match inst.observer {
+        crate::params::ObserverKind::Mras => "cm.psi_r",
+        crate::params::ObserverKind::ReducedOrder => "ro.psi_rr",
+    }
+}
 
 /// One coordinate: its name (`x.i_s.d`, `mras.integral`) and the group it moves with (a vector's
 /// two parts share one).
@@ -27,6 +33,8 @@ struct Walk<'a> {
     mode: Mode<'a>,
     /// The frame's unit phasor.
     u: Vec2<f64>,
+    /// The path of the vector that sets the frame.
+    frame: &'static str,
     /// Next coordinate.
     at: usize,
     group: usize,
@@ -63,7 +71,7 @@ impl LinVisitor for Walk<'_> {
     }
     fn vector(&mut self, name: &str, x: &mut Vec2<f64>) {
         let n = self.name(name);
-        let frame = n == FRAME;
+        let frame = n == self.frame;
         match &mut self.mode {
             Mode::List(c) => {
                 c.push(Coord { name: format!("{n}.d"), group: self.group });
@@ -98,13 +106,20 @@ impl LinVisitor for Walk<'_> {
 pub fn coords(inst: &Instance<f64>) -> Vec<Coord> {
     let mut list = Vec::new();
     let mut i = inst.clone();
-    i.lin_visit(&mut Walk { path: vec![], mode: Mode::List(&mut list), u: Vec2::new(1.0, 0.0), at: 0, group: 0 });
+    i.lin_visit(&mut Walk {
+        path: vec![],
+        mode: Mode::List(&mut list),
+        u: Vec2::new(1.0, 0.0),
+        frame: frame_path(inst),
+        at: 0,
+        group: 0,
+    });
     list
 }
 
 /// The frame's unit phasor: ψ̂_i's direction (α while ψ̂_i is zero).
 pub fn frame(inst: &Instance<f64>) -> Vec2<f64> {
-    let p = inst.cm.psi_r;
+    let p = inst.observer_flux();
     let m = p.norm();
     if m > 0.0 { p.scale(1.0 / m) } else { Vec2::new(1.0, 0.0) }
 }
@@ -114,12 +129,12 @@ pub fn read(inst: &mut Instance<f64>) -> (Vec<f64>, Vec2<f64>) {
     inst.lin_gauge();
     let u = frame(inst);
     let mut z = Vec::new();
-    inst.lin_visit(&mut Walk { path: vec![], mode: Mode::Read(&mut z), u, at: 0, group: 0 });
+    inst.lin_visit(&mut Walk { path: vec![], mode: Mode::Read(&mut z), u, frame: frame_path(inst), at: 0, group: 0 });
     (z, u)
 }
 
 /// Writes coordinates `z` into `inst` in the frame `u` (the gauge components set to 0).
 pub fn write(inst: &mut Instance<f64>, z: &[f64], u: Vec2<f64>) {
     inst.lin_gauge();
-    inst.lin_visit(&mut Walk { path: vec![], mode: Mode::Write(z), u, at: 0, group: 0 });
+    inst.lin_visit(&mut Walk { path: vec![], mode: Mode::Write(z), u, frame: frame_path(inst), at: 0, group: 0 });
 }

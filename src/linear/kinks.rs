@@ -45,7 +45,7 @@ pub fn kinks(inst: &Instance<f64>) -> Vec<Kink> {
         out.push(Kink { name: "compensation fade (ω_0, 1.5·ω_0)", margin, active: w > w0 && w < w1 });
     }
     let floor = 0.1 * ctl.psi_ref_wb;
-    let psi = before.cm.psi_r.norm();
+    let psi = before.observer_flux().norm();
     out.push(Kink { name: "slip's flux floor", margin: (psi - floor).abs() / floor, active: psi <= floor });
     out
 }

@@ -5,7 +5,7 @@
 
 use super::classify::Stop;
 use super::compensation::CompKind;
-use crate::params::{ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
+use crate::params::{ControlMode, FieldAngle, IntegratorKind, ObserverKind, Startup, TrIdMethod};
 
 /// Declares the numeric code of each discrete choice once: the Rust function that encodes it (an
 /// exhaustive `match`: a new variant without a code does not compile) and the WGSL constant the
@@ -52,6 +52,11 @@ pub fn wgsl_predicate<E: Coded>(name: &str, accessor: &str, pred: fn(E) -> bool)
 }
 
 codes! {
+    /// `observer.kind`
+    fn observer_code(ObserverKind) {
+        Mras => OBSERVER_MRAS = 0,
+        ReducedOrder => OBSERVER_REDUCED_ORDER = 1,
+    }
     /// `observer.integrator`
     fn integrator_code(IntegratorKind) {
         Pure => INTEGRATOR_PURE = 0,

@@ -24,6 +24,7 @@ use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4
 use super::metrics::{Judging, MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
 use super::real::{Mask, Real, Vec2, unit_or_alpha};
+use super::reduced_order::{ReducedOrder, RoParams, RoState};
 use super::sensors::{SensorParams, Sensors, unit_phasor};
 use super::speed_mras::{MrasParams, MrasState, SpeedMras};
 use super::start_sequence::{StartParams, StartSequence, StartState, implied_stator_flux};
@@ -31,7 +32,7 @@ use super::startup::{NEVER, StartupAid, StartupParams, StartupState};
 use super::tr_id::{TrId, TrIdParams, TrIdState};
 use super::twin::Twin;
 use super::voltage_model::{VmParams, VmState, VoltageModel};
-use crate::params::{Config, ControlMode, FieldAngle, IntegratorKind, Startup, TrIdMethod};
+use crate::params::{Config, ControlMode, FieldAngle, IntegratorKind, ObserverKind, Startup, TrIdMethod};
 use serde::Serialize;
 
 /// A prescribed αβ voltage sequence for `replay` mode: (first sample it applies at, u_α, u_β).
@@ -105,6 +106,8 @@ pub struct Instance<T: Real> params GpuParams as "Params" state GpuState as "Sta
     pub substeps: u32 => param u32,
     pub mode: ControlMode => param u32,
     pub field_angle: FieldAngle => param u32,
+    /// Which observer runs (`observer.kind`): the MRAS's `vm`, `cm`, `mras`, `trid`, or `ro`.
+    pub observer: ObserverKind => param u32,
     pub plant: PlantParams<T> => param PlantConsts,
     pub x: PlantState<T> => state PlantSaved as nested,
     /// The plant's state at the last sample taken (what traces show beside that sample's estimates).
@@ -117,6 +120,8 @@ pub struct Instance<T: Real> params GpuParams as "Params" state GpuState as "Sta
     /// shader steps it with `cm`'s constants).
     pub cm_ctl: CurrentModel<T> => state CmState as nested,
     pub mras: SpeedMras<T> => split [MrasParams, MrasState] as nested,
+    /// The reduced-order flux observer (`observer.kind = reduced_order`).
+    pub ro: ReducedOrder<T> => split [RoParams, RoState] as nested,
     pub trid: TrId<T> => split [TrIdParams, TrIdState] as nested,
     pub ctl: Controller<T> => split [CtlParams, CtlState] as nested,
     pub start: StartSequence<T> => split [StartParams, StartState],
@@ -188,6 +193,7 @@ impl<T: Real> Instance<T> {
             substeps,
             mode: cfg.controller.mode,
             field_angle: cfg.controller.field_angle,
+            observer: cfg.observer.kind,
             plant: PlantParams::new(cfg),
             x: PlantState { saturated: cfg.machine.saturation, ..Default::default() },
             x_sample: PlantState { saturated: cfg.machine.saturation, ..Default::default() },
@@ -197,6 +203,7 @@ impl<T: Real> Instance<T> {
             cm: CurrentModel::new(cfg.nominal.l_m_h),
             cm_ctl: CurrentModel::new(cfg.nominal.l_m_h),
             mras: SpeedMras::new(cfg),
+            ro: ReducedOrder::new(cfg),
             trid: TrId::new(cfg),
             ctl: Controller::new(cfg),
             start: StartSequence::new(cfg),
@@ -230,13 +237,30 @@ impl<T: Real> Instance<T> {
     /// A second observer is an arm here, in [`Self::set_speed_estimate`] and in `observer_step`.
     #[inline(always)]
     pub fn w_e_hat(&self) -> T {
-        self.mras.w_e_hat
+        match self.observer {
+            ObserverKind::Mras => self.mras.w_e_hat,
+            ObserverKind::ReducedOrder => self.ro.w_e_hat,
+        }
     }
 
     /// Sets the observer's speed estimate and the state that carries it (the MRAS's PI integral).
     pub fn set_speed_estimate(&mut self, w_e: T) {
-        self.mras.w_e_hat = w_e;
-        self.mras.integral = w_e;
+        match self.observer {
+            ObserverKind::Mras => {
+                self.mras.w_e_hat = w_e;
+                self.mras.integral = w_e;
+            }
+            ObserverKind::ReducedOrder => self.ro.w_e_hat = w_e,
+        }
+    }
+
+    /// The flux the drive orients on, as the observer estimates it (T model's rotor flux): the
+    /// MRAS's current model, or the reduced-order observer's.
+    pub fn observer_flux(&self) -> Vec2<T> {
+        match self.observer {
+            ObserverKind::Mras => self.cm.psi_r,
+            ObserverKind::ReducedOrder => self.ro.psi_rr.scale(self.ro.t_scale),
+        }
     }
 
     /// Mechanical speed estimate ω̂_m (rad/s).
@@ -317,6 +341,9 @@ impl<T: Real> Instance<T> {
     /// twin.
     #[inline(always)]
     fn observer_step(&mut self, k: u32, inj_sin: T, live: T::Mask) -> Observation<T> {
+        if self.observer == ObserverKind::ReducedOrder {
+            return self.reduced_order_observer_step(k, live);
+        }
         // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
         // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
         // (No effect on a running instance.)
@@ -361,6 +388,26 @@ impl<T: Real> Instance<T> {
         let tr_active =
             self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, open, w_err, t_s);
         Observation { psi_v, psi_i, i_mean, w_sync, tr_active }
+    }
+
+    /// The reduced-order observer (step 2) over sample k−1 → k, held by the start-up aid while it
+    /// holds; its flux is both the "voltage-model" and the "current-model" flux of the observation
+    /// (it has one), its flux rotation ω_s the observer's synchronous frequency.
+    #[inline(always)]
+    fn reduced_order_observer_step(&mut self, k: u32, live: T::Mask) -> Observation<T> {
+        self.ro.w_e_hat = T::select(live, self.ro.w_e_hat, T::zero());
+        let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
+        let psi = self.ro.reduced_order_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, self.t_s);
+        let w_sync = self.ro.w_s;
+        if self.startup.kind == Startup::If {
+            self.ro.reduced_order_hold(self.startup.observer_held(), self.startup.if_w_e);
+        } else if self.startup.hold_start {
+            self.startup.observer_release(k, self.start.premagnetising(k), w_sync, live);
+            let w_hold =
+                if self.startup.kind == Startup::Sensored { self.plant.pole_pairs * self.x.w_m } else { T::zero() };
+            self.ro.reduced_order_hold(self.startup.observer_held(), w_hold);
+        }
+        Observation { psi_v: psi, psi_i: psi, i_mean, w_sync, tr_active: T::Mask::splat(false) }
     }
 
     /// The start-up aid (its hand-over) and the controller (step 4): the voltage `u_k`.
@@ -466,6 +513,11 @@ impl<T: Real> Instance<T> {
         let f = |x: T| x.as_f64();
         let x = &self.x_sample;
         let psi_s = stator_flux(&self.plant, x);
+        // the observer's two fluxes (the reduced-order observer has one)
+        let (psi_v, psi_i) = match self.observer {
+            ObserverKind::Mras => (self.vm.psi_r, self.cm.psi_r),
+            ObserverKind::ReducedOrder => (self.observer_flux(), self.observer_flux()),
+        };
         let time_s = self.k.saturating_sub(1) as f64 * self.t_s_s;
         TraceRow {
             time_s,
@@ -480,14 +532,14 @@ impl<T: Real> Instance<T> {
             t_r_s: self.judging.t_r_actual_s,
             t_r_hat_s: f(self.trid.t_r_hat_s),
             psi_r_mag_wb: f(x.psi_r.norm()),
-            psi_v_mag_wb: f(self.vm.psi_r.norm()),
-            psi_i_mag_wb: f(self.cm.psi_r.norm()),
+            psi_v_mag_wb: f(psi_v.norm()),
+            psi_i_mag_wb: f(psi_i.norm()),
             psi_r_alpha_wb: f(x.psi_r.a),
             psi_r_beta_wb: f(x.psi_r.b),
-            psi_v_alpha_wb: f(self.vm.psi_r.a),
-            psi_v_beta_wb: f(self.vm.psi_r.b),
-            psi_i_alpha_wb: f(self.cm.psi_r.a),
-            psi_i_beta_wb: f(self.cm.psi_r.b),
+            psi_v_alpha_wb: f(psi_v.a),
+            psi_v_beta_wb: f(psi_v.b),
+            psi_i_alpha_wb: f(psi_i.a),
+            psi_i_beta_wb: f(psi_i.b),
             psi_s_alpha_wb: f(psi_s.a),
             psi_s_beta_wb: f(psi_s.b),
             psi_s_vm_alpha_wb: f(self.vm.psi_s.a),

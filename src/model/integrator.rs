@@ -39,6 +39,10 @@ pub fn lpf_coefficients(o: &Observer, t_s_s: f64) -> (f64, f64, f64) {
 pub fn corner_rad_s(cfg: &Config) -> Option<f64> {
     let o = &cfg.observer;
     let t_s = cfg.sim.t_s_s;
+    if o.kind != crate::params::ObserverKind::Mras {
+        // another observer has no voltage-model integrator
+        return None;
+    }
     match o.integrator {
         IntegratorKind::Pure => None,
         IntegratorKind::Lpf => Some(lpf_coefficients(o, t_s).0),

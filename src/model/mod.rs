@@ -22,6 +22,7 @@ pub mod machine;
 pub mod metrics;
 pub mod profile;
 pub mod real;
+pub mod reduced_order;
 pub mod sensors;
 pub mod speed_mras;
 pub mod start_sequence;

@@ -35,7 +35,7 @@ use super::classify::Stop;
 use super::component::component;
 use super::integrator::{neuron_corner_rad_s, neuron_t1};
 use super::real::{Real, Vec2, wrap_angle};
-use crate::params::{Config, ControlMode, IntegratorKind, StartKind, Startup};
+use crate::params::{Config, ControlMode, IntegratorKind, ObserverKind, StartKind, Startup};
 
 /// A step word that no sample reaches: not (yet) released or handed over.
 pub const NEVER: u32 = u32::MAX;
@@ -54,6 +54,10 @@ pub fn handover_min_w_e(cfg: &Config) -> f64 {
     let c = &cfg.controller;
     if c.handover_min_w_e_rad_s >= 0.0 {
         return c.handover_min_w_e_rad_s;
+    }
+    if cfg.observer.kind != ObserverKind::Mras {
+        // the reduced-order observer has no DC-blocking corner: valid at any frequency but zero
+        return 0.0;
     }
     match cfg.observer.integrator {
         IntegratorKind::Neuron => {

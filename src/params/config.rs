@@ -317,6 +317,17 @@ pub enum LpfComp {
     Exact,
 }
 
+/// The speed observer around which the drive runs (docs/method.md §3, §3.6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObserverKind {
+    /// The seed paper's rotor-flux MRAS: voltage model (with its integrator) against current model.
+    Mras,
+    /// The reduced-order flux observer with speed adaptation (Verghese & Sanders 1988, Harnefors
+    /// 2001, Hinkkanen, Harnefors & Luomi 2010), inverse-Γ model, inherently sensorless gain.
+    ReducedOrder,
+}
+
 /// Voltage-model integrator (docs/method.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -329,6 +340,13 @@ pub enum IntegratorKind {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Observer {
+    /// Which observer estimates the flux and the speed (the rest of the drive is the same).
+    pub kind: ObserverKind,
+    /// Reduced-order observer: the gain `k = (g_α·α + g_ω·|ω̂_m|)/(α − j·ω̂_m)`, α = 1/T̂_r.
+    pub ro_gain_alpha: f64,
+    pub ro_gain_speed: f64,
+    /// Reduced-order observer: bandwidth α_o of its speed estimate (first-order, Hz).
+    pub ro_speed_bw_hz: f64,
     pub integrator: IntegratorKind,
     /// Corner of the `lpf` integrator `1/(s + ω_c)`.
     pub lpf_corner_hz: f64,
@@ -604,6 +622,10 @@ impl Default for Protection {
 impl Default for Observer {
     fn default() -> Self {
         Self {
+            kind: ObserverKind::Mras,
+            ro_gain_alpha: 0.5,
+            ro_gain_speed: 0.2,
+            ro_speed_bw_hz: 40.0,
             integrator: IntegratorKind::Neuron,
             lpf_corner_hz: 5.0,
             neuron_t1: 0.004,

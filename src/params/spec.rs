@@ -84,6 +84,7 @@ const fn s(path: &'static str, unit: &'static str, kind: Kind, help: &'static st
 
 pub const CONTROL_MODES: &[&str] = &["sensorless", "observer_only", "vhz", "replay"];
 pub const FIELD_ANGLES: &[&str] = &["current_model", "voltage_model"];
+pub const OBSERVER_KINDS: &[&str] = &["mras", "reduced_order"];
 pub const INTEGRATORS: &[&str] = &["pure", "lpf", "neuron"];
 pub const TRID_METHODS: &[&str] = &["off", "paper", "paper_literal", "coupled", "correlation"];
 pub const CORR_AXES: &[&str] = &["voltage", "current"];
@@ -282,7 +283,26 @@ pub const SPECS: &[Spec] = &[
         span(-1.0, 100.0),
         "trip on the machine's |ψ_r| (saturation); -1 = 1.5·ψ_r*; 0 = off",
     ),
-    s("observer.integrator", "", Kind::Enum(INTEGRATORS), "voltage-model integrator"),
+    s(
+        "observer.kind",
+        "",
+        Kind::Enum(OBSERVER_KINDS),
+        "the speed observer: the paper's MRAS, or the reduced-order flux observer (Hinkkanen 2010); the integrator, compensation and T_r-law settings are the MRAS's",
+    ),
+    s(
+        "observer.ro_gain_alpha",
+        "1",
+        nonneg(100.0),
+        "reduced-order observer gain k = (g_α·α + g_ω·|ω̂_m|)/(α − jω̂_m): g_α",
+    ),
+    s("observer.ro_gain_speed", "1", nonneg(100.0), "reduced-order observer gain: g_ω"),
+    s(
+        "observer.ro_speed_bw_hz",
+        "Hz",
+        pos(1e4),
+        "reduced-order observer: bandwidth α_o/2π of its first-order speed estimate",
+    ),
+    s("observer.integrator", "", Kind::Enum(INTEGRATORS), "voltage-model integrator (MRAS)"),
     s("observer.lpf_corner_hz", "Hz", pos(1e4), "corner of the lpf integrator"),
     s(
         "observer.neuron_t1",

@@ -1,6 +1,8 @@
 //! Range and consistency checks: a configuration that passes runs; one that fails names its field.
 
-use super::config::{Change, Config, ControlMode, TrIdMethod, VoltageSource};
+use super::config::{
+    Change, Config, ControlMode, FieldAngle, LpfComp, NeuronComp, ObserverKind, TrIdMethod, VoltageSource,
+};
 use super::error::ConfigError;
 use super::fields::{NumField, num_field};
 use super::spec::{Kind, SPECS, Spec};
@@ -134,7 +136,53 @@ pub fn validate(cfg: &Config) -> Result<(), ConfigError> {
     check_tr_bounds(cfg)?;
     check_automatic(cfg)?;
     check_drive(cfg)?;
+    check_observer(cfg)?;
     check_windows(cfg)
+}
+
+/// The MRAS's settings another observer has no part for, with the value that means "none": any
+/// other is refused ([`check_observer`]); the verification batch sets these on such rows.
+pub const MRAS_ONLY: &[(&str, &str)] = &[
+    ("trid.method", "off"),
+    ("observer.neuron_comp", "off"),
+    ("observer.lpf_comp", "off"),
+    ("controller.field_angle", "current_model"),
+];
+
+/// A choice as a study file or `--set` spells it.
+fn name<T: serde::Serialize>(v: &T) -> String {
+    serde_json::to_value(v).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()
+}
+
+/// Settings of the MRAS that another observer has no part for: refused, naming both fields.
+fn check_observer(cfg: &Config) -> Result<(), ConfigError> {
+    let o = &cfg.observer;
+    if o.kind == ObserverKind::Mras {
+        return Ok(());
+    }
+    let kind = "observer.kind = reduced_order";
+    let refuse = |path: &str, value: &str, what: &str| ConfigError::Inconsistent {
+        path: path.into(),
+        value: value.into(),
+        why: format!("does not apply to {kind}, which has {what}"),
+    };
+    if cfg.trid.method != TrIdMethod::Off {
+        return Err(refuse("trid.method", &name(&cfg.trid.method), "no T_r law (set trid.method = off)"));
+    }
+    if o.neuron_comp != NeuronComp::Off {
+        return Err(refuse(
+            "observer.neuron_comp",
+            &name(&o.neuron_comp),
+            "no integrator chain to compensate (set off)",
+        ));
+    }
+    if o.lpf_comp != LpfComp::Off {
+        return Err(refuse("observer.lpf_comp", &name(&o.lpf_comp), "no integrator chain to compensate (set off)"));
+    }
+    if cfg.controller.field_angle == FieldAngle::VoltageModel {
+        return Err(refuse("controller.field_angle", "voltage_model", "one flux estimate (set current_model)"));
+    }
+    Ok(())
 }
 
 /// A value inconsistent with another parameter.

@@ -72,7 +72,15 @@ pub fn summary(plan: &Plan, grid: &Grid) -> String {
         let (limit, wrong) = stator_limit(&cells);
         md += &format!(
             "| {name} | {} | {} | {} | {} | {} | {} | {} of {} |\n",
-            w_c.map_or("none (pure)".into(), tick),
+            w_c.map_or(
+                if cfg.observer.kind == crate::params::ObserverKind::Mras {
+                    "none (pure)"
+                } else {
+                    "none (no integrator)"
+                }
+                .into(),
+                tick
+            ),
             count(Cell::motoring),
             count(Cell::regenerating),
             fails_at(&cells, Cell::motoring),

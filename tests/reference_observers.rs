@@ -1,0 +1,152 @@
+//! The field's reference observers against results known without the simulator: the reduced-order
+//! flux observer's steady state under parameter errors from its phasor equations (docs/method.md
+//! §3.6, solved here by Newton), and its sensorless drive at points where the literature says it
+//! holds.
+
+use crate::support::cfg;
+use mrasweep::model::{OutcomeClass, TraceRow, run_instance};
+use mrasweep::params::Config;
+use nalgebra::Complex;
+
+type C = Complex<f64>;
+const J: C = C::new(0.0, 1.0);
+
+/// The reduced-order observer on the four-quadrant drive (premagnetised, sensored start at
+/// ±100 rad/s, the load ramped in at 0.5–0.7 s, the speed ramped to `w` at 1.5–2.0 s, 3.5 s).
+fn drive(w: f64, load: f64, extra: &[&str]) -> Config {
+    let start = if w < 0.0 { -100.0 } else { 100.0 };
+    let sets = [
+        "observer.kind=reduced_order".to_string(),
+        "trid.method=off".into(),
+        "observer.neuron_comp=off".into(),
+        "observer.lpf_comp=off".into(),
+        "sensors.u_offset_alpha_v=0".into(),
+        "sensors.u_offset_beta_v=0".into(),
+        "sim.t_end_s=3.5".into(),
+        "metrics.startup_s=0.3".into(),
+        "metrics.ss_window_s=0.4".into(),
+        format!("scenario.speed_initial_rad_s={start}"),
+        format!("scenario.speed_changes=[{{t_s=1.5,to={w},ramp_s=0.5}}]"),
+        format!("scenario.load_changes=[{{t_s=0.5,to={load},ramp_s=0.2}}]"),
+    ];
+    let mut all: Vec<&str> = sets.iter().map(String::as_str).collect();
+    all.extend(extra);
+    cfg("paper-working", &all)
+}
+
+/// Mean of a trace column over its last `n` rows.
+fn tail_mean(trace: &[TraceRow], n: usize, f: impl Fn(&TraceRow) -> f64) -> f64 {
+    let rows = &trace[trace.len() - n..];
+    rows.iter().map(f).sum::<f64>() / n as f64
+}
+
+/// The machine's steady state under the sensored drive with exact parameters (rotor-flux oriented
+/// at ψ_r*), in the inverse-Γ model and the true rotor flux's frame: (u, i, ψ_R, ω_s).
+fn machine_steady_state(c: &Config, w_m: f64, load: f64) -> (C, C, f64, f64) {
+    let m = &c.machine;
+    let k = m.l_m_h / m.l_r_h;
+    let (l_sigma, r_rr) = (m.l_s_h - m.l_m_h * k, k * k * m.r_r_ohm);
+    let psi_r = c.controller.psi_r_ref_wb;
+    let i_d = psi_r / m.l_m_h;
+    let i_q = (load + m.b_nms * w_m) / (1.5 * m.pole_pairs * k * psi_r);
+    let psi_rr = k * psi_r;
+    let w_s = m.pole_pairs * w_m + r_rr * i_q / psi_rr;
+    let i = C::new(i_d, i_q);
+    let u = i * m.r_s_ohm + J * w_s * (i * l_sigma + psi_rr);
+    (u, i, psi_rr, w_s)
+}
+
+/// The observer's steady state on the signals `u`, `i` at ω_s (docs/method.md §3.6): in its own
+/// frame, turned by δ from the true flux, with its flux ψ̂ real,
+/// `jω_s ψ̂ = v̂ + 2k(ω̂)(R̂_R Re i' − α̂ ψ̂ − Re v̂)`, `v̂ = u' − R̂_s i' − jω_s L̂_σ i'`,
+/// `ω̂ = ω_s − R̂_R Im i'/ψ̂` (the speed filter passes DC). Newton on (ψ̂, δ, ω̂). Returns ω̂ (el).
+fn observer_steady_state(c: &Config, u: C, i: C, w_s: f64, guess: (f64, f64)) -> f64 {
+    let n = &c.nominal;
+    let k = n.l_m_h / n.l_r_h;
+    let (l_sigma, alpha) = (n.l_s_h - n.l_m_h * k, 1.0 / n.t_r_hat0_s);
+    let r_rr = alpha * n.l_m_h * k;
+    let (g_a, g_w) = (c.observer.ro_gain_alpha, c.observer.ro_gain_speed);
+    let residual = |x: [f64; 3]| -> [f64; 3] {
+        let (psi, delta, w) = (x[0], x[1], x[2]);
+        let rot = C::new(delta.cos(), -delta.sin());
+        let (u1, i1) = (u * rot, i * rot);
+        let v = u1 - i1 * n.r_s_ohm - J * w_s * l_sigma * i1;
+        let gain = C::new(g_a * alpha + g_w * w.abs(), 0.0) / C::new(alpha, -w);
+        let e = J * w_s * psi - v - gain * 2.0 * (r_rr * i1.re - alpha * psi - v.re);
+        [e.re, e.im, w - (w_s - r_rr * i1.im / psi)]
+    };
+    let mut x = [guess.0, 0.0, guess.1];
+    for _ in 0..50 {
+        let r = residual(x);
+        if r.iter().all(|v| v.abs() < 1e-12) {
+            break;
+        }
+        let mut jac = nalgebra::Matrix3::<f64>::zeros();
+        for col in 0..3 {
+            let h = 1e-7 * x[col].abs().max(1e-3);
+            let (mut xp, mut xm) = (x, x);
+            xp[col] += h;
+            xm[col] -= h;
+            let (rp, rm) = (residual(xp), residual(xm));
+            for row in 0..3 {
+                jac[(row, col)] = (rp[row] - rm[row]) / (2.0 * h);
+            }
+        }
+        let dx = jac.lu().solve(&nalgebra::Vector3::new(r[0], r[1], r[2])).expect("a regular Jacobian");
+        for j in 0..3 {
+            x[j] -= dx[j];
+        }
+    }
+    let r = residual(x);
+    assert!(r.iter().all(|v| v.abs() < 1e-9), "no steady state: {r:?} at {x:?}");
+    x[2]
+}
+
+/// With exact parameters the observer, run beside the sensored drive, holds the true speed and flux;
+/// with R̂_s 20 % high or T̂_r 20 % low its steady-state speed error is what its phasor equations give
+/// for the machine's steady state — at 20 rad/s under rated load, where the errors are largest.
+#[test]
+fn the_reduced_order_observers_steady_state_speed_error_matches_its_phasor_equations() {
+    let cases: [(&str, &[&str]); 3] =
+        [("exact", &[]), ("R_s +20 %", &["nominal.r_s_ohm=5.244"]), ("T_r -20 %", &["nominal.t_r_hat0_s=0.07168"])];
+    let (w_m, load) = (20.0, 2.5238);
+    let mut errors = Vec::new();
+    for (what, extra) in cases {
+        let mut sets = vec!["controller.mode=observer_only"];
+        sets.extend(extra);
+        let c = drive(w_m, load, &sets);
+        let (u, i, psi_rr, w_s) = machine_steady_state(&c, w_m, load);
+        let predicted =
+            (observer_steady_state(&c, u, i, w_s, (psi_rr, c.machine.pole_pairs * w_m)) / c.machine.pole_pairs - w_m)
+                / w_m;
+        let (o, trace) = run_instance::<f64>(&c, vec![], 10);
+        assert!(!o.diverged, "{what}: {o:?}");
+        let shaft = tail_mean(&trace, 2000, |r| r.w_m_rad_s);
+        let est = tail_mean(&trace, 2000, |r| r.w_m_hat_rad_s);
+        assert!((shaft - w_m).abs() < 1e-3 * w_m, "{what}: the sensored drive holds the speed: {shaft}");
+        let measured = (est - shaft) / shaft;
+        errors.push((what, predicted, measured));
+        if what == "exact" {
+            assert!(predicted.abs() < 1e-9, "{predicted}");
+            assert!(measured.abs() < 2e-3, "{what}: {measured}");
+        } else {
+            assert!(predicted.abs() > 0.02, "{what}: an error worth checking: {predicted}");
+            assert!(
+                (measured - predicted).abs() < 0.05 * predicted.abs(),
+                "{what}: measured {measured}, predicted {predicted}"
+            );
+        }
+    }
+    println!("{errors:?}");
+}
+
+/// The sensorless drive on the reduced-order observer with exact parameters settles in motoring and
+/// regenerating operation away from zero stator frequency (Hinkkanen 2010: its gain keeps the
+/// linearised estimation error stable there).
+#[test]
+fn the_reduced_order_observer_holds_the_sensorless_drive_in_four_quadrants_away_from_zero_frequency() {
+    for (w, load) in [(100.0, 2.5238), (100.0, -2.5238), (-50.0, 2.5238), (-50.0, -2.5238), (20.0, 1.26)] {
+        let (o, _) = run_instance::<f64>(&drive(w, load, &[]), vec![], 0);
+        assert_eq!(o.outcome, OutcomeClass::Settled, "{w} rad/s, {load} N·m: {o:?}");
+    }
+}
