@@ -379,7 +379,7 @@ pub fn discrete_choices() -> Vec<(&'static str, Vec<String>)> {
     use crate::params::spec::{Kind, SPECS};
     SPECS
         .iter()
-        .filter(|s| !PINNED.iter().any(|p| p.0 == s.path))
+        .filter(|s| !PINNED.iter().any(|p| p.0 == s.path) && s.path != OBSERVER_KIND)
         .filter_map(|s| match s.kind {
             Kind::Enum(names) => Some((s.path, names.iter().map(|n| n.to_string()).collect())),
             Kind::Bool => Some((s.path, vec!["true".into(), "false".into()])),
@@ -387,6 +387,10 @@ pub fn discrete_choices() -> Vec<(&'static str, Vec<String>)> {
         })
         .collect()
 }
+
+/// The observer is not a covering-array choice: the rows are the MRAS's, and the reduced-order
+/// observer takes every third instance after the first pass ([`verification_batch`]).
+const OBSERVER_KIND: &str = "observer.kind";
 
 /// The sensorless combinations every batch holds whole (a strength-3 core): each integrator × start-up
 /// aid × neuron compensation with `controller.mode = sensorless`.
@@ -467,10 +471,6 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
     if let (Some(mode), Some(sensorless)) = (at(CORE[0]), value(CORE[0], "sensorless")) {
         seeds[0][mode] = Some(sensorless);
     }
-    // the core is the MRAS's (its integrators and compensations)
-    if let (Some(kind), Some(mras)) = (at("observer.kind"), value("observer.kind", "mras")) {
-        seeds[0][kind] = Some(mras);
-    }
     for path in &CORE[1..] {
         let Some(j) = at(path) else { continue };
         seeds = seeds
@@ -495,9 +495,12 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
             let mut sets: Vec<String> =
                 choices.iter().zip(row).map(|((path, values), &v)| format!("{path}={}", values[v])).collect();
             sets.extend(PINNED.iter().map(|(path, value, _)| format!("{path}={value}")));
-            // another observer than the MRAS has no T_r law, integrator chain or second flux: those
-            // settings take their "none" on its rows (the MRAS's rows cover them)
-            if !sets.iter().any(|s| s == "observer.kind=mras") {
+            // the first pass through the rows is the MRAS's (it holds every pair of its settings);
+            // after it every third instance runs the reduced-order observer on the row's settings,
+            // its MRAS-only ones at their "none" (it has no T_r law, integrator chain or second flux)
+            let reduced_order = i >= rows.len() && i % 3 == 1;
+            sets.push(format!("observer.kind={}", if reduced_order { "reduced_order" } else { "mras" }));
+            if reduced_order {
                 for s in sets.iter_mut() {
                     for (path, none) in params::validate::MRAS_ONLY {
                         if s.starts_with(&format!("{path}=")) {

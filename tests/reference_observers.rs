@@ -121,8 +121,8 @@ fn the_reduced_order_observers_steady_state_speed_error_matches_its_phasor_equat
                 / w_m;
         let (o, trace) = run_instance::<f64>(&c, vec![], 10);
         assert!(!o.diverged, "{what}: {o:?}");
-        let shaft = tail_mean(&trace, 2000, |r| r.w_m_rad_s);
-        let est = tail_mean(&trace, 2000, |r| r.w_m_hat_rad_s);
+        let shaft = tail_mean(&trace, 200, |r| r.w_m_rad_s);
+        let est = tail_mean(&trace, 200, |r| r.w_m_hat_rad_s);
         assert!((shaft - w_m).abs() < 1e-3 * w_m, "{what}: the sensored drive holds the speed: {shaft}");
         let measured = (est - shaft) / shaft;
         errors.push((what, predicted, measured));
