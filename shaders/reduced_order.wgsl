@@ -35,7 +35,8 @@ fn reduced_order_step(u: vec2<f32>, i0: vec2<f32>, i1: vec2<f32>, t_s: f32) -> v
     let k = reduced_order_gain(S.ro.w_e_hat);
     let next = psi + v_dt + cmul(k, f) * (2.0 * (v_rotor - v_stator) * t_s);
     L.ro_w_s = angle_between(psi, next) / t_s;
-    let slip = P.ro.r_rr_ohm * cross(unit_or_alpha(next), i_mean) / max(length(next), P.ro.psi_floor_wb);
+    let mid = (psi + next) * 0.5;
+    let slip = P.ro.r_rr_ohm * cross(unit_or_alpha(mid), i_mean) / max(length(mid), P.ro.psi_floor_wb);
     S.ro.w_e_hat = S.ro.w_e_hat + P.ro.speed_step * (L.ro_w_s - slip - S.ro.w_e_hat);
     S.ro.psi_rr = next;
     return next * P.ro.t_scale;

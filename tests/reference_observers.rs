@@ -6,6 +6,7 @@
 use crate::support::cfg;
 use mrasweep::model::{OutcomeClass, TraceRow, run_instance};
 use mrasweep::params::Config;
+
 use nalgebra::Complex;
 
 type C = Complex<f64>;
@@ -40,20 +41,29 @@ fn tail_mean(trace: &[TraceRow], n: usize, f: impl Fn(&TraceRow) -> f64) -> f64 
     rows.iter().map(f).sum::<f64>() / n as f64
 }
 
-/// The machine's steady state under the sensored drive with exact parameters (rotor-flux oriented
-/// at ψ_r*), in the inverse-Γ model and the true rotor flux's frame: (u, i, ψ_R, ω_s).
-fn machine_steady_state(c: &Config, w_m: f64, load: f64) -> (C, C, f64, f64) {
-    let m = &c.machine;
-    let k = m.l_m_h / m.l_r_h;
-    let (l_sigma, r_rr) = (m.l_s_h - m.l_m_h * k, k * k * m.r_r_ohm);
-    let psi_r = c.controller.psi_r_ref_wb;
-    let i_d = psi_r / m.l_m_h;
-    let i_q = (load + m.b_nms * w_m) / (1.5 * m.pole_pairs * k * psi_r);
-    let psi_rr = k * psi_r;
-    let w_s = m.pole_pairs * w_m + r_rr * i_q / psi_rr;
-    let i = C::new(i_d, i_q);
-    let u = i * m.r_s_ohm + J * w_s * (i * l_sigma + psi_rr);
-    (u, i, psi_rr, w_s)
+/// The machine's steady state as the plant ran it (the sensored drive's own, detuned where T̂_r0 is
+/// wrong): over the trace's last `n` rows, the stator frequency from the plant rotor flux's rotation,
+/// and the current and the applied voltage in that flux's frame (the voltage, applied over the
+/// sample, moved back by half a sample to the current's instant), in the inverse-Γ scale: (u, i, ψ_R, ω_s).
+fn plant_steady_state(c: &Config, trace: &[TraceRow], n: usize) -> (C, C, f64, f64) {
+    let rows = &trace[trace.len() - n..];
+    let angle = |r: &TraceRow| r.psi_r_beta_wb.atan2(r.psi_r_alpha_wb);
+    let mut turned = 0.0;
+    for w in rows.windows(2) {
+        let d = angle(&w[1]) - angle(&w[0]);
+        turned += (d + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+    }
+    let w_s = turned / (rows[n - 1].time_s - rows[0].time_s);
+    let half = C::new(0.0, -0.5 * w_s * c.sim.t_s_s).exp();
+    let (mut u, mut i, mut psi) = (C::new(0.0, 0.0), C::new(0.0, 0.0), 0.0);
+    for r in rows {
+        let frame = C::new(0.0, -angle(r)).exp();
+        u += C::new(r.u_alpha_v, r.u_beta_v) * frame * half;
+        i += C::new(r.i_alpha_a, r.i_beta_a) * frame;
+        psi += r.psi_r_alpha_wb.hypot(r.psi_r_beta_wb);
+    }
+    let k = c.machine.l_m_h / c.machine.l_r_h;
+    (u / n as f64, i / n as f64, k * psi / n as f64, w_s)
 }
 
 /// The observer's steady state on the signals `u`, `i` at ω_s (docs/method.md §3.6): in its own
@@ -102,9 +112,9 @@ fn observer_steady_state(c: &Config, u: C, i: C, w_s: f64, guess: (f64, f64)) ->
     x[2]
 }
 
-/// With exact parameters the observer, run beside the sensored drive, holds the true speed and flux;
-/// with R̂_s 20 % high or T̂_r 20 % low its steady-state speed error is what its phasor equations give
-/// for the machine's steady state — at 20 rad/s under rated load, where the errors are largest.
+/// Beside the sensored drive, the observer's steady-state speed error is what its phasor equations
+/// give for the machine's steady state (taken from the plant's own signals) — with exact parameters
+/// (none), with R̂_s 20 % high and with T̂_r 20 % low, at 20 rad/s under rated load.
 #[test]
 fn the_reduced_order_observers_steady_state_speed_error_matches_its_phasor_equations() {
     let cases: [(&str, &[&str]); 3] =
@@ -115,26 +125,24 @@ fn the_reduced_order_observers_steady_state_speed_error_matches_its_phasor_equat
         let mut sets = vec!["controller.mode=observer_only"];
         sets.extend(extra);
         let c = drive(w_m, load, &sets);
-        let (u, i, psi_rr, w_s) = machine_steady_state(&c, w_m, load);
-        let predicted =
-            (observer_steady_state(&c, u, i, w_s, (psi_rr, c.machine.pole_pairs * w_m)) / c.machine.pole_pairs - w_m)
-                / w_m;
         let (o, trace) = run_instance::<f64>(&c, vec![], 10);
         assert!(!o.diverged, "{what}: {o:?}");
         let shaft = tail_mean(&trace, 200, |r| r.w_m_rad_s);
         let est = tail_mean(&trace, 200, |r| r.w_m_hat_rad_s);
         assert!((shaft - w_m).abs() < 1e-3 * w_m, "{what}: the sensored drive holds the speed: {shaft}");
+        let (u, i, psi_rr, w_s) = plant_steady_state(&c, &trace, 200);
+        let p = c.machine.pole_pairs;
+        let predicted = (observer_steady_state(&c, u, i, w_s, (psi_rr, p * shaft)) / p - shaft) / shaft;
         let measured = (est - shaft) / shaft;
         errors.push((what, predicted, measured));
-        if what == "exact" {
-            assert!(predicted.abs() < 1e-9, "{predicted}");
-            assert!(measured.abs() < 2e-3, "{what}: {measured}");
-        } else {
-            assert!(predicted.abs() > 0.02, "{what}: an error worth checking: {predicted}");
-            assert!(
-                (measured - predicted).abs() < 0.05 * predicted.abs(),
-                "{what}: measured {measured}, predicted {predicted}"
-            );
+        // the discrete observer's own error floor: 5e-4 of the speed (measured with exact parameters
+        // +3.7e-4, and +1.1e-3 before the slip took the sample's middle flux)
+        assert!(
+            (measured - predicted).abs() < 0.05 * predicted.abs() + 5e-4,
+            "{what}: measured {measured}, predicted {predicted}"
+        );
+        if what != "exact" {
+            assert!(predicted.abs() > 0.003, "{what}: an error worth checking: {predicted}");
         }
     }
     println!("{errors:?}");

@@ -17,6 +17,8 @@
 //!
 //! (Hinkkanen 2010's gain, g_α = 0.5, g_ω = 0.2). The speed is what the flux's rotation and the slip
 //! leave: `ω_m,raw = ω_s − R_R·(f × i_s)/|ψ̂_R|`, filtered to `ω̂_m` at the bandwidth α_o (40 Hz).
+//! Over a sample both ω_s and ī belong to its middle, so the slip takes the mean of the two flux
+//! estimates.
 //!
 //! Discretisation over sample k−1 → k (the voltage model's inputs: the voltage applied over k−1,
 //! the currents at k−1 and k): the stator side integrated exactly for a held voltage and a
@@ -123,7 +125,10 @@ impl<T: Real> ReducedOrder<T> {
         let next = psi.add(v_dt).add(k.cmul(f).scale(T::lit(2.0) * (v_rotor - v_stator) * t_s));
         // the speed: the estimate's rotation less the slip, filtered
         self.w_s = angle_between(psi, next) / t_s;
-        let slip = self.r_rr_ohm * unit_or_alpha(next).cross(i_mean) / next.norm().max(self.psi_floor_wb);
+        // the slip at the sample's middle, where ī and the rotation belong (at `next` it would lag
+        // by ω_s T_s/2: a 0.1 % speed bias at 20 rad/s)
+        let mid = psi.add(next).scale(T::lit(0.5));
+        let slip = self.r_rr_ohm * unit_or_alpha(mid).cross(i_mean) / mid.norm().max(self.psi_floor_wb);
         self.w_e_hat = self.w_e_hat + self.speed_step * (self.w_s - slip - self.w_e_hat);
         self.psi_rr = next;
         next.scale(self.t_scale)
