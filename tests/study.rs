@@ -313,7 +313,10 @@ fn the_default_study_runs_end_to_end() {
             e.1.push(x);
         }
     }
-    assert_eq!(per.len(), 7);
+    // every variant of the study file has its rows
+    let study = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/default.toml")).unwrap();
+    assert_eq!(per.len(), study.matches("[[variant]]").count());
+    assert!(per.contains_key("reduced-order+off"), "{:?}", per.keys());
     for (variant, (counts, mut vals)) in per {
         vals.sort_by(f64::total_cmp);
         let rank = |p: f64| vals[((p * vals.len() as f64).ceil() as usize).max(1) - 1];
