@@ -65,8 +65,9 @@ struct MetricsFile<'a> {
     /// Wall time of the whole batch on the engine (all instances of this `sim` call).
     batch_wall_s: f64,
     outcome: &'a Outcome,
-    /// The speed-adaptation gains used and the compensation-loop margin K_p·g.
-    speed_adaptation: &'a AdaptationDesign,
+    /// The MRAS's speed-adaptation gains and the compensation-loop margin K_p·g; null for another
+    /// observer (its gains are in `config.observer`).
+    speed_adaptation: Option<&'a AdaptationDesign>,
     config: &'a Config,
 }
 
@@ -115,7 +116,7 @@ pub fn run_sim(
             engine: &described,
             batch_wall_s: wall_s,
             outcome: &outcome,
-            speed_adaptation: &design,
+            speed_adaptation: (p.cfg.observer.kind == crate::params::ObserverKind::Mras).then_some(&design),
             config: &p.cfg,
         };
         write("metrics.json", serde_json::to_string_pretty(&mf).expect("serialisable").as_bytes())?;
