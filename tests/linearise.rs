@@ -2,7 +2,7 @@
 //! poles of its sub-models, the growth of a small push through the full nonlinear step, and the
 //! configurations it must refuse.
 
-use crate::support::{bin, cfg, fresh_dir, rel, run_cpu};
+use crate::support::{bin, cfg, four_quadrant_drive, fresh_dir, rel, run_cpu};
 use mrasweep::linear::coords::{coords, read, write};
 use mrasweep::linear::point::{central_differences, eigenvalues};
 use mrasweep::linear::{LinClass, Linearised, linearise, mode_growth, sensored_twin_start, simulate};
@@ -15,24 +15,9 @@ use mrasweep::params::Config;
 /// The neuron chain with the corner fade of before (the working point's is the fade rule).
 const CORNER_FADE: [&str; 1] = ["observer.comp_fade_w_rad_s=0"];
 
-/// The four-quadrant study's drive (premagnetised, sensored start at ±100 rad/s, the load ramped in
-/// at 0.5–0.7 s, the speed ramped to `w` at 1.5–2.0 s, 3.5 s), no offset, no T_r law.
+/// The four-quadrant study's drive (`support::four_quadrant_drive`).
 fn drive(w: f64, load: f64, extra: &[&str]) -> Config {
-    let start = if w < 0.0 { -100.0 } else { 100.0 };
-    let sets = [
-        "trid.method=off".to_string(),
-        "sensors.u_offset_alpha_v=0".into(),
-        "sensors.u_offset_beta_v=0".into(),
-        "sim.t_end_s=3.5".into(),
-        "metrics.startup_s=0.3".into(),
-        "metrics.ss_window_s=0.4".into(),
-        format!("scenario.speed_initial_rad_s={start}"),
-        format!("scenario.speed_changes=[{{t_s=1.5,to={w},ramp_s=0.5}}]"),
-        format!("scenario.load_changes=[{{t_s=0.5,to={load},ramp_s=0.2}}]"),
-    ];
-    let mut all: Vec<&str> = sets.iter().map(String::as_str).collect();
-    all.extend(extra);
-    cfg("paper-working", &all)
+    four_quadrant_drive(w, load, extra)
 }
 
 const LPF: [&str; 2] = ["observer.integrator=lpf", "observer.lpf_comp=exact"];

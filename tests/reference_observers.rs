@@ -3,7 +3,7 @@
 //! §3.6, solved here by Newton), and its sensorless drive at points where the literature says it
 //! holds.
 
-use crate::support::cfg;
+use crate::support::four_quadrant_drive;
 use mrasweep::model::{OutcomeClass, TraceRow, run_instance};
 use mrasweep::params::Config;
 
@@ -12,27 +12,11 @@ use nalgebra::Complex;
 type C = Complex<f64>;
 const J: C = C::new(0.0, 1.0);
 
-/// The reduced-order observer on the four-quadrant drive (premagnetised, sensored start at
-/// ±100 rad/s, the load ramped in at 0.5–0.7 s, the speed ramped to `w` at 1.5–2.0 s, 3.5 s).
+/// The reduced-order observer on the four-quadrant drive (`support::four_quadrant_drive`).
 fn drive(w: f64, load: f64, extra: &[&str]) -> Config {
-    let start = if w < 0.0 { -100.0 } else { 100.0 };
-    let sets = [
-        "observer.kind=reduced_order".to_string(),
-        "trid.method=off".into(),
-        "observer.neuron_comp=off".into(),
-        "observer.lpf_comp=off".into(),
-        "sensors.u_offset_alpha_v=0".into(),
-        "sensors.u_offset_beta_v=0".into(),
-        "sim.t_end_s=3.5".into(),
-        "metrics.startup_s=0.3".into(),
-        "metrics.ss_window_s=0.4".into(),
-        format!("scenario.speed_initial_rad_s={start}"),
-        format!("scenario.speed_changes=[{{t_s=1.5,to={w},ramp_s=0.5}}]"),
-        format!("scenario.load_changes=[{{t_s=0.5,to={load},ramp_s=0.2}}]"),
-    ];
-    let mut all: Vec<&str> = sets.iter().map(String::as_str).collect();
-    all.extend(extra);
-    cfg("paper-working", &all)
+    let mut sets = vec!["observer.kind=reduced_order", "observer.neuron_comp=off", "observer.lpf_comp=off"];
+    sets.extend(extra);
+    four_quadrant_drive(w, load, &sets)
 }
 
 /// Mean of a trace column over its last `n` rows.

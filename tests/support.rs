@@ -85,3 +85,24 @@ pub fn run_killed_when(
     child.wait().unwrap();
     manifest().unwrap()
 }
+
+/// The four-quadrant study's drive on `paper-working` (premagnetised, sensored start at ±100 rad/s,
+/// the load ramped in at 0.5–0.7 s, the speed ramped to `w` at 1.5–2.0 s, 3.5 s), no offset, no T_r
+/// law, with `extra` overrides after these.
+pub fn four_quadrant_drive(w: f64, load: f64, extra: &[&str]) -> Config {
+    let start = if w < 0.0 { -100.0 } else { 100.0 };
+    let sets = [
+        "trid.method=off".to_string(),
+        "sensors.u_offset_alpha_v=0".into(),
+        "sensors.u_offset_beta_v=0".into(),
+        "sim.t_end_s=3.5".into(),
+        "metrics.startup_s=0.3".into(),
+        "metrics.ss_window_s=0.4".into(),
+        format!("scenario.speed_initial_rad_s={start}"),
+        format!("scenario.speed_changes=[{{t_s=1.5,to={w},ramp_s=0.5}}]"),
+        format!("scenario.load_changes=[{{t_s=0.5,to={load},ramp_s=0.2}}]"),
+    ];
+    let mut all: Vec<&str> = sets.iter().map(String::as_str).collect();
+    all.extend(extra);
+    cfg("paper-working", &all)
+}
