@@ -131,7 +131,26 @@ pub fn run_sim(
         } else {
             String::new()
         };
-        if p.cfg.observer.kind == crate::params::ObserverKind::ReducedOrder {
+        if matches!(
+            p.cfg.observer.kind,
+            crate::params::ObserverKind::FullOrderKubota | crate::params::ObserverKind::FullOrderStabilised
+        ) {
+            let (g0, kp, ki) = crate::model::full_order::adaptation_gains(&p.cfg);
+            let o = &p.cfg.observer;
+            let gain = if o.kind == crate::params::ObserverKind::FullOrderKubota {
+                format!("Kubota's gain, poles {}× the machine's", o.fo_pole_ratio)
+            } else {
+                format!(
+                    "stabilised gain k_s = j·sat(ω̂)·R_s/α, ω_λ = {:.1} rad/s",
+                    crate::model::full_order::gain_speed_rad_s(&p.cfg)
+                )
+            };
+            eprintln!(
+                "[{}] full-order observer: {gain}; speed adaptation K_p = {kp:.1}, K_i = {ki:.0} (double pole at {} Hz on g₀ = {g0:.4})",
+                n + 1,
+                o.fo_speed_bw_hz
+            );
+        } else if p.cfg.observer.kind == crate::params::ObserverKind::ReducedOrder {
             let o = &p.cfg.observer;
             eprintln!(
                 "[{}] reduced-order observer: gain k = ({}·α + {}·|ω̂_m|)/(α − jω̂_m), α = 1/T̂_r0 = {:.2} /s; speed estimate at {} Hz",

@@ -388,9 +388,12 @@ pub fn discrete_choices() -> Vec<(&'static str, Vec<String>)> {
         .collect()
 }
 
-/// The observer is not a covering-array choice: the rows are the MRAS's, and the reduced-order
-/// observer takes every third instance after the first pass ([`verification_batch`]).
+/// The observer is not a covering-array choice: the rows are the MRAS's, and the other observers
+/// take every third instance after the first pass, in turn ([`verification_batch`]).
 const OBSERVER_KIND: &str = "observer.kind";
+
+/// The observers beside the MRAS, in the order the batch gives them instances.
+const OTHER_OBSERVERS: [&str; 3] = ["reduced_order", "full_order_kubota", "full_order_stabilised"];
 
 /// The sensorless combinations every batch holds whole (a strength-3 core): each integrator × start-up
 /// aid × neuron compensation with `controller.mode = sensorless`.
@@ -498,9 +501,10 @@ pub fn verification_batch(n: usize) -> Result<Vec<Config>, ConfigError> {
             // the first pass through the rows is the MRAS's (it holds every pair of its settings);
             // after it every third instance runs the reduced-order observer on the row's settings,
             // its MRAS-only ones at their "none" (it has no T_r law, integrator chain or second flux)
-            let reduced_order = i >= rows.len() && i % 3 == 1;
-            sets.push(format!("observer.kind={}", if reduced_order { "reduced_order" } else { "mras" }));
-            if reduced_order {
+            let other = i >= rows.len() && i % 3 == 1;
+            let kind = if other { OTHER_OBSERVERS[(i / 3) % OTHER_OBSERVERS.len()] } else { "mras" };
+            sets.push(format!("observer.kind={kind}"));
+            if other {
                 for s in sets.iter_mut() {
                     for (path, none) in params::validate::MRAS_ONLY {
                         if s.starts_with(&format!("{path}=")) {

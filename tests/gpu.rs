@@ -327,12 +327,14 @@ fn the_verification_batch_covers_every_discrete_choice_of_the_catalogue() {
             }
         }
     }
-    // the reduced-order observer on at least 8 instances, each with the MRAS-only settings at "none"
-    let ro: Vec<&toml::Value> = trees.iter().filter(|t| value(t, "observer.kind") == "reduced_order").collect();
-    assert!(ro.len() >= 8, "{} reduced-order instances", ro.len());
-    for t in &ro {
-        for (path, none) in mrasweep::params::validate::MRAS_ONLY {
-            assert_eq!(&value(t, path), none, "{path}");
+    // each observer beside the MRAS on at least 6 instances, each with the MRAS-only settings at "none"
+    for kind in ["reduced_order", "full_order_kubota", "full_order_stabilised"] {
+        let on: Vec<&toml::Value> = trees.iter().filter(|t| value(t, "observer.kind") == kind).collect();
+        assert!(on.len() >= 6, "{} {kind} instances", on.len());
+        for t in &on {
+            for (path, none) in mrasweep::params::validate::MRAS_ONLY {
+                assert_eq!(&value(t, path), none, "{kind}: {path}");
+            }
         }
     }
     let sensorless: Vec<&toml::Value> = trees.iter().filter(|t| value(t, "controller.mode") == "sensorless").collect();

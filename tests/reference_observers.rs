@@ -142,3 +142,96 @@ fn the_reduced_order_observer_holds_the_sensorless_drive_in_four_quadrants_away_
         assert_eq!(o.outcome, OutcomeClass::Settled, "{w} rad/s, {load} N·m: {o:?}");
     }
 }
+
+/// The adaptive full-order observer (`kind` = full_order_kubota or full_order_stabilised) on the
+/// four-quadrant drive.
+fn full_order(kind: &str, w: f64, load: f64) -> Config {
+    let k = format!("observer.kind={kind}");
+    four_quadrant_drive(w, load, &[&k, "observer.neuron_comp=off", "observer.lpf_comp=off"])
+}
+
+/// The steady-state sign condition of the full-order observer's speed adaptation, written again
+/// from the inverse-Γ equations of docs/method.md §3.7 (not from src/): in the current form
+/// `L_σ dî/dt = u − R_σî + (α − jω̂)ψ̂_R + L_σ g_s e`, `dψ̂_R/dt = R_R î − (α − jω̂)ψ̂_R + g_r e`, a
+/// steady speed error moves `ε = Im{ψ̂_R e*}/|ψ̂_R|²` by `Im H(jω_s)·(ω − ω̂)` with
+/// `H(jω_s) = −ω_s/(L_σ D)`, `D = (jω_s + R_σ/L_σ + g_s)(α + jω_r) − (α − jω)(R_R − g_r)/L_σ`; the
+/// adaptation corrects the error where `ω_s·Im D > 0`. Returns ω_s·Im D at the cell's steady state
+/// (speed, load at ψ_r*, the nominal parameters exact).
+fn full_order_sign(c: &Config, w_m: f64, load: f64) -> f64 {
+    let n = &c.nominal;
+    let p = c.machine.pole_pairs;
+    let k = n.l_m_h / n.l_r_h;
+    let (l_sigma, alpha) = (n.l_s_h - n.l_m_h * k, 1.0 / n.t_r_hat0_s);
+    let r_rr = alpha * n.l_m_h * k;
+    let r_sigma = n.r_s_ohm + r_rr;
+    let psi = c.controller.psi_r_ref_wb;
+    // the torque current for the load (and friction) at ψ_r*, and its slip
+    let i_t = (load + c.machine.b_nms * w_m) / (1.5 * p * k * psi);
+    let w_r = n.l_m_h * i_t / (n.t_r_hat0_s * psi);
+    let w = p * w_m;
+    let w_s = w + w_r;
+    let (g_s, g_r) = match c.observer.kind {
+        mrasweep::params::ObserverKind::FullOrderKubota => {
+            let kappa = c.observer.fo_pole_ratio;
+            let g_s = (r_sigma / l_sigma + alpha - J * w) * (kappa - 1.0);
+            (g_s, C::new((kappa * kappa - 1.0) * n.r_s_ohm, 0.0) - g_s * l_sigma)
+        }
+        _ => {
+            // ω_λ = the slip at the torque-current limit
+            let w_l = n.l_m_h * c.controller.i_t_max_a / (n.t_r_hat0_s * psi);
+            (J * w.clamp(-w_l, w_l) * n.r_s_ohm / (alpha * l_sigma), C::new(0.0, 0.0))
+        }
+    };
+    let d = (J * w_s + r_sigma / l_sigma + g_s) * C::new(alpha, w_r)
+        - (C::new(alpha, -w)) * (C::new(r_rr, 0.0) - g_r) / l_sigma;
+    w_s * d.im
+}
+
+/// Kubota's gain (poles 1.5× the machine's) fails regenerating at low speed under load, where the
+/// steady-state sign condition fails, and the stabilised gain holds the same cells; motoring at the
+/// same speeds both hold. The simulated outcome, the linearised loop's verdict and the closed form
+/// agree cell by cell (the published result: Kubota et al.'s gain leaves an unstable region in the
+/// regenerating mode at low speed, Hinkkanen & Luomi 2004 and Suwankawin & Sangwongwanich 2002
+/// remove it by the observer gain).
+#[test]
+fn kubotas_full_order_gain_fails_regenerating_at_low_speed_where_the_stabilised_gain_holds() {
+    use mrasweep::linear::{LinClass, linearise, sensored_twin_start, simulate};
+    let regenerating = [(-20.0, 2.5238), (-10.0, 1.89285), (15.0, -1.89285)];
+    let motoring = [(-20.0, -2.5238), (15.0, 1.89285), (100.0, 2.5238)];
+    for (cells, regen) in [(&regenerating, true), (&motoring, false)] {
+        for &(w, load) in cells.iter() {
+            for kind in ["full_order_kubota", "full_order_stabilised"] {
+                let c = full_order(kind, w, load);
+                let fails = regen && kind == "full_order_kubota";
+                let sign = full_order_sign(&c, w, load);
+                assert_eq!(sign < 0.0, fails, "{kind} at {w} rad/s, {load} N·m: ω_s·Im D = {sign}");
+                let (o, _) = run_instance::<f64>(&c, vec![], 0);
+                assert_eq!(o.outcome == OutcomeClass::Settled, !fails, "{kind} at {w} rad/s, {load} N·m: {o:?}");
+                // the loop linearised at its own end state (Newton from there, then the sensored twin)
+                let end = simulate(&c, Vec::new());
+                let starts: Vec<_> = sensored_twin_start(&c, Vec::new()).into_iter().collect();
+                let l = linearise(&c, &end, &starts);
+                let want = if fails { LinClass::Unstable } else { LinClass::Stable };
+                assert_eq!(l.lin_class, Some(want), "{kind} at {w} rad/s, {load} N·m: {l:?}");
+                if fails {
+                    // a real eigenvalue: the estimate drifts off (not an oscillation)
+                    assert!(l.lin_mode_hz.abs() < 1e-9 && l.lin_sigma_per_s > 1.0, "{l:?}");
+                }
+            }
+        }
+    }
+}
+
+/// The sampled speed adaptation's proportional step K_p·T_s/L_σ ≥ 2 makes ω̂ alternate at f_s/2:
+/// such a bandwidth is refused, naming the field and the largest that holds.
+#[test]
+fn a_full_order_adaptation_too_fast_for_the_sample_rate_is_refused() {
+    let mut c = full_order("full_order_stabilised", 100.0, 0.0);
+    assert!(mrasweep::model::check::validate_runnable(&c).is_ok());
+    // K_p·T_s/L_σ = 2·α_ω·(R_R + L_σα)·T_s/L_σ: 2 at α_ω ≈ 2π·19.0 Hz with this machine at 100 µs
+    c.observer.fo_speed_bw_hz = 20.0;
+    let e = mrasweep::model::check::validate_runnable(&c).unwrap_err().to_string();
+    assert!(e.contains("observer.fo_speed_bw_hz") && e.contains("f_s/2"), "{e}");
+    c.observer.fo_speed_bw_hz = 18.0;
+    assert!(mrasweep::model::check::validate_runnable(&c).is_ok());
+}

@@ -16,6 +16,7 @@ pub fn frame_path(inst: &Instance<f64>) -> &'static str {
     match inst.observer {
         crate::params::ObserverKind::Mras => "cm.psi_r",
         crate::params::ObserverKind::ReducedOrder => "ro.psi_rr",
+        crate::params::ObserverKind::FullOrderKubota | crate::params::ObserverKind::FullOrderStabilised => "fo.psi_rr",
     }
 }
 

@@ -56,6 +56,8 @@ codes! {
     fn observer_code(ObserverKind) {
         Mras => OBSERVER_MRAS = 0,
         ReducedOrder => OBSERVER_REDUCED_ORDER = 1,
+        FullOrderKubota => OBSERVER_FULL_ORDER_KUBOTA = 2,
+        FullOrderStabilised => OBSERVER_FULL_ORDER_STABILISED = 3,
     }
     /// `observer.integrator`
     fn integrator_code(IntegratorKind) {

@@ -19,6 +19,7 @@ use super::compensation::CompKind;
 use super::component::component;
 use super::controller::{ControlInput, Controller, CtlParams, CtlState};
 use super::current_model::{CmParams, CmState, CurrentModel};
+use super::full_order::{FoParams, FoState, FullOrder};
 use super::inverter::{InvState, Inverter, InverterParams};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{Judging, MetricAcc, MetricParams, MetricState, Outcome, Sample};
@@ -122,6 +123,8 @@ pub struct Instance<T: Real> params GpuParams as "Params" state GpuState as "Sta
     pub mras: SpeedMras<T> => split [MrasParams, MrasState] as nested,
     /// The reduced-order flux observer (`observer.kind = reduced_order`).
     pub ro: ReducedOrder<T> => split [RoParams, RoState] as nested,
+    /// The adaptive full-order flux observer (`observer.kind = full_order_*`, both gain designs).
+    pub fo: FullOrder<T> => split [FoParams, FoState] as nested,
     pub trid: TrId<T> => split [TrIdParams, TrIdState] as nested,
     pub ctl: Controller<T> => split [CtlParams, CtlState] as nested,
     pub start: StartSequence<T> => split [StartParams, StartState],
@@ -204,6 +207,7 @@ impl<T: Real> Instance<T> {
             cm_ctl: CurrentModel::new(cfg.nominal.l_m_h),
             mras: SpeedMras::new(cfg),
             ro: ReducedOrder::new(cfg),
+            fo: FullOrder::new(cfg),
             trid: TrId::new(cfg),
             ctl: Controller::new(cfg),
             start: StartSequence::new(cfg),
@@ -240,6 +244,7 @@ impl<T: Real> Instance<T> {
         match self.observer {
             ObserverKind::Mras => self.mras.w_e_hat,
             ObserverKind::ReducedOrder => self.ro.w_e_hat,
+            ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => self.fo.w_e_hat,
         }
     }
 
@@ -251,15 +256,20 @@ impl<T: Real> Instance<T> {
                 self.mras.integral = w_e;
             }
             ObserverKind::ReducedOrder => self.ro.w_e_hat = w_e,
+            ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => {
+                self.fo.w_e_hat = w_e;
+                self.fo.integral = w_e;
+            }
         }
     }
 
     /// The flux the drive orients on, as the observer estimates it (T model's rotor flux): the
-    /// MRAS's current model, or the reduced-order observer's.
+    /// MRAS's current model, or the reduced-order or full-order observer's.
     pub fn observer_flux(&self) -> Vec2<T> {
         match self.observer {
             ObserverKind::Mras => self.cm.psi_r,
             ObserverKind::ReducedOrder => self.ro.psi_rr.scale(self.ro.t_scale),
+            ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => self.fo.psi_rr.scale(self.fo.t_scale),
         }
     }
 
@@ -341,8 +351,12 @@ impl<T: Real> Instance<T> {
     /// twin.
     #[inline(always)]
     fn observer_step(&mut self, k: u32, inj_sin: T, live: T::Mask) -> Observation<T> {
-        if self.observer == ObserverKind::ReducedOrder {
-            return self.reduced_order_observer_step(k, live);
+        match self.observer {
+            ObserverKind::Mras => {}
+            ObserverKind::ReducedOrder => return self.reduced_order_observer_step(k, live),
+            ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => {
+                return self.full_order_observer_step(k, live);
+            }
         }
         // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
         // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
@@ -406,6 +420,26 @@ impl<T: Real> Instance<T> {
             let w_hold =
                 if self.startup.kind == Startup::Sensored { self.plant.pole_pairs * self.x.w_m } else { T::zero() };
             self.ro.reduced_order_hold(self.startup.observer_held(), w_hold);
+        }
+        Observation { psi_v: psi, psi_i: psi, i_mean, w_sync, tr_active: T::Mask::splat(false) }
+    }
+
+    /// The full-order observer (step 2) over sample k−1 → k, held by the start-up aid as the
+    /// reduced-order observer is; one flux, its rotation the synchronous frequency.
+    #[inline(always)]
+    fn full_order_observer_step(&mut self, k: u32, live: T::Mask) -> Observation<T> {
+        self.fo.w_e_hat = T::select(live, self.fo.w_e_hat, T::zero());
+        self.fo.integral = T::select(live, self.fo.integral, T::zero());
+        let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
+        let psi = self.fo.full_order_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, self.t_s);
+        let w_sync = self.fo.w_s;
+        if self.startup.kind == Startup::If {
+            self.fo.full_order_hold(self.startup.observer_held(), self.startup.if_w_e);
+        } else if self.startup.hold_start {
+            self.startup.observer_release(k, self.start.premagnetising(k), w_sync, live);
+            let w_hold =
+                if self.startup.kind == Startup::Sensored { self.plant.pole_pairs * self.x.w_m } else { T::zero() };
+            self.fo.full_order_hold(self.startup.observer_held(), w_hold);
         }
         Observation { psi_v: psi, psi_i: psi, i_mean, w_sync, tr_active: T::Mask::splat(false) }
     }
@@ -513,10 +547,10 @@ impl<T: Real> Instance<T> {
         let f = |x: T| x.as_f64();
         let x = &self.x_sample;
         let psi_s = stator_flux(&self.plant, x);
-        // the observer's two fluxes (the reduced-order observer has one)
+        // the observer's two fluxes (the reduced-order and full-order observers have one)
         let (psi_v, psi_i) = match self.observer {
             ObserverKind::Mras => (self.vm.psi_r, self.cm.psi_r),
-            ObserverKind::ReducedOrder => (self.observer_flux(), self.observer_flux()),
+            _ => (self.observer_flux(), self.observer_flux()),
         };
         let time_s = self.k.saturating_sub(1) as f64 * self.t_s_s;
         TraceRow {

@@ -13,6 +13,7 @@ pub mod compensation;
 pub mod component;
 pub mod controller;
 pub mod current_model;
+pub mod full_order;
 pub mod instance;
 pub mod integrator;
 pub mod inverter;

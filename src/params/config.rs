@@ -326,6 +326,12 @@ pub enum ObserverKind {
     /// The reduced-order flux observer with speed adaptation (Verghese & Sanders 1988, Harnefors
     /// 2001, Hinkkanen, Harnefors & Luomi 2010), inverse-Γ model, inherently sensorless gain.
     ReducedOrder,
+    /// The adaptive full-order flux observer (Kubota, Matsuse & Nakano 1993) with Kubota's gain:
+    /// its poles `observer.fo_pole_ratio` times the machine's.
+    FullOrderKubota,
+    /// The adaptive full-order flux observer with the gain that keeps its speed adaptation's
+    /// steady-state sign at every nonzero stator frequency (docs/method.md §3.7).
+    FullOrderStabilised,
 }
 
 /// Voltage-model integrator (docs/method.md §3).
@@ -347,6 +353,13 @@ pub struct Observer {
     pub ro_gain_speed: f64,
     /// Reduced-order observer: bandwidth α_o of its speed estimate (first-order, Hz).
     pub ro_speed_bw_hz: f64,
+    /// Full-order observer, Kubota's gain: κ, its poles κ times the machine's.
+    pub fo_pole_ratio: f64,
+    /// Full-order observer, stabilised gain: ω_λ, the speed above which the gain stays (rad/s el);
+    /// -1 = the slip at the controller's torque-current limit.
+    pub fo_gain_speed_rad_s: f64,
+    /// Full-order observer: the speed adaptation's double pole α_ω/2π (Hz).
+    pub fo_speed_bw_hz: f64,
     pub integrator: IntegratorKind,
     /// Corner of the `lpf` integrator `1/(s + ω_c)`.
     pub lpf_corner_hz: f64,
@@ -626,6 +639,9 @@ impl Default for Observer {
             ro_gain_alpha: 0.5,
             ro_gain_speed: 0.2,
             ro_speed_bw_hz: 40.0,
+            fo_pole_ratio: 1.5,
+            fo_gain_speed_rad_s: -1.0,
+            fo_speed_bw_hz: 10.0,
             integrator: IntegratorKind::Neuron,
             lpf_corner_hz: 5.0,
             neuron_t1: 0.004,

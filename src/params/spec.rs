@@ -84,7 +84,7 @@ const fn s(path: &'static str, unit: &'static str, kind: Kind, help: &'static st
 
 pub const CONTROL_MODES: &[&str] = &["sensorless", "observer_only", "vhz", "replay"];
 pub const FIELD_ANGLES: &[&str] = &["current_model", "voltage_model"];
-pub const OBSERVER_KINDS: &[&str] = &["mras", "reduced_order"];
+pub const OBSERVER_KINDS: &[&str] = &["mras", "reduced_order", "full_order_kubota", "full_order_stabilised"];
 pub const INTEGRATORS: &[&str] = &["pure", "lpf", "neuron"];
 pub const TRID_METHODS: &[&str] = &["off", "paper", "paper_literal", "coupled", "correlation"];
 pub const CORR_AXES: &[&str] = &["voltage", "current"];
@@ -287,7 +287,7 @@ pub const SPECS: &[Spec] = &[
         "observer.kind",
         "",
         Kind::Enum(OBSERVER_KINDS),
-        "the speed observer: the paper's MRAS, or the reduced-order flux observer (Hinkkanen 2010); the integrator, compensation and T_r-law settings are the MRAS's",
+        "the speed observer: the paper's MRAS, the reduced-order flux observer (Hinkkanen 2010), or the adaptive full-order observer (Kubota 1993) with Kubota's or the stabilised gain; the integrator, compensation and T_r-law settings are the MRAS's",
     ),
     s(
         "observer.ro_gain_alpha",
@@ -301,6 +301,24 @@ pub const SPECS: &[Spec] = &[
         "Hz",
         pos(1e4),
         "reduced-order observer: bandwidth α_o/2π of its first-order speed estimate",
+    ),
+    s(
+        "observer.fo_pole_ratio",
+        "1",
+        span(1.0, 10.0),
+        "full-order observer, Kubota's gain: its poles κ times the machine's (1 = no correction)",
+    ),
+    s(
+        "observer.fo_gain_speed_rad_s",
+        "rad/s (el)",
+        span(-1.0, 1e5),
+        "full-order observer, stabilised gain k_s = j·sat(ω̂)·R_s/α: the clamp ω_λ of sat; -1 = the slip at the torque-current limit",
+    ),
+    s(
+        "observer.fo_speed_bw_hz",
+        "Hz",
+        pos(1e4),
+        "full-order observer: double pole α_ω/2π of its speed adaptation (K_p = 2α_ω/g₀, K_i = α_ω²/g₀, g₀ = 1/(R_R + L_σα))",
     ),
     s("observer.integrator", "", Kind::Enum(INTEGRATORS), "voltage-model integrator (MRAS)"),
     s("observer.lpf_corner_hz", "Hz", pos(1e4), "corner of the lpf integrator"),

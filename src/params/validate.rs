@@ -160,7 +160,7 @@ fn check_observer(cfg: &Config) -> Result<(), ConfigError> {
     if o.kind == ObserverKind::Mras {
         return Ok(());
     }
-    let kind = "observer.kind = reduced_order";
+    let kind = format!("observer.kind = {}", name(&o.kind));
     let refuse = |path: &str, value: &str, what: &str| ConfigError::Inconsistent {
         path: path.into(),
         value: value.into(),

@@ -34,6 +34,20 @@ impl Cell {
     }
 }
 
+/// The observer a case runs, as the comparison table names it (the MRAS with its integrator).
+fn observer_label(cfg: &Config) -> String {
+    use crate::params::ObserverKind;
+    match cfg.observer.kind {
+        ObserverKind::Mras => {
+            let i = serde_json::to_value(cfg.observer.integrator).ok().and_then(|v| v.as_str().map(String::from));
+            format!("MRAS ({})", i.unwrap_or_default())
+        }
+        ObserverKind::ReducedOrder => "reduced-order".into(),
+        ObserverKind::FullOrderKubota => "full-order, Kubota's gain".into(),
+        ObserverKind::FullOrderStabilised => "full-order, stabilised gain".into(),
+    }
+}
+
 /// The cells listed at most per variant; the rest are counted.
 const MAX_LISTED: usize = 12;
 
@@ -52,8 +66,8 @@ pub fn summary(plan: &Plan, grid: &Grid) -> String {
          load are neither kind. The stator-frequency limit is the one threshold on |ω_s| that best \
          separates failed cells (below) from settled ones (above) — \"—\" where settling everywhere or \
          nowhere does as well — and the cells on its side.\n\n\
-         | case | ω_c (rad/s el) | motoring settled | regenerating settled | motoring fails at \\|ω_m\\| | regenerating fails at \\|ω_m\\| | stator-frequency limit \\|ω_s\\| | cells it explains |\n\
-         |---|---|---|---|---|---|---|---|\n",
+         | case | observer | ω_c (rad/s el) | motoring settled | regenerating settled | motoring fails at \\|ω_m\\| | regenerating fails at \\|ω_m\\| | stator-frequency limit \\|ω_s\\| | cells it explains |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
     );
     let mut mirrors = String::new();
     for ((variant, other), case) in grid.ordered() {
@@ -71,7 +85,8 @@ pub fn summary(plan: &Plan, grid: &Grid) -> String {
         };
         let (limit, wrong) = stator_limit(&cells);
         md += &format!(
-            "| {name} | {} | {} | {} | {} | {} | {} | {} of {} |\n",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} of {} |\n",
+            observer_label(cfg),
             w_c.map_or(
                 if cfg.observer.kind == crate::params::ObserverKind::Mras {
                     "none (pure)"
