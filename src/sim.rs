@@ -135,7 +135,7 @@ pub fn run_sim(
             p.cfg.observer.kind,
             crate::params::ObserverKind::FullOrderKubota | crate::params::ObserverKind::FullOrderStabilised
         ) {
-            let (g0, kp, ki) = crate::model::full_order::adaptation_gains(&p.cfg);
+            let (g0, w_a, kp, ki) = crate::model::full_order::adaptation_gains(&p.cfg);
             let o = &p.cfg.observer;
             let gain = if o.kind == crate::params::ObserverKind::FullOrderKubota {
                 format!("Kubota's gain, poles {}× the machine's", o.fo_pole_ratio)
@@ -146,9 +146,14 @@ pub fn run_sim(
                 )
             };
             eprintln!(
-                "[{}] full-order observer: {gain}; speed adaptation K_p = {kp:.1}, K_i = {ki:.0} (double pole at {} Hz on g₀ = {g0:.4})",
+                "[{}] full-order observer: {gain}; speed adaptation K_p = {kp:.1}, K_i = {ki:.0} (double pole at {:.2} Hz on g₀ = {g0:.4}{})",
                 n + 1,
-                o.fo_speed_bw_hz
+                w_a / (2.0 * std::f64::consts::PI),
+                if w_a < 2.0 * std::f64::consts::PI * o.fo_speed_bw_hz - 1e-9 {
+                    format!(", lowered from {} Hz so that K_p·T_s/L_σ = 1", o.fo_speed_bw_hz)
+                } else {
+                    String::new()
+                }
             );
         } else if p.cfg.observer.kind == crate::params::ObserverKind::ReducedOrder {
             let o = &p.cfg.observer;

@@ -222,16 +222,28 @@ fn kubotas_full_order_gain_fails_regenerating_at_low_speed_where_the_stabilised_
     }
 }
 
-/// The sampled speed adaptation's proportional step K_p·T_s/L_σ ≥ 2 makes ω̂ alternate at f_s/2:
-/// such a bandwidth is refused, naming the field and the largest that holds.
+/// The sampled speed adaptation's proportional step K_p·T_s/L_σ (docs/method.md §3.7, recomputed
+/// here from the inverse-Γ parameters: `2α_ω(R_R + L_σα)T_s/L_σ`) is the design's where it is at most
+/// 1, and the bandwidth is lowered to make it 1 where it would exceed it (at 10 Hz with this
+/// machine, 1.053; with T̂_r0 half of T_r, 2.1), so that ω̂ does not alternate sample to sample.
 #[test]
-fn a_full_order_adaptation_too_fast_for_the_sample_rate_is_refused() {
-    let mut c = full_order("full_order_stabilised", 100.0, 0.0);
-    assert!(mrasweep::model::check::validate_runnable(&c).is_ok());
-    // K_p·T_s/L_σ = 2·α_ω·(R_R + L_σα)·T_s/L_σ: 2 at α_ω ≈ 2π·19.0 Hz with this machine at 100 µs
-    c.observer.fo_speed_bw_hz = 20.0;
-    let e = mrasweep::model::check::validate_runnable(&c).unwrap_err().to_string();
-    assert!(e.contains("observer.fo_speed_bw_hz") && e.contains("f_s/2"), "{e}");
-    c.observer.fo_speed_bw_hz = 18.0;
-    assert!(mrasweep::model::check::validate_runnable(&c).is_ok());
+fn the_full_order_adaptations_sampled_step_is_held_at_one() {
+    let step_of = |c: &Config| {
+        let n = &c.nominal;
+        let k = n.l_m_h / n.l_r_h;
+        let (l_sigma, alpha) = (n.l_s_h - n.l_m_h * k, 1.0 / n.t_r_hat0_s);
+        let r_rr = alpha * n.l_m_h * k;
+        2.0 * 2.0 * std::f64::consts::PI * c.observer.fo_speed_bw_hz * (r_rr + l_sigma * alpha) * c.sim.t_s_s / l_sigma
+    };
+    let mut c = full_order("full_order_stabilised", 100.0, 2.5238);
+    let kp_step = mrasweep::model::full_order::kp_step;
+    c.observer.fo_speed_bw_hz = 5.0;
+    assert!((kp_step(&c) - step_of(&c)).abs() < 1e-12 && step_of(&c) < 1.0, "{} {}", kp_step(&c), step_of(&c));
+    c.observer.fo_speed_bw_hz = 10.0;
+    assert!(step_of(&c) > 1.05 && (kp_step(&c) - 1.0).abs() < 1e-12, "{}", step_of(&c));
+    c.nominal.t_r_hat0_s *= 0.5;
+    assert!(step_of(&c) > 2.0 && (kp_step(&c) - 1.0).abs() < 1e-12, "{}", step_of(&c));
+    // the capped drive with T̂_r0 half of T_r runs without an f_s/2 mode
+    let (o, _) = run_instance::<f64>(&c, vec![], 0);
+    assert!(o.ripple_freq_hz.is_nan() || o.ripple_freq_hz < 4000.0, "{o:?}");
 }

@@ -4,27 +4,11 @@
 //! that runs passes both: `params::validate`, then [`check`].
 
 use crate::params::validate::inc;
-use crate::params::{Config, ConfigError, ObserverKind};
+use crate::params::{Config, ConfigError};
 
-/// Refuses a configuration whose run the model cannot hold (more than 2^32 samples), whose start
-/// times out before it could hand over, or whose full-order observer's sampled speed adaptation
-/// would oscillate at f_s/2.
+/// Refuses a configuration whose run the model cannot hold (more than 2^32 samples) or whose start
+/// times out before it could hand over.
 pub fn check(cfg: &Config) -> Result<(), ConfigError> {
-    if matches!(cfg.observer.kind, ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised) {
-        let step = super::full_order::kp_step(cfg);
-        if step >= 2.0 {
-            let o = &cfg.observer;
-            return Err(inc(
-                "observer.fo_speed_bw_hz",
-                o.fo_speed_bw_hz,
-                format!(
-                    "the speed adaptation's K_p·T_s/L_σ = {step:.2} ≥ 2: the sampled loop oscillates at f_s/2 (below {:.1} Hz at sim.t_s_s = {} s)",
-                    o.fo_speed_bw_hz * 2.0 / step,
-                    cfg.sim.t_s_s
-                ),
-            ));
-        }
-    }
     if super::start_sequence::run_steps(cfg) > u32::MAX as u64 {
         return Err(inc("sim.t_end_s", cfg.sim.t_end_s, "more than 2^32 samples".into()));
     }

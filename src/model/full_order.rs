@@ -31,7 +31,8 @@
 //! The adaptation's PI from the error's high-speed gain `g₀ = ∂ε/∂(ω − ω̂) = 1/(R_R + L_σα)` at no
 //! load and zero observer gain: `K_p = 2α_ω/g₀`, `K_i = α_ω²/g₀` (a double pole at α_ω on that
 //! gain). Sampled, one step of ω̂ moves ε by `−T_s/L_σ` per rad/s within the same sample, so the
-//! loop's multiplier there is `1 − R_σT_s/L_σ − K_pT_s/L_σ`: validation refuses `K_pT_s/L_σ ≥ 2`.
+//! loop's multiplier there is `1 − R_σT_s/L_σ − K_pT_s/L_σ`: α_ω is lowered where `K_pT_s/L_σ`
+//! would exceed 1 ([`adaptation_gains`]).
 //!
 //! Discretisation over sample k−1 → k: Heun's method (the trapezoidal predictor–corrector) with
 //! the voltage applied over k−1 held and the measured current going from `i_{k−1}` (predictor) to
@@ -47,23 +48,26 @@ use crate::params::{Config, ObserverKind};
 /// inverse-Γ scale), as the reduced-order observer's slip.
 pub const EPS_FLUX_FLOOR: f64 = 0.1;
 
-/// The speed adaptation's gain `g₀ = 1/(R_R + L_σα)` (A/Wb per rad/s) and its PI `(K_p, K_i)`
-/// from the bandwidth `observer.fo_speed_bw_hz`, with the nominal parameters.
-pub fn adaptation_gains(cfg: &Config) -> (f64, f64, f64) {
+/// The speed adaptation's gain `g₀ = 1/(R_R + L_σα)` (A/Wb per rad/s), its double pole α_ω (rad/s)
+/// and its PI `(K_p, K_i)`, with the nominal parameters: α_ω = 2π·`observer.fo_speed_bw_hz`, lowered
+/// where the sampled proportional step `K_p·T_s/L_σ` would exceed 1 (the fast mode's multiplier
+/// `1 − R_σT_s/L_σ − K_pT_s/L_σ` then stays ≥ −R_σT_s/L_σ: it does not alternate sample to sample;
+/// at 2 it would grow).
+pub fn adaptation_gains(cfg: &Config) -> (f64, f64, f64, f64) {
     let n = &cfg.nominal;
     let k = n.l_m_h / n.l_r_h;
     let alpha = 1.0 / n.t_r_hat0_s;
     let r_rr = alpha * n.l_m_h * k;
     let l_sigma = n.sigma() * n.l_s_h;
     let g0 = 1.0 / (r_rr + l_sigma * alpha);
-    let w_a = 2.0 * std::f64::consts::PI * cfg.observer.fo_speed_bw_hz;
-    (g0, 2.0 * w_a / g0, w_a * w_a / g0)
+    let w_max = l_sigma * g0 / (2.0 * cfg.sim.t_s_s);
+    let w_a = (2.0 * std::f64::consts::PI * cfg.observer.fo_speed_bw_hz).min(w_max);
+    (g0, w_a, 2.0 * w_a / g0, w_a * w_a / g0)
 }
 
-/// The sampled adaptation's proportional multiplier `K_p·T_s/L_σ` (below 2, or ω̂ oscillates at
-/// f_s/2).
+/// The sampled adaptation's proportional step `K_p·T_s/L_σ` (at most 1 by [`adaptation_gains`]).
 pub fn kp_step(cfg: &Config) -> f64 {
-    let (_, kp, _) = adaptation_gains(cfg);
+    let (_, _, kp, _) = adaptation_gains(cfg);
     kp * cfg.sim.t_s_s / (cfg.nominal.sigma() * cfg.nominal.l_s_h)
 }
 
@@ -144,7 +148,7 @@ impl<T: Real> FullOrder<T> {
         let alpha = 1.0 / n.t_r_hat0_s;
         let r_rr = alpha * n.l_m_h * k;
         let l_sigma = n.sigma() * n.l_s_h;
-        let (_, kp, ki) = adaptation_gains(cfg);
+        let (_, _, kp, ki) = adaptation_gains(cfg);
         let kappa = cfg.observer.fo_pole_ratio;
         // (ks0, ks1, kr0, kr1, ω_λ); the MRAS's and the reduced-order observer's instances carry
         // Kubota's constants unused
