@@ -33,13 +33,15 @@ fn full_order_step(u: vec2<f32>, i0: vec2<f32>, i1: vec2<f32>, t_s: f32) -> vec2
     let eps = cross(e, psi_rr) / max(dot(psi_rr, psi_rr), P.fo.psi_floor2);
     S.fo.integral = S.fo.integral + P.fo.ki * t_s * eps;
     S.fo.w_e_hat = P.fo.kp * eps + S.fo.integral;
+    S.fo.w_e_filt = S.fo.w_e_filt + P.fo.filter_step * (S.fo.w_e_hat - S.fo.w_e_filt);
     S.fo.psi_s = psi_s;
     S.fo.psi_rr = psi_rr;
     return psi_rr * P.fo.t_scale;
 }
 
-// holds the speed estimate (and the integral) at w_e (a held start)
+// holds the speed estimate (and the integral and the filter) at w_e (a held start)
 fn full_order_hold(w_e: f32) {
     S.fo.w_e_hat = w_e;
+    S.fo.w_e_filt = w_e;
     S.fo.integral = w_e;
 }

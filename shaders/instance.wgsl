@@ -92,7 +92,7 @@ fn w_e_hat() -> f32 {
         return S.ro.w_e_hat;
     }
     if (P.observer == OBSERVER_FULL_ORDER_KUBOTA || P.observer == OBSERVER_FULL_ORDER_STABILISED) {
-        return S.fo.w_e_hat;
+        return S.fo.w_e_filt;
     }
     return S.mras.w_e_hat;
 }

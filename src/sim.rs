@@ -146,14 +146,15 @@ pub fn run_sim(
                 )
             };
             eprintln!(
-                "[{}] full-order observer: {gain}; speed adaptation K_p = {kp:.1}, K_i = {ki:.0} (double pole at {:.2} Hz on g₀ = {g0:.4}{})",
+                "[{}] full-order observer: {gain}; speed adaptation K_p = {kp:.1}, K_i = {ki:.0} (double pole at {:.2} Hz on g₀ = {g0:.4}{}); the drive reads ω̂ filtered at {} Hz",
                 n + 1,
                 w_a / (2.0 * std::f64::consts::PI),
                 if w_a < 2.0 * std::f64::consts::PI * o.fo_speed_bw_hz - 1e-9 {
                     format!(", lowered from {} Hz so that K_p·T_s/L_σ = 1", o.fo_speed_bw_hz)
                 } else {
                     String::new()
-                }
+                },
+                o.fo_speed_filter_hz
             );
         } else if p.cfg.observer.kind == crate::params::ObserverKind::ReducedOrder {
             let o = &p.cfg.observer;

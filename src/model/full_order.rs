@@ -34,6 +34,12 @@
 //! loop's multiplier there is `1 − R_σT_s/L_σ − K_pT_s/L_σ`: α_ω is lowered where `K_pT_s/L_σ`
 //! would exceed 1 ([`adaptation_gains`]).
 //!
+//! The drive (speed loop, hand-over check, metrics) reads ω̂ low-passed at α_f = 2π·40 Hz
+//! (`observer.fo_speed_filter_hz`, as the reduced-order observer's speed estimate): the PI's
+//! proportional path passes the current sensors' noise straight into ω̂ (5 mA of noise: ±4.6 % of
+//! 80 rad/s sample to sample, and the hand-over check never agrees); the observer's own model and
+//! gain use the unfiltered ω̂.
+//!
 //! Discretisation over sample k−1 → k: Heun's method (the trapezoidal predictor–corrector) with
 //! the voltage applied over k−1 held and the measured current going from `i_{k−1}` (predictor) to
 //! `i_k` (corrector), ω̂ of k−1 held; then ε from `i_k` and the new estimates, and the PI (the
@@ -106,14 +112,18 @@ pub struct FullOrder<T> params FoParams as "FoParams" state FoState as "FoState"
     pub t_scale: T => param f32,
     /// ε's flux floor squared (inverse-Γ scale, Wb²).
     pub psi_floor2: T => param f32,
+    /// `1 − e^{−α_f T_s}`: the step of the drive's speed filter.
+    pub filter_step: T => param f32,
     /// Stator flux estimate ψ̂_s (Wb).
     pub psi_s: Vec2<T> => state Vec2<f32> as vector,
     /// Rotor flux estimate ψ̂_R (inverse-Γ scale, Wb).
     pub psi_rr: Vec2<T> => state Vec2<f32> as vector,
     /// The speed adaptation's integral (rad/s el).
     pub integral: T => state f32 as scalar,
-    /// Electrical speed estimate ω̂_e (rad/s).
+    /// The adaptation's electrical speed estimate ω̂_e (rad/s): what the observer's model and gain use.
     pub w_e_hat: T => state f32 as scalar,
+    /// ω̂_e low-passed at α_f: what the drive reads (speed loop, hand-over, metrics).
+    pub w_e_filt: T => state f32 as scalar,
     /// The flux estimate's rotation over the last sample, ω_s (rad/s el).
     pub w_s: T,
 }
@@ -175,10 +185,14 @@ impl<T: Real> FullOrder<T> {
             ki: T::lit(ki),
             t_scale: T::lit(1.0 / k),
             psi_floor2: T::lit((EPS_FLUX_FLOOR * k * cfg.controller.psi_r_ref_wb).powi(2)),
+            filter_step: T::lit(
+                -(-2.0 * std::f64::consts::PI * cfg.observer.fo_speed_filter_hz * cfg.sim.t_s_s).exp_m1(),
+            ),
             psi_s: Vec2::zero(),
             psi_rr: Vec2::zero(),
             integral: T::zero(),
             w_e_hat: T::zero(),
+            w_e_filt: T::zero(),
             w_s: T::zero(),
         }
     }
@@ -209,16 +223,18 @@ impl<T: Real> FullOrder<T> {
         let eps = e.cross(psi_rr) / psi_rr.norm2().max(self.psi_floor2);
         self.integral = self.integral + self.ki * t_s * eps;
         self.w_e_hat = self.kp * eps + self.integral;
+        self.w_e_filt = self.w_e_filt + self.filter_step * (self.w_e_hat - self.w_e_filt);
         self.psi_s = psi_s;
         self.psi_rr = psi_rr;
         psi_rr.scale(self.t_scale)
     }
 
     /// Holds the speed estimate at `w_e` for the instances in `hold` (a held start): the integral
-    /// takes it, so that the release goes on from it.
+    /// and the filter take it, so that the release goes on from it.
     #[inline(always)]
     pub fn full_order_hold(&mut self, hold: T::Mask, w_e: T) {
         self.w_e_hat = T::select(hold, w_e, self.w_e_hat);
+        self.w_e_filt = T::select(hold, w_e, self.w_e_filt);
         self.integral = T::select(hold, w_e, self.integral);
     }
 }

@@ -244,7 +244,7 @@ impl<T: Real> Instance<T> {
         match self.observer {
             ObserverKind::Mras => self.mras.w_e_hat,
             ObserverKind::ReducedOrder => self.ro.w_e_hat,
-            ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => self.fo.w_e_hat,
+            ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => self.fo.w_e_filt,
         }
     }
 
@@ -258,6 +258,7 @@ impl<T: Real> Instance<T> {
             ObserverKind::ReducedOrder => self.ro.w_e_hat = w_e,
             ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => {
                 self.fo.w_e_hat = w_e;
+                self.fo.w_e_filt = w_e;
                 self.fo.integral = w_e;
             }
         }
@@ -430,6 +431,7 @@ impl<T: Real> Instance<T> {
     fn full_order_observer_step(&mut self, k: u32, live: T::Mask) -> Observation<T> {
         self.fo.w_e_hat = T::select(live, self.fo.w_e_hat, T::zero());
         self.fo.integral = T::select(live, self.fo.integral, T::zero());
+        self.fo.w_e_filt = T::select(live, self.fo.w_e_filt, T::zero());
         let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
         let psi = self.fo.full_order_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, self.t_s);
         let w_sync = self.fo.w_s;

@@ -360,6 +360,8 @@ pub struct Observer {
     pub fo_gain_speed_rad_s: f64,
     /// Full-order observer: the speed adaptation's double pole α_ω/2π (Hz).
     pub fo_speed_bw_hz: f64,
+    /// Full-order observer: the first-order filter α_f/2π of the speed estimate the drive reads (Hz).
+    pub fo_speed_filter_hz: f64,
     pub integrator: IntegratorKind,
     /// Corner of the `lpf` integrator `1/(s + ω_c)`.
     pub lpf_corner_hz: f64,
@@ -642,6 +644,7 @@ impl Default for Observer {
             fo_pole_ratio: 1.5,
             fo_gain_speed_rad_s: -1.0,
             fo_speed_bw_hz: 10.0,
+            fo_speed_filter_hz: 40.0,
             integrator: IntegratorKind::Neuron,
             lpf_corner_hz: 5.0,
             neuron_t1: 0.004,

@@ -109,6 +109,7 @@ num_fields! {
     "observer.fo_pole_ratio" => F64 observer.fo_pole_ratio,
     "observer.fo_gain_speed_rad_s" => F64 observer.fo_gain_speed_rad_s,
     "observer.fo_speed_bw_hz" => F64 observer.fo_speed_bw_hz,
+    "observer.fo_speed_filter_hz" => F64 observer.fo_speed_filter_hz,
     "observer.lpf_corner_hz" => F64 observer.lpf_corner_hz,
     "observer.neuron_t1" => F64 observer.neuron_t1,
     "observer.neuron_corner_hz" => F64 observer.neuron_corner_hz,

@@ -320,6 +320,12 @@ pub const SPECS: &[Spec] = &[
         pos(1e4),
         "full-order observer: double pole α_ω/2π of its speed adaptation (K_p = 2α_ω/g₀, K_i = α_ω²/g₀, g₀ = 1/(R_R + L_σα)); lowered where K_p·T_s/L_σ would exceed 1",
     ),
+    s(
+        "observer.fo_speed_filter_hz",
+        "Hz",
+        pos(1e4),
+        "full-order observer: first-order filter α_f/2π of the speed estimate the drive reads (its model uses the unfiltered one)",
+    ),
     s("observer.integrator", "", Kind::Enum(INTEGRATORS), "voltage-model integrator (MRAS)"),
     s("observer.lpf_corner_hz", "Hz", pos(1e4), "corner of the lpf integrator"),
     s(
