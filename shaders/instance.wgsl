@@ -97,53 +97,48 @@ fn w_e_hat() -> f32 {
     return S.mras.w_e_hat;
 }
 
-// 2. The reduced-order observer over sample k−1 → k (Instance::reduced_order_observer_step), held
-// by the start-up aid while it holds; its one flux is both of the observation's.
-fn reduced_order_observer_step(k: u32, i_meas: vec2<f32>) -> Observation {
+// 2. An observer with one flux — the reduced-order or the full-order one — over sample k−1 → k
+// (Instance::one_flux_observer_step), held by the start-up aid while it holds; its one flux is both
+// of the observation's.
+fn one_flux_observer_step(k: u32, i_meas: vec2<f32>) -> Observation {
     let i_mean = (S.i_meas_prev + i_meas) * 0.5;
-    let psi = reduced_order_step(S.u_meas_prev, S.i_meas_prev, i_meas, P.t_s);
-    let w_sync = L.ro_w_s;
+    var psi: vec2<f32>;
+    var w_sync: f32;
+    if (P.observer == OBSERVER_REDUCED_ORDER) {
+        psi = reduced_order_step(S.u_meas_prev, S.i_meas_prev, i_meas, P.t_s);
+        w_sync = L.ro_w_s;
+    } else {
+        psi = full_order_step(S.u_meas_prev, S.i_meas_prev, i_meas, P.t_s);
+        w_sync = L.fo_w_s;
+    }
     if (startup_kind() == STARTUP_IF) {
         if (observer_held()) {
-            reduced_order_hold(S.startup.if_w_e);
+            one_flux_hold(S.startup.if_w_e);
         }
     } else if (P.startup.hold_start != 0u) {
         observer_release(k, w_sync);
         if (observer_held()) {
-            reduced_order_hold(select(0.0, P.plant.pole_pairs * S.x.w_m, startup_kind() == STARTUP_SENSORED));
+            one_flux_hold(select(0.0, P.plant.pole_pairs * S.x.w_m, startup_kind() == STARTUP_SENSORED));
         }
     }
     return Observation(psi, psi, i_mean, w_sync, false);
 }
 
-// 2. The full-order observer over sample k−1 → k (Instance::full_order_observer_step), held by the
-// start-up aid as the reduced-order observer is.
-fn full_order_observer_step(k: u32, i_meas: vec2<f32>) -> Observation {
-    let i_mean = (S.i_meas_prev + i_meas) * 0.5;
-    let psi = full_order_step(S.u_meas_prev, S.i_meas_prev, i_meas, P.t_s);
-    let w_sync = L.fo_w_s;
-    if (startup_kind() == STARTUP_IF) {
-        if (observer_held()) {
-            full_order_hold(S.startup.if_w_e);
-        }
-    } else if (P.startup.hold_start != 0u) {
-        observer_release(k, w_sync);
-        if (observer_held()) {
-            full_order_hold(select(0.0, P.plant.pole_pairs * S.x.w_m, startup_kind() == STARTUP_SENSORED));
-        }
+// holds a one-flux observer's speed estimate at w_e (Instance::one_flux_hold)
+fn one_flux_hold(w_e: f32) {
+    if (P.observer == OBSERVER_REDUCED_ORDER) {
+        reduced_order_hold(w_e);
+    } else {
+        full_order_hold(w_e);
     }
-    return Observation(psi, psi, i_mean, w_sync, false);
 }
 
 // 2. The observer over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1), the current
 // model, the speed MRAS (held by the start-up aid while it holds), the T_r law. A second observer
 // is a second arm here (and in w_e_hat), with its own model file and WGSL twin.
 fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observation {
-    if (P.observer == OBSERVER_REDUCED_ORDER) {
-        return reduced_order_observer_step(k, i_meas);
-    }
-    if (P.observer == OBSERVER_FULL_ORDER_KUBOTA || P.observer == OBSERVER_FULL_ORDER_STABILISED) {
-        return full_order_observer_step(k, i_meas);
+    if (P.observer != OBSERVER_MRAS) {
+        return one_flux_observer_step(k, i_meas);
     }
     let t_s = P.t_s;
     let w_e_hat_prev = S.mras.w_e_hat;

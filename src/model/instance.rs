@@ -352,12 +352,8 @@ impl<T: Real> Instance<T> {
     /// twin.
     #[inline(always)]
     fn observer_step(&mut self, k: u32, inj_sin: T, live: T::Mask) -> Observation<T> {
-        match self.observer {
-            ObserverKind::Mras => {}
-            ObserverKind::ReducedOrder => return self.reduced_order_observer_step(k, live),
-            ObserverKind::FullOrderKubota | ObserverKind::FullOrderStabilised => {
-                return self.full_order_observer_step(k, live);
-            }
+        if self.observer != ObserverKind::Mras {
+            return self.one_flux_observer_step(k, live);
         }
         // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
         // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
@@ -405,45 +401,45 @@ impl<T: Real> Instance<T> {
         Observation { psi_v, psi_i, i_mean, w_sync, tr_active }
     }
 
-    /// The reduced-order observer (step 2) over sample k−1 → k, held by the start-up aid while it
-    /// holds; its flux is both the "voltage-model" and the "current-model" flux of the observation
-    /// (it has one), its flux rotation ω_s the observer's synchronous frequency.
+    /// An observer with one flux — the reduced-order or the full-order one — (step 2) over sample
+    /// k−1 → k, held by the start-up aid while it holds; its flux is both the "voltage-model" and
+    /// the "current-model" flux of the observation, its flux rotation ω_s the observer's
+    /// synchronous frequency.
     #[inline(always)]
-    fn reduced_order_observer_step(&mut self, k: u32, live: T::Mask) -> Observation<T> {
-        self.ro.w_e_hat = T::select(live, self.ro.w_e_hat, T::zero());
+    fn one_flux_observer_step(&mut self, k: u32, live: T::Mask) -> Observation<T> {
         let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
-        let psi = self.ro.reduced_order_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, self.t_s);
-        let w_sync = self.ro.w_s;
+        let (u, i0, i1, t_s) = (self.u_meas_prev, self.i_meas_prev, self.i_meas, self.t_s);
+        // a block's stopped lanes hold their speed estimates at zero (no effect on a running one)
+        let (psi, w_sync) = match self.observer {
+            ObserverKind::ReducedOrder => {
+                self.ro.w_e_hat = T::select(live, self.ro.w_e_hat, T::zero());
+                (self.ro.reduced_order_step(u, i0, i1, t_s), self.ro.w_s)
+            }
+            _ => {
+                self.fo.w_e_hat = T::select(live, self.fo.w_e_hat, T::zero());
+                self.fo.integral = T::select(live, self.fo.integral, T::zero());
+                self.fo.w_e_filt = T::select(live, self.fo.w_e_filt, T::zero());
+                (self.fo.full_order_step(u, i0, i1, t_s), self.fo.w_s)
+            }
+        };
         if self.startup.kind == Startup::If {
-            self.ro.reduced_order_hold(self.startup.observer_held(), self.startup.if_w_e);
+            self.one_flux_hold(self.startup.observer_held(), self.startup.if_w_e);
         } else if self.startup.hold_start {
             self.startup.observer_release(k, self.start.premagnetising(k), w_sync, live);
             let w_hold =
                 if self.startup.kind == Startup::Sensored { self.plant.pole_pairs * self.x.w_m } else { T::zero() };
-            self.ro.reduced_order_hold(self.startup.observer_held(), w_hold);
+            self.one_flux_hold(self.startup.observer_held(), w_hold);
         }
         Observation { psi_v: psi, psi_i: psi, i_mean, w_sync, tr_active: T::Mask::splat(false) }
     }
 
-    /// The full-order observer (step 2) over sample k−1 → k, held by the start-up aid as the
-    /// reduced-order observer is; one flux, its rotation the synchronous frequency.
+    /// Holds a one-flux observer's speed estimate at `w_e` for the instances in `hold`.
     #[inline(always)]
-    fn full_order_observer_step(&mut self, k: u32, live: T::Mask) -> Observation<T> {
-        self.fo.w_e_hat = T::select(live, self.fo.w_e_hat, T::zero());
-        self.fo.integral = T::select(live, self.fo.integral, T::zero());
-        self.fo.w_e_filt = T::select(live, self.fo.w_e_filt, T::zero());
-        let i_mean = self.i_meas_prev.add(self.i_meas).scale(T::lit(0.5));
-        let psi = self.fo.full_order_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, self.t_s);
-        let w_sync = self.fo.w_s;
-        if self.startup.kind == Startup::If {
-            self.fo.full_order_hold(self.startup.observer_held(), self.startup.if_w_e);
-        } else if self.startup.hold_start {
-            self.startup.observer_release(k, self.start.premagnetising(k), w_sync, live);
-            let w_hold =
-                if self.startup.kind == Startup::Sensored { self.plant.pole_pairs * self.x.w_m } else { T::zero() };
-            self.fo.full_order_hold(self.startup.observer_held(), w_hold);
+    fn one_flux_hold(&mut self, hold: T::Mask, w_e: T) {
+        match self.observer {
+            ObserverKind::ReducedOrder => self.ro.reduced_order_hold(hold, w_e),
+            _ => self.fo.full_order_hold(hold, w_e),
         }
-        Observation { psi_v: psi, psi_i: psi, i_mean, w_sync, tr_active: T::Mask::splat(false) }
     }
 
     /// The start-up aid (its hand-over) and the controller (step 4): the voltage `u_k`.
