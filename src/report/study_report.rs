@@ -375,7 +375,7 @@ fn why_it_fails(out: &Path, study: &StudyFile, figs: &mut Figures) -> Result<Str
         let named: Vec<String> = seps
             .iter()
             .filter(|s| s.variant == v && s.separates)
-            .map(|s| format!("{} (A = {:.2})", s.param, s.a))
+            .map(|s| format!("{} ({})", s.param, s.effect()))
             .collect();
         figs.list.push(Figure {
             name,

@@ -4,9 +4,13 @@
 //!
 //! The statistic: A = U/(n_f·n_s), the probability that a failed run's draw exceeds a settled run's
 //! (0.5: no separation; ties count half), with a two-sided p from the normal approximation of U
-//! (mean n_f·n_s/2, variance n_f·n_s·(n_f + n_s + 1)/12). A parameter *separates* a variant's
-//! failures when p < 0.001/k (Bonferroni over its k parameters) and |A − 0.5| ≥ 0.1 — a shift a
-//! reader can see in the figure, not only one a large sample makes significant.
+//! (mean n_f·n_s/2, variance n_f·n_s·(n_f + n_s + 1)/12). The same test runs a second time on each
+//! draw's distance from the median of all the parameter's draws, |x − m|: a parameter whose
+//! failures lie at both ends (a sensor offset of either sign) leaves A at 0.5 in the first test and
+//! shows in the second (A_far > 0.5: failures far from the middle). A parameter *separates* a
+//! variant's failures when either test has p < 0.001/(2k) (Bonferroni over its k parameters' 2k
+//! tests) and |A − 0.5| ≥ 0.1 — a shift a reader can see in the figure, not only one a large sample
+//! makes significant; where both do, the larger effect names how.
 
 use super::curves::{Curve, Panel, curve_panels};
 use super::draw_error::DrawError;
@@ -42,7 +46,44 @@ pub struct Separation {
     /// P(a failed run's draw > a settled run's), ties half.
     pub a: f64,
     pub p: f64,
+    /// The same on the distance from the median of all the draws, |x − m|: P(a failed run's draw
+    /// lies farther from the middle than a settled run's).
+    pub a_far: f64,
+    pub p_far: f64,
     pub separates: bool,
+    /// How, where it separates.
+    pub how: Option<Side>,
+}
+
+/// Where a separating parameter's failures lie.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    High,
+    Low,
+    /// Far from the middle of the draws, at both ends.
+    Far,
+    Near,
+}
+
+impl Side {
+    pub fn words(self) -> &'static str {
+        match self {
+            Side::High => "failures at high values",
+            Side::Low => "failures at low values",
+            Side::Far => "failures far from the middle (both ends)",
+            Side::Near => "failures near the middle",
+        }
+    }
+}
+
+impl Separation {
+    /// The statistic that named the separation, for a short mention: "A = 0.31" or "A_far = 0.67".
+    pub fn effect(&self) -> String {
+        match self.how {
+            Some(Side::Far | Side::Near) => format!("A_far = {:.2}", self.a_far),
+            _ => format!("A = {:.2}", self.a),
+        }
+    }
 }
 
 /// The Mann–Whitney A and two-sided p of `x` (failed) against `y` (settled), by ranks (midranks for
@@ -134,7 +175,17 @@ pub fn separations(draws: &[Draws]) -> Vec<Separation> {
             };
             let (f, s) = (pick(false), pick(true));
             let (a, p) = mann_whitney(&f, &s);
-            let separates = p < ALPHA / per_variant(&d.variant) && (a - 0.5).abs() >= MIN_EFFECT;
+            let m = median(d.values.iter().map(|v| v.0).collect());
+            let far = |xs: &[f64]| -> Vec<f64> { xs.iter().map(|x| (x - m).abs()).collect() };
+            let (a_far, p_far) = mann_whitney(&far(&f), &far(&s));
+            let level = ALPHA / (2.0 * per_variant(&d.variant));
+            let passes = |a: f64, p: f64| p < level && (a - 0.5).abs() >= MIN_EFFECT;
+            let shift = passes(a, p).then(|| if a > 0.5 { Side::High } else { Side::Low });
+            let spread = passes(a_far, p_far).then(|| if a_far > 0.5 { Side::Far } else { Side::Near });
+            let how = match (shift, spread) {
+                (Some(x), Some(y)) => Some(if (a_far - 0.5).abs() > (a - 0.5).abs() { y } else { x }),
+                (x, y) => x.or(y),
+            };
             Separation {
                 variant: d.variant.clone(),
                 param: d.param.clone(),
@@ -142,10 +193,23 @@ pub fn separations(draws: &[Draws]) -> Vec<Separation> {
                 settled: s.len(),
                 a,
                 p,
-                separates,
+                a_far,
+                p_far,
+                separates: how.is_some(),
+                how,
             }
         })
         .collect()
+}
+
+/// The median of `v` (NaN when empty).
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
 /// One variant's figure: a panel per parameter, the share of each outcome class in each of
@@ -199,24 +263,33 @@ pub fn summary(seps: &[Separation]) -> String {
     }
     let mut md = format!(
         "## Which drawn parameter separates the failures\n\nPer variant and drawn parameter: the Mann–Whitney A = P(a failed run's draw > a settled run's) \
-         (0.5: no separation; above: failures at high values) and its two-sided p. A parameter separates a variant's failures when p < {ALPHA}/k \
-         (Bonferroni over the variant's k parameters) and |A − 0.5| ≥ {MIN_EFFECT}. The figures named why_VARIANT show each class's share along each range.\n\n"
+         (0.5: no separation; above: failures at high values) and its two-sided p, and the same test on the distance from the median of the draws, \
+         A_far = P(a failed run's draw lies farther from the middle than a settled run's) (above 0.5: failures at both ends, as from an offset of either sign). \
+         A parameter separates a variant's failures when either test has p < {ALPHA}/(2k) (Bonferroni over the variant's k parameters' 2k tests) and \
+         |A − 0.5| ≥ {MIN_EFFECT}; where both do, the larger effect says how. The figures named why_VARIANT show each class's share along each range.\n\n"
     );
-    md += "| variant | parameter | failed | settled | A | p | separates |\n|---|---|---|---|---|---|---|\n";
+    md += "| variant | parameter | failed | settled | A | p | A_far | p_far | separates |\n|---|---|---|---|---|---|---|---|---|\n";
+    let num = |x: f64, p: bool| {
+        if x.is_nan() {
+            "—".to_string()
+        } else if p {
+            format!("{x:.1e}")
+        } else {
+            format!("{x:.3}")
+        }
+    };
     for s in seps {
-        let p = if s.p.is_nan() { "—".into() } else { format!("{:.1e}", s.p) };
-        let a = if s.a.is_nan() { "—".into() } else { format!("{:.3}", s.a) };
         md += &format!(
-            "| {} | {} | {} | {} | {a} | {p} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             s.variant,
             s.param,
             s.failed,
             s.settled,
-            if s.separates {
-                if s.a > 0.5 { "yes, failures at high values" } else { "yes, failures at low values" }
-            } else {
-                "no"
-            }
+            num(s.a, false),
+            num(s.p, true),
+            num(s.a_far, false),
+            num(s.p_far, true),
+            s.how.map_or("no".to_string(), |h| format!("yes, {}", h.words()))
         );
     }
     let mut variants: Vec<&str> = Vec::new();
@@ -228,7 +301,8 @@ pub fn summary(seps: &[Separation]) -> String {
     md += "\n";
     for v in variants {
         let mut named: Vec<&Separation> = seps.iter().filter(|s| s.variant == v && s.separates).collect();
-        named.sort_by(|a, b| (b.a - 0.5).abs().total_cmp(&(a.a - 0.5).abs()));
+        let size = |s: &Separation| (s.a - 0.5).abs().max((s.a_far - 0.5).abs());
+        named.sort_by(|a, b| size(b).total_cmp(&size(a)));
         let failed = seps.iter().find(|s| s.variant == v).map_or(0, |s| s.failed);
         md += &match (failed, named.is_empty()) {
             (0, _) => format!("- {v}: no run failed.\n"),
@@ -237,7 +311,7 @@ pub fn summary(seps: &[Separation]) -> String {
             ),
             (_, false) => format!(
                 "- {v}: {failed} runs failed, separated by {}.\n",
-                named.iter().map(|s| format!("{} (A = {:.2})", s.param, s.a)).collect::<Vec<_>>().join(", ")
+                named.iter().map(|s| format!("{} ({})", s.param, s.effect())).collect::<Vec<_>>().join(", ")
             ),
         };
     }
@@ -261,5 +335,25 @@ mod tests {
         let s: Vec<f64> = (0..200).map(|k| k as f64 / 200.0).collect();
         let (a, p) = mann_whitney(&f, &s);
         assert!(a > 0.7 && p < 1e-10, "{a} {p}");
+    }
+
+    #[test]
+    fn failures_at_both_ends_separate_by_their_distance_from_the_middle() {
+        // an offset drawn on [−1, 1): the 200 runs within ±0.5 settle, the 200 beyond fail at both
+        // ends. The shift test sees nothing (the failures' ranks straddle the settled ones': A = 1/2
+        // exactly by symmetry), every failure lies farther from the median 0 than every settled run:
+        // A_far = 1.
+        let values: Vec<(f64, OutcomeClass)> = (0..400)
+            .map(|k| {
+                let x = -1.0 + (k as f64 + 0.5) / 200.0;
+                (x, if x.abs() < 0.5 { OutcomeClass::Settled } else { OutcomeClass::LimitCycle })
+            })
+            .collect();
+        let d = Draws { variant: "v".into(), param: "sensors.u_offset_a_v".into(), relative: false, values };
+        let s = &separations(&[d])[0];
+        assert!((s.a - 0.5).abs() < 1e-12 && s.p > 0.99, "shift: A = {} p = {}", s.a, s.p);
+        assert!((s.a_far - 1.0).abs() < 1e-12 && s.p_far < 1e-30, "distance: A_far = {} p = {}", s.a_far, s.p_far);
+        assert_eq!(s.how, Some(Side::Far));
+        assert!(summary(std::slice::from_ref(s)).contains("yes, failures far from the middle"));
     }
 }
