@@ -180,8 +180,8 @@ pub fn separations(draws: &[Draws]) -> Vec<Separation> {
             let (a_far, p_far) = mann_whitney(&far(&f), &far(&s));
             let level = ALPHA / (2.0 * per_variant(&d.variant));
             let passes = |a: f64, p: f64| p < level && (a - 0.5).abs() >= MIN_EFFECT;
-            let shift = passes(a, p).then(|| if a > 0.5 { Side::High } else { Side::Low });
-            let spread = passes(a_far, p_far).then(|| if a_far > 0.5 { Side::Far } else { Side::Near });
+            let shift = passes(a, p).then_some(if a > 0.5 { Side::High } else { Side::Low });
+            let spread = passes(a_far, p_far).then_some(if a_far > 0.5 { Side::Far } else { Side::Near });
             let how = match (shift, spread) {
                 (Some(x), Some(y)) => Some(if (a_far - 0.5).abs() > (a - 0.5).abs() { y } else { x }),
                 (x, y) => x.or(y),
