@@ -224,6 +224,15 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
         (n, format!("cpu: 256 blocks of {lanes} lanes per thread × {threads} threads (within 4096–65536)"))
     }
 
+    /// Its own batch hint: at the default batch size one chunk is the batch (the blocks form as
+    /// before); a larger `--batch-size` runs in chunks of it, so a batch of 2^18 holds 2^18 outcomes
+    /// and one chunk's configurations and instances. `MRASWEEP_CHUNK=N` sets it (the tests' way to
+    /// run many chunks per batch; no bit of any outcome changes).
+    fn chunk_hint(&self) -> Option<usize> {
+        let asked = std::env::var("MRASWEEP_CHUNK").ok().and_then(|v| v.parse::<usize>().ok()).filter(|n| *n > 0);
+        Some(asked.unwrap_or(self.batch_hint().0 as usize))
+    }
+
     fn uses_host_threads(&self) -> bool {
         true
     }

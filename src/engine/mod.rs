@@ -66,6 +66,14 @@ pub trait Engine {
     fn batch_hint(&self) -> (u64, String) {
         (4096, "the default for an engine without a rule".into())
     }
+    /// The most jobs this engine wants per `run` inside a study's batch, where it streams: the study
+    /// feeds it a batch in chunks of this many, each expanded to its configurations just before it
+    /// runs, so a batch in flight costs its outcomes rather than its configurations and instances.
+    /// `None` (the default): the whole batch in one `run` (a GPU's dispatch). Chunks change no bit of
+    /// any outcome (each instance's outcome is its own: tests/blocks.rs).
+    fn chunk_hint(&self) -> Option<usize> {
+        None
+    }
     /// Whether the engine computes on the host's worker threads (rayon): then host work beside it
     /// (formatting results) runs on its own thread rather than in parallel.
     fn uses_host_threads(&self) -> bool {

@@ -1,6 +1,11 @@
-//! A run's batches through the engine: expanded ahead, simulated, written behind by a writer
-//! thread, each counted in the manifest once it is durable; a resumed run skips the batches its
-//! folder holds.
+//! A run's batches through the engine: expanded, simulated, written behind by a writer thread, each
+//! counted in the manifest once it is durable; a resumed run skips the batches its folder holds.
+//!
+//! What a batch costs in flight: its instances' ids and outcomes. An engine that streams
+//! ([`crate::engine::Engine::chunk_hint`], the CPU engines) is fed the batch in chunks, each expanded
+//! to its configurations just before it runs and dropped after; an engine that takes the whole batch
+//! at once (a GPU's dispatch) gets it expanded ahead, while the batch before it simulates. The writer
+//! expands each row's inputs again from its id.
 
 use super::dataset::{DatasetError, ResultsWriter};
 use super::error::StudyError;
@@ -9,7 +14,8 @@ use super::manifest::{Manifest, RunError, RunProgress, out_err};
 use super::refine_plan::Criterion;
 use super::results::Cell;
 use super::row::cells;
-use crate::engine::{Engine, Job, JobResult};
+use crate::engine::{Engine, Job};
+use crate::model::Outcome;
 use std::path::Path;
 use std::time::Instant;
 
@@ -37,8 +43,8 @@ pub struct Pipeline<'a> {
     pub(super) steps_max: u64,
 }
 
-/// A batch on its way to the writer: its run-wide number, its instances and their outcomes.
-type Written = (u64, Vec<InstanceSpec>, Vec<JobResult>);
+/// A batch on its way to the writer: its run-wide number, its instances' ids and their outcomes.
+type Written = (u64, Vec<u64>, Vec<Outcome>);
 
 impl Pipeline<'_> {
     pub(super) fn write_manifest(&self) -> Result<(), RunError> {
@@ -89,6 +95,8 @@ impl Pipeline<'_> {
         let out = self.out;
         let end = Batches { first, n: n_batches, last };
         let expand = |b: u64| expand_batch(plan, batch_ids(b));
+        // a streaming engine's chunk; `None`: the whole batch, expanded ahead
+        let chunk = self.engine.chunk_hint();
         let mut values: Vec<(u64, bool)> = Vec::new();
         let results = self.results.take().expect("the results writer");
         let parallel = !self.engine.uses_host_threads();
@@ -96,20 +104,31 @@ impl Pipeline<'_> {
             let (to_writer, batches) = std::sync::mpsc::sync_channel::<Written>(1);
             let (to_main, acks) = std::sync::mpsc::channel::<Result<Ack, DatasetError>>();
             let writer = scope.spawn(move || write_batches(results, plan, parallel, batches, to_main));
-            let mut next = Some(expand(held)).transpose()?;
+            let mut next = if chunk.is_none() { Some(expand(held)).transpose()? } else { None };
             for b in held..n_batches {
-                let (specs, expand_s) = next.take().expect("expanded ahead");
-                self.manifest.timings.expand_s += expand_s;
-                let ahead = (b + 1 < n_batches).then(|| scope.spawn(move || expand(b + 1)));
-                let outcomes = self.simulate(&specs)?;
-                if let Some(c) = criterion {
-                    values
-                        .extend(specs.iter().zip(&outcomes).map(|(s, r)| (s.id, c.holds_outcome(&r.outcome, &s.cfg))));
-                }
-                if let Some(h) = ahead {
-                    next = Some(h.join().expect("the expansion thread")?);
-                }
-                if to_writer.send((first + b, specs, outcomes)).is_err() {
+                let (ids, outcomes) = match chunk {
+                    None => {
+                        let (specs, expand_s) = next.take().expect("expanded ahead");
+                        self.manifest.timings.expand_s += expand_s;
+                        let ahead = (b + 1 < n_batches).then(|| scope.spawn(move || expand(b + 1)));
+                        let outcomes = self.simulate(&specs, criterion, &mut values)?;
+                        if let Some(h) = ahead {
+                            next = Some(h.join().expect("the expansion thread")?);
+                        }
+                        (specs.iter().map(|s| s.id).collect::<Vec<u64>>(), outcomes)
+                    }
+                    Some(n) => {
+                        let ids = batch_ids(b);
+                        let mut outcomes = Vec::with_capacity(ids.len());
+                        for part in ids.chunks(n.max(1)) {
+                            let (specs, expand_s) = expand_batch(plan, part.to_vec())?;
+                            self.manifest.timings.expand_s += expand_s;
+                            outcomes.extend(self.simulate(&specs, criterion, &mut values)?);
+                        }
+                        (ids, outcomes)
+                    }
+                };
+                if to_writer.send((first + b, ids, outcomes)).is_err() {
                     break; // the writer stopped on an error: its acknowledgement says which
                 }
                 if self.abort_after.is_some() {
@@ -149,8 +168,14 @@ impl Pipeline<'_> {
         held
     }
 
-    /// Simulates one batch on the engine, reporting its progress as it goes.
-    fn simulate(&mut self, specs: &[InstanceSpec]) -> Result<Vec<JobResult>, RunError> {
+    /// Simulates a batch (or a streaming engine's chunk of one) on the engine, reporting its progress
+    /// as it goes; with `criterion`, records for each instance whether it holds.
+    fn simulate(
+        &mut self,
+        specs: &[InstanceSpec],
+        criterion: Option<&Criterion>,
+        values: &mut Vec<(u64, bool)>,
+    ) -> Result<Vec<Outcome>, RunError> {
         let plan = self.plan;
         let t1 = Instant::now();
         let jobs: Vec<Job> =
@@ -168,7 +193,10 @@ impl Pipeline<'_> {
         let outcomes = self.engine.run(&jobs, 0, &mut |d, _| progress(report(d)))?;
         self.manifest.timings.simulate_s += t1.elapsed().as_secs_f64();
         self.done_steps += jobs.iter().map(|j| crate::model::start_sequence::run_steps(j.cfg)).sum::<u64>();
-        Ok(outcomes)
+        if let Some(c) = criterion {
+            values.extend(specs.iter().zip(&outcomes).map(|(s, r)| (s.id, c.holds_outcome(&r.outcome, &s.cfg))));
+        }
+        Ok(outcomes.into_iter().map(|r| r.outcome).collect())
     }
 
     /// A written batch: counted in the manifest (written before anything else counts it), reported,
@@ -230,7 +258,8 @@ fn expand_batch(plan: &Plan, ids: Vec<u64>) -> Result<(Vec<InstanceSpec>, f64), 
 }
 
 /// The writer thread: each batch's rows appended to the results and synced, then acknowledged;
-/// stops at the first error (its acknowledgement carries it) and hands the writer back. Beside a GPU
+/// stops at the first error (its acknowledgement carries it) and hands the writer back. Each row's
+/// inputs are expanded again from its id (as deterministic as the first time). Beside a GPU
 /// (`parallel`) the host's cores are free: rows are formatted in parallel, in chunks; beside the CPU
 /// engine the writer is one thread sharing the cores with the simulation.
 fn write_batches(
@@ -242,25 +271,26 @@ fn write_batches(
 ) -> ResultsWriter {
     use rayon::prelude::*;
     let types = super::row::layout(plan);
-    let format = |(s, r): (&InstanceSpec, &JobResult)| -> Result<(Vec<u8>, Vec<Cell>), DatasetError> {
-        let c = cells(s, &r.outcome, &types);
+    let spec = |id: u64| plan.instance(id).expect("an instance that expanded for the engine expands again");
+    let format = |(id, o): (&u64, &Outcome)| -> Result<(Vec<u8>, Vec<Cell>), DatasetError> {
+        let c = cells(&spec(*id), o, &types);
         let (mut line, mut scratch) = (Vec::with_capacity(512), String::new());
         super::dataset::format_row(&c, &mut line, &mut scratch)?;
         Ok((line, c))
     };
-    for (batch, specs, outcomes) in batches {
+    for (batch, ids, outcomes) in batches {
         let t = Instant::now();
         let wrote = if parallel {
-            specs.chunks(4096).zip(outcomes.chunks(4096)).try_for_each(|(s, o)| {
+            ids.chunks(4096).zip(outcomes.chunks(4096)).try_for_each(|(s, o)| {
                 let rows: Vec<_> = s.par_iter().zip(o).map(format).collect::<Result<_, _>>()?;
                 rows.iter().try_for_each(|(line, c)| results.push_formatted(line, c))
             })
         } else {
-            specs.iter().zip(&outcomes).try_for_each(|(s, r)| results.push(&cells(s, &r.outcome, &types)))
+            ids.iter().zip(&outcomes).try_for_each(|(id, o)| results.push(&cells(&spec(*id), o, &types)))
         }
         .and_then(|_| results.sync());
         let failed = wrote.is_err();
-        let instances = specs.len() as u64;
+        let instances = ids.len() as u64;
         let ack = wrote.map(|bytes| Ack { batch, bytes, instances, write_s: t.elapsed().as_secs_f64() });
         if to_main.send(ack).is_err() || failed {
             break;
