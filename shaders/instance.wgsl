@@ -88,10 +88,10 @@ fn scenario_step(k: u32) -> vec2<f32> {
 
 // The observer's speed estimate ω̂_e (Instance::w_e_hat).
 fn w_e_hat() -> f32 {
-    if (P.observer == OBSERVER_REDUCED_ORDER) {
+    if (observer_kind() == OBSERVER_REDUCED_ORDER) {
         return S.ro.w_e_hat;
     }
-    if (P.observer == OBSERVER_FULL_ORDER_KUBOTA || P.observer == OBSERVER_FULL_ORDER_STABILISED) {
+    if (observer_kind() == OBSERVER_FULL_ORDER_KUBOTA || observer_kind() == OBSERVER_FULL_ORDER_STABILISED) {
         return S.fo.w_e_filt;
     }
     return S.mras.w_e_hat;
@@ -104,7 +104,7 @@ fn one_flux_observer_step(k: u32, i_meas: vec2<f32>) -> Observation {
     let i_mean = (S.i_meas_prev + i_meas) * 0.5;
     var psi: vec2<f32>;
     var w_sync: f32;
-    if (P.observer == OBSERVER_REDUCED_ORDER) {
+    if (observer_kind() == OBSERVER_REDUCED_ORDER) {
         psi = reduced_order_step(S.u_meas_prev, S.i_meas_prev, i_meas, P.t_s);
         w_sync = L.ro_w_s;
     } else {
@@ -126,7 +126,7 @@ fn one_flux_observer_step(k: u32, i_meas: vec2<f32>) -> Observation {
 
 // holds a one-flux observer's speed estimate at w_e (Instance::one_flux_hold)
 fn one_flux_hold(w_e: f32) {
-    if (P.observer == OBSERVER_REDUCED_ORDER) {
+    if (observer_kind() == OBSERVER_REDUCED_ORDER) {
         reduced_order_hold(w_e);
     } else {
         full_order_hold(w_e);
@@ -137,7 +137,7 @@ fn one_flux_hold(w_e: f32) {
 // model, the speed MRAS (held by the start-up aid while it holds), the T_r law. A second observer
 // is a second arm here (and in w_e_hat), with its own model file and WGSL twin.
 fn observer_step(k: u32, i_meas: vec2<f32>, inj_sin: f32, w_ref: f32) -> Observation {
-    if (P.observer != OBSERVER_MRAS) {
+    if (observer_kind() != OBSERVER_MRAS) {
         return one_flux_observer_step(k, i_meas);
     }
     let t_s = P.t_s;

@@ -1,6 +1,6 @@
-//! Kernel variants: the discrete choices of an instance (controller mode, field angle, integrator,
-//! its compensation, T_r law, normalisation, start-up aid, which sensors are noisy, how many profile
-//! changes, tracing) are WGSL
+//! Kernel variants: the discrete choices of an instance (controller mode, field angle, observer,
+//! integrator, its compensation, T_r law, normalisation, start-up aid, which sensors are noisy, how
+//! many profile changes, tracing) are WGSL
 //! pipeline-overridable constants. Instances that share them run on one pipeline, compiled once per
 //! engine; the compiler removes the code of every choice not taken. Groups with too little work to
 //! repay a compilation share one generic pipeline that reads the choices per instance.
@@ -94,4 +94,7 @@ choices! {
     startup_kind(): "STARTUP", code = "P.startup.kind", |p: &GpuParams| p.startup.kind;
     /// the integrator's compensation
     comp_kind(): "COMP_KIND", code = "P.vm.comp.kind", |p: &GpuParams| p.vm.comp.kind;
+    /// `observer.kind` (a one-flux observer's code is a fifth of the shader: as runtime data every
+    /// instance paid for all four observers on lavapipe)
+    observer_kind(): "OBSERVER_KIND", code = "P.observer", |p: &GpuParams| p.observer;
 }
