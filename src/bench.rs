@@ -51,6 +51,13 @@ pub fn run_bench(
         let jobs: Vec<Job> = (0..n).map(|_| Job { cfg: &cfg, replay: &empty, trace: false }).collect();
         let mut cpu_rate = None;
         for (b, e) in engines.iter_mut() {
+            // a GPU engine compiles the pipelines a batch specialises on (by its size, Variant) at
+            // its first run of that batch, and lavapipe JIT-compiles inside the timed dispatch: the
+            // warm-up instance above compiled only the generic pipeline, so a size runs once untimed
+            // first (measured: 1.1e7 on a cold Mesa shader cache against 3.7e7 warm)
+            if matches!(b, Backend::Gpu | Backend::Auto) {
+                e.run(&jobs, 0, &mut |_, _| {})?;
+            }
             let t0 = Instant::now();
             e.run(&jobs, 0, &mut |_, _| {})?;
             let wall_s = t0.elapsed().as_secs_f64();
