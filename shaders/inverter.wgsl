@@ -56,18 +56,18 @@ fn delayed(u_cmd: vec2<f32>) -> vec2<f32> {
 }
 
 fn modulator_reference(u_cmd: vec2<f32>, i_meas: vec2<f32>) -> vec2<f32> {
-    if (P.inverter.averaged != 0u && P.inverter.comp != 0u) {
+    if (inverter_averaged() && P.inverter.comp != 0u) {
         return u_cmd + estimated_error(i_meas);
     }
     return u_cmd;
 }
 
 fn output_voltage(u_mod: vec2<f32>, i_s: vec2<f32>) -> vec2<f32> {
-    if (P.inverter.averaged == 0u) {
+    if (!inverter_averaged()) {
         return u_mod;
     }
     var signed = signed_error(i_s, P.inverter.u_e_v, P.inverter.inv_band);
-    if (P.inverter.ripple != 0u) {
+    if (inverter_ripple()) {
         // a band below 1 µA is the sign itself
         let inv = vec3<f32>(1.0) / max(ripple_bands(duties(u_mod, P.inverter.inv_u_dc), P.inverter.ripple_scale_a), vec3<f32>(1e-6));
         signed = signed_error_banded(i_s, P.inverter.u_e_v, inv);
@@ -77,7 +77,7 @@ fn output_voltage(u_mod: vec2<f32>, i_s: vec2<f32>) -> vec2<f32> {
 }
 
 fn reconstructed_voltage(u_cmd: vec2<f32>, i_meas: vec2<f32>) -> vec2<f32> {
-    if (P.inverter.averaged != 0u && P.inverter.comp == 0u) {
+    if (inverter_averaged() && P.inverter.comp == 0u) {
         return u_cmd - estimated_error(i_meas);
     }
     return u_cmd;

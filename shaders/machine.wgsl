@@ -3,14 +3,14 @@
 // PlantState (i_s, psi_r, psi_s: vec2<f32>; w_m) is generated from src/model/machine.rs (`PlantSaved`).
 
 fn torque(x: PlantState) -> f32 {
-    if (P.plant.saturated != 0u) {
+    if (plant_saturated()) {
         return 1.5 * P.plant.pole_pairs * cross(x.psi_s, x.i_s);
     }
     return P.plant.torque_gain * cross(x.psi_r, x.i_s);
 }
 
 fn stator_flux(x: PlantState) -> vec2<f32> {
-    if (P.plant.saturated != 0u) {
+    if (plant_saturated()) {
         return x.psi_s;
     }
     return x.i_s * P.plant.sigma_l_s_h + x.psi_r * P.plant.l_m_over_l_r;
@@ -96,7 +96,7 @@ fn saturated_rk4_step(x: PlantState, u_s: vec2<f32>, t_load_nm: f32, h: f32, bra
 }
 
 fn plant_rk4_step(x: PlantState, u_s: vec2<f32>, t_load_nm: f32, h: f32, braked: bool) -> PlantState {
-    if (P.plant.saturated != 0u) {
+    if (plant_saturated()) {
         return saturated_rk4_step(x, u_s, t_load_nm, h, braked);
     }
     let half = h * 0.5;

@@ -1,6 +1,7 @@
 //! Kernel variants: the discrete choices of an instance (controller mode, field angle, observer,
 //! integrator, its compensation, T_r law, normalisation, start-up aid, which sensors are noisy, how
-//! many profile changes, tracing) are WGSL
+//! many profile changes, the saturated plant, the averaged inverter and its ripple band, tracing)
+//! are WGSL
 //! pipeline-overridable constants. Instances that share them run on one pipeline, compiled once per
 //! engine; the compiler removes the code of every choice not taken. Groups with too little work to
 //! repay a compilation share one generic pipeline that reads the choices per instance.
@@ -97,4 +98,11 @@ choices! {
     /// `observer.kind` (a one-flux observer's code is a fifth of the shader: as runtime data every
     /// instance paid for all four observers on lavapipe)
     observer_kind(): "OBSERVER_KIND", code = "P.observer", |p: &GpuParams| p.observer;
+    /// `machine.saturation` (the saturated plant is a second RK4 step: as runtime data lavapipe ran
+    /// both plants for every instance, 6.4e7 → 4.3e7 instance-steps/s at the commit that added it)
+    plant_saturated(): "PLANT_SATURATED", flag = "P.plant.saturated != 0u", |p: &GpuParams| (p.plant.saturated != 0) as u32;
+    /// `inverter.model = averaged`
+    inverter_averaged(): "INVERTER_AVERAGED", flag = "P.inverter.averaged != 0u", |p: &GpuParams| (p.inverter.averaged != 0) as u32;
+    /// `inverter.ripple_band`
+    inverter_ripple(): "INVERTER_RIPPLE", flag = "P.inverter.ripple != 0u", |p: &GpuParams| (p.inverter.ripple != 0) as u32;
 }
