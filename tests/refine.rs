@@ -109,15 +109,7 @@ fn an_interrupted_or_sharded_refinement_gives_the_results_of_one_run() {
     // the refinement's criterion judged chunk by chunk: batches of 8 fed to the engine in chunks
     // of 3 refine the same cells
     let chunked = dir.join("chunked");
-    let st = bin()
-        .arg("run")
-        .arg(&s)
-        .args(["--backend", "cpu", "--batch-size", "8", "--progress", "none", "--out"])
-        .arg(&chunked)
-        .env("MRASWEEP_CHUNK", "3")
-        .output()
-        .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    crate::support::run_cpu_env(&s, &chunked, &["--batch-size", "8"], &[("MRASWEEP_CHUNK", "3")]);
     assert_eq!(read(&chunked.join("results.csv")), whole, "chunks of 3");
     let m: serde_json::Value = serde_json::from_str(&read(&dir.join("whole/manifest.json"))).unwrap();
     let rounds: Vec<u64> = m["refine"]["rounds"].as_array().unwrap().iter().map(|r| r.as_u64().unwrap()).collect();

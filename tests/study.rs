@@ -164,15 +164,7 @@ fn an_interrupted_run_resumes_to_the_uninterrupted_result() {
     // one batch fed to the CPU engine in chunks of 3 (each expanded just before it runs, the rows
     // expanded again by the writer) gives the same rows
     let chunked = dir.join("chunked");
-    let st = bin()
-        .arg("run")
-        .arg(&study)
-        .args(["--backend", "cpu", "--batch-size", "1000", "--progress", "none", "--out"])
-        .arg(&chunked)
-        .env("MRASWEEP_CHUNK", "3")
-        .output()
-        .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    crate::support::run_cpu_env(&study, &chunked, &["--batch-size", "1000"], &[("MRASWEEP_CHUNK", "3")]);
     assert_eq!(std::fs::read_to_string(chunked.join("results.csv")).unwrap(), whole, "chunks of 3");
     let names: Vec<String> =
         std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();

@@ -32,8 +32,23 @@ pub fn fresh_dir(prefix: &str, name: &str) -> std::path::PathBuf {
 
 /// `mrasweep run STUDY --backend cpu --out OUT EXTRA...`, which must succeed.
 pub fn run_cpu(study: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
-    let st = bin().arg("run").arg(study).args(["--backend", "cpu", "--out"]).arg(out).args(extra).output().unwrap();
-    assert!(st.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&st.stderr));
+    run_cpu_env(study, out, extra, &[])
+}
+
+/// [`run_cpu`] with environment variables set for the run (e.g. `MRASWEEP_CHUNK`).
+pub fn run_cpu_env(
+    study: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+    env: &[(&str, &str)],
+) -> std::process::Output {
+    let mut c = bin();
+    c.arg("run").arg(study).args(["--backend", "cpu", "--out"]).arg(out).args(extra);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let st = c.output().unwrap();
+    assert!(st.status.success(), "{extra:?} {env:?}: {}", String::from_utf8_lossy(&st.stderr));
     st
 }
 
