@@ -185,9 +185,7 @@ impl<T: Real> FullOrder<T> {
             ki: T::lit(ki),
             t_scale: T::lit(1.0 / k),
             psi_floor2: T::lit((EPS_FLUX_FLOOR * k * cfg.controller.psi_r_ref_wb).powi(2)),
-            filter_step: T::lit(
-                -(-2.0 * std::f64::consts::PI * cfg.observer.fo_speed_filter_hz * cfg.sim.t_s_s).exp_m1(),
-            ),
+            filter_step: T::lit(super::reduced_order::lowpass_step(cfg.observer.fo_speed_filter_hz, cfg.sim.t_s_s)),
             psi_s: Vec2::zero(),
             psi_rr: Vec2::zero(),
             integral: T::zero(),

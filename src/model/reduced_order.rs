@@ -35,6 +35,13 @@ use crate::params::Config;
 /// the inverse-Γ scale).
 pub const SLIP_FLUX_FLOOR: f64 = 0.1;
 
+/// The step `1 − e^{−2π·f·T_s}` of a first-order low-pass at `f_hz` sampled exactly at `t_s_s` (the
+/// one-flux observers' speed filters).
+pub fn lowpass_step(f_hz: f64, t_s_s: f64) -> f64 {
+    let w = 2.0 * std::f64::consts::PI * f_hz;
+    -(-w * t_s_s).exp_m1()
+}
+
 /// The angle from `a` to `b` (rad) by its half-angle tangent `t = (a × b)/(|a||b| + a·b)`,
 /// `θ = 2·atan t`, the arctangent as its series to t⁹ (|t| ≤ 0.05 at 1000 rad/s and 100 µs:
 /// error below 1e-12; clamped to |t| ≤ 1). Zero while either vector is zero.
@@ -86,7 +93,6 @@ impl<T: Real> ReducedOrder<T> {
         let k = n.l_m_h / n.l_r_h;
         let l_mm = n.l_m_h * k;
         let alpha = 1.0 / n.t_r_hat0_s;
-        let w_o = 2.0 * std::f64::consts::PI * o.ro_speed_bw_hz;
         Self {
             r_s_ohm: T::lit(n.r_s_ohm),
             r_rr_ohm: T::lit(alpha * l_mm),
@@ -94,7 +100,7 @@ impl<T: Real> ReducedOrder<T> {
             alpha: T::lit(alpha),
             gain_alpha: T::lit(o.ro_gain_alpha),
             gain_speed: T::lit(o.ro_gain_speed),
-            speed_step: T::lit(-(-w_o * cfg.sim.t_s_s).exp_m1()),
+            speed_step: T::lit(lowpass_step(o.ro_speed_bw_hz, cfg.sim.t_s_s)),
             t_scale: T::lit(1.0 / k),
             psi_floor_wb: T::lit(SLIP_FLUX_FLOOR * k * cfg.controller.psi_r_ref_wb),
             psi_rr: Vec2::zero(),
