@@ -40,20 +40,25 @@ fn matched_step(y0_in: vec2<f32>, y1_in: vec2<f32>, x: vec2<f32>) -> MatchedOut 
 
 // One step: returns (increment of T̂_r, 1 if the lane adapts else 0).
 fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: vec2<f32>, w_f: f32, open: bool, w_err: f32,
-                    t_r_hat: f32, t_s: f32, l_m_h: f32, enabled: bool) -> vec2<f32> {
+                    t_r_hat: f32, t_s: f32, enabled: bool) -> vec2<f32> {
     let axis = unit_or_alpha(select(psi_i, psi_v, P.trid.corr.axis_voltage != 0u));
-    // 1. eq (8) and its sensitivity, the same zero-order hold
-    let l_m_i_sm = l_m_h * dot(i_mean, axis);
-    let d = exp_small(-t_s / t_r_hat);
-    S.trid.corr.s = d * S.trid.corr.s + d * (t_s / (t_r_hat * t_r_hat)) * (S.trid.corr.p - l_m_i_sm);
-    S.trid.corr.p = d * S.trid.corr.p + (1.0 - d) * l_m_i_sm;
+    // 1. eq (8) and its sensitivity, the same zero-order hold, on the injection's model
+    let i_sm = dot(i_mean, axis) - P.trid.corr.i_0;
+    let u = P.trid.corr.g_in * i_sm;
+    let t_inc = P.trid.corr.kappa * t_r_hat;
+    let d = exp_small(-t_s / t_inc);
+    S.trid.corr.s = d * S.trid.corr.s + d * (t_s / (t_inc * t_inc)) * (S.trid.corr.p - u);
+    S.trid.corr.p = d * S.trid.corr.p + (1.0 - d) * u;
     // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
-    //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them)
+    //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them);
+    //    the voltage model subtracts its own leakage flux, the model carries the injection's
     let leak = i_s * (P.vm.l_r_over_l_m * P.vm.sigma_l_s_h);
-    let flux = matched_step(S.trid.corr.flux_path.y[0], S.trid.corr.flux_path.y[1], axis * S.trid.corr.p + leak);
+    let leak_model = leak + axis * (P.trid.corr.d_sigma * (dot(i_s, axis) - P.trid.corr.i_0));
+    let model = axis * (S.trid.corr.p + P.trid.corr.p_0) + leak_model;
+    let flux = matched_step(S.trid.corr.flux_path.y[0], S.trid.corr.flux_path.y[1], model);
     S.trid.corr.flux_path.y[0] = flux.y0;
     S.trid.corr.flux_path.y[1] = flux.y1;
-    let sens = matched_step(S.trid.corr.sens_path.y[0], S.trid.corr.sens_path.y[1], axis * S.trid.corr.s);
+    let sens = matched_step(S.trid.corr.sens_path.y[0], S.trid.corr.sens_path.y[1], axis * (S.trid.corr.s * P.trid.corr.kappa));
     S.trid.corr.sens_path.y[0] = sens.y0;
     S.trid.corr.sens_path.y[1] = sens.y1;
     let psi_vm = compensate(flux.z, w_f, open) - leak;
@@ -66,7 +71,7 @@ fn correlation_step(psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s: 
     let e = e_bp.y;
     let g = g_bp.y;
     // 4. normalisation; while the steady-state gate holds, the power eq (8) predicts for the injection
-    let wt = P.trid.corr.w_inj * t_r_hat;
+    let wt = P.trid.corr.w_inj * t_inc;
     let amp = P.trid.corr.gate_num / (1.0 + wt * wt);
     let m_inj = 0.5 * amp * amp;
     let steady = P.trid.corr.gate_w_rad_s >= abs(w_err);

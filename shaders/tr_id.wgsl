@@ -25,7 +25,7 @@ fn tr_id_step(k: u32, psi_v: vec2<f32>, psi_i: vec2<f32>, i_mean: vec2<f32>, i_s
     } else if (tr_method() == TRID_CORRELATION) {
         let floor = P.trid.freeze_flux_wb * P.trid.freeze_flux_wb;
         let enabled = learning && norm2(psi_v) > floor && norm2(psi_i) > floor;
-        let r = correlation_step(psi_v, psi_i, i_mean, i_s, w_f, open, w_err, S.trid.t_r_hat_s, t_s, P.trid.l_m_h, enabled);
+        let r = correlation_step(psi_v, psi_i, i_mean, i_s, w_f, open, w_err, S.trid.t_r_hat_s, t_s, enabled);
         if (r.y != 0.0) {
             adapted = true;
             S.trid.t_r_hat_s = min(max(S.trid.t_r_hat_s + r.x, P.trid.t_r_min_s), P.trid.t_r_max_s);

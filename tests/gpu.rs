@@ -168,6 +168,19 @@ fn gpu_traces_match_the_f64_reference() {
                 "inverter.ripple_band=true",
             ][..],
         ),
+        // the correlation T_r law with the drive's own saturation model on the saturating machine
+        // (its injection model's operating point and incremental circuit), T̂_r0 20 % off
+        (
+            "paper-working-corr",
+            &[
+                "sim.t_end_s=2.0",
+                "scenario.load_changes=[]",
+                "scenario.speed_changes=[]",
+                "machine.saturation=true",
+                "nominal.saturation=true",
+                "nominal.t_r_hat0_s=0.0717",
+            ][..],
+        ),
     ] {
         let c = cfg(preset, sets);
         let a = trace_of(&mut CpuEngine::<f64>::new(), &c);
@@ -182,6 +195,7 @@ fn gpu_traces_match_the_f64_reference() {
                 (ra.psi_r_mag_wb, rb.psi_r_mag_wb, 0.45, "|ψ_r|"),
                 (ra.psi_v_mag_wb, rb.psi_v_mag_wb, 0.45, "|ψ_v|"),
                 (ra.i_alpha_a, rb.i_alpha_a, 6.0, "i_α"),
+                (ra.t_r_hat_s, rb.t_r_hat_s, 0.0896, "T̂_r"),
             ] {
                 assert!(
                     (x - y).abs() <= 0.005 * scale * if what == "i_α" { 2.0 } else { 1.0 },

@@ -154,3 +154,34 @@ fn the_correlation_law_is_biased_by_an_l_m_error_as_its_fixed_point_predicts() {
         );
     }
 }
+
+/// `studies/tr-law-saturation.toml` at its most saturated cells (the shipped curve, β = 1.81 /Wb,
+/// T_r = 0.075 s, unloaded and at rated load): with the table alone the law's injection sees the
+/// machine's incremental inductance, a third of the secant one, and T̂_r ends far above the plant's
+/// T_r; with the drive's own curve (`nominal.saturation`) it ends within the law's own bias on the
+/// linear machine (−0.1 … −2.1 % on these cells at β = 0). The plant's T_r is a number the law never sees.
+#[test]
+fn with_its_own_saturation_model_the_correlation_law_finds_t_r_on_a_saturating_machine() {
+    use crate::support::{fresh_dir, run_cpu};
+    use mrasweep::study::results::Table;
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/tr-law-saturation.toml")).unwrap();
+    let small = text
+        .replace("values = [0.0, 1.2, 1.5, 1.65, 1.81]", "values = [1.81]")
+        .replace("values = [0.075, 0.156]", "values = [0.075]");
+    let dir = fresh_dir("trid", "saturation");
+    let study = dir.join("tr-law-saturation.toml");
+    std::fs::write(&study, &small).unwrap();
+    run_cpu(&study, &dir.join("out"), &[]);
+    let t = Table::read(&dir.join("out/results.csv"), &|_| true).unwrap();
+    assert_eq!(t.len(), 8);
+    let (variant, err) = (t.col("variant").unwrap(), t.col("t_r_err_pct").unwrap());
+    for n in 0..t.len() {
+        let (v, e) = (t.cell(n, variant), t.num(n, err));
+        match v.as_ref() {
+            "table" => assert!(e > 50.0, "{v}: {e:+.1} %"),
+            "drive-curve" => assert!(e.abs() < 3.0, "{v}: {e:+.1} %"),
+            _ => {}
+        }
+    }
+    assert_eq!((0..t.len()).filter(|&n| ["table", "drive-curve"].contains(&t.cell(n, variant).as_ref())).count(), 4);
+}

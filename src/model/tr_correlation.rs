@@ -152,6 +152,15 @@ pub fn injection_window_check(cfg: &Config) -> Option<(Option<InjectionFault>, S
         cfg.trid.corr_tau_s,
         gate_w_rad_s(cfg)
     );
+    if cfg.nominal.saturation {
+        let ratio = sensitivity_per_amp(cfg, false) / sensitivity_per_amp(cfg, true);
+        s += &format!(
+            "; with the drive's curve the law's sensitivity at T̂_r0 is {:.2} × the table's: {:.3} A gives the table's at {} A",
+            1.0 / ratio,
+            ratio * cfg.trid.inj_amp_a,
+            cfg.trid.inj_amp_a
+        );
+    }
     let kind = if cfg.trid.inj_amp_a <= 0.0 {
         s += " — WARNING: no injection, the law holds T̂_r";
         Some(InjectionFault::NoInjection)
@@ -219,6 +228,78 @@ pub fn inductance_bias_first_order(cfg: &Config) -> f64 {
     1.0 + (a_hat - a) / a - 2.0 * (sl - sl_hat) / a
 }
 
+/// What the law's model says the injected `i_sM` does to the stator flux along the axis, on the
+/// rotor-flux scale (`k = L̂_r/L̂_m`): `k·[a·i_0 + σL_s·i_0] + k·[a_inc/(1 + s·κT̂_r) + σ_inc]·(i_sM − i_0)`.
+/// Without the drive's curve (`nominal.saturation = false`) it is eq (8) as it stands, `a_inc = a`,
+/// `σ_inc = σL_s`, `κ = 1`, the operating point at 0. With it (docs/method.md §3.5, "The drive's
+/// saturation model"), the small-signal Γ circuit along the flux at the drive's operating point —
+/// the no-load stator flux of ψ_r*, `ψ_op = (L̂_s/L̂_m)·ψ_r*` — with the curve's incremental
+/// inductance `L_inc = dψ_s/di_m` in place of the secant `L_M`, the leakage `L_σ` and `R_R` kept:
+/// `a_inc = L_inc²/(L_inc + L_σ)`, `σ_inc = L_inc·L_σ/(L_inc + L_σ)`, and its time constant
+/// `(L_inc + L_σ)/R_R = κ·T̂_r`, `κ = (L_inc + L_σ)/(L_M + L_σ)`, since the law's T̂_r is the secant
+/// one the rest of the drive uses (`T_r = (L_M + L_σ)/R_R`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InjectionModel {
+    /// `k·a_inc` (H): eq (8)'s input gain on `i_sM − i_0`.
+    pub g_in: f64,
+    /// `T_inc/T̂_r`.
+    pub kappa: f64,
+    /// The operating point's `i_sM` (A): `ψ_r*/L̂_m`.
+    pub i_0: f64,
+    /// The operating point's rotor-scale flux (Wb): `L̂_m·i_0 = ψ_r*`.
+    pub p_0: f64,
+    /// `k·(σ_inc − σ̂L̂_s)` (H): the leakage's change along the axis.
+    pub d_sigma: f64,
+}
+
+impl InjectionModel {
+    pub fn of(cfg: &Config) -> Self {
+        let n = &cfg.nominal;
+        if !n.saturation {
+            return Self { g_in: n.l_m_h, kappa: 1.0, i_0: 0.0, p_0: 0.0, d_sigma: 0.0 };
+        }
+        let c = drive_curve(cfg);
+        let psi_r = cfg.controller.psi_r_ref_wb;
+        let psi_op = n.l_s_h / n.l_m_h * psi_r;
+        let (l_sec, l_inc, l_sigma) =
+            (c.magnetising_inductance_h(psi_op), c.incremental_inductance_h(psi_op), c.gamma_leakage_h());
+        let k = n.l_r_h / n.l_m_h;
+        let a_inc = l_inc * l_inc / (l_inc + l_sigma);
+        let sigma_inc = l_inc * l_sigma / (l_inc + l_sigma);
+        let i_0 = psi_r / n.l_m_h;
+        Self {
+            g_in: k * a_inc,
+            kappa: (l_inc + l_sigma) / (l_sec + l_sigma),
+            i_0,
+            p_0: n.l_m_h * i_0,
+            d_sigma: k * (sigma_inc - n.sigma() * n.l_s_h),
+        }
+    }
+}
+
+/// The amplitude of the sensitivity `∂|ψ̂_r|/∂T̂_r` the injection gives per ampere at T̂_r0, the
+/// law's signal (Wb/s per A): `κ·g_in·ω/(1 + (ω·κ·T̂_r0)²)` for the injection's model with the
+/// drive's curve (`curve`) or with the table alone. Their ratio is the **injection rule** with the
+/// curve: the amplitude that gives the law the signal the table's model has at the commissioned
+/// amplitude (docs/method.md §3.5).
+pub fn sensitivity_per_amp(cfg: &Config, curve: bool) -> f64 {
+    let mut c = cfg.clone();
+    c.nominal.saturation = curve;
+    let im = InjectionModel::of(&c);
+    let w = 2.0 * PI * cfg.trid.inj_freq_hz;
+    let wt = w * im.kappa * cfg.nominal.t_r_hat0_s;
+    im.kappa * im.g_in * w / (1.0 + wt * wt)
+}
+
+/// The drive's magnetising curve: the machine's shape (`machine.sat_*`, its β scaled by
+/// `nominal.sat_beta_scale`) through the drive's table (its secant inductances at `sat_ref_flux_wb`),
+/// as a no-load test at commissioning measures it.
+pub fn drive_curve(cfg: &Config) -> crate::params::Machine {
+    let (n, m) = (&cfg.nominal, &cfg.machine);
+    let sat_beta_per_wb = m.sat_beta_per_wb * n.sat_beta_scale;
+    crate::params::Machine { l_s_h: n.l_s_h, l_r_h: n.l_r_h, l_m_h: n.l_m_h, sat_beta_per_wb, ..m.clone() }
+}
+
 /// The plant's and the observer's `(a, σL_s)`, `a = L_m²/L_r` the referred magnetising inductance.
 fn referred_inductances(cfg: &Config) -> [(f64, f64); 2] {
     let (m, n) = (&cfg.machine, &cfg.nominal);
@@ -240,7 +321,14 @@ pub struct Correlation<T> params CorrParams as "CorrParams" state CorrState as "
     pub bp: [T; 4] => param [f32; 4],
     /// `T_s·f_inj`, the normalisation's rate.
     pub m_rate: T => param f32,
-    /// For the gate: `ω_inj` and `L_m·I_inj·ω_inj`.
+    /// The injection's model ([`InjectionModel`]): the gain of eq (8)'s input, `κ = T_inc/T̂_r`, the
+    /// operating point's `i_sM` and rotor-scale flux, the leakage's change along the axis.
+    pub g_in: T => param f32,
+    pub kappa: T => param f32,
+    pub i_0: T => param f32,
+    pub p_0: T => param f32,
+    pub d_sigma: T => param f32,
+    /// For the gate: `ω_inj` and `κ·g_in·I_inj·ω_inj` (`L_m·I_inj·ω_inj` without the curve).
     pub w_inj: T => param f32,
     pub gate_num: T => param f32,
     /// Tracking-error gate: the bound (mechanical rad/s) and the hold-off (one injection period, s).
@@ -268,6 +356,10 @@ impl<T: Real> Correlation<T> {
         let t_s = cfg.sim.t_s_s;
         let (stages, rate, gain) = if t.corr_match { blocking_chain(o, t_s) } else { (0, 0.0, 1.0) };
         let w_inj = 2.0 * PI * t.inj_freq_hz;
+        let im = InjectionModel::of(cfg);
+        // without the drive's curve the product is the one of before, bit for bit
+        let gate_num =
+            if n.saturation { im.kappa * im.g_in * t.inj_amp_a * w_inj } else { n.l_m_h * t.inj_amp_a * w_inj };
         Self {
             inv_tau: T::lit(1.0 / t.corr_tau_s),
             stages,
@@ -276,8 +368,13 @@ impl<T: Real> Correlation<T> {
             axis_voltage: t.corr_axis == CorrAxis::Voltage,
             bp: band_pass_coefficients(t.inj_freq_hz, 1.0, t_s).map(T::lit),
             m_rate: T::lit(t_s * t.inj_freq_hz),
+            g_in: T::lit(im.g_in),
+            kappa: T::lit(im.kappa),
+            i_0: T::lit(im.i_0),
+            p_0: T::lit(im.p_0),
+            d_sigma: T::lit(im.d_sigma),
             w_inj: T::lit(w_inj),
-            gate_num: T::lit(n.l_m_h * t.inj_amp_a * w_inj),
+            gate_num: T::lit(gate_num),
             gate_w_rad_s: T::lit(gate_w_rad_s(cfg)),
             hold_s: T::lit(1.0 / t.inj_freq_hz),
             hold_left_s: T::zero(),
@@ -310,27 +407,32 @@ impl<T: Real> Correlation<T> {
         w_err: T,
         t_r_hat: T,
         t_s: T,
-        l_m_h: T,
         enabled: T::Mask,
     ) -> (T, T::Mask) {
         let axis = super::real::unit_or_alpha(if self.axis_voltage { psi_v } else { psi_i });
-        // 1. eq (8) and its sensitivity, the same zero-order hold
-        let l_m_i_sm = l_m_h * i_mean.dot(axis);
-        let d = super::real::exp_small(-t_s / t_r_hat);
-        self.s = d * self.s + d * (t_s / (t_r_hat * t_r_hat)) * (self.p - l_m_i_sm);
-        self.p = d * self.p + (T::one() - d) * l_m_i_sm;
+        // 1. eq (8) and its sensitivity, the same zero-order hold, on the injection's model: without
+        //    the drive's curve g_in = L̂_m, κ = 1, i_0 = p_0 = d_sigma = 0 (each operation exact)
+        let i_sm = i_mean.dot(axis) - self.i_0;
+        let u = self.g_in * i_sm;
+        let t_inc = self.kappa * t_r_hat;
+        let d = super::real::exp_small(-t_s / t_inc);
+        self.s = d * self.s + d * (t_s / (t_inc * t_inc)) * (self.p - u);
+        self.p = d * self.p + (T::one() - d) * u;
         // 2. the matched path: model stator flux and the sensitivity vector, as the voltage model sees them
-        //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them)
+        //    (both are linear: scaled by L_r/L_m, the rotor-flux side needs no rescaling after them);
+        //    the voltage model subtracts its own leakage flux, the model carries the injection's
         let leak = i_s.scale(vm.l_r_over_l_m * vm.sigma_l_s_h);
-        let flux = self.flux_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.p).add(leak));
-        let sens = self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.s));
+        let leak_model = leak.add(axis.scale(self.d_sigma * (i_s.dot(axis) - self.i_0)));
+        let model = axis.scale(self.p + self.p_0).add(leak_model);
+        let flux = self.flux_path.matched_step(self.stages, self.rate, self.gain, model);
+        let sens = self.sens_path.matched_step(self.stages, self.rate, self.gain, axis.scale(self.s * self.kappa));
         let psi_vm = vm.comp.compensate(flux, w_f, open).sub(leak);
         let sens_f = vm.comp.compensate(sens, w_f, open);
         // 3. error and sensitivity along the axis, band-passed
         let e = self.e_bp.band_pass_step(&self.bp, psi_v.sub(psi_vm).dot(axis));
         let g = self.g_bp.band_pass_step(&self.bp, sens_f.dot(axis));
         // 4. normalisation; while the steady-state gate holds, the power eq (8) predicts for the injection
-        let wt = self.w_inj * t_r_hat;
+        let wt = self.w_inj * t_inc;
         let amp = self.gate_num / (T::one() + wt * wt);
         let m_inj = T::lit(0.5) * amp * amp;
         let steady = self.gate_w_rad_s.ge(w_err.abs());
@@ -358,6 +460,74 @@ mod tests {
         m.l_r_h = l_lr + m.l_m_h;
         c.trid.inj_freq_hz = f_inj_hz;
         c
+    }
+
+    #[test]
+    fn without_the_drives_curve_the_injection_model_is_eq_8_as_it_stands() {
+        let c = Config::default();
+        let im = InjectionModel::of(&c);
+        assert_eq!(im, InjectionModel { g_in: c.nominal.l_m_h, kappa: 1.0, i_0: 0.0, p_0: 0.0, d_sigma: 0.0 });
+    }
+
+    /// On a curve that does not bend (β = 0) the small-signal Γ circuit is the table's T circuit: the
+    /// Γ ↔ T conversions of [`InjectionModel::of`] give eq (8) back.
+    #[test]
+    fn on_a_straight_curve_the_drives_small_signal_model_is_the_tables() {
+        let mut c = Config::default();
+        c.nominal.saturation = true;
+        c.machine.sat_beta_per_wb = 0.0;
+        let im = InjectionModel::of(&c);
+        let n = &c.nominal;
+        assert!((im.g_in / n.l_m_h - 1.0).abs() < 1e-12, "{}", im.g_in);
+        assert!((im.kappa - 1.0).abs() < 1e-12 && im.d_sigma.abs() < 1e-12, "{im:?}");
+        assert!((im.p_0 - c.controller.psi_r_ref_wb).abs() < 1e-12);
+    }
+
+    /// The curve's incremental inductance is the slope of its no-load curve `i_m(ψ) = ψ/L_M(ψ)`,
+    /// by central differences, below, at and beyond the knee.
+    #[test]
+    fn the_incremental_inductance_is_the_slope_of_the_magnetising_curve() {
+        let m = crate::params::Machine::default();
+        let i_m = |psi: f64| psi / m.magnetising_inductance_h(psi);
+        for psi in [0.1, 0.3, 0.483, 0.6] {
+            let h = 1e-6;
+            let slope = 2.0 * h / (i_m(psi + h) - i_m(psi - h));
+            let l_inc = m.incremental_inductance_h(psi);
+            assert!((l_inc / slope - 1.0).abs() < 1e-7, "ψ {psi}: {l_inc} against {slope}");
+        }
+        // at the table's flux: a third of the secant (docs/method.md §1.1's table, 0.108 H)
+        assert!((m.incremental_inductance_h(0.483) - 0.108).abs() < 5e-4);
+    }
+
+    /// The sensitivity's amplitude is the one eq (8)'s recursion gives: the recursion (the law's
+    /// step 1, exact for a held input) on a sinusoid at the injection frequency, its sensitivity's
+    /// amplitude after the transient, against the closed form, with and without the curve.
+    #[test]
+    fn the_sensitivity_per_amp_is_the_recursions() {
+        for curve in [false, true] {
+            let mut c = Config::default();
+            c.nominal.saturation = curve;
+            let im = InjectionModel::of(&c);
+            let (t_s, w) = (1e-5, 2.0 * PI * c.trid.inj_freq_hz);
+            let t_inc = im.kappa * c.nominal.t_r_hat0_s;
+            let d = (-t_s / t_inc).exp();
+            let (mut p, mut sens, mut peak) = (0.0_f64, 0.0_f64, 0.0_f64);
+            for n in 0..200_000 {
+                let u = im.g_in * (w * n as f64 * t_s).sin();
+                sens = d * sens + d * (t_s / (t_inc * t_inc)) * (p - u);
+                p = d * p + (1.0 - d) * u;
+                if n > 100_000 {
+                    peak = peak.max((sens * im.kappa).abs());
+                }
+            }
+            let closed = sensitivity_per_amp(&c, curve);
+            assert!((peak / closed - 1.0).abs() < 2e-3, "curve {curve}: {peak} against {closed}");
+        }
+        // the injection rule at the shipped curve: ≈ 1.8 × the amplitude
+        let mut c = Config::default();
+        c.nominal.saturation = true;
+        let ratio = sensitivity_per_amp(&c, false) / sensitivity_per_amp(&c, true);
+        assert!((ratio - 1.8).abs() < 0.05, "{ratio}");
     }
 
     #[test]

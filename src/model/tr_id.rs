@@ -135,7 +135,6 @@ impl<T: Real> TrId<T> {
                     w_err,
                     self.t_r_hat_s,
                     t_s,
-                    self.l_m_h,
                     enabled,
                 );
                 let t_r_hat = (self.t_r_hat_s + step).max(self.t_r_min_s).min(self.t_r_max_s);

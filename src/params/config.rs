@@ -72,6 +72,14 @@ pub struct Nominal {
     /// The rotor temperature at commissioning (°C): where `machine.r_r_ohm` (and so the default
     /// T̂_r0 = L_r/R_r) holds.
     pub rotor_temp_c: f64,
+    /// The drive's own model of main-flux saturation (docs/method.md §1.1, §3.5): off = the table
+    /// alone; on = the table plus the machine's magnetising curve (`machine.sat_*`, as a no-load test
+    /// at commissioning measures it), from which the correlation T_r law takes the incremental
+    /// inductance its injection sees at the drive's flux reference.
+    pub saturation: bool,
+    /// The drive's curve's β relative to the machine's (`machine.sat_beta_per_wb`): 1 = the no-load
+    /// test measured the curve exactly.
+    pub sat_beta_scale: f64,
 }
 
 /// How the inverter turns the controller's voltage into the machine's (docs/method.md §2.1).
@@ -541,6 +549,8 @@ impl Default for Nominal {
             t_r_hat0_s: m.l_r_h / m.r_r_ohm,
             j_kgm2: m.j_kgm2,
             rotor_temp_c: m.rotor_temp_c,
+            saturation: false,
+            sat_beta_scale: 1.0,
         }
     }
 }
@@ -759,6 +769,12 @@ impl Machine {
     /// The saturated magnetising inductance `L_M(ψ_s) = L_u/(1 + (β·ψ_s)^S)` (H) at stator flux `psi_s_wb`.
     pub fn magnetising_inductance_h(&self, psi_s_wb: f64) -> f64 {
         self.unsaturated_inductance_h() / (1.0 + (self.sat_beta_per_wb * psi_s_wb).powi(self.sat_exponent as i32))
+    }
+    /// The curve's incremental inductance `L_inc = dψ_s/di_m = L_u/(1 + (S + 1)·(β·ψ_s)^S)` (H), from
+    /// `i_m(ψ_s) = ψ_s·(1 + (β·ψ_s)^S)/L_u`.
+    pub fn incremental_inductance_h(&self, psi_s_wb: f64) -> f64 {
+        let x = (self.sat_beta_per_wb * psi_s_wb).powi(self.sat_exponent as i32);
+        self.unsaturated_inductance_h() / (1.0 + (self.sat_exponent as f64 + 1.0) * x)
     }
     /// The Γ model's leakage `L_σ = γ²·L_r − L_s`, `γ = L_s/L_m` (H).
     pub fn gamma_leakage_h(&self) -> f64 {

@@ -51,6 +51,7 @@ num_fields! {
     "nominal.t_r_hat0_s" => F64 nominal.t_r_hat0_s,
     "nominal.j_kgm2" => F64 nominal.j_kgm2,
     "nominal.rotor_temp_c" => F64 nominal.rotor_temp_c,
+    "nominal.sat_beta_scale" => F64 nominal.sat_beta_scale,
     "inverter.u_dc_v" => F64 inverter.u_dc_v,
     "inverter.f_sw_hz" => F64 inverter.f_sw_hz,
     "inverter.dead_time_s" => F64 inverter.dead_time_s,

@@ -145,6 +145,18 @@ pub const SPECS: &[Spec] = &[
         span(-60.0, 250.0),
         "rotor temperature at commissioning, where machine.r_r_ohm (and the default T̂_r0) hold",
     ),
+    s(
+        "nominal.saturation",
+        "",
+        Kind::Bool,
+        "the drive's own saturation model: the machine's curve (machine.sat_*) on the table; the correlation T_r law's injection then sees the incremental inductance at ψ_r*",
+    ),
+    s(
+        "nominal.sat_beta_scale",
+        "1",
+        pos(10.0),
+        "with nominal.saturation: the drive's curve's β relative to machine.sat_beta_per_wb (1 = measured exactly)",
+    ),
     s("inverter.u_dc_v", "V", pos(1e5), "DC-link voltage; |u_s| ≤ u_dc/√3"),
     s(
         "inverter.model",
