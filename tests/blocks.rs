@@ -1,6 +1,6 @@
 //! Blocks (instances in SIMD lanes) compute bit for bit what each instance computes alone.
 
-use mrasweep::engine::cpu::{CpuEngine, LANES_AVX2, LANES_AVX512, Simd};
+use mrasweep::engine::cpu::{CpuEngine, CpuFloat, LANES_AVX2, LANES_AVX512, LANES_F32_AVX2, LANES_F32_AVX512, Simd};
 use mrasweep::engine::{Engine, Job};
 use mrasweep::model::block::{block_key, gather};
 use mrasweep::model::{Instance, Outcome, Real, Replay, run_instance};
@@ -58,23 +58,47 @@ fn check_blocks<T: Real<Mask = bool, Word = u32>, const N: usize>(cfgs: &[Config
     }
 }
 
-#[test]
-fn a_block_computes_bit_for_bit_what_its_instances_compute_alone() {
-    let cfgs = batch();
-    let alone: Vec<Outcome> = cfgs.iter().map(|c| run_instance::<f64>(c, Replay::new(), 0).0).collect();
+/// The batch's outcomes one instance at a time in `T`, checked to hold lanes that stop early.
+fn alone_in<T: Real<Mask = bool, Word = u32>>(cfgs: &[Config]) -> Vec<Outcome> {
+    let alone: Vec<Outcome> = cfgs.iter().map(|c| run_instance::<T>(c, Replay::new(), 0).0).collect();
     let stopped = alone.iter().filter(|o| o.diverged).count();
     let ran_on = alone.len() - stopped;
     assert!(
         stopped >= 20 && ran_on >= 20,
         "the batch should stop some lanes early ({stopped} stopped, {ran_on} ran on)"
     );
+    alone
+}
+
+#[test]
+fn a_block_computes_bit_for_bit_what_its_instances_compute_alone() {
+    let cfgs = batch();
+    let alone = alone_in::<f64>(&cfgs);
     // both widths the CPU engine uses
     check_blocks::<f64, LANES_AVX512>(&cfgs, &alone);
     check_blocks::<f64, LANES_AVX2>(&cfgs, &alone);
 }
 
+/// The f32 engine (the shader's twin) in blocks: the same, in f32 lanes.
+#[test]
+fn an_f32_block_computes_bit_for_bit_what_its_f32_instances_compute_alone() {
+    let cfgs = batch();
+    let alone = alone_in::<f32>(&cfgs);
+    check_blocks::<f32, LANES_F32_AVX512>(&cfgs, &alone);
+    check_blocks::<f32, LANES_F32_AVX2>(&cfgs, &alone);
+}
+
 #[test]
 fn the_cpu_engine_gives_the_same_results_with_and_without_blocks() {
+    same_with_and_without_blocks::<f64>();
+}
+
+#[test]
+fn the_f32_cpu_engine_gives_the_same_results_with_and_without_blocks() {
+    same_with_and_without_blocks::<f32>();
+}
+
+fn same_with_and_without_blocks<T: CpuFloat>() {
     // the varied batch (small key groups: run one by one) and a sweep of one key (full blocks and a
     // remainder), some of both traced
     let mut cfgs = batch();
@@ -94,7 +118,7 @@ fn the_cpu_engine_gives_the_same_results_with_and_without_blocks() {
     let jobs: Vec<Job> =
         cfgs.iter().zip(&replay).enumerate().map(|(i, (cfg, r))| Job { cfg, replay: r, trace: i % 37 == 0 }).collect();
     let run = |simd: Option<Simd>| {
-        let mut e = CpuEngine::<f64>::new();
+        let mut e = CpuEngine::<T>::new();
         e.simd = simd;
         let mut last = (0, 0);
         let r = e.run(&jobs, 50, &mut |d, t| last = (d, t)).expect("cpu run");

@@ -222,6 +222,17 @@ pub struct VerifyArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
+    /// The engine under test: gpu, or cpu-f32 (its blocks); either against the f64 reference, with
+    /// the f32 CPU engine one instance at a time as the twin that says where f32 rounding decides.
+    #[arg(long, value_enum, default_value_t = VerifyEngine::Gpu)]
+    pub engine: VerifyEngine,
+}
+
+/// The engines `verify` tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum VerifyEngine {
+    Gpu,
+    CpuF32,
 }
 
 #[derive(clap::Args)]

@@ -1,8 +1,8 @@
-//! The engines' commands: `verify` (GPU against the f64 reference), `bench` (throughput) and
+//! The engines' commands: `verify` (GPU or cpu-f32 against the f64 reference), `bench` (throughput) and
 //! `devices` (the adapters wgpu finds).
 
 use super::CliError;
-use super::args::{BenchArgs, VerifyArgs};
+use super::args::{BenchArgs, VerifyArgs, VerifyEngine};
 use crate::bench::{BENCH_HEADER, bench_line, run_bench};
 use crate::engine::{Engine, Job, gpu};
 use crate::model::Replay;
@@ -51,8 +51,17 @@ pub fn verify(a: VerifyArgs) -> Result<(), CliError> {
             .collect()
     };
     let jobs: Vec<Job> = cfgs.iter().map(|(cfg, r)| Job { cfg, replay: r, trace: false }).collect();
-    let mut gpu = gpu::GpuEngine::new()?;
-    eprintln!("reference: cpu (f64); under test: {}", gpu.describe());
+    let mut engine: Box<dyn Engine> = match a.engine {
+        VerifyEngine::Gpu => Box::new(gpu::GpuEngine::new()?),
+        VerifyEngine::CpuF32 => {
+            let e = crate::engine::cpu::CpuEngine::<f32>::new();
+            if e.simd.is_none() {
+                eprintln!("note: no SIMD level here: cpu-f32 runs one instance at a time, as its twin does");
+            }
+            Box::new(e)
+        }
+    };
+    eprintln!("reference: cpu (f64); under test: {}", engine.describe());
     let total = crate::engine::total_steps(&jobs);
     let outcomes = |engine: &mut dyn Engine, label: &str| -> Result<Vec<crate::model::Outcome>, CliError> {
         let bar = crate::progress::steps_bar(label, total);
@@ -61,20 +70,27 @@ pub fn verify(a: VerifyArgs) -> Result<(), CliError> {
         Ok(out)
     };
     let reference = outcomes(&mut crate::engine::cpu::CpuEngine::<f64>::new(), "cpu")?;
-    // the GPU's arithmetic on the CPU: where it too leaves a tolerance, f32 rounding moves the instance
-    let twin = outcomes(&mut crate::engine::cpu::CpuEngine::<f32>::new(), "cpu-f32")?;
-    let tested = outcomes(&mut gpu, "gpu")?;
+    // the f32 arithmetic one instance at a time: where it too leaves a tolerance, f32 rounding moves
+    // the instance
+    let mut alone = crate::engine::cpu::CpuEngine::<f32>::new();
+    alone.simd = None;
+    let twin = outcomes(&mut alone, "cpu-f32 alone")?;
+    let label = match a.engine {
+        VerifyEngine::Gpu => "gpu",
+        VerifyEngine::CpuF32 => "cpu-f32",
+    };
+    let tested = outcomes(engine.as_mut(), label)?;
     let report = compare(&reference, &tested, Some(&twin));
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!("{}", gpu.describe());
+        println!("{}", engine.describe());
         print!("{}", report.table());
     }
     if report.pass {
         Ok(())
     } else {
-        Err(CliError::failure("the GPU does not reproduce the f64 reference within tolerance"))
+        Err(CliError::failure(format!("{label} does not reproduce the f64 reference within tolerance")))
     }
 }
 

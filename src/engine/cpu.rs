@@ -1,6 +1,6 @@
 //! The CPU engines: rayon over instances, each instance the model of `src/model/` in f64 or f32.
 //!
-//! Instances that share their discrete choices ([`block_key`]) run in blocks of [`Simd::lanes`], one
+//! Instances that share their discrete choices ([`block_key`]) run in blocks of [`CpuFloat::lanes`], one
 //! per SIMD lane ([`crate::model::block`]); a lane computes bit for bit what the instance computes alone.
 //! Traced instances, replay-mode instances and the few left over from a group run one by one.
 
@@ -20,6 +20,13 @@ pub const LANES_AVX512: usize = 32;
 /// Instances per block with AVX2 (and on other targets). With AVX2, 32 lanes ran no faster than 8
 /// (3.1–3.4e7 against 3.1–3.3e7) and added ≈ 2 min 15 s to the release build against ≈ 50 s for 8.
 pub const LANES_AVX2: usize = 8;
+
+/// f32 instances per block with AVX-512: two registers per value, as the f64 blocks of
+/// [`LANES_AVX512`] have four.
+pub const LANES_F32_AVX512: usize = 32;
+
+/// f32 instances per block with AVX2: two registers per value, as the f64 blocks of [`LANES_AVX2`].
+pub const LANES_F32_AVX2: usize = 16;
 
 pub struct CpuEngine<T> {
     /// The vector instructions blocks of equal-keyed instances run with: [`simd()`] by default. `None`
@@ -86,55 +93,63 @@ fn plan<T: CpuFloat>(jobs: &[Job], lanes: usize) -> (Vec<Task>, Vec<Option<Insta
     (tasks, built)
 }
 
-/// The scalar floats of the CPU engines. f64 runs blocks; f32 (the shader's twin, for comparisons)
-/// runs one instance at a time: a second block build would double the compile time of the crate.
+/// The scalar floats of the CPU engines; both run blocks. f32 is the shader's twin: its blocks hold
+/// twice the lanes per vector register, bit for bit its instances alone.
 pub trait CpuFloat: Real<Mask = bool, Word = u32> {
-    /// Whether this float runs blocks.
-    const BLOCKS: bool;
+    /// Instances per block at `level`.
+    fn lanes(level: Simd) -> usize;
     /// Gathers `xs` into a block, steps it to its end with `level`'s instructions and returns each
-    /// lane's outcome. Called only where [`CpuFloat::BLOCKS`].
+    /// lane's outcome.
     fn run_block(xs: &[&Instance<Self>], level: Simd) -> Vec<Outcome>;
 }
 
+/// Gathers `xs` into a block of `N` (the lanes of `level` for `S`), steps it with `level`'s
+/// instructions and returns each lane's outcome.
+fn run_block_at<S: CpuFloat, const N: usize>(xs: &[&Instance<S>], level: Simd) -> Vec<Outcome> {
+    let mut b = gather::<S, N>(xs);
+    match level {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `run` accepts only a level the processor has (`Simd::available`).
+        Simd::Avx512 => unsafe { run_avx512(&mut b) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        Simd::Avx2 => unsafe { run_avx2(&mut b) },
+        // on x86-64 `Native` is never available; elsewhere the target's own build
+        #[cfg(target_arch = "x86_64")]
+        Simd::Native => unreachable!("no Native level on x86-64"),
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => while b.step() {},
+    }
+    xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, &x.judging)).collect()
+}
+
 impl CpuFloat for f64 {
-    const BLOCKS: bool = true;
+    fn lanes(level: Simd) -> usize {
+        match level {
+            Simd::Avx512 => LANES_AVX512,
+            Simd::Avx2 | Simd::Native => LANES_AVX2,
+        }
+    }
     fn run_block(xs: &[&Instance<f64>], level: Simd) -> Vec<Outcome> {
         match level {
-            #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 => {
-                let mut b = gather::<f64, LANES_AVX512>(xs);
-                // SAFETY: `run` accepts only a level the processor has (`Simd::available`).
-                unsafe { run_avx512(&mut b) };
-                lane_outcomes(&b, xs)
-            }
-            #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => {
-                let mut b = gather::<f64, LANES_AVX2>(xs);
-                // SAFETY: as above.
-                unsafe { run_avx2(&mut b) };
-                lane_outcomes(&b, xs)
-            }
-            // on x86-64 `Native` is never available; elsewhere the target's own build
-            #[cfg(target_arch = "x86_64")]
-            Simd::Native => unreachable!("no Native level on x86-64"),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => {
-                let mut b = gather::<f64, LANES_AVX2>(xs);
-                while b.step() {}
-                lane_outcomes(&b, xs)
-            }
+            Simd::Avx512 => run_block_at::<f64, LANES_AVX512>(xs, level),
+            Simd::Avx2 | Simd::Native => run_block_at::<f64, LANES_AVX2>(xs, level),
         }
     }
 }
 
-fn lane_outcomes<const N: usize>(b: &Block<f64, N>, xs: &[&Instance<f64>]) -> Vec<Outcome> {
-    xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, &x.judging)).collect()
-}
-
 impl CpuFloat for f32 {
-    const BLOCKS: bool = false;
-    fn run_block(_: &[&Instance<f32>], _: Simd) -> Vec<Outcome> {
-        unreachable!("f32 runs no blocks (CpuFloat::BLOCKS is false)")
+    fn lanes(level: Simd) -> usize {
+        match level {
+            Simd::Avx512 => LANES_F32_AVX512,
+            Simd::Avx2 | Simd::Native => LANES_F32_AVX2,
+        }
+    }
+    fn run_block(xs: &[&Instance<f32>], level: Simd) -> Vec<Outcome> {
+        match level {
+            Simd::Avx512 => run_block_at::<f32, LANES_F32_AVX512>(xs, level),
+            Simd::Avx2 | Simd::Native => run_block_at::<f32, LANES_F32_AVX2>(xs, level),
+        }
     }
 }
 
@@ -148,14 +163,6 @@ pub enum Simd {
 }
 
 impl Simd {
-    /// Instances per block at this level.
-    pub fn lanes(self) -> usize {
-        match self {
-            Simd::Avx512 => LANES_AVX512,
-            Simd::Avx2 | Simd::Native => LANES_AVX2,
-        }
-    }
-
     /// Whether this processor runs this level.
     pub fn available(self) -> bool {
         #[cfg(target_arch = "x86_64")]
@@ -189,13 +196,13 @@ pub fn simd() -> Option<Simd> {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn run_avx2(b: &mut Block<f64, LANES_AVX2>) {
+unsafe fn run_avx2<S: CpuFloat, const N: usize>(b: &mut Block<S, N>) {
     while b.step() {}
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn run_avx512(b: &mut Block<f64, LANES_AVX512>) {
+unsafe fn run_avx512<S: CpuFloat, const N: usize>(b: &mut Block<S, N>) {
     while b.step() {}
 }
 
@@ -203,9 +210,7 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
     fn describe(&self) -> String {
         let bits = std::mem::size_of::<T>() * 8;
         let lanes = match self.simd {
-            Some(level) if T::BLOCKS => {
-                format!(", blocks of {} in {level:?} lanes", level.lanes())
-            }
+            Some(level) => format!(", blocks of {} in {level:?} lanes", T::lanes(level)),
             _ => String::new(),
         };
         format!("cpu (f{bits}, rayon, {} threads{lanes})", rayon::current_num_threads())
@@ -216,8 +221,8 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
     /// and the batch's fixed cost (a manifest write and two syncs) is small beside its simulation.
     fn batch_hint(&self) -> (u64, String) {
         let lanes = match self.simd {
-            Some(level) if T::BLOCKS => level.lanes(),
-            _ => 1,
+            Some(level) => T::lanes(level),
+            None => 1,
         };
         let threads = rayon::current_num_threads();
         let n = (threads * lanes * 256).clamp(4096, 65_536) as u64;
@@ -244,11 +249,11 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
 
     fn run(&mut self, jobs: &[Job], trace_every: u32, progress: Progress) -> Result<Vec<JobResult>, EngineError> {
         let total = super::total_steps(jobs);
-        let level = self.simd.filter(|_| T::BLOCKS);
+        let level = self.simd;
         if let Some(l) = level.filter(|l| !l.available()) {
             return Err(EngineError::Unsupported(format!("this processor has no {l:?} instructions")));
         }
-        let (tasks, built) = plan::<T>(jobs, level.map_or(0, Simd::lanes));
+        let (tasks, built) = plan::<T>(jobs, level.map_or(0, T::lanes));
         let blocks = tasks.iter().filter(|t| matches!(t, Task::Block(_))).count();
         self.last_plan = (blocks, tasks.len() - blocks);
         let done = AtomicU64::new(0);
