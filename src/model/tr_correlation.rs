@@ -523,9 +523,11 @@ mod tests {
             let closed = sensitivity_per_amp(&c, curve);
             assert!((peak / closed - 1.0).abs() < 2e-3, "curve {curve}: {peak} against {closed}");
         }
-        // the injection rule at the shipped curve: ≈ 1.8 × the amplitude
+        // the injection rule at the shipped curve and 10 Hz (the Monte Carlo's injection): ≈ 1.8 × the
+        // amplitude (1.82 by hand from the curve's closed forms; at the default 20 Hz 1.65)
         let mut c = Config::default();
         c.nominal.saturation = true;
+        c.trid.inj_freq_hz = 10.0;
         let ratio = sensitivity_per_amp(&c, false) / sensitivity_per_amp(&c, true);
         assert!((ratio - 1.8).abs() < 0.05, "{ratio}");
     }
