@@ -12,11 +12,21 @@ use super::real::{Mask, Real, Vec2};
 #[inline(always)]
 pub fn phi1<T: Real>(x: Vec2<T>) -> Vec2<T> {
     let small = x.norm2().lt(T::lit(0.0625));
-    // 1 + x/2! + x²/3! + … + x⁷/8!, Horner form
-    let mut series = Vec2::new(T::one(), T::zero());
-    for n in (2..=8).rev() {
-        series = Vec2::new(T::one(), T::zero()).add(series.cmul(x).scale(T::one() / T::lit(n as f64)));
+    // 1 + x/2! + x²/3! + … + x⁷/8!, Horner form, written out term by term: as a loop over n the
+    // compiler kept n a run-time value in the block engine (its body too large to unroll), which
+    // cost a seventh of a block step (docs/findings.md, throughput)
+    #[inline(always)]
+    fn term<T: Real>(s: Vec2<T>, x: Vec2<T>, n: f64) -> Vec2<T> {
+        Vec2::new(T::one(), T::zero()).add(s.cmul(x).scale(T::one() / T::lit(n)))
     }
+    let mut series = Vec2::new(T::one(), T::zero());
+    series = term(series, x, 8.0);
+    series = term(series, x, 7.0);
+    series = term(series, x, 6.0);
+    series = term(series, x, 5.0);
+    series = term(series, x, 4.0);
+    series = term(series, x, 3.0);
+    series = term(series, x, 2.0);
     if small.all() {
         return series;
     }

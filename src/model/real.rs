@@ -322,10 +322,20 @@ pub fn unit_or_alpha<T: Real>(v: Vec2<T>) -> Vec2<T> {
 #[inline(always)]
 pub fn exp_small<T: Real>(x: T) -> T {
     let small = x.abs().lt(T::lit(1.0 / 32.0));
-    let mut phi = T::one();
-    for n in (2..=8).rev() {
-        phi = T::one() + phi * x * (T::one() / T::lit(n as f64));
+    // Horner form written out term by term, as `current_model::phi1`'s (a loop over n stays one in
+    // the block engine)
+    #[inline(always)]
+    fn term<T: Real>(phi: T, x: T, n: f64) -> T {
+        T::one() + phi * x * (T::one() / T::lit(n))
     }
+    let mut phi = T::one();
+    phi = term(phi, x, 8.0);
+    phi = term(phi, x, 7.0);
+    phi = term(phi, x, 6.0);
+    phi = term(phi, x, 5.0);
+    phi = term(phi, x, 4.0);
+    phi = term(phi, x, 3.0);
+    phi = term(phi, x, 2.0);
     let e = T::one() + x * phi;
     if small.all() {
         return e;
