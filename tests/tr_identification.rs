@@ -118,26 +118,41 @@ fn negative_controls_without_filter_matching_or_at_20_hz_leave_a_visible_bias() 
     }
 }
 
+/// Runs the shipped study `name` shrunk by `replacements` (text substitutions of its axes, each of
+/// which must still be in the file) on the CPU engine; returns the shrunk study's text and its
+/// results table.
+fn run_shrunk_study(name: &str, replacements: &[(&str, &str)]) -> (String, mrasweep::study::results::Table) {
+    use crate::support::{fresh_dir, run_cpu};
+    let path = format!("{}/studies/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    for (from, to) in replacements {
+        assert!(text.contains(from), "{name}.toml no longer holds {from:?}: the test's cells need updating");
+        text = text.replace(from, to);
+    }
+    let dir = fresh_dir("trid", name);
+    let study = dir.join(format!("{name}.toml"));
+    std::fs::write(&study, &text).unwrap();
+    run_cpu(&study, &dir.join("out"), &[]);
+    let t = mrasweep::study::results::Table::read(&dir.join("out/results.csv"), &|_| true).unwrap();
+    (text, t)
+}
+
 /// `studies/tr-law-lm.toml` at two of its cells (the plant's L_m 10 % low and high, leakages kept, no
 /// load, T_r = 0.156 s, R_s exact): the correlation law ends where the linear model's fixed point
 /// (`inductance_bias_ratio`, docs/method.md §3.5) says, within 2.5 points — the law's own bias at
 /// exact L_m is ≈ −1 % here.
 #[test]
 fn the_correlation_law_is_biased_by_an_l_m_error_as_its_fixed_point_predicts() {
-    use crate::support::{fresh_dir, run_cpu};
     use mrasweep::model::tr_correlation::inductance_bias_ratio;
-    use mrasweep::study::results::Table;
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/tr-law-lm.toml")).unwrap();
-    let small = text
-        .replace("linspace = [0.85, 1.15, 7]", "values = [0.9, 1.1]")
-        .replace("values = [3.496, 3.933, 4.37, 4.807, 5.244]", "values = [4.37]")
-        .replace("values = [0.0, 2.5238]", "values = [0.0]")
-        .replace("values = [0.075, 0.156]", "values = [0.156]");
-    let dir = fresh_dir("trid", "lm");
-    let study = dir.join("tr-law-lm.toml");
-    std::fs::write(&study, &small).unwrap();
-    run_cpu(&study, &dir.join("out"), &[]);
-    let t = Table::read(&dir.join("out/results.csv"), &|_| true).unwrap();
+    let (small, t) = run_shrunk_study(
+        "tr-law-lm",
+        &[
+            ("linspace = [0.85, 1.15, 7]", "values = [0.9, 1.1]"),
+            ("values = [3.496, 3.933, 4.37, 4.807, 5.244]", "values = [4.37]"),
+            ("values = [0.0, 2.5238]", "values = [0.0]"),
+            ("values = [0.075, 0.156]", "values = [0.156]"),
+        ],
+    );
     assert_eq!(t.len(), 2);
     let plan = mrasweep::study::plan_from_str(&small, "tr-law-lm", false).unwrap();
     let (id, err) = (t.col("id").unwrap(), t.col("t_r_err_pct").unwrap());
@@ -162,17 +177,10 @@ fn the_correlation_law_is_biased_by_an_l_m_error_as_its_fixed_point_predicts() {
 /// linear machine (−0.1 … −2.1 % on these cells at β = 0). The plant's T_r is a number the law never sees.
 #[test]
 fn with_its_own_saturation_model_the_correlation_law_finds_t_r_on_a_saturating_machine() {
-    use crate::support::{fresh_dir, run_cpu};
-    use mrasweep::study::results::Table;
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/tr-law-saturation.toml")).unwrap();
-    let small = text
-        .replace("values = [0.0, 1.2, 1.5, 1.65, 1.81]", "values = [1.81]")
-        .replace("values = [0.075, 0.156]", "values = [0.075]");
-    let dir = fresh_dir("trid", "saturation");
-    let study = dir.join("tr-law-saturation.toml");
-    std::fs::write(&study, &small).unwrap();
-    run_cpu(&study, &dir.join("out"), &[]);
-    let t = Table::read(&dir.join("out/results.csv"), &|_| true).unwrap();
+    let (_, t) = run_shrunk_study(
+        "tr-law-saturation",
+        &[("values = [0.0, 1.2, 1.5, 1.65, 1.81]", "values = [1.81]"), ("values = [0.075, 0.156]", "values = [0.075]")],
+    );
     assert_eq!(t.len(), 8);
     let (variant, err) = (t.col("variant").unwrap(), t.col("t_r_err_pct").unwrap());
     for n in 0..t.len() {
