@@ -93,6 +93,9 @@ fn the_cpu_engine_gives_the_same_results_with_and_without_blocks() {
     same_with_and_without_blocks::<f64>();
 }
 
+/// Only with the `f32-blocks` feature (`cargo test --features f32-blocks`): without it the f32
+/// engine plans no block (the lane-by-lane test above still runs the f32 block step in the model).
+#[cfg(feature = "f32-blocks")]
 #[test]
 fn the_f32_cpu_engine_gives_the_same_results_with_and_without_blocks() {
     same_with_and_without_blocks::<f32>();

@@ -123,33 +123,39 @@ fn run_block_at<S: CpuFloat, const N: usize>(xs: &[&Instance<S>], level: Simd) -
     xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, &x.judging)).collect()
 }
 
-impl CpuFloat for f64 {
-    fn lanes(level: Simd) -> usize {
-        match level {
-            Simd::Avx512 => LANES_AVX512,
-            Simd::Avx2 | Simd::Native => LANES_AVX2,
+/// A float's `CpuFloat`: its lanes per block at each level, and the block it runs in.
+macro_rules! cpu_float {
+    ($t:ty, $avx512:ident, $avx2:ident) => {
+        impl CpuFloat for $t {
+            fn lanes(level: Simd) -> usize {
+                match level {
+                    Simd::Avx512 => $avx512,
+                    Simd::Avx2 | Simd::Native => $avx2,
+                }
+            }
+            fn run_block(xs: &[&Instance<$t>], level: Simd) -> Vec<Outcome> {
+                match level {
+                    Simd::Avx512 => run_block_at::<$t, $avx512>(xs, level),
+                    Simd::Avx2 | Simd::Native => run_block_at::<$t, $avx2>(xs, level),
+                }
+            }
         }
-    }
-    fn run_block(xs: &[&Instance<f64>], level: Simd) -> Vec<Outcome> {
-        match level {
-            Simd::Avx512 => run_block_at::<f64, LANES_AVX512>(xs, level),
-            Simd::Avx2 | Simd::Native => run_block_at::<f64, LANES_AVX2>(xs, level),
-        }
-    }
+    };
 }
+cpu_float!(f64, LANES_AVX512, LANES_AVX2);
+#[cfg(feature = "f32-blocks")]
+cpu_float!(f32, LANES_F32_AVX512, LANES_F32_AVX2);
 
+/// Without the `f32-blocks` feature (Cargo.toml) f32 instances run one at a time: no f32 block step
+/// is compiled (the two of them cost the release build ≈ an hour on 2 cores), the numerics are the
+/// same.
+#[cfg(not(feature = "f32-blocks"))]
 impl CpuFloat for f32 {
-    fn lanes(level: Simd) -> usize {
-        match level {
-            Simd::Avx512 => LANES_F32_AVX512,
-            Simd::Avx2 | Simd::Native => LANES_F32_AVX2,
-        }
+    fn lanes(_: Simd) -> usize {
+        0
     }
-    fn run_block(xs: &[&Instance<f32>], level: Simd) -> Vec<Outcome> {
-        match level {
-            Simd::Avx512 => run_block_at::<f32, LANES_F32_AVX512>(xs, level),
-            Simd::Avx2 | Simd::Native => run_block_at::<f32, LANES_F32_AVX2>(xs, level),
-        }
+    fn run_block(_: &[&Instance<f32>], _: Simd) -> Vec<Outcome> {
+        unreachable!("no f32 block is planned without the f32-blocks feature")
     }
 }
 
@@ -210,7 +216,7 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
     fn describe(&self) -> String {
         let bits = std::mem::size_of::<T>() * 8;
         let lanes = match self.simd {
-            Some(level) => format!(", blocks of {} in {level:?} lanes", T::lanes(level)),
+            Some(level) if T::lanes(level) > 0 => format!(", blocks of {} in {level:?} lanes", T::lanes(level)),
             _ => String::new(),
         };
         format!("cpu (f{bits}, rayon, {} threads{lanes})", rayon::current_num_threads())
@@ -220,10 +226,7 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
     /// has many blocks, so the batch's tail — the last blocks still running — is a small part of it,
     /// and the batch's fixed cost (a manifest write and two syncs) is small beside its simulation.
     fn batch_hint(&self) -> (u64, String) {
-        let lanes = match self.simd {
-            Some(level) => T::lanes(level),
-            None => 1,
-        };
+        let lanes = self.simd.map_or(1, T::lanes).max(1);
         let threads = rayon::current_num_threads();
         let n = (threads * lanes * 256).clamp(4096, 65_536) as u64;
         (n, format!("cpu: 256 blocks of {lanes} lanes per thread × {threads} threads (within 4096–65536)"))
