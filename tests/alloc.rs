@@ -5,6 +5,7 @@ use crate::support::cfg;
 use mrasweep::engine::cpu::LANES_AVX512;
 use mrasweep::model::Instance;
 use mrasweep::model::block::gather;
+use mrasweep::model::lanes::Portable;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -45,7 +46,7 @@ fn stepping_an_instance_or_a_block_allocates_nothing() {
         let c = cfg("paper", sets);
         let mut f64_inst = Instance::<f64>::new(&c, Vec::new());
         let mut f32_inst = Instance::<f32>::new(&c, Vec::new());
-        let mut block = gather::<f64, LANES_AVX512>(&[&f64_inst, &f64_inst]);
+        let mut block = gather::<f64, LANES_AVX512, Portable>(&[&f64_inst, &f64_inst]);
         let before = allocations();
         for _ in 0..5000 {
             f64_inst.step();

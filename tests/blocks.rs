@@ -3,6 +3,7 @@
 use mrasweep::engine::cpu::{CpuEngine, CpuFloat, LANES_AVX2, LANES_AVX512, LANES_F32_AVX2, LANES_F32_AVX512, Simd};
 use mrasweep::engine::{Engine, Job};
 use mrasweep::model::block::{block_key, gather};
+use mrasweep::model::lanes::Portable;
 use mrasweep::model::{Instance, Outcome, Real, Replay, run_instance};
 use mrasweep::params::Config;
 use mrasweep::verify::{replay_ramp, replays, verification_batch};
@@ -44,7 +45,7 @@ fn check_blocks<T: Real<Mask = bool, Word = u32>, const N: usize>(cfgs: &[Config
     for idx in blocks_of::<T, N>(cfgs) {
         let xs: Vec<Instance<T>> = idx.iter().map(|&i| Instance::<T>::new(&cfgs[i], Replay::new())).collect();
         let refs: Vec<&Instance<T>> = xs.iter().collect();
-        let mut b = gather::<T, N>(&refs);
+        let mut b = gather::<T, N, Portable>(&refs);
         while b.step() {}
         for (lane, &i) in idx.iter().enumerate() {
             let in_block = b.lane_outcome(lane, &xs[lane].judging);
@@ -93,9 +94,6 @@ fn the_cpu_engine_gives_the_same_results_with_and_without_blocks() {
     same_with_and_without_blocks::<f64>();
 }
 
-/// Only with the `f32-blocks` feature (`cargo test --features f32-blocks`): without it the f32
-/// engine plans no block (the lane-by-lane test above still runs the f32 block step in the model).
-#[cfg(feature = "f32-blocks")]
 #[test]
 fn the_f32_cpu_engine_gives_the_same_results_with_and_without_blocks() {
     same_with_and_without_blocks::<f32>();

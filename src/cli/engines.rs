@@ -55,11 +55,8 @@ pub fn verify(a: VerifyArgs) -> Result<(), CliError> {
         VerifyEngine::Gpu => Box::new(gpu::GpuEngine::new()?),
         VerifyEngine::CpuF32 => {
             let e = crate::engine::cpu::CpuEngine::<f32>::new();
-            if e.simd.is_none_or(|level| <f32 as crate::engine::cpu::CpuFloat>::lanes(level) == 0) {
-                eprintln!(
-                    "note: cpu-f32 runs one instance at a time here, as its twin does (no SIMD level, or a build \
-                     without the f32-blocks feature)"
-                );
+            if e.simd.is_none() {
+                eprintln!("note: no SIMD level here: cpu-f32 runs one instance at a time, as its twin does");
             }
             Box::new(e)
         }

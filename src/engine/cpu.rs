@@ -5,7 +5,8 @@
 //! Traced instances, replay-mode instances and the few left over from a group run one by one.
 
 use super::{Engine, EngineError, Job, JobResult, Progress};
-use crate::model::block::{Block, BlockKey, block_key, gather};
+use crate::model::block::{BlockKey, block_key, gather};
+use crate::model::lanes::{Avx2, Avx512, Isa, Portable};
 use crate::model::{Instance, Outcome, Real, Replay, run_instance};
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -104,22 +105,15 @@ pub trait CpuFloat: Real<Mask = bool, Word = u32> {
 }
 
 /// Gathers `xs` into a block of `N` (the lanes of `level` for `S`), steps it with `level`'s
-/// instructions and returns each lane's outcome.
-fn run_block_at<S: CpuFloat, const N: usize>(xs: &[&Instance<S>], level: Simd) -> Vec<Outcome> {
-    let mut b = gather::<S, N>(xs);
-    match level {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `run` accepts only a level the processor has (`Simd::available`).
-        Simd::Avx512 => unsafe { run_avx512(&mut b) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above.
-        Simd::Avx2 => unsafe { run_avx2(&mut b) },
-        // on x86-64 `Native` is never available; elsewhere the target's own build
-        #[cfg(target_arch = "x86_64")]
-        Simd::Native => unreachable!("no Native level on x86-64"),
-        #[cfg(not(target_arch = "x86_64"))]
-        _ => while b.step() {},
-    }
+/// instructions (`I`, whose parts the step is compiled in: `model::lanes::Isa`) and returns each
+/// lane's outcome.
+fn run_block_at<S: CpuFloat, const N: usize, I: Isa>(xs: &[&Instance<S>]) -> Vec<Outcome> {
+    let mut b = gather::<S, N, I>(xs);
+    // the glue between the step's parts, compiled in this part's function
+    I::part(
+        #[inline(always)]
+        || while b.step() {},
+    );
     xs.iter().enumerate().map(|(lane, x)| b.lane_outcome(lane, &x.judging)).collect()
 }
 
@@ -135,29 +129,16 @@ macro_rules! cpu_float {
             }
             fn run_block(xs: &[&Instance<$t>], level: Simd) -> Vec<Outcome> {
                 match level {
-                    Simd::Avx512 => run_block_at::<$t, $avx512>(xs, level),
-                    Simd::Avx2 | Simd::Native => run_block_at::<$t, $avx2>(xs, level),
+                    Simd::Avx512 => run_block_at::<$t, $avx512, Avx512>(xs),
+                    Simd::Avx2 => run_block_at::<$t, $avx2, Avx2>(xs),
+                    Simd::Native => run_block_at::<$t, $avx2, Portable>(xs),
                 }
             }
         }
     };
 }
 cpu_float!(f64, LANES_AVX512, LANES_AVX2);
-#[cfg(feature = "f32-blocks")]
 cpu_float!(f32, LANES_F32_AVX512, LANES_F32_AVX2);
-
-/// Without the `f32-blocks` feature (Cargo.toml) f32 instances run one at a time: no f32 block step
-/// is compiled (the two of them cost the release build ≈ an hour on 2 cores), the numerics are the
-/// same.
-#[cfg(not(feature = "f32-blocks"))]
-impl CpuFloat for f32 {
-    fn lanes(_: Simd) -> usize {
-        0
-    }
-    fn run_block(_: &[&Instance<f32>], _: Simd) -> Vec<Outcome> {
-        unreachable!("no f32 block is planned without the f32-blocks feature")
-    }
-}
 
 /// The vector instructions blocks are compiled for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -200,23 +181,11 @@ pub fn simd() -> Option<Simd> {
         .find(|s| s.available())
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_avx2<S: CpuFloat, const N: usize>(b: &mut Block<S, N>) {
-    while b.step() {}
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn run_avx512<S: CpuFloat, const N: usize>(b: &mut Block<S, N>) {
-    while b.step() {}
-}
-
 impl<T: CpuFloat> Engine for CpuEngine<T> {
     fn describe(&self) -> String {
         let bits = std::mem::size_of::<T>() * 8;
         let lanes = match self.simd {
-            Some(level) if T::lanes(level) > 0 => format!(", blocks of {} in {level:?} lanes", T::lanes(level)),
+            Some(level) => format!(", blocks of {} in {level:?} lanes", T::lanes(level)),
             _ => String::new(),
         };
         format!("cpu (f{bits}, rayon, {} threads{lanes})", rayon::current_num_threads())
@@ -226,7 +195,7 @@ impl<T: CpuFloat> Engine for CpuEngine<T> {
     /// has many blocks, so the batch's tail — the last blocks still running — is a small part of it,
     /// and the batch's fixed cost (a manifest write and two syncs) is small beside its simulation.
     fn batch_hint(&self) -> (u64, String) {
-        let lanes = self.simd.map_or(1, T::lanes).max(1);
+        let lanes = self.simd.map_or(1, T::lanes);
         let threads = rayon::current_num_threads();
         let n = (threads * lanes * 256).clamp(4096, 65_536) as u64;
         (n, format!("cpu: 256 blocks of {lanes} lanes per thread × {threads} threads (within 4096–65536)"))

@@ -10,13 +10,13 @@
 //! added anywhere in the instance needs nothing here unless its type is new to [`FromLanes`].
 
 use super::instance::{Instance, Replay};
-use super::lanes::{LaneMask, Lanes};
+use super::lanes::{Isa, LaneMask, Lanes};
 use super::metrics::Judging;
 use super::real::{Real, Vec2};
 use crate::params::ControlMode;
 
-/// The float of a block of `N` instances of scalar `S`.
-pub type Block<S, const N: usize> = Instance<Lanes<S, N>>;
+/// The float of a block of `N` instances of scalar `S`, computed with `I`'s instructions.
+pub type Block<S, const N: usize, I> = Instance<Lanes<S, N, I>>;
 
 /// What the instances of one block must share; instances with equal keys can be gathered.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -31,7 +31,7 @@ pub fn block_key<S: Real<Mask = bool, Word = u32>>(x: &Instance<S>) -> Option<Bl
         return None;
     }
     let mut k = Vec::new();
-    <Block<S, 1> as FromLanes<Instance<S>, 1>>::key_part(x, &mut k);
+    <Block<S, 1, super::lanes::Portable> as FromLanes<Instance<S>, 1>>::key_part(x, &mut k);
     Some(BlockKey(k))
 }
 
@@ -60,9 +60,9 @@ pub fn field_key_part<S, B, FS, FB: FromLanes<FS, N>, const N: usize>(
     FB::key_part(scalar(x), key)
 }
 
-impl<S: Real<Mask = bool, Word = u32>, const N: usize> FromLanes<S, N> for Lanes<S, N> {
+impl<S: Real<Mask = bool, Word = u32>, const N: usize, I: Isa> FromLanes<S, N> for Lanes<S, N, I> {
     fn from_lanes(xs: [&S; N]) -> Self {
-        Lanes(xs.map(|x| *x))
+        Lanes::new(xs.map(|x| *x))
     }
 }
 
@@ -148,8 +148,9 @@ impl<const N: usize> FromLanes<Replay, N> for Replay {
     }
 }
 
-/// Gathers 1 ..= N scalar instances of equal [`block_key`] into one block.
-pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize>(xs: &[&Instance<S>]) -> Block<S, N> {
+/// Gathers 1 ..= N scalar instances of equal [`block_key`] into one block computed with `I`'s
+/// instructions.
+pub fn gather<S: Real<Mask = bool, Word = u32>, const N: usize, I: Isa>(xs: &[&Instance<S>]) -> Block<S, N, I> {
     assert!(!xs.is_empty() && xs.len() <= N, "a block holds 1 ..= {N} instances");
     assert!(xs.iter().all(|x| block_key(x).is_some()), "replay-mode instances cannot run in a block");
     FromLanes::from_lanes(std::array::from_fn(|i| xs[i.min(xs.len() - 1)]))

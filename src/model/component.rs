@@ -133,8 +133,8 @@ macro_rules! component {
         $($m)*
         pub struct $name<$t $(: $b)?> { $($($fm)* pub $f: $ft,)* }
 
-        impl<S: $crate::model::Real<Mask = bool, Word = u32>, const N: usize>
-            $crate::model::block::FromLanes<$name<S>, N> for $name<$crate::model::lanes::Lanes<S, N>>
+        impl<S: $crate::model::Real<Mask = bool, Word = u32>, const N: usize, I: $crate::model::lanes::Isa>
+            $crate::model::block::FromLanes<$name<S>, N> for $name<$crate::model::lanes::Lanes<S, N, I>>
         {
             fn from_lanes(xs: [&$name<S>; N]) -> Self {
                 Self { $($f: $crate::model::block::FromLanes::from_lanes(xs.map(|x| &x.$f)),)* }

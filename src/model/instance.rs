@@ -24,7 +24,7 @@ use super::inverter::{InvState, Inverter, InverterParams};
 use super::machine::{PlantConsts, PlantParams, PlantSaved, PlantState, plant_rk4_step, stator_flux, torque};
 use super::metrics::{Judging, MetricAcc, MetricParams, MetricState, Outcome, Sample};
 use super::profile::{Profile, ProfileParams};
-use super::real::{Mask, Real, Vec2, unit_or_alpha};
+use super::real::{Mask, Real, Vec2, part, unit_or_alpha};
 use super::reduced_order::{ReducedOrder, RoParams, RoState};
 use super::sensors::{SensorParams, Sensors, unit_phasor};
 use super::speed_mras::{MrasParams, MrasState, SpeedMras};
@@ -280,6 +280,10 @@ impl<T: Real> Instance<T> {
     }
 
     /// Runs one sample. Returns false when the run has ended or diverged.
+    ///
+    /// Each step below is a part (`T::part`): for one instance nothing, for a block a function of its
+    /// own compiled for the block's instructions (`lanes::Isa`), so the compiler never optimises the
+    /// whole step of a block as one function.
     #[inline(always)]
     pub fn step(&mut self) -> bool {
         if self.done || self.k >= self.n_steps {
@@ -289,11 +293,15 @@ impl<T: Real> Instance<T> {
         let k = self.k;
         let live = self.metrics.alive;
         // 1. measure; the scenario's speed reference and load at k
-        self.i_meas = self.sensors.measure_current(self.x.i_s, k);
+        self.i_meas = part!(T, self.sensors.measure_current(self.x.i_s, k));
         let inj_sin: T = phase_sin(k, self.inj_phase_inc);
         self.scenario_step(k);
         // 2. observer
-        let obs = self.observer_step(k, inj_sin, live);
+        let obs = if self.observer == ObserverKind::Mras {
+            self.observer_step(k, inj_sin, live)
+        } else {
+            part!(T, self.one_flux_observer_step(k, live))
+        };
         // 3. metrics
         let w_m_hat = self.w_m_hat();
         let sample = Sample {
@@ -317,20 +325,22 @@ impl<T: Real> Instance<T> {
             u_limited: self.ctl.u_limited_last.gt(T::lit(0.5)),
         };
         // (in a block, lanes that diverged run on but are no longer measured)
-        if !self.metrics.metrics_step(k, &sample).any() {
+        if !part!(T, self.metrics.metrics_step(k, &sample)).any() {
             self.done = true;
             return false;
         }
         // 4. controller, the inverter, and the observer's voltage for its next sample
-        let u_cmd = self.control_step(k, &obs, inj_sin);
-        let u_cmd = self.inverter.delayed(u_cmd);
-        let u_mod = self.inverter.modulator_reference(u_cmd, self.i_meas);
-        let u = self.inverter.output_voltage(u_mod, self.x.i_s);
-        self.u_applied = u;
-        self.u_meas_prev = self.observed_voltage(u_cmd, u, k);
+        let u_cmd = part!(T, self.control_step(k, &obs, inj_sin));
+        part!(T, {
+            let u_cmd = self.inverter.delayed(u_cmd);
+            let u_mod = self.inverter.modulator_reference(u_cmd, self.i_meas);
+            let u = self.inverter.output_voltage(u_mod, self.x.i_s);
+            self.u_applied = u;
+            self.u_meas_prev = self.observed_voltage(u_cmd, u, k);
+        });
         self.i_meas_prev = self.i_meas;
         // 5. plant
-        self.plant_step(k, u);
+        part!(T, self.plant_step(k, self.u_applied));
         self.k += 1;
         true
     }
@@ -346,15 +356,11 @@ impl<T: Real> Instance<T> {
         self.t_load_nm = self.load.profile_value(k);
     }
 
-    /// The observer (step 2) over sample k−1 → k: the voltage model (compensated at ω̂_f of k−1),
-    /// the current model, the speed MRAS (held by the start-up aid while it holds), the T_r law.
-    /// A second observer is a second arm here (and in `w_e_hat`), with its own model file and WGSL
-    /// twin.
+    /// The MRAS observer (step 2) over sample k−1 → k: the voltage model (compensated at ω̂_f of
+    /// k−1), the current model, the speed MRAS (held by the start-up aid while it holds), the T_r law;
+    /// the models and the law each a part. The other observers are `one_flux_observer_step`'s.
     #[inline(always)]
     fn observer_step(&mut self, k: u32, inj_sin: T, live: T::Mask) -> Observation<T> {
-        if self.observer != ObserverKind::Mras {
-            return self.one_flux_observer_step(k, live);
-        }
         // A block's stopped lanes compute on unmeasured; hold their ω̂ and T̂_r at harmless values so a
         // runaway lane cannot send the whole block down the library-function paths of φ₁ and eq (8).
         // (No effect on a running instance.)
@@ -369,7 +375,7 @@ impl<T: Real> Instance<T> {
         // ω̂_f, the observer's synchronous-frequency estimate: the compensation's frequency, the
         // release of a held start and the I-f hand-over check
         let w_sync = if sync_needed {
-            self.vm.comp.flux_frequency(w_e_hat_prev, t_r_hat_prev, self.cm.psi_r, self.i_meas_prev)
+            part!(T, self.vm.comp.flux_frequency(w_e_hat_prev, t_r_hat_prev, self.cm.psi_r, self.i_meas_prev))
         } else {
             T::zero()
         };
@@ -377,8 +383,9 @@ impl<T: Real> Instance<T> {
         // a start-up aid closes the loop until the hand-over (observer-only: the observer never does,
         // but its estimate is what is judged, so it runs as after one)
         let open = if self.mode == ControlMode::Sensorless { self.startup.aided() } else { T::Mask::splat(false) };
-        let psi_v = self.vm.voltage_model_step(self.u_meas_prev, self.i_meas_prev, self.i_meas, w_f, open);
-        let psi_i = self.cm.current_model_step(i_mean, w_e_hat_prev, t_r_hat_prev, t_s);
+        let (u0, i0, i1) = (self.u_meas_prev, self.i_meas_prev, self.i_meas);
+        let psi_v = part!(T, self.vm.voltage_model_step(u0, i0, i1, w_f, open));
+        let psi_i = part!(T, self.cm.current_model_step(i_mean, w_e_hat_prev, t_r_hat_prev, t_s));
         self.mras.speed_mras_step(psi_i, psi_v, t_s);
         if self.startup.kind == Startup::If {
             self.mras.speed_mras_hold(self.startup.observer_held(), self.startup.if_w_e);
@@ -396,8 +403,9 @@ impl<T: Real> Instance<T> {
         let field_obs = unit_or_alpha(psi_i);
         let w_err = self.w_ref - self.w_m_hat();
         let vm = &self.vm;
+        let (trid, i_meas) = (&mut self.trid, self.i_meas);
         let tr_active =
-            self.trid.tr_id_step(k, psi_v, psi_i, i_mean, self.i_meas, field_obs, inj_sin, vm, w_f, open, w_err, t_s);
+            part!(T, trid.tr_id_step(k, psi_v, psi_i, i_mean, i_meas, field_obs, inj_sin, vm, w_f, open, w_err, t_s));
         Observation { psi_v, psi_i, i_mean, w_sync, tr_active }
     }
 

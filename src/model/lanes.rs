@@ -3,8 +3,15 @@
 //! Every operation is the scalar operation lane by lane (IEEE add, multiply, divide and square root
 //! round the same in a vector register), so a lane computes bit for bit what the scalar instance
 //! computes; the compiler turns the fixed-length loops into vector instructions.
+//!
+//! A block's float also names the instructions its code is compiled for ([`Isa`]), and the step of a
+//! block is cut into parts ([`Real::part`]), each its own function compiled for them: inlined into one
+//! function, the step of a block of 32 lanes was a function so large that LLVM's passes over it
+//! (mem2reg, the loop passes) took the release build beyond an hour on 2 cores.
 
 use super::real::{Mask, Real};
+use std::fmt::Debug;
+use std::marker::PhantomData;
 
 /// `[f(0), …, f(N−1)]` by a plain loop (always inlined, unlike `std::array::from_fn`, so the
 /// compiler sees whole vector operations).
@@ -65,24 +72,106 @@ impl<const N: usize> Mask for LaneMask<N> {
     }
 }
 
-/// `N` values of the scalar float `S`, one per instance of a block.
+/// The instructions a block's parts are compiled for (each part of its step a function of its own
+/// with these target features: [`Real::part`]).
+pub trait Isa: Copy + Default + Debug + PartialEq + Send + Sync + 'static {
+    /// Runs `f` as a function of its own compiled for these instructions. Panics where the processor
+    /// lacks them (the engine builds blocks only for a level it has: `engine::cpu::Simd::available`).
+    fn part<R>(f: impl FnOnce() -> R) -> R;
+}
+
+/// The target's own instructions (on x86-64 the baseline SSE2): the tests' blocks, other targets.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Portable;
+
+impl Isa for Portable {
+    #[inline(never)]
+    fn part<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+}
+
+/// AVX2 (FMA stays off: the compiler fuses nothing the scalar code rounds twice either way).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Avx2;
+
+/// AVX-512 (foundation).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Avx512;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn part_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline(never)]
+unsafe fn part_avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+impl Isa for Avx2 {
+    #[inline(always)]
+    fn part<R>(f: impl FnOnce() -> R) -> R {
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert!(is_x86_feature_detected!("avx2"), "a block compiled for AVX2 on a processor without it");
+            // SAFETY: the processor has AVX2 (checked above).
+            unsafe { part_avx2(f) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = f;
+            unreachable!("AVX2 blocks exist on x86-64 only")
+        }
+    }
+}
+
+impl Isa for Avx512 {
+    #[inline(always)]
+    fn part<R>(f: impl FnOnce() -> R) -> R {
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert!(is_x86_feature_detected!("avx512f"), "a block compiled for AVX-512 on a processor without it");
+            // SAFETY: the processor has AVX-512F (checked above).
+            unsafe { part_avx512(f) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = f;
+            unreachable!("AVX-512 blocks exist on x86-64 only")
+        }
+    }
+}
+
+/// `N` values of the scalar float `S`, one per instance of a block, computed with `I`'s instructions.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
-pub struct Lanes<S, const N: usize>(pub [S; N]);
+pub struct Lanes<S, const N: usize, I = Portable>(pub [S; N], PhantomData<I>);
 
-impl<S: Real, const N: usize> Default for Lanes<S, N> {
+impl<S, const N: usize, I> Lanes<S, N, I> {
+    #[inline(always)]
+    pub fn new(v: [S; N]) -> Self {
+        Self(v, PhantomData)
+    }
+}
+
+impl<S: Real, const N: usize, I: Isa> Default for Lanes<S, N, I> {
     fn default() -> Self {
-        Self([S::default(); N])
+        Self::new([S::default(); N])
     }
 }
 
 macro_rules! lane_op {
     ($trait:ident, $method:ident, $op:tt) => {
-        impl<S: Real, const N: usize> $trait for Lanes<S, N> {
+        impl<S: Real, const N: usize, I: Isa> $trait for Lanes<S, N, I> {
             type Output = Self;
             #[inline(always)]
             fn $method(self, o: Self) -> Self {
-                Self(from_fn(|i| self.0[i] $op o.0[i]))
+                Self::new(from_fn(|i| self.0[i] $op o.0[i]))
             }
         }
     };
@@ -93,22 +182,22 @@ lane_op!(Sub, sub, -);
 lane_op!(Mul, mul, *);
 lane_op!(Div, div, /);
 
-impl<S: Real, const N: usize> Neg for Lanes<S, N> {
+impl<S: Real, const N: usize, I: Isa> Neg for Lanes<S, N, I> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        Self(from_fn(|i| -self.0[i]))
+        Self::new(from_fn(|i| -self.0[i]))
     }
 }
 
-impl<S: Real<Mask = bool, Word = u32>, const N: usize> Lanes<S, N> {
+impl<S: Real<Mask = bool, Word = u32>, const N: usize, I: Isa> Lanes<S, N, I> {
     #[inline(always)]
     fn map(self, f: impl Fn(S) -> S) -> Self {
-        Self(from_fn(|i| f(self.0[i])))
+        Self::new(from_fn(|i| f(self.0[i])))
     }
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(S, S) -> S) -> Self {
-        Self(from_fn(|i| f(self.0[i], o.0[i])))
+        Self::new(from_fn(|i| f(self.0[i], o.0[i])))
     }
     #[inline(always)]
     fn test(self, o: Self, f: impl Fn(S, S) -> bool) -> LaneMask<N> {
@@ -116,18 +205,22 @@ impl<S: Real<Mask = bool, Word = u32>, const N: usize> Lanes<S, N> {
     }
 }
 
-impl<S: Real<Mask = bool, Word = u32>, const N: usize> Real for Lanes<S, N> {
+impl<S: Real<Mask = bool, Word = u32>, const N: usize, I: Isa> Real for Lanes<S, N, I> {
     type Mask = LaneMask<N>;
     type Word = [u32; N];
     const LANES: usize = N;
 
     #[inline(always)]
     fn lit(x: f64) -> Self {
-        Self([S::lit(x); N])
+        Self::new([S::lit(x); N])
     }
     #[inline(always)]
     fn lane(self, i: usize) -> f64 {
         self.0[i].as_f64()
+    }
+    #[inline(always)]
+    fn part<R>(f: impl FnOnce() -> R) -> R {
+        I::part(f)
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -175,7 +268,7 @@ impl<S: Real<Mask = bool, Word = u32>, const N: usize> Real for Lanes<S, N> {
     }
     #[inline(always)]
     fn select(m: LaneMask<N>, a: Self, b: Self) -> Self {
-        Self(from_fn(|i| if m.0[i] { a.0[i] } else { b.0[i] }))
+        Self::new(from_fn(|i| if m.0[i] { a.0[i] } else { b.0[i] }))
     }
     #[inline(always)]
     fn words(mut f: impl FnMut(usize) -> u32) -> [u32; N] {
@@ -195,7 +288,7 @@ impl<S: Real<Mask = bool, Word = u32>, const N: usize> Real for Lanes<S, N> {
     }
     #[inline(always)]
     fn from_word(w: [u32; N], f: impl Fn(u32) -> f64) -> Self {
-        Self(from_fn(|i| S::lit(f(w[i]))))
+        Self::new(from_fn(|i| S::lit(f(w[i]))))
     }
     #[inline(always)]
     fn word_mask(w: [u32; N], f: impl Fn(u32) -> bool) -> LaneMask<N> {

@@ -73,6 +73,15 @@ pub trait Real:
     fn as_f64(self) -> f64 {
         self.lane(0)
     }
+    /// Runs `f`, one part of a step: for one instance simply `f()` (inlined); for a block a function
+    /// of its own compiled for the block's instructions ([`Isa::part`](super::lanes::Isa::part)), so
+    /// that no function of a block's step grows past what the compiler's optimiser handles quickly.
+    /// Call it through [`part!`], which makes `f` an always-inlined closure: a closure the optimiser
+    /// declines to inline would be compiled without the block's target features.
+    #[inline(always)]
+    fn part<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
 
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
@@ -129,6 +138,18 @@ pub trait Real:
         Self::lit(std::f64::consts::LN_2)
     }
 }
+
+/// One part of a step in `$t` ([`Real::part`]): `$body` in an always-inlined closure, so that for a
+/// block it is compiled inside the part's function, with the block's target features.
+macro_rules! part {
+    ($t:ty, $body:expr) => {
+        <$t as $crate::model::Real>::part(
+            #[inline(always)]
+            || $body,
+        )
+    };
+}
+pub(crate) use part;
 
 macro_rules! scalar_real {
     ($t:ty) => {
