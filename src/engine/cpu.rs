@@ -18,15 +18,18 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// one by one.
 pub const LANES_AVX512: usize = 32;
 
-/// Instances per block with AVX2 (and on other targets). With AVX2, 32 lanes ran no faster than 8
-/// (3.1–3.4e7 against 3.1–3.3e7) and added ≈ 2 min 15 s to the release build against ≈ 50 s for 8.
-pub const LANES_AVX2: usize = 8;
+/// Instances per block with AVX2 (and on other targets). With the step in parts (`Real::part`), 16
+/// lanes ran 3.4–3.5e7 instance-steps/s against 2.6–2.7e7 for 8 (`MRASWEEP_SIMD=avx2 mrasweep bench
+/// --sizes 65536` on the 2-core AVX-512 machine, alternately, 2026-12-24); as one function 32 lanes
+/// had run no faster than 8 and cost minutes of build.
+pub const LANES_AVX2: usize = 16;
 
 /// f32 instances per block with AVX-512: two registers per value, as the f64 blocks of
 /// [`LANES_AVX512`] have four.
 pub const LANES_F32_AVX512: usize = 32;
 
-/// f32 instances per block with AVX2: two registers per value, as the f64 blocks of [`LANES_AVX2`].
+/// f32 instances per block with AVX2: two registers per value (7.6e7 instance-steps/s measured as
+/// for [`LANES_AVX2`]; a width of its own not yet compared).
 pub const LANES_F32_AVX2: usize = 16;
 
 pub struct CpuEngine<T> {
