@@ -15,7 +15,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Instances per block with AVX-512. Measured on a 2-core AVX-512 machine (`mrasweep bench --sizes
 /// 16384`, f64): 8 lanes 3.4e7, 16 lanes 4.1–5.0e7, 32 lanes 5.0–6.2e7 instance-steps/s, against 1.2e7
-/// one by one.
+/// one by one; with the step in parts (`--sizes 65536`, alternating, 2026-12-24) 64 lanes ran
+/// 3.1–3.2e7 against 5.2–5.3e7 for 32.
 pub const LANES_AVX512: usize = 32;
 
 /// Instances per block with AVX2 (and on other targets). With the step in parts (`Real::part`), 16
