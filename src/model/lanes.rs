@@ -91,61 +91,52 @@ impl Isa for Portable {
     }
 }
 
-/// AVX2 (FMA stays off: the compiler fuses nothing the scalar code rounds twice either way).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Avx2;
+/// An x86-64 instruction level: its marker type, and its `part` a function of its own compiled with
+/// the target feature (`#[inline(never)]`, so each part stays its own function), run only after
+/// checking that the processor has it. Elsewhere no block of the level exists.
+macro_rules! x86_isa {
+    ($(#[$doc:meta])* $name:ident, $feature:tt, $part_fn:ident) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        pub struct $name;
 
-/// AVX-512 (foundation).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Avx512;
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-unsafe fn part_avx2<R>(f: impl FnOnce() -> R) -> R {
-    f()
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-#[inline(never)]
-unsafe fn part_avx512<R>(f: impl FnOnce() -> R) -> R {
-    f()
-}
-
-impl Isa for Avx2 {
-    #[inline(always)]
-    fn part<R>(f: impl FnOnce() -> R) -> R {
         #[cfg(target_arch = "x86_64")]
-        {
-            assert!(is_x86_feature_detected!("avx2"), "a block compiled for AVX2 on a processor without it");
-            // SAFETY: the processor has AVX2 (checked above).
-            unsafe { part_avx2(f) }
+        #[target_feature(enable = $feature)]
+        #[inline(never)]
+        unsafe fn $part_fn<R>(f: impl FnOnce() -> R) -> R {
+            f()
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = f;
-            unreachable!("AVX2 blocks exist on x86-64 only")
+
+        impl Isa for $name {
+            #[inline(always)]
+            fn part<R>(f: impl FnOnce() -> R) -> R {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    assert!(
+                        is_x86_feature_detected!($feature),
+                        concat!("a block compiled for ", $feature, " on a processor without it")
+                    );
+                    // SAFETY: the processor has the feature (checked above).
+                    unsafe { $part_fn(f) }
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                {
+                    let _ = f;
+                    unreachable!(concat!(stringify!($name), " blocks exist on x86-64 only"))
+                }
+            }
         }
-    }
+    };
 }
 
-impl Isa for Avx512 {
-    #[inline(always)]
-    fn part<R>(f: impl FnOnce() -> R) -> R {
-        #[cfg(target_arch = "x86_64")]
-        {
-            assert!(is_x86_feature_detected!("avx512f"), "a block compiled for AVX-512 on a processor without it");
-            // SAFETY: the processor has AVX-512F (checked above).
-            unsafe { part_avx512(f) }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = f;
-            unreachable!("AVX-512 blocks exist on x86-64 only")
-        }
-    }
-}
+x86_isa!(
+    /// AVX2 (FMA stays off: the compiler fuses nothing the scalar code rounds twice either way).
+    Avx2, "avx2", part_avx2
+);
+x86_isa!(
+    /// AVX-512 (foundation).
+    Avx512, "avx512f", part_avx512
+);
 
 /// `N` values of the scalar float `S`, one per instance of a block, computed with `I`'s instructions.
 #[derive(Clone, Copy, Debug, PartialEq)]
